@@ -1,0 +1,121 @@
+"""Exceptions and small input checks shared by every module.
+
+Every user-facing error names the offending field and, where there is one, the
+allowed range, so the CLI can print it as one clear line instead of a traceback.
+"""
+
+from __future__ import annotations
+
+import math
+from numbers import Real
+from typing import Any
+
+__all__ = [
+    "FlexjointError",
+    "InputError",
+    "SynthesisError",
+    "VerificationError",
+    "check_finite",
+    "check_positive",
+    "check_range",
+]
+
+
+class FlexjointError(Exception):
+    """Base class of every error flexjoint raises on purpose."""
+
+
+class InputError(FlexjointError, ValueError):
+    """Bad input: a value, a config field or a model that is out of range.
+
+    Parameters
+    ----------
+    field : str
+        Name of the offending field (dotted path for config entries).
+    message : str
+        What is wrong and what would be allowed.
+
+    Examples
+    --------
+    >>> raise InputError("specs.overshoot", "must lie in (0, 1), got 1.5")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: specs.overshoot: must lie in (0, 1), got 1.5
+    """
+
+    def __init__(self, field: str, message: str) -> None:
+        self.field = field
+        super().__init__(f"{field}: {message}")
+
+
+class SynthesisError(FlexjointError):
+    """An H-infinity synthesis failed (infeasible gamma, solver failure)."""
+
+
+class VerificationError(FlexjointError):
+    """A computed result failed its own independent verification."""
+
+
+def _as_float(field: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise InputError(field, f"must be a real number, got {value!r}")
+    x = float(value)
+    if math.isnan(x):
+        raise InputError(field, "must be a number, got NaN")
+    return x
+
+
+def check_finite(field: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise :class:`InputError` if not finite.
+
+    Examples
+    --------
+    >>> check_finite("Jm", 0.005)
+    0.005
+    """
+    x = _as_float(field, value)
+    if not math.isfinite(x):
+        raise InputError(field, f"must be finite, got {x}")
+    return x
+
+
+def check_positive(field: str, value: Any, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float, or raise if it is not (strictly) positive.
+
+    Examples
+    --------
+    >>> check_positive("k", 100)
+    100.0
+    >>> check_positive("f", 0.0, allow_zero=True)
+    0.0
+    """
+    x = check_finite(field, value)
+    if x < 0 or (x == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise InputError(field, f"must be {bound}, got {x}")
+    return x
+
+
+def check_range(
+    field: str,
+    value: Any,
+    lo: float,
+    hi: float,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
+    """Return ``value`` as a float if it lies in the stated interval.
+
+    Examples
+    --------
+    >>> check_range("overshoot", 0.1, 0.0, 1.0, lo_open=True, hi_open=True)
+    0.1
+    """
+    x = _as_float(field, value)
+    below = x <= lo if lo_open else x < lo
+    above = x >= hi if hi_open else x > hi
+    if below or above:
+        interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        raise InputError(field, f"must lie in {interval}, got {x:g}")
+    return x

@@ -1,0 +1,316 @@
+"""Small LTI helpers on top of python-control that work without Slycot.
+
+python-control supplies the LTI objects and most analysis. What it only offers
+through Slycot (state-space ``minreal``, balancing) is provided here on SciPy:
+
+* :func:`zpk` builds a transfer function from gain, zeros and poles;
+* :func:`to_zpk` returns gain, zeros and poles of a SISO system;
+* :func:`ssbal` rescales a realisation's states (diagonal similarity);
+* :func:`minreal_ss` removes uncontrollable / unobservable states (staircase);
+* :func:`as_ss` converts anything LTI to a balanced minimal state space;
+* :func:`is_stable`, :func:`hinf_norm` measure properties of state-space models.
+
+Tolerances are relative to the size of the matrices they act on and are named
+module constants so tests can refer to them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import control
+import numpy as np
+import scipy.linalg as la
+
+from .errors import InputError
+
+__all__ = [
+    "MINREAL_RTOL",
+    "STABILITY_MARGIN",
+    "as_ss",
+    "dcgain",
+    "hinf_norm",
+    "is_stable",
+    "minreal_ss",
+    "ssbal",
+    "to_zpk",
+    "zpk",
+]
+
+#: Relative singular-value threshold for rank decisions in :func:`minreal_ss`.
+MINREAL_RTOL = 1e-9
+#: A pole counts as stable when its real part is below ``-STABILITY_MARGIN``
+#: times (1 + its modulus); this keeps near-imaginary-axis poles from passing.
+STABILITY_MARGIN = 1e-10
+
+
+def _as_array(name: str, values: Sequence[complex] | np.ndarray) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(values, dtype=complex))
+    if arr.ndim != 1:
+        raise InputError(name, "must be a 1-D list of roots")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(name, "must contain finite numbers only")
+    return arr
+
+
+def _real_poly(name: str, roots: np.ndarray) -> np.ndarray:
+    poly = np.poly(roots) if roots.size else np.array([1.0])
+    poly = np.atleast_1d(poly)
+    if np.max(np.abs(poly.imag), initial=0.0) > 1e-9 * np.max(np.abs(poly)):
+        raise InputError(name, "complex roots must come in conjugate pairs")
+    return poly.real
+
+
+def zpk(gain: float, zeros: Sequence[complex], poles: Sequence[complex]) -> control.TransferFunction:
+    """Transfer function ``gain * prod(s - z) / prod(s - p)``.
+
+    Parameters
+    ----------
+    gain : float
+        Leading coefficient ratio (the "root-locus" gain).
+    zeros, poles : sequence of complex
+        Roots; complex ones in conjugate pairs.
+
+    Returns
+    -------
+    control.TransferFunction
+
+    Examples
+    --------
+    >>> G = zpk(200.0, [], [0.0, -1.0])
+    >>> float(G(1j).real), float(G(1j).imag)
+    (-100.0, -100.0)
+    """
+    z = _as_array("zeros", zeros)
+    p = _as_array("poles", poles)
+    g = float(gain)
+    if not np.isfinite(g):
+        raise InputError("gain", f"must be finite, got {gain!r}")
+    return control.tf(g * _real_poly("zeros", z), _real_poly("poles", p))
+
+
+def to_zpk(sys: control.LTI) -> tuple[float, np.ndarray, np.ndarray]:
+    """Gain, zeros and poles of a SISO system.
+
+    For a state-space model the zeros are the invariant zeros and the poles the
+    eigenvalues of a minimal realisation, so no polynomial is ever formed.
+
+    Examples
+    --------
+    >>> k, z, p = to_zpk(zpk(3.0, [-2.0], [-1.0, -5.0]))
+    >>> round(k, 12), z.real.tolist(), sorted(p.real.tolist())
+    (3.0, [-2.0], [-5.0, -1.0])
+    """
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise InputError("sys", "to_zpk needs a SISO system")
+    if isinstance(sys, control.TransferFunction):
+        num = np.trim_zeros(np.atleast_1d(np.squeeze(sys.num[0][0])), "f")
+        den = np.trim_zeros(np.atleast_1d(np.squeeze(sys.den[0][0])), "f")
+        if num.size == 0:
+            return 0.0, np.array([], dtype=complex), np.roots(den).astype(complex)
+        return float(num[0] / den[0]), np.roots(num).astype(complex), np.roots(den).astype(complex)
+    ss = minreal_ss(control.ss(sys))
+    poles = la.eigvals(ss.A) if ss.nstates else np.array([], dtype=complex)
+    zeros = _invariant_zeros(ss)
+    # gain from the Markov parameter of order (relative degree)
+    rel = len(poles) - len(zeros)
+    if rel == 0:
+        gain = float(ss.D[0, 0])
+    else:
+        gain = float((ss.C @ np.linalg.matrix_power(ss.A, rel - 1) @ ss.B)[0, 0])
+    return gain, zeros.astype(complex), poles.astype(complex)
+
+
+def _invariant_zeros(ss: control.StateSpace) -> np.ndarray:
+    n = ss.nstates
+    if n == 0:
+        return np.array([], dtype=complex)
+    M = np.block([[ss.A, ss.B], [ss.C, ss.D]])
+    N = np.zeros_like(M)
+    N[:n, :n] = np.eye(n)
+    w = la.eigvals(M, N)
+    return w[np.isfinite(w)]
+
+
+def ssbal(sys: control.StateSpace) -> control.StateSpace:
+    """Diagonally rescale the states so that rows and columns of the system
+    matrix ``[[A, B], [C, D]]`` have comparable norms (LAPACK ``gebal``).
+
+    This is a similarity transformation: poles, zeros and the frequency
+    response are unchanged; only the conditioning of the realisation improves.
+
+    Examples
+    --------
+    >>> G = control.ss([[-1.0, 1e6], [0.0, -2.0]], [[0.0], [1e-3]], [[1.0, 0.0]], [[0.0]])
+    >>> B = ssbal(G)
+    >>> bool(np.allclose(control.dcgain(B), control.dcgain(G)))
+    True
+    """
+    n = sys.nstates
+    if n == 0:
+        return sys
+    S = np.zeros((n + sys.noutputs, n + sys.ninputs))
+    S[:n, :n] = np.abs(sys.A)
+    S[:n, n:] = np.abs(sys.B)
+    S[n:, :n] = np.abs(sys.C)
+    # balance only the state block, using the full system matrix's structure
+    _, (scale, _perm) = la.matrix_balance(
+        np.block([[S[:n, :n], S[:n, n:] @ np.ones((sys.ninputs, n)) / max(sys.ninputs, 1)],
+                  [np.ones((n, sys.noutputs)) @ S[n:, :n] / max(sys.noutputs, 1),
+                   np.zeros((n, n))]]),
+        permute=False,
+        separate=True,
+    )
+    t = scale[:n]
+    Ti = 1.0 / t
+    A = (Ti[:, None] * sys.A) * t[None, :]
+    B = Ti[:, None] * sys.B
+    C = sys.C * t[None, :]
+    return control.ss(A, B, C, sys.D, sys.dt)
+
+
+def _staircase(A: np.ndarray, B: np.ndarray, rtol: float) -> np.ndarray:
+    """Orthonormal basis of the controllable subspace of (A, B)."""
+    n = A.shape[0]
+    scale = max(la.norm(A, 2), la.norm(B, 2), 1.0)
+    basis = np.zeros((n, 0))
+    block = B
+    for _ in range(n):
+        if basis.shape[1]:
+            block = block - basis @ (basis.T @ block)
+            block = block - basis @ (basis.T @ block)
+        if block.size == 0:
+            break
+        u, s, _ = la.svd(block, full_matrices=False)
+        keep = s > rtol * scale * max(1.0, s[0] if s.size else 0.0) if s.size else []
+        r = int(np.sum(keep))
+        if r == 0:
+            break
+        new = u[:, :r]
+        basis = np.hstack([basis, new])
+        if basis.shape[1] >= n:
+            break
+        block = A @ new
+    return basis
+
+
+def minreal_ss(sys: control.StateSpace, rtol: float = MINREAL_RTOL) -> control.StateSpace:
+    """Minimal realisation by orthogonal staircase reductions (no Slycot).
+
+    The controllable part is kept first, then the observable part of it; both
+    projections are orthogonal so the result is well conditioned.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+    rtol : float
+        Relative rank threshold on singular values (see :data:`MINREAL_RTOL`).
+
+    Examples
+    --------
+    >>> G = control.ss(control.tf([1.0, 1.0], [1.0, 3.0, 2.0]))  # (s+1)/((s+1)(s+2))
+    >>> minreal_ss(G).nstates
+    1
+    """
+    sys = control.ss(sys)
+    if sys.nstates == 0:
+        return sys
+    sys = ssbal(sys)
+    A, B, C, D = sys.A, sys.B, sys.C, sys.D
+    Vc = _staircase(A, B, rtol)
+    A1, B1, C1 = Vc.T @ A @ Vc, Vc.T @ B, C @ Vc
+    if A1.shape[0] == 0:
+        return control.ss([], [], [], D, sys.dt) if D.size else control.ss(D)
+    Vo = _staircase(A1.T, C1.T, rtol)
+    A2, B2, C2 = Vo.T @ A1 @ Vo, Vo.T @ B1, C1 @ Vo
+    if A2.shape[0] == 0:
+        return control.ss(np.zeros((0, 0)), np.zeros((0, B.shape[1])), np.zeros((C.shape[0], 0)), D, sys.dt)
+    return ssbal(control.ss(A2, B2, C2, D, sys.dt))
+
+
+def as_ss(sys: control.LTI | float, *, minimal: bool = True) -> control.StateSpace:
+    """Convert to a balanced (and by default minimal) state-space model.
+
+    Examples
+    --------
+    >>> as_ss(zpk(2.0, [], [-1.0])).nstates
+    1
+    """
+    if isinstance(sys, (int, float, np.floating)):
+        return control.ss([], [], [], [[float(sys)]])
+    ss = control.ss(sys)
+    return minreal_ss(ss) if minimal else ssbal(ss)
+
+
+def is_stable(sys: control.LTI, margin: float = STABILITY_MARGIN) -> bool:
+    """True if every eigenvalue of the state matrix lies strictly in the open
+    left half-plane (continuous time) or inside the unit disc (discrete time).
+
+    The test uses the realisation's own ``A`` matrix, so hidden modes count:
+    this is internal stability, not input-output stability.
+
+    Examples
+    --------
+    >>> is_stable(control.ss(zpk(1.0, [], [-1.0])))
+    True
+    >>> is_stable(control.ss(zpk(1.0, [], [0.0])))
+    False
+    """
+    ss = control.ss(sys)
+    if ss.nstates == 0:
+        return True
+    ev = la.eigvals(ss.A)
+    if ss.isdtime(strict=True):
+        return bool(np.all(np.abs(ev) < 1.0 - margin))
+    return bool(np.all(ev.real < -margin * (1.0 + np.abs(ev))))
+
+
+def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
+    """H-infinity norm of a stable continuous system and the peak frequency.
+
+    Computed with python-control's SciPy Hamiltonian bisection (independent of
+    any synthesis code) and cross-checked against a dense frequency grid; the
+    larger of the two values is returned so the result is never an underestimate
+    of what the grid saw.
+
+    Returns
+    -------
+    norm : float
+        ``inf`` for an unstable system.
+    omega_peak : float
+        Frequency (rad/s) where the largest singular value was found on the grid.
+
+    Examples
+    --------
+    >>> n, w = hinf_norm(control.tf([1.0], [1.0, 0.2, 1.0]))
+    >>> round(n, 4), round(w, 2)
+    (5.0252, 0.99)
+    """
+    ss = control.ss(sys)
+    if not is_stable(ss):
+        return float("inf"), float("nan")
+    nrm = float(control.system_norm(ss, p="inf", tol=rtol, method="scipy", print_warning=False))
+    ev = la.eigvals(ss.A) if ss.nstates else np.array([1.0])
+    wmin = max(1e-6, 0.1 * float(np.min(np.abs(ev)))) if ev.size else 1e-3
+    wmax = 10.0 * float(np.max(np.abs(ev))) if ev.size else 1e3
+    w = np.concatenate([[0.0], np.logspace(np.log10(wmin), np.log10(wmax), 2000), np.abs(ev.imag)])
+    w = np.unique(w)
+    resp = ss(1j * w)
+    resp = np.asarray(resp).reshape(ss.noutputs, ss.ninputs, -1)
+    sv = np.array([la.svdvals(resp[:, :, k])[0] for k in range(w.size)])
+    k = int(np.argmax(sv))
+    return max(nrm, float(sv[k])), float(w[k])
+
+
+def dcgain(sys: control.LTI) -> float:
+    """DC gain of a SISO system, from its state space (``-C A^-1 B + D``).
+
+    Examples
+    --------
+    >>> round(dcgain(zpk(6.0, [], [-2.0, -3.0])), 12)
+    1.0
+    """
+    ss = as_ss(sys)
+    if ss.nstates == 0:
+        return float(ss.D[0, 0])
+    return float((ss.D - ss.C @ la.solve(ss.A, ss.B))[0, 0])
