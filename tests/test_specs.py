@@ -19,7 +19,6 @@ from flexjoint.specs import (
     sensitivity_peak,
 )
 
-SIG4_RTOL = 5e-5  # "match to 4 significant digits" (SPEC §3 printed values)
 SIG3_RTOL = 5e-3  # omega_c1 = 1.79 is printed with 3 significant digits
 EXACT_RTOL = 1e-9
 GRID_RTOL = 1e-6  # dense-grid peak search vs. closed form
@@ -29,18 +28,25 @@ def reference_constraints():
     return constraints(Specs(overshoot=0.1, rise_time=0.5, settling_time=1.5, ramp_error=1e-4))
 
 
+def assert_printed(value: float, printed: str) -> None:
+    """``value`` rounds to the printed decimal string (half a unit of its last digit)."""
+    decimals = len(printed.split(".")[1]) if "." in printed else 0
+    assert_allclose(value, float(printed), rtol=0, atol=0.5 * 10.0**-decimals * (1 + 1e-9))
+
+
 def test_constraints_match_spec_section_3_numbers():
-    # SPEC §3 reference numbers (s = 0.1, tr = 0.5, ts = 1.5 at 5 %, e_r = 1e-4)
+    # SPEC §3 reference numbers (s = 0.1, tr = 0.5, ts = 1.5 at 5 %, e_r = 1e-4),
+    # each must round to the printed digits (4 significant digits; 1.79 has 3)
     c = reference_constraints()
-    assert_allclose(c.zeta, 0.5912, rtol=SIG4_RTOL)
-    assert_allclose(c.Tp0, 1.0487, rtol=SIG4_RTOL)
-    assert_allclose(c.Tp0_dB, 0.4127, rtol=SIG4_RTOL)
-    assert_allclose(c.Sp0, 1.3611, rtol=SIG4_RTOL)
-    assert_allclose(c.Sp0_dB, 2.6775, rtol=SIG4_RTOL)
-    assert_allclose(c.omega_n1, 2.4797, rtol=SIG4_RTOL)
-    assert_allclose(c.omega_c1, 1.79, rtol=SIG3_RTOL)
-    assert_allclose(c.omega_n2, 3.3784, rtol=SIG4_RTOL)
-    assert_allclose(c.omega_c2, 2.4388, rtol=SIG4_RTOL)
+    assert_printed(c.zeta, "0.5912")
+    assert_printed(c.Tp0, "1.0487")
+    assert_printed(c.Tp0_dB, "0.4127")
+    assert_printed(c.Sp0, "1.3611")
+    assert_printed(c.Sp0_dB, "2.6775")
+    assert_printed(c.omega_n1, "2.4797")
+    assert_printed(c.omega_c1, "1.79")
+    assert_printed(c.omega_n2, "3.3784")
+    assert_printed(c.omega_c2, "2.4388")
     assert c.omega_n == c.omega_n2 and c.omega_c == c.omega_c2
     assert c.system_type == 1
     assert_allclose(c.S0_bound, 1e-4, rtol=EXACT_RTOL)
