@@ -61,7 +61,9 @@ def _real_poly(name: str, roots: np.ndarray) -> np.ndarray:
     return poly.real
 
 
-def zpk(gain: float, zeros: Sequence[complex], poles: Sequence[complex]) -> control.TransferFunction:
+def zpk(
+    gain: float, zeros: Sequence[complex], poles: Sequence[complex]
+) -> control.TransferFunction:
     """Transfer function ``gain * prod(s - z) / prod(s - p)``.
 
     Parameters
@@ -155,9 +157,12 @@ def ssbal(sys: control.StateSpace) -> control.StateSpace:
     S[n:, :n] = np.abs(sys.C)
     # balance only the state block, using the full system matrix's structure
     _, (scale, _perm) = la.matrix_balance(
-        np.block([[S[:n, :n], S[:n, n:] @ np.ones((sys.ninputs, n)) / max(sys.ninputs, 1)],
-                  [np.ones((n, sys.noutputs)) @ S[n:, :n] / max(sys.noutputs, 1),
-                   np.zeros((n, n))]]),
+        np.block(
+            [
+                [S[:n, :n], S[:n, n:] @ np.ones((sys.ninputs, n)) / max(sys.ninputs, 1)],
+                [np.ones((n, sys.noutputs)) @ S[n:, :n] / max(sys.noutputs, 1), np.zeros((n, n))],
+            ]
+        ),
         permute=False,
         separate=True,
     )
@@ -224,7 +229,9 @@ def minreal_ss(sys: control.StateSpace, rtol: float = MINREAL_RTOL) -> control.S
     Vo = _staircase(A1.T, C1.T, rtol)
     A2, B2, C2 = Vo.T @ A1 @ Vo, Vo.T @ B1, C1 @ Vo
     if A2.shape[0] == 0:
-        return control.ss(np.zeros((0, 0)), np.zeros((0, B.shape[1])), np.zeros((C.shape[0], 0)), D, sys.dt)
+        return control.ss(
+            np.zeros((0, 0)), np.zeros((0, B.shape[1])), np.zeros((C.shape[0], 0)), D, sys.dt
+        )
     return ssbal(control.ss(A2, B2, C2, D, sys.dt))
 
 
