@@ -1,0 +1,288 @@
+"""Shared helpers of the plotting modules: figures, frequency grids, responses,
+atomic saving.
+
+matplotlib is imported only inside functions (never at module import), and
+figures are built from :class:`matplotlib.figure.Figure` directly, without
+pyplot, so no backend or global state is involved.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import control
+import numpy as np
+
+from ..errors import InputError
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "SAVE_FORMATS",
+    "frequency_grid",
+    "frequency_response",
+    "new_figure",
+    "save_figure",
+    "unwrapped_phase_deg",
+]
+
+#: File suffixes :func:`save_figure` accepts, mapped to matplotlib formats.
+SAVE_FORMATS = {".svg": "svg", ".png": "png"}
+#: Points per decade of the automatic frequency grid.
+POINTS_PER_DECADE = 200
+#: Poles/zeros with damping below this get a dense local grid around them.
+RESONANCE_DAMPING = 0.3
+#: Roots with modulus below this times the largest root modulus count as roots at
+#: the origin (a double integrator's realisation has poles of order sqrt(eps)).
+ZERO_ROOT_RTOL = 1e-7
+#: State-space models up to this many states use the batched evaluation.
+BATCH_MAX_STATES = 80
+#: Upper bound on complex matrix elements held at once by the batched evaluation.
+BATCH_MAX_ELEMENTS = 2_000_000
+#: Salt for matplotlib's SVG element ids, so saved SVGs are reproducible.
+SVG_HASHSALT = "flexjoint"
+
+
+def new_figure(
+    nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 4.5), **kw: Any
+) -> tuple[Figure, np.ndarray]:
+    """A pyplot-free figure with a grid of axes (always returned as an array).
+
+    Examples
+    --------
+    >>> fig, axes = new_figure(2, 1)
+    >>> len(fig.axes), axes.shape
+    (2, (2, 1))
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    return fig, axes
+
+
+def check_systems(field: str, systems: Any) -> dict[str, Any]:
+    """Validate a ``{label: value}`` mapping (non-empty, string labels)."""
+    if not isinstance(systems, Mapping) or len(systems) == 0:
+        raise InputError(field, "must be a non-empty dict {label: system}")
+    for label in systems:
+        if not isinstance(label, str):
+            raise InputError(field, f"labels must be strings, got {label!r}")
+    return dict(systems)
+
+
+def check_siso(field: str, sys: Any) -> control.LTI:
+    """Return ``sys`` if it is a SISO python-control LTI object."""
+    if not isinstance(sys, control.LTI):
+        raise InputError(field, f"must be a control.StateSpace or TransferFunction, got {sys!r}")
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise InputError(field, f"must be SISO, got {sys.noutputs}x{sys.ninputs}")
+    return sys
+
+
+def _is_discrete(sys: control.LTI) -> bool:
+    return bool(sys.isdtime(strict=True))
+
+
+def _roots(sys: control.LTI) -> np.ndarray:
+    """Poles and zeros as continuous-time (s-plane) equivalents."""
+    roots = [np.atleast_1d(sys.poles())]
+    try:
+        roots.append(np.atleast_1d(sys.zeros()))
+    except Exception:  # noqa: BLE001 - zeros are only a hint for the grid
+        pass
+    r = np.concatenate(roots).astype(complex)
+    r = r[np.isfinite(r)]
+    if _is_discrete(sys):
+        r = r[np.abs(r) > 0]
+        r = np.log(r) / float(sys.dt)
+    return r
+
+
+def frequency_grid(
+    systems: Sequence[control.LTI], *, points_per_decade: int = POINTS_PER_DECADE
+) -> np.ndarray:
+    """Logarithmic frequency grid (rad/s) covering all poles and zeros.
+
+    The grid spans from one decade below the smallest non-zero pole/zero modulus
+    to one decade above the largest (whole decades), and adds a dense local grid
+    around every lightly damped pole or zero so resonances and notches are
+    resolved. For discrete-time systems (z-plane roots mapped by ``log(z)/dt``)
+    the grid stops at the smallest Nyquist frequency ``pi/dt``.
+
+    Examples
+    --------
+    >>> w = frequency_grid([control.tf([1.0], [1.0, 0.2, 1.0])])
+    >>> float(w[0]), float(w[-1]), bool(np.any(np.isclose(w, 1.0)))
+    (0.1, 10.0, True)
+    """
+    roots = np.concatenate([_roots(s) for s in systems]) if systems else np.array([])
+    mods = np.abs(roots)
+    scale = max(1.0, float(np.max(mods))) if mods.size else 1.0
+    nz = mods[mods > ZERO_ROOT_RTOL * scale]
+    if nz.size:
+        lo = np.floor(np.log10(nz.min())) - 1.0
+        hi = np.ceil(np.log10(nz.max())) + 1.0
+    else:
+        lo, hi = -2.0, 2.0
+    lo = min(lo, hi - 2.0)
+    n = int(round((hi - lo) * points_per_decade)) + 1
+    parts = [np.logspace(lo, hi, n)]
+    for r in roots:
+        wn = abs(r)
+        if wn <= ZERO_ROOT_RTOL * scale:
+            continue
+        zeta = -r.real / wn
+        if abs(zeta) < RESONANCE_DAMPING:
+            width = max(abs(zeta), 1e-4)
+            local = wn * (1.0 + width * np.linspace(-6.0, 6.0, 121))
+            parts.append(local[local > 0])
+            parts.append([wn])
+    w = np.unique(np.concatenate(parts))
+    nyq = [np.pi / float(s.dt) for s in systems if _is_discrete(s)]
+    if nyq:
+        w = w[w < min(nyq)]
+        w = np.append(w, min(nyq))
+    return w
+
+
+def frequency_response(sys: control.LTI, omega: np.ndarray) -> np.ndarray:
+    """Complex SISO frequency response as a 1-D array.
+
+    ``sys(j omega)`` in continuous time, ``sys(exp(j omega dt))`` in discrete time.
+    Transfer functions are evaluated by python-control. State-space models up to
+    :data:`BATCH_MAX_STATES` states are evaluated as ``C (xI - A)^-1 B + D`` with
+    one batched LAPACK solve over all frequencies (python-control solves one
+    frequency at a time, which is slow for the hundreds of sampled loops of a
+    robustness study); larger models go to python-control.
+
+    Examples
+    --------
+    >>> frequency_response(control.tf([1.0], [1.0, 1.0]), np.array([0.0, 1.0])).round(3)
+    array([1. +0.j , 0.5-0.5j])
+    """
+    w = np.asarray(omega, dtype=float)
+    x = np.exp(1j * w * float(sys.dt)) if _is_discrete(sys) else 1j * w
+    if isinstance(sys, control.StateSpace) and 0 < sys.nstates <= BATCH_MAX_STATES:
+        A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+        n = A.shape[0]
+        out = np.empty(x.size, dtype=complex)
+        eye = np.eye(n)
+        step = max(1, BATCH_MAX_ELEMENTS // (n * n))
+        for i in range(0, x.size, step):
+            xs = x[i : i + step]
+            M = xs[:, None, None] * eye[None, :, :] - A[None, :, :]
+            with np.errstate(all="ignore"):
+                try:
+                    sol = np.linalg.solve(M, np.broadcast_to(B, (xs.size, n, 1)))
+                except np.linalg.LinAlgError:  # a frequency on a pole: per-point path
+                    out[i : i + step] = np.asarray(sys(xs), dtype=complex).reshape(-1)
+                    continue
+            out[i : i + step] = (C @ sol)[:, 0, 0] + D[0, 0]
+        return out
+    resp = np.asarray(sys(x), dtype=complex)
+    return resp.reshape(-1)
+
+
+def check_omega(omega: Any, systems: Sequence[control.LTI]) -> np.ndarray:
+    """The user's frequency grid, validated, or an automatic one."""
+    if omega is None:
+        return frequency_grid(systems)
+    w = np.asarray(omega, dtype=float)
+    if w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise InputError("omega", "must be a 1-D array of at least 2 finite frequencies > 0 rad/s")
+    if np.any(np.diff(w) <= 0):
+        raise InputError("omega", "must be strictly increasing")
+    return w
+
+
+def unwrapped_phase_deg(resp: np.ndarray) -> np.ndarray:
+    """Continuous phase in degrees of a frequency response (low to high frequency).
+
+    The phase is unwrapped along the grid, then shifted by a multiple of 360°
+    so that its first (lowest-frequency) value lies in (-270°, 90°]: an
+    integrator starts at -90°, a double integrator at -180°.
+
+    Examples
+    --------
+    >>> L = control.tf([1.0], [1.0, 1.0, 0.0, 0.0])  # 1/(s^2 (s+1))
+    >>> ph = unwrapped_phase_deg(frequency_response(L, np.logspace(-3, 3, 50)))
+    >>> round(float(ph[0])), round(float(ph[-1]))
+    (-180, -270)
+    """
+    ph = np.rad2deg(np.unwrap(np.angle(resp)))
+    if ph.size:
+        k = np.ceil((ph[0] - 90.0) / 360.0)
+        ph = ph - 360.0 * k
+    return ph
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 150) -> Path:
+    """Save a figure as SVG or PNG (by the suffix), atomically.
+
+    The figure is written to a temporary file in the destination directory and
+    moved into place with :func:`os.replace`, so a failure never leaves a
+    partial file behind. SVG element ids use a fixed salt and no date is
+    stored, so saving the same figure twice gives the same file.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : path-like
+        Destination, ending in ``.svg`` or ``.png`` (case-insensitive).
+    dpi : int
+        Resolution of PNG output.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig, _ = new_figure()
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = save_figure(fig, pathlib.Path(d) / "empty.svg")
+    ...     p.read_text()[:5]
+    '<?xml'
+    """
+    import matplotlib
+
+    target = Path(path)
+    fmt = SAVE_FORMATS.get(target.suffix.lower())
+    if fmt is None:
+        raise InputError(
+            "path", f"suffix must be one of {sorted(SAVE_FORMATS)}, got {target.name!r}"
+        )
+    if not target.parent.is_dir():
+        raise InputError("path", f"directory does not exist: {str(target.parent)!r}")
+    metadata = {"Date": None} if fmt == "svg" else {"Software": None}
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh, matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT}):
+            fig.savefig(fh, format=fmt, dpi=dpi, metadata=metadata)
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return target
+
+
+def style_axes(ax: Axes, *, xlabel: str | None = None, ylabel: str | None = None) -> None:
+    """Grid and labels in the house style."""
+    ax.grid(True, which="major", alpha=0.5)
+    ax.grid(True, which="minor", alpha=0.15)
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
