@@ -229,7 +229,7 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 150) ->
     The figure is written to a temporary file in the destination directory and
     moved into place with :func:`os.replace`, so a failure never leaves a
     partial file behind. SVG element ids use a fixed salt and no date is
-    stored, so saving the same figure twice gives the same file.
+    stored, so two identically built figures give byte-identical SVG files.
 
     Parameters
     ----------
