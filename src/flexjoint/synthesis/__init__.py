@@ -1,0 +1,179 @@
+"""H-infinity synthesis: generalised plants, LMI and Riccati solvers, verification.
+
+Every synthesis result is verified independently (closed loop formed in state
+space, internal stability from its eigenvalues, norm re-measured) before it is
+returned; one that fails raises :class:`~flexjoint.errors.VerificationError`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import scipy.linalg as la
+
+from ..errors import InputError, SynthesisError, VerificationError, check_range
+from .plant import GeneralizedPlant, mixsyn_plant, pd_weight
+from .result import HinfResult
+from .verify import Verification, closed_loop, verify
+
+__all__ = [
+    "RELAX_RANGE",
+    "GeneralizedPlant",
+    "HinfResult",
+    "Verification",
+    "check_stabilizable",
+    "closed_loop",
+    "hinfsyn",
+    "mixsyn",
+    "mixsyn_plant",
+    "pd_weight",
+    "verify",
+]
+
+#: Accepted ``relax`` (controller built at ``relax·γ_opt``).
+RELAX_RANGE = (1.0005, 2.0)
+#: PBH rank threshold relative to the system-matrix norm.
+PBH_RTOL = 1e-9
+
+
+def check_stabilizable(P: GeneralizedPlant) -> None:
+    """Raise :class:`SynthesisError` unless ``(A, B2)`` is stabilisable and
+    ``(C2, A)`` detectable (PBH test at every eigenvalue with ``Re ≥ 0``).
+
+    Examples
+    --------
+    >>> from flexjoint.lti import zpk
+    >>> check_stabilizable(mixsyn_plant(zpk(1.0, [], [0.0]), zpk(1.0, [-1.0], [-1e-3]), 1.0))
+    """
+    b = P.partition()
+    A, B2, C2 = b["A"], b["B2"], b["C2"]
+    n = A.shape[0]
+    scale = max(
+        float(la.norm(np.block([[A, B2], [C2, np.zeros((C2.shape[0], B2.shape[1]))]]), 2)), 1.0
+    )
+    for lam in la.eigvals(A) if n else []:
+        if lam.real < -1e-9 * (1.0 + abs(lam)):
+            continue
+        M = np.hstack([A - lam * np.eye(n), B2])
+        if np.sum(la.svdvals(M) > PBH_RTOL * scale) < n:
+            raise SynthesisError(
+                f"plant not stabilisable: the mode at {lam:.4g} is not controllable from u"
+            )
+        M = np.vstack([A - lam * np.eye(n), C2])
+        if np.sum(la.svdvals(M) > PBH_RTOL * scale) < n:
+            raise SynthesisError(f"plant not detectable: the mode at {lam:.4g} is not seen in y")
+
+
+def hinfsyn(
+    P: GeneralizedPlant,
+    solver: str = "lmi",
+    *,
+    relax: float = 1.02,
+    epsilon: float | None = None,
+    gamma: float | None = None,
+) -> HinfResult:
+    """Full-order H-infinity controller for a generalised plant, verified.
+
+    Parameters
+    ----------
+    P : GeneralizedPlant
+    solver : {"lmi", "riccati"}
+        ``"lmi"`` (cvxpy + Clarabel, handles singular problems) or ``"riccati"``
+        (SLICOT SB10AD via Slycot; singular problems get an ε regularisation).
+    relax : float
+        The controller is built at ``relax·γ_opt`` (in :data:`RELAX_RANGE`) for
+        conditioning; the verified bound is ``relax·γ_opt``.
+    epsilon : float, optional
+        Riccati regularisation (see :data:`.riccati.EPSILON_RANGE`); LMI ignores it.
+    gamma : float, optional
+        A user γ bound: no minimisation, a controller with ``‖Tzw‖∞ < gamma``
+        is sought; below the optimum this raises :class:`SynthesisError`.
+
+    Returns
+    -------
+    HinfResult
+
+    Raises
+    ------
+    InputError
+        Bad arguments.
+    SynthesisError
+        Infeasible problem (γ bound too small, unstabilisable plant) or solver failure.
+    VerificationError
+        The controller failed its own verification (never returned).
+
+    Examples
+    --------
+    >>> from flexjoint.lti import zpk
+    >>> r = hinfsyn(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
+    >>> r.verification.stable, r.controller.nstates
+    (True, 2)
+    """
+    if not isinstance(P, GeneralizedPlant):
+        raise InputError("P", f"must be a GeneralizedPlant, got {type(P).__name__}")
+    if solver not in ("lmi", "riccati"):
+        raise InputError("solver", f"must be 'lmi' or 'riccati', got {solver!r}")
+    relax = check_range("relax", relax, *RELAX_RANGE)
+    if gamma is not None:
+        gamma = check_range("gamma", gamma, 0.0, np.inf, lo_open=True, hi_open=True)
+    check_stabilizable(P)
+    t0 = time.perf_counter()
+    if solver == "lmi":
+        from .lmi import solve_lmi
+
+        if gamma is not None:
+            try:
+                sol = solve_lmi(P, relax=relax, gamma=gamma)
+            except SynthesisError as exc:
+                raise SynthesisError(
+                    f"no controller achieves ‖Tzw‖∞ < γ = {gamma:g} ({exc}); "
+                    "call hinfsyn without gamma to get the optimum"
+                ) from exc
+        else:
+            sol = solve_lmi(P, relax=relax)
+        notes = sol.notes
+        if epsilon is not None:
+            notes = (*notes, "epsilon ignored by the LMI solver (it solves singular problems)")
+    else:
+        from .riccati import solve_riccati
+
+        sol = solve_riccati(P, relax=relax, epsilon=epsilon, gamma=gamma)
+        notes = sol.notes
+    elapsed = time.perf_counter() - t0
+    K = sol.controller
+    v = verify(P, K, sol.gamma_design)
+    if not v.passed:
+        raise VerificationError(
+            f"{solver} controller failed its own verification at bound "
+            f"{sol.gamma_design:.6g}: {v.message}"
+        )
+    return HinfResult(
+        controller=K,
+        gamma=v.hinf_norm,
+        gamma_opt=sol.gamma_opt,
+        solver=solver,
+        plant=P,
+        closed_loop=closed_loop(P, K),
+        verification=v,
+        notes=tuple(notes),
+        solve_time=min(sol.solver_time, elapsed),
+    )
+
+
+def mixsyn(
+    G: Any, W1: Any, W2: Any = None, W3: Any = None, solver: str = "lmi", **kw: Any
+) -> HinfResult:
+    """Mixed-sensitivity design ``min ‖[W1 S; W2 T; W3 K S]‖∞`` (SPEC §5).
+
+    Builds :func:`mixsyn_plant` and calls :func:`hinfsyn` (keywords pass through).
+
+    Examples
+    --------
+    >>> from flexjoint.lti import zpk
+    >>> r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> r.plant.z_names
+    ('W1 S', 'W2 T')
+    """
+    return hinfsyn(mixsyn_plant(G, W1, W2, W3), solver, **kw)

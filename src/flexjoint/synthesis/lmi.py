@@ -1,0 +1,407 @@
+"""LMI H-infinity synthesis (Gahinet & Apkarian 1994), solved with cvxpy + Clarabel.
+
+For a generalised plant ``(A, B1, B2, C1, C2, D11, D12, D21, D22=0)`` a
+full-order controller with ``‖Tzw‖∞ < γ`` exists iff there are symmetric
+``R, S`` with (bounded-real lemma + projection/elimination)::
+
+    [N_R 0]ᵀ [A R + R Aᵀ   R C1ᵀ   B1 ] [N_R 0]
+    [0   I]  [C1 R         -γ I    D11] [0   I]  < 0,   N_R = null([B2ᵀ D12ᵀ])
+             [B1ᵀ          D11ᵀ    -γI]
+
+    [N_S 0]ᵀ [Aᵀ S + S A   S B1    C1ᵀ] [N_S 0]
+    [0   I]  [B1ᵀ S        -γ I    D11ᵀ] [0   I]  < 0,   N_S = null([C2 D21])
+             [C1           D11     -γI]
+
+    [[R, I], [I, S]] ≥ 0.
+
+Nothing requires ``D12`` or ``D21`` to have full rank, so *singular* problems
+(no control weight, ``D12 = 0``) are solved as they are: this is why the study
+uses LMIs.  The steps, each a named function below:
+
+1. :func:`_scale` — balance states, rescale frequency, ``u`` and ``y``;
+2. :func:`_gamma_lmi` — minimise γ over ``(R, S, γ)`` → ``γ_opt``;
+   then :func:`_balance` — a state similarity that makes that ``R, S`` equal and
+   diagonal (they span many decades in the plant's coordinates);
+3. the same LMIs at ``γ₁ = sqrt(relax)·γ_opt`` with ``R, S`` bounded and
+   ``[[R, I], [I, S]]`` kept away from singularity (well-conditioned ``I − RS``);
+4. :func:`_closed_loop_lyapunov` — ``I − R S = M Nᵀ`` by SVD, then the closed-loop
+   Lyapunov matrix ``X_cl`` from ``X_cl [[R, I], [Mᵀ, 0]] = [[I, S], [0, Nᵀ]]``;
+5. :func:`_controller_lmi` — the bounded-real LMI of the closed loop is now linear
+   in ``Θ = [[AK, BK], [CK, DK]]``; solve it at ``γ₂ = relax·γ_opt`` with the
+   smallest ``‖Θ‖`` (conditioning), then undo the scalings.
+
+Strict inequalities are imposed as ``≤ -margin·I`` with the named constants below.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import control
+import numpy as np
+import scipy.linalg as la
+
+from ..errors import SynthesisError
+from ..lti import ssbal
+from .plant import GeneralizedPlant
+
+__all__ = [
+    "COUPLING_MARGIN",
+    "LMI_MARGIN",
+    "LmiSolution",
+    "solve_lmi",
+]
+
+#: Strictness margin of the bounded-real LMIs (``LMI ≤ -LMI_MARGIN·I``) in the
+#: scaled problem, where the matrices have norm of order one.
+LMI_MARGIN = 1e-7
+#: ``[[R, I], [I, S]] ≥ COUPLING_MARGIN·I`` in the conditioning step (3), which
+#: keeps ``I − R S`` (and so the controller state basis) invertible.
+COUPLING_MARGIN = 1e-6
+#: Rank threshold (relative to the largest singular value) for null-space bases.
+NULL_RTOL = 1e-10
+#: Relative eigenvalue floor when factoring ``R``, ``S`` for balancing.
+BALANCE_FLOOR = 1e-12
+#: Solver status strings accepted as a solution.
+_OK = ("optimal", "optimal_inaccurate")
+
+
+@dataclass(frozen=True)
+class LmiSolution:
+    """Raw output of :func:`solve_lmi` (in the caller's, unscaled coordinates)."""
+
+    controller: control.StateSpace
+    gamma_opt: float
+    gamma_design: float
+    solver_time: float
+    notes: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class _Scaled:
+    A: np.ndarray
+    B1: np.ndarray
+    B2: np.ndarray
+    C1: np.ndarray
+    C2: np.ndarray
+    D11: np.ndarray
+    D12: np.ndarray
+    D21: np.ndarray
+    w0: float  # frequency scale: s = w0 s'
+    su: float  # u = su u'
+    sy: float  # y' = y / sy
+
+
+def _scale(P: GeneralizedPlant) -> _Scaled:
+    """Balance the states, scale frequency so the eigenvalue spread is centred on
+    1 rad/s (``s = w0 s'`` keeps every H-infinity norm), normalise ``u`` and ``y``.
+
+    A state similarity does not change the controller (an input-output map), so
+    only the frequency and the ``u``/``y`` scalings have to be undone afterwards."""
+    nw, nz = P.nw, P.nz
+    sysb = ssbal(control.ss(P.P.A, P.P.B, P.P.C, P.P.D))
+    A = np.asarray(sysb.A, dtype=float)
+    B = np.asarray(sysb.B, dtype=float)
+    C = np.asarray(sysb.C, dtype=float)
+    D = np.asarray(sysb.D, dtype=float)
+    ev = np.abs(la.eigvals(A)) if A.size else np.array([])
+    big = float(np.max(ev)) if ev.size else 1.0
+    nz_ev = ev[ev > 1e-9 * max(big, 1.0)]
+    w0 = float(np.sqrt(np.min(nz_ev) * np.max(nz_ev))) if nz_ev.size else 1.0
+    if not np.isfinite(w0) or w0 <= 0:
+        w0 = 1.0
+    A = A / w0
+    B = B / np.sqrt(w0)
+    C = C / np.sqrt(w0)
+    B1, B2 = B[:, :nw], B[:, nw:]
+    C1, C2 = C[:nz], C[nz:]
+    D11, D12, D21 = D[:nz, :nw], D[:nz, nw:], D[nz:, :nw]
+    su = 1.0 / max(float(la.norm(np.vstack([B2, D12]), 2)), 1e-300)
+    sy = max(float(la.norm(np.hstack([C2, D21]), 2)), 1e-300)
+    return _Scaled(
+        A=A,
+        B1=B1,
+        B2=B2 * su,
+        C1=C1,
+        C2=C2 / sy,
+        D11=D11,
+        D12=D12 * su,
+        D21=D21 / sy,
+        w0=w0,
+        su=su,
+        sy=sy,
+    )
+
+
+def _null(M: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of the null space of ``M`` (columns)."""
+    if M.size == 0:
+        return np.eye(M.shape[1])
+    u, s, vh = la.svd(M)
+    tol = NULL_RTOL * max(s[0] if s.size else 0.0, 1.0)
+    r = int(np.sum(s > tol))
+    return vh[r:].T.conj()
+
+
+def _blocks(sc: _Scaled):
+    n = sc.A.shape[0]
+    nw = sc.B1.shape[1]
+    nz = sc.C1.shape[0]
+    NR = _null(np.hstack([sc.B2.T, sc.D12.T]))  # (n + nz) x k
+    NS = _null(np.hstack([sc.C2, sc.D21]))  # (n + nw) x k
+    return n, nw, nz, NR, NS
+
+
+def _sym(X):
+    return 0.5 * (X + X.T)
+
+
+def _rs_constraints(sc: _Scaled, R, S, g, margin: float):
+    import cvxpy as cp
+
+    n, nw, nz, NR, NS = _blocks(sc)
+    A, B1, C1, D11 = sc.A, sc.B1, sc.C1, sc.D11
+    cons = []
+    # R-LMI: rows/cols ordered (x, z, w); N_R acts on (x, z)
+    M_R = cp.bmat(
+        [
+            [A @ R + R @ A.T, R @ C1.T, B1],
+            [C1 @ R, -g * np.eye(nz), D11],
+            [B1.T, D11.T, -g * np.eye(nw)],
+        ]
+    )
+    kr = NR.shape[1]
+    WR = la.block_diag(NR, np.eye(nw))
+    if kr:
+        L = WR.T @ M_R @ WR
+        cons.append(_sym(L) << -margin * np.eye(L.shape[0]))
+    # S-LMI: rows/cols ordered (x, w, z); N_S acts on (x, w)
+    M_S = cp.bmat(
+        [
+            [A.T @ S + S @ A, S @ B1, C1.T],
+            [B1.T @ S, -g * np.eye(nw), D11.T],
+            [C1, D11, -g * np.eye(nz)],
+        ]
+    )
+    ks = NS.shape[1]
+    WS = la.block_diag(NS, np.eye(nz))
+    if ks:
+        L = WS.T @ M_S @ WS
+        cons.append(_sym(L) << -margin * np.eye(L.shape[0]))
+    return cons
+
+
+def _solve(prob, what: str) -> None:
+    import cvxpy as cp
+
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:  # pragma: no cover - solver crash
+        raise SynthesisError(f"LMI solver failed in {what}: {exc}") from exc
+    if prob.status not in _OK:
+        raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {prob.status})")
+
+
+def _gamma_lmi(sc: _Scaled, gamma: float | None) -> tuple[float, np.ndarray, np.ndarray]:
+    """Step 2: minimise γ (or test feasibility at a given γ)."""
+    import cvxpy as cp
+
+    n = sc.A.shape[0]
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    I = np.eye(n)
+    if gamma is None:
+        g = cp.Variable(nonneg=True)
+        objective = cp.Minimize(g)
+    else:
+        g = float(gamma)
+        objective = cp.Minimize(0)
+    cons = _rs_constraints(sc, R, S, g, LMI_MARGIN)
+    cons.append(cp.bmat([[R, I], [I, S]]) >> 0)
+    prob = cp.Problem(objective, cons)
+    _solve(prob, "the gamma minimisation" if gamma is None else f"the feasibility test at γ={g:g}")
+    gval = float(g.value) if gamma is None else g
+    return gval, np.asarray(R.value), np.asarray(S.value)
+
+
+def _conditioned_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Step 3: R, S at a relaxed γ with bounded size and ``[[R, I],[I, S]]`` definite."""
+    import cvxpy as cp
+
+    n = sc.A.shape[0]
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    I = np.eye(n)
+    cons = _rs_constraints(sc, R, S, gamma, LMI_MARGIN)
+    cons += [
+        cp.bmat([[R, I], [I, S]]) >> COUPLING_MARGIN * np.eye(2 * n),
+        R << t * I,
+        S << t * I,
+    ]
+    prob = cp.Problem(cp.Minimize(t), cons)
+    _solve(prob, f"the conditioning step at γ={gamma:g}")
+    return np.asarray(R.value), np.asarray(S.value)
+
+
+def _psd_factor(M: np.ndarray) -> np.ndarray:
+    """``L`` with ``M ≈ L Lᵀ`` (eigenvalues clipped at a tiny positive floor)."""
+    w, V = la.eigh(_sym(M))
+    top = max(float(np.max(w)), 1e-300)
+    w = np.maximum(w, BALANCE_FLOOR * top)
+    return V * np.sqrt(w)
+
+
+def _balance(sc: _Scaled, R: np.ndarray, S: np.ndarray) -> _Scaled:
+    """State similarity ``x = T x̃`` making ``R̃ = T⁻¹ R T⁻ᵀ`` and ``S̃ = Tᵀ S T``
+    equal and diagonal (square-root balancing of the LMI solution).
+
+    The slow weight poles (``s + 0.0003``) and fast plant modes make ``R, S``
+    span many decades in the plant's own coordinates; in these coordinates the
+    conditioning and controller LMIs are well scaled."""
+    Lr, Ls = _psd_factor(R), _psd_factor(S)
+    _, sig, Vh = la.svd(Ls.T @ Lr)
+    T = (Lr @ Vh.T) / np.sqrt(sig)
+    Ti = la.inv(T)
+    return replace(sc, A=Ti @ sc.A @ T, B1=Ti @ sc.B1, B2=Ti @ sc.B2, C1=sc.C1 @ T, C2=sc.C2 @ T)
+
+
+def _closed_loop_lyapunov(R: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """Step 4: ``X_cl`` from ``I − R S = M Nᵀ`` (SVD)."""
+    n = R.shape[0]
+    R = _sym(R)
+    S = _sym(S)
+    U, s, Vh = la.svd(np.eye(n) - R @ S)
+    if s[-1] <= 0:
+        raise SynthesisError("I - R S is singular: cannot build a full-order controller")
+    M = U * np.sqrt(s)
+    N = Vh.T * np.sqrt(s)
+    lhs = np.block([[R, np.eye(n)], [M.T, np.zeros((n, n))]])
+    rhs = np.block([[np.eye(n), S], [np.zeros((n, n)), N.T]])
+    X = la.solve(lhs.T, rhs.T).T  # X lhs = rhs
+    return _sym(X)
+
+
+def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
+    """Step 5: bounded-real LMI of the closed loop, linear in Θ."""
+    import cvxpy as cp
+
+    A, B1, B2, C1, C2 = sc.A, sc.B1, sc.B2, sc.C1, sc.C2
+    D11, D12, D21 = sc.D11, sc.D12, sc.D21
+    n = A.shape[0]
+    nk = n
+    nu, ny = B2.shape[1], C2.shape[0]
+    nw, nz = B1.shape[1], C1.shape[0]
+    A0 = la.block_diag(A, np.zeros((nk, nk)))
+    B0 = np.vstack([B1, np.zeros((nk, nw))])
+    C0 = np.hstack([C1, np.zeros((nz, nk))])
+    Bt = np.block([[np.zeros((n, nk)), B2], [np.eye(nk), np.zeros((nk, nu))]])
+    Ct = np.block([[np.zeros((nk, n)), np.eye(nk)], [C2, np.zeros((ny, nk))]])
+    D12t = np.hstack([np.zeros((nz, nk)), D12])
+    D21t = np.vstack([np.zeros((nk, nw)), D21])
+    # normalise X so the LMI entries are of order one
+    xs = float(la.norm(X, 2))
+    Xn = X / xs
+    Th = cp.Variable((nk + nu, nk + ny))
+    t = cp.Variable()
+    Acl = A0 + Bt @ Th @ Ct
+    Bcl = B0 + Bt @ Th @ D21t
+    Ccl = C0 + D12t @ Th @ Ct
+    Dcl = D11 + D12t @ Th @ D21t
+    # BRL  [[AclᵀX + X Acl, X Bcl, Cclᵀ], [., -γI, Dclᵀ], [., ., -γI]] < 0, divided by
+    # xs = ‖X‖ and congruence diag(I, √xs I, I/√xs ... ) so every block is O(1):
+    g = float(gamma)
+    r = np.sqrt(xs)
+    L = cp.bmat(
+        [
+            [Acl.T @ Xn + Xn @ Acl, r * (Xn @ Bcl), Ccl.T / r],
+            [r * (Bcl.T @ Xn), -g * np.eye(nw), Dcl.T],
+            [Ccl / r, Dcl, -g * np.eye(nz)],
+        ]
+    )
+    m = L.shape[0]
+    cons = [
+        _sym(L) << -LMI_MARGIN * np.eye(m),
+        cp.bmat([[t * np.eye(nk + nu), Th], [Th.T, t * np.eye(nk + ny)]]) >> 0,
+    ]
+    prob = cp.Problem(cp.Minimize(t), cons)
+    _solve(prob, f"the controller reconstruction at γ={g:g}")
+    return np.asarray(Th.value)
+
+
+def solve_lmi(
+    P: GeneralizedPlant, *, relax: float = 1.02, gamma: float | None = None
+) -> LmiSolution:
+    """Full-order LMI H-infinity controller for ``P`` (``D22`` handled exactly).
+
+    Parameters
+    ----------
+    P : GeneralizedPlant
+    relax : float
+        The controller is built at ``relax·γ_opt`` (> 1) for conditioning.
+    gamma : float, optional
+        A user bound: only feasibility at ``gamma`` is tested (no minimisation)
+        and the controller is built at ``gamma``.
+
+    Returns
+    -------
+    LmiSolution
+        Controller ``u = K y`` in the plant's coordinates.
+
+    Raises
+    ------
+    SynthesisError
+        Infeasible LMIs (e.g. ``gamma`` below the optimum) or solver failure.
+
+    Examples
+    --------
+    >>> from flexjoint.lti import zpk
+    >>> from flexjoint.synthesis.plant import mixsyn_plant
+    >>> sol = solve_lmi(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
+    >>> sol.controller.nstates, bool(0.4 < sol.gamma_opt < 1.0)
+    (2, True)
+    """
+    notes: list[str] = []
+    blk = P.partition()
+    D22 = blk["D22"]
+    sc = _scale(P)
+    t0 = time.perf_counter()
+    if gamma is None:
+        g_opt, R0, S0 = _gamma_lmi(sc, None)
+        g1 = g_opt * float(np.sqrt(relax))
+        g2 = g_opt * float(relax)
+    else:
+        g_opt = float(gamma)
+        _, R0, S0 = _gamma_lmi(sc, g_opt)
+        g1 = g2 = g_opt
+        notes.append(f"LMI: feasibility at the user bound γ = {g_opt:.6g} (no minimisation)")
+    scb = _balance(sc, R0, S0)
+    R, S = _conditioned_rs(scb, g1)
+    X = _closed_loop_lyapunov(R, S)
+    Th = _controller_lmi(scb, X, g2)
+    solver_time = time.perf_counter() - t0
+    n = sc.A.shape[0]
+    AK, BK = Th[:n, :n], Th[:n, n:]
+    CK, DK = Th[n:, :n], Th[n:, n:]
+    # undo u/y scaling, then frequency scaling (s = w0 s'): AK, BK carry w0
+    BK = BK / sc.sy
+    CK = CK * sc.su
+    DK = DK * sc.su / sc.sy
+    w0 = sc.w0
+    K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
+    if np.any(D22):
+        # designed for y0 = y - D22 u: u = K0 (y - D22 u)
+        K0 = control.feedback(K0, control.ss(D22), sign=-1)
+        notes.append("LMI: D22 ≠ 0 absorbed exactly by a loop around the controller")
+    notes.append(
+        f"LMI: γ_opt = {g_opt:.6g}, R/S conditioned at {g1:.6g}, controller built at {g2:.6g} "
+        f"(frequency scale {w0:.4g} rad/s)"
+    )
+    return LmiSolution(
+        controller=ssbal(K0),
+        gamma_opt=g_opt,
+        gamma_design=g2,
+        solver_time=solver_time,
+        notes=tuple(notes),
+    )

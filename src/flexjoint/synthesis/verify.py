@@ -1,0 +1,172 @@
+"""Independent verification of an H-infinity controller.
+
+The closed loop ``Tzw = Fl(P, K)`` is formed in state space with the explicit
+lower-LFT formulas (controller ``u = K y``, ``D22`` allowed), internal stability
+is read from the eigenvalues of its A-matrix (hidden modes count), and ``‖Tzw‖∞``
+is re-measured with :func:`flexjoint.lti.hinf_norm` (python-control's SciPy
+Hamiltonian method plus a frequency grid), which shares no code with any solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg as la
+
+from ..errors import InputError, SynthesisError
+from ..lti import hinf_norm, is_stable
+from .plant import GeneralizedPlant
+
+__all__ = ["NORM_RTOL", "Verification", "closed_loop", "verify"]
+
+#: Relative tolerance of the norm check: passed iff ``‖Tzw‖∞ ≤ (1 + NORM_RTOL)·γ``.
+#: It covers the norm computation's own accuracy (1e-8) and solver round-off.
+NORM_RTOL = 1e-5
+
+
+@dataclass(frozen=True, eq=False)
+class Verification:
+    """Outcome of :func:`verify`.
+
+    Attributes
+    ----------
+    hinf_norm : float
+        Re-measured ``‖Tzw‖∞`` (``inf`` if the loop is unstable).
+    peak_frequency : float
+        Frequency (rad/s) of the peak singular value.
+    stable : bool
+        Closed loop internally stable.
+    closed_loop_poles : numpy.ndarray
+        Eigenvalues of the closed-loop A-matrix.
+    gamma_bound : float
+        The bound that was checked.
+    passed : bool
+        ``stable and hinf_norm <= (1 + NORM_RTOL) * gamma_bound``.
+    message : str
+        One-line human-readable verdict.
+    """
+
+    hinf_norm: float
+    peak_frequency: float
+    stable: bool
+    closed_loop_poles: np.ndarray
+    gamma_bound: float
+    passed: bool
+    message: str
+
+
+def closed_loop(P: GeneralizedPlant, K: control.StateSpace) -> control.StateSpace:
+    """Lower LFT ``Fl(P, K)`` with ``u = K y``, from explicit formulas.
+
+    With ``E = (I − D22 DK)⁻¹`` and ``F = (I − DK D22)⁻¹``::
+
+        Acl = [[A + B2 DK E C2, B2 F CK], [BK E C2, AK + BK E D22 CK]]
+        Bcl = [[B1 + B2 DK E D21], [BK E D21]]
+        Ccl = [C1 + D12 DK E C2, D12 F CK],   Dcl = D11 + D12 DK E D21
+
+    Examples
+    --------
+    >>> P = GeneralizedPlant.from_ss(control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]],
+    ...                                         [[0.0, 0.0], [0.0, 0.0]]), nmeas=1, ncon=1)
+    >>> T = closed_loop(P, control.ss([], [], [], [[-1.0]]))
+    >>> float(T.A[0, 0])
+    -2.0
+    """
+    K = control.ss(K)
+    if K.ninputs != P.nmeas or K.noutputs != P.ncon:
+        raise InputError(
+            "K",
+            f"must have {P.nmeas} input(s) and {P.ncon} output(s), got "
+            f"{K.ninputs} and {K.noutputs}",
+        )
+    b = P.partition()
+    A, B1, B2, C1, C2 = b["A"], b["B1"], b["B2"], b["C1"], b["C2"]
+    D11, D12, D21, D22 = b["D11"], b["D12"], b["D21"], b["D22"]
+    AK, BK, CK, DK = (np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D))
+    nk = AK.shape[0]
+    BK = BK.reshape(nk, P.nmeas)
+    CK = CK.reshape(P.ncon, nk)
+    Iy, Iu = np.eye(P.nmeas), np.eye(P.ncon)
+    try:
+        E = la.solve(Iy - D22 @ DK, Iy)
+        F = la.solve(Iu - DK @ D22, Iu)
+    except la.LinAlgError as exc:
+        raise SynthesisError("closed loop is ill-posed: I - D22 DK is singular") from exc
+    Acl = np.block([[A + B2 @ DK @ E @ C2, B2 @ F @ CK], [BK @ E @ C2, AK + BK @ E @ D22 @ CK]])
+    Bcl = np.vstack([B1 + B2 @ DK @ E @ D21, BK @ E @ D21])
+    Ccl = np.hstack([C1 + D12 @ DK @ E @ C2, D12 @ F @ CK])
+    Dcl = D11 + D12 @ DK @ E @ D21
+    return control.ss(Acl, Bcl, Ccl, Dcl)
+
+
+def _square(T: control.StateSpace) -> control.StateSpace:
+    """Pad ``T`` with zero inputs or outputs to a square system (same H∞ norm).
+
+    python-control 0.10.2's SciPy Hamiltonian norm builds ``γ²I − DᵀD`` with an
+    identity of the *output* size, so it fails on non-square systems."""
+    p, m = T.noutputs, T.ninputs
+    if p == m:
+        return T
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (T.A, T.B, T.C, T.D))
+    n = A.shape[0]
+    if p > m:
+        B = np.hstack([B, np.zeros((n, p - m))])
+        D = np.hstack([D, np.zeros((p, p - m))])
+    else:
+        C = np.vstack([C, np.zeros((m - p, n))])
+        D = np.vstack([D, np.zeros((m - p, m))])
+    return control.ss(A, B, C, D)
+
+
+def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Verification:
+    """Check internal stability and ``‖Fl(P, K)‖∞ ≤ gamma_bound`` independently.
+
+    Parameters
+    ----------
+    P : GeneralizedPlant
+    K : control.StateSpace
+        Controller with ``u = K y``.
+    gamma_bound : float
+        Bound to check (within :data:`NORM_RTOL`).
+
+    Returns
+    -------
+    Verification
+
+    Examples
+    --------
+    >>> P = GeneralizedPlant.from_ss(control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]],
+    ...                                         [[0.0, 0.0], [0.0, 0.0]]), nmeas=1, ncon=1)
+    >>> v = verify(P, control.ss([], [], [], [[-1.0]]), 0.6)
+    >>> v.stable, round(v.hinf_norm, 6), v.passed
+    (True, 0.5, True)
+    """
+    g = float(gamma_bound)
+    if not np.isfinite(g) or g <= 0:
+        raise InputError("gamma_bound", f"must be a finite number > 0, got {gamma_bound!r}")
+    T = closed_loop(P, K)
+    poles = la.eigvals(T.A) if T.nstates else np.array([], dtype=complex)
+    stable = is_stable(T)
+    if stable:
+        nrm, wpk = hinf_norm(_square(T))
+    else:
+        nrm, wpk = float("inf"), float("nan")
+    passed = bool(stable and nrm <= (1.0 + NORM_RTOL) * g)
+    if not stable:
+        worst = poles[np.argmax(poles.real)]
+        msg = f"closed loop NOT internally stable (pole at {worst:.4g})"
+    elif passed:
+        msg = f"stable; ‖Tzw‖∞ = {nrm:.6g} ≤ bound {g:.6g} (peak at {wpk:.4g} rad/s)"
+    else:
+        msg = f"stable but ‖Tzw‖∞ = {nrm:.6g} > bound {g:.6g} (peak at {wpk:.4g} rad/s)"
+    return Verification(
+        hinf_norm=float(nrm),
+        peak_frequency=float(wpk),
+        stable=bool(stable),
+        closed_loop_poles=poles,
+        gamma_bound=g,
+        passed=passed,
+        message=msg,
+    )
