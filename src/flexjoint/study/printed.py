@@ -39,7 +39,7 @@ from typing import Any
 import control
 
 from ..errors import InputError
-from ..factored import STUDY_MIN_DIGITS, Factored, parse_factored, printed_rtol
+from ..factored import Factored, parse_factored, printed_rtol
 
 __all__ = [
     "CHAPTERS",
@@ -138,8 +138,14 @@ class PrintedClaim:
 
     @property
     def rtol(self) -> float:
-        """Relative half-unit of the last printed digit (at least 4 digits counted)."""
-        return printed_rtol(self.text, STUDY_MIN_DIGITS)
+        """Relative half-unit of the last digit as written (0 for a printed 0).
+
+        Scalars in the study's text are written by hand (``0.132 s``, ``13.1 %``),
+        so their digits count as written; transfer-function coefficients come
+        from a numeric display and count at least
+        :data:`~flexjoint.factored.STUDY_MIN_DIGITS` digits.
+        """
+        return printed_rtol(self.text)
 
 
 @dataclass(frozen=True)
