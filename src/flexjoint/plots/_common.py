@@ -25,6 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 __all__ = [
     "SAVE_FORMATS",
+    "figure_svg",
     "frequency_grid",
     "frequency_response",
     "new_figure",
@@ -276,6 +277,25 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 150) ->
             pass
         raise
     return target
+
+
+def figure_svg(fig: Figure) -> str:
+    """The figure rendered as SVG text (fixed id salt, no date), e.g. for inlining.
+
+    Examples
+    --------
+    >>> fig, _ = new_figure()
+    >>> figure_svg(fig).lstrip().startswith("<?xml")
+    True
+    """
+    import io
+
+    import matplotlib
+
+    buf = io.StringIO()
+    with matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT}):
+        fig.savefig(buf, format="svg", metadata={"Date": None})
+    return buf.getvalue()
 
 
 def style_axes(ax: Axes, *, xlabel: str | None = None, ylabel: str | None = None) -> None:
