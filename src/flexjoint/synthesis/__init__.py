@@ -40,7 +40,13 @@ PBH_RTOL = 1e-9
 
 def check_stabilizable(P: GeneralizedPlant) -> None:
     """Raise :class:`SynthesisError` unless ``(A, B2)`` is stabilisable and
-    ``(C2, A)`` detectable (PBH test at every eigenvalue with ``Re ≥ 0``).
+    ``(C2, A)`` detectable.
+
+    Eigenvector (PBH) test at every eigenvalue with ``Re ≥ 0``: its left
+    eigenvector must see ``B2`` and its right eigenvector must be seen by ``C2``
+    (relative threshold :data:`PBH_RTOL`).  Eigenvectors are used rather than the
+    rank of ``[A − λI, B2]`` so that a nearby *stable* weight mode (``s + 1e-6``)
+    is not mistaken for a defect of the marginal one.
 
     Examples
     --------
@@ -49,20 +55,21 @@ def check_stabilizable(P: GeneralizedPlant) -> None:
     """
     b = P.partition()
     A, B2, C2 = b["A"], b["B2"], b["C2"]
-    n = A.shape[0]
-    scale = max(
-        float(la.norm(np.block([[A, B2], [C2, np.zeros((C2.shape[0], B2.shape[1]))]]), 2)), 1.0
-    )
-    for lam in la.eigvals(A) if n else []:
+    if A.shape[0] == 0:
+        return
+    ev, W, V = la.eig(A, left=True, right=True)
+    nb = max(float(la.norm(B2, 2)), 1e-300)
+    nc = max(float(la.norm(C2, 2)), 1e-300)
+    for k, lam in enumerate(ev):
         if lam.real < -1e-9 * (1.0 + abs(lam)):
             continue
-        M = np.hstack([A - lam * np.eye(n), B2])
-        if np.sum(la.svdvals(M) > PBH_RTOL * scale) < n:
+        w = W[:, k] / la.norm(W[:, k])
+        v = V[:, k] / la.norm(V[:, k])
+        if la.norm(w.conj() @ B2) < PBH_RTOL * nb:
             raise SynthesisError(
                 f"plant not stabilisable: the mode at {lam:.4g} is not controllable from u"
             )
-        M = np.vstack([A - lam * np.eye(n), C2])
-        if np.sum(la.svdvals(M) > PBH_RTOL * scale) < n:
+        if la.norm(C2 @ v) < PBH_RTOL * nc:
             raise SynthesisError(f"plant not detectable: the mode at {lam:.4g} is not seen in y")
 
 
