@@ -449,6 +449,8 @@ class _Parser:
                 continue
             m = _NUMBER_RE.match(t, i)
             if m:
+                if toks and toks[-1][0] == "num" and toks[-1][2] + len(toks[-1][1]) == i:
+                    raise self.error("malformed number", toks[-1][2])
                 toks.append(("num", m.group(), i))
                 i = m.end()
             elif t.startswith("**", i):
@@ -481,7 +483,10 @@ class _Parser:
             raise self.error(f"unexpected {self.tokens[self.i][1]!r}")
         if not math.isfinite(val.const):
             raise InputError(self.field, f"gain must be finite, got {val.const}")
-        return Factored(val.const, tuple(val.num), tuple(val.den), divisor, val.rtol)
+        # 15 significant digits: drops the last-ulp noise of normalisations such
+        # as 1.0487 * 100, so that printing and re-parsing gives an equal value
+        gain = _clean(val.const)
+        return Factored(gain, tuple(val.num), tuple(val.den), divisor, val.rtol)
 
     def quotient(self) -> tuple[_Rat, float]:
         """``a / b / c``; also returns the explicitly written constants divided by."""
@@ -568,6 +573,10 @@ class _Parser:
         return _poly_factor(coeffs, lambda m: self.error(m, at))
 
 
+def _clean(x: float) -> float:
+    return float(f"{x:.15g}")
+
+
 def _merge_powers(val: _Rat) -> _Rat:
     def merge(fs: list[Factor]) -> list[Factor]:
         out: list[Factor] = []
@@ -597,18 +606,27 @@ def _poly_factor(coeffs: dict[int, tuple[float, float]], error) -> _Rat:
         a, atol = get[0]
         if a == 0.0:
             return _Rat(lead, lead_tol, [Factor("s")])
-        return _Rat(lead, lead_tol, [Factor("linear", (a / lead,), 1, (atol + lead_tol,))])
+        return _Rat(lead, lead_tol, [Factor("linear", (_clean(a / lead),), 1, (atol + lead_tol,))])
     (b, btol), (c, ctol) = get[1], get[0]
     if c == 0.0 and b == 0.0:
         return _Rat(lead, lead_tol, [Factor("s", (), 2)])
     if c == 0.0:
         return _Rat(
-            lead, lead_tol, [Factor("s"), Factor("linear", (b / lead,), 1, (btol + lead_tol,))]
+            lead,
+            lead_tol,
+            [Factor("s"), Factor("linear", (_clean(b / lead),), 1, (btol + lead_tol,))],
         )
     return _Rat(
         lead,
         lead_tol,
-        [Factor("quadratic", (b / lead, c / lead), 1, (btol + lead_tol, ctol + lead_tol))],
+        [
+            Factor(
+                "quadratic",
+                (_clean(b / lead), _clean(c / lead)),
+                1,
+                (btol + lead_tol, ctol + lead_tol),
+            )
+        ],
     )
 
 
