@@ -1,0 +1,426 @@
+"""Post-processing of H∞ controllers (SPEC §5, "Post-processing", steps 1–4).
+
+The study edits every solver output by hand:
+
+1. :func:`remove_low_frequency_pairs` — drop a pole–zero pair at very low
+   frequency;
+2. :func:`integrator_from_lowest_pole` — move the lowest real pole to the origin;
+3. :func:`replace_fast_pole` — replace a very fast pole by a slower one;
+4. :func:`scale` — multiply by a gain ``Kc`` to move the crossover.
+
+:func:`simplify_controller` applies a chosen list of these steps and re-checks
+after each one that the loop with the plant stays internally stable (closed loop
+formed in state space from the plant and a cascade realisation of the controller).
+
+Controllers are handled as :class:`Zpk` — gain, zeros, poles — so that no
+polynomial with roots from 1e-7 to 1e4 is ever formed. The gain is the
+"root-locus" gain (ratio of leading coefficients), as the study prints it.
+
+Gain conventions (they reproduce the study's printed numbers):
+
+* steps 1 and 2 keep the root-locus gain: a factor ``(s + z)/(s + p)`` with
+  ``z, p ≪ ω`` is ≈ 1 at ``ω``, and ``1/(s + p) ≈ 1/s`` for ``ω ≫ p``, so the
+  response at mid and high frequencies is unchanged (the DC gain changes);
+* step 3 multiplies the gain by ``p_new / p_old`` so that ``k/(s + p)`` keeps
+  its value ``k/p`` for ``ω ≪ p_new``: the response below the new pole — the
+  crossover region — is unchanged, only the roll-off starts earlier
+  ((4.10) → (4.13): ``1324.6 · 800/9474 · 1.2 = 134.22``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import numpy as np
+import scipy.linalg as la
+
+from ..errors import InputError, VerificationError, check_positive
+from ..lti import is_stable, ssbal, to_zpk
+
+__all__ = [
+    "SimplifyResult",
+    "SimplifyStep",
+    "Zpk",
+    "integrator_from_lowest_pole",
+    "remove_low_frequency_pairs",
+    "replace_fast_pole",
+    "scale",
+    "simplify_controller",
+]
+
+#: Roots with ``|r| <= ORIGIN_TOL`` count as at the origin.
+ORIGIN_TOL = 1e-14
+#: Imaginary parts below ``REAL_TOL * |r|`` count as real.
+REAL_TOL = 1e-9
+
+
+def _clean(roots: Sequence[complex] | np.ndarray) -> tuple[complex, ...]:
+    out = []
+    for r in np.atleast_1d(np.asarray(roots, dtype=complex)):
+        if abs(r) <= ORIGIN_TOL:
+            out.append(0j)
+        elif abs(r.imag) <= REAL_TOL * abs(r):
+            out.append(complex(r.real, 0.0))
+        else:
+            out.append(complex(r))
+    return tuple(sorted(out, key=lambda x: (abs(x), x.imag)))
+
+
+@dataclass(frozen=True)
+class Zpk:
+    """SISO transfer function as gain, zeros and poles.
+
+    ``H(s) = gain · Π(s − z) / Π(s − p)``.
+
+    Examples
+    --------
+    >>> K = Zpk(2.0, (-1.0,), (0.0, -10.0))
+    >>> K.describe()
+    '2 (s+1) / (s (s+10))'
+    >>> bool(abs(K(1j) - complex(K.ss()(1j).item())) < 1e-12)
+    True
+    """
+
+    gain: float
+    zeros: tuple[complex, ...]
+    poles: tuple[complex, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gain", float(self.gain))
+        object.__setattr__(self, "zeros", _clean(self.zeros))
+        object.__setattr__(self, "poles", _clean(self.poles))
+        if not np.isfinite(self.gain):
+            raise InputError("gain", f"must be finite, got {self.gain}")
+        if len(self.zeros) > len(self.poles):
+            raise InputError("K", "controller is improper (more zeros than poles)")
+
+    @classmethod
+    def from_lti(cls, sys: control.LTI | Zpk) -> Zpk:
+        """Convert a SISO LTI object (or pass a :class:`Zpk` through)."""
+        if isinstance(sys, Zpk):
+            return sys
+        if not isinstance(sys, control.LTI):
+            raise InputError(
+                "K", f"must be a Zpk or a python-control LTI, got {type(sys).__name__}"
+            )
+        k, z, p = to_zpk(sys)
+        return cls(k, tuple(z), tuple(p))
+
+    def tf(self) -> control.TransferFunction:
+        """Transfer-function form (polynomials; for display and evaluation)."""
+        num = self.gain * np.real(np.poly(self.zeros)) if self.zeros else np.array([self.gain])
+        den = np.real(np.poly(self.poles)) if self.poles else np.array([1.0])
+        return control.tf(num, den)
+
+    def ss(self) -> control.StateSpace:
+        """Balanced cascade realisation of first/second-order sections."""
+        return _cascade_ss(self)
+
+    def __call__(self, s: complex) -> complex:
+        """Evaluate the transfer function at the complex frequency ``s``."""
+        return (
+            self.gain * np.prod([s - z for z in self.zeros]) / np.prod([s - p for p in self.poles])
+        )
+
+    def describe(self) -> str:
+        """Factored text such as ``134.22 (s+0.8279) / (s (s+800))``."""
+
+        def factors(roots: tuple[complex, ...]) -> str:
+            parts, seen = [], set()
+            for r in roots:
+                if r == 0:
+                    parts.append("s")
+                elif r.imag == 0:
+                    parts.append(f"(s{-r.real:+.4g})")
+                elif r.imag > 0 and r not in seen:
+                    seen.add(r)
+                    parts.append(f"(s^2{-2 * r.real:+.4g}s{abs(r) ** 2:+.4g})")
+            return " ".join(parts) or "1"
+
+        return f"{self.gain:.5g} {factors(self.zeros)} / ({factors(self.poles)})"
+
+
+def _groups(roots: tuple[complex, ...]) -> list[np.ndarray]:
+    """Real polynomials of degree 1 (real roots) or 2 (conjugate pairs)."""
+    polys = []
+    for r in roots:
+        if r.imag == 0:
+            polys.append(np.array([1.0, -r.real]))
+        elif r.imag > 0:
+            polys.append(np.array([1.0, -2.0 * r.real, abs(r) ** 2]))
+    return polys
+
+
+def _cascade_ss(K: Zpk) -> control.StateSpace:
+    dens = _groups(K.poles)
+    # pair real first-order pole sections into second-order ones (capacity 2)
+    d1 = [d for d in dens if d.size == 2]
+    secs = [d for d in dens if d.size == 3]
+    while len(d1) >= 2:
+        secs.append(np.polymul(d1.pop(), d1.pop()))
+    secs.extend(d1)
+    nums = [np.array([1.0]) for _ in secs]
+    cap = [len(d) - 1 for d in secs]
+    zg = sorted(_groups(K.zeros), key=lambda p: -p.size)
+    for zp in zg:
+        deg = zp.size - 1
+        j = next((i for i, c in enumerate(cap) if c >= deg), None)
+        if j is None:  # fall back: no section fits; use one polynomial realisation
+            return ssbal(control.ss(K.tf()))
+        nums[j] = np.polymul(nums[j], zp)
+        cap[j] -= deg
+    sys = control.ss([], [], [], [[K.gain]])
+    for n, d in zip(nums, secs, strict=True):
+        sys = control.series(sys, control.ss(control.tf(n, d)))
+    return ssbal(sys)
+
+
+# --------------------------------------------------------------------------- steps
+def remove_low_frequency_pairs(
+    K: Zpk | control.LTI, omega_max: float, rtol: float | None = None
+) -> Zpk:
+    """Drop real pole–zero pairs below ``omega_max`` (step 1).
+
+    Real zeros and real, non-zero poles with modulus below ``omega_max`` are
+    paired greedily by distance in log frequency; each pair is removed. With
+    ``rtol`` given a pair is removed only if ``|z − p| <= rtol · max(|z|, |p|)``
+    (a near cancellation); with ``rtol=None`` any two such roots pair up — the
+    study removes the pair zero 0.0004242 / pole 1.318e-7 of (2.34), which are
+    both far below the bandwidth but not close to each other. The root-locus
+    gain is kept (response above ``omega_max`` unchanged, see module notes).
+
+    Examples
+    --------
+    >>> K = Zpk(3.0, (-1e-4, -5.0), (-1e-6, -50.0, -100.0))
+    >>> remove_low_frequency_pairs(K, 1e-2).describe()
+    '3 (s+5) / ((s+50) (s+100))'
+    """
+    K = Zpk.from_lti(K)
+    wmax = check_positive("omega_max", omega_max)
+    if rtol is not None:
+        rtol = check_positive("rtol", rtol)
+    zs = [z for z in K.zeros if z.imag == 0 and 0 < abs(z) < wmax]
+    ps = [p for p in K.poles if p.imag == 0 and 0 < abs(p) < wmax]
+    cands = sorted(
+        ((abs(np.log(abs(z) / abs(p))), i, j) for i, z in enumerate(zs) for j, p in enumerate(ps)),
+    )
+    used_z, used_p = set(), set()
+    for _, i, j in cands:
+        if i in used_z or j in used_p:
+            continue
+        z, p = zs[i], ps[j]
+        if rtol is not None and abs(z - p) > rtol * max(abs(z), abs(p)):
+            continue
+        used_z.add(i)
+        used_p.add(j)
+    drop_z = [zs[i] for i in used_z]
+    drop_p = [ps[j] for j in used_p]
+    return Zpk(K.gain, _without(K.zeros, drop_z), _without(K.poles, drop_p))
+
+
+def _without(roots: tuple[complex, ...], drop: list[complex]) -> tuple[complex, ...]:
+    out = list(roots)
+    for d in drop:
+        out.remove(d)
+    return tuple(out)
+
+
+def integrator_from_lowest_pole(K: Zpk | control.LTI) -> Zpk:
+    """Move the lowest (smallest-modulus) pole to the origin (step 2).
+
+    The root-locus gain is kept (``1/(s + p) ≈ 1/s`` above ``p``). A controller
+    that already has a pole at the origin is returned unchanged.
+
+    Raises
+    ------
+    InputError
+        If the lowest pole is complex or unstable, or there are no poles.
+
+    Examples
+    --------
+    >>> integrator_from_lowest_pole(Zpk(2.0, (-1.0,), (-2.9e-4, -10.0))).describe()
+    '2 (s+1) / (s (s+10))'
+    """
+    K = Zpk.from_lti(K)
+    if not K.poles:
+        raise InputError("K", "has no poles; cannot create an integrator")
+    if any(p == 0 for p in K.poles):
+        return K
+    p = K.poles[0]  # sorted by modulus
+    if p.imag != 0:
+        raise InputError("K", f"the lowest pole {p:.4g} is complex; cannot move it to the origin")
+    if p.real > 0:
+        raise InputError("K", f"the lowest pole {p.real:.4g} is unstable")
+    return Zpk(K.gain, K.zeros, (0j,) + _without(K.poles, [p]))
+
+
+def replace_fast_pole(K: Zpk | control.LTI, old: float, new: float, *, rtol: float = 1e-3) -> Zpk:
+    """Replace the real pole at ``-old`` by one at ``-new`` (step 3).
+
+    ``old`` and ``new`` are pole magnitudes (rad/s); ``old`` is matched to the
+    nearest real pole within ``rtol`` (printed values are rounded). The gain is
+    multiplied by ``new / |p_old|`` (``|p_old|`` the matched pole), so the
+    controller response for ``ω ≪ new`` is unchanged.
+
+    Examples
+    --------
+    >>> K = replace_fast_pole(Zpk(1324.6, (-0.8279,), (-9474.0, 0.0)), 9474, 800)
+    >>> round(K.gain, 2), K.poles
+    (111.85, (0j, (-800+0j)))
+    """
+    K = Zpk.from_lti(K)
+    o = abs(float(old))
+    n = check_positive("new", abs(float(new)))
+    check_positive("old", o)
+    real = [p for p in K.poles if p.imag == 0 and p.real < 0]
+    if not real:
+        raise InputError("old", "the controller has no stable real pole to replace")
+    best = min(real, key=lambda p: abs(abs(p) - o))
+    if abs(abs(best) - o) > rtol * o:
+        raise InputError(
+            "old",
+            f"no real pole within rtol={rtol:g} of -{o:g}; real poles: "
+            + ", ".join(f"{p.real:.6g}" for p in real),
+        )
+    return Zpk(K.gain * n / abs(best), K.zeros, _without(K.poles, [best]) + (complex(-n),))
+
+
+def scale(K: Zpk | control.LTI, Kc: float) -> Zpk:
+    """Multiply the controller by ``Kc > 0`` (step 4).
+
+    Examples
+    --------
+    >>> scale(Zpk(111.85, (), (-800.0,)), 1.2).gain
+    134.22
+    """
+    K = Zpk.from_lti(K)
+    return Zpk(K.gain * check_positive("Kc", Kc), K.zeros, K.poles)
+
+
+_STEPS = {
+    "remove_low_frequency_pairs": remove_low_frequency_pairs,
+    "integrator_from_lowest_pole": integrator_from_lowest_pole,
+    "replace_fast_pole": replace_fast_pole,
+    "scale": scale,
+}
+
+
+# --------------------------------------------------------------------------- pipeline
+@dataclass(frozen=True)
+class SimplifyStep:
+    """One recorded step: name, parameters, resulting controller, loop stability."""
+
+    name: str
+    params: Mapping[str, Any]
+    controller: Zpk
+    stable: bool
+    note: str
+
+
+@dataclass(frozen=True)
+class SimplifyResult:
+    """Outcome of :func:`simplify_controller`; ``steps[0]`` is the input controller."""
+
+    controller: Zpk
+    steps: tuple[SimplifyStep, ...] = field(default_factory=tuple)
+
+    @property
+    def stable(self) -> bool:
+        """The loop with the final controller is internally stable."""
+        return self.steps[-1].stable if self.steps else False
+
+
+def _loop_stable(K: Zpk, G: control.StateSpace) -> tuple[bool, np.ndarray]:
+    cl = control.feedback(control.series(K.ss(), G), 1)
+    ev = la.eigvals(cl.A) if cl.nstates else np.array([])
+    return is_stable(cl), ev
+
+
+def simplify_controller(
+    K: Zpk | control.LTI,
+    G: control.LTI,
+    steps: Sequence[str | tuple[str, Mapping[str, Any]]] = (),
+    *,
+    on_unstable: str = "raise",
+) -> SimplifyResult:
+    """Apply post-processing steps in order, re-verifying stability after each.
+
+    Parameters
+    ----------
+    K : Zpk or control.LTI
+        Controller (solver output).
+    G : control.LTI
+        Plant (a minimal realisation: hidden unstable modes of ``G`` would make
+        every loop look unstable).
+    steps : sequence
+        Step names, or ``(name, kwargs)`` tuples, with names among
+        ``remove_low_frequency_pairs``, ``integrator_from_lowest_pole``,
+        ``replace_fast_pole``, ``scale``.
+    on_unstable : {"raise", "record"}
+        What to do when a step destabilises the loop: raise
+        :class:`~flexjoint.errors.VerificationError`, or record and continue.
+
+    Examples
+    --------
+    >>> G = control.tf([1.0], [1.0, 1.0])
+    >>> r = simplify_controller(Zpk(5.0, (-1.0,), (-1e-4, -1000.0)), G,
+    ...     ["integrator_from_lowest_pole", ("replace_fast_pole", {"old": 1000, "new": 100})])
+    >>> [s.name for s in r.steps], r.stable, round(r.controller.gain, 6)
+    (['input', 'integrator_from_lowest_pole', 'replace_fast_pole'], True, 0.5)
+    """
+    if on_unstable not in ("raise", "record"):
+        raise InputError("on_unstable", f"must be 'raise' or 'record', got {on_unstable!r}")
+    if not isinstance(G, control.LTI) or G.ninputs != 1 or G.noutputs != 1:
+        raise InputError("G", "must be a SISO python-control LTI plant")
+    Gss = ssbal(control.ss(G))
+    Kz = Zpk.from_lti(K)
+    ok, ev = _loop_stable(Kz, Gss)
+    record = [SimplifyStep("input", {}, Kz, ok, _note(ok, ev, "controller as given"))]
+    for item in steps:
+        if isinstance(item, str):
+            name, params = item, {}
+        else:
+            try:
+                name, params = item
+            except (TypeError, ValueError) as exc:
+                raise InputError(
+                    "steps", f"each step must be a name or (name, kwargs), got {item!r}"
+                ) from exc
+            params = dict(params)
+        if name not in _STEPS:
+            raise InputError("steps", f"unknown step {name!r}; allowed: {', '.join(_STEPS)}")
+        before = Kz
+        Kz = _STEPS[name](Kz, **params)
+        ok, ev = _loop_stable(Kz, Gss)
+        note = _note(ok, ev, _change(before, Kz))
+        record.append(SimplifyStep(name, dict(params), Kz, ok, note))
+        if not ok and on_unstable == "raise":
+            raise VerificationError(f"step {name!r} destabilises the loop: {note}")
+    return SimplifyResult(Kz, tuple(record))
+
+
+def _change(a: Zpk, b: Zpk) -> str:
+    gone_p = [p for p in a.poles if p not in b.poles]
+    new_p = [p for p in b.poles if p not in a.poles]
+    gone_z = [z for z in a.zeros if z not in b.zeros]
+    parts = []
+    if gone_z:
+        parts.append("removed zeros " + ", ".join(f"{z:.4g}" for z in gone_z))
+    if gone_p:
+        parts.append("removed poles " + ", ".join(f"{p:.4g}" for p in gone_p))
+    if new_p:
+        parts.append("added poles " + ", ".join(f"{p:.4g}" for p in new_p))
+    if a.gain != b.gain:
+        parts.append(f"gain {a.gain:.6g} -> {b.gain:.6g}")
+    return "; ".join(parts) or "no change"
+
+
+def _note(ok: bool, ev: np.ndarray, what: str) -> str:
+    if ok:
+        slow = float(np.max(ev.real)) if ev.size else float("nan")
+        return f"{what}; loop internally stable (slowest closed-loop pole Re = {slow:.4g})"
+    bad = ev[ev.real >= -1e-10 * (1.0 + np.abs(ev))]
+    return f"{what}; loop UNSTABLE, poles {np.array2string(bad, precision=5)}"
