@@ -251,16 +251,19 @@ def test_nichols_plot_family_uses_one_collection_per_label():
 
 
 def test_nichols_plot_repeats_loci_over_wide_phase_range():
-    # 1/(s (s+1)^4) reaches -450 deg: loci and critical point at -180 and -540
+    # 1/(s (s+1)^4) heads for -450 deg: loci and critical point repeat every 360 deg
     L = control.ss(control.tf([0.3], np.polymul([1.0, 0.0], np.poly([-1.0] * 4))))
-    fig = nichols_plot({"L": L}, Tp0=TP0, Sp0=SP0)
-    ax = fig.axes[0]
+    ax = nichols_plot({"L": L}, Tp0=TP0, Sp0=SP0).axes[0]
+    assert ax.get_xlim()[0] < -360.0  # data beyond -360 within the default gain window
+    ax = nichols_plot({"L": L}, Tp0=TP0, Sp0=SP0, phase_lim=(-720.0, 0.0)).axes[0]
     crit = [line for line in ax.get_lines() if line.get_gid() == CRITICAL_GID]
-    xs = sorted(float(line.get_xdata()[0]) for line in crit)
-    assert -540.0 in xs and -180.0 in xs
+    assert sorted(float(line.get_xdata()[0]) for line in crit) == [-540.0, -180.0]
+    tl = [line for line in ax.get_lines() if line.get_gid() == LOCUS_GID_T]
+    assert len(tl) == 2
+    assert_allclose(tl[0].get_xdata() - tl[1].get_xdata(), -360.0, rtol=0, atol=1e-12)
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert legend.count("|T| = 0.41 dB") == 1
-    assert ax.get_xlim()[0] <= -450.0
+    assert legend.count("|T| = 0.41 dB") == 1 and legend.count("|S| = 2.68 dB") == 1
+    assert ax.get_xlim() == (-720.0, 0.0)
 
 
 def test_nichols_plot_bad_input():
@@ -272,6 +275,20 @@ def test_nichols_plot_bad_input():
         nichols_plot({"L": []})
     with pytest.raises(InputError, match="loops"):
         nichols_plot({"L": 3.0})
+    with pytest.raises(InputError, match="phase_lim: must be finite with low < high"):
+        nichols_plot({"L": L1}, phase_lim=(0.0, -360.0))
+
+
+def test_nichols_plot_default_limits_ignore_extreme_gains():
+    # type-2 loop: gain > 200 dB at the lowest grid frequency; the automatic
+    # y-range only uses points within GAIN_WINDOW_DB, and the critical point is in view
+    L = control.ss(control.tf([0.02, 0.04], [1.0, 0.0]) * G_MOTOR)
+    ax = nichols_plot({"L": L}, Tp0=TP0, Sp0=SP0).axes[0]
+    lo, hi = ax.get_ylim()
+    assert -90.0 <= lo < 0.0 < hi <= 90.0
+    assert ax.get_xlim()[0] < -180.0 < ax.get_xlim()[1]
+    ax = nichols_plot({"L": L}, gain_lim=(-300.0, 300.0)).axes[0]
+    assert ax.get_ylim() == (-300.0, 300.0)
 
 
 # --- step ------------------------------------------------------------------

@@ -37,8 +37,10 @@ LOCUS_GID_T = "locus-T"
 LOCUS_GID_S = "locus-S"
 #: ``gid`` of the critical-point marker.
 CRITICAL_GID = "critical-point"
-#: Gains below this (dB) are clipped from the automatic y-range.
-GAIN_FLOOR_DB = -80.0
+#: The automatic axis limits only consider loop points with gains in this
+#: window (dB), so very low / very high frequencies do not squash the region
+#: around the critical point; pass ``gain_lim`` / ``phase_lim`` to override.
+GAIN_WINDOW_DB = (-80.0, 80.0)
 
 
 def nichols_curve(L: control.LTI, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -61,6 +63,18 @@ def _check_peak(field: str, M: float | None) -> float | None:
     if isinstance(M, bool) or not np.isfinite(M) or M <= 0:
         raise InputError(field, f"must be a finite peak value > 0 (linear, not dB), got {M!r}")
     return float(M)
+
+
+def _check_lim(field: str, lim: Sequence[float] | None) -> tuple[float, float] | None:
+    if lim is None:
+        return None
+    try:
+        lo, hi = (float(x) for x in lim)
+    except (TypeError, ValueError):
+        raise InputError(field, f"must be a pair (low, high), got {lim!r}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        raise InputError(field, f"must be finite with low < high, got {lim!r}")
+    return lo, hi
 
 
 def _flatten(loops: Mapping[str, object]) -> dict[str, list[control.LTI]]:
@@ -135,6 +149,8 @@ def nichols_plot(
     fam = _flatten(loops)
     Tp0 = _check_peak("Tp0", Tp0)
     Sp0 = _check_peak("Sp0", Sp0)
+    phase_lim = _check_lim("phase_lim", phase_lim)
+    gain_lim = _check_lim("gain_lim", gain_lim)
     allsys = [s for members in fam.values() for s in members]
     w = check_omega(omega, allsys)
     if ax is None:
@@ -148,8 +164,11 @@ def nichols_plot(
         color = f"C{i % 10}"
         curves = [nichols_curve(s, w) for s in members]
         for ph, g in curves:
-            ph_all.append(ph)
-            g_all.append(g[np.isfinite(g)])
+            vis = np.isfinite(g) & (g >= GAIN_WINDOW_DB[0]) & (g <= GAIN_WINDOW_DB[1])
+            if not np.any(vis):
+                vis = np.isfinite(g)
+            ph_all.append(ph[vis])
+            g_all.append(g[vis])
         if len(members) == 1 and not isinstance(loops[label], Sequence):
             ph, g = curves[0]
             ax.plot(ph, g, color=color, linewidth=1.6, label=label)
@@ -196,12 +215,11 @@ def nichols_plot(
             label="critical point (-180°, 0 dB)" if j == 0 else "_nolegend_",
         )
 
-    # limits: phases rounded out to 45 deg; gains from the data, floor-clipped
+    # limits: phases rounded out to 45 deg, gains to 10 dB (data in GAIN_WINDOW_DB)
     if phase_lim is None:
         phase_lim = (45.0 * np.floor(lo / 45.0), 45.0 * np.ceil(hi / 45.0))
     if gain_lim is None:
-        g = np.concatenate(g_all) if g_all else np.array([0.0])
-        g = g[g > GAIN_FLOOR_DB] if np.any(g > GAIN_FLOOR_DB) else g
+        g = np.concatenate(g_all)
         g_lo = min(float(np.min(g)), -20.0)
         g_hi = max(float(np.max(g)), 20.0)
         gain_lim = (10.0 * np.floor(g_lo / 10.0), 10.0 * np.ceil(g_hi / 10.0))
