@@ -44,6 +44,7 @@ def _labels(ax):
 # --- lazy import -----------------------------------------------------------
 
 
+@pytest.mark.slow  # a fresh interpreter importing python-control takes a few seconds
 def test_plots_import_adds_no_matplotlib_module():
     # python-control 0.10 imports matplotlib.pyplot itself, so the check is that
     # importing flexjoint.plots (and the rest of flexjoint) loads no further

@@ -330,3 +330,14 @@ def test_write_failure_leaves_no_partial_file(tmp_path, monkeypatch):
         Report("t").add_paragraph("x" * 10000).write(target)
     assert sorted(f.name for f in tmp_path.iterdir()) == ["report.html"]
     assert target.read_text() == "previous report"
+
+
+def test_claims_table_accepts_study_claim_objects(tmp_path):
+    # interoperability with flexjoint.study.claims (its compare() builds the Claim)
+    claims_mod = pytest.importorskip("flexjoint.study.claims")
+    c = claims_mod.compare("2.38", "rise_time", 0.132, 0.1318, "s", rtol=1e-2)
+    p = _parse(Report("t").add_claims_table([c]).write(tmp_path / "r.html"))
+    row = p.tables[0]["rows"][1]
+    assert row["class"] == f"status-{c.status}"
+    assert _texts(row)[:5] == ["2.38", "rise_time", "0.132", "0.1318", "s"]
+    assert _texts(row)[5] == format(c.rel_diff, ".2e")
