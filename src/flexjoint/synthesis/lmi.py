@@ -36,6 +36,7 @@ Strict inequalities are imposed as ``≤ -margin·I`` with the named constants b
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, replace
 
 import control
@@ -196,7 +197,11 @@ def _solve(prob, what: str) -> None:
     import cvxpy as cp
 
     try:
-        prob.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():
+            # "optimal_inaccurate" is accepted here: every controller is verified
+            # independently afterwards, which is the real guard
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL)
     except cp.error.SolverError as exc:  # pragma: no cover - solver crash
         raise SynthesisError(f"LMI solver failed in {what}: {exc}") from exc
     if prob.status not in _OK:
@@ -392,7 +397,7 @@ def solve_lmi(
     K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
     if np.any(D22):
         # designed for y0 = y - D22 u: u = K0 (y - D22 u)
-        K0 = control.feedback(K0, control.ss(D22), sign=-1)
+        K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
         notes.append("LMI: D22 ≠ 0 absorbed exactly by a loop around the controller")
     notes.append(
         f"LMI: γ_opt = {g_opt:.6g}, R/S conditioned at {g1:.6g}, controller built at {g2:.6g} "

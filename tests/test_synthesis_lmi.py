@@ -1,0 +1,119 @@
+"""Tests of the LMI H-infinity solver (Gahinet–Apkarian), SPEC §5."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from flexjoint.errors import InputError, SynthesisError, VerificationError
+from flexjoint.lti import zpk
+from flexjoint.synthesis import GeneralizedPlant, hinfsyn, mixsyn, mixsyn_plant
+from flexjoint.synthesis import lmi as lmi_mod
+from flexjoint.synthesis.verify import NORM_RTOL
+
+#: γ_opt of the chapter-4 velocity problem from prototyping (SPEC §5 notes, given
+#: to 5 digits there: 0.95356); the LMI solver's accuracy is ~1e-7 relative.
+CH4_GAMMA = 0.95356
+GAMMA_RTOL = 1e-4
+
+
+def ch4_problem():
+    """G = 1.0536·Gp(4.3), W1mod of (4.9), W2mod = 1/1.0487, no control weight."""
+    Gp = control.tf(
+        73.529 * np.array([1.0, 58.18, 1.455e4]), np.polymul([1.0, 0.3794], [1.0, 112.7, 2.808e4])
+    )
+    W1 = 0.73472 * control.tf([1.0, 2.857, 4.083], np.polymul([1.0, 0.0003], [1.0, 0.2439]))
+    return 1.0536 * Gp, W1, 1 / 1.0487
+
+
+def test_lmi_ch4_singular_gamma_and_verification():
+    G, W1, W2 = ch4_problem()
+    r = mixsyn(G, W1, W2, solver="lmi", relax=1.02)
+    print(
+        f"\nLMI ch4: gamma_opt = {r.gamma_opt:.7f}, achieved = {r.gamma:.7f}, "
+        f"solve {r.solve_time:.3f} s"
+    )
+    assert_allclose(r.gamma_opt, CH4_GAMMA, rtol=GAMMA_RTOL)  # SPEC §5 notes
+    assert r.verification.stable and r.verification.passed
+    # achieved norm (independent re-measurement) lies in [γ_opt, relax·γ_opt]
+    assert r.gamma_opt * (1 - GAMMA_RTOL) <= r.gamma <= 1.02 * r.gamma_opt * (1 + NORM_RTOL)
+    assert r.controller.nstates == 5  # full order n_K = n_P
+    assert r.solver == "lmi"
+
+
+@pytest.mark.parametrize("relax", [1.01, 1.05])
+def test_lmi_ch4_relax_bounds_the_achieved_norm(relax):
+    G, W1, W2 = ch4_problem()
+    r = mixsyn(G, W1, W2, relax=relax)
+    assert r.gamma <= relax * r.gamma_opt * (1 + NORM_RTOL)
+    assert r.verification.gamma_bound == pytest.approx(relax * r.gamma_opt, rel=1e-12)
+
+
+def test_lmi_user_gamma_below_optimum_raises():
+    G, W1, W2 = ch4_problem()
+    with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
+        mixsyn(G, W1, W2, gamma=0.9)
+
+
+def test_lmi_user_gamma_above_optimum_meets_it():
+    G, W1, W2 = ch4_problem()
+    r = mixsyn(G, W1, W2, gamma=1.1)
+    assert r.gamma <= 1.1 * (1 + NORM_RTOL)
+    assert r.verification.passed
+
+
+def test_hinfsyn_unstabilisable_plant_raises():
+    # x' = x + w (unstable, not reachable from u); z = [x; u]; y = x + w
+    P = GeneralizedPlant.from_ss(
+        control.ss([[1.0]], [[1.0, 0.0]], [[1.0], [0.0], [1.0]], [[0, 0], [0, 1], [1, 0]]),
+        nmeas=1,
+        ncon=1,
+    )
+    with pytest.raises(SynthesisError, match="not stabilisable: the mode at 1"):
+        hinfsyn(P)
+
+
+def test_hinfsyn_bad_arguments_raise():
+    G, W1, W2 = ch4_problem()
+    P = mixsyn_plant(G, W1, W2)
+    with pytest.raises(InputError, match=r"relax: must lie in \[1.0005, 2\]"):
+        hinfsyn(P, relax=1.0)
+    with pytest.raises(InputError, match="solver: must be 'lmi' or 'riccati'"):
+        hinfsyn(P, solver="are")
+    with pytest.raises(InputError, match="P: must be a GeneralizedPlant"):
+        hinfsyn(P.P)
+
+
+def test_lmi_biproper_plant_d22_nonzero():
+    # G = (s + 2)/(s + 1) has D = 1, so D22 = -1; the solver absorbs it exactly
+    G = zpk(1.0, [-2.0], [-1.0])
+    W1 = zpk(0.5, [-1.0], [-1e-2])
+    P = mixsyn_plant(G, W1, 0.5)
+    assert P.partition()["D22"][0, 0] == -1.0
+    r = hinfsyn(P)
+    assert r.verification.passed
+    assert any("D22" in n for n in r.notes)
+
+
+def test_hinfsyn_failed_verification_is_raised(monkeypatch):
+    # a solver that returns a destabilising controller must never get through
+    G, W1, W2 = ch4_problem()
+    P = mixsyn_plant(G, W1, W2)
+    bad = lmi_mod.LmiSolution(
+        controller=control.ss([], [], [], [[-100.0]]),
+        gamma_opt=0.95,
+        gamma_design=0.97,
+        solver_time=0.0,
+        notes=(),
+    )
+    monkeypatch.setattr(lmi_mod, "solve_lmi", lambda *a, **k: bad)
+    with pytest.raises(VerificationError, match="failed its own verification"):
+        hinfsyn(P)
+
+
+def test_lmi_result_summary_mentions_gammas():
+    G, W1, W2 = ch4_problem()
+    text = mixsyn(G, W1, W2).summary()
+    assert "gamma_opt = 0.9535" in text and "verification: stable" in text
