@@ -180,3 +180,16 @@ def test_loop_margins_gain_margin_analytic():
     assert_allclose(m.omega_pc, math.sqrt(20.0), rtol=ANALYTIC_RTOL)
     assert_allclose(m.gain_margin, 4.2, rtol=ANALYTIC_RTOL)
     assert_allclose(m.to_dict()["gain_margin_dB"], 20 * math.log10(4.2), rtol=ANALYTIC_RTOL)
+
+
+def test_loop_margins_type1_state_space_has_no_spurious_phase_crossover():
+    # (4.15): L = 10398 (s+0.8279) / (s (s+0.2439)(s+800)); its phase tends to -180 deg
+    # from above and never crosses it, so GM = inf, for TF and (balanced) SS input alike
+    L = zpk(10398.0, [-0.8279], [0.0, -0.2439, -800.0])
+    for sys in (L, control.ss(L)):
+        m = loop_margins(sys)
+        assert m.gain_margin == math.inf
+        assert len(m.gain_crossovers) == 1
+        # independent crossover (root finding) agrees with stability_margins
+        assert_allclose(m.omega_c, m.gain_crossovers[0], rtol=1e-9)
+        assert_allclose(abs(L(1j * m.omega_c)), 1.0, rtol=1e-9)

@@ -497,8 +497,11 @@ def _gain_crossovers(L: control.StateSpace) -> tuple[float, ...]:
 def loop_margins(L: control.LTI) -> LoopMargins:
     """Crossover frequency, gain / phase / stability margins of the open loop ``L``.
 
-    Uses ``control.stability_margins`` for the margins; the list of all gain
-    crossovers is computed independently (grid + root finding).
+    Uses ``control.stability_margins`` for the margins, ignoring crossings below
+    ``1e-6`` times the slowest non-zero pole/zero modulus (treated as static
+    gain: rounding noise around an integrator must not produce a spurious
+    phase crossover at ω ≈ 0). The list of all gain crossovers is computed
+    independently (grid + root finding).
 
     Examples
     --------
@@ -507,7 +510,12 @@ def loop_margins(L: control.LTI) -> LoopMargins:
     (0.7862, 51.83)
     """
     Lss = _siso_ss("L", L)
-    gm, pm, sm, wpc, wgc, wms = control.stability_margins(Lss)
+    _, z, p = to_zpk(L)
+    r = np.abs(np.concatenate([z, p]))
+    r = r[r > 1e-9 * float(np.max(r, initial=0.0))]
+    epsw = 1e-6 * float(np.min(r)) if r.size else 0.0
+    sysdata = L if isinstance(L, control.TransferFunction) else Lss
+    gm, pm, sm, wpc, wgc, wms = control.stability_margins(sysdata, epsw=epsw)
     return LoopMargins(
         omega_c=float(wgc),
         gain_margin=float(gm),
