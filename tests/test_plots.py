@@ -138,6 +138,15 @@ def test_frequency_response_batched_matches_python_control():
     )
 
 
+def test_frequency_response_discrete_matches_python_control():
+    Gd = control.c2d(control.ss(G_MOTOR), 1e-3, method="tustin")
+    w = np.logspace(-1, np.log10(np.pi / 1e-3), 300)
+    ref = control.frequency_response(Gd, w).complex.ravel()  # independent evaluation
+    # Tustin puts zeros at z = -1: the response at Nyquist is a numerical zero
+    atol = 1e-12 * np.max(np.abs(ref))
+    assert_allclose(frequency_response(Gd, w), ref, rtol=RTOL_RESP, atol=atol)
+
+
 def test_unwrapped_phase_is_continuous_and_anchored():
     # type-2 loop with a PI zero: starts at -180 deg, never jumps by ~360
     L = control.ss(control.tf([0.02, 0.04], [1.0, 0.0]) * G_MOTOR)
