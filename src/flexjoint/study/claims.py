@@ -325,7 +325,7 @@ def _root_claims(
             val = c.root.real if c else float("nan")
             out.append(
                 _with_extra(
-                    compare(eq, q, it.root.real, val, "rad/s", tol, explanation, atol),
+                    compare(eq, q, it.root.real, val, "rad/s", tol, explanation),
                     _mismatch(it, c),
                 )
             )
