@@ -706,7 +706,7 @@ def _group(roots: np.ndarray, digits: int | None, name: str) -> tuple[Factor, ..
     if not np.all(np.isfinite(roots)):
         raise InputError(name, "must be finite")
     nzero, reals, pairs = 0, [], []
-    upper = [r for r in roots if abs(r.imag) > REAL_ROOT_RTOL * abs(r)]
+    upper = [r for r in roots if abs(r) > ZERO_ROOT_ATOL and abs(r.imag) > REAL_ROOT_RTOL * abs(r)]
     for r in roots:
         if abs(r) <= ZERO_ROOT_ATOL:
             nzero += 1
