@@ -57,15 +57,26 @@ def test_properness_where_it_should_be(entry):
 
 
 @pytest.mark.skipif(not SPEC_PATH.exists(), reason="SPEC.md not available")
-@pytest.mark.parametrize("entry", ALL_TFS, ids=lambda t: t.key)
+@pytest.mark.parametrize("entry", [t for t in ALL_TFS if not t.reconstructed], ids=lambda t: t.key)
 def test_transcription_appears_verbatim_in_spec(entry):
     # second pass of the transcription: every expression (not marked
     # reconstructed) occurs in SPEC.md once "·10⁴" -> "e4", "²" -> "^2" and blanks are removed
     spec = _normalise(SPEC_PATH.read_text(encoding="utf-8"))[0].replace(" ", "").replace("`", "")
     expr = _normalise(entry.expr)[0].replace(" ", "")
-    if entry.reconstructed:
-        pytest.skip("reconstructed from SPEC's words")
     assert expr in spec
+
+
+def test_reconstructed_entries_are_the_ones_spec_states_in_words():
+    # (3.1), (3.5), (4.17–4.18) are described in words, (6.7–6.9) by their factors
+    keys = {t.key for t in ALL_TFS if t.reconstructed}
+    assert keys == {
+        "3.1/Gv",
+        "3.5/Gc_v0",
+        "4.17–4.18/Gp",
+        "6.7/Gp_Jlmin",
+        "6.8/Gp_Jlmed",
+        "6.9/Gp_Jlmax",
+    }
 
 
 @pytest.mark.skipif(not SPEC_PATH.exists(), reason="SPEC.md not available")
