@@ -117,3 +117,22 @@ def test_lmi_result_summary_mentions_gammas():
     G, W1, W2 = ch4_problem()
     text = mixsyn(G, W1, W2).summary()
     assert "gamma_opt = 0.9535" in text and "verification: stable" in text
+
+
+#: Chapter-2 reference: no Riccati γ exists for the plant with its pole at 0
+#: (SB10AD rejects the imaginary-axis mode, assumption A4), so the reference is
+#: SB10AD on the same problem with that pole moved to -1e-3 (γ = 0.953574, an
+#: independent computation; the LMI on the exact plant lands within 1e-4).
+CH2_GAMMA_PERTURBED = 0.953574
+CH2_RTOL = 1e-3
+
+
+def test_lmi_ch2_plant_with_integrator():
+    # plant (2.28), W1 of (2.33) made W1mod with λ = 0.01·ωc = 0.0179, W2mod = 1/1.0487
+    G = zpk(200.0, np.roots([1.0, 40.5, 5e4]), [0.0, -1.0, -260.9, -268.3])
+    W1 = 0.73472 * control.tf([1.0, 0.165, 0.01361], np.polymul([1.0, 0.0179], [1.0, 1e-6]))
+    r = mixsyn(G, W1, 1 / 1.0487)
+    print(f"\nLMI ch2: gamma_opt = {r.gamma_opt:.7f}, achieved = {r.gamma:.7f}")
+    assert r.verification.stable and r.verification.passed
+    assert_allclose(r.gamma_opt, CH2_GAMMA_PERTURBED, rtol=CH2_RTOL)
+    assert r.gamma <= 1.02 * r.gamma_opt * (1 + NORM_RTOL)

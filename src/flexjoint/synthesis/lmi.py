@@ -19,16 +19,24 @@ Nothing requires ``D12`` or ``D21`` to have full rank, so *singular* problems
 uses LMIs.  The steps, each a named function below:
 
 1. :func:`_scale` — balance states, rescale frequency, ``u`` and ``y``;
-2. :func:`_gamma_lmi` — minimise γ over ``(R, S, γ)`` → ``γ_opt``;
-   then :func:`_balance` — a state similarity that makes that ``R, S`` equal and
-   diagonal (they span many decades in the plant's coordinates);
+2. :func:`_gamma_lmi` — minimise γ over ``(R, S, γ)`` → ``γ_opt``; then refine:
+   take a well-conditioned interior solution at ``REFINE_RELAX·γ_opt`` (step 3),
+   :func:`_balance` the states on it (``R, S`` span many decades in the plant's
+   coordinates when a weight pole sits at 1e-6 rad/s) and minimise again, until
+   γ stops improving;
 3. the same LMIs at ``γ₁ = sqrt(relax)·γ_opt`` with ``R, S`` bounded and
    ``[[R, I], [I, S]]`` kept away from singularity (well-conditioned ``I − RS``);
 4. :func:`_closed_loop_lyapunov` — ``I − R S = M Nᵀ`` by SVD, then the closed-loop
    Lyapunov matrix ``X_cl`` from ``X_cl [[R, I], [Mᵀ, 0]] = [[I, S], [0, Nᵀ]]``;
+   (steps 3–4 run once more after a balancing on the step-3 solution itself);
 5. :func:`_controller_lmi` — the bounded-real LMI of the closed loop is now linear
-   in ``Θ = [[AK, BK], [CK, DK]]``; solve it at ``γ₂ = relax·γ_opt`` with the
-   smallest ``‖Θ‖`` (conditioning), then undo the scalings.
+   in ``Θ = [[AK, BK], [CK, DK]]``; it is written after the congruence
+   ``X_cl = L Lᵀ`` (closed-loop coordinates in which the Lyapunov matrix is I, so
+   the conditioning of ``X_cl`` never reaches the solver) and solved at
+   ``γ₂ = relax·γ_opt`` with the smallest ``‖Θ‖``; then the scalings are undone.
+
+The controller is not constrained to be stable itself (an H-infinity
+controller need not be); the *closed loop* is verified internally stable.
 
 Strict inequalities are imposed as ``≤ -margin·I`` with the named constants below.
 """
@@ -64,6 +72,12 @@ COUPLING_MARGIN = 1e-6
 NULL_RTOL = 1e-10
 #: Relative eigenvalue floor when factoring ``R``, ``S`` for balancing.
 BALANCE_FLOOR = 1e-12
+#: γ refinement: at most this many (balance, minimise) rounds ...
+REFINE_ITERS = 6
+#: ... each balancing on the conditioned solution at REFINE_RELAX·γ ...
+REFINE_RELAX = 1.2
+#: ... stopping when γ improves by less than this relative amount.
+REFINE_RTOL = 1e-5
 #: Solver status strings accepted as a solution.
 _OK = ("optimal", "optimal_inaccurate")
 
@@ -305,29 +319,32 @@ def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
     Ct = np.block([[np.zeros((nk, n)), np.eye(nk)], [C2, np.zeros((ny, nk))]])
     D12t = np.hstack([np.zeros((nz, nk)), D12])
     D21t = np.vstack([np.zeros((nk, nw)), D21])
-    # normalise X so the LMI entries are of order one
-    xs = float(la.norm(X, 2))
-    Xn = X / xs
+    # congruence with X = L Lᵀ: in closed-loop coordinates x̃ = Lᵀ x the Lyapunov
+    # matrix is I, so X's own conditioning (often 1e7) never enters the LMI
+    w, V = la.eigh(_sym(X))
+    if w[0] <= 0:
+        raise SynthesisError("closed-loop Lyapunov matrix is not positive definite")
+    L = V * np.sqrt(w)
+    LiT = V / np.sqrt(w)  # L⁻ᵀ
     Th = cp.Variable((nk + nu, nk + ny))
     t = cp.Variable()
-    Acl = A0 + Bt @ Th @ Ct
-    Bcl = B0 + Bt @ Th @ D21t
-    Ccl = C0 + D12t @ Th @ Ct
+    LB = L.T @ Bt
+    CL = Ct @ LiT
+    Acl = L.T @ A0 @ LiT + LB @ Th @ CL
+    Bcl = L.T @ B0 + LB @ Th @ D21t
+    Ccl = C0 @ LiT + D12t @ Th @ CL
     Dcl = D11 + D12t @ Th @ D21t
-    # BRL  [[AclᵀX + X Acl, X Bcl, Cclᵀ], [., -γI, Dclᵀ], [., ., -γI]] < 0, divided by
-    # xs = ‖X‖ and congruence diag(I, √xs I, I/√xs ... ) so every block is O(1):
     g = float(gamma)
-    r = np.sqrt(xs)
-    L = cp.bmat(
+    L_ = cp.bmat(
         [
-            [Acl.T @ Xn + Xn @ Acl, r * (Xn @ Bcl), Ccl.T / r],
-            [r * (Bcl.T @ Xn), -g * np.eye(nw), Dcl.T],
-            [Ccl / r, Dcl, -g * np.eye(nz)],
+            [Acl.T + Acl, Bcl, Ccl.T],
+            [Bcl.T, -g * np.eye(nw), Dcl.T],
+            [Ccl, Dcl, -g * np.eye(nz)],
         ]
     )
-    m = L.shape[0]
+    m = L_.shape[0]
     cons = [
-        _sym(L) << -LMI_MARGIN * np.eye(m),
+        _sym(L_) << -LMI_MARGIN * np.eye(m),
         cp.bmat([[t * np.eye(nk + nu), Th], [Th.T, t * np.eye(nk + ny)]]) >> 0,
     ]
     prob = cp.Problem(cp.Minimize(t), cons)
@@ -373,15 +390,26 @@ def solve_lmi(
     sc = _scale(P)
     t0 = time.perf_counter()
     if gamma is None:
-        g_opt, R0, S0 = _gamma_lmi(sc, None)
+        g_opt, _, _ = _gamma_lmi(sc, None)
+        # re-balance on a well-conditioned interior solution and minimise again
+        # until γ stops improving (weight poles at 1e-6 rad/s need this)
+        for _ in range(REFINE_ITERS):
+            Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
+            sc = _balance(sc, Rc, Sc)
+            g_new, _, _ = _gamma_lmi(sc, None)
+            improved = g_new < g_opt * (1.0 - REFINE_RTOL)
+            g_opt = min(g_opt, g_new)
+            if not improved:
+                break
         g1 = g_opt * float(np.sqrt(relax))
         g2 = g_opt * float(relax)
     else:
         g_opt = float(gamma)
-        _, R0, S0 = _gamma_lmi(sc, g_opt)
+        _gamma_lmi(sc, g_opt)
         g1 = g2 = g_opt
         notes.append(f"LMI: feasibility at the user bound γ = {g_opt:.6g} (no minimisation)")
-    scb = _balance(sc, R0, S0)
+    Rc, Sc = _conditioned_rs(sc, g1)
+    scb = _balance(sc, Rc, Sc)
     R, S = _conditioned_rs(scb, g1)
     X = _closed_loop_lyapunov(R, S)
     Th = _controller_lmi(scb, X, g2)
@@ -399,6 +427,12 @@ def solve_lmi(
         # designed for y0 = y - D22 u: u = K0 (y - D22 u)
         K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
         notes.append("LMI: D22 ≠ 0 absorbed exactly by a loop around the controller")
+    kp = np.linalg.eigvals(K0.A) if K0.nstates else np.array([])
+    if kp.size and np.max(kp.real) >= 0:
+        notes.append(
+            f"LMI: the controller itself has {int(np.sum(kp.real >= 0))} pole(s) with Re ≥ 0 "
+            f"(largest {kp[np.argmax(kp.real)]:.4g}); the closed loop is stable"
+        )
     notes.append(
         f"LMI: γ_opt = {g_opt:.6g}, R/S conditioned at {g1:.6g}, controller built at {g2:.6g} "
         f"(frequency scale {w0:.4g} rad/s)"
