@@ -25,10 +25,12 @@ SOLVER_AGREE_TIGHT = 1e-5
 EPS_RTOL = 1e-5
 #: Regular problem: SB10AD through flexjoint against SB10AD through python-control.
 REGULAR_RTOL = 1e-6
-#: The LMI's γ_opt on the textbook problem: Clarabel stops ~1.5e-3 above the
-#: Riccati optimum (R, S span 1e-5..1e5 there; the LMI value is an upper bound,
-#: never below the true optimum).
-LMI_REGULAR_RTOL = 3e-3
+#: The LMI's γ_opt on the textbook problem: resolution of the final bisection
+#: (lmi.BISECT_SPAN / 2**BISECT_STEPS ≈ 8e-5) plus solver accuracy; observed 2.6e-5.
+LMI_REGULAR_RTOL = 2e-4
+#: The LMI γ is one at which the strict LMIs were feasible, so it cannot lie
+#: below the true optimum by more than solver round-off.
+LMI_LOWER_RTOL = 1e-5
 
 
 def ch4_problem():
@@ -89,7 +91,7 @@ def test_regular_textbook_problem_against_python_control():
         f"Riccati {r_ric.gamma_opt:.6f}"
     )
     assert_allclose(r_lmi.gamma_opt, gam_pc, rtol=LMI_REGULAR_RTOL)
-    assert r_lmi.gamma_opt >= gam_pc * (1 - REGULAR_RTOL)
+    assert r_lmi.gamma_opt >= gam_pc * (1 - LMI_LOWER_RTOL)
     assert_allclose(r_ric.gamma_opt, gam_pc, rtol=REGULAR_RTOL)
     assert not any("rank deficient" in n for n in r_ric.notes)
     assert r_lmi.verification.passed and r_ric.verification.passed

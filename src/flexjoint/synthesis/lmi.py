@@ -23,7 +23,8 @@ uses LMIs.  The steps, each a named function below:
    take a well-conditioned interior solution at ``REFINE_RELAX·γ_opt`` (step 3),
    :func:`_balance` the states on it (``R, S`` span many decades in the plant's
    coordinates when a weight pole sits at 1e-6 rad/s) and minimise again, until
-   γ stops improving;
+   γ stops improving; finally :func:`_bisect_down` tightens it by bisection on
+   fixed-γ feasibility problems;
 3. the same LMIs at ``γ₁ = sqrt(relax)·γ_opt`` with ``R, S`` bounded and
    ``[[R, I], [I, S]]`` kept away from singularity (well-conditioned ``I − RS``);
 4. :func:`_closed_loop_lyapunov` — ``I − R S = M Nᵀ`` by SVD, then the closed-loop
@@ -78,6 +79,10 @@ REFINE_ITERS = 6
 REFINE_RELAX = 1.2
 #: ... stopping when γ improves by less than this relative amount.
 REFINE_RTOL = 1e-5
+#: Downward bisection after the γ minimisation: span (relative) and steps, so
+#: the final resolution is BISECT_SPAN / 2**BISECT_STEPS (≈ 8e-5).
+BISECT_SPAN = 5e-3
+BISECT_STEPS = 6
 #: Solver status strings accepted as a solution.
 _OK = ("optimal", "optimal_inaccurate")
 
@@ -244,6 +249,45 @@ def _gamma_lmi(sc: _Scaled, gamma: float | None) -> tuple[float, np.ndarray, np.
     return gval, np.asarray(R.value), np.asarray(S.value)
 
 
+def _feasible(sc: _Scaled, gamma: float) -> bool:
+    """Strict feasibility of the R, S LMIs at ``gamma`` (only status "optimal" counts)."""
+    import cvxpy as cp
+
+    n = sc.A.shape[0]
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    I = np.eye(n)
+    cons = _rs_constraints(sc, R, S, float(gamma), LMI_MARGIN)
+    cons.append(cp.bmat([[R, I], [I, S]]) >> 0)
+    prob = cp.Problem(cp.Minimize(0), cons)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return False
+    return prob.status == "optimal"
+
+
+def _bisect_down(sc: _Scaled, g_hi: float) -> float:
+    """Tighten the minimised γ by bisection on feasibility problems.
+
+    Interior-point γ-minimisation can stall above the optimum when ``R, S``
+    grow without bound as γ → γ_opt (e.g. ~1.5e-3 too high on the textbook
+    S/KS problem); fixed-γ feasibility problems are well posed.  The result is
+    always a γ at which the LMIs were found feasible."""
+    lo, hi = g_hi * (1.0 - BISECT_SPAN), g_hi
+    if _feasible(sc, lo):
+        return lo
+    for _ in range(BISECT_STEPS):
+        mid = 0.5 * (lo + hi)
+        if _feasible(sc, mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
 def _conditioned_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
     """Step 3: R, S at a relaxed γ with bounded size and ``[[R, I],[I, S]]`` definite."""
     import cvxpy as cp
@@ -401,6 +445,7 @@ def solve_lmi(
             g_opt = min(g_opt, g_new)
             if not improved:
                 break
+        g_opt = _bisect_down(sc, g_opt)
         g1 = g_opt * float(np.sqrt(relax))
         g2 = g_opt * float(relax)
     else:
