@@ -136,3 +136,30 @@ def test_lmi_ch2_plant_with_integrator():
     assert r.verification.stable and r.verification.passed
     assert_allclose(r.gamma_opt, CH2_GAMMA_PERTURBED, rtol=CH2_RTOL)
     assert r.gamma <= 1.02 * r.gamma_opt * (1 + NORM_RTOL)
+
+
+def test_lmi_path_needs_no_slycot():
+    # a fresh interpreter in which `import slycot` fails before anything is imported
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['slycot'] = None\n"
+        "from flexjoint.lti import zpk\n"
+        "from flexjoint.errors import FlexjointError\n"
+        "from flexjoint.synthesis import mixsyn\n"
+        "r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)\n"
+        "assert r.verification.passed\n"
+        "try:\n"
+        "    mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5, solver='riccati')\n"
+        "except FlexjointError as e:\n"
+        "    assert 'flexjoint[slicot]' in str(e)\n"
+        "else:\n"
+        "    raise SystemExit('riccati ran without slycot')\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("ok")

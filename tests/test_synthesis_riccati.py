@@ -126,3 +126,12 @@ def test_regularize_adds_eps_u_only_when_needed():
         )
     )
     assert len(notes2) == 2 and Pn.nw == 2
+
+
+@pytest.mark.slycot
+def test_riccati_user_gamma_below_optimum_raises():
+    from flexjoint.errors import SynthesisError
+
+    G, W1, W2 = ch4_problem()
+    with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
+        mixsyn(G, W1, W2, solver="riccati", gamma=0.9)

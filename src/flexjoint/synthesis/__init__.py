@@ -146,7 +146,15 @@ def hinfsyn(
     else:
         from .riccati import solve_riccati
 
-        sol = solve_riccati(P, relax=relax, epsilon=epsilon, gamma=gamma)
+        try:
+            sol = solve_riccati(P, relax=relax, epsilon=epsilon, gamma=gamma)
+        except SynthesisError as exc:
+            if gamma is None:
+                raise
+            raise SynthesisError(
+                f"no controller achieves ‖Tzw‖∞ < γ = {gamma:g} ({exc}); "
+                "call hinfsyn without gamma to get the optimum"
+            ) from exc
         notes = sol.notes
     elapsed = time.perf_counter() - t0
     K = sol.controller
