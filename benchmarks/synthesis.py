@@ -1,6 +1,7 @@
 """Benchmark: one mixed-sensitivity design on the chapter-4 velocity problem.
 
-Times (a) flexjoint's LMI solver, (b) flexjoint's Riccati solver and (c)
+Times (a) flexjoint's LMI solver (its γ-minimisation SDP alone, and the whole
+verified design: γ refinement, controller reconstruction, verification), (b) flexjoint's Riccati solver and (c)
 python-control's ``hinfsyn`` (SLICOT SB10AD, on the ε-regularised plant since it
 needs a regular problem), each repeated a few times in one process; prints the
 median seconds, γ, and ratios against python-control's ``hinfsyn``.
@@ -47,6 +48,13 @@ def main() -> None:
     args = ap.parse_args()
     P = ch4_plant()
     rows = []
+    from flexjoint.synthesis import lmi
+
+    def gamma_only():
+        return lmi._gamma_lmi(lmi._scale(P), None)[0]
+
+    t, g = _time(gamma_only, args.repeat)
+    rows.append(("flexjoint LMI, gamma step only", t, g, float("nan")))
     t, r = _time(lambda: hinfsyn(P, "lmi"), args.repeat)
     rows.append(("flexjoint LMI (verified)", t, r.gamma_opt, r.gamma))
     if importlib.util.find_spec("slycot") is None:
@@ -57,7 +65,7 @@ def main() -> None:
         Pr, _ = regularize(P, DEFAULT_EPSILON)
         t, (_, cl, gam, _) = _time(lambda: control.hinfsyn(Pr.P, 1, 1), args.repeat)
         rows.append(("python-control hinfsyn (eps=1e-3)", t, gam, float("nan")))
-    base = rows[-1][1] if len(rows) == 3 else None
+    base = rows[-1][1] if len(rows) == 4 else None
     print(f"chapter-4 velocity problem, {P.nstates} states, D12 = 0; median of {args.repeat}")
     print(f"{'method':36s} {'seconds':>9s} {'gamma_opt':>11s} {'achieved':>10s} {'ratio':>7s}")
     for name, t, g, ga in rows:

@@ -249,17 +249,25 @@ def _gamma_lmi(sc: _Scaled, gamma: float | None) -> tuple[float, np.ndarray, np.
     return gval, np.asarray(R.value), np.asarray(S.value)
 
 
-def _feasible(sc: _Scaled, gamma: float) -> bool:
-    """Strict feasibility of the R, S LMIs at ``gamma`` (only status "optimal" counts)."""
+def _feasibility_problem(sc: _Scaled):
+    """The R, S LMIs with γ as a cvxpy Parameter (compiled once, solved often)."""
     import cvxpy as cp
 
     n = sc.A.shape[0]
     R = cp.Variable((n, n), symmetric=True)
     S = cp.Variable((n, n), symmetric=True)
+    g = cp.Parameter(nonneg=True)
     I = np.eye(n)
-    cons = _rs_constraints(sc, R, S, float(gamma), LMI_MARGIN)
+    cons = _rs_constraints(sc, R, S, g, LMI_MARGIN)
     cons.append(cp.bmat([[R, I], [I, S]]) >> 0)
-    prob = cp.Problem(cp.Minimize(0), cons)
+    return cp.Problem(cp.Minimize(0), cons), g
+
+
+def _feasible(prob, g, gamma: float) -> bool:
+    """Strict feasibility at ``gamma`` (only solver status "optimal" counts)."""
+    import cvxpy as cp
+
+    g.value = float(gamma)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
@@ -276,12 +284,13 @@ def _bisect_down(sc: _Scaled, g_hi: float) -> float:
     grow without bound as γ → γ_opt (e.g. ~1.5e-3 too high on the textbook
     S/KS problem); fixed-γ feasibility problems are well posed.  The result is
     always a γ at which the LMIs were found feasible."""
+    prob, g = _feasibility_problem(sc)
     lo, hi = g_hi * (1.0 - BISECT_SPAN), g_hi
-    if _feasible(sc, lo):
+    if _feasible(prob, g, lo):
         return lo
     for _ in range(BISECT_STEPS):
         mid = 0.5 * (lo + hi)
-        if _feasible(sc, mid):
+        if _feasible(prob, g, mid):
             hi = mid
         else:
             lo = mid
