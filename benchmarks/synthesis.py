@@ -1,10 +1,11 @@
 """Benchmark: one mixed-sensitivity design on the chapter-4 velocity problem.
 
 Times (a) flexjoint's LMI solver (its γ-minimisation SDP alone, and the whole
-verified design: γ refinement, controller reconstruction, verification), (b) flexjoint's Riccati solver and (c)
-python-control's ``hinfsyn`` (SLICOT SB10AD, on the ε-regularised plant since it
-needs a regular problem), each repeated a few times in one process; prints the
-median seconds, γ, and ratios against python-control's ``hinfsyn``.
+verified design: γ refinement, controller reconstruction, verification),
+(b) flexjoint's Riccati solver and (c) python-control's ``hinfsyn`` (SLICOT
+SB10AD, on the ε-regularised plant since it needs a regular problem), each
+repeated a few times in one process; prints the median seconds, γ, and ratios
+against python-control's ``hinfsyn``.
 
 Run: ``python benchmarks/synthesis.py [--repeat N]``.  (b) and (c) are skipped
 with a message when Slycot is missing.
