@@ -135,3 +135,16 @@ def test_riccati_user_gamma_below_optimum_raises():
     G, W1, W2 = ch4_problem()
     with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
         mixsyn(G, W1, W2, solver="riccati", gamma=0.9)
+
+
+@pytest.mark.slycot
+def test_riccati_ch2_integrator_is_rejected_clearly():
+    # plant (2.28) has a pole at 0 that w cannot reach: [A - jωI, B1; C2, D21] loses
+    # rank at ω = 0 (SB10AD assumption A4), so the Riccati route must fail loudly
+    # (the LMI route solves it: test_synthesis_lmi.py::test_lmi_ch2_plant_with_integrator)
+    from flexjoint.errors import SynthesisError
+
+    G = zpk(200.0, np.roots([1.0, 40.5, 5e4]), [0.0, -1.0, -260.9, -268.3])
+    W1 = 0.73472 * control.tf([1.0, 0.165, 0.01361], np.polymul([1.0, 0.0179], [1.0, 1e-6]))
+    with pytest.raises(SynthesisError, match="SB10AD.*full row rank"):
+        mixsyn(G, W1, 1 / 1.0487, solver="riccati")

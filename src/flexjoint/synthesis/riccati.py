@@ -190,7 +190,8 @@ def solve_riccati(
             g_opt = g_des = float(gamma)
         out = sb10ad(n, m, p, ncon, nmeas, g_des, A, B, C, D, job=4)
     except Exception as exc:  # slycot raises SlycotArithmeticError / ValueError
-        raise SynthesisError(f"Riccati solver (SLICOT SB10AD) failed: {exc}") from exc
+        detail = " ".join(str(exc).replace("::", " ").split())  # SLICOT text on one line
+        raise SynthesisError(f"Riccati solver (SLICOT SB10AD) failed: {detail}") from exc
     solver_time = time.perf_counter() - t0
     K = control.ss(out[1], out[2], out[3], out[4])
     notes = (
