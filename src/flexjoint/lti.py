@@ -25,6 +25,7 @@ import scipy.linalg as la
 from .errors import InputError
 
 __all__ = [
+    "CANCEL_RTOL",
     "MINREAL_RTOL",
     "STABILITY_MARGIN",
     "as_ss",
@@ -35,10 +36,13 @@ __all__ = [
     "ssbal",
     "to_zpk",
     "zpk",
+    "zpk_ss",
 ]
 
 #: Relative singular-value threshold for rank decisions in :func:`minreal_ss`.
 MINREAL_RTOL = 1e-9
+#: Pole-zero pairs closer than this (relative) are cancelled by :func:`to_zpk`.
+CANCEL_RTOL = 1e-8
 #: A pole counts as stable when its real part is below ``-STABILITY_MARGIN``
 #: times (1 + its modulus); this keeps near-imaginary-axis poles from passing.
 STABILITY_MARGIN = 1e-10
@@ -91,11 +95,15 @@ def zpk(
     return control.tf(g * _real_poly("zeros", z), _real_poly("poles", p))
 
 
-def to_zpk(sys: control.LTI) -> tuple[float, np.ndarray, np.ndarray]:
+def to_zpk(
+    sys: control.LTI, cancel_rtol: float = CANCEL_RTOL
+) -> tuple[float, np.ndarray, np.ndarray]:
     """Gain, zeros and poles of a SISO system.
 
-    For a state-space model the zeros are the invariant zeros and the poles the
-    eigenvalues of a minimal realisation, so no polynomial is ever formed.
+    For a state-space model the poles are the eigenvalues of ``A`` and the zeros
+    the invariant zeros of the system matrix, so no polynomial is ever formed;
+    uncontrollable or unobservable modes appear in both lists and pairs closer
+    than ``cancel_rtol * (1 + |p|)`` are cancelled (``cancel_rtol=0`` keeps them).
 
     Examples
     --------
@@ -110,17 +118,36 @@ def to_zpk(sys: control.LTI) -> tuple[float, np.ndarray, np.ndarray]:
         den = np.trim_zeros(np.atleast_1d(np.squeeze(sys.den[0][0])), "f")
         if num.size == 0:
             return 0.0, np.array([], dtype=complex), np.roots(den).astype(complex)
-        return float(num[0] / den[0]), np.roots(num).astype(complex), np.roots(den).astype(complex)
-    ss = minreal_ss(control.ss(sys))
-    poles = la.eigvals(ss.A) if ss.nstates else np.array([], dtype=complex)
-    zeros = _invariant_zeros(ss)
-    # gain from the Markov parameter of order (relative degree)
-    rel = len(poles) - len(zeros)
-    if rel == 0:
-        gain = float(ss.D[0, 0])
+        k, z, p = float(num[0] / den[0]), np.roots(num).astype(complex), np.roots(den).astype(complex)
     else:
-        gain = float((ss.C @ np.linalg.matrix_power(ss.A, rel - 1) @ ss.B)[0, 0])
-    return gain, zeros.astype(complex), poles.astype(complex)
+        ss = control.ss(sys)
+        if ss.nstates == 0:
+            return float(ss.D[0, 0]), np.array([], dtype=complex), np.array([], dtype=complex)
+        ss = ssbal(ss)
+        p = la.eigvals(ss.A).astype(complex)
+        z = _invariant_zeros(ss).astype(complex)
+        rel = len(p) - len(z)
+        if rel == 0:
+            k = float(ss.D[0, 0])
+        else:
+            k = float((ss.C @ np.linalg.matrix_power(ss.A, rel - 1) @ ss.B)[0, 0])
+    if cancel_rtol > 0:
+        z, p = _cancel(z, p, cancel_rtol)
+    return k, z, p
+
+
+def _cancel(z: np.ndarray, p: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray]:
+    z = list(z)
+    keep_p = []
+    for pole in p:
+        if z:
+            d = np.abs(np.array(z) - pole)
+            i = int(np.argmin(d))
+            if d[i] <= rtol * (1.0 + abs(pole)):
+                z.pop(i)
+                continue
+        keep_p.append(pole)
+    return np.array(z, dtype=complex), np.array(keep_p, dtype=complex)
 
 
 def _invariant_zeros(ss: control.StateSpace) -> np.ndarray:
@@ -130,8 +157,74 @@ def _invariant_zeros(ss: control.StateSpace) -> np.ndarray:
     M = np.block([[ss.A, ss.B], [ss.C, ss.D]])
     N = np.zeros_like(M)
     N[:n, :n] = np.eye(n)
-    w = la.eigvals(M, N)
-    return w[np.isfinite(w)]
+    ab = la.eig(M, N, right=False, homogeneous_eigvals=True)
+    alpha, beta = ab[0], ab[1]
+    scale = max(la.norm(M, 1), 1.0)
+    finite = np.abs(beta) * scale * 1e12 > np.abs(alpha)
+    finite &= np.abs(beta) > 1e-14
+    return (alpha[finite] / beta[finite]).astype(complex)
+
+
+def zpk_ss(gain: float, zeros: Sequence[complex], poles: Sequence[complex]) -> control.StateSpace:
+    """Balanced state-space realisation of a proper zpk model, built as a
+    series of first- and second-order sections (no polynomial expansion).
+
+    Examples
+    --------
+    >>> G = zpk_ss(2e6, [-1.0], [-3.0, -1e6])
+    >>> G.nstates, round(dcgain(G), 9)
+    (2, 0.666666667)
+    """
+    z = _as_array("zeros", zeros)
+    p = _as_array("poles", poles)
+    if z.size > p.size:
+        raise InputError("zeros", f"improper model: {z.size} zeros > {p.size} poles")
+    sections = sorted(_pair_up(p), key=len, reverse=True)  # 2-pole sections first
+    assigned: list[list[complex]] = [[] for _ in sections]
+    zgroups = _pair_up(z)
+    pairs = [g for g in zgroups if len(g) == 2 and abs(g[0].imag) > 0]
+    singles = [r for g in zgroups if not (len(g) == 2 and abs(g[0].imag) > 0) for r in g]
+    for pair in pairs:  # a complex zero pair needs an empty 2-pole section
+        i = next(i for i, sec in enumerate(sections) if len(sec) == 2 and not assigned[i])
+        assigned[i] = list(pair)
+    for r in singles:
+        i = next(i for i, sec in enumerate(sections) if len(assigned[i]) < len(sec))
+        assigned[i].append(r)
+    sys = control.ss([], [], [], [[float(gain)]])
+    for sec, zz in zip(sections, assigned, strict=True):
+        sys = control.series(sys, _section_ss(_sec_poly(zz), _sec_poly(sec)))
+    return ssbal(sys)
+
+
+def _pair_up(roots: np.ndarray) -> list[list[complex]]:
+    """Group roots: complex pairs together, real roots in pairs where possible."""
+    cplx = [r for r in roots if r.imag > 1e-12 * (1 + abs(r))]
+    real = sorted([r.real for r in roots if abs(r.imag) <= 1e-12 * (1 + abs(r))])
+    groups: list[list[complex]] = [[complex(r), complex(np.conj(r))] for r in cplx]
+    while len(real) >= 2:
+        groups.append([complex(real.pop(0)), complex(real.pop(0))])
+    if real:
+        groups.append([complex(real.pop(0))])
+    return groups
+
+
+def _sec_poly(group: list[complex]) -> np.ndarray:
+    return np.atleast_1d(np.real(np.poly(group))) if group else np.array([1.0])
+
+
+def _section_ss(num: np.ndarray, den: np.ndarray) -> control.StateSpace:
+    n = len(den) - 1
+    num = np.concatenate([np.zeros(len(den) - len(num)), num])
+    d0 = num[0]
+    rem = num[1:] - d0 * den[1:]
+    A = np.zeros((n, n))
+    A[0, :] = -den[1:]
+    if n > 1:
+        A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    C = rem.reshape(1, n)
+    return control.ss(A, B, C, [[d0]])
 
 
 def ssbal(sys: control.StateSpace) -> control.StateSpace:
@@ -200,10 +293,12 @@ def _staircase(A: np.ndarray, B: np.ndarray, rtol: float) -> np.ndarray:
 
 
 def minreal_ss(sys: control.StateSpace, rtol: float = MINREAL_RTOL) -> control.StateSpace:
-    """Minimal realisation by orthogonal staircase reductions (no Slycot).
+    """Minimal realisation without Slycot.
 
-    The controllable part is kept first, then the observable part of it; both
-    projections are orthogonal so the result is well conditioned.
+    SISO continuous-time models go through :func:`to_zpk` (eigenvalues and
+    invariant zeros, cancelling coincident pairs) and :func:`zpk_ss`, which is
+    insensitive to the spread of pole magnitudes. MIMO models use orthogonal
+    staircase reductions: the controllable part first, then its observable part.
 
     Parameters
     ----------
@@ -220,6 +315,11 @@ def minreal_ss(sys: control.StateSpace, rtol: float = MINREAL_RTOL) -> control.S
     sys = control.ss(sys)
     if sys.nstates == 0:
         return sys
+    if sys.ninputs == 1 and sys.noutputs == 1 and sys.isctime():
+        k, z, p = to_zpk(sys, cancel_rtol=max(rtol, CANCEL_RTOL))
+        if len(z) == len(p):
+            k = float(sys.D[0, 0]) if len(p) == 0 else k
+        return zpk_ss(k, z, p)
     sys = ssbal(sys)
     A, B, C, D = sys.A, sys.B, sys.C, sys.D
     Vc = _staircase(A, B, rtol)
@@ -296,7 +396,16 @@ def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
     ss = control.ss(sys)
     if not is_stable(ss):
         return float("inf"), float("nan")
-    nrm = float(control.system_norm(ss, p="inf", tol=rtol, method="scipy", print_warning=False))
+    # python-control's SciPy method needs a square D; padding with zero
+    # inputs or outputs leaves every singular value unchanged.
+    pad_in, pad_out = max(0, ss.noutputs - ss.ninputs), max(0, ss.ninputs - ss.noutputs)
+    sq = control.ss(
+        ss.A,
+        np.hstack([ss.B, np.zeros((ss.nstates, pad_in))]),
+        np.vstack([ss.C, np.zeros((pad_out, ss.nstates))]),
+        np.pad(ss.D, ((0, pad_out), (0, pad_in))),
+    )
+    nrm = float(control.system_norm(sq, p="inf", tol=rtol, method="scipy", print_warning=False))
     ev = la.eigvals(ss.A) if ss.nstates else np.array([1.0])
     wmin = max(1e-6, 0.1 * float(np.min(np.abs(ev)))) if ev.size else 1e-3
     wmax = 10.0 * float(np.max(np.abs(ev))) if ev.size else 1e3

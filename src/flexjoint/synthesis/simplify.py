@@ -44,6 +44,7 @@ __all__ = [
     "SimplifyResult",
     "SimplifyStep",
     "Zpk",
+    "cancel_coincident_pairs",
     "integrator_from_lowest_pole",
     "remove_low_frequency_pairs",
     "replace_fast_pole",
@@ -221,6 +222,30 @@ def remove_low_frequency_pairs(
     return Zpk(K.gain, _without(K.zeros, drop_z), _without(K.poles, drop_p))
 
 
+def cancel_coincident_pairs(K: Zpk | control.LTI, rtol: float = 1e-5) -> Zpk:
+    """Cancel pole–zero pairs that coincide to ``rtol`` (relative), at any
+    frequency, real or complex: an exact cancellation left by the solver (for
+    example the plant's resonant zeros, inverted by the controller and then
+    re-introduced by the next loop). The root-locus gain is kept, so the
+    frequency response is unchanged to ``rtol``.
+
+    Examples
+    --------
+    >>> cancel_coincident_pairs(Zpk(2.0, (-3.0, -10.0), (-3.0000001, -1.0))).describe()
+    '2 (s+10) / ((s+1))'
+    """
+    K = Zpk.from_lti(K)
+    tol = check_positive("rtol", rtol)
+    zeros, poles = list(K.zeros), list(K.poles)
+    for z in list(zeros):
+        match = [p for p in poles if abs(p - z) <= tol * max(abs(z), abs(p), 1e-300)]
+        if match:
+            best = min(match, key=lambda p: abs(p - z))
+            poles.remove(best)
+            zeros.remove(z)
+    return Zpk(K.gain, tuple(zeros), tuple(poles))
+
+
 def _without(roots: tuple[complex, ...], drop: list[complex]) -> tuple[complex, ...]:
     out = list(roots)
     for d in drop:
@@ -302,6 +327,7 @@ def scale(K: Zpk | control.LTI, Kc: float) -> Zpk:
 
 _STEPS = {
     "remove_low_frequency_pairs": remove_low_frequency_pairs,
+    "cancel_coincident_pairs": cancel_coincident_pairs,
     "integrator_from_lowest_pole": integrator_from_lowest_pole,
     "replace_fast_pole": replace_fast_pole,
     "scale": scale,

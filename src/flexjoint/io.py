@@ -1,0 +1,138 @@
+"""Atomic output files and JSON encodings of LTI models.
+
+Every file flexjoint writes goes through :func:`atomic_write_text` (or
+:func:`atomic_write_bytes`): the content is written to a temporary file in the
+destination directory and moved into place with :func:`os.replace`, so an
+interrupted run never leaves a half-written result.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+
+from .lti import as_ss, to_zpk
+
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "lti_to_dict",
+    "json_ready",
+]
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temp file + ``os.replace``).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> atomic_write_bytes(d / "a.bin", b"xy").read_bytes()
+    b'xy'
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write UTF-8 ``text`` atomically.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> atomic_write_text(pathlib.Path(tempfile.mkdtemp()) / "a.txt", "hi").read_text()
+    'hi'
+    """
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def json_ready(obj: Any) -> Any:
+    """Convert numpy scalars/arrays, complex numbers and non-finite floats
+    into plain JSON values (complex -> ``[re, im]``, NaN/inf -> ``None``).
+
+    Examples
+    --------
+    >>> json_ready({"a": np.float64(1.5), "b": [1j, float("nan")]})
+    {'a': 1.5, 'b': [[0.0, 1.0], None]}
+    """
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [json_ready(float(obj.real)), json_ready(float(obj.imag))]
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def atomic_write_json(path: str | Path, obj: Any) -> Path:
+    """Write ``obj`` as indented, strictly valid JSON, atomically.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = atomic_write_json(pathlib.Path(tempfile.mkdtemp()) / "a.json", {"x": np.inf})
+    >>> p.read_text()
+    '{\\n  "x": null\\n}\\n'
+    """
+    text = json.dumps(json_ready(obj), indent=2, allow_nan=False) + "\n"
+    return atomic_write_text(path, text)
+
+
+def lti_to_dict(sys: control.LTI) -> dict[str, Any]:
+    """JSON-ready description of a SISO model: ``zpk`` (gain, zeros and poles
+    as ``[re, im]`` pairs) and a balanced minimal ``ss`` (A, B, C, D).
+
+    Examples
+    --------
+    >>> from flexjoint.lti import zpk
+    >>> d = lti_to_dict(zpk(2.0, [-1.0], [-2.0, -3.0]))
+    >>> d["zpk"]["gain"], d["zpk"]["zeros"], len(d["ss"]["A"])
+    (2.0, [[-1.0, 0.0]], 2)
+    """
+    k, z, p = to_zpk(sys)
+    ss = as_ss(sys)
+    return {
+        "zpk": {
+            "gain": float(k),
+            "zeros": [[float(r.real), float(r.imag)] for r in np.sort_complex(z)],
+            "poles": [[float(r.real), float(r.imag)] for r in np.sort_complex(p)],
+        },
+        "ss": {
+            "A": ss.A.tolist(),
+            "B": ss.B.tolist(),
+            "C": ss.C.tolist(),
+            "D": ss.D.tolist(),
+        },
+    }
