@@ -1,0 +1,319 @@
+"""TOML design configurations: schema, validation and the built-in default.
+
+A config names a parameter set (built-in or a file), optional parameter
+overrides, the loop blocks, the solver, and for each loop either explicit
+weights or ``weights = "from_specs"`` with specs and shaping frequencies. Every
+problem is an :class:`~flexjoint.errors.InputError` naming the dotted field.
+
+Schema (see ``flexjoint/configs/comau_axis1_ch4.toml`` for a full example)::
+
+    name = "..."
+    [plant]      parameter_set = "comau_axis1" | "path.toml";  [plant.parameters] overrides
+    [blocks]     Kt (required), Kt_note, Gs, Kd
+    [solver]     name = "central" | "lmi" | "riccati", relax
+    [velocity] / [position]
+        W1, lambda, W2, [W3], [WS], [WT]      transfer functions as factored strings
+        or: weights = "from_specs", [.specs] overshoot, rise_time, settling_time,
+            ramp_error, and omega1, omega3, lam_factor
+        [.post]  cancel_rtol, remove_pairs_below, integrator, fast_pole, kc, [.post.kc_search]
+        [.requirements] overshoot_max, rise_time_max, settling_time_max
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import control
+
+from .design import DesignConfig, KcSearch, LoopSpec, PostProcessing, Requirements
+from .errors import FlexjointError, InputError
+from .factored import parse_factored
+from .loops import LoopBlocks
+from .models import MotorLinkParams, load_parameter_set
+from .specs import Specs, constraints
+from .weights import weights_from_constraints
+
+__all__ = ["DEFAULT_CONFIG", "default_config", "load_config", "parse_config"]
+
+#: Name of the built-in default config (the study's chapter-4 design).
+DEFAULT_CONFIG = "comau_axis1_ch4"
+SOLVERS = ("central", "lmi", "riccati")
+
+_TOP = {"name", "description", "plant", "blocks", "solver", "velocity", "position"}
+_LOOP = {
+    "W1",
+    "lambda",
+    "W2",
+    "W3",
+    "WS",
+    "WT",
+    "weights",
+    "specs",
+    "omega1",
+    "omega3",
+    "lam_factor",
+    "post",
+    "requirements",
+}
+_POST = {"cancel_rtol", "remove_pairs_below", "integrator", "fast_pole", "kc", "kc_search"}
+_KCS = {"lo", "hi", "points", "phase_margin_min", "gain_margin_min_db"}
+_REQ = {"overshoot_max", "rise_time_max", "settling_time_max"}
+_SPECS = {"overshoot", "rise_time", "settling_time", "settling_band", "ramp_error"}
+
+
+def _table(where: str, value: Any, allowed: set[str]) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise InputError(where, f"must be a table, got {type(value).__name__}")
+    unknown = sorted(set(value) - allowed)
+    if unknown:
+        raise InputError(
+            f"{where}.{unknown[0]}" if where else unknown[0],
+            f"unknown key; allowed: {sorted(allowed)}",
+        )
+    return value
+
+
+def _number(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(where, f"must be a number, got {value!r}")
+    return float(value)
+
+
+def _tf(where: str, value: Any) -> control.TransferFunction:
+    if isinstance(value, bool):
+        raise InputError(where, f"must be a transfer function string or a number, got {value!r}")
+    if isinstance(value, (int, float)):
+        return control.tf([float(value)], [1.0])
+    if not isinstance(value, str):
+        raise InputError(where, f"must be a transfer function string, got {type(value).__name__}")
+    return parse_factored(value, field=where).tf()
+
+
+def _post(where: str, t: dict[str, Any]) -> PostProcessing:
+    t = _table(where, t, _POST)
+    kw: dict[str, Any] = {}
+    for key in ("cancel_rtol", "remove_pairs_below", "fast_pole", "kc"):
+        if key in t:
+            kw[key] = _number(f"{where}.{key}", t[key])
+    if "integrator" in t:
+        if not isinstance(t["integrator"], bool):
+            raise InputError(
+                f"{where}.integrator", f"must be true or false, got {t['integrator']!r}"
+            )
+        kw["integrator"] = t["integrator"]
+    if "kc_search" in t:
+        s = _table(f"{where}.kc_search", t["kc_search"], _KCS)
+        skw = {k: _number(f"{where}.kc_search.{k}", v) for k, v in s.items() if k != "points"}
+        if "points" in s:
+            if not isinstance(s["points"], int) or isinstance(s["points"], bool):
+                raise InputError(
+                    f"{where}.kc_search.points", f"must be an integer, got {s['points']!r}"
+                )
+            skw["points"] = s["points"]
+        kw["kc_search"] = _wrap(f"{where}.kc_search", KcSearch, **skw)
+    return _wrap(where, PostProcessing, **kw)
+
+
+def _wrap(where: str, cls: type, **kw: Any) -> Any:
+    """Construct ``cls`` and prefix the field names of its errors with ``where``."""
+    try:
+        return cls(**kw)
+    except InputError as exc:
+        field = exc.field
+        for prefix in ("kc_search.", "post.", "requirements.", "blocks.", "specs."):
+            if field.startswith(prefix):
+                field = field[len(prefix) :]
+        raise InputError(f"{where}.{field}", str(exc).split(": ", 1)[1]) from None
+
+
+def _loop(where: str, t: Any) -> LoopSpec:
+    t = _table(where, t, _LOOP)
+    req = Requirements()
+    if "requirements" in t:
+        r = _table(f"{where}.requirements", t["requirements"], _REQ)
+        req = _wrap(
+            f"{where}.requirements",
+            Requirements,
+            **{k: _number(f"{where}.requirements.{k}", v) for k, v in r.items()},
+        )
+    post = _post(f"{where}.post", t.get("post", {}))
+    extra = {k: _tf(f"{where}.{k}", t[k]) for k in ("W3", "WS", "WT") if k in t}
+    if t.get("weights") == "from_specs":
+        for key in ("W1", "W2", "lambda"):
+            if key in t:
+                raise InputError(f"{where}.{key}", 'must not be given with weights = "from_specs"')
+        sp = _table(f"{where}.specs", t.get("specs", {}), _SPECS)
+        specs = _wrap(
+            f"{where}.specs", Specs, **{k: _number(f"{where}.specs.{k}", v) for k, v in sp.items()}
+        )
+        for key in ("omega1", "omega3"):
+            if key not in t:
+                raise InputError(f"{where}.{key}", 'required with weights = "from_specs"')
+        c = constraints(specs)
+        try:
+            w = weights_from_constraints(
+                c,
+                _number(f"{where}.omega1", t["omega1"]),
+                _number(f"{where}.omega3", t["omega3"]),
+                _number(f"{where}.lam_factor", t.get("lam_factor", 0.1)),
+            )
+        except InputError as exc:
+            raise InputError(f"{where}.{exc.field}", str(exc).split(": ", 1)[1]) from None
+        return LoopSpec(
+            W1=w.WS,
+            lam=w.lam,
+            W2=w.W2mod,
+            post=post,
+            requirements=req,
+            WS=extra.get("WS", w.WS),
+            WT=extra.get("WT", w.WT),
+            W3=extra.get("W3"),
+        )
+    if "weights" in t:
+        raise InputError(
+            f"{where}.weights", f'the only allowed value is "from_specs", got {t["weights"]!r}'
+        )
+    for key in ("W1", "W2", "lambda"):
+        if key not in t:
+            raise InputError(f"{where}.{key}", 'missing (or set weights = "from_specs")')
+    lam = _number(f"{where}.lambda", t["lambda"])
+    if not lam > 0:
+        raise InputError(f"{where}.lambda", f"must be > 0, got {lam:g}")
+    return LoopSpec(
+        W1=_tf(f"{where}.W1", t["W1"]),
+        lam=lam,
+        W2=_tf(f"{where}.W2", t["W2"]),
+        post=post,
+        requirements=req,
+        **extra,
+    )
+
+
+def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> DesignConfig:
+    """Validate a config mapping (as read from TOML) into a :class:`DesignConfig`.
+
+    Examples
+    --------
+    >>> parse_config({"plant": {}})
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: plant.parameter_set: missing
+    """
+    data = _table("", data, _TOP)
+    plant = _table("plant", data.get("plant", {}), {"parameter_set", "parameters"})
+    if "parameter_set" not in plant:
+        raise InputError("plant.parameter_set", "missing")
+    ps = plant["parameter_set"]
+    if not isinstance(ps, str):
+        raise InputError("plant.parameter_set", f"must be a name or a path, got {ps!r}")
+    if ps.endswith(".toml") and base_dir is not None and not Path(ps).is_absolute():
+        ps = str(base_dir / ps)
+    params = load_parameter_set(ps)
+    if not isinstance(params, MotorLinkParams):
+        raise InputError(
+            "plant.parameter_set",
+            f"the nested design needs a motor-link model, {ps!r} is a {type(params).__name__}",
+        )
+    overrides = plant.get("parameters", {})
+    if not isinstance(overrides, dict):
+        raise InputError("plant.parameters", "must be a table of parameter overrides")
+    for key, value in overrides.items():
+        if key not in ("Jm", "Jl", "fm", "f", "K", "Kr", "d"):
+            raise InputError(
+                f"plant.parameters.{key}", "unknown parameter; allowed: Jm, Jl, fm, f, K, Kr, d"
+            )
+        params = _replace(params, key, value)
+    if "blocks" not in data:
+        raise InputError(
+            "blocks.Kt", "missing (the motor torque constant; the study's (4.15) implies 1.0536)"
+        )
+    bl = _table("blocks", data["blocks"], {"Kt", "Kt_note", "Gs", "Kd"})
+    if "Kt" not in bl:
+        raise InputError(
+            "blocks.Kt", "missing (the motor torque constant; the study's (4.15) implies 1.0536)"
+        )
+    note = bl.get("Kt_note", "given in the config")
+    if not isinstance(note, str):
+        raise InputError("blocks.Kt_note", "must be a string")
+    bkw = {k: _number(f"blocks.{k}", bl[k]) for k in ("Kt", "Gs", "Kd") if k in bl}
+    blocks = _wrap("blocks", LoopBlocks, Kt_note=note, **bkw)
+    sol = _table("solver", data.get("solver", {}), {"name", "relax"})
+    solver = sol.get("name", "central")
+    if solver not in SOLVERS:
+        raise InputError("solver.name", f"must be one of {list(SOLVERS)}, got {solver!r}")
+    relax = _number("solver.relax", sol.get("relax", 1.02))
+    if not 1.0005 <= relax <= 2.0:
+        raise InputError("solver.relax", f"must lie in [1.0005, 2], got {relax:g}")
+    for key in ("velocity", "position"):
+        if key not in data:
+            raise InputError(key, "missing loop table")
+    name = data.get("name", "design")
+    if not isinstance(name, str) or not name:
+        raise InputError("name", f"must be a non-empty string, got {name!r}")
+    return DesignConfig(
+        params=params,
+        blocks=blocks,
+        velocity=_loop("velocity", data["velocity"]),
+        position=_loop("position", data["position"]),
+        solver=solver,
+        relax=relax,
+        name=name,
+        parameter_set=plant["parameter_set"],
+    )
+
+
+def _replace(params: MotorLinkParams, key: str, value: Any) -> MotorLinkParams:
+    v = _number(f"plant.parameters.{key}", value)
+    try:
+        return params.replace(**{key: v})
+    except InputError as exc:
+        raise InputError(f"plant.parameters.{key}", str(exc).split(": ", 1)[1]) from None
+
+
+def _read(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("config", f"file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError("config", f"cannot read {path}: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("config", f"{path} is not valid TOML: {exc}") from None
+
+
+def load_config(path: str | Path) -> DesignConfig:
+    """Read and validate a TOML design config.
+
+    Examples
+    --------
+    >>> load_config("missing.toml")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: config: file not found: missing.toml
+    """
+    p = Path(path)
+    return parse_config(_read(p), base_dir=p.parent)
+
+
+def default_config_text() -> str:
+    """The built-in default config as TOML text (a template for users)."""
+    return (resources.files("flexjoint.configs") / f"{DEFAULT_CONFIG}.toml").read_text("utf-8")
+
+
+def default_config() -> DesignConfig:
+    """The built-in default: the study's chapter-4 COMAU axis-1 nested design.
+
+    Examples
+    --------
+    >>> default_config().blocks.Kt
+    1.0536
+    """
+    try:
+        return parse_config(tomllib.loads(default_config_text()))
+    except FlexjointError as exc:  # pragma: no cover - shipped data is tested
+        raise FlexjointError(f"built-in config is invalid: {exc}") from exc
