@@ -1,0 +1,634 @@
+"""Machine-checked reproduction of the source study's chapters 2–4.
+
+:func:`reproduce` recomputes, claim by claim, what the study prints — plants
+from the physical parameters, spec-derived numbers and weights, H∞ synthesis
+re-runs with the study's weights, and the closed loops and step metrics of the
+printed controllers — and compares every number with the print
+(:mod:`flexjoint.study.claims`). Nothing computed is copied from the print: the
+printed numbers enter only as ``thesis`` values (and where a *design choice* of
+the study is needed as an input, e.g. the printed controllers whose closed loops
+are checked, the note says so).
+
+Every claim gets one of three statuses: ``reproduced`` (within the tolerance of
+:data:`TOLERANCES`), ``differs`` (with a note on what does agree), or
+``explained`` (a known cause, cited by its SPEC §12 inconsistency id).
+
+The chapter work lives in :mod:`.reproduce_ch2`, :mod:`.reproduce_ch3`,
+:mod:`.reproduce_ch4`; the HTML report and figures in :mod:`.reproduce_report`.
+
+Examples
+--------
+>>> from flexjoint.study.reproduce import spec_claims
+>>> {c.quantity: c.status for c in spec_claims()}["tp0"]
+'reproduced'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+
+from ..errors import FlexjointError, InputError
+from ..factored import Factored, factored_from_roots
+from ..lti import to_zpk
+from ..metrics import step_metrics
+from ..specs import Specs, constraints
+from .claims import Claim, claims_summary, compare, compare_printed, compare_tf
+from .printed import inconsistency, load_common, printed_claim
+
+__all__ = [
+    "TOLERANCES",
+    "ChapterOutput",
+    "Reproduction",
+    "SynthesisRecord",
+    "explain",
+    "metric_claims",
+    "printed4",
+    "reduced_factored",
+    "reproduce",
+    "run_synthesis",
+    "spec_claims",
+    "study_constraints",
+    "structure_note",
+    "tf_claims",
+    "with_note",
+]
+
+# --------------------------------------------------------------------------- tolerance policy
+# One place for every tolerance of the reproduction (relative unless stated):
+#: 4 significant digits: half a unit of the 4th digit relative to a mantissa of 1.
+FOUR_DIGITS_RTOL = 5e-4
+#: Step metrics (overshoot, rise time) of loops rebuilt from printed, rounded
+#: controllers: 1 % (SPEC §12 "printed-rounding"; the brief asks 1 % for (2.38)).
+METRIC_RTOL = 0.01
+#: A printed overshoot of 0 %: reproduced if the computed one is below 0.05 %
+#: (absolute, in %), i.e. it would print as 0.0 % at the study's precision.
+OVERSHOOT_ATOL_PCT = 0.05
+#: Closed loops / open loops rebuilt from printed controllers, root by root.
+CLOSED_LOOP_RTOL = 2e-3
+#: A closed-loop root that misses CLOSED_LOOP_RTOL but lies within this is
+#: attributed to the rounding of the printed controller ("printed-rounding").
+ROUNDING_EXPLAINED_RTOL = 2e-2
+#: Near pole-zero pairs cancelled before comparing computed loops/controllers
+#: with the study's factored forms (which cancel them by hand).
+CANCEL_RTOL = 2e-3
+#: Synthesis γ against the reference value of SPEC §5 notes.
+GAMMA_RTOL = 0.01
+#: Values read off a figure by the study ("settles in about 0.06 s").
+FIGURE_RTOL = 0.5
+#: Structure comparison: a controller root "cancels" a plant root within 1 %.
+STRUCTURE_RTOL = 0.01
+
+TOLERANCES = {
+    "four_digits_rtol": FOUR_DIGITS_RTOL,
+    "metric_rtol": METRIC_RTOL,
+    "overshoot_atol_pct": OVERSHOOT_ATOL_PCT,
+    "closed_loop_rtol": CLOSED_LOOP_RTOL,
+    "rounding_explained_rtol": ROUNDING_EXPLAINED_RTOL,
+    "cancel_rtol": CANCEL_RTOL,
+    "gamma_rtol": GAMMA_RTOL,
+    "figure_rtol": FIGURE_RTOL,
+    "structure_rtol": STRUCTURE_RTOL,
+}
+
+#: γ_opt of the chapter-4 velocity problem quoted in SPEC §5 (implementation
+#: notes, from prototyping — the study itself prints no γ). A reference, not a result.
+REFERENCE_GAMMA_CH4 = 0.95356
+REFERENCE_GAMMA_EQ = "4.10"
+
+
+# --------------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True)
+class SynthesisRecord:
+    """One synthesis re-run: what was solved, with which weights, and the outcome."""
+
+    eq: str
+    plant: str
+    weights: str
+    solver: str
+    ok: bool
+    gamma_opt: float = math.nan
+    gamma: float = math.nan
+    order: int = 0
+    solve_time: float = math.nan
+    attempts: tuple[str, ...] = ()
+    structure: str = ""
+    controller: control.StateSpace | None = field(default=None, repr=False)
+
+
+@dataclass
+class ChapterOutput:
+    """Claims of one chapter plus named systems for the figures."""
+
+    claims: list[Claim] = field(default_factory=list)
+    systems: dict[str, Any] = field(default_factory=dict)
+    syntheses: list[SynthesisRecord] = field(default_factory=list)
+
+
+@dataclass
+class Reproduction:
+    """Result of :func:`reproduce`.
+
+    Attributes
+    ----------
+    claims : list of Claim
+    summary : dict
+        Counts per status and ``total`` (:func:`~flexjoint.study.claims.claims_summary`).
+    paths : dict of str to Path
+        ``claims_json`` and ``report_html``.
+    figures : list of str
+        Captions of the figures in the report.
+    syntheses : list of SynthesisRecord
+    timings : dict of str to float
+        Seconds per stage.
+    """
+
+    claims: list[Claim]
+    summary: dict[str, int]
+    paths: dict[str, Path]
+    figures: list[str]
+    syntheses: list[SynthesisRecord]
+    timings: dict[str, float]
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def with_note(claims: Iterable[Claim], text: str) -> list[Claim]:
+    """Append ``text`` to the note of every claim.
+
+    Examples
+    --------
+    >>> c = compare("2.38", "rise_time", 0.132, 0.1321, "s", 0.01)
+    >>> with_note([c], "plant: physics")[0].note.endswith("plant: physics")
+    True
+    """
+    return [dataclasses.replace(c, note=f"{c.note}; {text}") for c in claims]
+
+
+def explain(
+    claims: Iterable[Claim],
+    iid: str,
+    detail: str = "",
+    *,
+    only: Callable[[Claim], bool] | None = None,
+    max_rel_diff: float | None = None,
+) -> list[Claim]:
+    """Turn ``differs`` into ``explained`` citing inconsistency ``iid`` (SPEC §12).
+
+    Only claims for which ``only(claim)`` is true (default: all) and, if
+    ``max_rel_diff`` is given, whose difference is at most that, are touched.
+    ``iid`` must be a known id of :func:`~flexjoint.study.printed.inconsistency`.
+
+    Examples
+    --------
+    >>> c = compare("4.3", "pole_real_1", -0.3794, -0.0666, "rad/s", 5e-4)
+    >>> explain([c], "4.3-real-pole")[0].status
+    'explained'
+    """
+    inconsistency(iid)  # validates the id
+    out = []
+    for c in claims:
+        hit = c.status == "differs" and (only is None or only(c))
+        if hit and max_rel_diff is not None:
+            hit = math.isfinite(c.rel_diff) and c.rel_diff <= max_rel_diff
+        if hit:
+            why = f"explained: {iid} (SPEC §12)" + (f": {detail}" if detail else "")
+            c = dataclasses.replace(c, status="explained", note=f"{c.note}; {why}")
+        out.append(c)
+    return out
+
+
+def _near(r: complex, roots: Sequence[complex], rtol: float) -> bool:
+    return any(abs(r - q) <= rtol * max(abs(r), 1e-12) for q in roots)
+
+
+def _cancel(
+    z: list[complex], p: list[complex], rtol: float, like: Factored | None = None
+) -> tuple[list, list]:
+    z = list(z)
+    keep = []
+    lz = like.zeros() if like is not None else []
+    lp = like.poles() if like is not None else []
+    for pole in sorted(p, key=abs):
+        if z:
+            d = np.array([abs(zz - pole) for zz in z])
+            i = int(np.argmin(d))
+            close = d[i] <= rtol * max(abs(pole), 1e-300) or d[i] <= 1e-12
+            printed_keeps = like is not None and _near(z[i], lz, rtol) and _near(pole, lp, rtol)
+            if close and not printed_keeps:
+                z.pop(i)
+                continue
+        keep.append(pole)
+    return z, keep
+
+
+def reduced_factored(
+    sys: control.LTI, rtol: float = CANCEL_RTOL, like: Factored | None = None
+) -> Factored:
+    """Factored form of ``sys`` with pole-zero pairs within ``rtol`` (relative) cancelled.
+
+    The study prints loops with near cancellations removed by hand; this is
+    the same operation, stated with its tolerance. With ``like`` (the printed
+    form), a near pair that the print itself keeps (a doublet such as
+    ``(s+0.3756)/(s+0.3758)``) is kept too. Roots come from the state
+    space (eigenvalues and invariant zeros), no polynomial is formed.
+
+    Examples
+    --------
+    >>> from flexjoint.lti import zpk
+    >>> print(reduced_factored(zpk(2.0, [-1.0005, -3.0], [-1.0, -5.0, 0.0])))
+    2 (s+3) / (s (s+5))
+    """
+    k, z, p = to_zpk(control.ss(sys), cancel_rtol=0.0)
+    z2, p2 = _cancel(list(z), list(p), rtol, like)
+    z2 = [complex(r.real, 0.0) if abs(r.imag) <= 1e-7 * abs(r) else r for r in z2]
+    p2 = [complex(r.real, 0.0) if abs(r.imag) <= 1e-7 * abs(r) else r for r in p2]
+    p2 = [0j if abs(r) <= 1e-9 else r for r in p2]
+    return factored_from_roots(k, np.array(z2, complex), np.array(p2, complex))
+
+
+def _cancelled(roots_a: Sequence[complex], roots_b: Sequence[complex], rtol: float) -> list:
+    """Roots of ``a`` that have a partner in ``b`` within ``rtol`` (upper half plane only)."""
+    out = []
+    for r in roots_a:
+        if r.imag < 0:
+            continue
+        if any(abs(r - q) <= rtol * max(abs(r), 1e-12) for q in roots_b):
+            out.append(r)
+    return out
+
+
+def _fmt_roots(roots: Sequence[complex]) -> str:
+    parts = []
+    for r in roots:
+        if abs(r.imag) > 0:
+            parts.append(f"pair ωn={abs(r):.4g} ζ={-r.real / abs(r):.3g}")
+        else:
+            parts.append(f"{r.real:.4g}")
+    return "[" + ", ".join(parts) + "]" if parts else "none"
+
+
+def structure_note(
+    computed: Factored, printed: Factored, plant: Factored, rtol: float = STRUCTURE_RTOL
+) -> str:
+    """Which plant roots a computed and a printed controller cancel, side by side.
+
+    Examples
+    --------
+    >>> from flexjoint.factored import parse_factored
+    >>> G = parse_factored("1 (s+2) / ((s+1)(s+3))")
+    >>> K = parse_factored("5 (s+1) / (s (s+2))")
+    >>> structure_note(K, K, G).split(";")[0]
+    'plant poles cancelled by controller zeros: computed [-1], printed [-1] (same)'
+    """
+    gz, gp = plant.zeros(), plant.poles()
+    out = []
+    for what, plant_roots, ck, pk in (
+        ("plant poles cancelled by controller zeros", gp, computed.zeros(), printed.zeros()),
+        ("plant zeros cancelled by controller poles", gz, computed.poles(), printed.poles()),
+    ):
+        c = _cancelled(plant_roots, ck, rtol)
+        p = _cancelled(plant_roots, pk, rtol)
+        same = (
+            "same" if len(c) == len(p) and len(_cancelled(c, p, rtol)) == len(c) else "not the same"
+        )
+        out.append(f"{what}: computed {_fmt_roots(c)}, printed {_fmt_roots(p)} ({same})")
+    cp = computed.poles()
+    slow = [r for r in cp if abs(r) < 1e-3]
+    rhp = [r for r in cp if r.real > 1e-9 and abs(r) >= 1e-3]
+    out.append(
+        f"computed controller: {len(cp)} poles after cancelling pairs within {CANCEL_RTOL:g}, "
+        f"{len(slow)} near-integrator pole(s) |p|<1e-3, {len(rhp)} right-half-plane pole(s)"
+    )
+    return "; ".join(out)
+
+
+def printed4(pc: Any, value: float, *, atol: float = 0.0) -> Claim:
+    """:func:`compare_printed` at the printed digits, but never stricter than
+    :data:`FOUR_DIGITS_RTOL` (the study's numbers come from 4–5 digit displays;
+    e.g. its ωn = 264.5751 is sqrt of the rounded 7·10⁴).
+
+    Examples
+    --------
+    >>> printed4(printed_claim("2.20–2.24", "omega_n"), 264.57494).status
+    'reproduced'
+    """
+    return compare_printed(pc, value, rtol=max(pc.rtol, FOUR_DIGITS_RTOL), atol=atol)
+
+
+def metric_claims(
+    eq: str,
+    T: control.LTI,
+    suffix: str,
+    plant_note: str,
+    *,
+    quantities: Sequence[str] = ("overshoot", "rise_time"),
+    explanation: tuple[str, str] | None = None,
+    printed_T: control.LTI | None = None,
+) -> tuple[list[Claim], Any]:
+    """Overshoot (%) and 10–90 % rise time of ``T`` against the printed claims of ``eq``.
+
+    ``suffix`` tells apart evaluations on different plants (``""`` or
+    ``"_on_printed_plant"``). Overshoot against the DC gain, on the exact
+    response over 10× the slowest time constant (SPEC §8). ``explanation`` is
+    an ``(iid, detail)`` pair applied to differing claims.
+
+    Examples
+    --------
+    >>> from flexjoint.study.printed import printed_tf
+    >>> cl, m = metric_claims("2.38", printed_tf("2.37"), "", "printed closed loop")
+    >>> [c.status for c in cl]
+    ['reproduced', 'reproduced']
+    """
+    m = step_metrics(T)
+    vals = {"overshoot": 100.0 * m.overshoot, "rise_time": m.rise_time}
+    out = []
+    for q in quantities:
+        pc = printed_claim(eq, q)
+        atol = OVERSHOOT_ATOL_PCT if (q == "overshoot" and pc.value == 0.0) else 0.0
+        c = compare(eq, f"{q}{suffix}", pc.value, vals[q], pc.unit, METRIC_RTOL, atol=atol)
+        out.append(c)
+    note = (
+        f"{plant_note}; overshoot vs the DC gain, rise time 10–90 %, exact response "
+        f"over {m.horizon:.3g} s (SPEC §8)"
+    )
+    if m.overshoot > 0 and m.peak_time > 10.0 * m.rise_time:
+        note += (
+            f"; the peak is at t = {m.peak_time:.3g} s, far after the rise: a slow "
+            "pole-zero doublet creeping above the final value"
+        )
+    if printed_T is not None:
+        mp = step_metrics(printed_T)
+        note += (
+            f"; the printed closed loop itself gives ŝ = {100 * mp.overshoot:.4g} %, "
+            f"tr = {mp.rise_time:.4g} s"
+        )
+    out = with_note(out, note)
+    if explanation is not None:
+        out = explain(out, explanation[0], explanation[1])
+    return out, m
+
+
+# --------------------------------------------------------------------------- spec numbers
+
+
+def study_constraints():
+    """Constraints (SPEC §3) from the study's specs as loaded from ``common.toml``.
+
+    Examples
+    --------
+    >>> round(study_constraints().zeta, 4)
+    0.5912
+    """
+    sp = load_common().specs
+    s = Specs(
+        overshoot=sp["overshoot_max"].value,
+        rise_time=sp["rise_time_max"].value,
+        settling_time=sp["settling_time_max"].value,
+        settling_band=sp["settling_alpha"].value,
+        ramp_error=sp["ramp_error_max"].value,
+        Kd=sp["Kd"].value,
+        R0=sp["ramp_R0"].value,
+    )
+    return constraints(s)
+
+
+def spec_claims() -> list[Claim]:
+    """ζ, Tp0, Sp0 (and dB), ωn1, ωc1, ωn2, ωc2 of SPEC §3 to the printed digits.
+
+    Also the ωc1 the study's printed (typo) formula ``sqrt(1 − 4ζ⁴)`` would
+    give, as an ``explained`` claim (``wc-formula-typo``).
+    """
+    c = study_constraints()
+    values = {
+        "zeta": c.zeta,
+        "tp0": c.Tp0,
+        "tp0_db": c.Tp0_dB,
+        "sp0": c.Sp0,
+        "sp0_db": c.Sp0_dB,
+        "omega_n1": c.omega_n1,
+        "omega_c1": c.omega_c1,
+        "omega_n2": c.omega_n2,
+        "omega_c2": c.omega_c2,
+    }
+    out = []
+    for pc in load_common().claims:
+        if pc.quantity in values:
+            cl = compare_printed(pc, values[pc.quantity])
+            out.append(with_note([cl], "from the specs of common.toml via flexjoint.specs")[0])
+    z = c.zeta
+    typo = c.omega_n1 * math.sqrt(max(math.sqrt(1.0 - 4.0 * z**4) - 2.0 * z * z, 0.0))
+    pc = printed_claim("§3", "omega_c1")
+    typo_claim = compare(pc.eq, "omega_c1_printed_formula", pc.value, typo, pc.unit, pc.rtol)
+    out += explain(
+        with_note([typo_claim], "ωc1 from the formula as printed, sqrt(1 − 4ζ⁴)"),
+        "wc-formula-typo",
+        "only sqrt(1 + 4ζ⁴) gives the printed 1.79",
+    )
+    return out
+
+
+# --------------------------------------------------------------------------- orchestration
+
+
+def _check_chapters(chapters: Any) -> tuple[int, ...]:
+    try:
+        ch = tuple(int(c) for c in chapters)
+    except (TypeError, ValueError):
+        raise InputError(
+            "chapters", f"must be a sequence of chapter numbers, got {chapters!r}"
+        ) from None
+    if not ch or any(c not in (2, 3, 4) for c in ch) or len(set(ch)) != len(ch):
+        raise InputError("chapters", f"must be a non-empty subset of (2, 3, 4), got {chapters!r}")
+    return tuple(sorted(ch))
+
+
+def reproduce(
+    out_dir: str | Path,
+    *,
+    chapters: Sequence[int] = (2, 3, 4),
+    progress: Callable[[str], None] | None = None,
+) -> Reproduction:
+    """Recompute the study's chapters 2–4 claim by claim; write ``claims.json`` and ``report.html``.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output directory (created if missing).
+    chapters : sequence of int
+        Subset of ``(2, 3, 4)``. The spec-derived numbers are always included.
+    progress : callable(str), optional
+        Called with a short message at each stage.
+
+    Returns
+    -------
+    Reproduction
+
+    Notes
+    -----
+    Both files are written atomically, and only after every claim and figure
+    has been computed: a failure midway leaves no partial ``claims.json`` or
+    ``report.html``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> r = reproduce(tempfile.mkdtemp(), chapters=(2,))  # doctest: +SKIP
+    >>> r.summary["total"] > 0  # doctest: +SKIP
+    True
+    """
+    ch = _check_chapters(chapters)
+    if progress is not None and not callable(progress):
+        raise InputError("progress", "must be a callable taking a string, or None")
+    say = progress or (lambda _msg: None)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("out_dir", f"{str(out)!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+
+    from . import reproduce_ch2, reproduce_ch3, reproduce_ch4
+    from .reproduce_report import write_outputs
+
+    runners = {2: reproduce_ch2.chapter2, 3: reproduce_ch3.chapter3, 4: reproduce_ch4.chapter4}
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    say("spec-derived numbers (SPEC §3)")
+    claims = spec_claims()
+    timings["specs"] = time.perf_counter() - t0
+    outputs: dict[int, ChapterOutput] = {}
+    for n in ch:
+        t1 = time.perf_counter()
+        say(f"chapter {n}")
+        try:
+            outputs[n] = runners[n]()
+        except FlexjointError as exc:
+            raise type(exc)(f"reproduction of chapter {n} failed: {exc}") from exc
+        claims += outputs[n].claims
+        timings[f"chapter{n}"] = time.perf_counter() - t1
+    syntheses = [s for o in outputs.values() for s in o.syntheses]
+    t1 = time.perf_counter()
+    say("report and claims.json")
+    paths, figures = write_outputs(out, claims, outputs, syntheses, timings)
+    timings["report"] = time.perf_counter() - t1
+    timings["total"] = time.perf_counter() - t0
+    return Reproduction(
+        claims=claims,
+        summary=claims_summary(claims),
+        paths=paths,
+        figures=figures,
+        syntheses=syntheses,
+        timings=timings,
+    )
+
+
+def tf_claims(
+    eq: str,
+    printed: Factored,
+    computed: control.LTI | Factored,
+    note: str,
+    rtol: float | None = None,
+) -> list[Claim]:
+    """:func:`~flexjoint.study.claims.compare_tf` with pairs cancelled and a note."""
+    comp = computed if isinstance(computed, Factored) else reduced_factored(computed, like=printed)
+    return with_note(compare_tf(eq, printed, comp, rtol), note)
+
+
+def run_synthesis(
+    eq: str,
+    G: control.LTI,
+    W1: control.LTI,
+    W2_candidates: Sequence[tuple[str, Any]],
+    plant_label: str,
+    printed: Factored | None,
+    plant: Factored,
+    *,
+    riccati_fallback: bool = True,
+) -> tuple[list[Claim], SynthesisRecord]:
+    """Re-run a synthesis of the study and compare the controller with the printed one.
+
+    The LMI solver (the study's method) is tried with each ``(label, W2)`` in
+    turn; if every attempt fails, the Riccati solver with the last candidate
+    (if ``riccati_fallback`` and Slycot is available). Every attempt is recorded.
+    The controller's gain and roots are compared with ``printed`` by
+    :func:`~flexjoint.study.claims.compare_tf`; the note of each claim says
+    what was solved and how the structure compares (:func:`structure_note`).
+    A realisation-independent match is not expected: H∞ controllers are not
+    unique, and a difference stays ``differs``.
+    """
+    from ..errors import SynthesisError, VerificationError
+    from ..synthesis import mixsyn
+
+    attempts: list[str] = []
+    res = None
+    used = ""
+    solver = "lmi"
+    for label, W2 in W2_candidates:
+        try:
+            res = mixsyn(G, W1, W2, solver="lmi")
+            used = label
+            attempts.append(f"LMI with W2 = {label}: γ_opt = {res.gamma_opt:.6g}")
+            break
+        except (SynthesisError, VerificationError) as exc:
+            attempts.append(f"LMI with W2 = {label} failed: {str(exc)[:160]}")
+    if res is None and riccati_fallback and W2_candidates:
+        import importlib.util
+
+        label, W2 = W2_candidates[-1]
+        if importlib.util.find_spec("slycot") is not None:
+            try:
+                res = mixsyn(G, W1, W2, solver="riccati")
+                used, solver = label, "riccati"
+                attempts.append(f"Riccati with W2 = {label}: γ_opt = {res.gamma_opt:.6g}")
+            except (SynthesisError, VerificationError) as exc:
+                attempts.append(f"Riccati with W2 = {label} failed: {str(exc)[:160]}")
+    if res is None:
+        rec = SynthesisRecord(
+            eq,
+            plant_label,
+            "; ".join(a for a, _ in W2_candidates),
+            "none",
+            False,
+            attempts=tuple(attempts),
+        )
+        claims = []
+        if printed is not None:
+            claims.append(compare(eq, "gain", printed.gain, math.nan, "", 0.0))
+            claims = with_note(
+                claims, f"synthesis re-run on {plant_label} FAILED: " + " | ".join(attempts)
+            )
+        return claims, rec
+    K = reduced_factored(res.controller)
+    struct = structure_note(K, printed, plant) if printed is not None else ""
+    if printed is None:
+        struct = f"controller poles {_fmt_roots(K.poles())}, zeros {_fmt_roots(K.zeros())}"
+    note = (
+        f"synthesis re-run on {plant_label}, W2 = {used}, {solver.upper()} solver, "
+        f"γ_opt = {res.gamma_opt:.6g}, achieved {res.gamma:.6g}; {struct}"
+    )
+    claims = with_note(compare_tf(eq, printed, K), note) if printed is not None else []
+    rec = SynthesisRecord(
+        eq=eq,
+        plant=plant_label,
+        weights=used,
+        solver=solver,
+        ok=True,
+        gamma_opt=float(res.gamma_opt),
+        gamma=float(res.gamma),
+        order=int(res.controller.nstates),
+        solve_time=float(res.solve_time),
+        attempts=tuple(attempts),
+        structure=struct,
+        controller=res.controller,
+    )
+    return claims, rec
