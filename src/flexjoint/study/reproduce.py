@@ -83,7 +83,7 @@ CANCEL_RTOL = 2e-3
 #: Synthesis γ against the reference value of SPEC §5 notes.
 GAMMA_RTOL = 0.01
 #: Values read off a figure by the study ("settles in about 0.06 s").
-FIGURE_RTOL = 0.5
+FIGURE_RTOL = 0.25
 #: Structure comparison: a controller root "cancels" a plant root within 1 %.
 STRUCTURE_RTOL = 0.01
 
