@@ -137,6 +137,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FlexjointError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. --out names a file, or a read-only directory
+        where = getattr(exc, "filename", None) or ""
+        print(f"error: --out: cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:  # pragma: no cover
         print("interrupted", file=sys.stderr)
         return 130

@@ -92,6 +92,26 @@ def _tf(where: str, value: Any) -> control.TransferFunction:
     return parse_factored(value, field=where).tf()
 
 
+def _check_weight(where: str, W: control.TransferFunction, *, allow_origin: bool) -> None:
+    """Proper, and stable (poles at the origin allowed for W1, WS)."""
+    from .lti import to_zpk
+
+    _, z, p = to_zpk(W, cancel_rtol=0.0)
+    if len(z) > len(p):
+        raise InputError(
+            where,
+            f"improper weight ({len(z)} zeros > {len(p)} poles); "
+            "weights must be proper (put derivative factors on the plant side)",
+        )
+    bad = [r for r in p if r.real > 0 or (r.real == 0 and not (allow_origin and abs(r) == 0))]
+    if bad:
+        raise InputError(
+            where,
+            f"unstable weight: poles {[complex(b) for b in bad]} must have "
+            "negative real parts" + (" (or lie at the origin)" if allow_origin else ""),
+        )
+
+
 def _post(where: str, t: dict[str, Any]) -> PostProcessing:
     t = _table(where, t, _POST)
     kw: dict[str, Any] = {}
@@ -182,7 +202,7 @@ def _loop(where: str, t: Any) -> LoopSpec:
     lam = _number(f"{where}.lambda", t["lambda"])
     if not lam > 0:
         raise InputError(f"{where}.lambda", f"must be > 0, got {lam:g}")
-    return LoopSpec(
+    spec = LoopSpec(
         W1=_tf(f"{where}.W1", t["W1"]),
         lam=lam,
         W2=_tf(f"{where}.W2", t["W2"]),
@@ -190,6 +210,11 @@ def _loop(where: str, t: Any) -> LoopSpec:
         requirements=req,
         **extra,
     )
+    _check_weight(f"{where}.W1", spec.W1, allow_origin=True)
+    _check_weight(f"{where}.W2", control.tf(spec.W2), allow_origin=False)
+    if spec.W3 is not None:
+        _check_weight(f"{where}.W3", control.tf(spec.W3), allow_origin=False)
+    return spec
 
 
 def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> DesignConfig:
@@ -211,7 +236,11 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> Desig
         raise InputError("plant.parameter_set", f"must be a name or a path, got {ps!r}")
     if ps.endswith(".toml") and base_dir is not None and not Path(ps).is_absolute():
         ps = str(base_dir / ps)
-    params = load_parameter_set(ps)
+    try:
+        params = load_parameter_set(ps)
+    except InputError as exc:
+        field = exc.field if exc.field.startswith("plant.") else f"plant.{exc.field}"
+        raise InputError(field, str(exc).split(": ", 1)[1]) from None
     if not isinstance(params, MotorLinkParams):
         raise InputError(
             "plant.parameter_set",
