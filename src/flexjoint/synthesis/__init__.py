@@ -1,5 +1,10 @@
 """H-infinity synthesis: generalised plants, LMI and Riccati solvers, verification.
 
+Solvers (``hinfsyn(P, solver=...)``): ``"lmi"`` (cvxpy + Clarabel), ``"riccati"``
+(SLICOT SB10AD via the optional Slycot), ``"central"`` (the same Glover–Doyle
+central controller on SciPy only, :mod:`.central`) and ``"lmi-central"`` (γ_opt
+from the LMIs, controller from the central formulas at ``relax·γ_opt``).
+
 Every synthesis result is verified independently (closed loop formed in state
 space, internal stability from its eigenvalues, norm re-measured) before it is
 returned; one that fails raises :class:`~flexjoint.errors.VerificationError`.
@@ -20,6 +25,7 @@ from .verify import Verification, closed_loop, verify
 
 __all__ = [
     "RELAX_RANGE",
+    "SOLVERS",
     "GeneralizedPlant",
     "HinfResult",
     "Verification",
@@ -32,6 +38,8 @@ __all__ = [
     "verify",
 ]
 
+#: Accepted ``solver`` names of :func:`hinfsyn`.
+SOLVERS = ("lmi", "riccati", "central", "lmi-central")
 #: Accepted ``relax`` (controller built at ``relax·γ_opt``).
 RELAX_RANGE = (1.0005, 2.0)
 #: PBH rank threshold relative to the system-matrix norm.
@@ -80,20 +88,33 @@ def hinfsyn(
     relax: float = 1.02,
     epsilon: float | None = None,
     gamma: float | None = None,
+    delta: float | None = None,
 ) -> HinfResult:
     """Full-order H-infinity controller for a generalised plant, verified.
 
     Parameters
     ----------
     P : GeneralizedPlant
-    solver : {"lmi", "riccati"}
-        ``"lmi"`` (cvxpy + Clarabel, handles singular problems) or ``"riccati"``
-        (SLICOT SB10AD via Slycot; singular problems get an ε regularisation).
+    solver : {"lmi", "riccati", "central", "lmi-central"}
+        ``"lmi"`` (cvxpy + Clarabel, handles singular problems), ``"riccati"``
+        (SLICOT SB10AD via Slycot; singular problems get an ε regularisation),
+        ``"central"`` (the Glover–Doyle central controller on SciPy, no Slycot:
+        ε regularisation as for ``"riccati"``, imaginary-axis plant poles shifted
+        to ``−δ`` for synthesis, see :mod:`.central`) or ``"lmi-central"``
+        (``γ_opt`` of the unregularised problem from the LMIs, then the central
+        controller at ``relax·γ_opt``).  The central controller is the
+        structured one (stable in mixed-sensitivity designs, cancels the plant's
+        stable poles and zeros) that :mod:`.simplify` post-processes.
     relax : float
         The controller is built at ``relax·γ_opt`` (in :data:`RELAX_RANGE`) for
         conditioning; the verified bound is ``relax·γ_opt``.
     epsilon : float, optional
-        Riccati regularisation (see :data:`.riccati.EPSILON_RANGE`); LMI ignores it.
+        Riccati / central regularisation (see :data:`.riccati.EPSILON_RANGE`);
+        LMI ignores it.
+    delta : float, optional
+        Central solvers only: shift (rad/s) of imaginary-axis plant poles in
+        the synthesis plant (see :data:`.central.DELTA_RANGE`); the controller
+        is verified on the original plant.  Other solvers ignore it.
     gamma : float, optional
         A user γ bound: no minimisation, a controller with ``‖Tzw‖∞ < gamma``
         is sought; below the optimum this raises :class:`SynthesisError`.
@@ -120,14 +141,21 @@ def hinfsyn(
     """
     if not isinstance(P, GeneralizedPlant):
         raise InputError("P", f"must be a GeneralizedPlant, got {type(P).__name__}")
-    if solver not in ("lmi", "riccati"):
-        raise InputError("solver", f"must be 'lmi' or 'riccati', got {solver!r}")
+    if solver not in SOLVERS:
+        raise InputError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
     relax = check_range("relax", relax, *RELAX_RANGE)
     if gamma is not None:
         gamma = check_range("gamma", gamma, 0.0, np.inf, lo_open=True, hi_open=True)
+    if delta is not None:
+        from .central import DELTA_RANGE
+
+        delta = check_range("delta", delta, *DELTA_RANGE)
     check_stabilizable(P)
     t0 = time.perf_counter()
-    if solver == "lmi":
+    if solver in ("central", "lmi-central"):
+        sol = _solve_central(P, solver, relax=relax, epsilon=epsilon, gamma=gamma, delta=delta)
+        notes = sol.notes
+    elif solver == "lmi":
         from .lmi import solve_lmi
 
         if gamma is not None:
@@ -143,6 +171,8 @@ def hinfsyn(
         notes = sol.notes
         if epsilon is not None:
             notes = (*notes, "epsilon ignored by the LMI solver (it solves singular problems)")
+        if delta is not None:
+            notes = (*notes, "delta ignored by the LMI solver")
     else:
         from .riccati import solve_riccati
 
@@ -156,6 +186,8 @@ def hinfsyn(
                 "call hinfsyn without gamma to get the optimum"
             ) from exc
         notes = sol.notes
+        if delta is not None:
+            notes = (*notes, "delta ignored by the Riccati (SB10AD) solver")
     elapsed = time.perf_counter() - t0
     K = sol.controller
     v = verify(P, K, sol.gamma_design)
@@ -175,6 +207,57 @@ def hinfsyn(
         notes=tuple(notes),
         solve_time=min(sol.solver_time, elapsed),
     )
+
+
+def _solve_central(
+    P: GeneralizedPlant,
+    solver: str,
+    *,
+    relax: float,
+    epsilon: float | None,
+    gamma: float | None,
+    delta: float | None,
+) -> Any:
+    """``"central"``: bisection on the Riccati conditions; ``"lmi-central"``:
+    γ_opt from the LMIs (the unregularised, unshifted problem), controller
+    from the central formulas at ``relax·γ_opt``."""
+    from dataclasses import replace
+
+    from .central import solve_central
+
+    g_user = gamma
+    lmi_note: tuple[str, ...] = ()
+    g_lmi = None
+    t_lmi = 0.0
+    if solver == "lmi-central" and gamma is None:
+        from .lmi import solve_lmi
+
+        lsol = solve_lmi(P, relax=relax)
+        g_lmi, t_lmi = lsol.gamma_opt, lsol.solver_time
+        g_user = relax * g_lmi
+        lmi_note = (f"lmi-central: γ_opt = {g_lmi:.6g} from the LMIs",)
+    try:
+        sol = solve_central(P, relax=relax, epsilon=epsilon, gamma=g_user, delta=delta)
+    except SynthesisError as exc:
+        if g_lmi is not None:
+            raise SynthesisError(
+                f"central controller infeasible at relax·γ_opt(LMI) = {g_user:.6g} ({exc}); "
+                "the ε regularisation may raise the optimum: use a larger relax or solver='central'"
+            ) from exc
+        if gamma is None:
+            raise
+        raise SynthesisError(
+            f"no controller achieves ‖Tzw‖∞ < γ = {gamma:g} ({exc}); "
+            "call hinfsyn without gamma to get the optimum"
+        ) from exc
+    if g_lmi is not None:
+        sol = replace(
+            sol,
+            gamma_opt=g_lmi,
+            solver_time=sol.solver_time + t_lmi,
+            notes=(*lmi_note, *sol.notes),
+        )
+    return sol
 
 
 def mixsyn(
