@@ -1,0 +1,172 @@
+"""The main job end to end: the built-in default design, checked independently.
+
+The position-loop requirement (tr <= 0.2 s, overshoot <= 1 %) is verified from
+``controller.json`` alone by an independent computation: the plant is rebuilt
+from the COMAU parameters with its own matrices (not flexjoint.models), the
+controllers from their zpk data with scipy.signal, the nested closed loop is
+assembled by hand in state space and its step response computed with expm.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import scipy.linalg as la
+import scipy.signal as sig
+
+from flexjoint.cli import main
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("design")
+    rc = main(["design", "--out", str(out), "--quiet"])
+    return rc, out
+
+
+def _ss_from_zpk(rec):
+    z = [complex(a, b) for a, b in rec["zeros"]]
+    p = [complex(a, b) for a, b in rec["poles"]]
+    A, B, C, D = sig.zpk2ss(z, p, rec["gain"])
+    return np.atleast_2d(A), np.atleast_2d(B), np.atleast_2d(C), np.atleast_2d(D)
+
+
+def _plant(par):
+    # (4.1)-(4.2): states [qm, qm', q, q'], input um
+    Jm, Jl, fm, f, K, Kr, d = (par[k] for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d"))
+    A = np.array(
+        [
+            [0, 1, 0, 0],
+            [-K / (Kr**2 * Jm), -(fm + d / Kr**2) / Jm, K / (Kr * Jm), d / (Kr * Jm)],
+            [0, 0, 0, 1],
+            [K / (Kr * Jl), d / (Kr * Jl), -K / Jl, -(f + d) / Jl],
+        ]
+    )
+    B = np.array([[0.0], [1 / Jm], [0], [0]])
+    return A, B
+
+
+def _nested(ctrl):
+    """Closed loop r -> (qm, q) with every state: plant, Gc_v, Gc_p."""
+    par = ctrl["plant"]["parameters"]
+    Ap, Bp = _plant(par)
+    Av, Bv, Cv, Dv = _ss_from_zpk(ctrl["velocity"]["zpk"])
+    Aq, Bq, Cq, Dq = _ss_from_zpk(ctrl["position"]["zpk"])
+    b = ctrl["blocks"]
+    kt, h = b["Kt"], b["Gs"] * b["Gf"]
+    cm = np.array([[1.0, 0, 0, 0]])  # qm
+    cw = np.array([[0, 1.0, 0, 0]])  # qm'
+    cl = np.array([[0, 0, 1.0, 0]])  # q
+    n1, n2, n3 = Ap.shape[0], Av.shape[0], Aq.shape[0]
+    # r_v = Cq xq + Dq (r - qm);  e_v = Gr r_v - h qm';  u = kt (Cv xv + Dv e_v)
+    # write e_v = Ev_x x + Ev_r r with x = [xp, xv, xq]
+    Gr = b["Gr"]
+    rv_x = np.hstack([-Dq @ cm, np.zeros((1, n2)), Cq])
+    rv_r = Dq
+    ev_x = Gr * rv_x - h * np.hstack([cw, np.zeros((1, n2 + n3))])
+    ev_r = Gr * rv_r
+    u_x = kt * (np.hstack([np.zeros((1, n1)), Cv, np.zeros((1, n3))]) + Dv @ ev_x)
+    u_r = kt * Dv @ ev_r
+    A = np.zeros((n1 + n2 + n3, n1 + n2 + n3))
+    Bm = np.zeros((n1 + n2 + n3, 1))
+    A[:n1] = Bp @ u_x
+    A[:n1, :n1] += Ap
+    Bm[:n1] = Bp @ u_r
+    A[n1 : n1 + n2] = Bv @ ev_x
+    A[n1 : n1 + n2, n1 : n1 + n2] += Av
+    Bm[n1 : n1 + n2] = Bv @ ev_r
+    A[n1 + n2 :] = -Bq @ np.hstack([cm, np.zeros((1, n2 + n3))])
+    A[n1 + n2 :, n1 + n2 :] += Aq
+    Bm[n1 + n2 :] = Bq
+    C_qm = np.hstack([cm, np.zeros((1, n2 + n3))])
+    C_q = np.hstack([cl, np.zeros((1, n2 + n3))]) * par["Kr"]
+    return A, Bm, C_qm, C_q
+
+
+def _step_metrics(A, B, C, t_end=3.0, n=30001):
+    t = np.linspace(0, t_end, n)
+    dt = t[1] - t[0]
+    # exact ZOH-free step: x(k+1) = Phi x(k) + Gamma, from the augmented expm
+    M = la.expm(np.block([[A, B], [np.zeros((1, A.shape[0] + 1))]]) * dt)
+    Phi, Gam = M[: A.shape[0], : A.shape[0]], M[: A.shape[0], A.shape[0] :]
+    x = np.zeros((A.shape[0], 1))
+    y = np.empty(n)
+    for k in range(n):
+        y[k] = (C @ x)[0, 0]
+        x = Phi @ x + Gam
+    yf = float(-(C @ la.solve(A, B))[0, 0])
+    overshoot = max(0.0, (y.max() - yf) / yf)
+    t10 = np.interp(0.1 * yf, y[: np.argmax(y >= 0.9 * yf) + 1], t[: np.argmax(y >= 0.9 * yf) + 1])
+    t90 = np.interp(0.9 * yf, y[: np.argmax(y >= 0.9 * yf) + 1], t[: np.argmax(y >= 0.9 * yf) + 1])
+    return yf, overshoot, t90 - t10
+
+
+def test_default_design_exits_zero_and_writes_outputs(default_run):
+    rc, out = default_run
+    assert rc == 0
+    for name in ("controller.json", "metrics.json", "report.html", "step.svg", "nichols_position.svg"):
+        assert (out / name).is_file(), name
+    assert not list(out.glob(".*.tmp"))  # atomic writes leave no temp files
+
+
+def test_default_design_position_loop_meets_specs_independently(default_run):
+    _, out = default_run
+    ctrl = json.loads((out / "controller.json").read_text())
+    A, B, C_qm, C_q = _nested(ctrl)
+    ev = la.eigvals(A)
+    assert np.all(ev.real < 0), "nested closed loop not internally stable"
+    yf, overshoot, tr = _step_metrics(A, B, C_qm)
+    np.testing.assert_allclose(yf, 1.0, rtol=1e-6)  # type-1 loop: unit final value
+    assert tr <= 0.2, f"rise time {tr:.4f} s > 0.2 s"
+    assert overshoot <= 0.01, f"overshoot {100 * overshoot:.3f} % > 1 %"
+    # the independent numbers agree with what metrics.json reports
+    met = json.loads((out / "metrics.json").read_text())
+    # rtol 2e-3: the independent grid has 0.1 ms steps and linear interpolation
+    np.testing.assert_allclose(tr, met["position"]["rise_time"], rtol=2e-3)
+    np.testing.assert_allclose(overshoot, met["position"]["overshoot"], atol=2e-4)
+
+
+def test_default_design_metrics_json_has_definitions_and_margins(default_run):
+    _, out = default_run
+    met = json.loads((out / "metrics.json").read_text())
+    for loop in ("velocity", "position"):
+        m = met[loop]
+        for key in ("overshoot", "rise_time", "settling_time_5pct", "settling_time_2pct", "gamma",
+                    "crossover_frequency", "gain_margin_dB", "phase_margin_deg"):
+            assert key in m, (loop, key)
+        assert m["passed"] is True
+    assert "rise_time" in met["definitions"]
+    assert "10 %" in met["definitions"]["rise_time"] or "10%" in met["definitions"]["rise_time"]
+
+
+def test_default_design_controller_json_layout(default_run):
+    _, out = default_run
+    ctrl = json.loads((out / "controller.json").read_text())
+    for loop in ("velocity", "position"):
+        zpk = ctrl[loop]["zpk"]
+        assert set(zpk) == {"gain", "zeros", "poles"}
+        assert all(len(r) == 2 for r in zpk["zeros"] + zpk["poles"])
+        ss = ctrl[loop]["ss"]
+        assert set(ss) == {"A", "B", "C", "D"}
+        # the ss and zpk records describe the same controller
+        A, B, C, D = (np.array(ss[k], dtype=float) for k in "ABCD")
+        Az, Bz, Cz, Dz = _ss_from_zpk(zpk)
+        for w in (0.1, 10.0, 1000.0):
+            g1 = (C @ la.solve(1j * w * np.eye(A.shape[0]) - A, B) + D)[0, 0]
+            g2 = (Cz @ la.solve(1j * w * np.eye(Az.shape[0]) - Az, Bz) + Dz)[0, 0]
+            np.testing.assert_allclose(g1, g2, rtol=1e-6)  # two realisations, one system
+    assert ctrl["blocks"]["Kt"] == pytest.approx(1.0536)
+    assert {"Kt", "Gs", "Gf"} <= set(ctrl["blocks"])
+
+
+def test_default_design_link_output_settles_without_overshoot(default_run):
+    _, out = default_run
+    ctrl = json.loads((out / "controller.json").read_text())
+    A, B, _, C_q = _nested(ctrl)
+    yf, overshoot, tr = _step_metrics(A, B, C_q)
+    np.testing.assert_allclose(yf, 1.0, rtol=1e-6)  # q = qm / Kr at rest
+    assert overshoot <= 0.01
