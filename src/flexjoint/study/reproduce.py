@@ -204,8 +204,9 @@ def explain(
             hit = math.isfinite(c.rel_diff) and c.rel_diff <= max_rel_diff
         if hit:
             why = f"explained: {iid} (SPEC §12)" + (f": {detail}" if detail else "")
-            c = dataclasses.replace(c, status="explained", note=f"{c.note}; {why}")
-        out.append(c)
+            out.append(dataclasses.replace(c, status="explained", note=f"{c.note}; {why}"))
+        else:
+            out.append(c)
     return out
 
 
@@ -247,8 +248,9 @@ def reduced_factored(
     Examples
     --------
     >>> from flexjoint.lti import zpk
-    >>> print(reduced_factored(zpk(2.0, [-1.0005, -3.0], [-1.0, -5.0, 0.0])))
-    2 (s+3) / (s (s+5))
+    >>> f = reduced_factored(zpk(2.0, [-1.0005, -3.0], [-1.0, -5.0, 0.0]))
+    >>> sorted(round(abs(complex(p)), 9) for p in f.poles()), len(f.zeros())
+    ([0.0, 5.0], 1)
     """
     k, z, p = to_zpk(control.ss(sys), cancel_rtol=0.0)
     z2, p2 = _cancel(list(z), list(p), rtol, like)

@@ -66,6 +66,7 @@ def suffixed(claims: list[Claim], suffix: str) -> list[Claim]:
 
     Examples
     --------
+    >>> from flexjoint.study.claims import compare
     >>> c = compare("2.37", "gain", 1.0, 1.0, "", 0.0)
     >>> suffixed([c], "_on_printed_plant")[0].quantity
     'gain_on_printed_plant'
@@ -160,7 +161,8 @@ def plant_claims() -> tuple[list[Claim], dict[str, control.LTI]]:
             f"notch with ζ2 = {ph['zeta2']:.6g} (implied by (2.27))",
         ),
         "printed-rounding",
-        f"the printed numerator uses ζ1 rounded to {z1r:g}: 2·{z1r:g}·ωn = {2 * z1r * pr.omega_n:.4g}",
+        f"the printed numerator uses ζ1 rounded to {z1r:g}: "
+        f"2·{z1r:g}·ωn = {2 * z1r * pr.omega_n:.4g}",
         only=lambda c: c.quantity.startswith("zero_pair"),
     )
     claims += tf_claims("2.28", printed_factored("2.28"), ph["Gp"], PHYSICS + ", Gp = G·GN")
@@ -211,7 +213,8 @@ def synthesis_runs() -> tuple[list[Claim], list, dict]:
     W1 = w1mod(ws_weight(c.S0_bound, OMEGA1_W1, c.Sp0), 1, lam)
     cands = [
         (
-            f"pd_weight(1/Tp0, [{W2_CORNER:g}, {W2_CORNER:g}], fast pole {PD_FAST_RATIO * W2_CORNER:g})",
+            f"pd_weight(1/Tp0, [{W2_CORNER:g}, {W2_CORNER:g}], "
+            f"fast pole {PD_FAST_RATIO * W2_CORNER:g})",
             pd_weight(1 / c.Tp0, [W2_CORNER, W2_CORNER], PD_FAST_RATIO * W2_CORNER),
         ),
         ("1/Tp0 (W2mod of (1.28), PD factors dropped)", 1 / c.Tp0),

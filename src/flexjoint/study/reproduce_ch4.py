@@ -109,20 +109,24 @@ def plant_claims() -> list[Claim]:
     """(4.3), (4.5), (4.26) from the COMAU parameters."""
     ph = physics()
     fm, b = _fitted_fm()
-    cl = tf_claims("4.3", printed_factored("4.3"), ph["Gv"], PHYSICS)
+    _, _, p = to_zpk(ph["Gv"])
+    preal = float(min(p, key=abs).real)
+    pair = next(r for r in p if r.imag > 0)
+    pf = printed_factored("4.3")
+    cl = tf_claims("4.3", pf, ph["Gv"], PHYSICS)
     cl = explain(
         cl,
         "4.3-real-pole",
-        f"physics gives −0.0666 with fm = {ph['p'].fm:g}; fm = {fm:.4g} would give the printed −0.3794",
+        f"physics gives {preal:.4g} with fm = {ph['p'].fm:g}; fm = {fm:.4g} would give the "
+        f"printed {float(min(pf.poles(), key=abs).real):.4g}",
         only=lambda c: c.quantity == "pole_real_1",
     )
     cl = explain(
         cl,
         "4.3-quadratic",
-        f"with fm = {fm:.4g} the s-coefficient becomes {b:.4g} (printed 112.7)",
+        f"physics s-coefficient {-2.0 * pair.real:.5g}; with fm = {fm:.4g} it becomes {b:.5g}",
         only=lambda c: c.quantity.startswith("pole_pair"),
     )
-    _, _, p = to_zpk(ph["Gv"])
     cl.append(printed4(printed_claim("4.5", "pole_real_1"), float(min(p, key=abs).real)))
     cl += tf_claims(
         "4.26", printed_factored("4.26"), ph["Gpl"], PHYSICS + ", qm → q", FOUR_DIGITS_RTOL
@@ -159,6 +163,8 @@ def short_horizon_metrics(T: control.LTI, overshoot: float) -> tuple[float, floa
     Returns ``(nan, nan)`` if no horizon gives that overshoot.
     """
     m = step_metrics(T)
+    if m.overshoot <= 0.0:  # no peak: measuring earlier can only lower the reading
+        return float("nan"), float("nan")
     t, y = step_response_exact(T, t_final=max(20.0 * m.peak_time, 10.0 * m.rise_time))
     t = np.linspace(t[0], t[-1], 20001)
     y = np.interp(t, *step_response_exact(T, t_final=t[-1]))
@@ -244,7 +250,7 @@ def chapter4() -> ChapterOutput:
         kc,
         status="explained",
         note=f"{kc.note}; explained: kt-unknown (SPEC §12): Kt is never printed; computed from the "
-        "printed gains 10398/(134.22·73.529) = gain(4.15)/(gain(4.13)·gain(4.3)), not from physics",
+        "printed gains as gain(4.15)/(gain(4.13)·gain(4.3)), not from physics",
     )
     out.claims.append(kc)
     blocks = LoopBlocks(Kt=kt / (LoopBlocks(Kt=1.0).loop_gain), Kt_note="implied by (4.15)")

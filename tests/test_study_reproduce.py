@@ -1,0 +1,247 @@
+"""Tests of the machine-checked reproduction of the study, chapters 2–4 (SPEC §2–§8, §12)."""
+
+from __future__ import annotations
+
+import json
+from html.parser import HTMLParser
+
+import control
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from flexjoint.errors import InputError
+from flexjoint.factored import parse_factored
+from flexjoint.lti import zpk
+from flexjoint.study import reproduce_ch2, reproduce_report
+from flexjoint.study.claims import STATUSES, compare
+from flexjoint.study.printed import printed_tf
+from flexjoint.study.reproduce import (
+    ChapterOutput,
+    explain,
+    metric_claims,
+    reduced_factored,
+    reproduce,
+    spec_claims,
+    structure_note,
+)
+from flexjoint.study.reproduce_ch4 import implied_kt, plant_claims, short_horizon_metrics
+
+#: Fields of every record of claims.json (the brief / flexjoint.study.claims.Claim).
+FIELDS = {"eq", "quantity", "thesis", "computed", "unit", "rel_diff", "status", "note", "tolerance"}
+#: SPEC §5 notes: γ_opt of the chapter-4 velocity problem; the brief asks 1 %.
+CH4_GAMMA, GAMMA_RTOL = 0.95356, 0.01
+#: The brief: the (2.38) rise time must reproduce within 1 %.
+RISE_RTOL = 0.01
+
+
+# --------------------------------------------------------------------------- fast unit tests
+
+
+def test_spec_claims_reproduced_to_printed_digits():
+    claims = {c.quantity: c for c in spec_claims()}
+    for q in (
+        "zeta",
+        "tp0",
+        "tp0_db",
+        "sp0",
+        "sp0_db",
+        "omega_n1",
+        "omega_c1",
+        "omega_n2",
+        "omega_c2",
+    ):
+        assert claims[q].status == "reproduced", claims[q]
+    # SPEC §3: the printed sqrt(1 - 4ζ⁴) does not give 1.79 -> explained by the typo id
+    typo = claims["omega_c1_printed_formula"]
+    assert typo.status == "explained" and "wc-formula-typo" in typo.note
+
+
+def test_reduced_factored_cancels_near_pairs_unless_printed_keeps_them():
+    sys = zpk(2.0, [-1.0005, -3.0], [-1.0, -5.0, 0.0])
+    f = reduced_factored(sys)
+    assert_allclose(sorted(-f.poles().real), [0.0, 5.0], atol=1e-9)
+    # a printed doublet (s+1.0005)/(s+1) is kept when the print keeps it
+    like = parse_factored("2 (s+1.0005)(s+3) / (s (s+1)(s+5))")
+    assert len(reduced_factored(sys, like=like).poles()) == 3
+
+
+def test_explain_only_touches_differing_claims_and_validates_id():
+    ok = compare("2.38", "rise_time", 0.132, 0.1321, "s", 0.01)
+    bad = compare("4.3", "pole_real_1", -0.3794, -0.0666, "rad/s", 5e-4)
+    out = explain([ok, bad], "4.3-real-pole", "test detail")
+    assert [c.status for c in out] == ["reproduced", "explained"]
+    assert "4.3-real-pole" in out[1].note and "test detail" in out[1].note
+    with pytest.raises(InputError, match="unknown inconsistency"):
+        explain([bad], "no-such-id")
+
+
+def test_structure_note_reports_same_cancellation():
+    G = parse_factored("1 (s+2) / ((s+1)(s+3))")
+    K = parse_factored("5 (s+1) / (s (s+2))")
+    note = structure_note(K, K, G)
+    assert "computed [-1], printed [-1] (same)" in note
+    assert "plant zeros cancelled by controller poles: computed [-2], printed [-2] (same)" in note
+
+
+def test_metric_claims_printed_closed_loop_2_37():
+    # the printed (2.37) itself: (2.38) claims ŝ = 0 %, tr = 0.132 s
+    claims, m = metric_claims("2.38", printed_tf("2.37"), "", "printed closed loop")
+    assert [c.status for c in claims] == ["reproduced", "reproduced"]
+    assert_allclose(m.rise_time, 0.132, rtol=RISE_RTOL)
+
+
+def test_implied_kt_from_printed_gains():
+    # SPEC §2.4: (4.15) implies Kt·Gs·Gf ≈ 1.0536 = 10398 / (134.22·73.529)
+    assert_allclose(implied_kt(), 10398 / (134.22 * 73.529), rtol=1e-12)
+
+
+def test_chapter4_plant_claims_real_pole_explained_and_4_26_reproduced():
+    claims = plant_claims()
+    real = next(c for c in claims if c.eq == "4.3" and c.quantity == "pole_real_1")
+    assert real.status == "explained" and "4.3-real-pole" in real.note
+    assert_allclose(real.computed, -0.0666, rtol=1e-3)  # SPEC §12 / (4.5)
+    assert {c.status for c in claims if c.eq == "4.26"} == {"reproduced"}
+    assert next(c for c in claims if c.eq == "4.5").status == "reproduced"
+
+
+def test_short_horizon_metrics_reproduce_lower_overshoot():
+    # SPEC §8: (4.14) has a true overshoot ≈ 3.3 %; against a last sample it reads 2.18 %
+    T = printed_tf("4.14")
+    th, tr = short_horizon_metrics(T, 0.0218)
+    assert 0.2 < th < 5.0
+    assert tr > 0.14
+    assert np.isnan(short_horizon_metrics(control.tf([1.0], [1.0, 1.0]), 0.01)[0])
+
+
+def test_reproduce_bad_arguments_raise(tmp_path):
+    with pytest.raises(InputError, match="chapters"):
+        reproduce(tmp_path, chapters=(5,))
+    with pytest.raises(InputError, match="progress"):
+        reproduce(tmp_path, chapters=(2,), progress="yes")
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(InputError, match="out_dir"):
+        reproduce(f)
+
+
+def test_failure_midway_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.setattr(reproduce_ch2, "chapter2", ChapterOutput)
+
+    def boom(_outputs):
+        raise RuntimeError("figure failed")
+
+    monkeypatch.setattr(reproduce_report, "build_figures", boom)
+    with pytest.raises(RuntimeError, match="figure failed"):
+        reproduce(tmp_path, chapters=(2,))
+    assert not (tmp_path / "claims.json").exists()
+    assert not (tmp_path / "report.html").exists()
+
+
+# --------------------------------------------------------------------------- full run (slow)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    messages: list[str] = []
+    r = reproduce(tmp_path_factory.mktemp("repro"), progress=messages.append)
+    print(f"\nreproduce: {r.summary}, {r.timings['total']:.1f} s")
+    return r, messages
+
+
+def _claim(r, eq, quantity):
+    hits = [c for c in r.claims if c.eq == eq and c.quantity == quantity]
+    assert len(hits) == 1, (eq, quantity, len(hits))
+    return hits[0]
+
+
+@pytest.mark.slow
+def test_claims_json_records_have_all_fields(run):
+    r, messages = run
+    records = json.loads(r.paths["claims_json"].read_text(encoding="utf-8"))
+    assert len(records) == r.summary["total"] == len(r.claims) > 100
+    for rec in records:
+        assert set(rec) == FIELDS
+        assert rec["status"] in STATUSES
+    assert any("chapter 4" in m for m in messages)
+
+
+@pytest.mark.slow
+def test_headline_claims(run):
+    r, _ = run
+    assert {c.status for c in r.claims if c.eq == "2.19"} == {"reproduced"}
+    assert {c.status for c in r.claims if c.eq == "4.26"} == {"reproduced"}
+    real = _claim(r, "4.3", "pole_real_1")
+    assert real.status == "explained" and "4.3-real-pole" in real.note
+    rise = _claim(r, "2.38", "rise_time")
+    assert rise.status == "reproduced"
+    assert_allclose(rise.computed, 0.132, rtol=RISE_RTOL)  # (2.38), the brief's 1 %
+    g = _claim(r, "4.10", "gamma_opt")
+    assert_allclose(g.computed, CH4_GAMMA, rtol=GAMMA_RTOL)  # SPEC §5 notes
+    kt = _claim(r, "4.15", "kt_gs_gf")
+    assert kt.status == "explained" and "kt-unknown" in kt.note
+    for q in ("zeta", "tp0", "sp0", "omega_n1", "omega_c1", "omega_n2", "omega_c2"):
+        assert next(c for c in r.claims if c.quantity == q and c.eq in ("§3", "1.11")).status == (
+            "reproduced"
+        )
+    ov = _claim(r, "4.16", "overshoot")
+    assert ov.status == "explained" and "4.16-short-horizon-overshoot" in ov.note
+
+
+@pytest.mark.slow
+def test_statuses_allowed_and_explained_have_notes(run):
+    r, _ = run
+    for c in r.claims:
+        assert c.status in STATUSES
+        if c.status == "explained":
+            assert "explained:" in c.note
+    assert set(r.summary) == {*STATUSES, "total"}
+    assert sum(r.summary[s] for s in STATUSES) == r.summary["total"]
+
+
+@pytest.mark.slow
+def test_physics_and_printed_plants_are_separate_claims(run):
+    r, _ = run
+    a = _claim(r, "4.16", "rise_time")
+    b = _claim(r, "4.16", "rise_time_physics_plant")
+    assert "printed plant (4.3)" in a.note and "physics plant" in b.note
+    c = _claim(r, "2.38", "rise_time_on_printed_plant")
+    assert "printed plant (2.28)" in c.note
+
+
+class _Counter(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: dict[str, int] = {}
+        self.classes: set[str] = set()
+
+    def handle_starttag(self, tag, attrs):
+        self.tags[tag] = self.tags.get(tag, 0) + 1
+        for k, v in attrs:
+            if k == "class" and v:
+                self.classes.update(v.split())
+
+
+@pytest.mark.slow
+def test_report_html_has_claims_table_and_figures(run):
+    r, _ = run
+    text = r.paths["report_html"].read_text(encoding="utf-8")
+    p = _Counter()
+    p.feed(text)
+    p.close()
+    assert "claims" in p.classes
+    assert p.tags.get("figure", 0) == len(r.figures) >= 5
+    assert p.tags.get("svg", 0) >= len(r.figures)
+    assert p.tags.get("tr", 0) > r.summary["total"]
+    assert "4.3-real-pole" in text
+
+
+@pytest.mark.slow
+def test_synthesis_records(run):
+    r, _ = run
+    eqs = {s.eq for s in r.syntheses}
+    assert {"2.34", "2.32", "3.4", "3.13", "4.10", "4.20"} <= eqs
+    for s in r.syntheses:
+        assert s.attempts  # what was tried is always recorded
+        if s.ok:
+            assert s.gamma >= s.gamma_opt * (1 - 1e-6)
