@@ -86,6 +86,9 @@ GAMMA_RTOL = 0.01
 FIGURE_RTOL = 0.25
 #: Structure comparison: a controller root "cancels" a plant root within 1 %.
 STRUCTURE_RTOL = 0.01
+#: A synthesis attempt on a plant with an integrator may move it to −INTEGRATOR_SHIFT
+#: (rad/s) when the exact problem fails (stated in the claim note).
+INTEGRATOR_SHIFT = 1e-4
 
 TOLERANCES = {
     "four_digits_rtol": FOUR_DIGITS_RTOL,
@@ -97,6 +100,7 @@ TOLERANCES = {
     "gamma_rtol": GAMMA_RTOL,
     "figure_rtol": FIGURE_RTOL,
     "structure_rtol": STRUCTURE_RTOL,
+    "integrator_shift": INTEGRATOR_SHIFT,
 }
 
 #: γ_opt of the chapter-4 velocity problem quoted in SPEC §5 (implementation
@@ -546,6 +550,23 @@ def tf_claims(
     return with_note(compare_tf(eq, printed, comp, rtol), note)
 
 
+def _shift_integrators(G: control.LTI, eps: float) -> control.StateSpace | None:
+    """``G`` with its poles at the origin moved to ``-eps`` (None if it has none)."""
+    from ..lti import zpk_ss
+
+    f = reduced_factored(G)
+    poles = f.poles()
+    if not np.any(np.abs(poles) <= 1e-9):
+        return None
+    return zpk_ss(f.gain, f.zeros(), [p if abs(p) > 1e-9 else -eps for p in poles])
+
+
+def _solve(G, W1, W2, solver):
+    from ..synthesis import mixsyn
+
+    return mixsyn(G, W1, W2, solver=solver)
+
+
 def run_synthesis(
     eq: str,
     G: control.LTI,
@@ -555,45 +576,54 @@ def run_synthesis(
     printed: Factored | None,
     plant: Factored,
     *,
-    riccati_fallback: bool = True,
+    riccati: bool = True,
 ) -> tuple[list[Claim], SynthesisRecord]:
     """Re-run a synthesis of the study and compare the controller with the printed one.
 
-    The LMI solver (the study's method) is tried with each ``(label, W2)`` in
-    turn; if every attempt fails, the Riccati solver with the last candidate
-    (if ``riccati_fallback`` and Slycot is available). Every attempt is recorded.
+    Attempts, in order, every one recorded: the LMI solver (the study's method)
+    with each ``(label, W2)`` on the plant, then — for a plant with an
+    integrator — on the plant with the integrator moved to
+    ``−``:data:`INTEGRATOR_SHIFT` (the study's solver outputs show such slow
+    poles, e.g. ``s + 4.28·10⁻⁵`` in (4.20)); if all fail, the Riccati solver
+    the same way. With ``riccati`` and Slycot available, the Riccati solver is
+    also run as a cross-check on the problem the LMI solved, and its controller
+    compared as well (claims with suffix ``_riccati``).
+
     The controller's gain and roots are compared with ``printed`` by
     :func:`~flexjoint.study.claims.compare_tf`; the note of each claim says
     what was solved and how the structure compares (:func:`structure_note`).
-    A realisation-independent match is not expected: H∞ controllers are not
-    unique, and a difference stays ``differs``.
+    H∞ controllers are not unique, so a difference stays ``differs``.
     """
-    from ..errors import SynthesisError, VerificationError
-    from ..synthesis import mixsyn
+    import importlib.util
 
+    from ..errors import SynthesisError, VerificationError
+
+    have_slycot = importlib.util.find_spec("slycot") is not None
+    Gs = _shift_integrators(G, INTEGRATOR_SHIFT)
+    plants = [("", G)]
+    if Gs is not None:
+        plants.append((f", integrator moved to −{INTEGRATOR_SHIFT:g}", Gs))
     attempts: list[str] = []
     res = None
     used = ""
     solver = "lmi"
-    for label, W2 in W2_candidates:
-        try:
-            res = mixsyn(G, W1, W2, solver="lmi")
-            used = label
-            attempts.append(f"LMI with W2 = {label}: γ_opt = {res.gamma_opt:.6g}")
-            break
-        except (SynthesisError, VerificationError) as exc:
-            attempts.append(f"LMI with W2 = {label} failed: {str(exc)[:160]}")
-    if res is None and riccati_fallback and W2_candidates:
-        import importlib.util
-
-        label, W2 = W2_candidates[-1]
-        if importlib.util.find_spec("slycot") is not None:
-            try:
-                res = mixsyn(G, W1, W2, solver="riccati")
-                used, solver = label, "riccati"
-                attempts.append(f"Riccati with W2 = {label}: γ_opt = {res.gamma_opt:.6g}")
-            except (SynthesisError, VerificationError) as exc:
-                attempts.append(f"Riccati with W2 = {label} failed: {str(exc)[:160]}")
+    problem = None
+    solvers = ["lmi"] + (["riccati"] if have_slycot else [])
+    for sv in solvers:
+        for plabel, Gi in plants:
+            for label, W2 in W2_candidates:
+                if res is not None:
+                    break
+                try:
+                    res = _solve(Gi, W1, W2, sv)
+                    used, solver, problem = f"{label}{plabel}", sv, (Gi, W2, plabel)
+                    attempts.append(
+                        f"{sv.upper()} with W2 = {label}{plabel}: γ_opt = {res.gamma_opt:.6g}"
+                    )
+                except (SynthesisError, VerificationError) as exc:
+                    attempts.append(
+                        f"{sv.upper()} with W2 = {label}{plabel} failed: {str(exc)[:140]}"
+                    )
     if res is None:
         rec = SynthesisRecord(
             eq,
@@ -605,20 +635,42 @@ def run_synthesis(
         )
         claims = []
         if printed is not None:
-            claims.append(compare(eq, "gain", printed.gain, math.nan, "", 0.0))
             claims = with_note(
-                claims, f"synthesis re-run on {plant_label} FAILED: " + " | ".join(attempts)
+                [compare(eq, "gain", printed.gain, math.nan, "", 0.0)],
+                f"synthesis re-run on {plant_label} FAILED: " + " | ".join(attempts),
             )
         return claims, rec
     K = reduced_factored(res.controller)
-    struct = structure_note(K, printed, plant) if printed is not None else ""
-    if printed is None:
+    if printed is not None:
+        struct = structure_note(K, printed, plant)
+    else:
         struct = f"controller poles {_fmt_roots(K.poles())}, zeros {_fmt_roots(K.zeros())}"
     note = (
         f"synthesis re-run on {plant_label}, W2 = {used}, {solver.upper()} solver, "
         f"γ_opt = {res.gamma_opt:.6g}, achieved {res.gamma:.6g}; {struct}"
     )
     claims = with_note(compare_tf(eq, printed, K), note) if printed is not None else []
+    ric = ""
+    if riccati and have_slycot and solver == "lmi" and printed is not None:
+        Gi, W2, plabel = problem
+        tries = [(Gi, plabel)] + ([(Gs, plants[1][0])] if Gs is not None and Gi is G else [])
+        for Gr, rlabel in tries:
+            try:
+                rr = _solve(Gr, W1, W2, "riccati")
+            except (SynthesisError, VerificationError) as exc:
+                attempts.append(f"Riccati cross-check{rlabel} failed: {str(exc)[:140]}")
+                continue
+            Kr = reduced_factored(rr.controller)
+            ric = f"Riccati γ_opt = {rr.gamma_opt:.6g}{rlabel}; " + structure_note(
+                Kr, printed, plant
+            )
+            attempts.append(f"Riccati cross-check{rlabel}: γ_opt = {rr.gamma_opt:.6g}")
+            rc = compare_tf(eq, printed, Kr)
+            rc = [dataclasses.replace(c, quantity=f"{c.quantity}_riccati") for c in rc]
+            claims += with_note(
+                rc, f"Riccati (SB10AD) cross-check on {plant_label}, W2 = {used}{rlabel}; {ric}"
+            )
+            break
     rec = SynthesisRecord(
         eq=eq,
         plant=plant_label,
@@ -630,7 +682,7 @@ def run_synthesis(
         order=int(res.controller.nstates),
         solve_time=float(res.solve_time),
         attempts=tuple(attempts),
-        structure=struct,
+        structure=struct + (f" || {ric}" if ric else ""),
         controller=res.controller,
     )
     return claims, rec
