@@ -304,5 +304,7 @@ def test_central_delta_out_of_range_raises():
 def test_hinfsyn_unknown_solver_raises():
     W1, W2 = ch4_weights()
     P = mixsyn_plant(1.0536 * ch4_plant("printed"), W1, W2)
-    with pytest.raises(InputError, match=r"solver: must be one of lmi, riccati, central"):
+    with pytest.raises(
+        InputError, match=r"solver: must be 'lmi' or 'riccati' \(or 'central', 'lmi-central'\)"
+    ):
         hinfsyn(P, "glover")

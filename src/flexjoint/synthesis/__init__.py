@@ -142,7 +142,9 @@ def hinfsyn(
     if not isinstance(P, GeneralizedPlant):
         raise InputError("P", f"must be a GeneralizedPlant, got {type(P).__name__}")
     if solver not in SOLVERS:
-        raise InputError("solver", f"must be one of {', '.join(SOLVERS)}, got {solver!r}")
+        raise InputError(
+            "solver", f"must be 'lmi' or 'riccati' (or 'central', 'lmi-central'), got {solver!r}"
+        )
     relax = check_range("relax", relax, *RELAX_RANGE)
     if gamma is not None:
         gamma = check_range("gamma", gamma, 0.0, np.inf, lo_open=True, hi_open=True)
