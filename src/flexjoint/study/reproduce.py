@@ -128,6 +128,7 @@ class SynthesisRecord:
     attempts: tuple[str, ...] = ()
     structure: str = ""
     controller: control.StateSpace | None = field(default=None, repr=False)
+    riccati_gamma_opt: float = math.nan
 
 
 @dataclass
@@ -651,6 +652,7 @@ def run_synthesis(
     )
     claims = with_note(compare_tf(eq, printed, K), note) if printed is not None else []
     ric = ""
+    ric_gamma = math.nan
     if riccati and have_slycot and solver == "lmi" and printed is not None:
         Gi, W2, plabel = problem
         tries = [(Gi, plabel)] + ([(Gs, plants[1][0])] if Gs is not None and Gi is G else [])
@@ -661,6 +663,7 @@ def run_synthesis(
                 attempts.append(f"Riccati cross-check{rlabel} failed: {str(exc)[:140]}")
                 continue
             Kr = reduced_factored(rr.controller)
+            ric_gamma = float(rr.gamma_opt)
             ric = f"Riccati γ_opt = {rr.gamma_opt:.6g}{rlabel}; " + structure_note(
                 Kr, printed, plant
             )
@@ -684,5 +687,6 @@ def run_synthesis(
         attempts=tuple(attempts),
         structure=struct + (f" || {ric}" if ric else ""),
         controller=res.controller,
+        riccati_gamma_opt=ric_gamma,
     )
     return claims, rec

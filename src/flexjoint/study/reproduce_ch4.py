@@ -25,12 +25,11 @@ import control
 import numpy as np
 import scipy.optimize as opt
 
-from ..errors import FlexjointError
 from ..loops import LoopBlocks, integrator, nested_loop, velocity_loop
 from ..lti import to_zpk, zpk_ss
 from ..metrics import step_metrics, step_response_exact
 from ..models import load_parameter_set, motor_to_link_ss, motorlink_ss
-from ..synthesis import mixsyn, pd_weight
+from ..synthesis import pd_weight
 from ..weights import w1mod, ws_weight, wt_weight
 from .claims import Claim, compare, compare_printed
 from .printed import load_chapter, printed_claim, printed_factored, printed_tf
@@ -45,6 +44,7 @@ from .reproduce import (
     REFERENCE_GAMMA_EQ,
     ROUNDING_EXPLAINED_RTOL,
     ChapterOutput,
+    SynthesisRecord,
     explain,
     metric_claims,
     printed4,
@@ -191,49 +191,32 @@ def _rounding(claims: list[Claim]) -> list[Claim]:
     )
 
 
-def _gamma_claims(
-    G: control.LTI, W1: control.LTI, W2: float, suffix: str, label: str, lmi_gamma: float
-) -> list[Claim]:
-    out = [
-        compare(
-            REFERENCE_GAMMA_EQ, f"gamma_opt{suffix}", REFERENCE_GAMMA_CH4, lmi_gamma, "", GAMMA_RTOL
-        )
-    ]
+def _gamma_claims(rec: SynthesisRecord, suffix: str, label: str) -> list[Claim]:
+    """γ_opt of the LMI run and of its Riccati cross-check against SPEC §5's reference."""
+    ref = "reference: SPEC §5 notes (the study prints no γ)"
     out = with_note(
-        out, f"LMI γ_opt on the {label}; reference: SPEC §5 notes (the study prints no γ)"
+        [
+            compare(
+                REFERENCE_GAMMA_EQ,
+                f"gamma_opt{suffix}",
+                REFERENCE_GAMMA_CH4,
+                rec.gamma_opt,
+                "",
+                GAMMA_RTOL,
+            )
+        ],
+        f"LMI γ_opt on the {label}; {ref}",
     )
     if importlib.util.find_spec("slycot") is not None:
-        try:
-            r = mixsyn(G, W1, W2, solver="riccati")
-            out += with_note(
-                [
-                    compare(
-                        REFERENCE_GAMMA_EQ,
-                        f"gamma_opt_riccati{suffix}",
-                        REFERENCE_GAMMA_CH4,
-                        r.gamma_opt,
-                        "",
-                        GAMMA_RTOL,
-                    )
-                ],
-                f"Riccati (SB10AD, ε-regularised) cross-check on the {label}",
-            )
-        except FlexjointError as exc:
-            out.append(
-                with_note(
-                    [
-                        compare(
-                            REFERENCE_GAMMA_EQ,
-                            f"gamma_opt_riccati{suffix}",
-                            REFERENCE_GAMMA_CH4,
-                            float("nan"),
-                            "",
-                            GAMMA_RTOL,
-                        )
-                    ],
-                    f"Riccati cross-check failed: {str(exc)[:160]}",
-                )[0]
-            )
+        rc = compare(
+            REFERENCE_GAMMA_EQ,
+            f"gamma_opt_riccati{suffix}",
+            REFERENCE_GAMMA_CH4,
+            rec.riccati_gamma_opt,
+            "",
+            GAMMA_RTOL,
+        )
+        out += with_note([rc], f"Riccati (SB10AD, ε-regularised) cross-check on the {label}; {ref}")
     return out
 
 
@@ -275,16 +258,20 @@ def chapter4() -> ChapterOutput:
         out.claims += suffixed(cl, suffix)
         out.syntheses.append(rec)
         if rec.ok:
-            out.claims += _gamma_claims(Gmin, W1m, 1 / c.Tp0, suffix, label, rec.gamma_opt)
+            out.claims += _gamma_claims(rec, suffix, label)
 
     # velocity loops (4.12)-(4.16)
+    _, _, pph = to_zpk(ph["Gv"])
+    kz = printed_factored("4.13").zeros()
+    pz = min(pph, key=abs).real
+    czero = min(kz, key=lambda z: abs(z - pz)).real
+    mismatch = (
+        f"the printed controller zero at {czero:.4g} (the printed plant pole) no longer cancels "
+        f"the physical plant pole at {pz:.4g}"
+    )
     Tv = {}
     for suffix, (G, label) in plants.items():
-        expl = (
-            ("4.3-real-pole", "the controller zero at −0.3794 meets the physical pole at −0.0666")
-            if suffix
-            else None
-        )
+        expl = ("4.3-real-pole", mismatch) if suffix else None
         v0 = velocity_loop(G, printed_tf("4.13") * (1.0 / load_chapter(4).kc["4.13"]), blocks)
         mc, _ = metric_claims(
             "4.12", v0.T, suffix, label + "; (4.13)/Kc, Kc = 1.2", explanation=expl
