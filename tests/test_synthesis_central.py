@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from flexjoint.errors import InputError, SynthesisError
+from flexjoint.errors import InputError, SynthesisError, VerificationError
 from flexjoint.lti import is_stable
 from flexjoint.synthesis import GeneralizedPlant, hinfsyn, mixsyn, mixsyn_plant
 from flexjoint.synthesis.central import (
@@ -229,7 +229,8 @@ def test_central_general_d11_controller_matches_sb10ad():
 
 
 # -------------------------------------------------------- position (pole at 0)
-def _position_plant():
+@pytest.fixture(scope="module")
+def position_plant():
     """P = T_v/s with the velocity loop closed by the post-processed ch-4
     central controller (lowest pole → 0, fast pole → 800, ×1.2, SPEC §5)."""
     from flexjoint.loops import LoopBlocks, integrator, velocity_loop
@@ -249,8 +250,8 @@ def position_weights():
     return W1, 1 / 1.0487
 
 
-def test_central_position_problem_via_delta_shift():
-    Gpos, Kv = _position_plant()
+def test_central_position_problem_via_delta_shift(position_plant):
+    Gpos, Kv = position_plant
     W1, W2 = position_weights()
     P = mixsyn_plant(Gpos, W1, W2)
     assert np.min(np.abs(np.linalg.eigvals(P.P.A))) < 1e-9  # the integrator is there
@@ -267,6 +268,16 @@ def test_central_position_problem_via_delta_shift():
     assert any("shifted by −δ" in n for n in r.notes)
     assert is_stable(r.controller)
     assert_allclose(r.gamma_opt, r_fine.gamma_opt, rtol=DELTA_GAMMA_RTOL)
+
+
+def test_central_position_large_delta_fails_verification_on_original_plant(position_plant):
+    # δ = 1e-2 reaches the W1 pole at 0.01 rad/s: the controller meets the bound on
+    # the shifted plant but not on the original one, which hinfsyn must refuse
+    # (observed: ‖Tzw‖∞ = 0.97567 > bound 0.97518)
+    Gpos, _ = position_plant
+    W1, W2 = position_weights()
+    with pytest.raises(VerificationError, match="central controller failed its own verification"):
+        hinfsyn(mixsyn_plant(Gpos, W1, W2), "central", delta=1e-2)
 
 
 def test_shift_marginal_modes_moves_the_integrator_in_a_and_in_a_minus_b1c2():

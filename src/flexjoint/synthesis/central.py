@@ -13,8 +13,8 @@ which need not be the central one and is often unstable.)
 Formulas — Glover & Doyle (1988), "State-space formulae for all stabilizing
 controllers that satisfy an H∞-norm bound and relations to risk sensitivity",
 *Systems & Control Letters* 11, Theorem 3; the same in Zhou, Doyle & Glover,
-*Robust and Optimal Control* (1996), §17.? "general case" (R-matrix form), and
-in SLICOT ``SB10PD`` (normalisation) / ``SB10QD`` (Riccati) / ``SB10RD``
+*Robust and Optimal Control* (1996), ch. 17 "H∞ control: general case"
+(R-matrix form), and in SLICOT ``SB10PD`` (normalisation) / ``SB10QD`` (Riccati) / ``SB10RD``
 (controller).  With ``D12 = [0; I]``, ``D21 = [0 I]`` (see
 :func:`_normalize`), ``D11 = [[D1111, D1112], [D1121, D1122]]`` and::
 
@@ -63,6 +63,7 @@ Assumptions not met by the problem are made explicit, and reported in notes:
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 
 import control
@@ -103,6 +104,8 @@ HAM_RTOL = 1e-13
 X1_COND_MAX = 1e12
 #: ``X ⪰ 0`` accepted down to ``−PSD_RTOL·max(1, ‖X‖)``.
 PSD_RTOL = 1e-9
+#: The γ search doubles at most this many times from the feed-through bound (2⁴⁰ ≈ 1e12).
+GAMMA_DOUBLINGS = 40
 #: Rank threshold of the normalisation SVDs.
 RANK_RTOL = 1e-10
 
@@ -236,7 +239,17 @@ def _gamma_floor(nm: _Normalized) -> float:
 
 
 def _riccati(nm: _Normalized, g: float) -> tuple[_Ric | None, str]:
-    """Solve both Riccati equations at γ and test conditions (i)–(iv)."""
+    """Solve both Riccati equations at γ and test conditions (i)–(iv).
+
+    Returns ``(solution, "")`` or ``(None, reason)``.  LinAlgWarnings about an
+    ill-conditioned ``R`` near the bound (i) are silenced: the conditions are
+    all checked explicitly."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        return _riccati_impl(nm, g)
+
+
+def _riccati_impl(nm: _Normalized, g: float) -> tuple[_Ric | None, str]:
     n, m1, m2, p1, p2 = nm.dims
     A, B1, B2, C1, C2, D11 = nm.A, nm.B1, nm.B2, nm.C1, nm.C2, nm.D11
     if g <= _gamma_floor(nm) * (1 + 1e-12):
@@ -424,14 +437,21 @@ def central_controller(P: GeneralizedPlant, gamma: float) -> control.StateSpace:
 
 
 def _bisect(nm: _Normalized) -> float:
+    """Smallest feasible γ to :data:`CENTRAL_GTOL`: doubling from the
+    feed-through bound (i) until feasible, then bisection."""
     lo = _gamma_floor(nm)
     hi = max(2.0 * lo, 1.0)
-    for _ in range(80):
-        if _riccati(nm, hi)[0] is not None:
+    why = ""
+    for _ in range(GAMMA_DOUBLINGS):
+        ric, why = _riccati(nm, hi)
+        if ric is not None:
             break
         lo, hi = hi, 2.0 * hi
     else:
-        raise SynthesisError(f"central: no feasible γ found up to {hi:.3g}")
+        raise SynthesisError(
+            f"central: no feasible γ up to {lo:.3g} (last failure: {why}); check that the "
+            "plant is stabilisable/detectable and has no imaginary-axis zeros in P12/P21"
+        )
     while hi - lo > CENTRAL_GTOL * hi:
         mid = 0.5 * (lo + hi)
         if _riccati(nm, mid)[0] is not None:
