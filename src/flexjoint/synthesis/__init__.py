@@ -222,7 +222,8 @@ def _solve_central(
 ) -> Any:
     """``"central"``: bisection on the Riccati conditions; ``"lmi-central"``:
     γ_opt from the LMIs (the unregularised, unshifted problem), controller
-    from the central formulas at ``relax·γ_opt``."""
+    from the central formulas at ``relax·γ_opt``.  With a user ``gamma`` both
+    build the central controller at ``gamma`` (no LMI is solved)."""
     from dataclasses import replace
 
     from .central import solve_central
