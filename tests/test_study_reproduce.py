@@ -186,6 +186,11 @@ def test_headline_claims(run):
         )
     ov = _claim(r, "4.16", "overshoot")
     assert ov.status == "explained" and "4.16-short-horizon-overshoot" in ov.note
+    # finding: (4.22) and the (4.24) poles follow if Kt·Gs·Gf enters the position loop twice
+    hyp = _claim(r, "4.22", "rise_time_kt_twice")
+    assert hyp.status == "reproduced" and "HYPOTHESIS" in hyp.note
+    assert _claim(r, "4.24", "pole_real_3_kt_twice").status == "reproduced"
+    assert _claim(r, "4.24", "pole_real_3").status == "differs"
 
 
 @pytest.mark.slow

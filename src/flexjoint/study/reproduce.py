@@ -334,6 +334,16 @@ def printed4(pc: Any, value: float, *, atol: float = 0.0) -> Claim:
     return compare_printed(pc, value, rtol=max(pc.rtol, FOUR_DIGITS_RTOL), atol=atol)
 
 
+def _rise_0_100(T: control.LTI, m: Any) -> float:
+    """First time the step response reaches its final value (0→100 % rise time)."""
+    from ..metrics import step_response_exact
+
+    t, y = step_response_exact(T, t_final=m.peak_time)
+    tt = np.linspace(0.0, float(t[-1]), 20001)
+    yy = np.interp(tt, t, y) / m.final_value
+    return float(tt[int(np.argmax(yy >= 1.0))]) if yy.max() >= 1.0 else math.nan
+
+
 def metric_claims(
     eq: str,
     T: control.LTI,
@@ -375,6 +385,8 @@ def metric_claims(
             f"; the peak is at t = {m.peak_time:.3g} s, far after the rise: a slow "
             "pole-zero doublet creeping above the final value"
         )
+    elif m.overshoot > 0:
+        note += f"; (another definition: 0→100 % rise time {_rise_0_100(T, m):.4g} s)"
     if printed_T is not None:
         mp = step_metrics(printed_T)
         note += (

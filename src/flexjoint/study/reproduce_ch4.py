@@ -220,6 +220,33 @@ def _gamma_claims(rec: SynthesisRecord, suffix: str, label: str) -> list[Claim]:
     return out
 
 
+def kt_twice_claims(blocks: LoopBlocks) -> list[Claim]:
+    """(4.22), (4.24), (4.25) under the hypothesis that the study's position loop
+    counted ``Kt·Gs·Gf`` a second time (suggested by the gain of (4.24)).
+
+    Claims carry the suffix ``_kt_twice`` and a note naming the hypothesis; they
+    test the hypothesis, they do not replace the claims of the loop as specified.
+    """
+    G, k = printed_tf("4.3"), blocks.loop_gain
+    hyp = (
+        f"HYPOTHESIS: position controller × Kt·Gs·Gf = {k:.5g} (Kt·Gs·Gf counted twice), "
+        f"{PRINTED}, (4.13)"
+    )
+    out: list[Claim] = []
+    n0 = nested_loop(G, printed_tf("4.13"), printed_tf("4.21") * k, blocks)
+    mc, _ = metric_claims("4.22", n0.position.T, "_kt_twice", hyp + ", (4.21)")
+    out += mc
+    n = nested_loop(G, printed_tf("4.13"), printed_tf("4.23") * k, blocks)
+    tc = tf_claims(
+        "4.24", printed_factored("4.24"), n.position.T, hyp + ", (4.23)", CLOSED_LOOP_RTOL
+    )
+    out += suffixed(_rounding(tc), "_kt_twice")
+    mc, _ = metric_claims(
+        "4.25", n.position.T, "_kt_twice", hyp + ", (4.23)", printed_T=printed_tf("4.24")
+    )
+    return out + mc
+
+
 def chapter4() -> ChapterOutput:
     """All chapter-4 claims, figures' systems and synthesis records."""
     out = ChapterOutput()
@@ -345,6 +372,7 @@ def chapter4() -> ChapterOutput:
     out.syntheses.append(rec)
 
     # position loops (4.21)-(4.25) and the link output (Fig. 4.20)
+    out.claims += kt_twice_claims(blocks)
     links = {"": printed_tf("4.26"), "_physics_plant": ph["Gpl"]}
     for suffix, (G, label) in plants.items():
         expl = (
@@ -364,6 +392,17 @@ def chapter4() -> ChapterOutput:
             link_scale=ph["p"].Kr,
         )
         note = f"printed (4.23) around T_v/s, (4.13) on the {label}"
+        ratio = printed_factored("4.24").gain / reduced_factored(n.position.T).gain
+        note += f"; the printed (4.24) gain is {ratio:.5g}× the gain of this loop"
+        if abs(ratio - blocks.loop_gain) <= 1e-3 * blocks.loop_gain:
+            n2 = nested_loop(G, printed_tf("4.13"), printed_tf("4.23") * ratio, blocks)
+            f2 = reduced_factored(n2.position.T)
+            big = sorted((-p.real for p in f2.poles() if abs(p) > 1.0), reverse=True)
+            note += (
+                " = Kt·Gs·Gf: with that factor once more in the loop the closed-loop poles are "
+                + ", ".join(f"{-x:.4g}" for x in big)
+                + " (the print looks like Kt·Gs·Gf counted twice)"
+            )
         tc = _rounding(
             tf_claims("4.24", printed_factored("4.24"), n.position.T, note, CLOSED_LOOP_RTOL)
         )
