@@ -18,10 +18,39 @@ from ..weights import ws_weight, wt_weight
 from .claims import Claim, claims_summary, write_claims_json
 from .reproduce import TOLERANCES, ChapterOutput, SynthesisRecord, study_constraints
 
-__all__ = ["build_figures", "build_report", "write_outputs"]
+__all__ = ["HEADLINE", "build_figures", "build_report", "write_outputs"]
 
-#: Horizon (s) of the step-response figure.
+#: Horizon (s) of the step-response figures.
 STEP_FIGURE_HORIZON = 0.6
+#: Claims shown in the headline table of the report, ``(eq, quantity)``.
+HEADLINE = (
+    ("2.19", "pole_pair_1_wn"),
+    ("2.20–2.24", "zeta"),
+    ("2.25–2.26", "notch_zeta2"),
+    ("§3", "zeta"),
+    ("§3", "tp0"),
+    ("1.11", "sp0"),
+    ("§3", "omega_c1"),
+    ("§3", "omega_c2"),
+    ("2.29–2.30", "ws_omega_2"),
+    ("4.3", "pole_real_1"),
+    ("4.5", "pole_real_1"),
+    ("4.26", "gain"),
+    ("4.15", "kt_gs_gf"),
+    ("4.10", "gamma_opt"),
+    ("4.10", "gamma_opt_riccati"),
+    ("2.38", "rise_time"),
+    ("2.38", "overshoot"),
+    ("2.32", "overshoot"),
+    ("3.10", "rise_time"),
+    ("3.17", "rise_time"),
+    ("4.16", "overshoot"),
+    ("4.16", "rise_time"),
+    ("4.22", "rise_time"),
+    ("4.22", "rise_time_kt_twice"),
+    ("4.25", "rise_time"),
+    ("Fig. 4.20", "link_settling_time"),
+)
 
 
 def _get(outputs: Mapping[int, ChapterOutput], n: int, key: str) -> Any:
@@ -111,37 +140,41 @@ def build_figures(outputs: Mapping[int, ChapterOutput]) -> list[tuple[Any, str]]
                 "constant-|S| = Sp0 loci (SPEC §3).",
             )
         )
-    steps = {}
-    for n, key, label in (
-        (2, "loop_physics", "(2.37) ch2, physics"),
-        (3, "velocity_loop_physics", "(3.9) ch3 velocity, physics"),
-        (3, "position_loop_physics", "(3.16) ch3 position, physics"),
-        (4, "velocity_loop_printed", "(4.14) ch4 velocity, printed plant"),
-        (4, "velocity_loop_physics_plant", "(4.14) ch4 velocity, physics"),
+    vel: dict[str, Any] = {}
+    pos: dict[str, Any] = {}
+    for n, key, label, group in (
+        (2, "loop_physics", "(2.37) ch2 single loop, physics", pos),
+        (3, "velocity_loop_physics", "(3.9) ch3 velocity, physics", vel),
+        (3, "position_loop_physics", "(3.16) ch3 position, physics", pos),
+        (4, "velocity_loop_printed", "(4.14) ch4 velocity, printed plant", vel),
+        (4, "velocity_loop_physics_plant", "(4.14) ch4 velocity, physics", vel),
     ):
         lp = _get(outputs, n, key)
         if lp is not None:
-            steps[label] = lp.T
+            group[label] = lp.T
     for key, label in (
         ("nested_loop_printed", "printed plant"),
         ("nested_loop_physics_plant", "physics"),
     ):
         nl = _get(outputs, 4, key)
         if nl is not None:
-            steps[f"(4.24) ch4 position, {label}"] = nl.position.T
-            steps[f"Fig. 4.20 link angle·Kr, {label}"] = nl.link
-    if steps:
-        figs.append(
-            (
-                step_plot(
-                    steps,
-                    t_final=STEP_FIGURE_HORIZON,
-                    title="Step responses of the reproduced loops",
-                ),
-                "Unit-step responses of the closed loops rebuilt in state space from the printed "
-                "controllers and the physics / printed plants.",
+            pos[f"(4.24) ch4 position, {label}"] = nl.position.T
+            pos[f"Fig. 4.20 link angle·Kr, {label}"] = nl.link
+    for group, what in ((vel, "velocity loops"), (pos, "position loops and link angle")):
+        if group:
+            figs.append(
+                (
+                    step_plot(
+                        group,
+                        t_final=STEP_FIGURE_HORIZON,
+                        final_value=1.0,
+                        title=f"Step responses: {what}",
+                    ),
+                    f"Unit-step responses of the {what}, closed loops rebuilt in state space "
+                    "from the printed controllers and the physics / printed plants "
+                    "(dotted: the unit reference).",
+                )
             )
-        )
     return figs
 
 
@@ -172,6 +205,21 @@ def build_report(
         [{"tolerance": k, "value": v} for k, v in TOLERANCES.items()],
         caption="Tolerance policy (flexjoint.study.reproduce)",
     )
+    index = {(c.eq, c.quantity): c for c in claims}
+    head = [
+        {
+            "eq": f"({eq})",
+            "quantity": q,
+            "thesis": index[(eq, q)].thesis,
+            "computed": index[(eq, q)].computed,
+            "unit": index[(eq, q)].unit,
+            "status": index[(eq, q)].status,
+        }
+        for eq, q in HEADLINE
+        if (eq, q) in index
+    ]
+    if head:
+        rep.add_table(head, caption="Headline claims (all claims with notes below)")
     rep.add_heading("Synthesis re-runs")
     rows = [
         {
