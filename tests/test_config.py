@@ -31,8 +31,13 @@ def _from_specs(**specs):
     data = _with("velocity.weights", "from_specs")
     for key in ("W1", "W2", "lambda"):
         del data["velocity"][key]
-    data["velocity"]["specs"] = {"overshoot": 0.1, "rise_time": 0.5, "settling_time": 1.5,
-                                 "ramp_error": 1e-4, **specs}
+    data["velocity"]["specs"] = {
+        "overshoot": 0.1,
+        "rise_time": 0.5,
+        "settling_time": 1.5,
+        "ramp_error": 1e-4,
+        **specs,
+    }
     data["velocity"]["omega1"] = 3e-4
     data["velocity"]["omega3"] = 15.0
     return data
@@ -43,15 +48,24 @@ BAD_CONFIGS = [
     (_with("colour", "red"), r"^colour: unknown key"),
     (_with("plant.parameter_set", "nope"), r"plant\.parameter_set: unknown parameter set 'nope'"),
     (_with("plant.parameter_set", None), r"plant\.parameter_set: missing"),
-    (_with("plant.parameter_set", "benchmark_nominal"), r"plant\.parameter_set: the nested design needs a motor-link"),
+    (
+        _with("plant.parameter_set", "benchmark_nominal"),
+        r"plant\.parameter_set: the nested design needs a motor-link",
+    ),
     (_with("plant.parameters", {"Jl": -5.0}), r"plant\.parameters\.Jl: must be > 0, got -5"),
-    (_with("plant.parameters", {"Jm": float("nan")}), r"plant\.parameters\.Jm: must be a number, got NaN"),
+    (
+        _with("plant.parameters", {"Jm": float("nan")}),
+        r"plant\.parameters\.Jm: must be a number, got NaN",
+    ),
     (_with("plant.parameters", {"K": float("inf")}), r"plant\.parameters\.K: must be finite"),
     (_with("plant.parameters", {"Jx": 1.0}), r"plant\.parameters\.Jx: unknown parameter; allowed"),
     (_with("blocks", None), r"blocks\.Kt: missing"),
     (_with("blocks.Kt", 0.0), r"blocks\.Kt: must be > 0, got 0"),
     (_with("blocks.Kt", "abc"), r"blocks\.Kt: must be a number"),
-    (_with("solver.name", "magic"), r"solver\.name: must be one of \['central', 'lmi', 'riccati'\]"),
+    (
+        _with("solver.name", "magic"),
+        r"solver\.name: must be one of \['central', 'lmi', 'riccati'\]",
+    ),
     (_with("solver.relax", 0.5), r"solver\.relax: must lie in \[1\.0005, 2\]"),
     (_with("velocity", None), r"^velocity: missing loop table"),
     (_with("velocity.W1", "0.7 (s^2+"), r"velocity\.W1: .*position"),
@@ -60,12 +74,24 @@ BAD_CONFIGS = [
     (_with("velocity.W2", "1/(s-1)"), r"velocity\.W2: unstable weight"),
     (_with("velocity.lambda", -0.2), r"velocity\.lambda: must be > 0"),
     (_with("velocity.post.kc", -1.0), r"velocity\.post\.kc: must be > 0"),
-    (_with("velocity.post.integrator", "yes"), r"velocity\.post\.integrator: must be true or false"),
+    (
+        _with("velocity.post.integrator", "yes"),
+        r"velocity\.post\.integrator: must be true or false",
+    ),
     (_with("velocity.post.colour", 1), r"velocity\.post\.colour: unknown key"),
     (_with("position.post.kc_search.hi", 0.01), r"position\.post\.kc_search\.hi: must be > lo"),
-    (_with("position.post.kc_search.points", 1000), r"position\.post\.kc_search\.points: must be an integer in \[3, 400\]"),
-    (_with("velocity.requirements.rise_time_max", -0.1), r"velocity\.requirements\.rise_time_max: must be > 0"),
-    (_with("velocity.weights", "auto"), r"velocity\.weights: the only allowed value is \"from_specs\""),
+    (
+        _with("position.post.kc_search.points", 1000),
+        r"position\.post\.kc_search\.points: must be an integer in \[3, 400\]",
+    ),
+    (
+        _with("velocity.requirements.rise_time_max", -0.1),
+        r"velocity\.requirements\.rise_time_max: must be > 0",
+    ),
+    (
+        _with("velocity.weights", "auto"),
+        r"velocity\.weights: the only allowed value is \"from_specs\"",
+    ),
     (_from_specs(overshoot=1.5), r"velocity\.specs\.overshoot: must lie in \(0, 1\)"),
     (_from_specs(overshoot=0.0), r"velocity\.specs\.overshoot"),
     (_from_specs(settling_time=0.2), r"velocity\.specs\.settling_time"),
@@ -115,11 +141,13 @@ def test_load_config_invalid_toml(tmp_path):
 
 def test_load_config_relative_parameter_set(tmp_path):
     (tmp_path / "axis.toml").write_text(
-        (tmp_path / "axis.toml").parent.joinpath("x").name and
-        'model = "motorlink"\n[parameters]\nJm = 0.01\nJl = 100.0\nfm = 0.001\nf = 0.0\n'
+        (tmp_path / "axis.toml").parent.joinpath("x").name
+        and 'model = "motorlink"\n[parameters]\nJm = 0.01\nJl = 100.0\nfm = 0.001\nf = 0.0\n'
         "K = 1e6\nKr = 100.0\nd = 1e4\n"
     )
-    text = default_config_text().replace('parameter_set = "comau_axis1"', 'parameter_set = "axis.toml"')
+    text = default_config_text().replace(
+        'parameter_set = "comau_axis1"', 'parameter_set = "axis.toml"'
+    )
     (tmp_path / "cfg.toml").write_text(text)
     cfg = load_config(tmp_path / "cfg.toml")
     assert cfg.params.Kr == 100.0

@@ -31,8 +31,10 @@ def default_run(tmp_path_factory):
 def _ss_from_zpk(rec):
     z = [complex(a, b) for a, b in rec["zeros"]]
     p = [complex(a, b) for a, b in rec["poles"]]
-    A, B, C, D = sig.zpk2ss(z, p, rec["gain"])
-    return np.atleast_2d(A), np.atleast_2d(B), np.atleast_2d(C), np.atleast_2d(D)
+    mats = sig.zpk2ss(z, p, rec["gain"])
+    for m in mats:  # conjugate pairs give real polynomials up to rounding
+        assert np.max(np.abs(np.imag(m)), initial=0.0) <= 1e-9 * max(1.0, np.max(np.abs(m)))
+    return tuple(np.atleast_2d(np.real(m)) for m in mats)
 
 
 def _plant(par):
@@ -88,6 +90,9 @@ def _nested(ctrl):
 
 
 def _step_metrics(A, B, C, t_end=3.0, n=30001):
+    # diagonal similarity (LAPACK gebal) so the stiff hand-built loop is well scaled
+    _, (scale, _) = la.matrix_balance(A, permute=False, separate=True)
+    A, B, C = A * scale[None, :] / scale[:, None], B / scale[:, None], C * scale[None, :]
     t = np.linspace(0, t_end, n)
     dt = t[1] - t[0]
     # exact ZOH-free step: x(k+1) = Phi x(k) + Gamma, from the augmented expm
@@ -108,7 +113,13 @@ def _step_metrics(A, B, C, t_end=3.0, n=30001):
 def test_default_design_exits_zero_and_writes_outputs(default_run):
     rc, out = default_run
     assert rc == 0
-    for name in ("controller.json", "metrics.json", "report.html", "step.svg", "nichols_position.svg"):
+    for name in (
+        "controller.json",
+        "metrics.json",
+        "report.html",
+        "step.svg",
+        "nichols_position.svg",
+    ):
         assert (out / name).is_file(), name
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temp files
 
@@ -135,8 +146,16 @@ def test_default_design_metrics_json_has_definitions_and_margins(default_run):
     met = json.loads((out / "metrics.json").read_text())
     for loop in ("velocity", "position"):
         m = met[loop]
-        for key in ("overshoot", "rise_time", "settling_time_5pct", "settling_time_2pct", "gamma",
-                    "crossover_frequency", "gain_margin_dB", "phase_margin_deg"):
+        for key in (
+            "overshoot",
+            "rise_time",
+            "settling_time_5pct",
+            "settling_time_2pct",
+            "gamma",
+            "crossover_frequency",
+            "gain_margin_dB",
+            "phase_margin_deg",
+        ):
             assert key in m, (loop, key)
         assert m["passed"] is True
     assert "rise_time" in met["definitions"]

@@ -44,6 +44,7 @@ SOLVERS = ("central", "lmi", "riccati")
 
 _TOP = {"name", "description", "plant", "blocks", "solver", "velocity", "position"}
 _LOOP = {
+    "link_requirements",
     "W1",
     "lambda",
     "W2",
@@ -59,7 +60,7 @@ _LOOP = {
     "requirements",
 }
 _POST = {"cancel_rtol", "remove_pairs_below", "integrator", "fast_pole", "kc", "kc_search"}
-_KCS = {"lo", "hi", "points", "phase_margin_min", "gain_margin_min_db"}
+_KCS = {"lo", "hi", "points", "phase_margin_min", "gain_margin_min_db", "safety"}
 _REQ = {"overshoot_max", "rise_time_max", "settling_time_max"}
 _SPECS = {"overshoot", "rise_time", "settling_time", "settling_band", "ramp_error"}
 
@@ -149,16 +150,17 @@ def _wrap(where: str, cls: type, **kw: Any) -> Any:
         raise InputError(f"{where}.{field}", str(exc).split(": ", 1)[1]) from None
 
 
+def _requirements(where: str, value: Any) -> Requirements:
+    r = _table(where, value, _REQ)
+    return _wrap(where, Requirements, **{k: _number(f"{where}.{k}", v) for k, v in r.items()})
+
+
 def _loop(where: str, t: Any) -> LoopSpec:
     t = _table(where, t, _LOOP)
-    req = Requirements()
-    if "requirements" in t:
-        r = _table(f"{where}.requirements", t["requirements"], _REQ)
-        req = _wrap(
-            f"{where}.requirements",
-            Requirements,
-            **{k: _number(f"{where}.requirements.{k}", v) for k, v in r.items()},
-        )
+    req = _requirements(f"{where}.requirements", t.get("requirements", {}))
+    link_req = None
+    if "link_requirements" in t:
+        link_req = _requirements(f"{where}.link_requirements", t["link_requirements"])
     post = _post(f"{where}.post", t.get("post", {}))
     extra = {k: _tf(f"{where}.{k}", t[k]) for k in ("W3", "WS", "WT") if k in t}
     if t.get("weights") == "from_specs":
@@ -188,6 +190,7 @@ def _loop(where: str, t: Any) -> LoopSpec:
             W2=w.W2mod,
             post=post,
             requirements=req,
+            link_requirements=link_req,
             WS=extra.get("WS", w.WS),
             WT=extra.get("WT", w.WT),
             W3=extra.get("W3"),
@@ -208,6 +211,7 @@ def _loop(where: str, t: Any) -> LoopSpec:
         W2=_tf(f"{where}.W2", t["W2"]),
         post=post,
         requirements=req,
+        link_requirements=link_req,
         **extra,
     )
     _check_weight(f"{where}.W1", spec.W1, allow_origin=True)

@@ -25,16 +25,8 @@ from typing import Any
 import control
 import numpy as np
 
-from .errors import FlexjointError, InputError, check_positive
-from .loops import (
-    Loop,
-    LoopBlocks,
-    NestedLoop,
-    integrator,
-    nested_loop,
-    position_loop,
-    velocity_loop,
-)
+from .errors import FlexjointError, InputError, check_positive, check_range
+from .loops import Loop, LoopBlocks, NestedLoop, integrator, nested_loop, velocity_loop
 from .lti import minreal_ss, to_zpk
 from .metrics import LoopMargins, StepMetrics, loop_margins, step_metrics
 from .models import MotorLinkParams, motor_to_link_ss, motorlink_ss
@@ -54,6 +46,8 @@ __all__ = [
 ]
 
 Progress = Callable[[str], None]
+#: Bisection steps refining Kc between two grid points (ratio^(1/2^8) precision).
+KC_BISECT_STEPS = 8
 
 
 @dataclass(frozen=True)
@@ -78,8 +72,9 @@ class Requirements:
             if v is not None:
                 check_positive(f"requirements.{name}", v)
 
-    def check(self, m: StepMetrics) -> dict[str, dict[str, Any]]:
-        """Each requirement with the measured value and a pass flag."""
+    def check(self, m: StepMetrics, scale: float = 1.0) -> dict[str, dict[str, Any]]:
+        """Each requirement with the measured value and a pass flag against
+        ``scale`` times the limit (``scale < 1``: with a safety margin)."""
         out: dict[str, dict[str, Any]] = {}
         pairs = (
             ("overshoot", self.overshoot_max, m.overshoot),
@@ -88,28 +83,33 @@ class Requirements:
         )
         for name, limit, value in pairs:
             if limit is not None:
-                out[name] = {"limit": limit, "value": value, "passed": bool(value <= limit)}
+                out[name] = {"limit": limit, "value": value, "passed": bool(value <= scale * limit)}
         return out
 
 
 @dataclass(frozen=True)
 class KcSearch:
     """Search for the largest loop gain ``Kc`` in ``[lo, hi]`` that keeps the loop
-    stable, meets :attr:`LoopSpec.requirements` and the margin floors.
+    stable, meets :attr:`LoopSpec.requirements` (and the link requirements) with
+    the safety factor applied to every limit (``safety = 0.8``: aim at 80 % of
+    each limit, so the final design meets its requirements with a margin), and
+    the margin floors.
 
     Examples
     --------
     >>> KcSearch(lo=0.1, hi=10.0).points
-    41
+    25
     """
 
     lo: float = 0.1
     hi: float = 10.0
-    points: int = 41
+    points: int = 25
     phase_margin_min: float = 45.0
     gain_margin_min_db: float = 6.0
+    safety: float = 0.8
 
     def __post_init__(self) -> None:
+        check_range("kc_search.safety", self.safety, 0.0, 1.0, lo_open=True)
         check_positive("kc_search.lo", self.lo)
         check_positive("kc_search.hi", self.hi)
         if self.hi <= self.lo:
@@ -175,6 +175,7 @@ class LoopSpec:
     requirements: Requirements = field(default_factory=Requirements)
     WS: control.LTI | None = None
     WT: control.LTI | None = None
+    link_requirements: Requirements | None = None
 
     def __post_init__(self) -> None:
         check_positive("lam", self.lam)
@@ -260,28 +261,52 @@ def _steps(post: PostProcessing, K: Zpk) -> list[tuple[str, dict[str, Any]]]:
     return steps
 
 
-def _evaluate(
-    make_loop: Callable[[Zpk], Loop], K: Zpk
-) -> tuple[Loop, StepMetrics | None, LoopMargins | None]:
-    loop = make_loop(K)
+Evaluator = Callable[[Zpk], tuple[Loop, control.StateSpace | None]]
+
+
+@dataclass(frozen=True)
+class _Eval:
+    loop: Loop
+    metrics: StepMetrics | None
+    margins: LoopMargins | None
+    link: StepMetrics | None
+
+
+def _evaluate(make_loop: Evaluator, K: Zpk) -> _Eval:
+    loop, link = make_loop(K)
     if not loop.stable:
-        return loop, None, None
+        return _Eval(loop, None, None, None)
     try:
-        return loop, step_metrics(loop.T), loop_margins(loop.L)
+        # metrics are input-output properties: evaluate them on minimal
+        # realisations (internal stability was judged on the full loop above)
+        m, mg = step_metrics(minreal_ss(loop.T)), loop_margins(minreal_ss(loop.L))
+        ml = step_metrics(minreal_ss(link)) if link is not None else None
     except FlexjointError:
-        return loop, None, None
+        return _Eval(loop, None, None, None)
+    return _Eval(loop, m, mg, ml)
 
 
-def _search_kc(make_loop: Callable[[Zpk], Loop], K: Zpk, spec: LoopSpec, log: list[str]) -> float:
+def _checks(spec: LoopSpec, ev: _Eval, scale: float = 1.0) -> dict[str, dict[str, Any]]:
+    assert ev.metrics is not None
+    out = spec.requirements.check(ev.metrics, scale)
+    if spec.link_requirements is not None and ev.link is not None:
+        out.update(
+            {f"link_{k}": v for k, v in spec.link_requirements.check(ev.link, scale).items()}
+        )
+    return out
+
+
+def _search_kc(make_loop: Evaluator, K: Zpk, spec: LoopSpec, log: list[str]) -> float:
     s = spec.post.kc_search
     assert s is not None
     grid = np.geomspace(s.lo, s.hi, s.points)
 
     def ok(kc: float) -> tuple[bool, str]:
-        loop, m, mg = _evaluate(make_loop, Zpk(K.gain * kc, K.zeros, K.poles))
-        if m is None or mg is None:
+        ev = _evaluate(make_loop, Zpk(K.gain * kc, K.zeros, K.poles))
+        if ev.metrics is None or ev.margins is None:
             return False, "unstable"
-        checks = spec.requirements.check(m)
+        m, mg = ev.metrics, ev.margins
+        checks = _checks(spec, ev, s.safety)
         gm_db = 20 * math.log10(mg.gain_margin) if 0 < mg.gain_margin < math.inf else math.inf
         good = all(c["passed"] for c in checks.values())
         good &= mg.phase_margin >= s.phase_margin_min and gm_db >= s.gain_margin_min_db
@@ -289,6 +314,8 @@ def _search_kc(make_loop: Callable[[Zpk], Loop], K: Zpk, spec: LoopSpec, log: li
             f"overshoot {100 * m.overshoot:.3f} %, tr {m.rise_time:.4g} s, "
             f"PM {mg.phase_margin:.1f} deg, GM {gm_db:.1f} dB"
         )
+        if ev.link is not None:
+            why += f", link overshoot {100 * ev.link.overshoot:.3f} %"
         return bool(good), why
 
     best = None
@@ -307,21 +334,24 @@ def _search_kc(make_loop: Callable[[Zpk], Loop], K: Zpk, spec: LoopSpec, log: li
     i = int(np.searchsorted(grid, best))
     if i + 1 < grid.size:
         lo, hi = best, float(grid[i + 1])
-        for _ in range(12):
+        for _ in range(KC_BISECT_STEPS):
             mid = math.sqrt(lo * hi)
             if ok(mid)[0]:
                 lo = mid
             else:
                 hi = mid
         best = lo
-    log.append(f"Kc = {best:.6g} chosen: the largest gain found meeting every requirement")
+    log.append(
+        f"Kc = {best:.6g} chosen: the largest gain found meeting every requirement "
+        f"at {100 * s.safety:g} % of its limit"
+    )
     return best
 
 
 def _design_loop(
     name: str,
     Gsyn: control.StateSpace,
-    make_loop: Callable[[Zpk], Loop],
+    make_loop: Evaluator,
     spec: LoopSpec,
     cfg: DesignConfig,
     progress: Progress,
@@ -348,9 +378,9 @@ def _design_loop(
         kc = spec.post.kc
         log.append(f"Kc = {kc:g} (given)")
     Kf = Zpk(K.gain * kc, K.zeros, K.poles)
-    loop, m, mg = _evaluate(make_loop, Kf)
-    if m is None or mg is None:
-        loop.require_stable(f"{name} loop")
+    ev = _evaluate(make_loop, Kf)
+    if ev.metrics is None or ev.margins is None:
+        ev.loop.require_stable(f"{name} loop")
         raise FlexjointError(f"{name} loop: metrics could not be computed")
     return LoopDesign(
         name=name,
@@ -358,10 +388,10 @@ def _design_loop(
         simplify=simp,
         kc=kc,
         controller=Kf,
-        loop=loop,
-        metrics=m,
-        margins=mg,
-        requirements=spec.requirements.check(m),
+        loop=ev.loop,
+        metrics=ev.metrics,
+        margins=ev.margins,
+        requirements=_checks(spec, ev),
         log=tuple(log),
     )
 
@@ -393,29 +423,23 @@ def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> Nested
     vel = _design_loop(
         "velocity",
         Gv,
-        lambda K: velocity_loop(Gp, K.ss(), b),
+        lambda K: (velocity_loop(Gp, K.ss(), b), None),
         cfg.velocity,
         cfg,
         say,
     )
     Tv = minreal_ss(vel.loop.T)
     Gpos = control.series(Tv, integrator())
-    pos = _design_loop(
-        "position",
-        Gpos,
-        lambda K: position_loop(Tv, K.ss()),
-        cfg.position,
-        cfg,
-        say,
-    )
+    Gpl = motor_to_link_ss(cfg.params)
+    Kv = vel.controller.ss()
+
+    def full_loop(K: Zpk) -> tuple[Loop, control.StateSpace | None]:
+        # position metrics from the full nested loop on the physics plant
+        nl = nested_loop(Gp, Kv, K.ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
+        return nl.position, nl.link if nl.stable else None
+
+    pos = _design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
     say("nested loop: full state-space closed loop and link output")
-    nl = nested_loop(
-        Gp,
-        vel.controller.ss(),
-        pos.controller.ss(),
-        b,
-        Gpl=motor_to_link_ss(cfg.params),
-        link_scale=cfg.params.Kr,
-    )
+    nl = nested_loop(Gp, Kv, pos.controller.ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
     link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None
     return NestedDesign(config=cfg, velocity=vel, position=pos, nested=nl, link_metrics=link_m)

@@ -30,6 +30,7 @@ __all__ = [
     "STABILITY_MARGIN",
     "as_ss",
     "dcgain",
+    "frequency_response",
     "hinf_norm",
     "is_stable",
     "minreal_ss",
@@ -43,6 +44,12 @@ __all__ = [
 MINREAL_RTOL = 1e-9
 #: Pole-zero pairs closer than this (relative) are cancelled by :func:`to_zpk`.
 CANCEL_RTOL = 1e-8
+#: State-space models up to this many states get the batched frequency response.
+BATCH_MAX_STATES = 80
+#: Elements of the batched (frequencies x n x n) array per chunk (bounded memory).
+BATCH_MAX_ELEMENTS = 2_000_000
+#: Relative agreement expected between the grid and the Hamiltonian H-inf norms.
+HINF_AGREE_RTOL = 1e-6
 #: A pole counts as stable when its real part is below ``-STABILITY_MARGIN``
 #: times (1 + its modulus); this keeps near-imaginary-axis poles from passing.
 STABILITY_MARGIN = 1e-10
@@ -118,7 +125,11 @@ def to_zpk(
         den = np.trim_zeros(np.atleast_1d(np.squeeze(sys.den[0][0])), "f")
         if num.size == 0:
             return 0.0, np.array([], dtype=complex), np.roots(den).astype(complex)
-        k, z, p = float(num[0] / den[0]), np.roots(num).astype(complex), np.roots(den).astype(complex)
+        k, z, p = (
+            float(num[0] / den[0]),
+            np.roots(num).astype(complex),
+            np.roots(den).astype(complex),
+        )
     else:
         ss = control.ss(sys)
         if ss.nstates == 0:
@@ -126,14 +137,34 @@ def to_zpk(
         ss = ssbal(ss)
         p = la.eigvals(ss.A).astype(complex)
         z = _invariant_zeros(ss).astype(complex)
-        rel = len(p) - len(z)
-        if rel == 0:
-            k = float(ss.D[0, 0])
-        else:
-            k = float((ss.C @ np.linalg.matrix_power(ss.A, rel - 1) @ ss.B)[0, 0])
+        k = _zpk_gain(ss, z, p)
     if cancel_rtol > 0:
         z, p = _cancel(z, p, cancel_rtol)
     return k, z, p
+
+
+def _zpk_gain(ss: control.StateSpace, z: np.ndarray, p: np.ndarray) -> float:
+    """Root-locus gain from the frequency response at a point away from every
+    root: ``k = G(s0) prod(s0 - p) / prod(s0 - z)``. (Markov parameters
+    ``C A^(r-1) B`` lose all accuracy for a stiff model of high relative degree.)"""
+    if len(p) == len(z):
+        return float(ss.D[0, 0])
+    mags = np.abs(np.concatenate([z, p]))
+    mags = mags[mags > 0]
+    w0 = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
+    best = None
+    for f in (1.0, 1.37, 0.61, 2.9, 0.23):  # a point not close to any root
+        s0 = 1j * w0 * f
+        dist = float(np.min(np.abs(np.concatenate([z, p]) - s0))) / (w0 * f)
+        if best is None or dist > best[1]:
+            best = (s0, dist)
+        if dist > 0.05:
+            break
+    s0 = best[0]
+    n = ss.nstates
+    g = (ss.C @ la.solve(s0 * np.eye(n) - ss.A, ss.B))[0, 0] + ss.D[0, 0]
+    k = g * np.prod(s0 - p) / np.prod(s0 - z)
+    return float(k.real)
 
 
 def _cancel(z: np.ndarray, p: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -372,20 +403,97 @@ def is_stable(sys: control.LTI, margin: float = STABILITY_MARGIN) -> bool:
     return bool(np.all(ev.real < -margin * (1.0 + np.abs(ev))))
 
 
+def _sigma_max(ss: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    """Largest singular value of ``C (jwI - A)^-1 B + D`` on a grid (batched)."""
+    A, B, C, D = ss.A, ss.B, ss.C, ss.D
+    n = A.shape[0]
+    out = np.empty(w.size)
+    step = max(1, BATCH_MAX_ELEMENTS // max(n * n, 1))
+    eye = np.eye(n)
+    for i in range(0, w.size, step):
+        x = 1j * w[i : i + step]
+        if n:
+            M = x[:, None, None] * eye[None] - A[None]
+            G = C[None] @ np.linalg.solve(M, np.broadcast_to(B, (x.size, *B.shape))) + D[None]
+        else:
+            G = np.broadcast_to(D, (x.size, *D.shape))
+        out[i : i + step] = np.linalg.svd(G, compute_uv=False)[:, 0]
+    return out
+
+
+def _grid_peak(ss: control.StateSpace) -> tuple[float, float]:
+    """Peak of the largest singular value: dense log grid (with every pole's
+    frequency), then a bounded 1-D refinement around the five highest maxima."""
+    import scipy.optimize as opt
+
+    ev = la.eigvals(ss.A) if ss.nstates else np.array([])
+    mags = np.abs(ev[np.abs(ev) > 0])
+    lo = 0.01 * float(mags.min()) if mags.size else 1e-3
+    hi = 100.0 * float(mags.max()) if mags.size else 1e3
+    decades = max(np.log10(hi / lo), 1.0)
+    w = np.unique(
+        np.concatenate(
+            [
+                np.logspace(np.log10(lo), np.log10(hi), int(200 * decades)),
+                np.abs(ev.imag[ev.imag > 0]),
+                mags,
+            ]
+        )
+    )
+    sv = _sigma_max(ss, w)
+    best_v, best_w = float(_sigma_max(ss, np.array([0.0]))[0]), 0.0
+    if sv.max() > best_v:
+        best_v, best_w = float(sv.max()), float(w[int(np.argmax(sv))])
+    peaks = [k for k in range(1, w.size - 1) if sv[k] >= sv[k - 1] and sv[k] >= sv[k + 1]]
+    for k in sorted(peaks, key=lambda k: -sv[k])[:5]:
+        res = opt.minimize_scalar(
+            lambda lw: -float(_sigma_max(ss, np.array([np.exp(lw)]))[0]),
+            bounds=(np.log(w[k - 1]), np.log(w[k + 1])),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
+        if -res.fun > best_v:
+            best_v, best_w = float(-res.fun), float(np.exp(res.x))
+    return best_v, best_w
+
+
+def _hamiltonian_crosses(ss: control.StateSpace, gamma: float, tol: float = 1e-8) -> bool:
+    """True if ``gamma`` is a singular value of the frequency response at some
+    real frequency: the Hamiltonian of the bounded-real lemma then has an
+    eigenvalue on the imaginary axis (with ``gamma > sigma_max(D)``)."""
+    A, B, C, D = ss.A, ss.B, ss.C, ss.D
+    R = gamma**2 * np.eye(D.shape[1]) - D.T @ D
+    Ri = la.inv(R)
+    Ah = A + B @ Ri @ D.T @ C
+    H = np.block(
+        [
+            [Ah, B @ Ri @ B.T],
+            [-C.T @ (np.eye(D.shape[0]) + D @ Ri @ D.T) @ C, -Ah.T],
+        ]
+    )
+    ev = la.eigvals(H)
+    return bool(np.any(np.abs(ev.real) <= tol * (1.0 + np.abs(ev))))
+
+
 def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
     """H-infinity norm of a stable continuous system and the peak frequency.
 
-    Computed with python-control's SciPy Hamiltonian bisection (independent of
-    any synthesis code) and cross-checked against a dense frequency grid; the
-    larger of the two values is returned so the result is never an underestimate
-    of what the grid saw.
+    Independent of any synthesis code. Two measurements on a balanced copy:
+    a dense frequency grid refined around its maxima (a lower bound, accurate
+    to the refinement tolerance), and python-control's SciPy Hamiltonian
+    bisection. Where they agree to 1e-6 the larger is returned. Where the
+    bisection is higher (it can be fooled on stiff loops whose poles span ten
+    decades), the bounded-real Hamiltonian is tested just above the grid peak:
+    if it has no imaginary-axis eigenvalue the grid value is an upper bound too
+    and is returned; otherwise the bisection value is kept. The result is
+    therefore never below what the grid saw.
 
     Returns
     -------
     norm : float
         ``inf`` for an unstable system.
     omega_peak : float
-        Frequency (rad/s) where the largest singular value was found on the grid.
+        Frequency (rad/s) of the peak found on the grid.
 
     Examples
     --------
@@ -396,6 +504,10 @@ def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
     ss = control.ss(sys)
     if not is_stable(ss):
         return float("inf"), float("nan")
+    ss = ssbal(ss) if ss.nstates else ss
+    grid_v, w_peak = _grid_peak(ss)
+    if ss.nstates == 0:
+        return grid_v, w_peak
     # python-control's SciPy method needs a square D; padding with zero
     # inputs or outputs leaves every singular value unchanged.
     pad_in, pad_out = max(0, ss.noutputs - ss.ninputs), max(0, ss.ninputs - ss.noutputs)
@@ -405,17 +517,12 @@ def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
         np.vstack([ss.C, np.zeros((pad_out, ss.nstates))]),
         np.pad(ss.D, ((0, pad_out), (0, pad_in))),
     )
-    nrm = float(control.system_norm(sq, p="inf", tol=rtol, method="scipy", print_warning=False))
-    ev = la.eigvals(ss.A) if ss.nstates else np.array([1.0])
-    wmin = max(1e-6, 0.1 * float(np.min(np.abs(ev)))) if ev.size else 1e-3
-    wmax = 10.0 * float(np.max(np.abs(ev))) if ev.size else 1e3
-    w = np.concatenate([[0.0], np.logspace(np.log10(wmin), np.log10(wmax), 2000), np.abs(ev.imag)])
-    w = np.unique(w)
-    resp = ss(1j * w)
-    resp = np.asarray(resp).reshape(ss.noutputs, ss.ninputs, -1)
-    sv = np.array([la.svdvals(resp[:, :, k])[0] for k in range(w.size)])
-    k = int(np.argmax(sv))
-    return max(nrm, float(sv[k])), float(w[k])
+    ham = float(control.system_norm(sq, p="inf", tol=rtol, method="scipy", print_warning=False))
+    if ham <= grid_v * (1.0 + HINF_AGREE_RTOL):
+        return max(ham, grid_v), w_peak
+    if not _hamiltonian_crosses(ss, grid_v * (1.0 + HINF_AGREE_RTOL)):
+        return grid_v, w_peak
+    return ham, w_peak
 
 
 def dcgain(sys: control.LTI) -> float:
@@ -430,3 +537,41 @@ def dcgain(sys: control.LTI) -> float:
     if ss.nstates == 0:
         return float(ss.D[0, 0])
     return float((ss.D - ss.C @ la.solve(ss.A, ss.B))[0, 0])
+
+
+def frequency_response(sys: control.LTI, omega: np.ndarray) -> np.ndarray:
+    """Complex SISO frequency response as a 1-D array.
+
+    ``sys(j omega)`` in continuous time, ``sys(exp(j omega dt))`` in discrete time.
+    Transfer functions are evaluated by python-control. State-space models up to
+    :data:`BATCH_MAX_STATES` states are evaluated as ``C (xI - A)^-1 B + D`` with
+    one batched LAPACK solve over all frequencies, in chunks of bounded memory
+    (python-control solves one frequency at a time); larger models go to
+    python-control.
+
+    Examples
+    --------
+    >>> frequency_response(control.tf([1.0], [1.0, 1.0]), np.array([0.0, 1.0])).round(3)
+    array([1. +0.j , 0.5-0.5j])
+    """
+    w = np.asarray(omega, dtype=float).reshape(-1)
+    discrete = sys.isdtime(strict=True)
+    x = np.exp(1j * w * float(sys.dt)) if discrete else 1j * w
+    if isinstance(sys, control.StateSpace) and 0 < sys.nstates <= BATCH_MAX_STATES:
+        A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+        n = A.shape[0]
+        out = np.empty(x.size, dtype=complex)
+        eye = np.eye(n)
+        step = max(1, BATCH_MAX_ELEMENTS // (n * n))
+        for i in range(0, x.size, step):
+            xs = x[i : i + step]
+            M = xs[:, None, None] * eye[None, :, :] - A[None, :, :]
+            with np.errstate(all="ignore"):
+                try:
+                    sol = np.linalg.solve(M, np.broadcast_to(B, (xs.size, n, 1)))
+                except np.linalg.LinAlgError:  # a frequency on a pole: per-point path
+                    out[i : i + step] = np.asarray(sys(xs), dtype=complex).reshape(-1)
+                    continue
+            out[i : i + step] = (C @ sol)[:, 0, 0] + D[0, 0]
+        return out
+    return np.asarray(sys(x), dtype=complex).reshape(-1)

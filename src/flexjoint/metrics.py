@@ -34,7 +34,7 @@ import scipy.linalg as la
 import scipy.optimize as opt
 
 from .errors import InputError, check_positive, check_range
-from .lti import is_stable, ssbal, to_zpk
+from .lti import frequency_response, is_stable, ssbal, to_zpk
 
 __all__ = [
     "LoopMargins",
@@ -73,8 +73,21 @@ def _require_stable(name: str, ss: control.StateSpace, what: str) -> None:
 
 
 # --------------------------------------------------------------------------- step response
+#: Largest eigenvector-matrix condition number for the modal transition path.
+MODAL_COND_MAX = 1e4
+
+
 class _ExactStep:
-    """Exact step response of ``(A, B, C, D)`` at arbitrary times."""
+    """Exact step response of ``(A, B, C, D)`` at arbitrary times.
+
+    The transition over a step ``h`` is ``expm([[A, B], [0, 0]] h)``. When ``A``
+    is diagonalisable with a well-conditioned eigenvector matrix
+    (``cond(V) <= MODAL_COND_MAX``) and no eigenvalue near zero, the same
+    transition is evaluated in modal coordinates, ``V diag(e^{λh}) V⁻¹`` and
+    ``V diag((e^{λh} − 1)/λ) V⁻¹ B`` — exact up to ``cond(V)·eps`` and much
+    cheaper than a Padé ``expm`` for the many point evaluations of the
+    root-finding refinements.
+    """
 
     def __init__(self, ss: control.StateSpace) -> None:
         self.A = np.asarray(ss.A, dtype=float)
@@ -85,8 +98,21 @@ class _ExactStep:
         self._M = np.zeros((self.n + 1, self.n + 1))
         self._M[: self.n, : self.n] = self.A
         self._M[: self.n, self.n] = self.b
+        self._modal = None
+        if self.n:
+            lam, V = la.eig(self.A)
+            scale = float(np.max(np.abs(lam))) if lam.size else 1.0
+            if np.linalg.cond(V) <= MODAL_COND_MAX and np.min(np.abs(lam)) > 1e-9 * scale:
+                Vi = la.inv(V)
+                self._modal = (lam, V, Vi, Vi @ self.b)
 
     def transition(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        if self._modal is not None:
+            lam, V, Vi, bt = self._modal
+            e = np.exp(lam * h)
+            Phi = (V * e) @ Vi
+            gam = V @ ((e - 1.0) / lam * bt)
+            return Phi.real, gam.real
         E = la.expm(self._M * h)
         return E[: self.n, : self.n], E[: self.n, self.n]
 
@@ -483,7 +509,7 @@ def _gain_crossovers(L: control.StateSpace) -> tuple[float, ...]:
     w = np.logspace(np.log10(lo), np.log10(hi), 20000)
 
     def g(x: float | np.ndarray) -> np.ndarray:
-        return np.log(np.abs(np.asarray(L(1j * np.atleast_1d(x))).reshape(-1)))
+        return np.log(np.abs(frequency_response(L, np.atleast_1d(x))))
 
     v = g(w)
     out = []

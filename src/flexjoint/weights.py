@@ -28,7 +28,7 @@ import numpy as np
 import scipy.optimize as opt
 
 from .errors import FlexjointError, InputError, check_positive
-from .lti import as_ss, hinf_norm, is_stable, ssbal, to_zpk, zpk
+from .lti import as_ss, frequency_response, hinf_norm, is_stable, ssbal, to_zpk, zpk
 from .specs import Constraints
 
 __all__ = [
@@ -337,7 +337,7 @@ def _refined_max(f: Callable[[np.ndarray], np.ndarray], w: np.ndarray) -> tuple[
 
 
 def _freq(sys: control.LTI, w: np.ndarray) -> np.ndarray:
-    return np.asarray(sys(1j * w)).reshape(-1)
+    return frequency_response(sys, w)
 
 
 # --------------------------------------------------------------------------- (1.18)

@@ -18,6 +18,7 @@ import control
 import numpy as np
 
 from ..errors import InputError
+from ..lti import frequency_response  # noqa: F401  (re-exported)
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from matplotlib.axes import Axes
@@ -42,10 +43,6 @@ RESONANCE_DAMPING = 0.3
 #: Roots with modulus below this times the largest root modulus count as roots at
 #: the origin (a double integrator's realisation has poles of order sqrt(eps)).
 ZERO_ROOT_RTOL = 1e-7
-#: State-space models up to this many states use the batched evaluation.
-BATCH_MAX_STATES = 80
-#: Upper bound on complex matrix elements held at once by the batched evaluation.
-BATCH_MAX_ELEMENTS = 2_000_000
 #: Salt for matplotlib's SVG element ids, so saved SVGs are reproducible.
 SVG_HASHSALT = "flexjoint"
 
@@ -151,44 +148,6 @@ def frequency_grid(
         w = w[w < min(nyq)]
         w = np.append(w, min(nyq))
     return w
-
-
-def frequency_response(sys: control.LTI, omega: np.ndarray) -> np.ndarray:
-    """Complex SISO frequency response as a 1-D array.
-
-    ``sys(j omega)`` in continuous time, ``sys(exp(j omega dt))`` in discrete time.
-    Transfer functions are evaluated by python-control. State-space models up to
-    :data:`BATCH_MAX_STATES` states are evaluated as ``C (xI - A)^-1 B + D`` with
-    one batched LAPACK solve over all frequencies (python-control solves one
-    frequency at a time, which is slow for the hundreds of sampled loops of a
-    robustness study); larger models go to python-control.
-
-    Examples
-    --------
-    >>> frequency_response(control.tf([1.0], [1.0, 1.0]), np.array([0.0, 1.0])).round(3)
-    array([1. +0.j , 0.5-0.5j])
-    """
-    w = np.asarray(omega, dtype=float)
-    x = np.exp(1j * w * float(sys.dt)) if _is_discrete(sys) else 1j * w
-    if isinstance(sys, control.StateSpace) and 0 < sys.nstates <= BATCH_MAX_STATES:
-        A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
-        n = A.shape[0]
-        out = np.empty(x.size, dtype=complex)
-        eye = np.eye(n)
-        step = max(1, BATCH_MAX_ELEMENTS // (n * n))
-        for i in range(0, x.size, step):
-            xs = x[i : i + step]
-            M = xs[:, None, None] * eye[None, :, :] - A[None, :, :]
-            with np.errstate(all="ignore"):
-                try:
-                    sol = np.linalg.solve(M, np.broadcast_to(B, (xs.size, n, 1)))
-                except np.linalg.LinAlgError:  # a frequency on a pole: per-point path
-                    out[i : i + step] = np.asarray(sys(xs), dtype=complex).reshape(-1)
-                    continue
-            out[i : i + step] = (C @ sol)[:, 0, 0] + D[0, 0]
-        return out
-    resp = np.asarray(sys(x), dtype=complex)
-    return resp.reshape(-1)
 
 
 def check_omega(omega: Any, systems: Sequence[control.LTI]) -> np.ndarray:
