@@ -55,6 +55,7 @@ def test_entry_point_bad_input_prints_no_traceback(tmp_path):
         capture_output=True,
         text=True,
         timeout=120,
+        check=False,
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr

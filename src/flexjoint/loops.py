@@ -67,7 +67,9 @@ def _block(name: str, value: float | control.LTI) -> control.StateSpace:
             if num.size > den.size:
                 raise InputError(name, "improper transfer function (more zeros than poles)")
         return as_ss(value, minimal=False)
-    raise InputError(name, f"must be a number or a python-control LTI object, got {type(value).__name__}")
+    raise InputError(
+        name, f"must be a number or a python-control LTI object, got {type(value).__name__}"
+    )
 
 
 @dataclass(frozen=True)
@@ -133,10 +135,14 @@ class Loop:
         """Raise :class:`InputError` listing the unstable poles if unstable."""
         if not self.stable:
             bad = self.poles[self.poles.real >= 0]
-            raise InputError(what, f"is not internally stable; unstable poles: {np.round(bad, 6).tolist()}")
+            raise InputError(
+                what, f"is not internally stable; unstable poles: {np.round(bad, 6).tolist()}"
+            )
 
 
-def _close(forward: control.StateSpace, feedback_path: control.StateSpace, pre: control.StateSpace) -> Loop:
+def _close(
+    forward: control.StateSpace, feedback_path: control.StateSpace, pre: control.StateSpace
+) -> Loop:
     L = ssbal(control.series(forward, feedback_path))
     cl = control.feedback(forward, feedback_path, sign=-1)
     T = ssbal(control.series(pre, cl))
