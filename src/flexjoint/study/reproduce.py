@@ -598,9 +598,10 @@ def run_synthesis(
     integrator — on the plant with the integrator moved to
     ``−``:data:`INTEGRATOR_SHIFT` (the study's solver outputs show such slow
     poles, e.g. ``s + 4.28·10⁻⁵`` in (4.20)); if all fail, the Riccati solver
-    the same way. With ``riccati`` and Slycot available, the Riccati solver is
-    also run as a cross-check on the problem the LMI solved, and its controller
-    compared as well (claims with suffix ``_riccati``).
+    the same way. With ``riccati`` (default), cross-checks are run on the
+    problem that was solved: ``"lmi-central"`` (LMI γ, central controller, no
+    Slycot; claims with suffix ``_lmi_central``) and, with Slycot, the Riccati
+    solver (suffix ``_riccati``); their controllers are compared as well.
 
     The controller's gain and roots are compared with ``printed`` by
     :func:`~flexjoint.study.claims.compare_tf`; the note of each claim says
@@ -665,25 +666,32 @@ def run_synthesis(
     claims = with_note(compare_tf(eq, printed, K), note) if printed is not None else []
     ric = ""
     ric_gamma = math.nan
-    if riccati and have_slycot and solver == "lmi" and printed is not None:
+    checks = [("lmi-central", "_lmi_central", "LMI γ + central controller (SciPy)")]
+    if have_slycot:
+        checks.append(("riccati", "_riccati", "Riccati (SB10AD)"))
+    for sv, qsuffix, what in checks if (riccati and printed is not None) else ():
+        if sv == solver:
+            continue
         Gi, W2, plabel = problem
         tries = [(Gi, plabel)] + ([(Gs, plants[1][0])] if Gs is not None and Gi is G else [])
         for Gr, rlabel in tries:
             try:
-                rr = _solve(Gr, W1, W2, "riccati")
+                rr = _solve(Gr, W1, W2, sv)
             except (SynthesisError, VerificationError) as exc:
-                attempts.append(f"Riccati cross-check{rlabel} failed: {str(exc)[:140]}")
+                attempts.append(f"{what} cross-check{rlabel} failed: {str(exc)[:140]}")
                 continue
             Kr = reduced_factored(rr.controller)
-            ric_gamma = float(rr.gamma_opt)
-            ric = f"Riccati γ_opt = {rr.gamma_opt:.6g}{rlabel}; " + structure_note(
+            if sv == "riccati":
+                ric_gamma = float(rr.gamma_opt)
+            info = f"{what} γ_opt = {rr.gamma_opt:.6g}{rlabel}; " + structure_note(
                 Kr, printed, plant
             )
-            attempts.append(f"Riccati cross-check{rlabel}: γ_opt = {rr.gamma_opt:.6g}")
+            ric += f" || {info}"
+            attempts.append(f"{what} cross-check{rlabel}: γ_opt = {rr.gamma_opt:.6g}")
             rc = compare_tf(eq, printed, Kr)
-            rc = [dataclasses.replace(c, quantity=f"{c.quantity}_riccati") for c in rc]
+            rc = [dataclasses.replace(c, quantity=f"{c.quantity}{qsuffix}") for c in rc]
             claims += with_note(
-                rc, f"Riccati (SB10AD) cross-check on {plant_label}, W2 = {used}{rlabel}; {ric}"
+                rc, f"{what} cross-check on {plant_label}, W2 = {used}{rlabel}; {info}"
             )
             break
     rec = SynthesisRecord(
@@ -697,7 +705,7 @@ def run_synthesis(
         order=int(res.controller.nstates),
         solve_time=float(res.solve_time),
         attempts=tuple(attempts),
-        structure=struct + (f" || {ric}" if ric else ""),
+        structure=struct + ric,
         controller=res.controller,
         riccati_gamma_opt=ric_gamma,
     )
