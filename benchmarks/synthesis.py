@@ -2,7 +2,8 @@
 
 Times (a) flexjoint's LMI solver (its γ-minimisation SDP alone, and the whole
 verified design: γ refinement, controller reconstruction, verification),
-(b) flexjoint's Riccati solver and (c) python-control's ``hinfsyn`` (SLICOT
+(b) flexjoint's central (Glover–Doyle) controller on SciPy and its Riccati
+solver via Slycot, and (c) python-control's ``hinfsyn`` (SLICOT
 SB10AD, on the ε-regularised plant since it needs a regular problem), each
 repeated a few times in one process; prints the median seconds, γ, and ratios
 against python-control's ``hinfsyn``.
@@ -58,6 +59,8 @@ def main() -> None:
     rows.append(("flexjoint LMI, gamma step only", t, g, float("nan")))
     t, r = _time(lambda: hinfsyn(P, "lmi"), args.repeat)
     rows.append(("flexjoint LMI (verified)", t, r.gamma_opt, r.gamma))
+    t, r = _time(lambda: hinfsyn(P, "central"), args.repeat)
+    rows.append(("flexjoint central, SciPy (verified)", t, r.gamma_opt, r.gamma))
     if importlib.util.find_spec("slycot") is None:
         print("Slycot not installed: skipping the Riccati solver and python-control hinfsyn")
     else:
@@ -66,7 +69,7 @@ def main() -> None:
         Pr, _ = regularize(P, DEFAULT_EPSILON)
         t, (_, cl, gam, _) = _time(lambda: control.hinfsyn(Pr.P, 1, 1), args.repeat)
         rows.append(("python-control hinfsyn (eps=1e-3)", t, gam, float("nan")))
-    base = rows[-1][1] if len(rows) == 4 else None
+    base = rows[-1][1] if rows[-1][0].startswith("python-control") else None
     print(f"chapter-4 velocity problem, {P.nstates} states, D12 = 0; median of {args.repeat}")
     print(f"{'method':36s} {'seconds':>9s} {'gamma_opt':>11s} {'achieved':>10s} {'ratio':>7s}")
     for name, t, g, ga in rows:

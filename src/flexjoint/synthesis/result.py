@@ -27,7 +27,7 @@ class HinfResult:
         The solver's optimal (LMI) or bisection (Riccati) γ; a lower bound up to
         solver accuracy.
     solver : str
-        ``"lmi"`` or ``"riccati"``.
+        ``"lmi"``, ``"central"``, ``"lmi-central"`` or ``"riccati"``.
     plant : GeneralizedPlant
         The plant the controller was designed for (before any ε regularisation).
     closed_loop : control.StateSpace
