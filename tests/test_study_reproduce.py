@@ -242,6 +242,20 @@ def test_report_html_has_claims_table_and_figures(run):
 
 
 @pytest.mark.slow
+def test_central_controller_has_the_printed_structure(run):
+    # (4.10): the central controller cancels the plant's resonant pair and zeros like the print
+    r, _ = run
+    for q in (
+        "zero_pair_1_wn_lmi_central",
+        "pole_pair_1_wn_lmi_central",
+        "pole_real_2_lmi_central",
+    ):
+        assert _claim(r, "4.10", q).status == "reproduced", q
+    rec = next(s for s in r.syntheses if s.eq == "4.10")
+    assert "plant zeros cancelled by controller poles: computed [pair" in rec.structure
+
+
+@pytest.mark.slow
 def test_synthesis_records(run):
     r, _ = run
     eqs = {s.eq for s in r.syntheses}
