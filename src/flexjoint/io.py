@@ -12,8 +12,10 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import control
 import numpy as np
@@ -21,6 +23,7 @@ import numpy as np
 from .lti import as_ss, to_zpk
 
 __all__ = [
+    "atomic_open",
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
@@ -29,8 +32,42 @@ __all__ = [
 ]
 
 
+@contextmanager
+def atomic_open(path: str | Path) -> Iterator[BinaryIO]:
+    """Binary file handle whose content replaces ``path`` only on success.
+
+    Writes go to a temporary file in the destination directory, which is
+    flushed, synced and moved into place with :func:`os.replace` when the block
+    exits normally; on any exception it is removed and ``path`` is untouched.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "a.bin"
+    >>> with atomic_open(p) as fh:
+    ...     _ = fh.write(b"xy")
+    >>> p.read_bytes()
+    b'xy'
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temp file + ``os.replace``).
+    """Write ``data`` to ``path`` atomically (temp file + ``os.replace``),
+    creating the parent directory if needed.
 
     Examples
     --------
@@ -41,19 +78,8 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    with atomic_open(path) as fh:
+        fh.write(data)
     return path
 
 

@@ -9,7 +9,6 @@ pyplot, so no backend or global state is involved.
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,6 +17,7 @@ import control
 import numpy as np
 
 from ..errors import InputError
+from ..io import atomic_open
 from ..lti import frequency_response  # noqa: F401  (re-exported)
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -224,17 +224,8 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 150) ->
     if not target.parent.is_dir():
         raise InputError("path", f"directory does not exist: {str(target.parent)!r}")
     metadata = {"Date": None} if fmt == "svg" else {"Software": None}
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh, matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT}):
-            fig.savefig(fh, format=fmt, dpi=dpi, metadata=metadata)
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    with atomic_open(target) as fh, matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT}):
+        fig.savefig(fh, format=fmt, dpi=dpi, metadata=metadata)
     return target
 
 

@@ -17,7 +17,6 @@ import importlib.resources
 import math
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from numbers import Integral, Real
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputError
+from ..io import atomic_open
 
 __all__ = ["CLAIM_COLUMNS", "CLAIM_STATUSES", "Report", "format_value"]
 
@@ -141,20 +141,8 @@ def _inline_svg(svg: str, prefix: str) -> str:
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
-    data = text.encode("utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    with atomic_open(path) as fh:
+        fh.write(text.encode("utf-8"))
 
 
 def _claim_get(claim: Any, key: str) -> Any:

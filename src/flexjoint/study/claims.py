@@ -29,7 +29,6 @@ import json
 import math
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from numbers import Real
@@ -42,6 +41,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError, check_finite, check_positive
 from ..factored import REAL_ROOT_RTOL, ZERO_ROOT_ATOL, Factored, printed_rtol
+from ..io import atomic_open
 from ..lti import to_zpk
 from .printed import PrintedClaim
 
@@ -468,17 +468,8 @@ def write_claims_json(claims: Iterable[Claim], path: str | os.PathLike[str]) -> 
     target = Path(path)
     if not target.parent.is_dir():
         raise InputError("path", f"directory {str(target.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(target) as fh:
+        fh.write(text.encode("utf-8"))
     return target
 
 
