@@ -102,8 +102,12 @@ AXIS_RTOL = 1e-10
 HAM_RTOL = 1e-13
 #: ``X1`` of the stable subspace ``[X1; X2]`` counts as singular above this condition number.
 X1_COND_MAX = 1e12
-#: ``X ⪰ 0`` accepted down to ``−PSD_RTOL·max(1, ‖X‖)``.
-PSD_RTOL = 1e-9
+#: ``X ⪰ 0`` accepted down to ``−PSD_RTOL·max(1, ‖X‖)``. In the one-block
+#: case (square ``D21``) the exact ``Y`` is 0 and the Schur solution carries
+#: round-off of order 1e-8 whose sign is arbitrary (it differed between python-
+#: control's Slycot and SciPy realisations of the same plant); a genuinely
+#: indefinite solution fails by orders of magnitude more (e.g. −7.6).
+PSD_RTOL = 1e-6
 #: The γ search doubles at most this many times from the feed-through bound (2⁴⁰ ≈ 1e12).
 GAMMA_DOUBLINGS = 40
 #: Rank threshold of the normalisation SVDs.

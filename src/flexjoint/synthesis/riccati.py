@@ -167,10 +167,14 @@ def solve_riccati(
 
     Examples
     --------
+    Needs Slycot (skipped in the doctest run; ``tests/test_synthesis_riccati.py``
+    runs the same check when Slycot is installed):
+
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> sol = solve_riccati(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
-    >>> bool(0.4 < sol.gamma_opt < 1.0)
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> sol = solve_riccati(P)  # doctest: +SKIP
+    >>> bool(0.4 < sol.gamma_opt < 1.0)  # doctest: +SKIP
     True
     """
     sb10ad = _sb10ad()

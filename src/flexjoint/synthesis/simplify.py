@@ -38,7 +38,7 @@ import numpy as np
 import scipy.linalg as la
 
 from ..errors import InputError, VerificationError, check_positive
-from ..lti import is_stable, ssbal, to_zpk
+from ..lti import is_stable, ssbal, to_zpk, zpk_ss
 
 __all__ = [
     "SimplifyResult",
@@ -156,27 +156,9 @@ def _groups(roots: tuple[complex, ...]) -> list[np.ndarray]:
 
 
 def _cascade_ss(K: Zpk) -> control.StateSpace:
-    dens = _groups(K.poles)
-    # pair real first-order pole sections into second-order ones (capacity 2)
-    d1 = [d for d in dens if d.size == 2]
-    secs = [d for d in dens if d.size == 3]
-    while len(d1) >= 2:
-        secs.append(np.polymul(d1.pop(), d1.pop()))
-    secs.extend(d1)
-    nums = [np.array([1.0]) for _ in secs]
-    cap = [len(d) - 1 for d in secs]
-    zg = sorted(_groups(K.zeros), key=lambda p: -p.size)
-    for zp in zg:
-        deg = zp.size - 1
-        j = next((i for i, c in enumerate(cap) if c >= deg), None)
-        if j is None:  # fall back: no section fits; use one polynomial realisation
-            return ssbal(control.ss(K.tf()))
-        nums[j] = np.polymul(nums[j], zp)
-        cap[j] -= deg
-    sys = control.ss([], [], [], [[K.gain]])
-    for n, d in zip(nums, secs, strict=True):
-        sys = control.series(sys, control.ss(control.tf(n, d)))
-    return ssbal(sys)
+    """Balanced cascade of first/second-order sections (:func:`flexjoint.lti.zpk_ss`),
+    the same realisation with or without Slycot."""
+    return zpk_ss(K.gain, K.zeros, K.poles)
 
 
 # --------------------------------------------------------------------------- steps
