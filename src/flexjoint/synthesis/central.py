@@ -108,6 +108,8 @@ X1_COND_MAX = 1e12
 #: control's Slycot and SciPy realisations of the same plant); a genuinely
 #: indefinite solution fails by orders of magnitude more (e.g. −7.6).
 PSD_RTOL = 1e-6
+#: ``Q`` of a Hamiltonian counts as zero below this fraction of ``‖H‖₁``.
+ZERO_Q_RTOL = 1e-12
 #: The γ search doubles at most this many times from the feed-through bound (2⁴⁰ ≈ 1e12).
 GAMMA_DOUBLINGS = 40
 #: Rank threshold of the normalisation SVDs.
@@ -198,9 +200,17 @@ def _normalize(P: GeneralizedPlant) -> _Normalized:
 def _ric(H: np.ndarray, n: int) -> tuple[np.ndarray | None, str]:
     """Stabilising solution of the Riccati equation with Hamiltonian ``H``.
 
-    Returns ``(X, "")`` or ``(None, reason)`` when ``H ∉ dom(Ric)``."""
-    ev = la.eigvals(H)
+    Returns ``(X, "")`` or ``(None, reason)`` when ``H ∉ dom(Ric)``.
+
+    With ``H = [[A, R], [-Q, -Aᵀ]]``, ``Q = 0`` and ``A`` stable the stabilising
+    solution is exactly ``X = 0`` (the one-block, "disturbance feed-forward" case
+    of a square ``D21``); it is returned as such, because the Schur route gives
+    it only up to round-off of either sign."""
     hn = max(float(la.norm(H, 1)), 1e-300)
+    H11, H21 = H[:n, :n], H[n:, :n]
+    if float(la.norm(H21, 1)) <= ZERO_Q_RTOL * hn and np.all(la.eigvals(H11).real < 0):
+        return np.zeros((n, n)), ""
+    ev = la.eigvals(H)
     if np.any(np.abs(ev.real) <= HAM_RTOL * hn):
         return None, "Hamiltonian has eigenvalues on the imaginary axis"
     T, Z, sdim = la.schur(H, output="real", sort="lhp")
