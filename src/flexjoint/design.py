@@ -72,6 +72,17 @@ class Requirements:
             if v is not None:
                 check_positive(f"requirements.{name}", v)
 
+    def describe(self, scale: float = 1.0) -> str:
+        """The requirements as text, e.g. ``overshoot <= 0.8 %, rise time <= 0.16 s``."""
+        parts = []
+        if self.overshoot_max is not None:
+            parts.append(f"overshoot <= {100 * scale * self.overshoot_max:.3g} %")
+        if self.rise_time_max is not None:
+            parts.append(f"rise time <= {scale * self.rise_time_max:.3g} s")
+        if self.settling_time_max is not None:
+            parts.append(f"settling time <= {scale * self.settling_time_max:.3g} s")
+        return ", ".join(parts) or "no requirements"
+
     def check(self, m: StepMetrics, scale: float = 1.0) -> dict[str, dict[str, Any]]:
         """Each requirement with the measured value and a pass flag against
         ``scale`` times the limit (``scale < 1``: with a safety margin)."""
@@ -325,10 +336,17 @@ def _search_kc(make_loop: Evaluator, K: Zpk, spec: LoopSpec, log: list[str]) -> 
         if good:
             best = float(kc)
     if best is None:
+        tried = [line for line in log if line.startswith("Kc = ") and "unstable" not in line]
+        shown = "; ".join(tried[:: max(1, len(tried) // 6)][:6]) or "every gain tried was unstable"
         raise FlexjointError(
-            f"no Kc in [{s.lo:g}, {s.hi:g}] meets the requirements "
-            f"{spec.requirements} with PM >= {s.phase_margin_min:g} deg and "
-            f"GM >= {s.gain_margin_min_db:g} dB; see the log above for what was tried"
+            f"no Kc in [{s.lo:g}, {s.hi:g}] meets {spec.requirements.describe(s.safety)}"
+            + (
+                f" and link {spec.link_requirements.describe(s.safety)}"
+                if spec.link_requirements
+                else ""
+            )
+            + f" with PM >= {s.phase_margin_min:g} deg and GM >= {s.gain_margin_min_db:g} dB; "
+            f"tried {len(grid)} gains, e.g. {shown}"
         )
     # refine between the best grid point and the next one by bisection
     i = int(np.searchsorted(grid, best))
