@@ -45,5 +45,6 @@ def test_lti_to_dict_zpk_and_ss_describe_the_same_system():
     for w in (0.1, 3.0, 50.0):
         ss_val = (C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B) + D)[0, 0]
         np.testing.assert_allclose(ss_val, G(1j * w), rtol=1e-10)  # exact, two realisations
-    poles = sorted(complex(a, b) for a, b in d["zpk"]["poles"])
-    np.testing.assert_allclose(poles, sorted([-2.0, complex(-1, -5), complex(-1, 5)]), rtol=1e-10)
+    poles = np.sort_complex([complex(a, b) for a, b in d["zpk"]["poles"]])
+    ref = np.sort_complex([-2.0, complex(-1, -5), complex(-1, 5)])
+    np.testing.assert_allclose(poles, ref, rtol=1e-10)  # the zpk record lists the true poles
