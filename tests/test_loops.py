@@ -8,8 +8,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from flexjoint.errors import InputError
-from flexjoint.lti import dcgain, frequency_response, zpk
 from flexjoint.loops import LoopBlocks, nested_loop, position_loop, velocity_loop
+from flexjoint.lti import dcgain, frequency_response, zpk
 from flexjoint.models import load_parameter_set, motor_to_link_ss, motorlink_ss
 
 W = np.logspace(-2, 3, 50)
