@@ -14,6 +14,9 @@ import control
 
 from .design import LoopDesign, NestedDesign
 from .io import atomic_write_json, atomic_write_text, json_ready, lti_to_dict
+from .loops import integrator
+from .lti import minreal_ss
+from .models import motor_to_link_ss, motorlink_ss
 from .specs import complementary_peak, damping_from_overshoot, sensitivity_peak
 
 __all__ = ["controller_record", "design_figures", "metrics_record", "write_design"]
@@ -154,6 +157,17 @@ def design_figures(d: NestedDesign) -> dict[str, Any]:
     if d.nested.link is not None:
         steps["link (x Kr)"] = d.nested.link
     figs["step"] = plots.step_plot(steps, title="Unit step responses (state-space closed loops)")
+    p = d.config.params
+    figs["bode_plants"] = plots.bode_plot(
+        {
+            "Gp: torque -> motor speed": motorlink_ss(p, "qm_dot"),
+            "T_v/s: speed reference -> motor angle": control.series(
+                minreal_ss(d.nested.velocity.T), integrator()
+            ),
+            "Gpl: motor angle -> link angle": motor_to_link_ss(p),
+        },
+        title="Plants (from the physical parameters)",
+    )
     figs["bode_controllers"] = plots.bode_plot(
         {"Gc_v": d.velocity.controller.tf(), "Gc_p": d.position.controller.tf()},
         title="Controllers",
