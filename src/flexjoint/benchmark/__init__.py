@@ -1,0 +1,1 @@
+"""Four-mass robot-axis benchmark (Moberg & Ohr): scenario, simulation, scoring."""

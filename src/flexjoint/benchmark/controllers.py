@@ -1,0 +1,180 @@
+"""Discrete controllers for the benchmark: the package's example PID and a
+JSON loader.
+
+JSON format (one object; ``dt`` in seconds, must equal the benchmark's 0.5 ms;
+the controller maps ``e = r - qm_measured`` to the torque ``u``)::
+
+    {"dt": 0.0005, "ss": {"A": [[...]], "B": [[...]], "C": [[...]], "D": [[...]]}}
+    {"dt": 0.0005, "zpk": {"gain": 12.0, "zeros": [[re, im], ...], "poles": [[re, im], ...]}}
+    {"dt": 0.0005, "tf": {"num": [...], "den": [...]}}       (descending powers of z)
+
+Complex roots are ``[re, im]`` pairs (as in flexjoint's ``controller.json``);
+a plain number is a real root. The ``zpk`` gain is the leading coefficient
+(``k prod(z - zi) / prod(z - pi)``). A top-level ``"controller"`` object holding
+one of these is accepted too.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+
+from ..errors import InputError, check_finite
+from .scenario import SAMPLE_TIME
+
+__all__ = ["controller_from_dict", "example_pid", "load_controller"]
+
+
+def example_pid(
+    KP: float = 12.0, KI: float = 30.0, KD: float = 1.2, FF: float = 0.5, ts: float = SAMPLE_TIME
+) -> control.StateSpace:
+    """The benchmark package's example discrete PID (``Controller_1.m``)::
+
+        u = KP e + KI Ts z/(z-1) e + (1-FF) z/(z-FF) (z-1)/(Ts z) KD e
+
+    as a discrete state space (``dt = ts``), built with :func:`control.parallel`.
+
+    Examples
+    --------
+    >>> K = example_pid()
+    >>> K.nstates, K.dt
+    (2, 0.0005)
+    >>> round(float(np.real(K(0.5 + 0.1j) * 0 + K.D[0, 0])), 4)  # feedthrough KP+KI Ts+KD(1-FF)/Ts
+    1212.015
+    """
+    for name, v in (("KP", KP), ("KI", KI), ("KD", KD), ("ts", ts)):
+        check_finite(f"pid.{name}", v)
+    if not 0.0 <= FF < 1.0:
+        raise InputError("pid.FF", f"filter pole must lie in [0, 1), got {FF}")
+    integ = control.tf([KI * ts, 0.0], [1.0, -1.0], ts)
+    deriv = control.tf([KD * (1.0 - FF) / ts * 1.0, -KD * (1.0 - FF) / ts], [1.0, -FF], ts)
+    prop = control.tf([KP], [1.0], ts)
+    return control.ss(control.parallel(prop, control.parallel(integ, deriv)))
+
+
+def _roots(field: str, values: Any) -> np.ndarray:
+    if not isinstance(values, list):
+        raise InputError(field, "must be a list of roots ([re, im] pairs or numbers)")
+    out = []
+    for i, v in enumerate(values):
+        if isinstance(v, list) and len(v) == 2:
+            out.append(
+                complex(check_finite(f"{field}[{i}]", v[0]), check_finite(f"{field}[{i}]", v[1]))
+            )
+        else:
+            out.append(complex(check_finite(f"{field}[{i}]", v)))
+    r = np.array(out, dtype=complex)
+    for z in r[np.abs(r.imag) > 0]:
+        if not np.any(np.isclose(r, np.conj(z), rtol=1e-9, atol=1e-12)):
+            raise InputError(field, f"complex root {z} has no conjugate partner")
+    return r
+
+
+def _matrix(field: str, v: Any, shape: tuple[int | None, int | None]) -> np.ndarray:
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(field, "must be a matrix (list of rows of numbers)") from None
+    if a.ndim == 1 and a.size == 0:
+        a = a.reshape(0, 0)
+    if a.ndim != 2:
+        raise InputError(field, f"must be 2-D, got {a.ndim}-D")
+    if not np.all(np.isfinite(a)):
+        raise InputError(field, "must be finite")
+    for i, want in enumerate(shape):
+        if want is not None and a.shape[i] != want:
+            raise InputError(field, f"has shape {a.shape}, dimension {i} must be {want}")
+    return a
+
+
+def controller_from_dict(data: Any, *, ts: float = SAMPLE_TIME) -> control.StateSpace:
+    """Build the discrete controller from the JSON structure of this module.
+
+    Examples
+    --------
+    >>> zpk = {"gain": 2.0, "zeros": [0.5], "poles": [0.1]}
+    >>> K = controller_from_dict({"dt": 0.0005, "zpk": zpk})
+    >>> round(float(K.D[0, 0]), 6), K.nstates
+    (2.0, 1)
+    >>> controller_from_dict({"dt": 0.001, "tf": {"num": [1], "den": [1]}})
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: controller.dt: must equal the sample time 0.0005 s, got 0.001
+    """
+    if isinstance(data, dict) and "controller" in data and isinstance(data["controller"], dict):
+        data = data["controller"]
+    if not isinstance(data, dict):
+        raise InputError("controller", "must be a JSON object with dt and one of ss, zpk, tf")
+    if "dt" not in data:
+        raise InputError("controller.dt", "missing: the sample time in seconds (0.0005)")
+    dt = check_finite("controller.dt", data["dt"])
+    if not math.isclose(dt, ts, rel_tol=1e-9):
+        raise InputError("controller.dt", f"must equal the sample time {ts:g} s, got {dt:g}")
+    kinds = [k for k in ("ss", "zpk", "tf") if k in data]
+    if len(kinds) != 1:
+        raise InputError("controller", f"needs exactly one of ss, zpk, tf; got {kinds or 'none'}")
+    kind = kinds[0]
+    body = data[kind]
+    if not isinstance(body, dict):
+        raise InputError(f"controller.{kind}", "must be an object")
+    if kind == "ss":
+        missing = [k for k in "ABCD" if k not in body]
+        if missing:
+            raise InputError(f"controller.ss.{missing[0]}", "missing")
+        A = _matrix("controller.ss.A", body["A"], (None, None))
+        n = A.shape[0]
+        if A.shape[1] != n:
+            raise InputError("controller.ss.A", f"must be square, got {A.shape}")
+        B = _matrix("controller.ss.B", body["B"], (n, 1)) if n else np.zeros((0, 1))
+        C = _matrix("controller.ss.C", body["C"], (1, n)) if n else np.zeros((1, 0))
+        D = _matrix("controller.ss.D", body["D"], (1, 1))
+        return control.ss(A, B, C, D, ts)
+    if kind == "zpk":
+        for key in ("gain", "zeros", "poles"):
+            if key not in body:
+                raise InputError(f"controller.zpk.{key}", "missing")
+        k = check_finite("controller.zpk.gain", body["gain"])
+        z = _roots("controller.zpk.zeros", body["zeros"])
+        p = _roots("controller.zpk.poles", body["poles"])
+        if len(z) > len(p):
+            raise InputError("controller.zpk", "improper: more zeros than poles")
+        num = k * np.real(np.poly(z)) if len(z) else np.array([k])
+        den = np.real(np.poly(p)) if len(p) else np.array([1.0])
+        return control.ss(control.tf(num, den, ts))
+    for key in ("num", "den"):
+        if key not in body:
+            raise InputError(f"controller.tf.{key}", "missing")
+    num = np.atleast_1d(np.array(body["num"], dtype=float))
+    den = np.atleast_1d(np.array(body["den"], dtype=float))
+    num = np.trim_zeros(num, "f") if np.any(num) else np.array([0.0])
+    den = np.trim_zeros(den, "f")
+    if den.size == 0:
+        raise InputError("controller.tf.den", "must not be zero")
+    if num.size > den.size:
+        raise InputError("controller.tf", "improper: numerator degree above denominator degree")
+    return control.ss(control.tf(num, den, ts))
+
+
+def load_controller(path: str | Path, *, ts: float = SAMPLE_TIME) -> control.StateSpace:
+    """Read a controller JSON file (format: module docstring).
+
+    Examples
+    --------
+    >>> load_controller("missing.json")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: controller: file not found: missing.json
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("controller", f"file not found: {path}")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise InputError("controller", f"{path} is not valid JSON: {exc}") from None
+    return controller_from_dict(data, ts=ts)
