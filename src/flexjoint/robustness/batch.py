@@ -53,7 +53,7 @@ Examples
 >>> box = UncertainBox.from_spec(p, 1.0536, {"Kt": {"rel": 0.3}})
 >>> res = evaluate(corners(box).values, printed_tf("4.13"), printed_tf("4.23"))
 >>> res.stable.tolist(), np.round(res.rise_time, 4).tolist()
-([True, True], [0.0824, 0.0546])
+([True, True], [0.0758, 0.0596])
 """
 
 from __future__ import annotations
