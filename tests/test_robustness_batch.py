@@ -1,0 +1,156 @@
+"""Batch engine (flexjoint.robustness.batch) against per-sample flexjoint computations.
+
+Reference for every number: flexjoint.loops.nested_loop on the physics plant
+(flexjoint.models.motorlink_ss of the sample's parameters) and
+flexjoint.metrics.step_metrics on its position closed loop — an independent
+path (python-control interconnection, ssbal realisation, expm discretisation).
+"""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import flexjoint.robustness.batch as batch
+from flexjoint.errors import InputError
+from flexjoint.loops import LoopBlocks, nested_loop
+from flexjoint.metrics import step_metrics
+from flexjoint.models import load_parameter_set, motorlink_ss
+from flexjoint.robustness import UncertainBox, corners, random_samples
+from flexjoint.study.printed import printed_tf
+
+P = load_parameter_set("comau_axis1")
+KT = 1.0536  # implied by (4.15), see the default config
+#: Required agreement with the per-sample computation (task brief: 1e-6 relative).
+METRIC_RTOL = 1e-6
+#: Eigenvalues of two realisations of the same loop agree to rounding.
+POLE_RTOL = 1e-8
+SPEC = {"Jm": {"rel": 0.05}, "Jl": {"rel": 0.3}, "Kr": {"rel": 0.1}, "d": {"rel": 0.3}}
+
+
+def _reference(values, i, Kv, Kp):
+    q = P.replace(**{k: float(values[k][i]) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")})
+    return nested_loop(motorlink_ss(q), Kv, Kp, LoopBlocks(Kt=float(values["Kt"][i])))
+
+
+def _check_against_reference(values, res, Kv, Kp):
+    for i in range(res.n):
+        nl = _reference(values, i, Kv, Kp)
+        assert nl.stable == bool(res.stable[i] and res.velocity_stable[i]), i
+        if not nl.stable:
+            assert math.isnan(res.overshoot[i])
+            continue
+        m = step_metrics(nl.position.T)
+        assert_allclose(res.final_value[i], m.final_value, rtol=METRIC_RTOL)
+        # overshoot is a small difference (peak - 1); compare it relative to itself
+        assert_allclose(res.overshoot[i], m.overshoot, rtol=METRIC_RTOL, atol=1e-12)
+        assert_allclose(res.rise_time[i], m.rise_time, rtol=METRIC_RTOL)
+        for b in (0.05, 0.02):
+            assert_allclose(res.settling_times[b][i], m.settling_times[b], rtol=METRIC_RTOL)
+
+
+@pytest.mark.parametrize(
+    ("kv", "kp", "n"),
+    [
+        ("4.13", "4.23", 120),
+        ("5.2", "5.3", 25),
+        pytest.param("4.13", "4.23", 400, marks=pytest.mark.slow),
+        pytest.param("5.2", "5.3", 300, marks=pytest.mark.slow),
+    ],
+)
+def test_batch_metrics_equal_per_sample_reference(kv, kp, n):
+    Kv, Kp = printed_tf(kv), printed_tf(kp)
+    box = UncertainBox.from_spec(P, KT, {**SPEC, "Kt": {"rel": 0.3}})
+    s = random_samples(box, n, seed=11)
+    res = batch.evaluate(s.values, Kv, Kp, chunk=50)
+    assert res.stable.all()
+    _check_against_reference(s.values, res, Kv, Kp)
+
+
+def test_batch_poles_equal_nested_loop_poles():
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    box = UncertainBox.from_spec(P, KT, {"Kr": {"rel": 0.1}, "Kt": {"rel": 0.3}})
+    c = corners(box)
+    res = batch.evaluate(c.values, Kv, Kp, keep_poles=True)
+    for i in range(c.n):
+        ref = np.linalg.eigvals(_reference(c.values, i, Kv, Kp).position.T.A)
+        got = res.poles[i]
+        for p in ref:  # every reference pole has a batch pole next to it
+            assert np.min(np.abs(got - p)) <= POLE_RTOL * (1 + abs(p))
+
+
+def test_batch_reports_unstable_printed_solution_two():
+    # (5.6)/(5.7) with Kt = 1.0536 on the physics plant: the per-sample nested loop
+    # has a right-half-plane pair; the batch engine must say so, with NaN metrics
+    Kv, Kp = printed_tf("5.6"), printed_tf("5.7")
+    box = UncertainBox.from_spec(P, KT, {"Kt": {"rel": 0.05}})
+    vals = box.fill({}, 1)
+    res = batch.evaluate(vals, Kv, Kp, keep_poles=True)
+    ref = _reference(vals, 0, Kv, Kp)
+    assert not ref.stable and not res.stable[0]
+    assert_allclose(res.spectral_abscissa[0], np.max(ref.position.poles.real), rtol=POLE_RTOL)
+    assert math.isnan(res.overshoot[0]) and math.isnan(res.rise_time[0])
+
+
+def test_fallback_path_equals_modal_path(monkeypatch):
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    box = UncertainBox.from_spec(P, KT, SPEC)
+    s = random_samples(box, 6, seed=3)
+    modal = batch.evaluate(s.values, Kv, Kp)
+    monkeypatch.setattr(batch, "MODAL_COND_MAX", 0.0)  # force the expm path
+    fb = batch.evaluate(s.values, Kv, Kp)
+    assert fb.fallback.all() and not modal.fallback.any()
+    for key in ("overshoot", "rise_time", "settling_time", "final_value"):
+        assert_allclose(getattr(fb, key), getattr(modal, key), rtol=METRIC_RTOL, atol=1e-12)
+
+
+def test_chunks_and_threads_do_not_change_results():
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    box = UncertainBox.from_spec(P, KT, SPEC)
+    s = random_samples(box, 40, seed=5)
+    a = batch.evaluate(s.values, Kv, Kp, chunk=40)
+    b = batch.evaluate(s.values, Kv, Kp, chunk=7, threads=2)
+    # same arithmetic except the common time grid of each chunk
+    assert_allclose(b.rise_time, a.rise_time, rtol=1e-10)
+    assert_allclose(b.overshoot, a.overshoot, rtol=1e-8, atol=1e-13)
+    assert_allclose(b.settling_time, a.settling_time, rtol=1e-10)
+
+
+def test_first_order_batch_step_metrics_closed_form():
+    # 1/(s/a + 1): rise time ln(9)/a, settling 5 % ln(20)/a, no overshoot
+    a = np.array([1.0, 3.0, 50.0])
+    m = batch.batch_step_metrics(-a[:, None, None], a[:, None], np.array([1.0]))
+    assert_allclose(m["rise_time"], np.log(9.0) / a, rtol=1e-12)
+    assert_allclose(m["settling_times"][0.05], np.log(20.0) / a, rtol=1e-12)
+    assert np.all(m["overshoot"] == 0.0)
+
+
+def test_second_order_overshoot_closed_form():
+    # wn^2/(s^2 + 2 zeta wn s + wn^2): overshoot exp(-pi zeta / sqrt(1 - zeta^2))
+    z, wn = np.array([0.2, 0.5, 0.7]), 10.0
+    A = np.zeros((3, 2, 2))
+    A[:, 0, 1] = 1.0
+    A[:, 1, 0] = -(wn**2)
+    A[:, 1, 1] = -2 * z * wn
+    B = np.tile([0.0, wn**2], (3, 1))
+    m = batch.batch_step_metrics(A, B, np.array([1.0, 0.0]))
+    assert_allclose(m["overshoot"], np.exp(-np.pi * z / np.sqrt(1 - z**2)), rtol=1e-10)
+    assert_allclose(m["peak_time"], np.pi / (wn * np.sqrt(1 - z**2)), rtol=1e-10)
+
+
+def test_bad_inputs_name_the_field():
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    box = UncertainBox.from_spec(P, KT, SPEC)
+    vals = box.fill({}, 2)
+    with pytest.raises(InputError, match="values.Kt: missing"):
+        batch.evaluate({k: v for k, v in vals.items() if k != "Kt"}, Kv, Kp)
+    with pytest.raises(InputError, match="values.Jq: unknown parameter"):
+        batch.evaluate({**vals, "Jq": vals["Jm"]}, Kv, Kp)
+    bad = dict(vals, Jm=np.array([0.0136, -1.0]))
+    with pytest.raises(InputError, match="values: sample 1 is not physical"):
+        batch.evaluate(bad, Kv, Kp)
+    with pytest.raises(InputError, match="chunk: must be an integer >= 1"):
+        batch.evaluate(vals, Kv, Kp, chunk=0)
+    with pytest.raises(InputError, match="Gc_v: must be"):
+        batch.evaluate(vals, "K", Kp)
