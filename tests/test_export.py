@@ -17,7 +17,7 @@ import scipy.signal as sg
 from numpy.testing import assert_allclose
 
 from flexjoint import cli_export
-from flexjoint.discrete import discretize
+from flexjoint.discrete import DiscretisationWarning, discretize
 from flexjoint.errors import InputError
 from flexjoint.export import (
     INTEGRATOR_TOL,
@@ -331,6 +331,17 @@ def test_cli_export_help_and_bad_prewarp(tmp_path, capsys):
     with pytest.raises(InputError, match="^prewarp: must lie in"):
         args.func(args)
     assert not (tmp_path / "o").exists()
+    # 100 Hz: the 800 rad/s pole is beyond Nyquist (314 rad/s): refused unless allowed
+    base = ["export", str(controller_file(tmp_path)), "--fs", "100", "--format", "json"]
+    args = _parser().parse_args([*base, "--loop", "velocity", "--out", str(tmp_path / "o")])
+    with pytest.raises(InputError, match=r"^fs: .*2\.55 x the Nyquist"):
+        args.func(args)
+    args = _parser().parse_args(
+        [*base, "--loop", "velocity", "--allow-fast-poles", "--out", str(tmp_path / "o")]
+    )
+    with pytest.warns(DiscretisationWarning):
+        assert args.func(args) == 0
+    assert (tmp_path / "o" / "flexjoint_velocity.json").is_file()
 
 
 def test_export_controller_writes_nothing_if_one_loop_fails(tmp_path):

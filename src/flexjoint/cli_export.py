@@ -1,7 +1,8 @@
 """The ``flexjoint export`` subcommand (thin: the work is in :mod:`flexjoint.export`).
 
     flexjoint export CONTROLLER.json --fs HZ --format json|c
-        [--loop velocity|position|both] [--method tustin|zoh] [--prewarp RAD_S] [--out DIR]
+        [--loop velocity|position|both] [--method tustin|zoh] [--prewarp RAD_S]
+        [--allow-fast-poles] [--out DIR]
 
 Wired into :mod:`flexjoint.cli` by ``cli_export.add_parser(sub)``; errors are
 reported by ``cli.main`` (exit status 2, one ``error: <field>: ...`` line).
@@ -55,6 +56,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         metavar="RAD_S",
         help="Tustin prewarping frequency (rad/s), in (0, pi*fs)",
     )
+    e.add_argument(
+        "--allow-fast-poles",
+        action="store_true",
+        help="discretise (with a warning) even if a controller pole lies beyond Nyquist",
+    )
     e.add_argument("--out", type=Path, default=Path("flexjoint-export"), help="output directory")
     e.set_defaults(func=run)
     return e
@@ -77,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         method=args.method,
         prewarp=args.prewarp,
         out=args.out,
+        allow_fast_poles=args.allow_fast_poles,
     )
     for r in results:
         c = r.comparison

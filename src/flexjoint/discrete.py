@@ -186,7 +186,7 @@ def discretize(
             "fs",
             f"{fs:g} Hz is too slow for the controller: its fastest pole has modulus "
             f"{ratio:.3g} x the Nyquist frequency pi*fs = {math.pi * fs:.6g} rad/s "
-            "(must be < 1); raise fs or pass allow_fast_poles=True",
+            "(must be < 1); raise fs, or allow it (allow_fast_poles=True, CLI --allow-fast-poles)",
         )
     if ratio > NYQUIST_WARN_RATIO:
         warnings.warn(

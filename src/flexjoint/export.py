@@ -691,6 +691,7 @@ def export_controller(
     prewarp: float | None = None,
     out: str | Path = ".",
     max_fraction: float = 0.2,
+    allow_fast_poles: bool = False,
 ) -> list[ExportResult]:
     """Discretise the loop controllers of a ``controller.json`` and export them.
 
@@ -698,6 +699,7 @@ def export_controller(
     :func:`flexjoint.discrete.compare_discrete` up to ``max_fraction`` of
     Nyquist, :func:`to_sos`, then ``<out>/flexjoint_<loop>.json`` (``fmt="json"``)
     or ``<out>/flexjoint_<loop>.h`` with C prefix ``flexjoint_<loop>`` (``fmt="c"``).
+    ``allow_fast_poles`` is passed to :func:`~flexjoint.discrete.discretize`.
     Every file is rendered before the first is written.
 
     Examples
@@ -724,7 +726,7 @@ def export_controller(
     texts: list[tuple[Path, str]] = []
     for loop in loops:
         c = load_controller_json(path, loop)
-        Kd = discretize(c.K, fs, method=method, prewarp=prewarp)
+        Kd = discretize(c.K, fs, method=method, prewarp=prewarp, allow_fast_poles=allow_fast_poles)
         cmp = compare_discrete(c.K, Kd, max_fraction)
         sos = to_sos(Kd)
         meta = {
