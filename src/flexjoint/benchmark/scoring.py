@@ -23,7 +23,9 @@ criterion): a run is stable when (a) the simulation did not diverge (gear
 deflection stayed below 1e3 rad, all signals finite) and (b) the linearised
 sampled closed loop (:func:`.simulate.closed_loop_discrete`, saturation
 ignored) has every pole strictly inside the unit circle both at the high
-stiffness ``k1`` and at the low stiffness ``k1_low``.
+stiffness ``k1`` and at the low stiffness ``k1_low``, and (c) the motor did not
+run away (``max |qm| <= 1e3`` rad: with the torque saturated a destabilised
+loop can drift off without a large gear deflection).
 """
 
 from __future__ import annotations
@@ -86,6 +88,8 @@ _E_WINDOWS = ((0.0, 5.0), (5.0, 10.5), (10.5, 16.5), (16.5, 25.0),
 # (start, end, relative to the final position)
 _TS_WINDOWS = ((0.5, 5.0, False), (6.0, 10.5, False), (27.5, 32.0, True), (32.5, 37.0, True))
 _NOISE_WINDOWS = ((24.0, 25.0), (54.0, 55.0))
+#: motor angle [rad] beyond which a run counts as a runaway (unstable)
+RUNAWAY_ANGLE = 1e3
 
 
 def _last_before(t: np.ndarray, when: float) -> int:
@@ -230,8 +234,9 @@ def stability(controller: control.StateSpace, model: BenchmarkModel, run: SimRes
     for label, k in (("k1", model.params.k1), ("k1_low", model.params.k1_low)):
         radii[label] = float(np.max(np.abs(closed_loop_discrete(controller, model, k).poles())))
     finite = bool(np.all(np.isfinite(run.z)) and np.all(np.isfinite(run.u)))
-    ok = (not run.diverged) and finite and all(r < 1.0 for r in radii.values())
-    return {"stable": ok, "diverged": run.diverged, "spectral_radius": radii}
+    runaway = bool(finite and np.max(np.abs(run.qm)) > RUNAWAY_ANGLE)
+    ok = (not run.diverged) and finite and not runaway and all(r < 1.0 for r in radii.values())
+    return {"stable": ok, "diverged": run.diverged, "runaway": runaway, "spectral_radius": radii}
 
 
 @dataclass
@@ -278,8 +283,9 @@ class BenchmarkResult:
                 "criterion": "K = 0.702 * sum(alpha_i * m_i), alpha = " + str(ALPHA.tolist()),
                 "total": "0.6 K_nominal + 1.0 K_set1 + 0.3 K_set2",
                 "model_set": "each measure is the worst (largest) over the ten models",
-                "stable": "no divergence in simulation and the linearised sampled closed "
-                "loop at k1 and at k1_low has all poles inside the unit circle",
+                "stable": "no divergence in simulation (gear deflection < 1e3 rad, finite "
+                "signals, max |qm| <= 1e3 rad) and the linearised sampled closed loop at k1 "
+                "and at k1_low has all poles inside the unit circle",
             },
         }
 
