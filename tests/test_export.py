@@ -38,7 +38,7 @@ FS = 2000.0  # drive sample rate (Hz)
 SAME_COEFF_RTOL = 1e-12  # same coefficients, same DF2T recursion (scipy.signal.sosfilt)
 SS_TUSTIN_RTOL = 1e-12  # SOS vs the state-space recursion of the Tustin model, normwise
 # ZOH: the invariant zeros near z = 1 (1 - z ~ 2e-4) carry ~1e-15 absolute error,
-# amplified by the integrator over 2000 samples; measured 7.4e-12 (normwise)
+# amplified by the integrator over 2000 samples; measured 3.7e-12 (normwise)
 SS_ZOH_RTOL = 2e-11
 C_RTOL = 1e-9  # issue 4: compiled C export vs Python, sample by sample
 N_SAMPLES = 2000
