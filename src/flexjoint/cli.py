@@ -2,6 +2,7 @@
 
     flexjoint design [CONFIG.toml] [--out DIR]
     flexjoint reproduce [--out DIR]
+    flexjoint export CONTROLLER.json --fs HZ --format json|c [--loop ...] [--method tustin|zoh]
     flexjoint config            (print the built-in default config)
 
 Errors flexjoint raises on purpose (bad input, infeasible design) are printed
@@ -113,6 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the built-in default design config, a template.",
     )
     c.set_defaults(func=_config)
+    from . import cli_export
+
+    cli_export.add_parser(sub)
     return p
 
 
