@@ -1,0 +1,123 @@
+"""Tests of flexjoint.benchmark.simulate: exact stepping vs solve_ivp, linear
+models vs flexjoint.models, the sampled loop, divergence and bad input."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from flexjoint.benchmark.controllers import example_pid
+from flexjoint.benchmark.scenario import make_scenario
+from flexjoint.benchmark.simulate import (
+    closed_loop_discrete,
+    continuous_plant,
+    gear_segments,
+    model_from_multipliers,
+    nominal_model,
+    simulate,
+    simulate_ivp,
+)
+from flexjoint.errors import InputError
+from flexjoint.models import fourmass_linear, gear_torque, load_parameter_set
+
+EXACT = 1e-12  # same piecewise-linear function, different evaluation
+IVP_RTOL = 1e-9  # brief: exact integration vs solve_ivp at rtol 1e-9
+FREQ_RTOL = 1e-8  # two realisations of the same transfer function
+
+
+def test_gear_segments_reproduce_gear_torque():
+    # reference: flexjoint.models.gear_torque (np.interp on the breakpoint table)
+    for mult in ({}, {"k1": 1.3, "k1_low": 0.5, "k1_pos": 1.5}, {"k1_pos": 0.5}):
+        p = model_from_multipliers(mult).params
+        g = gear_segments(p)
+        x = np.linspace(-0.3, 0.3, 2001)
+        idx = [g.locate(v) for v in x]
+        mine = g.slope[idx] * x + g.offset[idx]
+        assert_allclose(mine, gear_torque(x, p), rtol=EXACT, atol=EXACT)
+    assert len(gear_segments(load_parameter_set("benchmark_nominal")).lo) == 9
+
+
+def test_continuous_plant_equals_fourmass_linear_at_k1_and_k1_low():
+    # reference: flexjoint.models.fourmass_linear (balanced realisation of SPEC 2.1-2.4)
+    p = load_parameter_set("benchmark_nominal")
+    m = nominal_model()
+    w = np.logspace(0, 3.5, 40)
+    for k in (p.k1, p.k1_low):
+        mine = continuous_plant(m, k).frequency_response(w).frdata
+        ref = fourmass_linear(p, k1=k).frequency_response(w).frdata
+        scale = np.abs(ref).max(axis=2, keepdims=True)  # per channel (3 decades of roll-off)
+        assert_allclose(mine / scale, ref / scale, rtol=0, atol=FREQ_RTOL)
+
+
+def test_linear_modes_match_benchmark_frequencies():
+    # BENCHMARK.md: modes ~ 12.4, 19.1, 54.7 Hz (k1 high), 8.8, 14.4, 41.6 Hz (k1 low)
+    m = nominal_model()
+    for k, want in ((100.0, [12.4, 19.1, 54.7]), (100.0 / 6, [8.8, 14.4, 41.6])):
+        ev = np.linalg.eigvals(continuous_plant(m, k).A)
+        f = np.sort(np.abs(ev[ev.imag > 1e-6])) / (2 * np.pi)
+        assert_allclose(f, want, rtol=0.01)  # printed to 3 digits
+
+
+@pytest.mark.parametrize(
+    "mult",
+    [{}, {"Delay": 1.1, "k1": 1.15, "k1_low": 0.8, "k1_pos": 1.5, "Gain": 1.1}],
+    ids=["nominal", "set1-model1-like"],
+)
+def test_exact_stepping_matches_solve_ivp_across_breakpoints(mult):
+    # independent reference: solve_ivp (DOP853, rtol 1e-12) on the nonlinear model
+    # with gear_torque, same ZOH loop; 0.3 s with the 5 N m tool pulse drives the
+    # gear deflection through all four breakpoints on one side and back
+    K = example_pid()
+    m = model_from_multipliers(mult)
+    sc = make_scenario(3, duration=0.3)
+    mine = simulate(K, m, sc)
+    ref = simulate_ivp(K, m, sc, rtol=1e-12, atol=1e-15)
+    defl = ref.states[:, 0] - ref.states[:, 1]
+    assert defl.min() < -1.05 * m.params.break_point  # crossed every breakpoint
+    scale = np.abs(ref.states).max(axis=0)
+    assert_allclose(mine.states / scale, ref.states / scale, rtol=0, atol=IVP_RTOL)
+    assert_allclose(mine.u, ref.u, rtol=0, atol=IVP_RTOL * np.abs(ref.u).max())
+    print("max relative state difference", (np.abs(mine.states - ref.states).max(0) / scale).max())
+
+
+def test_discrete_plant_equals_zoh_sampling_with_one_sample_delay():
+    # reference: control.sample_system (ZOH) of u -> qm times z^-1 (0.5 ms = 1 sample)
+    m = nominal_model()
+    G = continuous_plant(m)[0, 0]
+    ref = control.sample_system(G, 0.5e-3, method="zoh") * control.tf([1], [1, 0], 0.5e-3)
+    K = example_pid()
+    cl_ref = control.feedback(control.series(K, ref), 1)
+    cl = closed_loop_discrete(K, m)
+    w = np.logspace(0, 3.5, 30)
+    assert_allclose(cl.frequency_response(w).frdata, cl_ref.frequency_response(w).frdata, rtol=1e-7)
+
+
+def test_simulation_is_deterministic_and_pid_is_stable_linearised():
+    K = example_pid()
+    sc = make_scenario(5, duration=2.0)
+    a, b = simulate(K, nominal_model(), sc), simulate(K, nominal_model(), sc)
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.u, b.u)
+    for k in (100.0, 100.0 / 6):
+        assert np.abs(closed_loop_discrete(K, nominal_model(), k).poles()).max() < 1
+
+
+def test_destabilising_controller_diverges_without_exception():
+    # positive feedback with a large gain and no saturation: exponential runaway
+    K = control.ss([], [], [], [[-50.0]], 0.5e-3)
+    r = simulate(K, nominal_model(), make_scenario(0, duration=2.0), torque_limit=1e9)
+    assert r.diverged
+    assert np.isnan(r.z[-1])
+
+
+def test_bad_input_names_the_field():
+    sc = make_scenario(0, duration=0.01)
+    with pytest.raises(InputError, match="^controller.dt:"):
+        simulate(control.ss([], [], [], [[1.0]], 1e-3), nominal_model(), sc)
+    with pytest.raises(InputError, match="^controller:"):
+        simulate(control.ss([], [], [], [[1.0, 2.0]], 0.5e-3), nominal_model(), sc)
+    with pytest.raises(InputError, match="^multipliers.kk:"):
+        model_from_multipliers({"kk": 1.0})
+    with pytest.raises(InputError, match="^multipliers.Jm:"):
+        model_from_multipliers({"Jm": -1.0})
