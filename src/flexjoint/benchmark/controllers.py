@@ -44,7 +44,7 @@ def example_pid(
     >>> K = example_pid()
     >>> K.nstates, K.dt
     (2, 0.0005)
-    >>> round(float(np.real(K(0.5 + 0.1j) * 0 + K.D[0, 0])), 4)  # feedthrough KP+KI Ts+KD(1-FF)/Ts
+    >>> round(float(K.D[0, 0]), 4)  # feedthrough KP + KI Ts + KD (1 - FF) / Ts
     1212.015
     """
     for name, v in (("KP", KP), ("KI", KI), ("KD", KD), ("ts", ts)):
