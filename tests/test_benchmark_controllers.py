@@ -14,7 +14,7 @@ from flexjoint.benchmark.controllers import controller_from_dict, example_pid, l
 from flexjoint.errors import InputError
 
 TS = 0.5e-3
-RTOL = 1e-10  # same rational function, different realisation
+RTOL = 1e-8  # same rational function; z - 1 ~ 5e-5 at 0.1 rad/s costs ~4 digits
 
 
 def _pid_formula(z):
