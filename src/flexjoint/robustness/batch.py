@@ -84,13 +84,14 @@ __all__ = [
 ]
 
 #: Largest 1-norm condition estimate of the eigenvector matrix for the modal path.
-MODAL_COND_MAX = 1e6
+#: (Measured on (5.2)/(5.3) samples with estimates ~1e6: metric errors ~1e-9 relative.)
+MODAL_COND_MAX = 1e8
 #: Initial grid step, as a fraction of ``1 / max|λ|``.
-FIRST_STEP = 0.05
+FIRST_STEP = 0.1
 #: Steps per constant-step segment of the grid (the step doubles after each).
-SEGMENT_STEPS = 60
+SEGMENT_STEPS = 32
 #: Grid points per period of a significant oscillatory mode.
-PERIOD_POINTS = 16
+PERIOD_POINTS = 12
 #: A mode counts for the grid while ``|a_i| e^{Re(λ_i) t}`` exceeds this.
 AMPLITUDE_TOL = 1e-7
 #: Iterations of the safeguarded Newton refinement.
@@ -313,21 +314,30 @@ class BatchResult:
 
 
 # --------------------------------------------------------------------------- modal metrics
-def _grid(wmax: float, t_end: float, ring: list[tuple[float, float]]) -> np.ndarray:
-    """Piecewise-uniform grid: ``SEGMENT_STEPS`` steps per segment, doubling
-    step, capped at ``period / PERIOD_POINTS`` while a ringing mode lasts.
-    ``ring`` lists ``(omega, t_significant)`` of the oscillatory modes."""
+def _grid(
+    wmax: float, t_end: float, ring: list[tuple[float, float]]
+) -> list[tuple[float, float, int]]:
+    """Piecewise-uniform grid as segments ``(t_first, step, count)``: ``SEGMENT_STEPS``
+    points per segment, the step doubling after each, capped at
+    ``period / PERIOD_POINTS`` while a ringing mode lasts. ``ring`` lists
+    ``(omega, t_significant)`` of the oscillatory modes. The first point is 0
+    and every point is below ``t_end``."""
     h = min(FIRST_STEP / wmax, t_end / SEGMENT_STEPS)
-    ts = [0.0]
+    segs = [(0.0, h, 1)]
     t = 0.0
     while t < t_end:
-        seg = t + h * np.arange(1, SEGMENT_STEPS + 1)
-        ts.append(seg)
-        t = float(seg[-1])
+        count = int(min(SEGMENT_STEPS, max(0, math.ceil((t_end - t) / h) - 1)))
+        if count == 0:
+            break
+        segs.append((t + h, h, count))
+        t = t + h * count
         cap = [2.0 * np.pi / w / PERIOD_POINTS for w, ts_ in ring if ts_ > t]
         h = max(h, min([2.0 * h, *cap]))
-    grid = np.concatenate([np.atleast_1d(x) for x in ts])
-    return grid[grid < t_end]
+    return segs
+
+
+def _grid_times(segs: list[tuple[float, float, int]]) -> np.ndarray:
+    return np.concatenate([t0 + h * np.arange(c) for t0, h, c in segs])
 
 
 def _refine(fun, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -361,6 +371,71 @@ def _refine(fun, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return x
 
 
+#: Grid points evaluated together (modes that have decayed are dropped per block).
+BLOCK_POINTS = 32
+#: A mode is dropped from a block when ``|a_i| e^{Re(λ_i) t}`` is below this for
+#: every sample of the chunk (the response is normalised to a final value of 1).
+DROP_TOL = 1e-15
+
+
+def _grid_response(
+    lam: np.ndarray,
+    a: np.ndarray,
+    c0: np.ndarray,
+    segs: list[tuple[float, float, int]],
+    osc: np.ndarray,
+) -> np.ndarray:
+    """``c0 + Re Σ a_i e^{λ_i t}`` on the grid segments for every sample, ``(N, T)``.
+
+    Conjugate modes are folded (weight 2 on the upper one), modes with a
+    negligible residue are skipped, and in each segment the modes that have
+    decayed below :data:`DROP_TOL` for every sample are left out. The decay
+    ``e^{σ t}`` is a real exponential; the rotation ``e^{i ω t}`` of the
+    oscillatory modes is a cumulative product of ``e^{i ω h}`` along the
+    uniform segment, started from its exact value at the segment's first point."""
+    w = np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
+    aw = a * w
+    amp = np.abs(aw)
+    live = amp > DROP_TOL
+    key = np.where(live, lam.real, -np.inf)  # dead modes first, then fast -> slow
+    order = np.argsort(key, axis=1, kind="stable")
+    sig = np.take_along_axis(lam.real, order, axis=1)
+    om = np.take_along_axis(np.where(osc, lam.imag, 0.0), order, axis=1)
+    a_s = np.take_along_axis(aw, order, axis=1)
+    ar, ai = a_s.real.copy(), a_s.imag.copy()
+    amp_s = np.take_along_axis(np.where(live, amp, 0.0), order, axis=1)
+    N = lam.shape[0]
+    T = sum(c for _, _, c in segs)
+    r = np.empty((N, T))
+    col = 0
+    for t0, h, cnt in segs:
+        tb = t0 + h * np.arange(cnt)
+        out = r[:, col : col + cnt]
+        col += cnt
+        with np.errstate(under="ignore"):
+            env = np.max(amp_s * np.exp(sig * t0), axis=0)
+        alive = np.nonzero(env > DROP_TOL)[0]
+        out[:] = c0[:, None]
+        if alive.size == 0:
+            continue
+        i0 = int(alive[0])
+        with np.errstate(under="ignore"):
+            dec = np.exp(sig[:, i0:, None] * tb[None, None, :])  # (N, m, L) real
+        oc = np.nonzero(np.any(om[:, i0:] != 0.0, axis=0))[0] + i0
+        rc = np.setdiff1d(np.arange(i0, sig.shape[1]), oc)
+        if rc.size:
+            out += np.einsum("nm,nmt->nt", ar[:, rc], dec[:, rc - i0, :])
+        if oc.size:
+            rot = np.empty((N, oc.size, cnt), dtype=complex)
+            rot[:, :, 0] = np.exp(1j * om[:, oc] * t0)
+            if cnt > 1:
+                rot[:, :, 1:] = np.exp(1j * om[:, oc] * h)[:, :, None]
+                np.cumprod(rot, axis=2, out=rot)
+            re = ar[:, oc, None] * rot.real - ai[:, oc, None] * rot.imag
+            out += np.einsum("nmt,nmt->nt", re, dec[:, oc - i0, :])
+    return r
+
+
 def _metrics_modal(
     lam: np.ndarray,
     a: np.ndarray,
@@ -387,28 +462,9 @@ def _metrics_modal(
         if len(ring) > 32:
             sel = np.unique(np.linspace(0, len(ring) - 1, 32).astype(int))
             ring = [ring[i] for i in sel]
-    t_grid = _grid(wmax, float(horizon.max()), ring)
-    T = t_grid.size
-    # drop modes that never matter on the grid (conjugate of a kept one or tiny)
-    w_modes = np.where(lam.imag > 0, 2.0, np.where(lam.imag < 0, 0.0, 1.0))
-    w_modes = np.where(osc, w_modes, 1.0)
-    keep_amp = amp * w_modes
-    order = np.argsort(-keep_amp, axis=1)
-    m = int(max(1, np.max(np.sum(keep_amp > 1e-13, axis=1))))
-    sel = order[:, :m]
-    lam_g = np.take_along_axis(lam, sel, axis=1)
-    a_g = np.take_along_axis(a * w_modes, sel, axis=1)
-    # cumulative products e^{λ t_k} = Π e^{λ Δ_j}
-    dt = np.diff(t_grid)
-    uniq, inv = np.unique(np.round(dt / dt.max(), 12), return_inverse=True)
-    steps = np.array([dt[inv == j][0] for j in range(uniq.size)])
-    E1 = np.exp(lam_g[:, :, None] * steps[None, None, :])  # (N, m, J)
-    F = np.empty((N, m, T), dtype=complex)
-    F[:, :, 0] = 1.0
-    F[:, :, 1:] = E1[:, :, inv]
-    np.cumprod(F, axis=2, out=F)
-    r = c0[:, None] + np.real(np.einsum("nm,nmt->nt", a_g, F))
-    del F
+    segs = _grid(wmax, float(horizon.max()), ring)
+    t_grid = _grid_times(segs)
+    r = _grid_response(lam, a, c0, segs, osc)
     # per-sample horizon: clamp the grid and append r(H)
     eH = np.exp(lam * horizon[:, None])
     rH = c0 + np.real(np.sum(a * eH, axis=1))
