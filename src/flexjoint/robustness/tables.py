@@ -1,0 +1,151 @@
+"""Robustness tables in the study's form, CSV and JSON outputs (SPEC §9).
+
+A table row summarises one sample set (a Table 5.1 row, a corner set, a random
+set): the parameter ranges, how many samples are internally stable, and the
+overshoot, rise-time (10–90 %) and settling-time (5 %) ranges over the stable
+samples. Files are written atomically through :mod:`flexjoint.io`.
+
+Examples
+--------
+>>> from flexjoint.models import load_parameter_set
+>>> from flexjoint.robustness import UncertainBox, grid
+>>> from flexjoint.robustness.batch import evaluate
+>>> from flexjoint.study.printed import printed_tf
+>>> box = UncertainBox.from_spec(load_parameter_set("comau_axis1"), 1.0536, {"Kt": {"rel": 0.05}})
+>>> s = grid(box, "Kt", 3)
+>>> row = summary_row(s, evaluate(s.values, printed_tf("4.13"), printed_tf("4.23")))
+>>> row["parameters"], row["stable"], row["n"]
+('Kt in [1.00092, 1.10628]', 3, 3)
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io import atomic_write_json, atomic_write_text
+from .batch import BatchResult
+from .sweep import Samples
+
+__all__ = ["DEFINITIONS", "format_table", "summary_row", "write_csv", "write_json"]
+
+#: What every summary column means.
+DEFINITIONS = {
+    "stable": "samples whose nested closed loop (and velocity loop) is internally stable",
+    "overshoot": "(max y - y_final)/y_final of the position step, y_final = DC gain; "
+    "range over the stable samples",
+    "rise_time": "10 % -> 90 % of the final value, first crossings (s)",
+    "settling_time": "last exit from the 5 % band (s); inf if outside at the horizon",
+    "fallback": "samples computed by the per-sample expm path (ill-conditioned modes)",
+}
+
+
+def _range(x: np.ndarray) -> list[float]:
+    x = x[~np.isnan(x)]
+    if x.size == 0:
+        return [math.nan, math.nan]
+    return [float(np.min(x)), float(np.max(x))]
+
+
+def summary_row(samples: Samples, result: BatchResult, label: str | None = None) -> dict[str, Any]:
+    """One table row: ranges of the metrics over ``samples`` evaluated as ``result``."""
+    ok = result.stable & result.velocity_stable
+    pars = [
+        f"{n} in [{np.min(samples.values[n]):.6g}, {np.max(samples.values[n]):.6g}]"
+        for n in samples.box.names
+        if np.ptp(samples.values[n]) > 0
+    ]
+    return {
+        "label": label if label is not None else samples.label,
+        "kind": samples.kind,
+        "parameters": "; ".join(pars) if pars else "nominal",
+        "n": int(result.n),
+        "stable": int(ok.sum()),
+        "overshoot": _range(np.where(ok, result.overshoot, np.nan)),
+        "rise_time": _range(np.where(ok, result.rise_time, np.nan)),
+        "settling_time": _range(np.where(ok, result.settling_time, np.nan)),
+        "fallback": int(result.fallback.sum()),
+        "max_spectral_abscissa": float(np.max(result.spectral_abscissa)),
+    }
+
+
+def _fmt_range(r: Sequence[float], pct: bool = False) -> str:
+    if any(math.isnan(v) for v in r):
+        return "-"
+    if pct:
+        return f"{100 * r[0]:.3g} .. {100 * r[1]:.3g} %"
+    return f"{r[0]:.4g} .. {r[1]:.4g}"
+
+
+def format_table(rows: Iterable[Mapping[str, Any]]) -> str:
+    """Plain-text table: parameter range -> stable, overshoot, rise and settling ranges.
+
+    Examples
+    --------
+    >>> print(format_table([{"parameters": "Kt in [1, 2]", "n": 2, "stable": 2,
+    ...   "overshoot": [0.0, 0.01], "rise_time": [0.05, 0.06], "settling_time": [0.1, 0.2]}]))
+    parameters    | stable  | overshoot  | rise time (s)  | settling 5 % (s)
+    Kt in [1, 2]  | 2/2     | 0 .. 1 %   | 0.05 .. 0.06   | 0.1 .. 0.2
+    """
+    head = ["parameters", "stable", "overshoot", "rise time (s)", "settling 5 % (s)"]
+    body = [
+        [
+            str(r["parameters"]),
+            f"{r['stable']}/{r['n']}",
+            _fmt_range(r["overshoot"], pct=True),
+            _fmt_range(r["rise_time"]),
+            _fmt_range(r["settling_time"]),
+        ]
+        for r in rows
+    ]
+    widths = [max(len(x) for x in col) + 1 for col in zip(head, *body, strict=True)]
+    lines = [" | ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)).rstrip()]
+    for b in body:
+        lines.append(" | ".join(x.ljust(w) for x, w in zip(b, widths, strict=True)).rstrip())
+    return "\n".join(lines)
+
+
+def write_csv(path: str | Path, result: BatchResult) -> Path:
+    """Every sample as one CSV row (parameters, stability, metrics), atomically.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox, corners
+    >>> from flexjoint.robustness.batch import evaluate
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> r = evaluate(corners(box).values, printed_tf("4.13"), printed_tf("4.23"))
+    >>> p = write_csv(pathlib.Path(tempfile.mkdtemp()) / "s.csv", r)
+    >>> p.read_text().splitlines()[0].split(",")[:3]
+    ['Jm', 'Jl', 'fm']
+    """
+    cols = result.columns()
+    names = list(cols)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    arrays = [np.asarray(cols[k]) for k in names]
+    for i in range(result.n):
+        row = []
+        for a in arrays:
+            v = a[i]
+            if a.dtype == bool:
+                row.append("1" if v else "0")
+            else:
+                row.append(repr(float(v)))
+        w.writerow(row)
+    return atomic_write_text(path, buf.getvalue())
+
+
+def write_json(path: str | Path, obj: Any) -> Path:
+    """JSON (NaN/inf as null), atomically — :func:`flexjoint.io.atomic_write_json`."""
+    return atomic_write_json(path, obj)
