@@ -26,12 +26,20 @@ A fractional loop delay (``1.1 * 0.5 ms`` in the model sets) samples ``qm`` at
 step; the held noise sample is the one active at ``t_k - tau``.
 
 The fast path is plain Python floats: a loop generated once per controller
-order, with the matrices unrolled into local variables (no numba).
+order, with the matrices unrolled into local variables (no numba). It steps
+the state in the real modal coordinates of each spring slope (the transition
+matrix is then block diagonal: 14 instead of 64 products), with the
+disturbance terms of each slope precomputed for the whole scenario; the state
+is mapped back to physical coordinates after the run. The modal basis costs
+about one digit (agreement with a tight ``solve_ivp`` ~1e-10 instead of
+~1e-11); a slope whose basis is ill-conditioned (condition > 1e6) is stepped
+in physical coordinates.
 """
 
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -241,13 +249,15 @@ def _augmented(p: FourMassParams, k1: float) -> np.ndarray:
 
 @dataclass
 class _Segment:
-    """Per-piece discrete constants of the fast path."""
+    """Per-piece discrete constants of the fast path, in the modal coordinates
+    of the piece's slope."""
 
     lo: float
     hi: float
     offset: float
-    consts: tuple  # P (64), GU, G3, HM, H3, CV (8 each)
-    mid: tuple  # row-0 constants at the delay fraction (13), or ()
+    slope: int
+    consts: tuple  # Phi entries on the pattern, gu (8), cv (8), deflection/rate/qm rows (8 each)
+    mid: tuple  # fractional-delay row (8), its u gain and constant, or ()
 
 
 @dataclass
@@ -258,6 +268,22 @@ class _Plant:
     mpow: list[np.ndarray]  # per slope: (J+1, 16, 16) of M^j / j!
     theta: float  # intra-step sampling instant of the fractional delay (0: none)
     m: int  # integer part of the delay in samples
+    T: list[np.ndarray]  # per slope: modal basis (x = T xm)
+    Ti: list[np.ndarray]
+    exo_gain: list[np.ndarray]  # per slope: (8 or 9, 4) map of [wm0, wa0, dwm, dwa]
+    pattern: tuple  # (i, j) entries of the modal Phi that the fast loop multiplies
+    exo_cache: dict = field(default_factory=dict)
+    inputs: np.ndarray | None = None  # (4, N): wm0, wa0, dwm, dwa
+    gain: float = 1.0
+
+    def exo(self, slope: int) -> tuple:
+        """Per-step exogenous terms of ``slope`` (array.array per modal row)."""
+        got = self.exo_cache.get(slope)
+        if got is None:
+            E = self.exo_gain[slope] @ self.inputs
+            got = tuple(array("d", np.ascontiguousarray(row).tobytes()) for row in E)
+            self.exo_cache[slope] = got
+        return got
 
 
 def _series_terms(M: np.ndarray, h: float) -> int:
@@ -273,6 +299,27 @@ def _series_terms(M: np.ndarray, h: float) -> int:
     return j + 1
 
 
+def _modal_basis(A: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """Real modal basis of ``A`` (2x2 blocks for complex pairs) and its blocks;
+    identity (one 8x8 block) if ``A`` is badly conditioned for it."""
+    w, V = np.linalg.eig(A)
+    cols, blocks = [], []
+    order = np.argsort(-np.abs(w.imag) + 0.0)
+    for i in order:
+        if w[i].imag > 0:
+            v = V[:, i] / np.linalg.norm(V[:, i])
+            blocks.append((len(cols), len(cols) + 2))
+            cols += [v.real, v.imag]
+    for i in order:
+        if w[i].imag == 0:
+            blocks.append((len(cols), len(cols) + 1))
+            cols.append(V[:, i].real / np.linalg.norm(V[:, i].real))
+    T = np.array(cols).T
+    if T.shape != A.shape or np.linalg.cond(T) > 1e6:
+        return np.eye(len(A)), [(0, len(A))]
+    return T, blocks
+
+
 def _prepare(model: BenchmarkModel, h: float) -> _Plant:
     p = model.params
     gear = gear_segments(p)
@@ -280,13 +327,30 @@ def _prepare(model: BenchmarkModel, h: float) -> _Plant:
     m = int(math.floor(tau / h + 1e-9))
     delta = tau - m * h
     theta = 0.0 if delta <= 1e-9 * h else h - delta
-    per_slope = []
-    mpow = []
+    per_slope, mpow, Ts, Tis, exo_gain = [], [], [], [], []
+    pattern: set[tuple[int, int]] = set()
     for k in gear.slopes:
         M = _augmented(p, float(k))
         E = scipy.linalg.expm(M * h)
         Et = scipy.linalg.expm(M * theta) if theta else None
-        per_slope.append((E, Et))
+        T, blocks = _modal_basis(M[:8, :8])
+        Ti = np.linalg.inv(T)
+        Pm = Ti @ E[:8, :8] @ T
+        mask = np.zeros((8, 8), dtype=bool)
+        for a, b in blocks:
+            mask[a:b, a:b] = True
+        if np.abs(Pm[~mask]).max(initial=0.0) > 1e-12 * np.abs(Pm).max():
+            T, Ti, Pm, mask = np.eye(8), np.eye(8), E[:8, :8], np.ones((8, 8), dtype=bool)
+        Pm = np.where(mask, Pm, 0.0)
+        pattern |= {(int(i), int(j)) for i, j in zip(*np.nonzero(mask), strict=True)}
+        G = np.column_stack([E[:8, 8], E[:8, 11], E[:8, 12] / h, E[:8, 15] / h])
+        rows = Ti @ G
+        if Et is not None:
+            rows = np.vstack([rows, [Et[0, 8], Et[0, 11], Et[0, 12] / h, Et[0, 15] / h]])
+        per_slope.append((E, Et, Pm))
+        Ts.append(T)
+        Tis.append(Ti)
+        exo_gain.append(rows)
         # powers in balanced coordinates (terms then decay monotonically),
         # mapped back: D Mb^j D^-1 / j! = M^j / j!
         Mb, (dsc, _) = scipy.linalg.matrix_balance(M, permute=False, separate=True)
@@ -295,28 +359,29 @@ def _prepare(model: BenchmarkModel, h: float) -> _Plant:
         for j in range(1, J + 1):
             pw.append(pw[-1] @ Mb / j)
         mpow.append(np.array(pw) * dsc[None, :, None] / dsc[None, None, :])
+    pat = tuple(sorted(pattern))
     segs = []
     for i in range(len(gear.lo)):
-        E, Et = per_slope[gear.slope_index[i]]
+        si = int(gear.slope_index[i])
+        E, Et, Pm = per_slope[si]
+        T, Ti = Ts[si], Tis[si]
         c = float(gear.offset[i])
-        P = E[:8, :8]
-        gu, g1, g3 = E[:8, 8], E[:8, 9], E[:8, 11]
-        hm, h3 = E[:8, 12] / h, E[:8, 15] / h
-        cv = -c * gu + c * g1
-        consts = tuple(float(v) for v in np.concatenate([P.ravel(), gu, g3, hm, h3, cv]))
+        gu = Ti @ E[:8, 8] * model.gain
+        cv = Ti @ (-c * E[:8, 8] + c * E[:8, 9])
+        rows = np.concatenate([T[0] - T[1], T[4] - T[5], T[0]])
+        phi = [Pm[a, b] for a, b in pat]
+        consts = tuple(float(v) for v in np.concatenate([phi, gu, cv, rows]))
         mid: tuple = ()
         if Et is not None:
             r = Et[0]
             mid = tuple(
                 float(v)
-                for v in np.concatenate(
-                    [r[:8], [r[8], r[11], r[12] / h, r[15] / h, -c * r[8] + c * r[9]]]
-                )
+                for v in np.concatenate([r[:8] @ T, [r[8] * model.gain, -c * r[8] + c * r[9]]])
             )
         lo = max(float(gear.lo[i]), -DIVERGED_DEFLECTION)
         hi = min(float(gear.hi[i]), DIVERGED_DEFLECTION)
-        segs.append(_Segment(lo, hi, c, consts, mid))
-    return _Plant(h, gear, segs, mpow, theta, m)
+        segs.append(_Segment(lo, hi, c, si, consts, mid))
+    return _Plant(h, gear, segs, mpow, theta, m, Ts, Tis, exo_gain, pat, gain=model.gain)
 
 
 def _slow_step(plant: _Plant, x: tuple, seg: int, force: tuple) -> tuple[tuple, int, float, bool]:
@@ -371,82 +436,95 @@ def _slow_step(plant: _Plant, x: tuple, seg: int, force: tuple) -> tuple[tuple, 
     return tuple(float(v) for v in z[:8]), seg, qmid, False
 
 
+def _slow_modal(plant: _Plant, xm: tuple, seg: int, k: int, u: float) -> tuple:
+    """:func:`_slow_step` from the fast loop's modal coordinates: returns the
+    new modal state (in the new segment's basis), the new segment, ``qm`` at
+    the fractional-delay instant, the divergence flag, deflection and rate."""
+    si = plant.segments[seg].slope
+    x = plant.T[si] @ np.array(xm)
+    w = plant.inputs
+    force = (plant.gain * u + w[0, k], w[1, k], w[2, k] * plant.h, w[3, k] * plant.h)
+    xn, seg2, qmid, bad = _slow_step(plant, tuple(x), seg, force)
+    xa = np.array(xn)
+    xmn = plant.Ti[plant.segments[seg2].slope] @ xa
+    return tuple(float(v) for v in xmn), seg2, qmid, bad, xa[0] - xa[1], xa[4] - xa[5]
+
+
 @lru_cache(maxsize=16)
-def _loop_function(nc: int, frac: bool):
+def _loop_function(nc: int, frac: bool, pattern: tuple):
     """Generate the fast closed-loop stepping function for a controller of
-    order ``nc`` (``frac``: fractional loop delay)."""
+    order ``nc`` (``frac``: fractional loop delay) and the modal sparsity
+    ``pattern`` of the plant's transition matrix."""
     X = [f"x{i}" for i in range(8)]
+    N = [f"n{i}" for i in range(8)]
     XC = [f"c{i}" for i in range(nc)]
     L: list[str] = []
     w = L.append
-    w("def _run(k0, n, x, xc, seg, segs, ctrl, plant, slow, wm0, wa0, dwm, dwa, noise, Y,")
-    w("         U, XS, gain, umax, m, hh):")
+    w("def _run(k0, n, x, xc, seg, segs, ctrl, plant, slow, noise, Y, U, XS, SW, umax, m, hh):")
     w(f"    {', '.join(X)}, = x")
     if nc:
         w(f"    {', '.join(XC)}, = xc")
-    ac = [f"a{i}_{j}" for i in range(nc) for j in range(nc)]
-    bc = [f"b{i}" for i in range(nc)]
-    cc = [f"cc{j}" for j in range(nc)]
-    names = ac + bc + cc + ["dd"]
+    names = [f"a{i}_{j}" for i in range(nc) for j in range(nc)]
+    names += [f"b{i}" for i in range(nc)] + [f"cc{j}" for j in range(nc)] + ["dd"]
     w(f"    {', '.join(names)}, = ctrl")
-    P = [f"p{i}_{j}" for i in range(8) for j in range(8)]
-    rest = [f"{v}{i}" for v in ("gu", "gt", "hm", "ht", "cv") for i in range(8)]
-    seg_names = P + rest
-    mid = [f"r{j}" for j in range(8)] + ["rgu", "rgt", "rhm", "rht", "rcv"]
+    P = [f"p{i}_{j}" for i, j in pattern]
+    seg_names = P + [f"{v}{i}" for v in ("gu", "cv", "dr", "rr", "qr") for i in range(8)]
+    mid = [f"r{j}" for j in range(8)] + ["rgu", "rcv"]
+    ex = [f"e{i}" for i in range(8)] + (["em"] if frac else [])
 
     def load(indent: str) -> None:
         w(f"{indent}s = segs[seg]")
         w(f"{indent}lo = s.lo; hi = s.hi")
         w(f"{indent}({', '.join(seg_names)},) = s.consts")
+        w(f"{indent}({', '.join(ex)},) = plant.exo(s.slope)")
         if frac:
             w(f"{indent}({', '.join(mid)},) = s.mid")
 
     load("    ")
     w("    app_u = U.append; app_x = XS.append; app_y = Y.append")
+    w("    ra = 0.0; dp = 0.0")
     w("    for k in range(k0, n):")
     w("        j = k - m" + (" - 1" if frac else ""))
     w("        e = -Y[j] if j >= 0 else 0.0")
-    uexpr = " + ".join([f"cc{j}*c{j}" for j in range(nc)] + ["dd*e"])
-    w(f"        u = {uexpr}")
+    w("        u = " + " + ".join([f"cc{j}*c{j}" for j in range(nc)] + ["dd*e"]))
     w("        if u > umax:\n            u = umax\n        elif u < -umax:\n            u = -umax")
     for i in range(nc):
-        terms = " + ".join([f"a{i}_{j}*c{j}" for j in range(nc)] + [f"b{i}*e"])
-        w(f"        t{i} = {terms}")
-    w("        ug = gain*u + wm0[k]; wa = wa0[k]; dm = dwm[k]; da = dwa[k]")
+        w(f"        t{i} = " + " + ".join([f"a{i}_{j}*c{j}" for j in range(nc)] + [f"b{i}*e"]))
     for i in range(8):
-        terms = " + ".join(f"p{i}_{j}*x{j}" for j in range(8))
-        w(f"        n{i} = {terms} + gu{i}*ug + gt{i}*wa + hm{i}*dm + ht{i}*da + cv{i}")
+        terms = " + ".join(f"p{a}_{b}*x{b}" for a, b in pattern if a == i)
+        w(f"        n{i} = {terms} + gu{i}*u + e{i}[k] + cv{i}")
     if frac:
         terms = " + ".join(f"r{j}*x{j}" for j in range(8))
-        w(f"        qmid = {terms} + rgu*ug + rgt*wa + rhm*dm + rht*da + rcv")
-    w("        d = n0 - n1")
+        w(f"        qmid = {terms} + rgu*u + em[k] + rcv")
+    w("        d = " + " + ".join(f"dr{i}*n{i}" for i in range(8)))
+    w("        rb = " + " + ".join(f"rr{i}*n{i}" for i in range(8)))
     w("        go = d < lo or d > hi")
-    w("        if not go:")
-    w("            ra = x4 - x5; rb = n4 - n5")
-    w("            if ra*rb < 0.0:")
-    # extremum inside the step: with a linear rate the excursion beyond the
-    # end points is <= h/2 min(|ra|, |rb|); take h/2 (|ra| + |rb|) (factor >= 2)
-    w("                ex = hh*(abs(ra) + abs(rb)); d0 = x0 - x1")
-    w("                go = (d if d > d0 else d0) + ex > hi or (d if d < d0 else d0) - ex < lo")
+    # extremum inside the step: with a linear rate the excursion beyond the end
+    # points is <= h/2 min(|ra|, |rb|); test h/2 (|ra| + |rb|) (factor >= 2)
+    w("        if not go and ra*rb < 0.0:")
+    w("            ex = hh*(abs(ra) + abs(rb))")
+    w("            go = (d if d > dp else dp) + ex > hi or (d if d < dp else dp) - ex < lo")
     w("        if go:")
-    w(f"            nn, seg2, qm2, bad = slow(plant, ({', '.join(X)}), seg, (ug, wa, dm, da))")
-    w(f"            {', '.join(f'n{i}' for i in range(8))}, = nn")
+    w(f"            nn, seg2, qm2, bad, d, rb = slow(plant, ({', '.join(X)}), seg, k, u)")
+    w(f"            {', '.join(N)}, = nn")
     if frac:
         w("            if qm2 == qm2:\n                qmid = qm2")
     w("            if bad:")
     w("                return k, seg, True")
     w("            if seg2 != seg:")
     w("                seg = seg2")
+    w("                SW.append((k + 1, seg))")
     load("                ")
-    w(f"        {', '.join(X)} = {', '.join(f'n{i}' for i in range(8))}")
+    w(f"        {', '.join(X)} = {', '.join(N)}")
     for i in range(nc):
         w(f"        c{i} = t{i}")
+    w("        ra = rb; dp = d")
     w("        app_u(u)")
     w(f"        app_x(({', '.join(X)}))")
     if frac:
         w("        app_y(qmid + noise[k])")
     else:
-        w("        app_y(x0 + noise[k + 1])")
+        w("        app_y(" + " + ".join(f"qr{i}*x{i}" for i in range(8)) + " + noise[k + 1])")
     w("    return n, seg, False")
     src = "\n".join(L)
     ns: dict = {}
@@ -519,26 +597,31 @@ def simulate(
     umax = check_positive("torque_limit", torque_limit)
     plant = _prepare(model, h)
     n = scenario.n_steps
+    wm0, wa0 = scenario.wm_start, scenario.wa_start
+    plant.inputs = np.vstack([wm0, wa0, (scenario.wm_end - wm0) / h, (scenario.wa_end - wa0) / h])
+    # the loop's exogenous rows use [wm0, wa0, dwm/h, dwa/h]: rescale the slope columns
+    plant.exo_gain = [g * np.array([1.0, 1.0, h, h]) for g in plant.exo_gain]
     nc = K.nstates
     A, B = np.asarray(K.A), np.asarray(K.B)
     C, D = np.asarray(K.C), np.asarray(K.D)
     ctrl = tuple(float(v) for v in np.concatenate([A.ravel(), B.ravel(), C.ravel(), D.ravel()]))
-    run = _loop_function(nc, bool(plant.theta))
-    x0 = (0.0,) * 8
+    run = _loop_function(nc, bool(plant.theta), plant.pattern)
     seg = plant.gear.locate(0.0)
     noise = scenario.noise.tolist()
-    Y: list[float] = [] if plant.theta else [x0[0] + noise[0]]
+    x0 = (0.0,) * 8
+    Y: list[float] = [] if plant.theta else [0.0 + noise[0]]
     U: list[float] = []
     XS: list[tuple] = [x0]
-    wm0, wa0 = scenario.wm_start, scenario.wa_start
-    dwm = (scenario.wm_end - wm0).tolist()
-    dwa = (scenario.wa_end - wa0).tolist()
-    kend, seg, bad = run(
-        0, n, x0, (0.0,) * nc, seg, plant.segments, ctrl, plant, _slow_step,
-        wm0.tolist(), wa0.tolist(), dwm, dwa, noise, Y, U, XS, model.gain, umax, plant.m, h / 2,
+    SW: list[tuple[int, int]] = [(0, seg)]
+    _, seg, bad = run(
+        0, n, x0, (0.0,) * nc, seg, plant.segments, ctrl, plant, _slow_modal,
+        noise, Y, U, XS, SW, umax, plant.m, h / 2,
     )  # fmt: skip
+    modal = np.array(XS)
     states = np.full((n + 1, 8), np.nan)
-    states[: len(XS)] = np.array(XS)
+    bounds = [s for s, _ in SW] + [len(XS)]
+    for (start, sg), stop in zip(SW, bounds[1:], strict=True):
+        states[start:stop] = modal[start:stop] @ plant.T[plant.segments[sg].slope].T
     u = np.full(n, np.nan)
     u[: len(U)] = U
     z = states[:, 1:4] @ TOOL_WEIGHTS_MM
