@@ -121,3 +121,15 @@ def test_bad_input_names_the_field():
         model_from_multipliers({"kk": 1.0})
     with pytest.raises(InputError, match="^multipliers.Jm:"):
         model_from_multipliers({"Jm": -1.0})
+
+
+def test_physical_coordinate_fallback_matches_solve_ivp(monkeypatch):
+    # force the ill-conditioned-basis fallback (identity basis, full 8x8 transition)
+    import flexjoint.benchmark.simulate as sim
+
+    monkeypatch.setattr(sim, "_modal_basis", lambda A: (np.eye(8), [(0, 8)]))
+    K, m = example_pid(), nominal_model()
+    sc = make_scenario(1, duration=0.2)
+    mine, ref = simulate(K, m, sc), simulate_ivp(K, m, sc, rtol=1e-12, atol=1e-15)
+    scale = np.abs(ref.states).max(axis=0)
+    assert_allclose(mine.states / scale, ref.states / scale, rtol=0, atol=IVP_RTOL)
