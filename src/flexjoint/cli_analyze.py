@@ -1,0 +1,363 @@
+"""The ``flexjoint analyze`` subcommand: robustness of a nested design over an uncertainty box.
+
+    flexjoint analyze CONFIG.toml [--samples N] [--method M] [--seed S] [--out DIR]
+        [--threads T] [--chunk C] [--no-figures] [-q]
+
+``CONFIG.toml`` is a design config (:func:`flexjoint.config.parse_config`, see
+``flexjoint config``) plus an ``[uncertainty]`` table::
+
+    [uncertainty]
+    method = "lhs"        # "lhs" (default), "random", "corners" or "grid"
+    samples = 1000        # lhs / random: number of samples (--samples overrides)
+    seed = 0              # lhs / random
+    points = 11           # grid: points per parameter (one Table 5.1 row each)
+    chunk = 2000          # samples per batch chunk (bounds memory)
+    threads = 1
+    worst_case = true     # also search the worst overshoot over the box
+
+    [uncertainty.parameters.Kr]      # one table per uncertain parameter:
+    rel = 0.10                       #   relative range (± 10 %), or
+    # low = 172.0, high = 211.0      #   an absolute range
+    # distribution = "normal"        #   "uniform" (default) or truncated "normal"
+    # sigma = 5.0                    #   normal only (default: range / 4)
+
+    [uncertainty.controllers]        # optional: fixed controllers instead of a design
+    velocity = "4.13"                # a printed equation of the study, or a factored
+    position = "4.23"                # transfer function such as "2 (s+1) / (s (s+10))"
+    # json = "out/controller.json"   # or the controller.json of `flexjoint design`
+
+Uncertain names: ``Jm, Jl, fm, f, K, Kr, d`` (motor-link parameters) and
+``Kt`` (actuator gain). Without ``[uncertainty.controllers]`` the controllers
+come from :func:`flexjoint.design.design_nested` on the config. Every sample's
+nested loop is evaluated by :func:`flexjoint.robustness.batch.evaluate`
+(internal stability, exact overshoot / rise time / settling time) and checked
+against ``[position.requirements]``.
+
+Outputs in ``--out`` (atomic writes): ``samples.csv`` (one row per sample),
+``summary.json`` (box, controllers, table rows with definitions, worst case,
+requirement pass counts), ``table.txt`` and, unless ``--no-figures``,
+``nichols.svg`` (open loops ``L_p`` of up to 40 samples). Exit status: 0 when
+every sample is stable and meets the requirements, 1 otherwise, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["add_parser", "load_analyze_config", "run"]
+
+_UNC = {"method", "samples", "seed", "points", "chunk", "threads", "worst_case"}
+_UNC_ALL = _UNC | {"parameters", "controllers"}
+METHODS = ("lhs", "random", "corners", "grid")
+NICHOLS_SAMPLES = 40
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the ``analyze`` subcommand on ``subparsers``.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser(prog="flexjoint")
+    >>> a = add_parser(p.add_subparsers(dest="command"))
+    >>> ns = p.parse_args(["analyze", "c.toml", "--samples", "500"])
+    >>> ns.samples, ns.method, str(ns.out)
+    (500, None, 'flexjoint-analyze')
+    """
+    a = subparsers.add_parser(
+        "analyze",
+        help="robustness of a nested design over an uncertainty box (batch engine)",
+        description="Design (or load) the nested controllers of CONFIG, sample the "
+        "[uncertainty] box, evaluate every sample's nested closed loop (stability, exact "
+        "step metrics) in batch and write samples.csv, summary.json, table.txt and a "
+        "Nichols chart.",
+    )
+    a.add_argument("config", type=Path, metavar="CONFIG.toml", help="design config + [uncertainty]")
+    a.add_argument("--samples", type=int, default=None, help="number of samples (lhs / random)")
+    a.add_argument("--method", choices=METHODS, default=None, help="sampling method")
+    a.add_argument("--seed", type=int, default=None, help="random seed")
+    a.add_argument("--threads", type=int, default=None, help="worker threads")
+    a.add_argument("--chunk", type=int, default=None, help="samples per batch chunk")
+    a.add_argument("--out", type=Path, default=Path("flexjoint-analyze"), help="output directory")
+    a.add_argument("--no-figures", action="store_true", help="skip the Nichols chart")
+    a.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    a.set_defaults(func=run)
+    return a
+
+
+def _int(where: str, v: Any, lo: int = 1) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+        raise InputError(where, f"must be an integer >= {lo}, got {v!r}")
+    return v
+
+
+def load_analyze_config(path: str | Path) -> tuple[Any, dict[str, Any]]:
+    """Read ``CONFIG.toml``: the design config and the validated ``[uncertainty]`` table.
+
+    Examples
+    --------
+    >>> load_analyze_config("missing.toml")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: config: file not found: missing.toml
+    """
+    from .config import parse_config
+
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("config", f"file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError("config", f"cannot read {p}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("config", f"{p} is not valid TOML: {exc}") from None
+    unc = data.pop("uncertainty", None)
+    if unc is None:
+        raise InputError("uncertainty", "missing table (see `flexjoint analyze --help`)")
+    if not isinstance(unc, dict):
+        raise InputError("uncertainty", "must be a table")
+    unknown = sorted(set(unc) - _UNC_ALL)
+    if unknown:
+        raise InputError(f"uncertainty.{unknown[0]}", f"unknown key; allowed: {sorted(_UNC_ALL)}")
+    if "parameters" not in unc:
+        raise InputError("uncertainty.parameters", "missing: declare at least one parameter")
+    cfg = parse_config(data, base_dir=p.parent)
+    u = dict(unc)
+    u.setdefault("method", "lhs")
+    if u["method"] not in METHODS:
+        raise InputError(
+            "uncertainty.method", f"must be one of {list(METHODS)}, got {u['method']!r}"
+        )
+    for key, default in (("samples", 1000), ("points", 11), ("chunk", 2000), ("threads", 1)):
+        u[key] = _int(f"uncertainty.{key}", u.get(key, default))
+    u["seed"] = _int("uncertainty.seed", u.get("seed", 0), 0)
+    if not isinstance(u.get("worst_case", True), bool):
+        raise InputError("uncertainty.worst_case", "must be true or false")
+    u.setdefault("worst_case", True)
+    u["base_dir"] = p.parent
+    return cfg, u
+
+
+def _controller(where: str, v: Any) -> Any:
+    from .factored import parse_factored
+    from .study.printed import printed_tf
+
+    if not isinstance(v, str):
+        raise InputError(where, f"must be a printed equation or a factored TF, got {v!r}")
+    if "s" in v:
+        return parse_factored(v, where).tf()
+    return printed_tf(v)
+
+
+def _from_json(where: str, path: Path) -> tuple[Any, Any]:
+    from .synthesis.simplify import Zpk
+
+    try:
+        rec = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise InputError(where, f"cannot read controller JSON {path}: {exc}") from None
+    out = []
+    for loop in ("velocity", "position"):
+        try:
+            z = rec[loop]["zpk"]
+            out.append(
+                Zpk(
+                    z["gain"],
+                    tuple(complex(a, b) for a, b in z["zeros"]),
+                    tuple(complex(a, b) for a, b in z["poles"]),
+                )
+            )
+        except (KeyError, TypeError, ValueError):
+            raise InputError(where, f"{path} has no {loop}.zpk record") from None
+    return out[0], out[1]
+
+
+def _controllers(cfg: Any, u: dict[str, Any], say) -> tuple[Any, Any, str]:
+    c = u.get("controllers")
+    if c is None:
+        from .design import design_nested
+
+        say("designing the nested controllers (flexjoint.design.design_nested)")
+        d = design_nested(cfg, progress=say)
+        return d.velocity.controller, d.position.controller, "designed from the config"
+    if not isinstance(c, dict):
+        raise InputError("uncertainty.controllers", "must be a table")
+    unknown = sorted(set(c) - {"velocity", "position", "json"})
+    if unknown:
+        raise InputError(
+            f"uncertainty.controllers.{unknown[0]}",
+            "unknown key; allowed: velocity, position, json",
+        )
+    if "json" in c:
+        path = Path(c["json"])
+        if not path.is_absolute():
+            path = u["base_dir"] / path
+        Kv, Kp = _from_json("uncertainty.controllers.json", path)
+        return Kv, Kp, f"loaded from {path}"
+    for k in ("velocity", "position"):
+        if k not in c:
+            raise InputError(f"uncertainty.controllers.{k}", "missing")
+    Kv = _controller("uncertainty.controllers.velocity", c["velocity"])
+    Kp = _controller("uncertainty.controllers.position", c["position"])
+    return Kv, Kp, f"given: velocity {c['velocity']!r}, position {c['position']!r}"
+
+
+def _samples(box: Any, u: dict[str, Any]) -> list[Any]:
+    from .robustness import corners, latin_hypercube, random_samples, table_rows
+
+    m = u["method"]
+    if m == "lhs":
+        return [latin_hypercube(box, u["samples"], u["seed"])]
+    if m == "random":
+        return [random_samples(box, u["samples"], u["seed"])]
+    if m == "corners":
+        return [corners(box)]
+    return table_rows(box, u["points"])
+
+
+def _requirements(req: Any, res: Any) -> dict[str, Any]:
+    ok = res.stable & res.velocity_stable
+    out: dict[str, Any] = {"stable": int(ok.sum())}
+    passed = ok.copy()
+    for name, arr in (
+        ("overshoot_max", res.overshoot),
+        ("rise_time_max", res.rise_time),
+        ("settling_time_max", res.settling_time),
+    ):
+        lim = getattr(req, name)
+        if lim is None:
+            continue
+        good = ok & (arr <= lim)
+        out[name] = {"limit": lim, "passed": int(good.sum())}
+        passed &= good
+    out["all_passed"] = int(passed.sum())
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``flexjoint analyze``; returns the exit status (0 / 1; bad input raises)."""
+    from .io import atomic_write_text
+    from .lti import to_zpk
+    from .robustness import UncertainBox, worst_case
+    from .robustness.batch import evaluate
+    from .robustness.tables import DEFINITIONS, format_table, summary_row, write_csv, write_json
+
+    t0 = time.perf_counter()
+
+    def say(msg: str) -> None:
+        if not args.quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    cfg, u = load_analyze_config(args.config)
+    for key in ("samples", "seed", "threads", "chunk"):
+        v = getattr(args, key)
+        if v is not None:
+            u[key] = _int(f"--{key}", v, 0 if key == "seed" else 1)
+    if args.method is not None:
+        u["method"] = args.method
+    b = cfg.blocks
+    box = UncertainBox.from_spec(cfg.params, b.Kt, u["parameters"])
+    for line in box.describe():
+        say(f"uncertain: {line}")
+    Kv, Kp, origin = _controllers(cfg, u, say)
+    sets = _samples(box, u)
+    total = sum(s.n for s in sets)
+    say(f"{total} samples ({u['method']}), chunks of {u['chunk']}, {u['threads']} thread(s)")
+    done = [0]
+
+    def progress(k: int, n: int, base: int = 0) -> None:
+        say(f"evaluated {base + k}/{total} samples")
+
+    kw = dict(Gs=b.Gs, Kd=b.Kd, Gr=b.Gr, chunk=u["chunk"], threads=u["threads"])
+    rows, results = [], []
+    for s in sets:
+        r = evaluate(s.values, Kv, Kp, progress=lambda k, n, b0=done[0]: progress(k, n, b0), **kw)
+        done[0] += s.n
+        rows.append(summary_row(s, r))
+        results.append((s, r))
+    args.out.mkdir(parents=True, exist_ok=True)
+    if len(results) == 1:
+        write_csv(args.out / "samples.csv", results[0][1])
+    else:
+        for s, r in results:  # grid: one file per parameter row
+            write_csv(args.out / f"samples_{s.label.split()[0]}.csv", r)
+    req = cfg.position.requirements
+    checks = [_requirements(req, r) for _, r in results]
+    wc = None
+    if u["worst_case"]:
+        say("worst-case overshoot search over the box (corners + compass search)")
+
+        def ov(values):
+            rr = evaluate(values, Kv, Kp, **kw)
+            return np.where(rr.stable & rr.velocity_stable, rr.overshoot, np.nan)
+
+        wc = worst_case(box, ov, maximize=True)
+        say(
+            f"worst overshoot {100 * wc.value:.4g} % at "
+            + ", ".join(f"{k} = {v:.6g}" for k, v in wc.point.items())
+            if not wc.unstable
+            else "an unstable point exists in the box: " + str(wc.point)
+        )
+
+    def zpk_rec(K: Any) -> dict[str, Any]:
+        import control
+
+        sysK = K.tf() if hasattr(K, "tf") and not isinstance(K, control.LTI) else K
+        k, z, p = to_zpk(sysK)
+        return {"gain": k, "zeros": z, "poles": p}
+
+    table = format_table(rows)
+    summary = {
+        "config": str(args.config),
+        "box": box.to_dict(),
+        "method": u["method"],
+        "controllers": {"origin": origin, "velocity": zpk_rec(Kv), "position": zpk_rec(Kp)},
+        "blocks": {"Kt": b.Kt, "Kt_note": b.Kt_note, "Gs": b.Gs, "Kd": b.Kd},
+        "rows": rows,
+        "requirements": {"position": req.describe(), "checks": checks},
+        "worst_case_overshoot": wc.to_dict() if wc is not None else None,
+        "definitions": DEFINITIONS,
+    }
+    write_json(args.out / "summary.json", summary)
+    atomic_write_text(args.out / "table.txt", table + "\n")
+    if not args.no_figures:
+        say("Nichols chart of the position open loops")
+        _nichols(args.out / "nichols.svg", results[0][0], Kv, Kp, b)
+    print(table)
+    n_ok = sum(c["all_passed"] for c in checks)
+    n_st = sum(c["stable"] for c in checks)
+    print(
+        f"{n_st}/{total} samples stable, {n_ok}/{total} meet the position requirements "
+        f"({req.describe()}); wrote {args.out}/"
+    )
+    return 0 if n_ok == total else 1
+
+
+def _nichols(path: Path, s: Any, Kv: Any, Kp: Any, b: Any) -> None:
+    from .io import atomic_write_text
+    from .loops import LoopBlocks, nested_loop
+    from .models import motorlink_ss
+    from .plots import nichols_plot
+    from .plots._common import figure_svg
+
+    n = min(s.n, NICHOLS_SAMPLES)
+    idx = np.linspace(0, s.n - 1, n).astype(int)
+    Ls = []
+    for i in idx:
+        q = s.box.nominal.replace(
+            **{k: float(s.values[k][i]) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")}
+        )
+        blocks = LoopBlocks(Kt=float(s.values["Kt"][i]), Gs=b.Gs, Kd=b.Kd, Gr=b.Gr)
+        Ls.append(nested_loop(motorlink_ss(q), Kv, Kp, blocks).position.L)
+    fig = nichols_plot({f"L_p, {n} samples": Ls}, title="position open loops over the box")
+    atomic_write_text(path, figure_svg(fig))
