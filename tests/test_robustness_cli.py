@@ -93,3 +93,34 @@ def test_analyze_worst_case_in_summary(tmp_path):
 def test_analyze_bad_config_names_field(tmp_path, text, match):
     with pytest.raises(InputError, match=match):
         _run(tmp_path, text, "--no-figures")
+
+
+def test_analyze_controllers_from_design_json_with_nichols(tmp_path):
+    # a controller.json in the layout of `flexjoint design` (zpk roots as [re, im])
+    from flexjoint.lti import to_zpk
+
+    rec = {}
+    for loop, eq in (("velocity", "4.13"), ("position", "4.23")):
+        k, z, p = to_zpk(printed_tf(eq))
+        rec[loop] = {
+            "zpk": {
+                "gain": k,
+                "zeros": [[x.real, x.imag] for x in z],
+                "poles": [[x.real, x.imag] for x in p],
+            }
+        }
+    (tmp_path / "controller.json").write_text(json.dumps(rec))
+    text = UNC.format(method="corners").replace(
+        'velocity = "4.13"\nposition = "4.23"', 'json = "controller.json"'
+    )
+    rc, out = _run(tmp_path, text)
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["controllers"]["origin"].startswith("loaded from")
+    assert (out / "nichols.svg").exists()
+    # same controllers as the printed ones: same rise-time range as the printed run
+    rc2, out2 = _run(
+        tmp_path, UNC.format(method="corners"), "--no-figures", "--out", str(tmp_path / "o2")
+    )
+    rows2 = json.loads((tmp_path / "o2" / "summary.json").read_text())["rows"]
+    assert_allclose(summ["rows"][0]["rise_time"], rows2[0]["rise_time"], rtol=1e-9)
+    assert rc == rc2

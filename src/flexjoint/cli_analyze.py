@@ -349,7 +349,9 @@ def _nichols(path: Path, s: Any, Kv: Any, Kp: Any, b: Any) -> None:
     from .models import motorlink_ss
     from .plots import nichols_plot
     from .plots._common import figure_svg
+    from .synthesis.simplify import Zpk
 
+    Kv, Kp = (K.ss() if isinstance(K, Zpk) else K for K in (Kv, Kp))
     n = min(s.n, NICHOLS_SAMPLES)
     idx = np.linspace(0, s.n - 1, n).astype(int)
     Ls = []
