@@ -48,6 +48,7 @@ def test_analyze_lhs_writes_outputs_and_exit_status(tmp_path, capsys):
     lines = (out / "samples.csv").read_text().splitlines()
     assert len(lines) == 31
     assert summ["rows"][0]["stable"] == 30
+    assert all(np.isfinite(summ["rows"][0]["phase_margin"]))  # batched margins in the row
     assert "stable" in capsys.readouterr().out
     # one sample recomputed independently: nested_loop + step_metrics
     head = lines[0].split(",")

@@ -250,6 +250,7 @@ def run(args: argparse.Namespace) -> int:
     from .lti import to_zpk
     from .robustness import UncertainBox, worst_case
     from .robustness.batch import evaluate
+    from .robustness.margins import batch_loop_margins
     from .robustness.tables import DEFINITIONS, format_table, summary_row, write_csv, write_json
 
     t0 = time.perf_counter()
@@ -283,7 +284,8 @@ def run(args: argparse.Namespace) -> int:
     for s in sets:
         r = evaluate(s.values, Kv, Kp, progress=lambda k, n, b0=done[0]: progress(k, n, b0), **kw)
         done[0] += s.n
-        rows.append(summary_row(s, r))
+        marg = batch_loop_margins(s.values, Kv, Kp, Kd=b.Kd, Gr=b.Gr)
+        rows.append(summary_row(s, r, margins=marg))
         results.append((s, r))
     args.out.mkdir(parents=True, exist_ok=True)
     if len(results) == 1:

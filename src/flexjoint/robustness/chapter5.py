@@ -45,6 +45,7 @@ from ..models import MotorLinkParams, load_parameter_set, motorlink_ss
 from ..study.claims import Claim, compare, printed_rtol
 from ..study.printed import load_chapter, printed_tf
 from .batch import evaluate
+from .margins import batch_loop_margins
 from .sweep import Samples, corners, grid
 from .tables import format_table, summary_row
 from .uncertain import UncertainBox
@@ -176,7 +177,7 @@ def _stability_note(params: MotorLinkParams, Kt: float, Kv, Kp) -> tuple[bool, s
 
 def _row(samples: Samples, label: str, Kv, Kp) -> dict[str, Any]:
     res = evaluate(samples.values, Kv, Kp)
-    row = summary_row(samples, res, label)
+    row = summary_row(samples, res, label, margins=batch_loop_margins(samples.values, Kv, Kp))
     row["kind"] = samples.kind
     return row
 

@@ -43,6 +43,10 @@ DEFINITIONS = {
     "rise_time": "10 % -> 90 % of the final value, first crossings (s)",
     "settling_time": "last exit from the 5 % band (s); inf if outside at the horizon",
     "fallback": "samples computed by the per-sample expm path (ill-conditioned modes)",
+    "omega_c": "gain crossover of the position open loop L_p (rad/s), as control.stability_margins",
+    "phase_margin": "180 deg + arg L_p(j omega_c) (deg), smallest |PM| over the crossovers",
+    "gain_margin": "1/|L_p(j omega_180)| (absolute), smallest |log| over the phase crossovers",
+    "stability_margin": "min over omega of |1 + L_p(j omega)|",
 }
 
 
@@ -53,15 +57,22 @@ def _range(x: np.ndarray) -> list[float]:
     return [float(np.min(x)), float(np.max(x))]
 
 
-def summary_row(samples: Samples, result: BatchResult, label: str | None = None) -> dict[str, Any]:
-    """One table row: ranges of the metrics over ``samples`` evaluated as ``result``."""
+def summary_row(
+    samples: Samples,
+    result: BatchResult,
+    label: str | None = None,
+    margins: Mapping[str, np.ndarray] | None = None,
+) -> dict[str, Any]:
+    """One table row: ranges of the metrics over ``samples`` evaluated as ``result``
+    (and, with ``margins`` from :func:`flexjoint.robustness.margins.batch_loop_margins`,
+    of the crossover frequency, phase and gain margins)."""
     ok = result.stable & result.velocity_stable
     pars = [
         f"{n} in [{np.min(samples.values[n]):.6g}, {np.max(samples.values[n]):.6g}]"
         for n in samples.box.names
         if np.ptp(samples.values[n]) > 0
     ]
-    return {
+    row = {
         "label": label if label is not None else samples.label,
         "kind": samples.kind,
         "parameters": "; ".join(pars) if pars else "nominal",
@@ -73,6 +84,10 @@ def summary_row(samples: Samples, result: BatchResult, label: str | None = None)
         "fallback": int(result.fallback.sum()),
         "max_spectral_abscissa": float(np.max(result.spectral_abscissa)),
     }
+    if margins is not None:
+        for key in ("omega_c", "phase_margin", "gain_margin", "stability_margin"):
+            row[key] = _range(np.where(ok, margins[key], np.nan))
+    return row
 
 
 def _fmt_range(r: Sequence[float], pct: bool = False) -> str:
@@ -93,7 +108,11 @@ def format_table(rows: Iterable[Mapping[str, Any]]) -> str:
     parameters    | stable  | overshoot  | rise time (s)  | settling 5 % (s)
     Kt in [1, 2]  | 2/2     | 0 .. 1 %   | 0.05 .. 0.06   | 0.1 .. 0.2
     """
+    rows = list(rows)
+    pm = bool(rows) and all("phase_margin" in r for r in rows)
     head = ["parameters", "stable", "overshoot", "rise time (s)", "settling 5 % (s)"]
+    if pm:
+        head.append("phase margin (deg)")
     body = [
         [
             str(r["parameters"]),
@@ -102,6 +121,7 @@ def format_table(rows: Iterable[Mapping[str, Any]]) -> str:
             _fmt_range(r["rise_time"]),
             _fmt_range(r["settling_time"]),
         ]
+        + ([_fmt_range(r["phase_margin"])] if pm else [])
         for r in rows
     ]
     widths = [max(len(x) for x in col) + 1 for col in zip(head, *body, strict=True)]
