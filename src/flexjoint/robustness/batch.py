@@ -389,10 +389,11 @@ def _grid_response(
 
     Conjugate modes are folded (weight 2 on the upper one), modes with a
     negligible residue are skipped, and in each segment the modes that have
-    decayed below :data:`DROP_TOL` for every sample are left out. The decay
-    ``e^{σ t}`` is a real exponential; the rotation ``e^{i ω t}`` of the
-    oscillatory modes is a cumulative product of ``e^{i ω h}`` along the
-    uniform segment, started from its exact value at the segment's first point."""
+    decayed below :data:`DROP_TOL` for every sample are left out. Real modes
+    use the real exponential ``e^{σ t}``; oscillatory modes the cumulative
+    product of ``e^{λ h}`` along the uniform segment (at most
+    :data:`SEGMENT_STEPS` factors), started from the exact ``e^{λ t0}`` at the
+    segment's first point."""
     w = np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
     aw = a * w
     amp = np.abs(aw)
@@ -402,7 +403,7 @@ def _grid_response(
     sig = np.take_along_axis(lam.real, order, axis=1)
     om = np.take_along_axis(np.where(osc, lam.imag, 0.0), order, axis=1)
     a_s = np.take_along_axis(aw, order, axis=1)
-    ar, ai = a_s.real.copy(), a_s.imag.copy()
+    ar = a_s.real.copy()
     amp_s = np.take_along_axis(np.where(live, amp, 0.0), order, axis=1)
     N = lam.shape[0]
     T = sum(c for _, _, c in segs)
@@ -419,20 +420,20 @@ def _grid_response(
         if alive.size == 0:
             continue
         i0 = int(alive[0])
-        with np.errstate(under="ignore"):
-            dec = np.exp(sig[:, i0:, None] * tb[None, None, :])  # (N, m, L) real
         oc = np.nonzero(np.any(om[:, i0:] != 0.0, axis=0))[0] + i0
         rc = np.setdiff1d(np.arange(i0, sig.shape[1]), oc)
-        if rc.size:
-            out += np.einsum("nm,nmt->nt", ar[:, rc], dec[:, rc - i0, :])
-        if oc.size:
-            rot = np.empty((N, oc.size, cnt), dtype=complex)
-            rot[:, :, 0] = np.exp(1j * om[:, oc] * t0)
-            if cnt > 1:
-                rot[:, :, 1:] = np.exp(1j * om[:, oc] * h)[:, :, None]
-                np.cumprod(rot, axis=2, out=rot)
-            re = ar[:, oc, None] * rot.real - ai[:, oc, None] * rot.imag
-            out += np.einsum("nmt,nmt->nt", re, dec[:, oc - i0, :])
+        with np.errstate(under="ignore"):
+            if rc.size:  # real modes: a e^{σ t}
+                dec = np.exp(sig[:, rc, None] * tb[None, None, :])
+                out += np.einsum("nm,nmt->nt", ar[:, rc], dec)
+            if oc.size:  # oscillatory modes: e^{λ t} by products of e^{λ h} along the segment
+                lam_oc = sig[:, oc] + 1j * om[:, oc]
+                rot = np.empty((N, oc.size, cnt), dtype=complex)
+                rot[:, :, 0] = np.exp(lam_oc * t0)
+                if cnt > 1:
+                    rot[:, :, 1:] = np.exp(lam_oc * h)[:, :, None]
+                    np.cumprod(rot, axis=2, out=rot)
+                out += np.einsum("nm,nmt->nt", a_s[:, oc], rot).real
     return r
 
 
