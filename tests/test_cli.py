@@ -10,7 +10,7 @@ import pytest
 from flexjoint.cli import main
 
 
-@pytest.mark.parametrize("cmd", [[], ["design"], ["reproduce"], ["config"], ["export"]])
+@pytest.mark.parametrize("cmd", [[], ["design"], ["reproduce"], ["config"], ["export"], ["benchmark"]])
 def test_help_on_every_command(cmd, capsys):
     with pytest.raises(SystemExit) as exc:
         main([*cmd, "--help"])
@@ -60,3 +60,40 @@ def test_entry_point_bad_input_prints_no_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.startswith("error: blocks.Kt: missing")
+
+
+def test_design_out_is_a_file_fails_before_designing(tmp_path, capsys):
+    target = tmp_path / "afile"
+    target.write_text("x")
+    assert main(["design", "--out", str(target), "--quiet"]) == 2
+    assert f"error: --out: {target} exists and is not a directory" in capsys.readouterr().err
+
+
+def test_unexpected_exception_is_one_line_exit_3(monkeypatch, capsys, tmp_path):
+    import flexjoint.config
+
+    def boom(*_a, **_k):
+        raise ZeroDivisionError("synthetic")
+
+    monkeypatch.setattr(flexjoint.config, "default_config", boom)
+    monkeypatch.delenv("FLEXJOINT_DEBUG", raising=False)
+    assert main(["design", "--quiet", "--out", str(tmp_path / "o")]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: internal: ZeroDivisionError: synthetic")
+
+
+@pytest.mark.slow
+def test_missed_requirement_exits_1_and_names_it(tmp_path, capsys):
+    from flexjoint.config import default_config_text
+
+    cfg = tmp_path / "c.toml"
+    text = default_config_text().replace(
+        "[velocity.requirements]\novershoot_max = 0.1\nrise_time_max = 0.5",
+        "[velocity.requirements]\novershoot_max = 0.1\nrise_time_max = 0.01",
+    )
+    assert "rise_time_max = 0.01" in text
+    cfg.write_text(text)
+    assert main(["design", str(cfg), "--quiet", "--no-figures", "--out", str(tmp_path / "o")]) == 1
+    out = capsys.readouterr().out
+    assert "requirements MISSED (velocity rise_time = " in out
+    assert (tmp_path / "o" / "metrics.json").is_file()  # the outputs say what was missed

@@ -97,6 +97,17 @@ BAD_CONFIGS = [
     (_from_specs(settling_time=0.2), r"velocity\.specs\.settling_time"),
     (_from_specs(rise_time=-1.0), r"velocity\.specs\.rise_time"),
     (_with("name", ""), r"^name: must be a non-empty string"),
+    (_with("velocity.W1", 0), r"velocity\.W1: weight gain must be finite and > 0"),
+    (_with("velocity.WS", "0"), r"velocity\.WS: weight gain must be finite and > 0"),
+    (_with("velocity.lambda", float("inf")), r"velocity\.lambda: must be finite"),
+    (
+        _with("velocity.requirements.overshoot_max", 10.0),
+        r"velocity\.requirements\.overshoot_max: must lie in \[0, 1\)",
+    ),
+    (
+        {**_from_specs(), "velocity": {**_from_specs()["velocity"], "lam_factor": "a"}},
+        r"^velocity\.lam_factor: must be a number",
+    ),
 ]
 
 
@@ -109,6 +120,30 @@ def test_parse_config_bad_input_raises_clear_error(data, pattern):
 def test_bad_config_list_is_long_enough():
     # the foundation issue asks for at least 20 bad inputs with clear errors
     assert len(BAD_CONFIGS) >= 20
+
+
+def test_from_specs_missing_specs_key_is_named():
+    data = _from_specs()
+    del data["velocity"]["specs"]["rise_time"]
+    with pytest.raises(InputError, match=r"velocity\.specs\.rise_time: required"):
+        parse_config(data)
+
+
+def test_parameter_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "p.toml"
+    bad.write_text("[parameters]\nJm = 1.0\n")
+    text = default_config_text().replace(
+        'parameter_set = "comau_axis1"', f'parameter_set = "{bad}"'
+    )
+    (tmp_path / "c.toml").write_text(text)
+    with pytest.raises(InputError, match=r"p\.toml\.model: missing key"):
+        load_config(tmp_path / "c.toml")
+    bad.write_text('model = "motorlink"\nparameters = "x"\n')
+    with pytest.raises(InputError, match=r"p\.toml\.parameters: must be a table"):
+        load_config(tmp_path / "c.toml")
+    bad.write_bytes(b"\xff\xfe not utf-8")
+    with pytest.raises(InputError, match=r"cannot read"):
+        load_config(tmp_path / "c.toml")
 
 
 def test_from_specs_missing_omega_is_named():

@@ -48,3 +48,15 @@ def test_lti_to_dict_zpk_and_ss_describe_the_same_system():
     poles = np.sort_complex([complex(a, b) for a, b in d["zpk"]["poles"]])
     ref = np.sort_complex([-2.0, complex(-1, -5), complex(-1, 5)])
     np.testing.assert_allclose(poles, ref, rtol=1e-10)  # the zpk record lists the true poles
+
+
+def test_atomic_write_files_refuses_directory_target_before_writing(tmp_path):
+    from flexjoint.errors import InputError
+    from flexjoint.io import atomic_write_files
+
+    (tmp_path / "a.txt").write_text("old")
+    (tmp_path / "b.txt").mkdir()
+    with pytest.raises(InputError, match=r"--out: .*b\.txt is a directory"):
+        atomic_write_files(tmp_path, {"a.txt": b"new", "b.txt": b"new"})
+    assert (tmp_path / "a.txt").read_text() == "old"  # nothing of the set was written
+    assert not list(tmp_path.glob(".*.tmp"))

@@ -3,15 +3,19 @@
     flexjoint design [CONFIG.toml] [--out DIR]
     flexjoint reproduce [--out DIR]
     flexjoint export CONTROLLER.json --fs HZ --format json|c [--loop ...] [--method tustin|zoh]
+    flexjoint benchmark [CONTROLLER.json | --pid] [--out DIR]
     flexjoint config            (print the built-in default config)
 
-Errors flexjoint raises on purpose (bad input, infeasible design) are printed
-as one line ``error: <field>: <message>`` with exit status 2.
+Exit status: 0 success; 1 the design ran but missed a requirement (outputs are
+written and say which); 2 bad input or an infeasible design, printed as one
+line ``error: <field>: <message>``; 3 an internal error (one line; set
+``FLEXJOINT_DEBUG=1`` for the traceback).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -38,8 +42,10 @@ def _design(args: argparse.Namespace) -> int:
     from .config import default_config, load_config
     from .design import design_nested
     from .design_output import write_design
+    from .io import prepare_output_dir
 
     say = _Progress(args.quiet)
+    prepare_output_dir(args.out)  # fail now, not after the design
     if args.config is None:
         say("no config given: the built-in default (COMAU axis 1, chapter-4 nested design)")
         cfg = default_config()
@@ -56,7 +62,16 @@ def _design(args: argparse.Namespace) -> int:
             f"overshoot = {100 * m.overshoot:.3f} %, rise time (10-90 %) = {m.rise_time:.4g} s, "
             f"settling (5 %) = {m.settling_time:.4g} s, PM = {ld.margins.phase_margin:.1f} deg"
         )
-    print(f"requirements {'met' if d.passed else 'MISSED'}; wrote {', '.join(sorted(paths))}")
+    missed = [
+        f"{ld.name} {name} = {r['value']:.4g} > {r['limit']:.4g}"
+        for ld in (d.velocity, d.position)
+        for name, r in ld.requirements.items()
+        if not r["passed"]
+    ]
+    verdict = (
+        "met" if d.passed else "MISSED (" + "; ".join(missed or ["nested loop unstable"]) + ")"
+    )
+    print(f"requirements {verdict}; wrote {', '.join(sorted(paths))}")
     return 0 if d.passed else 1
 
 
@@ -90,12 +105,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="design a verified nested velocity/position controller",
         description="Design a nested velocity/position H-infinity controller from a TOML "
         "config (default: the built-in COMAU axis-1 design of the study's chapter 4) and "
-        "write controller.json, metrics.json, figures and report.html.",
+        "write controller.json, metrics.json, figures and report.html. Exit status: 0 met, "
+        "1 a requirement missed, 2 bad input or infeasible design, 3 internal error.",
     )
     d.add_argument(
         "config", nargs="?", type=Path, help="TOML design config (see `flexjoint config`)"
     )
-    d.add_argument("--out", type=Path, default=Path("flexjoint-out"), help="output directory")
+    d.add_argument(
+        "--out",
+        type=Path,
+        default=Path("flexjoint-out"),
+        help="output directory (default: %(default)s)",
+    )
     d.add_argument("--no-figures", action="store_true", help="skip figures (faster)")
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=_design)
@@ -114,9 +135,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the built-in default design config, a template.",
     )
     c.set_defaults(func=_config)
-    from . import cli_export
+    from . import cli_benchmark, cli_export
 
     cli_export.add_parser(sub)
+    cli_benchmark.add_parser(sub)
     return p
 
 
@@ -141,10 +163,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FlexjointError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:  # e.g. --out names a file, or a read-only directory
-        where = getattr(exc, "filename", None) or ""
-        print(f"error: --out: cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
+    except OSError as exc:  # a file that cannot be read or written
+        where = getattr(exc, "filename", None) or "file"
+        print(f"error: {where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    except Exception as exc:  # noqa: BLE001 - last resort: one line, not a traceback
+        print(
+            f"error: internal: {type(exc).__name__}: {exc} (please report this with the "
+            "config that triggered it; rerun with FLEXJOINT_DEBUG=1 for the traceback)",
+            file=sys.stderr,
+        )
+        if os.environ.get("FLEXJOINT_DEBUG"):
+            raise
+        return 3
     except KeyboardInterrupt:  # pragma: no cover
         print("interrupted", file=sys.stderr)
         return 130

@@ -27,9 +27,10 @@ from pathlib import Path
 from typing import Any
 
 import control
+import numpy as np
 
 from .design import DesignConfig, KcSearch, LoopSpec, PostProcessing, Requirements
-from .errors import FlexjointError, InputError
+from .errors import FlexjointError, InputError, check_positive
 from .factored import parse_factored
 from .loops import LoopBlocks
 from .models import MotorLinkParams, load_parameter_set
@@ -93,12 +94,17 @@ def _tf(where: str, value: Any) -> control.TransferFunction:
     return parse_factored(value, field=where).tf()
 
 
-def _check_weight(where: str, W: control.TransferFunction, *, allow_origin: bool) -> None:
-    """Proper, and stable (poles at the origin allowed for W1, WS)."""
+def _check_weight(
+    where: str, W: control.TransferFunction, *, allow_origin: bool, proper: bool = True
+) -> None:
+    """Positive gain, proper (synthesis weights; verification weights WS, WT may
+    be improper), and stable (poles at the origin allowed for W1, WS)."""
     from .lti import to_zpk
 
-    _, z, p = to_zpk(W, cancel_rtol=0.0)
-    if len(z) > len(p):
+    k, z, p = to_zpk(W, cancel_rtol=0.0)
+    if not k > 0 or not np.isfinite(k):
+        raise InputError(where, f"weight gain must be finite and > 0, got {k:g}")
+    if proper and len(z) > len(p):
         raise InputError(
             where,
             f"improper weight ({len(z)} zeros > {len(p)} poles); "
@@ -163,11 +169,17 @@ def _loop(where: str, t: Any) -> LoopSpec:
         link_req = _requirements(f"{where}.link_requirements", t["link_requirements"])
     post = _post(f"{where}.post", t.get("post", {}))
     extra = {k: _tf(f"{where}.{k}", t[k]) for k in ("W3", "WS", "WT") if k in t}
+    for key in ("WS", "WT"):
+        if key in extra:
+            _check_weight(f"{where}.{key}", extra[key], allow_origin=True, proper=False)
     if t.get("weights") == "from_specs":
         for key in ("W1", "W2", "lambda"):
             if key in t:
                 raise InputError(f"{where}.{key}", 'must not be given with weights = "from_specs"')
         sp = _table(f"{where}.specs", t.get("specs", {}), _SPECS)
+        for key in ("overshoot", "rise_time", "settling_time"):
+            if key not in sp:
+                raise InputError(f"{where}.specs.{key}", 'required with weights = "from_specs"')
         specs = _wrap(
             f"{where}.specs", Specs, **{k: _number(f"{where}.specs.{k}", v) for k, v in sp.items()}
         )
@@ -175,13 +187,11 @@ def _loop(where: str, t: Any) -> LoopSpec:
             if key not in t:
                 raise InputError(f"{where}.{key}", 'required with weights = "from_specs"')
         c = constraints(specs)
+        omega1 = _number(f"{where}.omega1", t["omega1"])
+        omega3 = _number(f"{where}.omega3", t["omega3"])
+        lam_factor = _number(f"{where}.lam_factor", t.get("lam_factor", 0.1))
         try:
-            w = weights_from_constraints(
-                c,
-                _number(f"{where}.omega1", t["omega1"]),
-                _number(f"{where}.omega3", t["omega3"]),
-                _number(f"{where}.lam_factor", t.get("lam_factor", 0.1)),
-            )
+            w = weights_from_constraints(c, omega1, omega3, lam_factor)
         except InputError as exc:
             raise InputError(f"{where}.{exc.field}", str(exc).split(": ", 1)[1]) from None
         return LoopSpec(
@@ -202,9 +212,7 @@ def _loop(where: str, t: Any) -> LoopSpec:
     for key in ("W1", "W2", "lambda"):
         if key not in t:
             raise InputError(f"{where}.{key}", 'missing (or set weights = "from_specs")')
-    lam = _number(f"{where}.lambda", t["lambda"])
-    if not lam > 0:
-        raise InputError(f"{where}.lambda", f"must be > 0, got {lam:g}")
+    lam = check_positive(f"{where}.lambda", _number(f"{where}.lambda", t["lambda"]))
     spec = LoopSpec(
         W1=_tf(f"{where}.W1", t["W1"]),
         lam=lam,

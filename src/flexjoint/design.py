@@ -66,7 +66,8 @@ class Requirements:
 
     def __post_init__(self) -> None:
         if self.overshoot_max is not None:
-            check_positive("requirements.overshoot_max", self.overshoot_max, allow_zero=True)
+            # a fraction (0.01 = 1 %); 10 meaning "10 %" would silently allow 1000 %
+            check_range("requirements.overshoot_max", self.overshoot_max, 0.0, 1.0, hi_open=True)
         for name in ("rise_time_max", "settling_time_max"):
             v = getattr(self, name)
             if v is not None:
@@ -307,7 +308,9 @@ def _checks(spec: LoopSpec, ev: _Eval, scale: float = 1.0) -> dict[str, dict[str
     return out
 
 
-def _search_kc(make_loop: Evaluator, K: Zpk, spec: LoopSpec, log: list[str]) -> float:
+def _search_kc(
+    make_loop: Evaluator, K: Zpk, spec: LoopSpec, log: list[str], spec_name: str = "loop"
+) -> float:
     s = spec.post.kc_search
     assert s is not None
     grid = np.geomspace(s.lo, s.hi, s.points)
@@ -339,12 +342,14 @@ def _search_kc(make_loop: Evaluator, K: Zpk, spec: LoopSpec, log: list[str]) -> 
         tried = [line for line in log if line.startswith("Kc = ") and "unstable" not in line]
         shown = "; ".join(tried[:: max(1, len(tried) // 6)][:6]) or "every gain tried was unstable"
         raise FlexjointError(
-            f"no Kc in [{s.lo:g}, {s.hi:g}] meets {spec.requirements.describe(s.safety)}"
+            f"{spec_name}.post.kc_search: no Kc in [{s.lo:g}, {s.hi:g}] meets "
+            f"{spec.requirements.describe(s.safety)}"
             + (
                 f" and link {spec.link_requirements.describe(s.safety)}"
                 if spec.link_requirements
                 else ""
             )
+            + f" (the limits times safety = {s.safety:g})"
             + f" with PM >= {s.phase_margin_min:g} deg and GM >= {s.gain_margin_min_db:g} dB; "
             f"tried {len(grid)} gains, e.g. {shown}"
         )
@@ -377,7 +382,10 @@ def _design_loop(
     log: list[str] = []
     progress(f"{name} loop: H-infinity synthesis ({cfg.solver})")
     W1m = spec.w1mod()
-    res = mixsyn(Gsyn, W1m, spec.W2, spec.W3, solver=cfg.solver, relax=cfg.relax)
+    try:
+        res = mixsyn(Gsyn, W1m, spec.W2, spec.W3, solver=cfg.solver, relax=cfg.relax)
+    except FlexjointError as exc:
+        raise FlexjointError(f"{name} loop synthesis ({cfg.solver}): {exc}") from exc
     log.append(
         f"synthesis ({res.solver}): gamma_opt = {res.gamma_opt:.6g}, achieved "
         f"||Tzw||inf = {res.gamma:.6g} (re-measured), closed loop internally stable"
@@ -385,13 +393,16 @@ def _design_loop(
     log.extend(f"solver note: {n}" for n in res.notes)
     K0 = Zpk.from_lti(res.controller)
     progress(f"{name} loop: post-processing")
-    simp = simplify_controller(K0, Gsyn, _steps(spec.post, K0))
+    try:
+        simp = simplify_controller(K0, Gsyn, _steps(spec.post, K0))
+    except FlexjointError as exc:
+        raise FlexjointError(f"{name}.post: post-processing failed: {exc}") from exc
     for st in simp.steps:
         log.append(f"step {st.name}: {st.note}")
     K = simp.controller
     if spec.post.kc_search is not None:
         progress(f"{name} loop: searching Kc")
-        kc = _search_kc(make_loop, K, spec, log)
+        kc = _search_kc(make_loop, K, spec, log, name)
     else:
         kc = spec.post.kc
         log.append(f"Kc = {kc:g} (given)")

@@ -1,19 +1,21 @@
 """Files of a design run: ``controller.json``, ``metrics.json``, figures, ``report.html``.
 
-Everything is rendered in memory first and then written file by file with
-atomic replaces, so a failing run leaves either the previous files or none,
-never a half-written one.
+Everything is rendered in memory first, then written to temporary files which
+are renamed into place only when all of them are complete
+(:func:`flexjoint.io.atomic_write_files`): a failing run leaves the previous
+set of files, never a half-written file or a mixed set.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 import control
 
 from .design import LoopDesign, NestedDesign
-from .io import atomic_write_json, atomic_write_text, json_ready, lti_to_dict
+from .io import atomic_write_files, json_ready, lti_to_dict
 from .loops import integrator
 from .lti import minreal_ss
 from .models import motor_to_link_ss, motorlink_ss
@@ -46,7 +48,7 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
     """The content of ``controller.json``.
 
     ``zpk`` holds the gain and the roots as ``[re, im]`` pairs, ``ss`` a
-    balanced minimal realisation; ``blocks`` the fixed loop blocks used.
+    minimal, diagonally scaled realisation; ``blocks`` the fixed loop blocks used.
     """
     b = d.config.blocks
     p = d.config.params
@@ -57,6 +59,7 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
             "ss": "dx/dt = A x + B e, u = C x + D e (e: loop error)",
             "velocity": "u_m = Kt * Gc_v(s) * (Gr r_v - Gs Gf qm'), motor speed qm' in rad/s",
             "position": "r_v = Gc_p(s) * (r - qm), motor angle qm in rad",
+            "kc": "already included in zpk.gain and in ss; do not apply it again",
         },
         "velocity": _loop_controller(d.velocity),
         "position": _loop_controller(d.position),
@@ -69,6 +72,12 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
             "Kd": b.Kd,
         },
         "plant": {
+            "model": (
+                "motor-link model (4.1-4.2): Jm qm'' = um - fm qm' - Tl/Kr, Jl q'' = -f q' + Tl, "
+                "Tl = K (qm/Kr - q) + d (qm'/Kr - q'); K, d, f act on the link side; SI units "
+                "(kg m^2, N m/rad, N m s/rad); input um [N m], velocity loop output qm' [rad/s], "
+                "position loop output qm [rad], link angle q [rad]"
+            ),
             "parameter_set": d.config.parameter_set,
             "parameters": {k: getattr(p, k) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")},
         },
@@ -94,10 +103,24 @@ def _loop_metrics(ld: LoopDesign, T: control.LTI | None = None) -> dict[str, Any
         "phase_margin_deg": mg["phase_margin"],
         "margins": mg,
         "requirements": ld.requirements,
+        "slowest_closed_loop_pole": _slowest(ld.loop.poles),
         "passed": ld.passed,
         "kc": ld.kc,
         "log": list(ld.log),
     }
+
+
+def _slowest(poles: Any) -> list[float] | None:
+    """The closed-loop pole closest to the imaginary axis, ``[re, im]``: a slow
+    mode the reference step may hide (e.g. a cancelled plant pole that still
+    shows in the response to a torque disturbance)."""
+    import numpy as np
+
+    p = np.asarray(poles, dtype=complex)
+    if p.size == 0:
+        return None
+    k = int(np.argmax(p.real))
+    return [float(p[k].real), float(p[k].imag)]
 
 
 def metrics_record(d: NestedDesign) -> dict[str, Any]:
@@ -115,6 +138,9 @@ def metrics_record(d: NestedDesign) -> dict[str, Any]:
             **d.velocity.metrics.definitions,
             **d.velocity.margins.definitions,
             "gamma": "achieved ||Tzw||inf of the synthesis closed loop, re-measured independently",
+            "slowest_closed_loop_pole": "[re, im] of the closed-loop pole closest to the "
+            "imaginary axis (full state-space loop); a mode cancelled in the reference "
+            "response still shows in disturbance responses",
         },
     }
     if d.link_metrics is not None:
@@ -225,11 +251,14 @@ def write_design(d: NestedDesign, out_dir: str | Path, *, figures: bool = True) 
     figs = design_figures(d) if figures else {}
     svgs = {stem: figure_svg(fig) for stem, fig in figs.items()}
     html = _report_html(d, figs, metrics_record(d))
-    paths = {
-        "controller.json": atomic_write_json(out / "controller.json", ctrl),
-        "metrics.json": atomic_write_json(out / "metrics.json", metrics),
+    files = {
+        "controller.json": _json_bytes(ctrl),
+        "metrics.json": _json_bytes(metrics),
+        **{f"{stem}.svg": svg.encode("utf-8") for stem, svg in svgs.items()},
+        "report.html": html.encode("utf-8"),
     }
-    for stem, svg in svgs.items():
-        paths[f"{stem}.svg"] = atomic_write_text(out / f"{stem}.svg", svg)
-    paths["report.html"] = atomic_write_text(out / "report.html", html)
-    return paths
+    return atomic_write_files(out, files)
+
+
+def _json_bytes(obj: Any) -> bytes:
+    return (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode("utf-8")

@@ -24,6 +24,8 @@ from .lti import as_ss, to_zpk
 
 __all__ = [
     "atomic_open",
+    "atomic_write_files",
+    "prepare_output_dir",
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
@@ -88,6 +90,75 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     with atomic_open(path) as fh:
         fh.write(data)
     return path
+
+
+def prepare_output_dir(path: str | Path, field: str = "--out") -> Path:
+    """Create ``path`` if needed and check that files can be written there,
+    before any long computation starts.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> prepare_output_dir(pathlib.Path(tempfile.mkdtemp()) / "out").is_dir()
+    True
+    """
+    from .errors import InputError
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError(field, f"{out} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".flexjoint-probe.", dir=out)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise InputError(field, f"cannot write into {out}: {exc.strerror or exc}") from None
+    return out
+
+
+def atomic_write_files(out_dir: str | Path, files: dict[str, bytes]) -> dict[str, Path]:
+    """Write a set of files into ``out_dir`` as one step, as far as a file
+    system allows: every file is first written and synced to a temporary name,
+    and only when all are complete are they renamed into place (renames within
+    a directory do not fail for lack of space). A target that is a directory
+    is refused before anything is written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> sorted(atomic_write_files(d, {"a.txt": b"1", "b.txt": b"2"}))
+    ['a.txt', 'b.txt']
+    """
+    from .errors import InputError
+
+    out = prepare_output_dir(out_dir)
+    for name in files:
+        if (out / name).is_dir():
+            raise InputError("--out", f"{out / name} is a directory; cannot replace it by a file")
+    temps: dict[str, str] = {}
+    try:
+        for name, data in files.items():
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=out)
+            temps[name] = tmp
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(tmp, 0o666 & ~_umask())
+    except BaseException:
+        for tmp in temps.values():
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+        raise
+    paths = {}
+    for name, tmp in temps.items():
+        os.replace(tmp, out / name)
+        paths[name] = out / name
+    return paths
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

@@ -24,8 +24,9 @@ TOOL_WEIGHTS_MM = np.array([20.0, 600.0, 1530.0]) / 220.0
 def gear_breakpoints(p: FourMassParams) -> tuple[np.ndarray, np.ndarray]:
     """Breakpoints ``x`` [rad] and torques ``tau`` [N m] of the gear spring.
 
-    The slope rises linearly from ``k1/6`` to ``k1`` over ``segments`` equal
-    segments up to the break point (BENCHMARK.md). The benchmark's own table
+    ``segments`` segments of equal width ``break_point / (segments - 1)``; their
+    slopes step linearly from ``k1/6`` to ``k1``, the last (slope ``k1``) starting
+    at the break point, and ``k1`` continues beyond (BENCHMARK.md). The benchmark's own table
     (0.2666, 0.8666, 1.7999, 3.0664, 4.6663 N m) used slopes rounded down to
     four digits; exact slopes give the values below (difference < 1e-4 rel.).
 

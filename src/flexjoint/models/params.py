@@ -214,13 +214,23 @@ def available_parameter_sets() -> list[str]:
     True
     """
     root = resources.files("flexjoint.models") / "data"
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    names = []
+    for p in root.iterdir():
+        if p.name.endswith(".toml"):
+            # a parameter set names its model; other data files (model sets) do not
+            if tomllib.loads(p.read_text("utf-8")).get("model") in _MODELS:
+                names.append(p.name[:-5])
+    return sorted(names)
 
 
 def _read_toml(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
     path = Path(name_or_path)
     if path.suffix == ".toml" and path.exists():
-        text, label = path.read_text(encoding="utf-8"), str(path)
+        label = str(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError("parameter_set", f"cannot read {label}: {exc}") from None
     else:
         name = str(name_or_path)
         if name not in available_parameter_sets():
@@ -249,7 +259,11 @@ def load_parameter_set(name_or_path: str | Path) -> Any:
     191.35
     """
     data, label = _read_toml(name_or_path)
-    model = data.get("model")
+    if "model" not in data:
+        raise InputError(f"{label}.model", f"missing key; allowed values: {sorted(_MODELS)}")
+    model = data["model"]
+    if not isinstance(data.get("parameters", {}), dict):
+        raise InputError(f"{label}.parameters", "must be a table of parameter values")
     values = dict(data.get("parameters", {}))
     if model == "fourmass":
         gear = data.get("gear", {})
