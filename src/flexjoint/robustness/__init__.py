@@ -3,7 +3,10 @@
 * :mod:`.uncertain` — uncertain parameters of the motor-link plant and ``Kt``;
 * :mod:`.sweep` — grids, corners, random and Latin-hypercube samples, worst case;
 * :mod:`.batch` — nested closed loops of many samples at once: stability and
-  exact step metrics, vectorised.
+  exact step metrics, vectorised;
+* :mod:`.margins` — batched crossover / phase / gain / stability margins;
+* :mod:`.tables` — study-form range tables, CSV and JSON;
+* :mod:`.chapter5` — the study's chapter 5 recomputed (Table 5.1, corners).
 
 Examples
 --------
@@ -13,6 +16,8 @@ Examples
 2
 """
 
+from .batch import BatchResult, evaluate
+from .margins import batch_loop_margins
 from .sweep import (
     Samples,
     WorstCase,
@@ -27,11 +32,14 @@ from .uncertain import PARAMETERS, UncertainBox, UncertainParameter, is_physical
 
 __all__ = [
     "PARAMETERS",
+    "BatchResult",
     "Samples",
     "UncertainBox",
     "UncertainParameter",
     "WorstCase",
+    "batch_loop_margins",
     "corners",
+    "evaluate",
     "grid",
     "is_physical",
     "latin_hypercube",
