@@ -154,3 +154,17 @@ def test_bad_inputs_name_the_field():
         batch.evaluate(vals, Kv, Kp, chunk=0)
     with pytest.raises(InputError, match="Gc_v: must be"):
         batch.evaluate(vals, "K", Kp)
+
+
+def test_lightly_damped_sample_takes_per_sample_path():
+    # zeta = 1e-4 at 100 rad/s: ringing lasts ~1.6e3 s -> too long for the common grid
+    z, wn = np.array([0.5, 1e-4]), 100.0
+    A = np.zeros((2, 2, 2))
+    A[:, 0, 1] = 1.0
+    A[:, 1, 0] = -(wn**2)
+    A[:, 1, 1] = -2 * z * wn
+    B = np.tile([0.0, wn**2], (2, 1))
+    m = batch.batch_step_metrics(A, B, np.array([1.0, 0.0]), max_horizon=2.0)
+    assert m["fallback"].tolist() == [False, True]
+    # closed-form overshoot exp(-pi zeta / sqrt(1 - zeta^2)) for both paths
+    assert_allclose(m["overshoot"], np.exp(-np.pi * z / np.sqrt(1 - z**2)), rtol=1e-9)

@@ -94,6 +94,9 @@ SEGMENT_STEPS = 32
 PERIOD_POINTS = 12
 #: A mode counts for the grid while ``|a_i| e^{Re(λ_i) t}`` exceeds this.
 AMPLITUDE_TOL = 1e-7
+#: Samples whose significant oscillatory modes need more grid points than this
+#: (lightly damped ringing over a long time) take the per-sample path.
+MAX_RING_POINTS = 20000
 #: Iterations of the safeguarded Newton refinement.
 REFINE_ITER = 60
 
@@ -614,6 +617,16 @@ def batch_step_metrics(
     small = np.min(np.abs(lam), axis=1) <= 1e-9 * scale
     zero_dc = np.abs(yf) <= 1e-14 * (1.0 + abs(D) + np.abs(C).sum())
     modal = (cond <= MODAL_COND_MAX) & ~small & ~zero_dc & np.all(np.isfinite(rho), axis=1)
+    # lightly damped significant oscillations would need a huge common grid:
+    # such samples take the per-sample path
+    with np.errstate(divide="ignore", invalid="ignore"):
+        amp = np.abs(rho / (lam * yf[:, None]))
+        osc = np.abs(lam.imag) > 1e-12 * (1.0 + np.abs(lam))
+        t_sig = np.log(np.maximum(amp, AMPLITUDE_TOL) / AMPLITUDE_TOL) / np.maximum(
+            -lam.real, 1e-300
+        )
+        ring_points = np.where(osc, t_sig * np.abs(lam.imag) / (2 * np.pi) * PERIOD_POINTS, 0.0)
+    modal &= np.max(ring_points, axis=1) <= MAX_RING_POINTS
     slow = np.min(-lam.real, axis=1)
     horizon = np.minimum(10.0 / slow, max_horizon)
     bands = tuple(settling_bands)
