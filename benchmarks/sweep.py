@@ -67,6 +67,12 @@ def main() -> None:
     ap.add_argument("--million", type=int, default=1_000_000)
     ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--chunk", type=int, default=2000)
+    ap.add_argument(
+        "--processes",
+        type=int,
+        default=1,
+        help="worker processes for the 1e6 run (default: threads)",
+    )
     args = ap.parse_args()
 
     p = load_parameter_set("comau_axis1")
@@ -129,7 +135,14 @@ def main() -> None:
         worst_ov, rise_lo, rise_hi, fb, unstable = 0.0, np.inf, 0.0, 0, 0
         for b0 in range(0, n, block):
             sb = random_samples(box, min(block, n - b0), seed=1000 + b0 // block)
-            rb = evaluate(sb.values, Kv, Kp, chunk=args.chunk, threads=args.threads)
+            rb = evaluate(
+                sb.values,
+                Kv,
+                Kp,
+                chunk=args.chunk,
+                threads=args.threads,
+                processes=args.processes,
+            )
             worst_ov = max(worst_ov, float(np.nanmax(rb.overshoot)))
             rise_lo = min(rise_lo, float(np.nanmin(rb.rise_time)))
             rise_hi = max(rise_hi, float(np.nanmax(rb.rise_time)))
@@ -137,11 +150,15 @@ def main() -> None:
             unstable += int((~rb.stable).sum())
         tm = time.perf_counter() - t0
         print(
-            f"{n} samples (blocks of {block}, chunks of {args.chunk}, {args.threads} threads): "
+            f"{n} samples (blocks of {block}, chunks of {args.chunk}, "
+            f"{args.threads} threads, {args.processes} processes): "
             f"{tm:.1f} s ({1e6 * tm / n:.1f} us/sample); unstable {unstable}, fallback {fb}; "
             f"max overshoot {worst_ov:.4g}, rise time [{rise_lo:.4g}, {rise_hi:.4g}] s"
         )
-    print(f"peak RSS: {_rss_mb():.0f} MB")
+    print(f"peak RSS (this process): {_rss_mb():.0f} MB")
+    if args.processes > 1:
+        kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+        print(f"peak RSS of the largest worker process: {kids:.0f} MB")
 
 
 if __name__ == "__main__":

@@ -111,6 +111,8 @@ def test_chunks_and_threads_do_not_change_results():
     s = random_samples(box, 40, seed=5)
     a = batch.evaluate(s.values, Kv, Kp, chunk=40)
     b = batch.evaluate(s.values, Kv, Kp, chunk=7, threads=2)
+    c = batch.evaluate(s.values, Kv, Kp, chunk=7, processes=2)
+    assert np.array_equal(b.rise_time, c.rise_time)  # same chunks: identical arithmetic
     # same arithmetic except the common time grid of each chunk
     assert_allclose(b.rise_time, a.rise_time, rtol=1e-10)
     assert_allclose(b.overshoot, a.overshoot, rtol=1e-8, atol=1e-13)

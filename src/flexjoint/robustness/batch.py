@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -707,6 +707,26 @@ def _chunk(
     return res
 
 
+def _work(
+    part: dict[str, np.ndarray],
+    Gc_v: Any,
+    Gc_p: Any,
+    Gs: float,
+    Kd: float,
+    Gr: float,
+    scale: np.ndarray,
+    bands: tuple[float, ...],
+    max_horizon: float,
+    keep_poles: bool,
+) -> dict[str, Any]:
+    M = nested_matrices(part, Gc_v, Gc_p, Gs=Gs, Kd=Kd, Gr=Gr, scale=scale)
+    return _chunk(M, bands, max_horizon, keep_poles)
+
+
+def _work_packed(args: tuple) -> dict[str, Any]:
+    return _work(*args)
+
+
 def evaluate(
     values: Mapping[str, Any],
     Gc_v: Any,
@@ -717,6 +737,7 @@ def evaluate(
     Gr: float = 1.0,
     chunk: int = 2000,
     threads: int = 1,
+    processes: int = 1,
     settling_bands: tuple[float, ...] = (0.05, 0.02),
     max_horizon: float = MAX_HORIZON,
     keep_poles: bool = False,
@@ -737,7 +758,11 @@ def evaluate(
         Samples per chunk (memory is about ``chunk · n · T · 16`` bytes for a
         grid of ``T`` points; ``T`` is a few hundred).
     threads : int
-        Chunks processed concurrently.
+        Chunks processed concurrently by threads (numpy releases the GIL in
+        most of the work).
+    processes : int
+        Chunks processed by this many worker processes instead (takes
+        precedence over ``threads``; each worker imports flexjoint once).
     progress : callable, optional
         ``progress(done, total)`` after each chunk.
 
@@ -761,32 +786,37 @@ def evaluate(
         raise InputError("chunk", f"must be an integer >= 1, got {chunk!r}")
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise InputError("threads", f"must be an integer >= 1, got {threads!r}")
+    if isinstance(processes, bool) or not isinstance(processes, (int, np.integer)) or processes < 1:
+        raise InputError("processes", f"must be an integer >= 1, got {processes!r}")
     bands = tuple(float(b) for b in settling_bands)
     if not bands or any(not 0.0 < b < 1.0 for b in bands):
         raise InputError("settling_bands", "must be relative band half-widths in (0, 1)")
     first = nested_matrices({k: x[:1] for k, x in v.items()}, Gc_v, Gc_p, Gs=Gs, Kd=Kd, Gr=Gr).scale
     starts = list(range(0, N, int(chunk)))
 
-    def work(s: int) -> dict[str, Any]:
+    def job(s: int) -> tuple:
         part = {k: x[s : s + chunk] for k, x in v.items()}
-        M = nested_matrices(part, Gc_v, Gc_p, Gs=Gs, Kd=Kd, Gr=Gr, scale=first)
-        return _chunk(M, bands, max_horizon, keep_poles)
+        return (part, Gc_v, Gc_p, Gs, Kd, Gr, first, bands, max_horizon, keep_poles)
 
     parts: list[dict[str, Any]] = []
     done = 0
-    if threads == 1:
-        for s in starts:
-            parts.append(work(s))
-            done += parts[-1]["stable"].size
+    if threads == 1 and processes == 1:
+        results = (_work(*job(s)) for s in starts)
+    elif processes > 1:
+        ex = ProcessPoolExecutor(max_workers=int(processes))
+        results = ex.map(_work_packed, (job(s) for s in starts))
+    else:
+        ex = ThreadPoolExecutor(max_workers=int(threads))
+        results = ex.map(_work_packed, (job(s) for s in starts))
+    try:
+        for p in results:
+            parts.append(p)
+            done += p["stable"].size
             if progress:
                 progress(done, N)
-    else:
-        with ThreadPoolExecutor(max_workers=int(threads)) as ex:
-            for p in ex.map(work, starts):
-                parts.append(p)
-                done += p["stable"].size
-                if progress:
-                    progress(done, N)
+    finally:
+        if threads > 1 or processes > 1:
+            ex.shutdown()
 
     def cat(key: str) -> np.ndarray:
         return np.concatenate([p[key] for p in parts])
