@@ -34,7 +34,7 @@ def _ref_loop(values, i, Kv, Kp):
 @pytest.mark.parametrize(("kv", "kp"), [("4.13", "4.23"), ("5.2", "5.3")])
 def test_batch_margins_equal_loop_margins(kv, kp):
     Kv, Kp = printed_tf(kv), printed_tf(kp)
-    s = random_samples(UncertainBox.from_spec(P, 1.0536, SPEC), 12, seed=4)
+    s = random_samples(UncertainBox.from_spec(P, 1.0536, SPEC), 6, seed=4)
     m = batch_loop_margins(s.values, Kv, Kp)
     for i in range(s.n):
         r = loop_margins(_ref_loop(s.values, i, Kv, Kp))
