@@ -170,3 +170,18 @@ def test_lightly_damped_sample_takes_per_sample_path():
     assert m["fallback"].tolist() == [False, True]
     # closed-form overshoot exp(-pi zeta / sqrt(1 - zeta^2)) for both paths
     assert_allclose(m["overshoot"], np.exp(-np.pi * z / np.sqrt(1 - z**2)), rtol=1e-9)
+
+
+def test_settling_excursion_between_grid_points_is_found():
+    # regression: this sample's response peaks at 1.0500026 (t = 0.178 s), 2.6e-6
+    # above the 5 % band between two grid points; the true 5 % settling time is
+    # the exit after that peak (reference: per-sample step_metrics, finer grid)
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    box = UncertainBox.from_spec(P, KT, {**SPEC, "Kt": {"rel": 0.3}})
+    s = random_samples(box, 400, seed=11)
+    vals = {k: v[100:150] for k, v in s.values.items()}
+    res = batch.evaluate(vals, Kv, Kp, chunk=50)
+    m = step_metrics(_reference(vals, 28, Kv, Kp).position.T)
+    assert m.overshoot > 0.05  # the excursion is real
+    assert_allclose(res.settling_times[0.05][28], m.settling_times[0.05], rtol=METRIC_RTOL)
+    assert_allclose(res.overshoot[28], m.overshoot, rtol=METRIC_RTOL)

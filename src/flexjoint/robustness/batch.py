@@ -97,6 +97,14 @@ AMPLITUDE_TOL = 1e-7
 #: Samples whose significant oscillatory modes need more grid points than this
 #: (lightly damped ringing over a long time) take the per-sample path.
 MAX_RING_POINTS = 20000
+#: Grid local maxima of ``|r - 1|`` above this fraction of a settling band are
+#: refined, so that an excursion between grid points is not missed (a sinusoid
+#: sampled at PERIOD_POINTS = 12 points a period shows >= cos(pi/12) = 0.966 of
+#: its peak).
+NEAR_BAND = 0.9
+#: Grid local maxima of the normalised response within this of a rise level
+#: (10 % or 90 %) before its first crossing found are refined the same way.
+NEAR_LEVEL = 0.01
 #: Iterations of the safeguarded Newton refinement.
 REFINE_ITER = 60
 
@@ -509,6 +517,44 @@ def _metrics_modal(
             hi = tt[sel_i, k[sel_i]]
             f = g_level(level)
             tc[sel_i] = _refine(lambda idx, t, f=f, s=sel_i: f(s[idx], t), lo, hi)
+        # a grid local maximum just below the level, before the first crossing
+        # found, may reach the level between grid points
+        Tn = r.shape[1]
+        kf = np.where(anyhit, k, Tn)
+        kk = np.arange(1, Tn - 1)
+        cand = (
+            (r[:, 1:-1] >= r[:, :-2])
+            & (r[:, 1:-1] >= r[:, 2:])
+            & (r[:, 1:-1] > level - NEAR_LEVEL)
+            & (kk[None, :] < kf[:, None])
+            & (tt[:, 2:] > tt[:, 1:-1])
+        )
+        si, ki = np.nonzero(cand)
+        if si.size:
+            ki = ki + 1
+            lo, hi = tt[si, ki - 1], tt[si, ki + 1]
+            ok = (resp(si, lo, 1) > 0) & (resp(si, hi, 1) < 0)
+            si, ki, lo, hi = si[ok], ki[ok], lo[ok], hi[ok]
+        if si.size:
+
+            def dfun(idx, t, s=si):
+                e = np.exp(lam[s[idx]] * t[:, None])
+                al = a[s[idx]] * lam[s[idx]]
+                return -np.real(np.sum(al * e, axis=1)), -np.real(
+                    np.sum(al * lam[s[idx]] * e, axis=1)
+                )
+
+            text = _refine(dfun, lo, hi)
+            ex = resp(si, text, 0) >= level
+            si, ki, lo, text = si[ex], ki[ex], lo[ex], text[ex]
+            if si.size:
+                order = np.lexsort((ki, si))  # per sample the earliest
+                first = np.ones(order.size, dtype=bool)
+                first[1:] = si[order][1:] != si[order][:-1]
+                pick = order[first]
+                s2 = si[pick]
+                f = g_level(level)
+                tc[s2] = _refine(lambda idx, t, f=f, s=s2: f(s[idx], t), lo[pick], text[pick])
         cross[level] = tc
     out["rise_time"] = cross[0.9] - cross[0.1]
     # peak: grid argmax, then the root of r' in the neighbouring intervals
@@ -563,6 +609,56 @@ def _metrics_modal(
                 return b - sg[idx] * (y - 1.0), -sg[idx] * dy
 
             ts[sel_i] = _refine(fun, lo, hi)
+        # a local extremum between grid points may leave the band although the
+        # neighbouring samples are inside: check every grid local maximum of
+        # |r - 1| above NEAR_BAND * b after the last exit found
+        Tn = r.shape[1]
+        jl = np.where(anyout, j, -1)
+        k = np.arange(1, Tn - 1)
+        cand = (
+            (err[:, 1:-1] >= err[:, :-2])
+            & (err[:, 1:-1] >= err[:, 2:])
+            & (err[:, 1:-1] > NEAR_BAND * b)
+            & (err[:, 1:-1] <= b)
+            & (k[None, :] > jl[:, None])
+            & (tt[:, 2:] > tt[:, 1:-1])
+        )
+        si, ki = np.nonzero(cand)
+        if si.size:
+            ki = ki + 1
+            sg = np.where(r[si, ki] > 1.0, 1.0, -1.0)
+            lo, hi = tt[si, ki - 1], tt[si, ki + 1]
+            dlo = sg * resp(si, lo, 1)
+            dhi = sg * resp(si, hi, 1)
+            ok = (dlo > 0) & (dhi < 0)
+            si, ki, sg, lo, hi = si[ok], ki[ok], sg[ok], lo[ok], hi[ok]
+        if si.size:
+
+            def dfun(idx, t, s=si, sg=sg):
+                e = np.exp(lam[s[idx]] * t[:, None])
+                al = a[s[idx]] * lam[s[idx]]
+                d1 = np.real(np.sum(al * e, axis=1))
+                d2 = np.real(np.sum(al * lam[s[idx]] * e, axis=1))
+                return -sg[idx] * d1, -sg[idx] * d2
+
+            text = _refine(dfun, lo, hi)
+            ex = sg * (resp(si, text, 0) - 1.0) > b
+            si, ki, sg, text, hi = si[ex], ki[ex], sg[ex], text[ex], hi[ex]
+            if si.size:
+                # per sample the latest excursion
+                order = np.lexsort((-ki, si))
+                first = np.ones(order.size, dtype=bool)
+                first[1:] = si[order][1:] != si[order][:-1]
+                pick = order[first]
+                s2, sg2, lo2, hi2 = si[pick], sg[pick], text[pick], hi[pick]
+
+                def efun(idx, t, s=s2, sg=sg2, b=b):
+                    e = np.exp(lam[s[idx]] * t[:, None])
+                    y = c0[s[idx]] + np.real(np.sum(a[s[idx]] * e, axis=1))
+                    dy = np.real(np.sum(a[s[idx]] * lam[s[idx]] * e, axis=1))
+                    return b - sg[idx] * (y - 1.0), -sg[idx] * dy
+
+                ts[s2] = _refine(efun, lo2, hi2)
         sett[b] = ts
     out["settling_times"] = sett
     return out
