@@ -13,6 +13,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import flexjoint.robustness.batch as batch
+import flexjoint.robustness.modal as modal_mod
 from flexjoint.errors import InputError
 from flexjoint.loops import LoopBlocks, nested_loop
 from flexjoint.metrics import step_metrics
@@ -98,7 +99,7 @@ def test_fallback_path_equals_modal_path(monkeypatch):
     box = UncertainBox.from_spec(P, KT, SPEC)
     s = random_samples(box, 6, seed=3)
     modal = batch.evaluate(s.values, Kv, Kp)
-    monkeypatch.setattr(batch, "MODAL_COND_MAX", 0.0)  # force the expm path
+    monkeypatch.setattr(modal_mod, "MODAL_COND_MAX", 0.0)  # force the expm path
     fb = batch.evaluate(s.values, Kv, Kp)
     assert fb.fallback.all() and not modal.fallback.any()
     for key in ("overshoot", "rise_time", "settling_time", "final_value"):
