@@ -4,6 +4,7 @@
     flexjoint reproduce [--out DIR]
     flexjoint export CONTROLLER.json --fs HZ --format json|c [--loop ...] [--method tustin|zoh]
     flexjoint benchmark [CONTROLLER.json | --pid] [--out DIR]
+    flexjoint analyze CONFIG.toml [--samples N] [--out DIR]
     flexjoint config            (print the built-in default config)
 
 Exit status: 0 success; 1 the design ran but missed a requirement (outputs are
@@ -135,10 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the built-in default design config, a template.",
     )
     c.set_defaults(func=_config)
-    from . import cli_benchmark, cli_export
+    from . import cli_analyze, cli_benchmark, cli_export
 
     cli_export.add_parser(sub)
     cli_benchmark.add_parser(sub)
+    cli_analyze.add_parser(sub)
     return p
 
 
