@@ -46,7 +46,6 @@ import argparse
 import json
 import sys
 import time
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -110,17 +109,10 @@ def load_analyze_config(path: str | Path) -> tuple[Any, dict[str, Any]]:
     ...
     flexjoint.errors.InputError: config: file not found: missing.toml
     """
-    from .config import parse_config
+    from .config import parse_config, read_toml
 
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("config", f"file not found: {p}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError("config", f"cannot read {p}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("config", f"{p} is not valid TOML: {exc}") from None
+    data = read_toml(p)
     unc = data.pop("uncertainty", None)
     if unc is None:
         raise InputError("uncertainty", "missing table (see `flexjoint analyze --help`)")

@@ -37,7 +37,7 @@ from .models import MotorLinkParams, load_parameter_set
 from .specs import Specs, constraints
 from .weights import weights_from_constraints
 
-__all__ = ["DEFAULT_CONFIG", "default_config", "load_config", "parse_config"]
+__all__ = ["DEFAULT_CONFIG", "default_config", "load_config", "parse_config", "read_toml"]
 
 #: Name of the built-in default config (the study's chapter-4 design).
 DEFAULT_CONFIG = "comau_axis1_ch4"
@@ -314,7 +314,9 @@ def _replace(params: MotorLinkParams, key: str, value: Any) -> MotorLinkParams:
         raise InputError(f"plant.parameters.{key}", str(exc).split(": ", 1)[1]) from None
 
 
-def _read(path: Path) -> dict[str, Any]:
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; unreadable or invalid files are an ``InputError`` on ``config``."""
+    path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -338,7 +340,7 @@ def load_config(path: str | Path) -> DesignConfig:
     flexjoint.errors.InputError: config: file not found: missing.toml
     """
     p = Path(path)
-    return parse_config(_read(p), base_dir=p.parent)
+    return parse_config(read_toml(p), base_dir=p.parent)
 
 
 def default_config_text() -> str:
