@@ -28,16 +28,18 @@ Design model (the two tuning constants that matter, with why):
 * ``k1_factor = 0.4``: the gear stiffness of the design model, between
   ``k1_low = k1/6`` (small deflections: settling, noise) and ``k1`` (large
   disturbances).  Designs at ``k1`` or ``k1_low`` destabilise the other.
-* ``damping_factor = 20``: the internal dampings ``d1..d3`` of the design
-  model are multiplied by 20.  The central controller places poles on the
+* ``damping_factor = 50``: the internal dampings ``d1..d3`` of the design
+  model are multiplied by 50.  The central controller places poles on the
   lightly damped anti-resonance zeros of ``u -> qm``; at the true damping
   these near-cancellations break under the model-set variations (with factor
   1, 9 of the 23 benchmark loops had a slightly unstable mode near 36 rad/s).
   With a well-damped design model, the controller's poles there are damped
-  and every loop of the benchmark is stable.
+  and every loop of the benchmark is stable.  Totals found: factor 20
+  gives 168.68, 30 gives 156.59, 50 gives 154.28; at 80 a controller pole
+  moves beyond the Nyquist frequency, so 50 is the default.
 
 With these defaults the benchmark gives (``run_benchmark``, seed 0):
-K nominal 72.37, set 1 89.27, set 2 119.95, total 168.68, against 184.76 for
+K nominal 70.29, set 1 85.80, set 2 87.66, total 154.28, against 184.76 for
 the example PID; every requirement is met.
 
 Sign convention: the returned discrete controller maps ``e = r - qm`` to the
@@ -65,7 +67,7 @@ __all__ = ["DEFAULTS", "design_benchmark_controller", "loop_shaping_plant", "sha
 DEFAULTS: dict[str, float] = {
     "gain": 1.0,  # c: scale of the PID shaping weight
     "k1_factor": 0.4,  # design stiffness k1_factor * k1
-    "damping_factor": 20.0,  # d1..d3 multiplier of the design model
+    "damping_factor": 50.0,  # d1..d3 multiplier of the design model
     "delay": 0.75e-3,  # loop delay 0.5 ms + half a ZOH sample 0.25 ms [s]
     "integrator_pole": 1e-3,  # W1's integrator at -eps [rad/s]
     "relax": 1.05,  # central controller built at relax * gamma_opt
