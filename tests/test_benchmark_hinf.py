@@ -106,6 +106,9 @@ def test_design_bad_input_raises(kw, field):
 def test_design_meets_requirements_and_beats_pid(design):
     K, _ = design
     r = run_benchmark(K)
+    worst_ts = {g: max(v.measures[f"Ts{i}"] for i in range(1, 5)) for g, v in r.groups.items()}
+    noise = {g: v.measures["torque_noise"] for g, v in r.groups.items()}
     print({g: v.K for g, v in r.groups.items()}, "total", r.total, f"{r.seconds:.1f} s")
+    print("worst Ts", worst_ts, "torque noise", noise)
     assert r.passed, r.misses
     assert r.total < PID_TOTAL

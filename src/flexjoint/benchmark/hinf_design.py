@@ -37,9 +37,13 @@ Design model (the two tuning constants that matter, with why):
   and every loop of the benchmark is stable.  Totals found: factor 20
   gives 168.68, 30 gives 156.59, 50 gives 154.28; at 80 a controller pole
   moves beyond the Nyquist frequency, so 50 is the default.
+* ``gain = 1.35``: the PID shape scaled by 1.35 (totals at factor 50: gain
+  1.0 -> 154.28, 1.2 -> 150.29, 1.35 -> 149.03, 1.5 -> 149.34; at 1.6 with
+  factor 20, set 2 missed its 4 s settling time).  ``k1_factor`` 0.5 instead
+  of 0.4 changes the total by 0.1.
 
 With these defaults the benchmark gives (``run_benchmark``, seed 0):
-K nominal 70.29, set 1 85.80, set 2 87.66, total 154.28, against 184.76 for
+K nominal 66.92, set 1 83.55, set 2 84.44, total 149.03, against 184.76 for
 the example PID; every requirement is met.
 
 Sign convention: the returned discrete controller maps ``e = r - qm`` to the
@@ -65,7 +69,7 @@ __all__ = ["DEFAULTS", "design_benchmark_controller", "loop_shaping_plant", "sha
 
 #: Tuning constants of :func:`design_benchmark_controller` (module docstring).
 DEFAULTS: dict[str, float] = {
-    "gain": 1.0,  # c: scale of the PID shaping weight
+    "gain": 1.35,  # c: scale of the PID shaping weight
     "k1_factor": 0.4,  # design stiffness k1_factor * k1
     "damping_factor": 50.0,  # d1..d3 multiplier of the design model
     "delay": 0.75e-3,  # loop delay 0.5 ms + half a ZOH sample 0.25 ms [s]
@@ -134,7 +138,7 @@ def design_benchmark_controller(
     Parameters
     ----------
     gain : float
-        Scale ``c`` of the PID shaping weight, > 0.
+        Scale ``c`` of the PID shaping weight, > 0 (default 1.35).
     k1_factor : float
         Design gear stiffness as a fraction of ``k1``, in [1/6, 1] (``k1_low``
         to ``k1``).
