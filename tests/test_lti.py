@@ -77,7 +77,9 @@ def test_hinf_norm_second_order_peak_is_analytic():
 
 
 def test_hinf_norm_non_square_and_unstable():
-    G = control.ss(control.tf([[[1.0], [2.0]]], [[[1.0, 1.0], [1.0, 2.0]]]))
+    # outputs 1/(s+1) and 2/(s+2) of one input, built in state space (a MIMO
+    # transfer-function conversion would need Slycot)
+    G = control.ss(np.diag([-1.0, -2.0]), [[1.0], [1.0]], np.diag([1.0, 2.0]), [[0.0], [0.0]])
     assert_allclose(hinf_norm(G)[0], np.sqrt(2.0), rtol=1e-9)  # both channels peak at DC: 1, 1
     assert hinf_norm(control.ss(zpk(1.0, [], [1.0])))[0] == np.inf
 
