@@ -61,3 +61,13 @@ def test_destabilising_controller_reports_missed_requirement(tmp_path, capsys):
     args = _parser().parse_args(["benchmark", str(p), "--nominal-only", "-q"])
     assert run(args) == 1
     assert "requirement missed: stability" in capsys.readouterr().out
+
+
+def test_hinf_option_designs_and_scores_nominal(tmp_path, capsys):
+    from flexjoint.cli import main
+
+    rc = main(["benchmark", "--hinf", "--nominal-only", "-q", "--out", str(tmp_path)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "nominal  K = " in out
+    assert (tmp_path / "benchmark.json").is_file()

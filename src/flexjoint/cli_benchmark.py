@@ -3,6 +3,7 @@ robot-axis benchmark (a thin layer over :mod:`flexjoint.benchmark`).
 
     flexjoint benchmark CONTROLLER.json [--out DIR] [--plots] [--seed N] [--nominal-only]
     flexjoint benchmark --pid [--out DIR]
+    flexjoint benchmark --hinf [--out DIR]
 
 Exit status: 0 when every requirement is met, 1 when one is missed (the
 summary names it), 2 on bad input (printed by the main CLI as ``error: ...``).
@@ -41,6 +42,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     src = b.add_mutually_exclusive_group(required=True)
     src.add_argument("controller", nargs="?", type=Path, help="discrete controller JSON file")
     src.add_argument("--pid", action="store_true", help="the benchmark's example PID")
+    src.add_argument(
+        "--hinf",
+        action="store_true",
+        help="design flexjoint's H-infinity loop-shaping controller for the benchmark and score it",
+    )
     b.add_argument("--out", type=Path, default=None, help="directory for benchmark.json")
     b.add_argument("--plots", action="store_true", help="also write SVG figures (needs --out)")
     b.add_argument("--seed", type=int, default=0, help="measurement-noise seed (default 0)")
@@ -70,12 +76,23 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plots and args.out is None:
         raise InputError("--plots", "needs --out DIR")
-    K = example_pid() if args.pid else load_controller(args.controller)
-    label = "example PID" if args.pid else str(args.controller)
 
     def say(msg: str) -> None:
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
+
+    if args.hinf:
+        from .benchmark.hinf_design import design_benchmark_controller
+
+        say("designing the H-infinity loop-shaping controller (central solver, Tustin at 0.5 ms)")
+        K, rep = design_benchmark_controller()
+        label = (
+            f"flexjoint H-infinity loop shaping ({rep['order']} states, gamma {rep['gamma']:.4g})"
+        )
+    elif args.pid:
+        K, label = example_pid(), "example PID"
+    else:
+        K, label = load_controller(args.controller), str(args.controller)
 
     groups = ("nominal",) if args.nominal_only else ("nominal", "set1", "set2")
     r = run_benchmark(K, seed=args.seed, groups=groups, progress=say, keep_runs=args.plots)
