@@ -10,7 +10,9 @@ import pytest
 from flexjoint.cli import main
 
 
-@pytest.mark.parametrize("cmd", [[], ["design"], ["reproduce"], ["config"], ["export"], ["benchmark"], ["analyze"]])
+@pytest.mark.parametrize(
+    "cmd", [[], ["design"], ["reproduce"], ["config"], ["export"], ["benchmark"], ["analyze"]]
+)
 def test_help_on_every_command(cmd, capsys):
     with pytest.raises(SystemExit) as exc:
         main([*cmd, "--help"])
