@@ -19,17 +19,8 @@ CH4_GAMMA = 0.95356
 GAMMA_RTOL = 1e-4
 
 
-def ch4_problem():
-    """G = 1.0536·Gp(4.3), W1mod of (4.9), W2mod = 1/1.0487, no control weight."""
-    Gp = control.tf(
-        73.529 * np.array([1.0, 58.18, 1.455e4]), np.polymul([1.0, 0.3794], [1.0, 112.7, 2.808e4])
-    )
-    W1 = 0.73472 * control.tf([1.0, 2.857, 4.083], np.polymul([1.0, 0.0003], [1.0, 0.2439]))
-    return 1.0536 * Gp, W1, 1 / 1.0487
-
-
-def test_lmi_ch4_singular_gamma_and_verification():
-    G, W1, W2 = ch4_problem()
+def test_lmi_ch4_singular_gamma_and_verification(ch4_problem):
+    G, W1, W2 = ch4_problem
     r = mixsyn(G, W1, W2, solver="lmi", relax=1.02)
     print(
         f"\nLMI ch4: gamma_opt = {r.gamma_opt:.7f}, achieved = {r.gamma:.7f}, "
@@ -44,21 +35,21 @@ def test_lmi_ch4_singular_gamma_and_verification():
 
 
 @pytest.mark.parametrize("relax", [1.01, 1.05])
-def test_lmi_ch4_relax_bounds_the_achieved_norm(relax):
-    G, W1, W2 = ch4_problem()
+def test_lmi_ch4_relax_bounds_the_achieved_norm(relax, ch4_problem):
+    G, W1, W2 = ch4_problem
     r = mixsyn(G, W1, W2, relax=relax)
     assert r.gamma <= relax * r.gamma_opt * (1 + NORM_RTOL)
     assert r.verification.gamma_bound == pytest.approx(relax * r.gamma_opt, rel=1e-12)
 
 
-def test_lmi_user_gamma_below_optimum_raises():
-    G, W1, W2 = ch4_problem()
+def test_lmi_user_gamma_below_optimum_raises(ch4_problem):
+    G, W1, W2 = ch4_problem
     with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
         mixsyn(G, W1, W2, gamma=0.9)
 
 
-def test_lmi_user_gamma_above_optimum_meets_it():
-    G, W1, W2 = ch4_problem()
+def test_lmi_user_gamma_above_optimum_meets_it(ch4_problem):
+    G, W1, W2 = ch4_problem
     r = mixsyn(G, W1, W2, gamma=1.1)
     assert r.gamma <= 1.1 * (1 + NORM_RTOL)
     assert r.verification.passed
@@ -75,8 +66,8 @@ def test_hinfsyn_unstabilisable_plant_raises():
         hinfsyn(P)
 
 
-def test_hinfsyn_bad_arguments_raise():
-    G, W1, W2 = ch4_problem()
+def test_hinfsyn_bad_arguments_raise(ch4_problem):
+    G, W1, W2 = ch4_problem
     P = mixsyn_plant(G, W1, W2)
     with pytest.raises(InputError, match=r"relax: must lie in \[1.0005, 2\]"):
         hinfsyn(P, relax=1.0)
@@ -97,9 +88,9 @@ def test_lmi_biproper_plant_d22_nonzero():
     assert any("D22" in n for n in r.notes)
 
 
-def test_hinfsyn_failed_verification_is_raised(monkeypatch):
+def test_hinfsyn_failed_verification_is_raised(monkeypatch, ch4_problem):
     # a solver that returns a destabilising controller must never get through
-    G, W1, W2 = ch4_problem()
+    G, W1, W2 = ch4_problem
     P = mixsyn_plant(G, W1, W2)
     bad = lmi_mod.LmiSolution(
         controller=control.ss([], [], [], [[-100.0]]),
@@ -113,8 +104,8 @@ def test_hinfsyn_failed_verification_is_raised(monkeypatch):
         hinfsyn(P)
 
 
-def test_lmi_result_summary_mentions_gammas():
-    G, W1, W2 = ch4_problem()
+def test_lmi_result_summary_mentions_gammas(ch4_problem):
+    G, W1, W2 = ch4_problem
     text = mixsyn(G, W1, W2).summary()
     assert "gamma_opt = 0.9535" in text and "verification: stable" in text
 

@@ -18,17 +18,8 @@ from flexjoint.synthesis import check_stabilizable, closed_loop, mixsyn_plant, p
 RESP_RTOL = 1e-4
 
 
-def ch4_problem():
-    """Chapter-4 velocity problem: G = 1.0536·Gp(4.3), W1mod and W2mod of (4.9)."""
-    Gp = control.tf(
-        73.529 * np.array([1.0, 58.18, 1.455e4]), np.polymul([1.0, 0.3794], [1.0, 112.7, 2.808e4])
-    )
-    W1 = 0.73472 * control.tf([1.0, 2.857, 4.083], np.polymul([1.0, 0.0003], [1.0, 0.2439]))
-    return 1.0536 * Gp, W1, 1 / 1.0487
-
-
-def test_mixsyn_plant_ch4_dimensions_singular():
-    G, W1, W2 = ch4_problem()
+def test_mixsyn_plant_ch4_dimensions_singular(ch4_problem):
+    G, W1, W2 = ch4_problem
     P = mixsyn_plant(G, W1, W2)
     b = P.partition()
     # 3 plant states + 2 W1 states, W2 constant (SPEC §5 notes: 5 states, D12 = 0)
@@ -39,8 +30,8 @@ def test_mixsyn_plant_ch4_dimensions_singular():
     assert_allclose(b["D21"], [[1.0]])
 
 
-def test_mixsyn_plant_closed_loop_is_weighted_s_t_ks():
-    G, W1, W2 = ch4_problem()
+def test_mixsyn_plant_closed_loop_is_weighted_s_t_ks(ch4_problem):
+    G, W1, W2 = ch4_problem
     W3 = zpk(0.1, [-10.0], [-1000.0])
     P = mixsyn_plant(G, W1, W2, W3)
     K = control.ss(zpk(5.0, [-1.0], [-100.0]))
@@ -61,8 +52,8 @@ def test_mixsyn_plant_closed_loop_is_weighted_s_t_ks():
         assert_allclose(got[k, 0], np.asarray(ref[k](1j * w)).ravel(), rtol=RESP_RTOL)
 
 
-def test_mixsyn_plant_improper_weight_raises():
-    G, W1, _ = ch4_problem()
+def test_mixsyn_plant_improper_weight_raises(ch4_problem):
+    G, W1, _ = ch4_problem
     W2 = control.tf([1.0, 64.0, 1024.0], [1.0487])  # (s+32)²/1.0487, (2.33)
     with pytest.raises(
         InputError, match=r"W2: improper weight \(numerator degree 2 > denominator degree 0\)"
@@ -70,15 +61,15 @@ def test_mixsyn_plant_improper_weight_raises():
         mixsyn_plant(G, W1, W2)
 
 
-def test_mixsyn_plant_weight_pole_at_zero_raises():
-    G, _, W2 = ch4_problem()
+def test_mixsyn_plant_weight_pole_at_zero_raises(ch4_problem):
+    G, _, W2 = ch4_problem
     W1 = 0.73472 * control.tf([1.0, 2.857, 4.083], [1.0, 0.0003, 0.0])  # pole at s = 0
     with pytest.raises(InputError, match=r"W1: weight pole at .* open left half-plane"):
         mixsyn_plant(G, W1, W2)
 
 
-def test_mixsyn_plant_bad_inputs_raise():
-    G, W1, _ = ch4_problem()
+def test_mixsyn_plant_bad_inputs_raise(ch4_problem):
+    G, W1, _ = ch4_problem
     with pytest.raises(InputError, match="W2: a constant weight"):
         mixsyn_plant(G, W1, 0.0)
     with pytest.raises(InputError, match="G: must be SISO"):
@@ -87,7 +78,7 @@ def test_mixsyn_plant_bad_inputs_raise():
         mixsyn_plant(G, "W1")
 
 
-def test_pd_weight_values_and_properness():
+def test_pd_weight_values_and_properness(ch4_problem):
     w2 = 1 / 1.0487
     W = pd_weight(w2, [32.0, 32.0], 1e4)
     # DC gain equals w2mod; at the PD corner each factor has |1 + j| = √2 (the fast
@@ -96,7 +87,7 @@ def test_pd_weight_values_and_properness():
     assert_allclose(abs(complex(W(32j))), 2.0 * w2, rtol=1e-4)
     # proper (equal degrees) and accepted by mixsyn_plant on a relative-degree-1 plant
     assert len(W.num[0][0]) == len(W.den[0][0])
-    G, W1, _ = ch4_problem()
+    G, W1, _ = ch4_problem
     assert mixsyn_plant(G, W1, W).nstates == 7
 
 

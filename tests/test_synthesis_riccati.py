@@ -33,15 +33,6 @@ LMI_REGULAR_RTOL = 2e-4
 LMI_LOWER_RTOL = 1e-5
 
 
-def ch4_problem():
-    """G = 1.0536·Gp(4.3), W1mod of (4.9), W2mod = 1/1.0487, no control weight."""
-    Gp = control.tf(
-        73.529 * np.array([1.0, 58.18, 1.455e4]), np.polymul([1.0, 0.3794], [1.0, 112.7, 2.808e4])
-    )
-    W1 = 0.73472 * control.tf([1.0, 2.857, 4.083], np.polymul([1.0, 0.0003], [1.0, 0.2439]))
-    return 1.0536 * Gp, W1, 1 / 1.0487
-
-
 def textbook_problem():
     """Skogestad & Postlethwaite Example 2.11 (S/KS): G = 200/((10s+1)(0.05s+1)²),
     W1 = (s/M + wb)/(s + wb A), M = 1.5, wb = 10, A = 1e-4, control weight 1."""
@@ -52,8 +43,8 @@ def textbook_problem():
 
 
 @pytest.mark.slycot
-def test_riccati_matches_lmi_on_ch4_singular():
-    G, W1, W2 = ch4_problem()
+def test_riccati_matches_lmi_on_ch4_singular(ch4_problem):
+    G, W1, W2 = ch4_problem
     r_lmi = mixsyn(G, W1, W2, solver="lmi")
     r_ric = mixsyn(G, W1, W2, solver="riccati")
     print(
@@ -70,8 +61,8 @@ def test_riccati_matches_lmi_on_ch4_singular():
 
 
 @pytest.mark.slycot
-def test_riccati_epsilon_range_gives_same_gamma():
-    G, W1, W2 = ch4_problem()
+def test_riccati_epsilon_range_gives_same_gamma(ch4_problem):
+    G, W1, W2 = ch4_problem
     P = mixsyn_plant(G, W1, W2)
     gams = [solve_riccati(P, epsilon=e).gamma_opt for e in (1e-4, 1e-3, 1e-2)]
     print(f"\nch4 Riccati gamma_opt for eps 1e-4, 1e-3, 1e-2: {gams}")
@@ -97,22 +88,22 @@ def test_regular_textbook_problem_against_python_control():
     assert r_lmi.verification.passed and r_ric.verification.passed
 
 
-def test_riccati_without_slycot_raises_clear_error(monkeypatch):
-    G, W1, W2 = ch4_problem()
+def test_riccati_without_slycot_raises_clear_error(monkeypatch, ch4_problem):
+    G, W1, W2 = ch4_problem
     P = mixsyn_plant(G, W1, W2)
     monkeypatch.setitem(sys.modules, "slycot", None)  # makes `import slycot` fail
     with pytest.raises(FlexjointError, match=r"pip install flexjoint\[slicot\]"):
         solve_riccati(P)
 
 
-def test_regularize_epsilon_out_of_range_raises():
-    G, W1, W2 = ch4_problem()
+def test_regularize_epsilon_out_of_range_raises(ch4_problem):
+    G, W1, W2 = ch4_problem
     with pytest.raises(InputError, match=r"epsilon: must lie in \[1e-08, 0.1\]"):
         regularize(mixsyn_plant(G, W1, W2), epsilon=0.5)
 
 
-def test_regularize_adds_eps_u_only_when_needed():
-    G, W1, W2 = ch4_problem()
+def test_regularize_adds_eps_u_only_when_needed(ch4_problem):
+    G, W1, W2 = ch4_problem
     Pr, notes = regularize(mixsyn_plant(G, W1, W2), epsilon=1e-3)
     assert Pr.z_names[-1] == "eps u" and len(notes) == 1
     assert_allclose(Pr.partition()["D12"][-1], [1e-3])
@@ -129,10 +120,10 @@ def test_regularize_adds_eps_u_only_when_needed():
 
 
 @pytest.mark.slycot
-def test_riccati_user_gamma_below_optimum_raises():
+def test_riccati_user_gamma_below_optimum_raises(ch4_problem):
     from flexjoint.errors import SynthesisError
 
-    G, W1, W2 = ch4_problem()
+    G, W1, W2 = ch4_problem
     with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
         mixsyn(G, W1, W2, solver="riccati", gamma=0.9)
 
