@@ -19,6 +19,7 @@ from flexjoint.loops import LoopBlocks, nested_loop
 from flexjoint.metrics import step_metrics
 from flexjoint.models import load_parameter_set, motorlink_ss
 from flexjoint.robustness import UncertainBox, corners, random_samples
+from flexjoint.robustness.batch import evaluate
 from flexjoint.study.printed import printed_tf
 
 P = load_parameter_set("comau_axis1")
@@ -186,3 +187,25 @@ def test_settling_excursion_between_grid_points_is_found():
     assert m.overshoot > 0.05  # the excursion is real
     assert_allclose(res.settling_times[0.05][28], m.settling_times[0.05], rtol=METRIC_RTOL)
     assert_allclose(res.overshoot[28], m.overshoot, rtol=METRIC_RTOL)
+
+
+def test_evaluate_executor_gives_identical_results():
+    # any executor with map(); chunk boundaries are fixed, so results are bitwise equal
+    from concurrent.futures import ThreadPoolExecutor
+
+    p = load_parameter_set("comau_axis1")
+    box = UncertainBox.from_spec(p, 1.0536, {"Jl": {"rel": 0.05}, "Kr": {"rel": 0.1}})
+    s = random_samples(box, 120, seed=3)
+    a = evaluate(s.values, printed_tf("4.13"), printed_tf("4.23"), chunk=50)
+    with ThreadPoolExecutor(2) as ex:
+        b = evaluate(s.values, printed_tf("4.13"), printed_tf("4.23"), chunk=50, executor=ex)
+    for key in ("stable", "overshoot", "rise_time", "final_value"):
+        assert np.array_equal(getattr(a, key), getattr(b, key), equal_nan=True), key
+
+
+def test_evaluate_executor_without_map_rejected():
+    p = load_parameter_set("comau_axis1")
+    box = UncertainBox.from_spec(p, 1.0536, {"Jl": {"rel": 0.05}})
+    s = random_samples(box, 4, seed=0)
+    with pytest.raises(InputError, match="executor"):
+        evaluate(s.values, printed_tf("4.13"), printed_tf("4.23"), executor=object())

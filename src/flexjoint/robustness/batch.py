@@ -379,6 +379,7 @@ def evaluate(
     max_horizon: float = MAX_HORIZON,
     keep_poles: bool = False,
     progress: Progress | None = None,
+    executor: Any = None,
 ) -> BatchResult:
     """Stability and exact step metrics of the nested loop for every sample.
 
@@ -402,6 +403,11 @@ def evaluate(
         precedence over ``threads``; each worker imports flexjoint once).
     progress : callable, optional
         ``progress(done, total)`` after each chunk.
+    executor : concurrent.futures.Executor-like, optional
+        Runs the chunks instead of ``threads``/``processes``: any object whose
+        ``map(fn, iterable)`` yields results in order (a
+        ``concurrent.futures`` executor, or ``dask.distributed.Client.get_executor()``).
+        Chunk boundaries do not depend on it, so the results are identical.
 
     Returns
     -------
@@ -437,7 +443,11 @@ def evaluate(
 
     parts: list[dict[str, Any]] = []
     done = 0
-    if threads == 1 and processes == 1:
+    if executor is not None:
+        if not callable(getattr(executor, "map", None)):
+            raise InputError("executor", "must have a map(fn, iterable) method, or be None")
+        results = executor.map(_work_packed, [job(s) for s in starts])
+    elif threads == 1 and processes == 1:
         results = (_work(*job(s)) for s in starts)
     elif processes > 1:
         ex = ProcessPoolExecutor(max_workers=int(processes))
@@ -452,7 +462,7 @@ def evaluate(
             if progress:
                 progress(done, N)
     finally:
-        if threads > 1 or processes > 1:
+        if executor is None and (threads > 1 or processes > 1):
             ex.shutdown()
 
     def cat(key: str) -> np.ndarray:
