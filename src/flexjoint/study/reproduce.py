@@ -1,4 +1,4 @@
-"""Machine-checked reproduction of the source study's chapters 2–4.
+"""Machine-checked reproduction of the source study's chapters 2–5.
 
 :func:`reproduce` recomputes, claim by claim, what the study prints — plants
 from the physical parameters, spec-derived numbers and weights, H∞ synthesis
@@ -14,7 +14,8 @@ Every claim gets one of three statuses: ``reproduced`` (within the tolerance of
 ``explained`` (a known cause, cited by its SPEC §12 inconsistency id).
 
 The chapter work lives in :mod:`.reproduce_ch2`, :mod:`.reproduce_ch3`,
-:mod:`.reproduce_ch4`; the HTML report and figures in :mod:`.reproduce_report`.
+:mod:`.reproduce_ch4`, :mod:`.reproduce_ch5`; the HTML report and figures in
+:mod:`.reproduce_report`.
 
 Examples
 --------
@@ -45,6 +46,7 @@ from .claims import Claim, claims_summary, compare, compare_printed, compare_tf
 from .printed import inconsistency, load_common, printed_claim
 
 __all__ = [
+    "CHAPTERS",
     "TOLERANCES",
     "ChapterOutput",
     "Reproduction",
@@ -107,6 +109,8 @@ TOLERANCES = {
 #: notes, from prototyping — the study itself prints no γ). A reference, not a result.
 REFERENCE_GAMMA_CH4 = 0.95356
 REFERENCE_GAMMA_EQ = "4.10"
+#: Chapters :func:`reproduce` can recompute.
+CHAPTERS = (2, 3, 4, 5)
 
 
 # --------------------------------------------------------------------------- records
@@ -468,25 +472,25 @@ def _check_chapters(chapters: Any) -> tuple[int, ...]:
         raise InputError(
             "chapters", f"must be a sequence of chapter numbers, got {chapters!r}"
         ) from None
-    if not ch or any(c not in (2, 3, 4) for c in ch) or len(set(ch)) != len(ch):
-        raise InputError("chapters", f"must be a non-empty subset of (2, 3, 4), got {chapters!r}")
+    if not ch or any(c not in CHAPTERS for c in ch) or len(set(ch)) != len(ch):
+        raise InputError("chapters", f"must be a non-empty subset of {CHAPTERS}, got {chapters!r}")
     return tuple(sorted(ch))
 
 
 def reproduce(
     out_dir: str | Path,
     *,
-    chapters: Sequence[int] = (2, 3, 4),
+    chapters: Sequence[int] = CHAPTERS,
     progress: Callable[[str], None] | None = None,
 ) -> Reproduction:
-    """Recompute the study's chapters 2–4 claim by claim; write ``claims.json`` and ``report.html``.
+    """Recompute the study's chapters 2–5 claim by claim; write ``claims.json`` and ``report.html``.
 
     Parameters
     ----------
     out_dir : path-like
         Output directory (created if missing).
     chapters : sequence of int
-        Subset of ``(2, 3, 4)``. The spec-derived numbers are always included.
+        Subset of ``(2, 3, 4, 5)`` (default: all). The spec-derived numbers are always included.
     progress : callable(str), optional
         Called with a short message at each stage.
 
@@ -516,10 +520,15 @@ def reproduce(
         raise InputError("out_dir", f"{str(out)!r} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
 
-    from . import reproduce_ch2, reproduce_ch3, reproduce_ch4
+    from . import reproduce_ch2, reproduce_ch3, reproduce_ch4, reproduce_ch5
     from .reproduce_report import write_outputs
 
-    runners = {2: reproduce_ch2.chapter2, 3: reproduce_ch3.chapter3, 4: reproduce_ch4.chapter4}
+    runners = {
+        2: reproduce_ch2.chapter2,
+        3: reproduce_ch3.chapter3,
+        4: reproduce_ch4.chapter4,
+        5: reproduce_ch5.chapter5,
+    }
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     say("spec-derived numbers (SPEC §3)")

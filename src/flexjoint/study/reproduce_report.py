@@ -50,6 +50,11 @@ HEADLINE = (
     ("4.22", "rise_time_kt_twice"),
     ("4.25", "rise_time"),
     ("Fig. 4.20", "link_settling_time"),
+    ("5.5", "omega_2"),
+    ("5.3", "nested_loop_stable"),
+    ("5.2–5.3", "robust_in_overshoot"),
+    ("5.7", "nested_loop_stable"),
+    ("5.6–5.7", "robust_in_rise_time"),
 )
 
 
@@ -132,6 +137,19 @@ def build_figures(outputs: Mapping[int, ChapterOutput]) -> list[tuple[Any, str]]
         lp = _get(outputs, n, key)
         if lp is not None:
             loops[label] = lp.L if hasattr(lp, "L") else lp.position.L
+    ch5 = _get(outputs, 5, "chapter5_nichols")
+    if ch5:
+        figs.append(
+            (
+                nichols_plot(
+                    ch5, Tp0=c.Tp0, Sp0=c.Sp0, title="Chapter 5: position open loops over Table 5.1"
+                ),
+                "Nichols chart of the position open loops L_p of the chapter-4 pair (4.13)/(4.23) "
+                "and of solution I (5.2)/(5.3) at both ends of every Table 5.1 row (physics "
+                "plant), and of solution II (5.6)/(5.7) at the nominal plant (its closed loop is "
+                "unstable), against the constant-|T| = Tp0 and constant-|S| = Sp0 loci.",
+            )
+        )
     if loops:
         figs.append(
             (
@@ -182,16 +200,36 @@ def _fmt(x: float) -> str:
     return "—" if not math.isfinite(x) else f"{x:.6g}"
 
 
+def _add_section(rep: Any, blocks: Sequence[tuple[str, Any]]) -> None:
+    """Render a chapter's report blocks (``heading`` / ``paragraph`` / ``table``)."""
+    for kind, content in blocks:
+        if kind == "heading":
+            rep.add_heading(content)
+        elif kind == "paragraph":
+            rep.add_paragraph(content)
+        elif kind == "table":
+            rows, caption = content
+            rep.add_table(rows, caption=caption)
+        else:
+            raise ValueError(f"unknown report block kind {kind!r}")
+
+
 def build_report(
     claims: Sequence[Claim],
     syntheses: Sequence[SynthesisRecord],
     figures: Sequence[tuple[Any, str]],
     timings: Mapping[str, float],
+    sections: Sequence[Sequence[tuple[str, Any]]] = (),
 ):
-    """The :class:`~flexjoint.report.Report` of the reproduction."""
+    """The :class:`~flexjoint.report.Report` of the reproduction.
+
+    ``sections``: extra chapter sections (lists of ``(kind, content)`` blocks,
+    e.g. the chapter-5 tables of :func:`flexjoint.study.reproduce_ch5.report_section`),
+    placed before the claims table.
+    """
     from ..report import Report
 
-    rep = Report("flexjoint — reproduction of the source study, chapters 2–4")
+    rep = Report("flexjoint — reproduction of the source study, chapters 2–5")
     s = claims_summary(claims)
     rep.add_paragraph(
         "Every number below is recomputed from the physical parameters and the study's method "
@@ -238,6 +276,8 @@ def build_report(
     ]
     if rows:
         rep.add_table(rows, caption="H∞ synthesis re-runs with the study's weights")
+    for blocks in sections:
+        _add_section(rep, blocks)
     rep.add_heading("Claims")
     rep.add_claims_table(claims, caption="Claim-by-claim reproduction")
     rep.add_heading("Figures")
@@ -258,7 +298,8 @@ def write_outputs(
 ) -> tuple[dict[str, Path], list[str]]:
     """Build figures and report, then write ``claims.json`` and ``report.html`` atomically."""
     figures = build_figures(outputs)
-    rep = build_report(claims, syntheses, figures, timings)
+    sections = [o.systems["chapter5_section"] for n, o in sorted(outputs.items()) if n == 5]
+    rep = build_report(claims, syntheses, figures, timings, sections)
     rep.to_html()  # render fully before anything is written
     paths = {
         "claims_json": write_claims_json(claims, out_dir / "claims.json"),

@@ -1,0 +1,395 @@
+"""Reproduction of chapter 5: robustness of the chapter-4 pair and two robust pairs.
+
+Claims:
+
+* from :func:`flexjoint.robustness.chapter5.reproduce_chapter5`: the printed
+  ``Kr`` bounds of Table 5.1, the nominal stability of every pair (physics and
+  printed plant; an unstable loop is ``differs`` with its closed-loop poles)
+  and "solution I robust in overshoot" / "solution II robust in rise time"
+  as measurable criteria over every Table 5.1 row and corner (5.8–5.13);
+* the weights: (5.4) ``W1`` from the specs with ``ω1 = 5e-5`` (the design
+  choice its pole shows), the gain ``1/Tp0`` of (5.4) ``W2``, and ``ω2`` of
+  (5.5) from ``ω1 = 2e-5`` by (1.15);
+* the structure the weights imply for the printed controllers: the velocity
+  controllers (5.2), (5.6) need one integrator (ramp spec, type 1, velocity
+  plant without a pole at 0), carry the W1mod pole ``−λ = −0.1 ωc`` (1.27) and
+  cancel the velocity plant's poles and zeros; the position controllers
+  (5.3), (5.7) cancel the poles and the zero of *their own* velocity loop
+  ``T_v`` and carry ``−λ``. A structure claim compares the printed root
+  (thesis) with the root the weights / loop imply (computed) at
+  :data:`~flexjoint.study.reproduce.STRUCTURE_RTOL`.
+
+The report section gives the three pairs' tables in the study's form
+(range -> stability, overshoot, rise and settling ranges) with the stability
+verdicts stated plainly, and a Nichols overlay of the open loops over the
+Table 5.1 samples against the ``|T| = Tp0`` / ``|S| = Sp0`` loci.
+
+Not checked (stated in the report): ``ω1`` and ``ω3`` of (5.5) themselves and
+the gains ``Kc`` of (5.2)/(5.3): the chapter-5 solver outputs are not printed,
+so the factor ``Kc`` cannot be separated from the solver gain.
+
+Examples
+--------
+>>> from flexjoint.study.reproduce_ch5 import weight_claims
+>>> {c.quantity: c.status for c in weight_claims()}["omega_2"]
+'reproduced'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import control
+import numpy as np
+
+from ..factored import Factored
+from ..loops import LoopBlocks, nested_loop, velocity_loop
+from ..lti import to_zpk
+from ..models import load_parameter_set, motorlink_ss
+from ..robustness.chapter5 import (
+    CRITERIA,
+    KT_IMPLIED,
+    PAIRS,
+    Chapter5Result,
+    reproduce_chapter5,
+    table51_rows,
+)
+from ..weights import ws_omega2, ws_weight
+from .claims import Claim, compare, compare_printed
+from .printed import printed_claim, printed_factored, printed_tf
+from .reproduce import (
+    STRUCTURE_RTOL,
+    ChapterOutput,
+    explain,
+    reduced_factored,
+    study_constraints,
+    tf_claims,
+)
+from .reproduce_ch2 import suffixed
+
+__all__ = ["POINTS", "chapter5", "nichols_loops", "report_section", "structure_claims"]
+
+#: Grid points per Table 5.1 row in the reproduction (ends included).
+POINTS = 11
+#: ω1 of the (5.4) velocity W1 (design choice, as its pole (s+5e-5) shows; = (4.19)).
+OMEGA1_V5 = 5e-5
+#: ω1 of the (5.5) position weights (printed design choice).
+OMEGA1_P5 = 2e-5
+#: λ of W1mod as a fraction of ωc (1.27), as in chapter 4.
+LAMBDA_FACTOR = 0.1
+PHYSICS = "physics plant (comau_axis1, 3-state motor-link velocity model)"
+PRINTED = "printed plant (4.3)"
+
+
+def weight_claims() -> list[Claim]:
+    """(5.4) W1 and the gain of W2 from the specs; (5.5) ω2 from ω1 by (1.15)."""
+    c = study_constraints()
+    W1 = ws_weight(c.S0_bound, OMEGA1_V5, c.Sp0)
+    out = suffixed(
+        tf_claims(
+            "5.4",
+            printed_factored("5.4", "W1"),
+            W1,
+            f"W1 = WS (1.12) from the specs with ω1 = {OMEGA1_V5:g} (the design choice the "
+            "printed pole shows; the same weight as (4.19))",
+        ),
+        "_w1",
+    )
+    pf = printed_factored("5.4", "W2")
+    g = compare("5.4", "w2_gain", pf.gain, 1.0 / c.Tp0, "", pf.gain_rtol)
+    out.append(
+        dataclasses.replace(
+            g,
+            note=f"{g.note}; W2 = (s+ω3)²/Tp0 in the study's convention (as (4.19)): gain 1/Tp0 "
+            "from the overshoot spec; the zeros −ω3 = −15 are the design choice itself",
+        )
+    )
+    pc = printed_claim("5.5", "omega_2")
+    w2 = ws_omega2(c.S0_bound, OMEGA1_P5, c.Sp0)
+    cl = compare_printed(pc, w2)
+    out.append(
+        dataclasses.replace(
+            cl,
+            note=f"{cl.note}; ω2 = sqrt(ω1 Sp0 / a) (1.15) with the printed ω1 = {OMEGA1_P5:g}, "
+            f"a = {c.S0_bound:g}, Sp0 = {c.Sp0:.5g}",
+        )
+    )
+    return out
+
+
+def _nearest(roots: np.ndarray, target: complex) -> complex:
+    return complex(min(roots, key=lambda r: abs(r - target) / max(abs(target), 1e-300)))
+
+
+def _root_claim(
+    eq: str, quantity: str, printed_roots: np.ndarray, target: complex, what: str
+) -> list[Claim]:
+    """Printed root nearest ``target`` (thesis) against ``target`` (computed)."""
+    p = _nearest(printed_roots, target)
+    if abs(target.imag) > 0:
+        out = []
+        for q, fn, unit in (
+            ("wn", abs, "rad/s"),
+            ("zeta", lambda z: -z.real / abs(z), ""),
+        ):
+            c = compare(eq, f"{quantity}_{q}", fn(p), fn(target), unit, STRUCTURE_RTOL)
+            out.append(c)
+    else:
+        out = [compare(eq, quantity, p.real, target.real, "rad/s", STRUCTURE_RTOL)]
+    note = (
+        f"structure: {what}; printed root nearest it {p.real:.6g}{p.imag:+.6g}j (thesis), "
+        f"implied root {target.real:.6g}{target.imag:+.6g}j (computed); match within "
+        f"{STRUCTURE_RTOL:g} (STRUCTURE_RTOL)"
+    )
+    return [dataclasses.replace(c, note=f"{c.note}; {note}") for c in out]
+
+
+def _upper(roots: np.ndarray) -> list[complex]:
+    """Real roots and the upper root of each complex pair."""
+    return [complex(r) for r in roots if r.imag >= -1e-12 * max(abs(r), 1.0)]
+
+
+def _velocity_structure(eq: str, K: Factored, Gp: control.LTI, suffix: str, label: str):
+    c = study_constraints()
+    out: list[Claim] = []
+    n0 = int(np.sum(np.abs(K.poles()) <= 1e-9))
+    _, zeros, poles = to_zpk(Gp)
+    plant_int = int(np.sum(np.abs(poles) <= 1e-9))
+    if not suffix:
+        cl = compare(eq, "n_integrators", float(n0), float(c.system_type - plant_int), "", 0.0)
+        out.append(
+            dataclasses.replace(
+                cl,
+                note=f"{cl.note}; structure: thesis = poles at 0 of the printed controller, "
+                f"computed = type ν+p = {c.system_type} required by the ramp spec (SPEC §3) minus "
+                f"{plant_int} plant pole(s) at 0 (velocity plant)",
+            )
+        )
+        lam = LAMBDA_FACTOR * c.omega_c
+        out += _root_claim(
+            eq, "w1mod_pole", K.poles(), complex(-lam), "W1mod pole −λ = −0.1 ωc (1.27)"
+        )
+    kz, kp = K.zeros(), K.poles()
+    for i, r in enumerate(_upper(poles), 1):
+        kind = "pair" if abs(r.imag) > 0 else "real"
+        out += suffixed(
+            _root_claim(
+                eq,
+                f"zero_cancels_plant_pole_{kind}_{i}",
+                kz,
+                r,
+                f"controller zero cancelling the pole of the {label}",
+            ),
+            suffix,
+        )
+    for i, r in enumerate(_upper(zeros), 1):
+        kind = "pair" if abs(r.imag) > 0 else "real"
+        out += suffixed(
+            _root_claim(
+                eq,
+                f"pole_cancels_plant_zero_{kind}_{i}",
+                kp,
+                r,
+                f"controller pole cancelling the zero of the {label}",
+            ),
+            suffix,
+        )
+    return out
+
+
+def _position_structure(eq: str, eq_v: str, K: Factored) -> list[Claim]:
+    """(5.3)/(5.7) against their own velocity loop T_v (printed plant, printed Gc_v)."""
+    c = study_constraints()
+    v = velocity_loop(printed_tf("4.3"), printed_tf(eq_v), LoopBlocks(Kt=KT_IMPLIED))
+    Tv = reduced_factored(v.T)  # near pole-zero pairs cancelled (CANCEL_RTOL)
+    tz, tp = Tv.zeros(), Tv.poles()
+    label = f"T_v of ({eq_v}) on the {PRINTED}, Kt = {KT_IMPLIED}"
+    out: list[Claim] = []
+    for i, r in enumerate(sorted(_upper(tp), key=lambda x: -abs(x)), 1):
+        out += _root_claim(
+            eq,
+            f"zero_cancels_tv_pole_{i}",
+            K.zeros(),
+            r,
+            f"controller zero cancelling a pole of {label}",
+        )
+    for i, r in enumerate(_upper(tz), 1):
+        out += _root_claim(
+            eq,
+            f"pole_cancels_tv_zero_{i}",
+            K.poles(),
+            r,
+            f"controller pole cancelling the zero of {label}",
+        )
+    lam = LAMBDA_FACTOR * c.omega_c
+    out += _root_claim(eq, "w1mod_pole", K.poles(), complex(-lam), "W1mod pole −λ = −0.1 ωc (1.27)")
+    return out
+
+
+def structure_claims() -> list[Claim]:
+    """Do the printed controllers have the structure the weights and loops imply?
+
+    Examples
+    --------
+    >>> cl = {(c.eq, c.quantity): c for c in structure_claims()}
+    >>> cl[("5.2", "n_integrators")].status
+    'reproduced'
+    """
+    p = load_parameter_set("comau_axis1")
+    plants = {"": (printed_tf("4.3"), PRINTED), "_physics_plant": (motorlink_ss(p), PHYSICS)}
+    out: list[Claim] = []
+    for name in ("solution I", "solution II"):
+        ev, ep = PAIRS[name]
+        K = printed_factored(ev)
+        for suffix, (G, label) in plants.items():
+            cl = _velocity_structure(ev, K, G, suffix, label)
+            if suffix:
+                cl = explain(
+                    cl,
+                    "4.3-real-pole",
+                    "the controller cancels the printed plant's real pole, not the physical one",
+                    only=lambda x: "real" in x.quantity,
+                )
+                cl = explain(
+                    cl,
+                    "4.3-quadratic",
+                    "the physics s-coefficient 112.37 vs the printed 112.6/112.7",
+                    only=lambda x: "pair" in x.quantity,
+                )
+            out += cl
+        out += _position_structure(ep, ev, printed_factored(ep))
+    # diagnosis of (5.7): its denominator is that of (5.3), designed around T_v of (5.2)
+    d3, d7 = printed_factored("5.3").poles(), printed_factored("5.7").poles()
+    if len(d3) == len(d7) and np.allclose(np.sort_complex(d3), np.sort_complex(d7), rtol=1e-9):
+        z52 = ", ".join(f"{z.real:.4g}" for z in printed_factored("5.2").zeros() if z.imag == 0)
+        diag = (
+            "the printed (5.7) has exactly the denominator of (5.3) (solution I's position "
+            f"controller, designed around T_v of (5.2), whose real zeros are {z52}): its poles fit "
+            "solution I's velocity loop, not the loop of (5.6) it is printed with"
+        )
+        out = [
+            dataclasses.replace(c, note=f"{c.note}; {diag}")
+            if c.eq == "5.7" and c.status == "differs"
+            else c
+            for c in out
+        ]
+    return out
+
+
+def _loop_of(params: Any, Kt: float, ev: str, ep: str) -> control.StateSpace:
+    nl = nested_loop(motorlink_ss(params), printed_tf(ev), printed_tf(ep), LoopBlocks(Kt=Kt))
+    return nl.position.L
+
+
+def nichols_loops(Kt: float = KT_IMPLIED) -> dict[str, Any]:
+    """Position open loops ``L_p`` at the ends of every Table 5.1 row (physics plant).
+
+    Chapter-4 pair and solution I as sample sets; solution II at the nominal
+    plant only (its closed loop is unstable there).
+    """
+    p = load_parameter_set("comau_axis1")
+    rows = table51_rows(p, Kt)
+    out: dict[str, Any] = {}
+    for name in ("chapter 4", "solution I"):
+        ev, ep = PAIRS[name]
+        Ls = []
+        for _, box in rows:
+            par = box.parameters[0]
+            for val in (par.low, par.high):
+                kt = val if par.name == "Kt" else Kt
+                q = p if par.name == "Kt" else p.replace(**{par.name: val})
+                Ls.append(_loop_of(q, kt, ev, ep))
+        out[f"{name} ({ev})/({ep}), Table 5.1 row ends"] = Ls
+    ev, ep = PAIRS["solution II"]
+    out[f"solution II ({ev})/({ep}), nominal (closed loop unstable)"] = _loop_of(p, Kt, ev, ep)
+    return out
+
+
+def _fmt(r: list[float], pct: bool = False) -> str:
+    if any(not math.isfinite(x) for x in r):
+        return "—"
+    return f"{100 * r[0]:.3g} .. {100 * r[1]:.3g}" if pct else f"{r[0]:.4g} .. {r[1]:.4g}"
+
+
+def report_section(res: Chapter5Result) -> list[tuple[str, Any]]:
+    """Blocks of the chapter-5 report section: ``("heading"|"paragraph"|"table", content)``.
+
+    A table's content is ``(rows, caption)``.
+    """
+    blocks: list[tuple[str, Any]] = [
+        ("heading", "Chapter 5: robustness of the printed controller pairs"),
+        (
+            "paragraph",
+            f"{res.note} Each pair is checked on the nominal physics plant, on the physics "
+            "plant with the print-consistent motor friction and on the printed plant (4.3); "
+            "then every Table 5.1 row (one parameter over its range, "
+            f"{POINTS} points, ends included) and every corner of (Kt, Kr) (5.8–5.11) and of "
+            "(Kt, Kr, fm, f) (5.12–5.13), with Kt ± 5 % and, separately, ± 30 %, with the "
+            "batch engine (physics plant).",
+        ),
+    ]
+    for rep in res.pairs.values():
+        verdict = "STABLE" if rep.nominal_stable else "NOT STABLE"
+        text = (
+            f"{rep.name} ({rep.eqs[0]})/({rep.eqs[1]}): nominal nested loop {verdict}. "
+            + " ".join(f"On the {v.plant}: {v.note}." for v in rep.verdicts.values())
+        )
+        if not rep.nominal_stable:
+            text += (
+                " The printed controller pair does not stabilise the loop it is meant for; "
+                "every table row below is therefore unstable (0/n)."
+            )
+        blocks.append(("paragraph", text))
+        rows = [
+            {
+                "case": r["label"],
+                "parameters": r["parameters"],
+                "stable": f"{r['stable']}/{r['n']}",
+                "overshoot (%)": _fmt(r["overshoot"], pct=True),
+                "rise time 10–90 % (s)": _fmt(r["rise_time"]),
+                "settling 5 % (s)": _fmt(r["settling_time"]),
+                "phase margin (deg)": _fmt(r.get("phase_margin", [math.nan, math.nan])),
+            }
+            for r in rep.rows
+        ]
+        blocks.append(
+            (
+                "table",
+                (rows, f"{rep.name} ({rep.eqs[0]})/({rep.eqs[1]}): Table 5.1 rows and corners"),
+            )
+        )
+    blocks.append(
+        (
+            "table",
+            (
+                [{"criterion": k, "definition": v} for k, v in CRITERIA.items()],
+                "Measurable criteria of the qualitative chapter-5 claims",
+            ),
+        )
+    )
+    blocks.append(
+        (
+            "paragraph",
+            "Not checked: ω1 = 2e-5 and ω3 = 15 of (5.5) enter only through ω2 (checked) and "
+            "through weight factors that the post-processing removes or that are not visible "
+            "in the printed controller; the gains Kc = 1.2 of (5.2) and Kc = 0.4 of (5.3) "
+            "cannot be separated from the solver gain because the chapter-5 solver outputs "
+            "are not printed (and H∞ controllers are not unique).",
+        )
+    )
+    return blocks
+
+
+def chapter5() -> ChapterOutput:
+    """All chapter-5 claims, the report section and the Nichols figure's systems."""
+    res = reproduce_chapter5(points=POINTS)
+    out = ChapterOutput()
+    out.claims += res.claims
+    out.claims += weight_claims()
+    out.claims += structure_claims()
+    out.systems["chapter5"] = res
+    out.systems["chapter5_section"] = report_section(res)
+    out.systems["chapter5_nichols"] = nichols_loops(res.Kt)
+    return out
