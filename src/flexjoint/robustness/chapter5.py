@@ -46,6 +46,7 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import control
 import numpy as np
 
 from ..errors import InputError
@@ -262,6 +263,11 @@ def _verdict(plant: str, G: Any, Kt: float, Kv: Any, Kp: Any) -> Verdict:
             bad = loop.poles[loop.poles.real >= 0]
             parts.append(
                 f"{what} NOT internally stable; unstable closed-loop poles: " + _fmt_poles(bad)
+            )
+            gm, pm, _, wg, wp, _ = control.stability_margins(loop.L)
+            parts.append(
+                f"its open loop has phase margin {pm:.4g} deg at {wp:.4g} rad/s and gain margin "
+                f"{gm:.4g} at {wg:.4g} rad/s (python-control stability_margins)"
             )
     return Verdict(
         plant=plant,

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import control
+import numpy as np
 
 from ..weights import ws_weight, wt_weight
 from .claims import Claim, claims_summary, write_claims_json
@@ -22,6 +23,9 @@ __all__ = ["HEADLINE", "build_figures", "build_report", "write_outputs"]
 
 #: Horizon (s) of the step-response figures.
 STEP_FIGURE_HORIZON = 0.6
+#: Frequency grid (rad/s) of the chapter-5 Nichols overlay (33 loops: a fixed
+#: grid keeps it cheap; the default grid from all poles/zeros takes ~6 s).
+NICHOLS_OMEGA_CH5 = np.logspace(-2.0, 4.0, 400)
 #: Claims shown in the headline table of the report, ``(eq, quantity)``.
 HEADLINE = (
     ("2.19", "pole_pair_1_wn"),
@@ -142,7 +146,11 @@ def build_figures(outputs: Mapping[int, ChapterOutput]) -> list[tuple[Any, str]]
         figs.append(
             (
                 nichols_plot(
-                    ch5, Tp0=c.Tp0, Sp0=c.Sp0, title="Chapter 5: position open loops over Table 5.1"
+                    ch5,
+                    Tp0=c.Tp0,
+                    Sp0=c.Sp0,
+                    omega=NICHOLS_OMEGA_CH5,
+                    title="Chapter 5: position open loops over Table 5.1",
                 ),
                 "Nichols chart of the position open loops L_p of the chapter-4 pair (4.13)/(4.23) "
                 "and of solution I (5.2)/(5.3) at both ends of every Table 5.1 row (physics "
