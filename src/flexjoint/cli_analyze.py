@@ -1,7 +1,16 @@
 """The ``flexjoint analyze`` subcommand: robustness of a nested design over an uncertainty box.
 
     flexjoint analyze CONFIG.toml [--samples N] [--method M] [--seed S] [--out DIR]
-        [--threads T] [--chunk C] [--no-figures] [-q]
+        [--threads T | --processes P | --workers W | --scheduler ADDRESS]
+        [--chunk C] [--no-figures] [-q]
+
+Where the batch engine runs (:func:`flexjoint.robustness.distributed.open_executor`,
+the same for the sample sweep and the worst-case search; the results are
+identical whichever way): in-process (default; ``--threads T`` threads), a
+pool of ``--processes P`` worker processes, a Dask ``LocalCluster`` of
+``--workers W`` worker processes started for the run, or an existing Dask
+cluster ``--scheduler tcp://host:port`` (its workers need the same flexjoint,
+numpy, scipy and python-control). Dask is optional: ``pip install "flexjoint[dask]"``.
 
 ``CONFIG.toml`` is a design config (:func:`flexjoint.config.parse_config`, see
 ``flexjoint config``) plus an ``[uncertainty]`` table::
@@ -69,8 +78,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     >>> p = argparse.ArgumentParser(prog="flexjoint")
     >>> a = add_parser(p.add_subparsers(dest="command"))
     >>> ns = p.parse_args(["analyze", "c.toml", "--samples", "500"])
-    >>> ns.samples, ns.method, str(ns.out)
-    (500, None, 'flexjoint-analyze')
+    >>> ns.samples, ns.method, str(ns.out), ns.workers, ns.scheduler
+    (500, None, 'flexjoint-analyze', None, None)
     """
     a = subparsers.add_parser(
         "analyze",
@@ -84,7 +93,24 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     a.add_argument("--samples", type=int, default=None, help="number of samples (lhs / random)")
     a.add_argument("--method", choices=METHODS, default=None, help="sampling method")
     a.add_argument("--seed", type=int, default=None, help="random seed")
-    a.add_argument("--threads", type=int, default=None, help="worker threads")
+    a.add_argument("--threads", type=int, default=None, help="worker threads (in-process)")
+    where = a.add_mutually_exclusive_group()
+    where.add_argument(
+        "--processes", type=int, default=None, metavar="P", help="a pool of P worker processes"
+    )
+    where.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="W",
+        help="run on a local Dask cluster of W worker processes (needs flexjoint[dask])",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on the existing Dask cluster at ADDRESS, e.g. tcp://host:8786",
+    )
     a.add_argument("--chunk", type=int, default=None, help="samples per batch chunk")
     a.add_argument("--out", type=Path, default=Path("flexjoint-analyze"), help="output directory")
     a.add_argument("--no-figures", action="store_true", help="skip the Nichols chart")
@@ -242,6 +268,7 @@ def run(args: argparse.Namespace) -> int:
     from .lti import to_zpk
     from .robustness import UncertainBox, worst_case
     from .robustness.batch import evaluate
+    from .robustness.distributed import check_executor_options, open_executor
     from .robustness.margins import batch_loop_margins
     from .robustness.tables import DEFINITIONS, format_table, summary_row, write_csv, write_json
 
@@ -256,6 +283,14 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, key)
         if v is not None:
             u[key] = _int(f"--{key}", v, 0 if key == "seed" else 1)
+    processes = getattr(args, "processes", None)
+    where = {
+        "workers": getattr(args, "workers", None),
+        "scheduler": getattr(args, "scheduler", None),
+        "processes": 1 if processes is None else processes,
+        "threads": u["threads"],
+    }
+    check_executor_options(**where, field_prefix="--")  # fail before a long design
     if args.method is not None:
         u["method"] = args.method
     b = cfg.blocks
@@ -265,20 +300,39 @@ def run(args: argparse.Namespace) -> int:
     Kv, Kp, origin = _controllers(cfg, u, say)
     sets = _samples(box, u)
     total = sum(s.n for s in sets)
-    say(f"{total} samples ({u['method']}), chunks of {u['chunk']}, {u['threads']} thread(s)")
     done = [0]
 
     def progress(k: int, n: int, base: int = 0) -> None:
         say(f"evaluated {base + k}/{total} samples")
 
-    kw = dict(Gs=b.Gs, Kd=b.Kd, Gr=b.Gr, chunk=u["chunk"], threads=u["threads"])
     rows, results = [], []
-    for s in sets:
-        r = evaluate(s.values, Kv, Kp, progress=lambda k, n, b0=done[0]: progress(k, n, b0), **kw)
-        done[0] += s.n
-        marg = batch_loop_margins(s.values, Kv, Kp, Kd=b.Kd, Gr=b.Gr)
-        rows.append(summary_row(s, r, margins=marg))
-        results.append((s, r))
+    wc = None
+    with open_executor(**where, field_prefix="--") as ex:
+        say(f"{total} samples ({u['method']}), chunks of {u['chunk']}, running {ex.description}")
+        kw = dict(Gs=b.Gs, Kd=b.Kd, Gr=b.Gr, chunk=u["chunk"], executor=ex.executor)
+        for s in sets:
+            r = evaluate(
+                s.values, Kv, Kp, progress=lambda k, n, b0=done[0]: progress(k, n, b0), **kw
+            )
+            done[0] += s.n
+            marg = batch_loop_margins(s.values, Kv, Kp, Kd=b.Kd, Gr=b.Gr)
+            rows.append(summary_row(s, r, margins=marg))
+            results.append((s, r))
+        if u["worst_case"]:
+            say("worst-case overshoot search over the box (corners + compass search)")
+
+            def ov(values):
+                rr = evaluate(values, Kv, Kp, **kw)
+                return np.where(rr.stable & rr.velocity_stable, rr.overshoot, np.nan)
+
+            wc = worst_case(box, ov, maximize=True)
+            say(
+                f"worst overshoot {100 * wc.value:.4g} % at "
+                + ", ".join(f"{k} = {v:.6g}" for k, v in wc.point.items())
+                if not wc.unstable
+                else "an unstable point exists in the box: " + str(wc.point)
+            )
+    ran = ex.description
     args.out.mkdir(parents=True, exist_ok=True)
     if len(results) == 1:
         write_csv(args.out / "samples.csv", results[0][1])
@@ -287,21 +341,6 @@ def run(args: argparse.Namespace) -> int:
             write_csv(args.out / f"samples_{s.label.split()[0]}.csv", r)
     req = cfg.position.requirements
     checks = [_requirements(req, r) for _, r in results]
-    wc = None
-    if u["worst_case"]:
-        say("worst-case overshoot search over the box (corners + compass search)")
-
-        def ov(values):
-            rr = evaluate(values, Kv, Kp, **kw)
-            return np.where(rr.stable & rr.velocity_stable, rr.overshoot, np.nan)
-
-        wc = worst_case(box, ov, maximize=True)
-        say(
-            f"worst overshoot {100 * wc.value:.4g} % at "
-            + ", ".join(f"{k} = {v:.6g}" for k, v in wc.point.items())
-            if not wc.unstable
-            else "an unstable point exists in the box: " + str(wc.point)
-        )
 
     def zpk_rec(K: Any) -> dict[str, Any]:
         import control
@@ -332,7 +371,7 @@ def run(args: argparse.Namespace) -> int:
     n_st = sum(c["stable"] for c in checks)
     print(
         f"{n_st}/{total} samples stable, {n_ok}/{total} meet the position requirements "
-        f"({req.describe()}); wrote {args.out}/"
+        f"({req.describe()}); evaluated {ran}; wrote {args.out}/"
     )
     return 0 if n_ok == total else 1
 

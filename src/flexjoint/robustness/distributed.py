@@ -1,0 +1,414 @@
+"""Where the batch engine runs: in-process, a process pool or a Dask cluster.
+
+:func:`open_executor` is a context manager that yields an :class:`Execution`
+whose ``executor`` goes straight into the ``executor=`` argument of
+:func:`flexjoint.robustness.batch.evaluate` (``None``: evaluate's own serial
+loop). The ways to run, in order of precedence:
+
+* ``scheduler="tcp://host:port"`` — an existing Dask cluster
+  (``distributed.Client(address)``; connecting gives up after ``timeout``
+  seconds, and so does waiting for the first worker). The cluster is *not*
+  closed on exit, only the client;
+* ``workers=N`` — a Dask ``LocalCluster`` of ``N`` worker processes with one
+  thread each, started here and closed on exit (also on error);
+* ``processes=N`` — one ``concurrent.futures.ProcessPoolExecutor`` reused by
+  every evaluate call of the run (evaluate's own ``processes=`` starts a pool
+  per call);
+* ``threads=N`` — one ``ThreadPoolExecutor``;
+* nothing — in-process and serial (the default; Dask is not imported).
+
+Dask is an optional dependency (``pip install "flexjoint[dask]"``), imported
+only when ``workers`` or ``scheduler`` is given. Chunk boundaries of evaluate
+do not depend on the executor, and every executor here returns the chunks in
+order, so the results are bitwise identical whichever way it runs — provided
+the workers run the same numpy, scipy, python-control and flexjoint as the
+client: for an external cluster this is checked on connection (a mismatch is
+an :class:`~flexjoint.errors.InputError`). Dask tasks are submitted through a
+bounded window (:class:`DaskMap`), so a campaign of millions of samples does
+not queue all its chunks on the scheduler at once.
+
+Examples
+--------
+>>> from flexjoint.models import load_parameter_set
+>>> from flexjoint.robustness import UncertainBox, evaluate, latin_hypercube
+>>> from flexjoint.study.printed import printed_tf
+>>> box = UncertainBox.from_spec(load_parameter_set("comau_axis1"), 1.0536, {"Kr": {"rel": 0.1}})
+>>> s = latin_hypercube(box, 6, seed=0)
+>>> Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+>>> with open_executor(threads=2) as ex:
+...     r = evaluate(s.values, Kv, Kp, chunk=2, executor=ex.executor)
+>>> ex.description
+'in-process, 2 threads'
+>>> bool(np.array_equal(r.overshoot, evaluate(s.values, Kv, Kp).overshoot))
+True
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
+from typing import Any
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = [
+    "CONNECT_TIMEOUT",
+    "INSTALL_HINT",
+    "DaskMap",
+    "Execution",
+    "check_executor_options",
+    "check_scheduler_address",
+    "open_executor",
+]
+
+#: Seconds to wait for an external scheduler (and for its first worker).
+CONNECT_TIMEOUT = 5.0
+#: How to install the optional Dask dependency.
+INSTALL_HINT = 'pip install "flexjoint[dask]"'
+#: Address schemes Dask's communication layer understands.
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+#: Packages whose versions must agree between the client and external workers
+#: for the results to be identical.
+SAME_VERSIONS = ("python", "numpy", "scipy", "control", "flexjoint")
+#: Chunks in flight per worker thread in :class:`DaskMap`.
+WINDOW_PER_THREAD = 2
+
+
+@dataclass(frozen=True)
+class Execution:
+    """How a sweep runs: the executor to pass to ``evaluate`` and what it is.
+
+    Attributes
+    ----------
+    executor : object or None
+        ``None`` (in-process, serial) or an object whose ``map(fn, iterable)``
+        yields results in order.
+    mode : str
+        ``"in-process"``, ``"threads"``, ``"processes"``, ``"dask-local"`` or
+        ``"dask-scheduler"``.
+    workers : int
+        Worker threads / processes (Dask: worker processes at start-up).
+    address : str or None
+        Dask scheduler address (``None`` without Dask).
+    description : str
+        One line saying which way it runs (for progress messages).
+    """
+
+    executor: Any
+    mode: str
+    workers: int
+    address: str | None
+    description: str
+
+
+def _count(field: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+        raise InputError(field, f"must be an integer >= 1, got {v!r}")
+    return int(v)
+
+
+def check_scheduler_address(address: Any, field: str = "scheduler") -> str:
+    """Validated Dask scheduler address ``scheme://host:port`` (``tcp://`` if no scheme).
+
+    Examples
+    --------
+    >>> check_scheduler_address("localhost:8786")
+    'tcp://localhost:8786'
+    >>> check_scheduler_address("tcp://")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: scheduler: must look like tcp://host:port, got 'tcp://'
+    """
+    if not isinstance(address, str) or not address.strip():
+        raise InputError(
+            field, f"must be a non-empty address like tcp://host:port, got {address!r}"
+        )
+    a = address.strip()
+    if "://" not in a:
+        a = "tcp://" + a
+    bad = InputError(field, f"must look like tcp://host:port, got {address!r}")
+    try:
+        u = urlsplit(a)
+        port = u.port
+    except ValueError:
+        raise bad from None
+    if u.scheme not in SCHEMES:
+        raise InputError(field, f"unknown scheme {u.scheme!r}; allowed: {list(SCHEMES)}")
+    if not u.hostname or u.path not in ("", "/") or u.query or u.fragment or u.username:
+        raise bad
+    if port is not None and port == 0:
+        raise InputError(field, f"port must be in 1..65535, got {address!r}")
+    return a.rstrip("/")
+
+
+def _import_distributed(field: str) -> Any:
+    try:
+        return importlib.import_module("distributed")
+    except ImportError as exc:
+        raise InputError(
+            field, f"needs the optional Dask dependency ({exc}); install it with: {INSTALL_HINT}"
+        ) from None
+
+
+class DaskMap:
+    """Ordered ``map`` over a Dask client with a bounded number of tasks in flight.
+
+    ``map(fn, iterable)`` submits at most ``window`` tasks ahead of the one
+    whose result is yielded next (default ``2 ×`` the cluster's worker
+    threads, at least 4), yields results in input order and lets each result
+    go as soon as it is yielded; closing the generator early cancels what is
+    still queued. Remote exceptions are re-raised in the caller.
+
+    Parameters
+    ----------
+    client : distributed.Client
+    window : int, optional
+        Tasks in flight.
+    """
+
+    def __init__(self, client: Any, window: int | None = None) -> None:
+        self.client = client
+        self.window = None if window is None else _count("window", window)
+
+    def _window(self) -> int:
+        if self.window is not None:
+            return self.window
+        threads = sum(self.client.nthreads().values())
+        return max(4, WINDOW_PER_THREAD * threads)
+
+    def map(self, fn: Callable[[Any], Any], iterable: Iterable[Any]) -> Iterator[Any]:
+        """Results of ``fn(x)`` for every ``x`` of ``iterable``, in order."""
+        items = iter(iterable)
+        window = self._window()
+        pending: deque[Any] = deque()
+
+        def fill() -> None:
+            while len(pending) < window:
+                try:
+                    x = next(items)
+                except StopIteration:
+                    return
+                pending.append(self.client.submit(fn, x, pure=False))
+
+        def results() -> Iterator[Any]:
+            try:
+                fill()
+                while pending:
+                    fut = pending.popleft()
+                    out = fut.result()
+                    fill()  # keep the workers busy while the caller consumes `out`
+                    del fut
+                    yield out
+            finally:
+                if pending:
+                    self.client.cancel(list(pending))
+                    pending.clear()
+
+        return results()
+
+
+def _versions(packages: dict[str, Any]) -> dict[str, Any]:
+    return {k: packages.get(k) for k in SAME_VERSIONS}
+
+
+def _check_workers(client: Any, address: str, field: str) -> None:
+    info = client.get_versions(check=False, packages=["scipy", "control", "flexjoint"])
+    mine = _versions(info["client"]["packages"])
+    for w, rec in sorted(info.get("workers", {}).items()):
+        theirs = _versions(rec["packages"])
+        if theirs["flexjoint"] is None:
+            raise InputError(field, f"worker {w} of {address} cannot import flexjoint; install it")
+        diff = [f"{k} {theirs[k]} (here {mine[k]})" for k in SAME_VERSIONS if theirs[k] != mine[k]]
+        if diff:
+            raise InputError(
+                field,
+                f"worker {w} of {address} runs {', '.join(diff)}: the results would not be "
+                "identical to an in-process run; use the same environment on every worker",
+            )
+
+
+def _dask_scheduler(stack: ExitStack, address: str, timeout: float, field: str) -> Execution:
+    distributed = _import_distributed(field)
+    try:
+        client = distributed.Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(
+            field, f"cannot reach the Dask scheduler at {address} within {timeout:g} s ({exc})"
+        ) from None
+    stack.callback(client.close)
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (OSError, TimeoutError):
+        raise InputError(
+            field, f"no worker joined the Dask scheduler at {address} within {timeout:g} s"
+        ) from None
+    _check_workers(client, address, field)
+    nt = client.nthreads()
+    return Execution(
+        executor=DaskMap(client),
+        mode="dask-scheduler",
+        workers=len(nt),
+        address=address,
+        description=(
+            f"on the Dask scheduler {address}: {len(nt)} worker(s), {sum(nt.values())} thread(s)"
+        ),
+    )
+
+
+def _dask_local(stack: ExitStack, workers: int, field: str) -> Execution:
+    distributed = _import_distributed(field)
+    cluster = distributed.LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
+    stack.callback(cluster.close)
+    client = distributed.Client(cluster, set_as_default=False)
+    stack.callback(client.close)
+    client.wait_for_workers(workers)
+    address = cluster.scheduler_address
+    return Execution(
+        executor=DaskMap(client),
+        mode="dask-local",
+        workers=workers,
+        address=address,
+        description=(
+            f"on a local Dask cluster: {workers} worker process(es) x 1 thread "
+            f"(scheduler {address})"
+        ),
+    )
+
+
+def _pool(stack: ExitStack, kind: str, n: int) -> Execution:
+    cls: type[Executor] = ProcessPoolExecutor if kind == "processes" else ThreadPoolExecutor
+    ex = cls(max_workers=n)
+    stack.callback(ex.shutdown, cancel_futures=True)
+    what = "worker processes (concurrent.futures)" if kind == "processes" else "threads"
+    return Execution(ex, kind, n, None, f"in-process, {n} {what}")
+
+
+def check_executor_options(
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    processes: int = 1,
+    threads: int = 1,
+    field_prefix: str = "",
+) -> tuple[int | None, str | None, int, int]:
+    """Validate the options of :func:`open_executor` without starting anything.
+
+    Checks the counts, the address, that at most one of ``workers``,
+    ``scheduler`` and ``processes > 1`` is given, and that Dask can be
+    imported when it is needed (so a CLI can fail before a long design).
+    Returns ``(workers, scheduler, processes, threads)`` normalised.
+
+    Examples
+    --------
+    >>> check_executor_options(processes=2)
+    (None, None, 2, 1)
+    >>> check_executor_options(workers=2, scheduler="tcp://h:8786", field_prefix="--")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: --scheduler: give either --workers or --scheduler, not both
+    """
+    f = field_prefix
+    processes = _count(f"{f}processes", processes)
+    threads = _count(f"{f}threads", threads)
+    if workers is not None:
+        workers = _count(f"{f}workers", workers)
+    if scheduler is not None:
+        scheduler = check_scheduler_address(scheduler, f"{f}scheduler")
+    if workers is not None and scheduler is not None:
+        raise InputError(f"{f}scheduler", f"give either {f}workers or {f}scheduler, not both")
+    dask_opt = "workers" if workers is not None else "scheduler" if scheduler else None
+    if dask_opt and processes > 1:
+        raise InputError(f"{f}processes", f"cannot be combined with {f}{dask_opt} (Dask)")
+    if dask_opt:
+        _import_distributed(f"{f}{dask_opt}")
+    return workers, scheduler, processes, threads
+
+
+@contextmanager
+def open_executor(
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    processes: int = 1,
+    threads: int = 1,
+    timeout: float | None = None,
+    field_prefix: str = "",
+) -> Iterator[Execution]:
+    """Executor for :func:`flexjoint.robustness.batch.evaluate`, closed on exit.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Start a Dask ``LocalCluster`` with this many worker processes
+        (one thread each).
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``); only the
+        client is closed on exit. Exclusive with ``workers``.
+    processes : int
+        Without Dask: a process pool of this many workers when > 1.
+    threads : int
+        Without Dask and processes: a thread pool when > 1.
+    timeout : float, optional
+        Seconds to wait for an external scheduler and its first worker
+        (default :data:`CONNECT_TIMEOUT`).
+    field_prefix : str
+        Prefix of the field names in errors (the CLI passes ``"--"``).
+
+    Yields
+    ------
+    Execution
+
+    Raises
+    ------
+    InputError
+        Bad counts or address, both Dask options (or one with ``processes``),
+        Dask not installed, a scheduler that cannot be reached in time, or
+        workers whose environment differs from this one.
+
+    Examples
+    --------
+    >>> with open_executor() as ex:
+    ...     ex.executor is None, ex.description
+    (True, 'in-process, serial')
+    >>> with open_executor(workers=0):
+    ...     pass
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: workers: must be an integer >= 1, got 0
+    """
+    f = field_prefix
+    workers, scheduler, processes, threads = check_executor_options(
+        workers=workers,
+        scheduler=scheduler,
+        processes=processes,
+        threads=threads,
+        field_prefix=f,
+    )
+    if timeout is None:
+        timeout = CONNECT_TIMEOUT
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
+        raise InputError("timeout", f"must be a positive number of seconds, got {timeout!r}")
+    if not math.isfinite(timeout):
+        raise InputError("timeout", "must be finite (a hang is not an error message)")
+    with ExitStack() as stack:
+        if scheduler is not None:
+            ex = _dask_scheduler(stack, scheduler, float(timeout), f"{f}scheduler")
+        elif workers is not None:
+            ex = _dask_local(stack, workers, f"{f}workers")
+        elif processes > 1:
+            ex = _pool(stack, "processes", processes)
+        elif threads > 1:
+            ex = _pool(stack, "threads", threads)
+        else:
+            ex = Execution(None, "in-process", 1, None, "in-process, serial")
+        yield ex
