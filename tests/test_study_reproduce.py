@@ -1,8 +1,10 @@
-"""Tests of the machine-checked reproduction of the study, chapters 2–4 (SPEC §2–§8, §12)."""
+"""Tests of the machine-checked reproduction of the study, chapters 2–5 (SPEC §2–§9, §12)."""
 
 from __future__ import annotations
 
+import inspect
 import json
+import math
 from html.parser import HTMLParser
 
 import control
@@ -12,11 +14,14 @@ from numpy.testing import assert_allclose
 
 from flexjoint.errors import InputError
 from flexjoint.factored import parse_factored
+from flexjoint.loops import LoopBlocks, nested_loop, velocity_loop
 from flexjoint.lti import zpk
-from flexjoint.study import reproduce_ch2, reproduce_report
+from flexjoint.models import load_parameter_set, motorlink_ss
+from flexjoint.study import reproduce_ch2, reproduce_ch5, reproduce_report
 from flexjoint.study.claims import STATUSES, compare
-from flexjoint.study.printed import printed_tf
+from flexjoint.study.printed import printed_claim, printed_tf
 from flexjoint.study.reproduce import (
+    CHAPTERS,
     ChapterOutput,
     explain,
     metric_claims,
@@ -116,7 +121,9 @@ def test_short_horizon_metrics_reproduce_lower_overshoot():
 
 def test_reproduce_bad_arguments_raise(tmp_path):
     with pytest.raises(InputError, match="chapters"):
-        reproduce(tmp_path, chapters=(5,))
+        reproduce(tmp_path, chapters=(6,))
+    with pytest.raises(InputError, match="chapters"):
+        reproduce(tmp_path, chapters=(5, 5))
     with pytest.raises(InputError, match="progress"):
         reproduce(tmp_path, chapters=(2,), progress="yes")
     f = tmp_path / "file"
@@ -136,6 +143,97 @@ def test_failure_midway_writes_nothing(tmp_path, monkeypatch):
         reproduce(tmp_path, chapters=(2,))
     assert not (tmp_path / "claims.json").exists()
     assert not (tmp_path / "report.html").exists()
+
+
+# --------------------------------------------------------------------------- chapter 5
+
+#: Structure claims match within 1 % (flexjoint.study.reproduce.STRUCTURE_RTOL).
+STRUCT_RTOL = 0.01
+#: Points per Table 5.1 row in the fast chapter-5 run (the CLI uses reproduce_ch5.POINTS).
+FAST_POINTS = 3
+
+
+def test_default_chapters_include_5():
+    assert CHAPTERS == (2, 3, 4, 5)
+    assert inspect.signature(reproduce).parameters["chapters"].default == CHAPTERS
+
+
+def test_chapter5_weight_claims_from_the_specs():
+    got = {c.quantity: c for c in reproduce_ch5.weight_claims()}
+    # (1.15): ω2 = sqrt(ω1 Sp0 / a) with ω1 = 2e-5, a = 1e-4, Sp0 = 1.3611 (SPEC §3, §6)
+    assert_allclose(got["omega_2"].computed, math.sqrt(2e-5 * 1.3611 / 1e-4), rtol=1e-4)
+    assert got["omega_2"].thesis == printed_claim("5.5", "omega_2").value
+    assert all(c.status == "reproduced" for c in got.values()), [
+        c for c in got.values() if c.status != "reproduced"
+    ]
+
+
+def test_chapter5_structure_claims_find_the_5_7_mismatch():
+    got = {(c.eq, c.quantity): c for c in reproduce_ch5.structure_claims()}
+    # independent: T_v of (5.6) on the printed plant (4.3), Kt = 1.0536 (SPEC §6, §7)
+    v = velocity_loop(printed_tf("4.3"), printed_tf("5.6"), LoopBlocks(Kt=1.0536))
+    slow = min((p for p in v.poles if abs(p.imag) < 1e-9 and abs(p) > 0.5), key=abs)
+    c = got[("5.7", "zero_cancels_tv_pole_3")]
+    assert c.status == "differs"
+    assert_allclose(c.computed, slow.real, rtol=1e-6)  # the uncancelled pole ≈ −0.8697
+    assert "denominator of (5.3)" in c.note
+    assert got[("5.7", "pole_cancels_tv_zero_1")].status == "differs"
+    # (5.3) does cancel its own velocity loop (5.2); the controllers carry an integrator
+    for q in ("zero_cancels_tv_pole_1", "zero_cancels_tv_pole_2", "zero_cancels_tv_pole_3"):
+        assert got[("5.3", q)].status == "reproduced", q
+    for eq in ("5.2", "5.6"):
+        assert got[(eq, "n_integrators")].status == "reproduced"
+        real = got[(eq, "zero_cancels_plant_pole_real_2_physics_plant")]
+        assert real.status == "explained" and "4.3-real-pole" in real.note
+    assert_allclose(got[("5.2", "w1mod_pole")].computed, -0.1 * 2.4388, rtol=STRUCT_RTOL)
+
+
+@pytest.fixture(scope="module")
+def run5(tmp_path_factory):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(reproduce_ch5, "POINTS", FAST_POINTS)
+        messages: list[str] = []
+        r = reproduce(tmp_path_factory.mktemp("repro5"), chapters=(5,), progress=messages.append)
+    print(f"\nreproduce(chapters=(5,)): {r.summary}, {r.timings['total']:.1f} s")
+    return r, messages
+
+
+def test_chapter5_claims_json(run5):
+    r, messages = run5
+    assert any("chapter 5" in m for m in messages)
+    records = json.loads(r.paths["claims_json"].read_text(encoding="utf-8"))
+    ch5 = [x for x in records if x["eq"].startswith(("5.", "Table 5.1"))]
+    assert len(ch5) > 40
+    for rec in ch5:
+        assert set(rec) == FIELDS and rec["status"] in STATUSES
+        if rec["status"] != "reproduced":
+            assert rec["note"]
+    keys = [(x["eq"], x["quantity"]) for x in records]
+    assert len(keys) == len(set(keys))  # (eq, quantity) identifies a claim
+    # Solution II: unstable, with the closed-loop poles (independent nested loop)
+    p = load_parameter_set("comau_axis1")
+    nl = nested_loop(motorlink_ss(p), printed_tf("5.6"), printed_tf("5.7"), LoopBlocks(Kt=1.0536))
+    bad = nl.position.poles[nl.position.poles.real >= 0]
+    rec = next(x for x in records if (x["eq"], x["quantity"]) == ("5.7", "nested_loop_stable"))
+    assert rec["status"] == "differs" and rec["computed"] == 0.0
+    assert f"{bad[0].real:.6g}" in rec["note"] and f"{abs(bad[0].imag):.6g}" in rec["note"]
+    rob = next(x for x in records if (x["eq"], x["quantity"]) == ("5.2–5.3", "robust_in_overshoot"))
+    assert rob["status"] == "reproduced" and "criterion" in rob["note"]
+
+
+def test_chapter5_report_section(run5):
+    r, _ = run5
+    text = r.paths["report_html"].read_text(encoding="utf-8")
+    assert "Chapter 5: robustness of the printed controller pairs" in text
+    for caption in ("chapter 4 (4.13)/(4.23)", "solution I (5.2)/(5.3)", "solution II (5.6)/(5.7)"):
+        assert f"{caption}: Table 5.1 rows and corners" in text
+    assert "nominal nested loop NOT STABLE" in text
+    assert "does not stabilise the loop it is meant for" in text
+    assert len(r.figures) == 1 and "Table 5.1" in r.figures[0]
+    p = _Counter()
+    p.feed(text)
+    p.close()
+    assert p.tags.get("figure", 0) == 1
 
 
 # --------------------------------------------------------------------------- full run (slow)
@@ -164,6 +262,7 @@ def test_claims_json_records_have_all_fields(run):
         assert set(rec) == FIELDS
         assert rec["status"] in STATUSES
     assert any("chapter 4" in m for m in messages)
+    assert any("chapter 5" in m for m in messages)
 
 
 @pytest.mark.slow
