@@ -39,7 +39,6 @@ in physical coordinates.
 from __future__ import annotations
 
 import math
-from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -53,6 +52,7 @@ from scipy.optimize import brentq
 from ..errors import InputError, check_positive
 from ..models import FourMassParams, load_parameter_set
 from ..models.fourmass import TOOL_WEIGHTS_MM, gear_breakpoints, gear_torque
+from .blocksim import run_blocked
 from .scenario import SAMPLE_TIME, Scenario
 
 __all__ = [
@@ -275,13 +275,15 @@ class _Plant:
     exo_cache: dict = field(default_factory=dict)
     inputs: np.ndarray | None = None  # (4, N): wm0, wa0, dwm, dwa
     gain: float = 1.0
+    expm: list = field(default_factory=list)  # per slope: (expm(M h), expm(M theta) or None)
 
     def exo(self, slope: int) -> tuple:
-        """Per-step exogenous terms of ``slope`` (array.array per modal row)."""
+        """Per-step exogenous terms of ``slope`` (a float memoryview per modal
+        row: indexing gives Python floats, as fast as a list, without a copy)."""
         got = self.exo_cache.get(slope)
         if got is None:
-            E = self.exo_gain[slope] @ self.inputs
-            got = tuple(array("d", np.ascontiguousarray(row).tobytes()) for row in E)
+            E = np.ascontiguousarray(self.exo_gain[slope] @ self.inputs)
+            got = tuple(memoryview(row) for row in E)
             self.exo_cache[slope] = got
         return got
 
@@ -381,7 +383,26 @@ def _prepare(model: BenchmarkModel, h: float) -> _Plant:
         lo = max(float(gear.lo[i]), -DIVERGED_DEFLECTION)
         hi = min(float(gear.hi[i]), DIVERGED_DEFLECTION)
         segs.append(_Segment(lo, hi, c, si, consts, mid))
-    return _Plant(h, gear, segs, mpow, theta, m, Ts, Tis, exo_gain, pat, gain=model.gain)
+    expm = [(E, Et) for E, Et, _ in per_slope]
+    return _Plant(h, gear, segs, mpow, theta, m, Ts, Tis, exo_gain, pat, gain=model.gain, expm=expm)
+
+
+def _horner(c: list, t: float) -> float:
+    """``numpy.polyval(c, t)`` for a float ``t`` (the same operations, so the
+    same bits), without numpy's per-call overhead."""
+    y = 0.0
+    for ci in c:
+        y = y * t + ci
+    return y
+
+
+def _horner_grid(c: list, t: np.ndarray) -> np.ndarray:
+    """``numpy.polyval(c, t)`` for an array ``t`` (same operations, same bits)."""
+    y = np.zeros_like(t)
+    for ci in c:
+        y *= t
+        y += ci
+    return y
 
 
 def _slow_step(plant: _Plant, x: tuple, seg: int, force: tuple) -> tuple[tuple, int, float, bool]:
@@ -399,9 +420,9 @@ def _slow_step(plant: _Plant, x: tuple, seg: int, force: tuple) -> tuple[tuple, 
         L = h - a
         V = plant.mpow[gear.slope_index[seg]] @ z  # (J+1, 16): M^j z / j!
         pd = V[:, 0] - V[:, 1]  # deflection polynomial, ascending powers
-        pv = pd[::-1]
+        pv = pd[::-1].tolist()
         grid = L * np.arange(1, _SCAN_POINTS + 1) / _SCAN_POINTS
-        vals = np.polyval(pv, grid)
+        vals = _horner_grid(pv, grid)
         out = np.nonzero((vals < s.lo - 1e-13) | (vals > s.hi + 1e-13))[0]
         if not len(out):
             tend = L
@@ -412,14 +433,14 @@ def _slow_step(plant: _Plant, x: tuple, seg: int, force: tuple) -> tuple[tuple, 
             left = 0.0 if i == 0 else float(grid[i - 1])
 
             def g(t, b=b, sgn=sgn, pv=pv):
-                return sgn * (np.polyval(pv, t) - b) - 1e-13
+                return sgn * (_horner(pv, t) - b) - 1e-13
 
             if g(left) >= 0.0:  # already on the boundary: switch at once
                 tend = left
             else:
                 tend = float(brentq(g, left, float(grid[i]), xtol=1e-17, rtol=1e-15))
         if theta and a <= theta <= a + tend:
-            qmid = float(np.polyval(V[::-1, 0], theta - a))
+            qmid = _horner(V[::-1, 0].tolist(), theta - a)
         powers = tend ** np.arange(V.shape[0])
         z = powers @ V
         if not len(out):
@@ -460,7 +481,10 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
     XC = [f"c{i}" for i in range(nc)]
     L: list[str] = []
     w = L.append
-    w("def _run(k0, n, x, xc, seg, segs, ctrl, plant, slow, noise, Y, U, XS, SW, umax, m, hh):")
+    w(
+        "def _run(k0, n, x, xc, seg, segs, ctrl, plant, slow, noise, Y, U, XS, SW, umax, m, hh,"
+        " ra=0.0, dp=0.0):"
+    )
     w(f"    {', '.join(X)}, = x")
     if nc:
         w(f"    {', '.join(XC)}, = xc")
@@ -482,7 +506,6 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
 
     load("    ")
     w("    app_u = U.append; app_x = XS.append; app_y = Y.append")
-    w("    ra = 0.0; dp = 0.0")
     w("    for k in range(k0, n):")
     w("        j = k - m" + (" - 1" if frac else ""))
     w("        e = -Y[j] if j >= 0 else 0.0")
@@ -510,7 +533,7 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
     if frac:
         w("            if qm2 == qm2:\n                qmid = qm2")
     w("            if bad:")
-    w("                return k, seg, True")
+    w("                return k, seg, True, (), 0.0, 0.0")
     w("            if seg2 != seg:")
     w("                seg = seg2")
     w("                SW.append((k + 1, seg))")
@@ -525,7 +548,7 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
         w("        app_y(qmid + noise[k])")
     else:
         w("        app_y(" + " + ".join(f"qr{i}*x{i}" for i in range(8)) + " + noise[k + 1])")
-    w("    return n, seg, False")
+    w(f"    return n, seg, False, ({''.join(c + ', ' for c in XC)}), ra, dp")
     src = "\n".join(L)
     ns: dict = {}
     exec(compile(src, f"<flexjoint.benchmark loop nc={nc} frac={frac}>", "exec"), ns)  # noqa: S102
@@ -570,6 +593,7 @@ def simulate(
     scenario: Scenario,
     *,
     torque_limit: float = TORQUE_LIMIT,
+    method: str = "block",
 ) -> SimResult:
     """Run the benchmark loop for one plant.
 
@@ -583,6 +607,11 @@ def simulate(
         Disturbances and noise (:func:`.scenario.make_scenario`).
     torque_limit : float
         Saturation of the controller output [N m].
+    method : {"block", "step"}
+        ``"block"`` (default): block stepping of the linear stretches
+        (:mod:`.blocksim`) with the exact per-step loop where a step crosses
+        a breakpoint or saturates; ``"step"``: the per-step loop throughout
+        (the reference; same results to round-off, about 3x slower).
 
     Examples
     --------
@@ -595,6 +624,8 @@ def simulate(
     h = scenario.ts
     K = _check_controller(controller, h)
     umax = check_positive("torque_limit", torque_limit)
+    if method not in ("block", "step"):
+        raise InputError("method", f"must be 'block' or 'step', got {method!r}")
     plant = _prepare(model, h)
     n = scenario.n_steps
     wm0, wa0 = scenario.wm_start, scenario.wa_start
@@ -609,19 +640,27 @@ def simulate(
     seg = plant.gear.locate(0.0)
     noise = scenario.noise.tolist()
     x0 = (0.0,) * 8
-    Y: list[float] = [] if plant.theta else [0.0 + noise[0]]
-    U: list[float] = []
-    XS: list[tuple] = [x0]
-    SW: list[tuple[int, int]] = [(0, seg)]
-    _, seg, bad = run(
-        0, n, x0, (0.0,) * nc, seg, plant.segments, ctrl, plant, _slow_modal,
-        noise, Y, U, XS, SW, umax, plant.m, h / 2,
-    )  # fmt: skip
-    modal = np.array(XS)
-    states = np.full((n + 1, 8), np.nan)
-    bounds = [s for s, _ in SW] + [len(XS)]
-    for (start, sg), stop in zip(SW, bounds[1:], strict=True):
-        states[start:stop] = modal[start:stop] @ plant.T[plant.segments[sg].slope].T
+    info: dict = {"delay_samples": plant.m, "delay_fraction_instant": plant.theta}
+    if method == "block":
+        states, U, bad, stats = run_blocked(
+            plant, (A, B[:, 0], C[0], float(D[0, 0])), run,
+            (plant.segments, ctrl, plant, _slow_modal, noise), scenario.noise, n, seg, umax,
+        )  # fmt: skip
+        info.update(stats)
+    else:
+        Y: list[float] = [] if plant.theta else [0.0 + noise[0]]
+        U = []
+        XS: list[tuple] = [x0]
+        SW = [(0, seg)]
+        _, seg, bad, _, _, _ = run(
+            0, n, x0, (0.0,) * nc, seg, plant.segments, ctrl, plant, _slow_modal,
+            noise, Y, U, XS, SW, umax, plant.m, h / 2,
+        )  # fmt: skip
+        modal = np.array(XS)
+        states = np.full((n + 1, 8), np.nan)
+        bounds = [s for s, _ in SW] + [len(XS)]
+        for (start, sg), stop in zip(SW, bounds[1:], strict=True):
+            states[start:stop] = modal[start:stop] @ plant.T[plant.segments[sg].slope].T
     u = np.full(n, np.nan)
     u[: len(U)] = U
     z = states[:, 1:4] @ TOOL_WEIGHTS_MM
@@ -635,7 +674,7 @@ def simulate(
         diverged=bool(bad),
         model=model,
         ts=h,
-        info={"delay_samples": plant.m, "delay_fraction_instant": plant.theta},
+        info=info,
     )
 
 
