@@ -41,6 +41,11 @@ MODAL_COND_MAX = 1e8
 FIRST_STEP = 0.1
 #: Steps per constant-step segment of the grid (the step doubles after each).
 SEGMENT_STEPS = 32
+#: Steps per segment once no oscillatory mode is significant (sum of real exponentials).
+TAIL_STEPS = 8
+#: Largest step times ``|σ|`` of a significant real mode (a real exponential
+#: changes by at most ``1 - e^{-0.5} = 39 %`` of its value between grid points).
+REAL_STEP = 0.5
 #: Grid points per period of a significant oscillatory mode.
 PERIOD_POINTS = 12
 #: A mode counts for the grid while ``|a_i| e^{Re(λ_i) t}`` exceeds this.
@@ -56,29 +61,46 @@ NEAR_BAND = 0.9
 #: Grid local maxima of the normalised response within this of a rise level
 #: (10 % or 90 %) before its first crossing found are refined the same way.
 NEAR_LEVEL = 0.01
+#: Grid local maxima within this fraction of the grid overshoot ``max r - 1`` of
+#: the grid maximum are refined as peak candidates.
+NEAR_PEAK = 0.1
 #: Iterations of the safeguarded Newton refinement.
 REFINE_ITER = 60
 
 
 # --------------------------------------------------------------------------- modal metrics
 def _grid(
-    wmax: float, t_end: float, ring: list[tuple[float, float]]
+    wmax: float,
+    t_end: float,
+    ring: list[tuple[float, float]],
+    real: list[tuple[float, float]] | None = None,
 ) -> list[tuple[float, float, int]]:
-    """Piecewise-uniform grid as segments ``(t_first, step, count)``: ``SEGMENT_STEPS``
-    points per segment, the step doubling after each, capped at
-    ``period / PERIOD_POINTS`` while a ringing mode lasts. ``ring`` lists
-    ``(omega, t_significant)`` of the oscillatory modes. The first point is 0
-    and every point is below ``t_end``."""
+    """Piecewise-uniform grid as segments ``(t_first, step, count)``.
+
+    The step starts at ``FIRST_STEP / wmax`` and doubles after each segment of
+    ``SEGMENT_STEPS`` points, capped at ``period / PERIOD_POINTS`` while an
+    oscillatory mode is significant and at ``REAL_STEP / |σ|`` while a real
+    mode is. ``ring`` lists ``(omega, t_significant)`` of the oscillatory
+    modes, ``real`` ``(|σ|, t_significant)`` of the real ones. Once no
+    fast oscillatory mode is significant any more the response is a sum of real
+    exponentials (or oscillates slower than ``SEGMENT_STEPS`` steps a period),
+    smooth on the scale of the step caps: segments then have ``TAIL_STEPS``
+    points. The first point is 0 and every point is below
+    ``t_end``."""
+    real = real or []
     h = min(FIRST_STEP / wmax, t_end / SEGMENT_STEPS)
     segs = [(0.0, h, 1)]
     t = 0.0
     while t < t_end:
-        count = int(min(SEGMENT_STEPS, max(0, math.ceil((t_end - t) / h) - 1)))
+        fast_ring = any(ts_ > t and 2.0 * np.pi / w < SEGMENT_STEPS * h for w, ts_ in ring)
+        per = SEGMENT_STEPS if fast_ring else TAIL_STEPS
+        count = int(min(per, max(0, math.ceil((t_end - t) / h) - 1)))
         if count == 0:
             break
         segs.append((t + h, h, count))
         t = t + h * count
         cap = [2.0 * np.pi / w / PERIOD_POINTS for w, ts_ in ring if ts_ > t]
+        cap += [REAL_STEP / s_ for s_, ts_ in real if ts_ > t]
         h = max(h, min([2.0 * h, *cap]))
     return segs
 
@@ -87,13 +109,18 @@ def _grid_times(segs: list[tuple[float, float, int]]) -> np.ndarray:
     return np.concatenate([t0 + h * np.arange(c) for t0, h, c in segs])
 
 
-def _refine(fun, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _refine(fun, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
     """Roots of ``g`` in ``[lo, hi]`` with ``g(lo) < 0 <= g(hi)``, vectorised.
 
     ``fun(idx, t) -> (g, g')`` evaluates samples ``idx`` at times ``t``.
-    Safeguarded Newton: a Newton step inside the bracket, else bisection."""
+    Safeguarded Newton from ``x0`` (an interpolation of the grid values; the
+    midpoint where it is missing or outside the bracket): a Newton step inside
+    the bracket, else bisection."""
     lo, hi = lo.copy(), hi.copy()
     x = 0.5 * (lo + hi)
+    if x0 is not None:
+        good = np.isfinite(x0) & (x0 > lo) & (x0 < hi)
+        x = np.where(good, x0, x)
     active = np.arange(lo.size)
     for _ in range(REFINE_ITER):
         if active.size == 0:
@@ -118,9 +145,7 @@ def _refine(fun, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return x
 
 
-#: Grid points evaluated together (modes that have decayed are dropped per block).
-BLOCK_POINTS = 32
-#: A mode is dropped from a block when ``|a_i| e^{Re(λ_i) t}`` is below this for
+#: A mode is dropped from a segment when ``|a_i| e^{Re(λ_i) t}`` is below this for
 #: every sample of the chunk (the response is normalised to a final value of 1).
 DROP_TOL = 1e-15
 
@@ -134,54 +159,83 @@ def _grid_response(
 ) -> np.ndarray:
     """``c0 + Re Σ a_i e^{λ_i t}`` on the grid segments for every sample, ``(N, T)``.
 
-    Conjugate modes are folded (weight 2 on the upper one), modes with a
-    negligible residue are skipped, and in each segment the modes that have
-    decayed below :data:`DROP_TOL` for every sample are left out. Real modes
-    use the real exponential ``e^{σ t}``; oscillatory modes the cumulative
-    product of ``e^{λ h}`` along the uniform segment (at most
-    :data:`SEGMENT_STEPS` factors), started from the exact ``e^{λ t0}`` at the
-    segment's first point."""
+    Conjugate modes are folded (weight 2 on the upper one, the lower one
+    skipped) and modes with a negligible residue are skipped. The factors
+    ``e^{λ_i t}`` are advanced from grid point to grid point by one complex
+    multiplication by ``e^{λ_i h}`` (relative error ``~ T ε``, far below what
+    the grid is used for: it only brackets crossings and extrema, which are
+    then refined on the exact formula), for all samples at once; at the start
+    of each segment the modes that have decayed below :data:`DROP_TOL` for
+    every sample are left out."""
     w = np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
     aw = a * w
     amp = np.abs(aw)
     live = amp > DROP_TOL
     key = np.where(live, lam.real, -np.inf)  # dead modes first, then fast -> slow
     order = np.argsort(key, axis=1, kind="stable")
-    sig = np.take_along_axis(lam.real, order, axis=1)
-    om = np.take_along_axis(np.where(osc, lam.imag, 0.0), order, axis=1)
-    a_s = np.take_along_axis(aw, order, axis=1)
-    ar = a_s.real.copy()
-    amp_s = np.take_along_axis(np.where(live, amp, 0.0), order, axis=1)
-    N = lam.shape[0]
+    # mode-major layout (n, N): the live modes are a contiguous block of rows
+    lam_s = np.ascontiguousarray(np.take_along_axis(np.where(osc, lam, lam.real), order, axis=1).T)
+    a_s = np.ascontiguousarray(np.take_along_axis(np.where(live, aw, 0.0), order, axis=1).T)
+    amp_s = np.abs(a_s)
+    N, n = lam.shape
     T = sum(c for _, _, c in segs)
-    r = np.empty((N, T))
-    col = 0
-    for t0, h, cnt in segs:
-        tb = t0 + h * np.arange(cnt)
-        out = r[:, col : col + cnt]
-        col += cnt
-        with np.errstate(under="ignore"):
-            env = np.max(amp_s * np.exp(sig * t0), axis=0)
-        alive = np.nonzero(env > DROP_TOL)[0]
-        out[:] = c0[:, None]
-        if alive.size == 0:
-            continue
-        i0 = int(alive[0])
-        oc = np.nonzero(np.any(om[:, i0:] != 0.0, axis=0))[0] + i0
-        rc = np.setdiff1d(np.arange(i0, sig.shape[1]), oc)
-        with np.errstate(under="ignore"):
-            if rc.size:  # real modes: a e^{σ t}
-                dec = np.exp(sig[:, rc, None] * tb[None, None, :])
-                out += np.einsum("nm,nmt->nt", ar[:, rc], dec)
-            if oc.size:  # oscillatory modes: e^{λ t} by products of e^{λ h} along the segment
-                lam_oc = sig[:, oc] + 1j * om[:, oc]
-                rot = np.empty((N, oc.size, cnt), dtype=complex)
-                rot[:, :, 0] = np.exp(lam_oc * t0)
-                if cnt > 1:
-                    rot[:, :, 1:] = np.exp(lam_oc * h)[:, :, None]
-                    np.cumprod(rot, axis=2, out=rot)
-                out += np.einsum("nm,nmt->nt", a_s[:, oc], rot).real
-    return r
+    r = np.empty((T, N))  # filled row by row (contiguous), transposed at the end
+    z = np.ones((n, N), dtype=complex)  # e^{λ t} at the current grid point
+    i0 = int(np.argmax(np.any(live, axis=0))) if live.any() else n
+    row = 0
+    with np.errstate(under="ignore"):
+        for k, (_t0, h, cnt) in enumerate(segs):
+            # by construction (see _grid) the first point of every segment but
+            # the first lies one step h of that segment after the previous point
+            if i0 < n:
+                env = np.max(amp_s[i0:] * np.abs(z[i0:]), axis=1)
+                alive = np.nonzero(env > DROP_TOL)[0]
+                i0 = n if alive.size == 0 else i0 + int(alive[0])
+            if i0 >= n:
+                r[row : row + cnt] = 0.0
+                row += cnt
+                continue
+            zz = z[i0:]
+            aa = a_s[i0:]
+            step = np.exp(lam_s[i0:] * h)
+            for j in range(cnt):
+                if j or k:
+                    zz *= step
+                r[row] = np.einsum("mn,mn->n", aa, zz).real
+                row += 1
+    r += c0
+    return r.T
+
+
+def _envelope(
+    rate: np.ndarray, amp: np.ndarray, decay: np.ndarray, merge: float = 1.1
+) -> list[tuple[float, float]]:
+    """``(rate, t_significant)`` pairs bounding the fastest significant mode.
+
+    Mode ``j`` (rate ``rate[j]``: frequency or ``|σ|``) is significant until
+    ``t_j = ln(amp_j / AMPLITUDE_TOL) / decay_j``. The returned list ``E``
+    satisfies ``max{rate_e : (rate_e, t_e) in E, t_e > t} >= max{rate_j : t_j > t}``
+    for every ``t``: the staircase of the running maximum of the rate over
+    decreasing ``t_j``, with consecutive steps whose rates fall in one
+    logarithmic bin of width ``merge`` merged into one (its largest rate, its
+    largest time), so the grid can only get finer, by at most that factor."""
+    if rate.size == 0:
+        return []
+    with np.errstate(divide="ignore"):
+        tsig = np.log(amp / AMPLITUDE_TOL) / decay
+    order = np.argsort(-tsig)
+    run = np.maximum.accumulate(rate[order])
+    ts_ = tsig[order]
+    step = np.concatenate([[True], run[1:] > run[:-1]])
+    rs, tss = run[step], ts_[step]
+    # consecutive steps whose rates share a bin of width ``merge`` (log scale)
+    # form one group; the rate rises along the staircase, so a group's largest
+    # rate is its last and its largest time its first
+    b = np.floor(np.log(np.maximum(rs, 1e-300)) / math.log(merge))
+    start = np.concatenate([[True], b[1:] != b[:-1]])
+    first = np.nonzero(start)[0]
+    last = np.concatenate([first[1:] - 1, [rs.size - 1]])
+    return list(zip(rs[last].tolist(), tss[first].tolist(), strict=True))
 
 
 def _metrics_modal(
@@ -197,20 +251,10 @@ def _metrics_modal(
     amp = np.abs(a)
     osc = np.abs(lam.imag) > 1e-12 * (1.0 + np.abs(lam))
     sig = osc & (amp > AMPLITUDE_TOL)
-    ring = []
-    if np.any(sig):
-        # per oscillatory significant mode: how long it stays significant
-        tsig = np.log(amp[sig] / AMPLITUDE_TOL) / (-lam.real[sig])
-        w = np.abs(lam.imag[sig])
-        # group: the fastest oscillation lasting at least as long as each duration
-        order = np.argsort(-tsig)
-        wmax_run = np.maximum.accumulate(w[order])
-        ring = list(zip(wmax_run.tolist(), tsig[order].tolist(), strict=True))
-        # keep a compact list (the cap only needs the envelope)
-        if len(ring) > 32:
-            sel = np.unique(np.linspace(0, len(ring) - 1, 32).astype(int))
-            ring = [ring[i] for i in sel]
-    segs = _grid(wmax, float(horizon.max()), ring)
+    ring = _envelope(np.abs(lam.imag[sig]), amp[sig], -lam.real[sig])
+    rsig = ~osc & (amp > AMPLITUDE_TOL)
+    real = _envelope(-lam.real[rsig], amp[rsig], -lam.real[rsig])
+    segs = _grid(wmax, float(horizon.max()), ring, real)
     t_grid = _grid_times(segs)
     r = _grid_response(lam, a, c0, segs, osc)
     # per-sample horizon: clamp the grid and append r(H)
@@ -252,7 +296,10 @@ def _metrics_modal(
             lo = tt[sel_i, k[sel_i] - 1]
             hi = tt[sel_i, k[sel_i]]
             f = g_level(level)
-            tc[sel_i] = _refine(lambda idx, t, f=f, s=sel_i: f(s[idx], t), lo, hi)
+            r_lo, r_hi = r[sel_i, k[sel_i] - 1], r[sel_i, k[sel_i]]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x0 = lo + (hi - lo) * (level - r_lo) / (r_hi - r_lo)
+            tc[sel_i] = _refine(lambda idx, t, f=f, s=sel_i: f(s[idx], t), lo, hi, x0)
         # a grid local maximum just below the level, before the first crossing
         # found, may reach the level between grid points
         Tn = r.shape[1]
@@ -293,32 +340,47 @@ def _metrics_modal(
                 tc[s2] = _refine(lambda idx, t, f=f, s=s2: f(s[idx], t), lo[pick], text[pick])
         cross[level] = tc
     out["rise_time"] = cross[0.9] - cross[0.1]
-    # peak: grid argmax, then the root of r' in the neighbouring intervals
+    # peak: every grid local maximum within NEAR_PEAK of the grid maximum (two
+    # humps of nearly equal height may swap on the grid), refined to the root
+    # of r' in its neighbouring intervals; the largest refined value wins
     k = np.argmax(r, axis=1)
     rmax = r[rows, k]
     tpk = tt[rows, k]
-    inner = (k > 0) & (tt[rows, k] < horizon)
-    sel_i = np.nonzero(inner)[0]
-    if sel_i.size:
-        lo, hi = tt[sel_i, k[sel_i] - 1], tt[sel_i, k[sel_i] + 1]
-        dlo = resp(sel_i, lo, 1)
-        dhi = resp(sel_i, hi, 1)
-        br = (dlo > 0) & (dhi < 0)
-        s2 = sel_i[br]
-        if s2.size:
+    thr = rmax - NEAR_PEAK * np.abs(rmax - 1.0) - 1e-12
+    cand = (
+        (r[:, 1:-1] >= r[:, :-2])
+        & (r[:, 1:-1] >= r[:, 2:])
+        & (r[:, 1:-1] >= thr[:, None])
+        & (tt[:, 2:] > tt[:, 1:-1])
+    )
+    si, ki = np.nonzero(cand)
+    if si.size:
+        ki = ki + 1
+        lo, hi = tt[si, ki - 1], tt[si, ki + 1]
+        br = (resp(si, lo, 1) > 0) & (resp(si, hi, 1) < 0)
+        si, ki, lo, hi = si[br], ki[br], lo[br], hi[br]
+        # vertex of the parabola through the three grid points as the start
+        t1, r0, r1, r2 = tt[si, ki], r[si, ki - 1], r[si, ki], r[si, ki + 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            num = (t1 - lo) ** 2 * (r1 - r2) - (t1 - hi) ** 2 * (r1 - r0)
+            x0 = t1 - 0.5 * num / ((t1 - lo) * (r1 - r2) - (t1 - hi) * (r1 - r0))
+    if si.size:
 
-            def fun(idx, t, s=s2):
-                e = np.exp(lam[s[idx]] * t[:, None])
-                al = a[s[idx]] * lam[s[idx]]
-                return -np.real(np.sum(al * e, axis=1)), -np.real(
-                    np.sum(al * lam[s[idx]] * e, axis=1)
-                )
+        def fun(idx, t, s=si):
+            e = np.exp(lam[s[idx]] * t[:, None])
+            al = a[s[idx]] * lam[s[idx]]
+            return -np.real(np.sum(al * e, axis=1)), -np.real(np.sum(al * lam[s[idx]] * e, axis=1))
 
-            tp = _refine(fun, lo[br], hi[br])
-            rp = resp(s2, tp, 0)
-            better = rp > rmax[s2]
-            rmax[s2[better]] = rp[better]
-            tpk[s2[better]] = tp[better]
+        tp = _refine(fun, lo, hi, x0)
+        rp = resp(si, tp, 0)
+        order = np.lexsort((-rp, si))  # per sample the highest refined peak first
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = si[order][1:] != si[order][:-1]
+        pick = order[first]
+        s2, rp2, tp2 = si[pick], rp[pick], tp[pick]
+        better = rp2 > rmax[s2]
+        rmax[s2[better]] = rp2[better]
+        tpk[s2[better]] = tp2[better]
     ov = np.maximum(0.0, rmax - 1.0)
     out["overshoot"] = ov
     out["peak_time"] = np.where(ov > 0, tpk, np.nan)
@@ -344,7 +406,10 @@ def _metrics_modal(
                 # g < 0 outside the band (left end), >= 0 inside (right end)
                 return b - sg[idx] * (y - 1.0), -sg[idx] * dy
 
-            ts[sel_i] = _refine(fun, lo, hi)
+            e_lo, e_hi = err[sel_i, jj], err[sel_i, jj + 1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x0 = lo + (hi - lo) * (e_lo - b) / (e_lo - e_hi)
+            ts[sel_i] = _refine(fun, lo, hi, x0)
         # a local extremum between grid points may leave the band although the
         # neighbouring samples are inside: check every grid local maximum of
         # |r - 1| above NEAR_BAND * b after the last exit found
