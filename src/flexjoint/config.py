@@ -17,6 +17,9 @@ Schema (see ``flexjoint/configs/comau_axis1_ch4.toml`` for a full example)::
             ramp_error, and omega1, omega3, lam_factor
         [.post]  cancel_rtol, remove_pairs_below, integrator, fast_pole, kc, [.post.kc_search]
         [.requirements] overshoot_max, rise_time_max, settling_time_max
+    [simulation] (optional, read by `flexjoint simulate`; see parse_simulation)
+        amplitude, reference, duration, torque_limit, mode, fs, method,
+        load_step, load_time, substeps
 """
 
 from __future__ import annotations
@@ -37,13 +40,20 @@ from .models import MotorLinkParams, load_parameter_set
 from .specs import Specs, constraints
 from .weights import weights_from_constraints
 
-__all__ = ["DEFAULT_CONFIG", "default_config", "load_config", "parse_config", "read_toml"]
+__all__ = [
+    "DEFAULT_CONFIG",
+    "default_config",
+    "load_config",
+    "parse_config",
+    "parse_simulation",
+    "read_toml",
+]
 
 #: Name of the built-in default config (the study's chapter-4 design).
 DEFAULT_CONFIG = "comau_axis1_ch4"
 SOLVERS = ("central", "lmi", "riccati")
 
-_TOP = {"name", "description", "plant", "blocks", "solver", "velocity", "position"}
+_TOP = {"name", "description", "plant", "blocks", "solver", "velocity", "position", "simulation"}
 _LOOP = {
     "link_requirements",
     "W1",
@@ -64,6 +74,8 @@ _POST = {"cancel_rtol", "remove_pairs_below", "integrator", "fast_pole", "kc", "
 _KCS = {"lo", "hi", "points", "phase_margin_min", "gain_margin_min_db", "safety"}
 _REQ = {"overshoot_max", "rise_time_max", "settling_time_max"}
 _SPECS = {"overshoot", "rise_time", "settling_time", "settling_band", "ramp_error"}
+_SIM_NUMBERS = {"amplitude", "duration", "torque_limit", "fs", "load_step", "load_time"}
+_SIM_WORDS = {"reference", "mode", "method"}
 
 
 def _table(where: str, value: Any, allowed: set[str]) -> dict[str, Any]:
@@ -291,6 +303,8 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> Desig
     for key in ("velocity", "position"):
         if key not in data:
             raise InputError(key, "missing loop table")
+    if "simulation" in data:
+        parse_simulation(data["simulation"])  # validated now; used by `flexjoint simulate`
     name = data.get("name", "design")
     if not isinstance(name, str) or not name:
         raise InputError("name", f"must be a non-empty string, got {name!r}")
@@ -304,6 +318,51 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> Desig
         name=name,
         parameter_set=plant["parameter_set"],
     )
+
+
+def parse_simulation(value: Any = None, **overrides: Any) -> Any:
+    """Validate the optional ``[simulation]`` table into
+    :class:`flexjoint.nested_sim.SimulationSettings`.
+
+    Keys: ``amplitude`` (rad, motor-angle reference step, or ramp slope in
+    rad/s), ``reference`` ("step" | "ramp"), ``duration`` (s),
+    ``torque_limit`` (N m, ``inf`` allowed), ``mode`` ("continuous" |
+    "discrete"), ``fs`` (Hz), ``method`` ("tustin" | "zoh"), ``load_step``
+    (N m on the link), ``load_time`` (s), ``substeps`` (integer). Missing keys
+    take the defaults of ``SimulationSettings``. ``overrides`` (e.g. command
+    line flags) replace table values; ``None`` means "not given".
+
+    Examples
+    --------
+    >>> parse_simulation({"amplitude": 0.5, "mode": "discrete"}, fs=4000.0).fs
+    4000.0
+    >>> parse_simulation({"torque_limit": -3})
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: simulation.torque_limit: must be > 0 (N m) or inf, got -3.0
+    """
+    from .nested_sim import SimulationSettings
+
+    t = _table(
+        "simulation", {} if value is None else value, _SIM_NUMBERS | _SIM_WORDS | {"substeps"}
+    )
+    kw: dict[str, Any] = {
+        k: _number(f"simulation.{k}", v) for k, v in t.items() if k in _SIM_NUMBERS
+    }
+    for key in _SIM_WORDS & set(t):
+        if not isinstance(t[key], str):
+            raise InputError(f"simulation.{key}", f"must be a string, got {t[key]!r}")
+        kw[key] = t[key]
+    if "substeps" in t:
+        if isinstance(t["substeps"], bool) or not isinstance(t["substeps"], int):
+            raise InputError("simulation.substeps", f"must be an integer, got {t['substeps']!r}")
+        kw["substeps"] = t["substeps"]
+    for key, v in overrides.items():
+        if key not in _SIM_NUMBERS | _SIM_WORDS | {"substeps"}:
+            raise InputError(f"simulation.{key}", "unknown setting")
+        if v is not None:
+            kw[key] = v
+    return SimulationSettings(**kw)
 
 
 def _replace(params: MotorLinkParams, key: str, value: Any) -> MotorLinkParams:
