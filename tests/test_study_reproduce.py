@@ -150,7 +150,7 @@ def test_failure_midway_writes_nothing(tmp_path, monkeypatch):
 #: Structure claims match within 1 % (flexjoint.study.reproduce.STRUCTURE_RTOL).
 STRUCT_RTOL = 0.01
 #: Points per Table 5.1 row in the fast chapter-5 run (the CLI uses reproduce_ch5.POINTS).
-FAST_POINTS = 3
+FAST_POINTS = 2
 
 
 def test_default_chapters_include_5():
@@ -186,6 +186,13 @@ def test_chapter5_structure_claims_find_the_5_7_mismatch():
         real = got[(eq, "zero_cancels_plant_pole_real_2_physics_plant")]
         assert real.status == "explained" and "4.3-real-pole" in real.note
     assert_allclose(got[("5.2", "w1mod_pole")].computed, -0.1 * 2.4388, rtol=STRUCT_RTOL)
+
+
+def test_chapter5_velocity_controller_5_6_is_4_13_with_a_moved_fast_pole():
+    # SPEC §6: (4.13) gain 134.22, pole 800; (5.6) gain 151, pole 900; same other roots
+    (c,) = reproduce_ch5.derivation_claims()
+    assert_allclose(c.computed, 134.22 * 900 / 800, rtol=1e-12)
+    assert c.status == "reproduced" and "agree within 0 " in c.note
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,9 @@ Claims:
   (5.3), (5.7) cancel the poles and the zero of *their own* velocity loop
   ``T_v`` and carry ``−λ``. A structure claim compares the printed root
   (thesis) with the root the weights / loop imply (computed) at
-  :data:`~flexjoint.study.reproduce.STRUCTURE_RTOL`.
+  :data:`~flexjoint.study.reproduce.STRUCTURE_RTOL`;
+* (5.6) as (4.13) with its fast pole moved from 800 to 900 at equal
+  high-frequency gain (the same ``Kc``), :func:`derivation_claims`.
 
 The report section gives the three pairs' tables in the study's form
 (range -> stability, overshoot, rise and settling ranges) with the stability
@@ -69,7 +71,15 @@ from .reproduce import (
 )
 from .reproduce_ch2 import suffixed
 
-__all__ = ["POINTS", "chapter5", "nichols_loops", "report_section", "structure_claims"]
+__all__ = [
+    "POINTS",
+    "chapter5",
+    "derivation_claims",
+    "nichols_loops",
+    "report_section",
+    "structure_claims",
+    "weight_claims",
+]
 
 #: Grid points per Table 5.1 row in the reproduction (ends included).
 POINTS = 11
@@ -226,6 +236,46 @@ def _position_structure(eq: str, eq_v: str, K: Factored) -> list[Claim]:
     lam = LAMBDA_FACTOR * c.omega_c
     out += _root_claim(eq, "w1mod_pole", K.poles(), complex(-lam), "W1mod pole −λ = −0.1 ωc (1.27)")
     return out
+
+
+def _drop_fastest(roots: np.ndarray) -> tuple[float, np.ndarray]:
+    i = int(np.argmax(np.abs(roots)))
+    return float(abs(roots[i])), np.sort_complex(np.delete(roots, i))
+
+
+def derivation_claims() -> list[Claim]:
+    """(5.6) as (4.13) with its fast pole moved from 800 to 900 at equal high-frequency gain.
+
+    SPEC §5, post-processing step 3: replacing a fast pole ``p`` by ``p'`` at
+    equal high-frequency behaviour scales the gain by ``p'/p``. The other
+    roots of (5.6) and (4.13) are compared in the note.
+
+    Examples
+    --------
+    >>> derivation_claims()[0].status
+    'reproduced'
+    """
+    k4, k5 = printed_factored("4.13"), printed_factored("5.6")
+    p4, rest4 = _drop_fastest(k4.poles())
+    p5, rest5 = _drop_fastest(k5.poles())
+    z4, z5 = np.sort_complex(k4.zeros()), np.sort_complex(k5.zeros())
+    same = len(rest4) == len(rest5) and len(z4) == len(z5)
+    diff = (
+        max(
+            float(np.max(np.abs(rest4 - rest5) / np.maximum(np.abs(rest4), 1e-12), initial=0.0)),
+            float(np.max(np.abs(z4 - z5) / np.maximum(np.abs(z4), 1e-12), initial=0.0)),
+        )
+        if same
+        else math.inf
+    )
+    c = compare("5.6", "gain_from_4_13", k5.gain, k4.gain * p5 / p4, "", k5.gain_rtol)
+    note = (
+        f"{c.note}; computed = gain(4.13) × {p5:g}/{p4:g}: (4.13) with its fast pole "
+        f"−{p4:g} replaced by −{p5:g} at equal high-frequency gain (SPEC §5 step 3), i.e. "
+        f"the same Kc = 1.2; all other poles and zeros of (5.6) and (4.13) "
+        + (f"agree within {diff:.2g} (relative)" if same else "differ in number")
+    )
+    return [dataclasses.replace(c, note=note)]
 
 
 def structure_claims() -> list[Claim]:
@@ -389,6 +439,7 @@ def chapter5() -> ChapterOutput:
     out.claims += res.claims
     out.claims += weight_claims()
     out.claims += structure_claims()
+    out.claims += derivation_claims()
     out.systems["chapter5"] = res
     out.systems["chapter5_section"] = report_section(res)
     out.systems["chapter5_nichols"] = nichols_loops(res.Kt)
