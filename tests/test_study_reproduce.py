@@ -195,6 +195,22 @@ def test_chapter5_velocity_controller_5_6_is_4_13_with_a_moved_fast_pole():
     assert c.status == "reproduced" and "agree within 0 " in c.note
 
 
+def test_chapter5_resynthesis_has_the_printed_structure_but_not_the_gain():
+    claims, rec = reproduce_ch5.resynthesis_claims()
+    got = {(c.eq, c.quantity): c for c in claims}
+    # lower bound: T(0) = 1 (integrator), so γ >= |W2mod| = 1/Tp0 = 1/1.0487 (SPEC §3, §5)
+    assert rec.ok and rec.gamma_opt >= (1 / 1.0487) * (1 - 1e-6)
+    assert_allclose(rec.gamma_opt, 1 / 1.0487, rtol=GAMMA_RTOL)
+    # the weights imply the printed cancellations and the W1mod pole −0.1 ωc (1.27)
+    for q in ("zero_real_1", "zero_pair_1_wn", "pole_real_2", "pole_pair_1_wn", "pole_pair_1_zeta"):
+        assert got[("5.2", f"{q}_resynthesis")].status == "reproduced", q
+    assert got[("5.2", "zero_real_2_resynthesis")].status == "differs"  # the free zero
+    kc = got[("5.4", "kc")]
+    print(f"\n(5.4) Kc implied by (5.2) for the central controller: {kc.computed:.4g}")
+    assert kc.thesis == 1.2 and kc.status == "differs" and "not unique" in kc.note
+    assert not any(q.startswith("pole_origin") for _, q in got)  # imposed, not claimed
+
+
 @pytest.fixture(scope="module")
 def run5(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
@@ -237,6 +253,7 @@ def test_chapter5_report_section(run5):
     assert "nominal nested loop NOT STABLE" in text
     assert "does not stabilise the loop it is meant for" in text
     assert len(r.figures) == 1 and "Table 5.1" in r.figures[0]
+    assert [x.eq for x in r.syntheses] == ["5.2"]
     p = _Counter()
     p.feed(text)
     p.close()

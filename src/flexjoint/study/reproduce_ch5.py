@@ -18,6 +18,9 @@ Claims:
   ``T_v`` and carry ``−λ``. A structure claim compares the printed root
   (thesis) with the root the weights / loop imply (computed) at
   :data:`~flexjoint.study.reproduce.STRUCTURE_RTOL`;
+* the solution-I velocity synthesis re-run with the weights (5.4) and
+  post-processed as SPEC §5 against (5.2), and the ``Kc`` = 1.2 that (5.2)
+  implies for that controller (:func:`resynthesis_claims`);
 * (5.6) as (4.13) with its fast pole moved from 800 to 900 at equal
   high-frequency gain (the same ``Kc``), :func:`derivation_claims`.
 
@@ -27,7 +30,7 @@ verdicts stated plainly, and a Nichols overlay of the open loops over the
 Table 5.1 samples against the ``|T| = Tp0`` / ``|S| = Sp0`` loci.
 
 Not checked (stated in the report): ``ω1`` and ``ω3`` of (5.5) themselves and
-the gains ``Kc`` of (5.2)/(5.3): the chapter-5 solver outputs are not printed,
+the gain ``Kc`` = 0.4 of (5.3): the chapter-5 solver outputs are not printed,
 so the factor ``Kc`` cannot be separated from the solver gain.
 
 Examples
@@ -46,7 +49,7 @@ from typing import Any
 import control
 import numpy as np
 
-from ..factored import Factored
+from ..factored import Factored, factored_from_roots
 from ..loops import LoopBlocks, nested_loop, velocity_loop
 from ..lti import to_zpk
 from ..models import load_parameter_set, motorlink_ss
@@ -58,16 +61,19 @@ from ..robustness.chapter5 import (
     reproduce_chapter5,
     table51_rows,
 )
-from ..weights import ws_omega2, ws_weight
-from .claims import Claim, compare, compare_printed
-from .printed import printed_claim, printed_factored, printed_tf
+from ..weights import w1mod, ws_omega2, ws_weight
+from .claims import Claim, compare, compare_printed, compare_tf
+from .printed import load_chapter, printed_claim, printed_factored, printed_tf
 from .reproduce import (
     STRUCTURE_RTOL,
     ChapterOutput,
+    SynthesisRecord,
     explain,
     reduced_factored,
+    structure_note,
     study_constraints,
     tf_claims,
+    with_note,
 )
 from .reproduce_ch2 import suffixed
 
@@ -77,6 +83,7 @@ __all__ = [
     "derivation_claims",
     "nichols_loops",
     "report_section",
+    "resynthesis_claims",
     "structure_claims",
     "weight_claims",
 ]
@@ -328,6 +335,96 @@ def structure_claims() -> list[Claim]:
     return out
 
 
+#: Fast pole of (5.2) after post-processing (SPEC §5 step 3), read from the print.
+FAST_POLE_52 = 500.0
+
+
+def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
+    """Re-run the solution-I velocity synthesis with the weights (5.4) and post-process it.
+
+    Plant (4.3) × Kt·Gs·Gf, ``W1mod = W1(5.4)·s/(s+λ)``, ``W2mod = 1/Tp0``
+    (as (4.9)); LMI γ with the central controller (the LMI controller
+    reconstruction is not used: H∞ controllers are not unique and the study's
+    solver output of chapter 5 is not printed). Post-processing as SPEC §5:
+    the lowest pole moved to the origin, the fastest pole replaced by
+    ``−500`` (the print's) at equal high-frequency gain, then ``Kc`` = 1.2
+    (printed). Claims: every root and the gain against (5.2) (suffix
+    ``_resynthesis``), and the ``Kc`` the print implies for this controller.
+    """
+    from ..errors import SynthesisError, VerificationError
+    from ..lti import zpk_ss
+    from ..synthesis import mixsyn
+
+    c = study_constraints()
+    kt = LoopBlocks(Kt=KT_IMPLIED).loop_gain
+    Gf = reduced_factored(
+        control.series(control.ss(printed_tf("4.3")), control.ss([], [], [], [[kt]]))
+    )
+    G = zpk_ss(Gf.gain, Gf.zeros(), Gf.poles())
+    W1m = w1mod(ws_weight(c.S0_bound, OMEGA1_V5, c.Sp0), 1, LAMBDA_FACTOR * c.omega_c)
+    label = f"{PRINTED} × Kt·Gs·Gf = {kt:.5g}; W1mod = W1(5.4)·s/(s+λ), W2mod = 1/Tp0"
+    try:
+        res = mixsyn(G, W1m, 1.0 / c.Tp0, solver="central")
+    except (SynthesisError, VerificationError) as exc:
+        rec = SynthesisRecord("5.2", label, "1/Tp0", "central", False, attempts=(str(exc),))
+        pc = printed_claim("5.4", "kc")
+        cl = compare_printed(pc, math.nan)
+        return [dataclasses.replace(cl, note=f"{cl.note}; re-synthesis FAILED: {exc}")], rec
+    K = reduced_factored(res.controller)
+    poles = K.poles()
+    i_slow, i_fast = int(np.argmin(np.abs(poles))), int(np.argmax(np.abs(poles)))
+    p_slow, p_fast = poles[i_slow], abs(poles[i_fast])
+    poles = poles.copy()
+    poles[i_slow], poles[i_fast] = 0.0, -FAST_POLE_52
+    k_post = K.gain * FAST_POLE_52 / p_fast
+    kc = load_chapter(5).kc["5.2"]
+    printed = printed_factored("5.2")
+    post = factored_from_roots(kc * k_post, K.zeros(), poles)
+    how = (
+        f"re-synthesis on the {label}: central controller, γ_opt = {res.gamma_opt:.6g}; "
+        f"post-processed (SPEC §5): pole {p_slow.real:.3g} -> 0, fast pole −{p_fast:.6g} -> "
+        f"−{FAST_POLE_52:g} at equal high-frequency gain, × Kc = {kc:g} (printed); H∞ "
+        "controllers are not unique (the study's LMI solver returns another sub-optimal one), "
+        "so a difference in the free zero or the gain stays 'differs'"
+    )
+    imposed = [
+        x
+        for x in compare_tf("5.2", printed, post)
+        if not (x.quantity.startswith("pole_origin") or x.thesis == -FAST_POLE_52)
+    ]  # the integrator and the −500 are set by the post-processing: not claims
+    imposed = explain(
+        imposed,
+        "4.10-quadratic-112.6",
+        "the controller cancels the printed plant's (s²+112.7s+2.808e4), (5.2) prints 112.6",
+        only=lambda x: x.quantity == "zero_pair_1_zeta",
+    )
+    cl = suffixed(with_note(imposed, how), "_resynthesis")
+    pc = printed_claim("5.4", "kc")
+    kc_c = compare_printed(pc, printed.gain / k_post)
+    cl.append(
+        dataclasses.replace(
+            kc_c,
+            note=f"{kc_c.note}; computed Kc = gain(5.2) / gain of the post-processed "
+            f"re-synthesised controller ({k_post:.5g}); {how}",
+        )
+    )
+    rec = SynthesisRecord(
+        eq="5.2",
+        plant=label,
+        weights="1/Tp0 (W2mod of (4.9))",
+        solver="central",
+        ok=True,
+        gamma_opt=float(res.gamma_opt),
+        gamma=float(res.gamma),
+        order=int(res.controller.nstates),
+        solve_time=float(res.solve_time),
+        attempts=(f"CENTRAL with W2 = 1/Tp0: γ_opt = {res.gamma_opt:.6g}",),
+        structure=structure_note(K, printed, Gf),
+        controller=res.controller,
+    )
+    return cl, rec
+
+
 def _loop_of(params: Any, Kt: float, ev: str, ep: str) -> control.StateSpace:
     nl = nested_loop(motorlink_ss(params), printed_tf(ev), printed_tf(ep), LoopBlocks(Kt=Kt))
     return nl.position.L
@@ -422,11 +519,13 @@ def report_section(res: Chapter5Result) -> list[tuple[str, Any]]:
     blocks.append(
         (
             "paragraph",
-            "Not checked: ω1 = 2e-5 and ω3 = 15 of (5.5) enter only through ω2 (checked) and "
-            "through weight factors that the post-processing removes or that are not visible "
-            "in the printed controller; the gains Kc = 1.2 of (5.2) and Kc = 0.4 of (5.3) "
-            "cannot be separated from the solver gain because the chapter-5 solver outputs "
-            "are not printed (and H∞ controllers are not unique).",
+            "Not checked: ω1 = 2e-5 and ω3 = 15 of (5.5) themselves (ω1 enters the printed "
+            "controller only through ω2, which is checked, and a low-frequency pole–zero pair "
+            "that the post-processing removes; ω3 only through weight factors not visible in "
+            "(5.3)), and Kc = 0.4 of (5.3) (the chapter-5 position solver output is not "
+            "printed, so Kc cannot be separated from the solver gain). Kc = 1.2 of (5.2) is "
+            "compared through a re-synthesis with the weights (5.4) (claim (5.4) kc); that "
+            "comparison is only indicative, since H∞ controllers are not unique.",
         )
     )
     return blocks
@@ -440,6 +539,9 @@ def chapter5() -> ChapterOutput:
     out.claims += weight_claims()
     out.claims += structure_claims()
     out.claims += derivation_claims()
+    cl, rec = resynthesis_claims()
+    out.claims += cl
+    out.syntheses.append(rec)
     out.systems["chapter5"] = res
     out.systems["chapter5_section"] = report_section(res)
     out.systems["chapter5_nichols"] = nichols_loops(res.Kt)
