@@ -24,7 +24,7 @@ from flexjoint import cli_analyze
 from flexjoint.config import default_config_text
 from flexjoint.errors import InputError
 from flexjoint.models import load_parameter_set
-from flexjoint.robustness import UncertainBox, evaluate, latin_hypercube
+from flexjoint.robustness import UncertainBox, batch_loop_margins, evaluate, latin_hypercube
 from flexjoint.robustness import distributed as fd
 from flexjoint.study.printed import printed_tf
 
@@ -32,6 +32,8 @@ distributed = pytest.importorskip("distributed")
 
 #: Start-up allowance of a worker on a loaded 2-core machine (seconds).
 START_TIMEOUT = 120.0
+#: Chunked vs one-chunk margins: bisection on other array lengths (last digits only).
+CHUNK_RTOL = 1e-12
 #: An unreachable scheduler must be reported within its timeout plus this (seconds).
 ERROR_SLACK = 8.0
 
@@ -161,6 +163,31 @@ def test_evaluate_on_local_cluster_bitwise_identical(client):
     for k, x in ref.columns().items():
         assert np.array_equal(x, got.columns()[k], equal_nan=True), k
     assert np.array_equal(ref.poles, got.poles)
+
+
+def test_map_margins_one_chunk_is_batch_loop_margins():
+    # same frequency grid as the default of batch_loop_margins (computed from the whole set)
+    v = _values(120)
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    ref = batch_loop_margins(v, Kv, Kp, Kd=1.2, Gr=0.9)
+    got = fd.map_margins(v, Kv, Kp, Kd=1.2, Gr=0.9, chunk=500)
+    for k in ref:
+        assert np.array_equal(ref[k], got[k], equal_nan=True), k
+
+
+def test_map_margins_on_local_cluster_bitwise_identical(client):
+    v = _values()
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    ref = fd.map_margins(v, Kv, Kp, chunk=50)
+    got = fd.map_margins(v, Kv, Kp, chunk=50, executor=fd.DaskMap(client))
+    assert np.isfinite(ref["phase_margin"]).sum() > 250
+    for k in ref:
+        assert np.array_equal(ref[k], got[k], equal_nan=True), k
+    # chunking moves the refined frequencies only in the last digits (reference:
+    # the one-chunk call); omega_sm is the argument of a flat minimum
+    full = batch_loop_margins(v, Kv, Kp)
+    for k in ("omega_c", "phase_margin", "gain_margin", "omega_pc", "stability_margin"):
+        np.testing.assert_allclose(ref[k], full[k], rtol=CHUNK_RTOL, err_msg=k)
 
 
 def test_daskmap_keeps_order_with_small_window(client):

@@ -268,8 +268,7 @@ def run(args: argparse.Namespace) -> int:
     from .lti import to_zpk
     from .robustness import UncertainBox, worst_case
     from .robustness.batch import evaluate
-    from .robustness.distributed import check_executor_options, open_executor
-    from .robustness.margins import batch_loop_margins
+    from .robustness.distributed import check_executor_options, map_margins, open_executor
     from .robustness.tables import DEFINITIONS, format_table, summary_row, write_csv, write_json
 
     t0 = time.perf_counter()
@@ -315,7 +314,9 @@ def run(args: argparse.Namespace) -> int:
                 s.values, Kv, Kp, progress=lambda k, n, b0=done[0]: progress(k, n, b0), **kw
             )
             done[0] += s.n
-            marg = batch_loop_margins(s.values, Kv, Kp, Kd=b.Kd, Gr=b.Gr)
+            marg = map_margins(
+                s.values, Kv, Kp, Kd=b.Kd, Gr=b.Gr, chunk=u["chunk"], executor=ex.executor
+            )
             rows.append(summary_row(s, r, margins=marg))
             results.append((s, r))
         if u["worst_case"]:

@@ -27,6 +27,10 @@ an :class:`~flexjoint.errors.InputError`). Dask tasks are submitted through a
 bounded window (:class:`DaskMap`), so a campaign of millions of samples does
 not queue all its chunks on the scheduler at once.
 
+:func:`map_margins` runs :func:`~flexjoint.robustness.margins.batch_loop_margins`
+the same way, chunk by chunk on one frequency grid chosen from the whole
+sample set (bounded memory: the grid response is ``chunk × W`` complex values).
+
 Examples
 --------
 >>> from flexjoint.models import load_parameter_set
@@ -48,7 +52,7 @@ from __future__ import annotations
 import importlib
 import math
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
@@ -66,6 +70,7 @@ __all__ = [
     "Execution",
     "check_executor_options",
     "check_scheduler_address",
+    "map_margins",
     "open_executor",
 ]
 
@@ -412,3 +417,83 @@ def open_executor(
         else:
             ex = Execution(None, "in-process", 1, None, "in-process, serial")
         yield ex
+
+
+# --------------------------------------------------------------------------- margins
+def _margin_range(v: Mapping[str, np.ndarray], Kv: Any, Kp: Any) -> tuple[float, float]:
+    # the default grid of batch_loop_margins, from the WHOLE sample set, so that
+    # every chunk uses the same frequencies (a test checks it against the default)
+    roots = np.abs(np.array(Kv.zeros + Kv.poles + Kp.zeros + Kp.poles, dtype=complex))
+    wn = math.sqrt(float(np.median(v["K"] / v["Jl"])))
+    roots = np.concatenate([roots[roots > 0], [wn, float(np.median(v["d"] / v["Jl"]))]])
+    return 1e-3 * float(roots.min()), 1e3 * float(roots.max())
+
+
+def _margins_work(job: tuple) -> dict[str, np.ndarray]:
+    from .margins import batch_loop_margins
+
+    part, Kv, Kp, Kd, Gr, rng = job
+    return batch_loop_margins(part, Kv, Kp, Kd=Kd, Gr=Gr, omega_range=rng)
+
+
+def map_margins(
+    values: Mapping[str, Any],
+    Gc_v: Any,
+    Gc_p: Any,
+    *,
+    Kd: float = 1.0,
+    Gr: float = 1.0,
+    chunk: int = 2000,
+    executor: Any = None,
+) -> dict[str, np.ndarray]:
+    """:func:`~flexjoint.robustness.margins.batch_loop_margins` chunk by chunk, on ``executor``.
+
+    The frequency grid is the default one of ``batch_loop_margins`` for the
+    whole set, so one chunk (``chunk >= N``) gives exactly its result; the
+    chunk boundaries do not depend on ``executor``, so every executor gives
+    identical results. Smaller chunks change the refined frequencies only in
+    the last digits (the bisection and golden-section steps see other array
+    lengths; ``omega_sm``, the argument of a flat minimum, by up to ~1e-7).
+
+    Parameters
+    ----------
+    values : mapping
+        Every parameter name -> ``(N,)`` values.
+    Gc_v, Gc_p : Zpk, LTI or float
+    Kd, Gr : float
+        Loop blocks (``Gs Gf = 1/Kd``).
+    chunk : int
+        Samples per chunk.
+    executor : object, optional
+        ``map(fn, iterable)`` in order (see :func:`open_executor`); ``None``: serial.
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox, batch_loop_margins, latin_hypercube
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> v = latin_hypercube(UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}}), 5).values
+    >>> Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    >>> m = map_margins(v, Kv, Kp, chunk=10)
+    >>> bool(np.array_equal(m["phase_margin"], batch_loop_margins(v, Kv, Kp)["phase_margin"]))
+    True
+    """
+    from .batch import _values
+    from .margins import _zpk
+
+    v, N = _values(values)
+    chunk = _count("chunk", chunk)
+    Kv, Kp = _zpk("Gc_v", Gc_v), _zpk("Gc_p", Gc_p)
+    rng = _margin_range(v, Kv, Kp)
+    jobs = [
+        ({k: x[s : s + chunk] for k, x in v.items()}, Kv, Kp, Kd, Gr, rng)
+        for s in range(0, N, chunk)
+    ]
+    if executor is None:
+        parts = [_margins_work(j) for j in jobs]
+    else:
+        if not callable(getattr(executor, "map", None)):
+            raise InputError("executor", "must have a map(fn, iterable) method, or be None")
+        parts = list(executor.map(_margins_work, jobs))
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
