@@ -209,3 +209,48 @@ def test_evaluate_executor_without_map_rejected():
     s = random_samples(box, 4, seed=0)
     with pytest.raises(InputError, match="executor"):
         evaluate(s.values, printed_tf("4.13"), printed_tf("4.23"), executor=object())
+
+
+def test_residues_from_open_loop_poles_equal_eigenvector_residues():
+    # the nested loop opened at qm is block triangular: its poles are the position
+    # controller's, the velocity loop's and 0; residues from poles alone (matrix
+    # determinant lemma) must give the metrics of the eigenvector path
+    Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    box = UncertainBox.from_spec(P, KT, {**SPEC, "Kt": {"rel": 0.3}})
+    s = random_samples(box, 60, seed=7)
+    M = batch.nested_matrices(s.values, Kv, Kp)
+    mu = np.concatenate(
+        [np.linalg.eigvals(M.Av), np.broadcast_to(M.fixed_poles, (60, M.fixed_poles.size))], axis=1
+    )
+    # the poles of A + B C are exactly these (independent check with eigvals)
+    direct = np.linalg.eigvals(M.A + M.B[:, :, None] * M.C[None, None, :])
+    for i in range(0, 60, 15):
+        assert_allclose(np.sort_complex(direct[i]), np.sort_complex(mu[i]), rtol=1e-7, atol=1e-9)
+    a = batch.batch_step_metrics(M.A, M.B, M.C, M.D)
+    b = batch.batch_step_metrics(M.A, M.B, M.C, M.D, open_loop_poles=mu)
+    assert not a["fallback"].any() and not b["fallback"].any()
+    RTOL = 1e-8  # both are exact formulas; residue round-off differs (~1e-9 measured)
+    for key in ("final_value", "overshoot", "rise_time", "peak_time"):
+        assert_allclose(b[key], a[key], rtol=RTOL, atol=1e-13, err_msg=key)
+    for band in (0.05, 0.02):
+        assert_allclose(b["settling_times"][band], a["settling_times"][band], rtol=RTOL)
+
+
+def test_residues_from_poles_first_order_closed_form():
+    # integrator a/s in unity feedback: T = a/(s + a), open-loop pole 0
+    a = np.array([2.0, 5.0])
+    m = batch.batch_step_metrics(
+        -a[:, None, None], a[:, None], np.array([1.0]), open_loop_poles=np.zeros((2, 1))
+    )
+    assert_allclose(m["rise_time"], np.log(9.0) / a, rtol=1e-12)  # ln 9 / a
+    assert not m["fallback"].any()
+
+
+def test_residues_from_wrong_open_loop_poles_fall_back():
+    # poles that are not those of A + B C fail the DC-gain check -> per-sample path
+    a = np.array([2.0, 5.0])
+    m = batch.batch_step_metrics(
+        -a[:, None, None], a[:, None], np.array([1.0]), open_loop_poles=np.full((2, 1), -0.5)
+    )
+    assert m["fallback"].all()
+    assert_allclose(m["rise_time"], np.log(9.0) / a, rtol=1e-6)  # still exact via expm

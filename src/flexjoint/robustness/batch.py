@@ -20,21 +20,26 @@ sample the same way.
 Then, in batch:
 
 * **internal stability** from the eigenvalues of every closed-loop ``A``
-  (``numpy.linalg.eig`` on the stacked array; a pole is stable when its real
-  part is below ``-STABILITY_MARGIN (1 + |λ|)``, as :func:`flexjoint.lti.is_stable`);
-  the velocity loop alone is checked too (``numpy.linalg.eigvals``);
+  (``numpy.linalg.eigvals`` on the stacked array; a pole is stable when its
+  real part is below ``-STABILITY_MARGIN (1 + |λ|)``, as
+  :func:`flexjoint.lti.is_stable`); the velocity loop alone is checked too;
 * **exact step metrics** from the modal form of the step response,
-  ``y(t) = D + Σ ρ_i (e^{λ_i t} − 1)/λ_i`` with residues ``ρ_i = (C V)_i (V⁻¹B)_i``,
-  normalised by the DC gain ``−C A⁻¹ B + D``: the response is evaluated on a
-  piecewise-uniform time grid chosen from the poles (fine where the fastest
-  modes act, at most ``2π/(PERIOD_POINTS ω)`` while oscillatory modes are
-  significant, doubling steps up to ten times the slowest time constant of
-  each sample, as :func:`flexjoint.metrics.step_metrics`), by cumulative
-  products of ``e^{λ h}``; crossings, the peak and the settling exits are then
-  refined by a vectorised safeguarded Newton / bisection iteration on the
-  exact modal formula (for the peak, on its derivative);
-* samples whose eigenvector matrix is ill-conditioned (1-norm condition
-  estimate above :data:`MODAL_COND_MAX`) or with a pole near the origin fall
+  ``y(t) = D + Σ ρ_i (e^{λ_i t} − 1)/λ_i``, normalised by the DC gain
+  ``−C A⁻¹ B + D``. The residues need no eigenvectors: the loop opened at
+  ``qm`` (``A + B C``) is block triangular (position controller → velocity
+  loop → integrator), so its poles ``μ`` are the position controller's, the
+  velocity loop's (already computed) and 0, and by the matrix determinant
+  lemma ``ρ_i = −Π_k (λ_i − μ_k) / Π_{j≠i} (λ_i − λ_j)``; each sample's
+  residues are checked a posteriori (DC gain and first Markov parameter).
+  The response is evaluated on a piecewise-uniform time grid chosen from the
+  poles (fine where the fastest modes act, steps capped by the significant
+  oscillatory and real modes, growing up to ten times the slowest time
+  constant of each sample, as :func:`flexjoint.metrics.step_metrics`), and
+  the first crossings, the peak and the settling exits are refined by a
+  vectorised safeguarded Newton / bisection iteration on the exact modal
+  formula (for the peak, on its derivative) — see :mod:`.modal`;
+* samples whose residues fail the checks or amplify round-off (``Σ|ρ_i/λ_i| /
+  |y_f|`` above :data:`MODAL_COND_MAX`) or with a pole near the origin fall
   back to :func:`flexjoint.metrics.step_metrics` on that sample's state space
   (exact discretisation through ``expm``); ``BatchResult.fallback`` marks them.
 
@@ -119,7 +124,11 @@ class NestedMatrices:
 
     ``A`` has shape ``(N, n, n)``, ``B`` ``(N, n)``, ``C`` ``(n,)``; ``scale``
     is the diagonal state scaling applied (``A = S⁻¹ A_phys S``); ``Av`` the
-    stacked velocity-loop matrices (plant + velocity controller only).
+    stacked velocity-loop matrices (plant + velocity controller only);
+    ``fixed_poles`` the eigenvalues of the open position loop that do not
+    depend on the sample (the position controller's and the ``qm``
+    integrator's): with the velocity-loop poles they are the poles of
+    ``A + B C`` (the loop opened at ``qm``), see :func:`evaluate`.
     """
 
     A: np.ndarray
@@ -128,6 +137,7 @@ class NestedMatrices:
     D: float
     Av: np.ndarray
     scale: np.ndarray
+    fixed_poles: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
 
 
 def _values(values: Mapping[str, Any]) -> tuple[dict[str, np.ndarray], int]:
@@ -251,7 +261,8 @@ def nested_matrices(
     A = A * (s[None, None, :] / s[None, :, None])
     B = B / s[None, :]
     C = C * s
-    return NestedMatrices(A=A, B=B, C=C, D=Gr * Dc * 0.0, Av=Avl, scale=s)
+    fixed = np.concatenate([np.linalg.eigvals(Ac_) if nc else np.zeros(0), [0.0]]).astype(complex)
+    return NestedMatrices(A=A, B=B, C=C, D=Gr * Dc * 0.0, Av=Avl, scale=s, fixed_poles=fixed)
 
 
 # --------------------------------------------------------------------------- results
@@ -310,9 +321,13 @@ def _chunk(
     M: NestedMatrices, bands: tuple[float, ...], max_horizon: float, keep_poles: bool
 ) -> dict[str, Any]:
     N = M.A.shape[0]
-    lam, V = np.linalg.eig(M.A)
+    lam = np.linalg.eigvals(M.A)
     st = _stable(lam)
-    vst = _stable(np.linalg.eigvals(M.Av)) if M.Av.shape[1] else np.ones(N, dtype=bool)
+    lam_v = np.linalg.eigvals(M.Av) if M.Av.shape[1] else np.zeros((N, 0), dtype=complex)
+    vst = _stable(lam_v)
+    # poles of A + B C: the position loop opened at qm is block triangular
+    # (position controller -> velocity loop -> integrator)
+    mu = np.concatenate([lam_v, np.broadcast_to(M.fixed_poles, (N, M.fixed_poles.size))], axis=1)
     res: dict[str, Any] = {
         "stable": st,
         "velocity_stable": vst,
@@ -335,7 +350,8 @@ def _chunk(
             M.D,
             settling_bands=bands,
             max_horizon=max_horizon,
-            eig=(lam[ok], V[ok]),
+            eig=(lam[ok], None),
+            open_loop_poles=mu[ok],
         )
         for key in ("final_value", "overshoot", "rise_time", "peak_time", "horizon", "fallback"):
             res[key][ok] = m[key]

@@ -1,16 +1,18 @@
 """Exact step metrics of many stable SISO systems from their modal form (SPEC §8).
 
 Used by :mod:`flexjoint.robustness.batch`. For ``(A[i], B[i], C, D)`` with
-eigen-decomposition ``A = V Λ V⁻¹`` the unit-step response normalised by the
-DC gain ``y_f = D − C A⁻¹ B`` is ``r(t) = c0 + Re Σ a_i e^{λ_i t}`` with
-``a_i = ρ_i / (λ_i y_f)``, ``ρ_i = (C V)_i (V⁻¹ B)_i``. It is evaluated on a
-piecewise-uniform grid chosen from the poles (see :func:`_grid`); the first
-10 % / 90 % crossings, the peak (root of ``r'``) and the last exit from each
-settling band are refined by a vectorised safeguarded Newton / bisection
-iteration on the exact formula, and grid local maxima close to a level or a
-band are refined as well so that an excursion between grid points is not
-missed. Samples with an ill-conditioned eigenvector matrix, a pole near the
-origin or long lightly damped ringing fall back to
+poles ``λ_i`` and residues ``ρ_i`` (from the eigenvectors, ``ρ_i = (C V)_i
+(V⁻¹ B)_i``, or from the open-loop poles, see :func:`batch_step_metrics`) the
+unit-step response normalised by the DC gain ``y_f = D − C A⁻¹ B`` is
+``r(t) = c0 + Re Σ a_i e^{λ_i t}`` with ``a_i = ρ_i / (λ_i y_f)``. It is
+evaluated on a piecewise-uniform grid chosen from the poles (see
+:func:`_grid`); the first 10 % / 90 % crossings, the peak (root of ``r'``;
+every grid local maximum close to the grid maximum is tried) and the last
+exit from each settling band are refined by a vectorised safeguarded Newton /
+bisection iteration on the exact formula, and grid local maxima close to a
+level or a band are refined as well so that an excursion between grid points
+is not missed. Samples with ill-conditioned residues, a pole near the origin
+or long lightly damped ringing fall back to
 :func:`flexjoint.metrics.step_metrics` (exact ``expm`` discretisation).
 Definitions are those of :func:`flexjoint.metrics.step_metrics`.
 
@@ -30,11 +32,13 @@ from typing import Any
 import control
 import numpy as np
 
+from ..errors import InputError
 from ..metrics import MAX_HORIZON, step_metrics
 
 __all__ = ["MODAL_COND_MAX", "batch_step_metrics"]
 
-#: Largest 1-norm condition estimate of the eigenvector matrix for the modal path.
+#: Largest 1-norm condition estimate of the eigenvector matrix (or, for residues
+#: from poles, round-off amplification ``Σ|ρ_i/λ_i| / |y_f|``) for the modal path.
 #: (Measured on (5.2)/(5.3) samples with estimates ~1e6: metric errors ~1e-9 relative.)
 MODAL_COND_MAX = 1e8
 #: Initial grid step, as a fraction of ``1 / max|λ|``.
@@ -465,6 +469,33 @@ def _metrics_modal(
     return out
 
 
+#: Relative tolerance of the a posteriori checks of residues from poles.
+RESIDUE_CHECK_RTOL = 1e-9
+
+
+def _residues_from_poles(
+    lam: np.ndarray, mu: np.ndarray, cb: np.ndarray, dc: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Residues ``ρ_i`` of ``C (sI - A)^{-1} B`` from the poles ``λ`` of ``A``
+    and ``μ`` of ``A + B C``, and a conditioning measure (``inf`` where the
+    checks fail): ``Σ ρ_i = C B`` and ``-Σ ρ_i / λ_i = -C A^{-1} B = dc``."""
+    n = lam.shape[1]
+    if mu.shape != lam.shape:
+        raise InputError("open_loop_poles", f"must have shape {lam.shape}, got {mu.shape}")
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        num = np.prod(lam[:, :, None] - mu[:, None, :], axis=2)
+        dl = lam[:, :, None] - lam[:, None, :]
+        dl[:, np.arange(n), np.arange(n)] = 1.0
+        rho = -num / np.prod(dl, axis=2)
+        g = rho / lam
+        gsum = np.abs(g).sum(axis=1)
+        cond = gsum / np.abs(dc)
+        ok = np.abs(-g.sum(axis=1) - dc) <= RESIDUE_CHECK_RTOL * gsum
+        ok &= np.abs(rho.sum(axis=1) - cb) <= RESIDUE_CHECK_RTOL * np.abs(rho).sum(axis=1)
+    cond = np.where(ok & np.isfinite(cond), cond, np.inf)
+    return rho, cond
+
+
 def batch_step_metrics(
     A: np.ndarray,
     B: np.ndarray,
@@ -473,7 +504,8 @@ def batch_step_metrics(
     *,
     settling_bands: tuple[float, ...] = (0.05, 0.02),
     max_horizon: float = MAX_HORIZON,
-    eig: tuple[np.ndarray, np.ndarray] | None = None,
+    eig: tuple[np.ndarray, np.ndarray | None] | None = None,
+    open_loop_poles: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Exact step metrics of stable SISO systems ``(A[i], B[i], C, D)``, batched.
 
@@ -484,7 +516,18 @@ def batch_step_metrics(
     C : (n,) array
     D : float
     eig : (lam, V), optional
-        Eigen-decomposition of ``A`` if already computed.
+        Eigen-decomposition of ``A`` if already computed (``V`` may be None
+        with ``open_loop_poles``).
+    open_loop_poles : (N, n) array, optional
+        Eigenvalues ``μ`` of ``A + B C``: when ``A`` is a unity negative
+        feedback loop closed from the output to the input, these are the
+        open-loop poles. The residues then follow from eigenvalues alone
+        (matrix determinant lemma: ``C adj(λ_i - A) B = -det(λ_i - A - B C)``),
+        ``ρ_i = -Π_k (λ_i - μ_k) / Π_{j≠i} (λ_i - λ_j)``, with no eigenvectors.
+        The samples pass a posteriori checks (DC gain and first Markov
+        parameter recomputed from the residues, round-off amplification
+        ``Σ|ρ_i/λ_i| / |y_f|`` below :data:`MODAL_COND_MAX`) or take the
+        per-sample path.
 
     Returns
     -------
@@ -503,13 +546,17 @@ def batch_step_metrics(
     B = np.asarray(B, dtype=float)
     C = np.asarray(C, dtype=float)
     N = A.shape[0]
-    lam, V = np.linalg.eig(A) if eig is None else eig
-    Vi = np.linalg.inv(V)
-    cond = np.abs(V).sum(axis=1).max(axis=1) * np.abs(Vi).sum(axis=1).max(axis=1)
-    z = np.einsum("nij,nj->ni", Vi, B)
-    cv = np.einsum("j,nji->ni", C, V)
-    rho = cv * z
     yf = D - np.einsum("j,nj->n", C, np.linalg.solve(A, B[:, :, None])[:, :, 0])
+    if open_loop_poles is None:
+        lam, V = np.linalg.eig(A) if eig is None else eig
+        Vi = np.linalg.inv(V)
+        cond = np.abs(V).sum(axis=1).max(axis=1) * np.abs(Vi).sum(axis=1).max(axis=1)
+        z = np.einsum("nij,nj->ni", Vi, B)
+        cv = np.einsum("j,nji->ni", C, V)
+        rho = cv * z
+    else:
+        lam = np.linalg.eigvals(A) if eig is None else eig[0]
+        rho, cond = _residues_from_poles(lam, np.asarray(open_loop_poles), B @ C, yf - D)
     scale = np.max(np.abs(lam), axis=1)
     small = np.min(np.abs(lam), axis=1) <= 1e-9 * scale
     zero_dc = np.abs(yf) <= 1e-14 * (1.0 + abs(D) + np.abs(C).sum())
