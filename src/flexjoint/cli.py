@@ -5,6 +5,7 @@
     flexjoint export CONTROLLER.json --fs HZ --format json|c [--loop ...] [--method tustin|zoh]
     flexjoint benchmark [CONTROLLER.json | --pid] [--out DIR]
     flexjoint analyze CONFIG.toml [--samples N] [--out DIR]
+    flexjoint simulate [CONFIG.toml] [--controller controller.json] [--out DIR] [--mode ...]
     flexjoint config            (print the built-in default config)
 
 Exit status: 0 success; 1 the design ran but missed a requirement (outputs are
@@ -136,11 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the built-in default design config, a template.",
     )
     c.set_defaults(func=_config)
-    from . import cli_analyze, cli_benchmark, cli_export
+    from . import cli_analyze, cli_benchmark, cli_export, cli_simulate
 
     cli_export.add_parser(sub)
     cli_benchmark.add_parser(sub)
     cli_analyze.add_parser(sub)
+    cli_simulate.add_parser(sub)
     return p
 
 

@@ -257,7 +257,7 @@ def _discrete_controllers(c: NestedControllers, st: SimulationSettings):
         try:
             Kd = discretize(K, st.fs, method=st.method)
         except InputError as exc:
-            msg = str(exc).split(": ", 1)[1]
+            msg = str(exc).split(": ", 1)[1].split("; raise fs")[0]
             raise InputError(f"simulation.{exc.field}", f"{name} controller: {msg}") from None
         out.append(quad(Kd))
     return out
@@ -381,6 +381,20 @@ class SimulationResult:
     switching_times: tuple[float, ...]
     extra: dict[str, Any] = field(default_factory=dict)
     name: str = ""
+
+    def check_requirements(self, motor: Any = None, link: Any = None) -> dict[str, dict[str, Any]]:
+        """Check :class:`flexjoint.design.Requirements` on the simulated step:
+        ``motor`` on ``qm`` (the position loop's output), ``link`` on ``q``.
+        Keys ``motor_<name>`` / ``link_<name>`` -> ``{limit, value, passed}``;
+        empty for a ramp."""
+        out: dict[str, dict[str, Any]] = {}
+        for key, req, m in (
+            ("motor", motor, self.motor_metrics),
+            ("link", link, self.link_metrics),
+        ):
+            if req is not None and m is not None:
+                out.update({f"{key}_{k}": v for k, v in req.check(m).items()})
+        return out
 
     def metrics(self) -> dict[str, Any]:
         """Every scalar result with its definition (JSON friendly after ``io.json_ready``)."""
