@@ -92,8 +92,6 @@ __all__ = [
 POINTS = 11
 #: ω1 of the (5.4) velocity W1 (design choice, as its pole (s+5e-5) shows; = (4.19)).
 OMEGA1_V5 = 5e-5
-#: ω1 of the (5.5) position weights (printed design choice).
-OMEGA1_P5 = 2e-5
 #: λ of W1mod as a fraction of ωc (1.27), as in chapter 4.
 LAMBDA_FACTOR = 0.1
 PHYSICS = "physics plant (comau_axis1, 3-state motor-link velocity model)"
@@ -124,12 +122,13 @@ def weight_claims() -> list[Claim]:
         )
     )
     pc = printed_claim("5.5", "omega_2")
-    w2 = ws_omega2(c.S0_bound, OMEGA1_P5, c.Sp0)
+    w1p = printed_claim("5.5", "omega_1").value  # the printed design choice, an input
+    w2 = ws_omega2(c.S0_bound, w1p, c.Sp0)
     cl = compare_printed(pc, w2)
     out.append(
         dataclasses.replace(
             cl,
-            note=f"{cl.note}; ω2 = sqrt(ω1 Sp0 / a) (1.15) with the printed ω1 = {OMEGA1_P5:g}, "
+            note=f"{cl.note}; ω2 = sqrt(ω1 Sp0 / a) (1.15) with the printed ω1 = {w1p:g} (input), "
             f"a = {c.S0_bound:g}, Sp0 = {c.Sp0:.5g}",
         )
     )
