@@ -7,14 +7,15 @@ d ± 30 % uncertain (Table 5.1 ranges), uniform random samples (seed 0).
 1. ``--samples`` (default 10,000) samples through
    :func:`flexjoint.robustness.batch.evaluate`;
 2. the plain loop — ``flexjoint.loops.nested_loop`` (python-control
-   interconnection) + ``flexjoint.metrics.step_metrics`` per sample — timed on
-   the first ``--loop-samples`` (default 200) samples and extrapolated
-   linearly to ``--samples`` (printed as such); the largest relative
-   difference of every metric between the two on those samples;
+   interconnection) + ``flexjoint.metrics.step_metrics`` per sample — on the
+   same samples (about 3 minutes for 10,000; ``--loop-samples M`` times only
+   the first M and extrapolates linearly, printed as such); the largest
+   relative difference of every metric between the two;
 3. ``--million`` (default 1,000,000; 0 skips) samples, chunked, generated
    block by block, with the peak resident set size (``resource.getrusage``).
 
 Run: ``python benchmarks/sweep.py [--samples N] [--loop-samples M] [--million K] [--threads T]``
+(about 4 minutes in all on 2 cores).
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ def _loop(values, idx, Kv, Kp, p):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=10_000)
-    ap.add_argument("--loop-samples", type=int, default=200)
+    ap.add_argument("--loop-samples", type=int, default=None, help="loop samples (default: all)")
     ap.add_argument("--million", type=int, default=1_000_000)
     ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--chunk", type=int, default=2000)
@@ -96,16 +97,22 @@ def main() -> None:
         f"stable {int(r.stable.sum())}/{r.n}, expm fallback {int(r.fallback.sum())}"
     )
 
-    m = min(args.loop_samples, args.samples)
+    m = args.samples if args.loop_samples is None else min(args.loop_samples, args.samples)
     idx = np.arange(m)
     t0 = time.perf_counter()
     ref = _loop(s.values, idx, Kv, Kp, p)
     tl = time.perf_counter() - t0
     tl_full = tl * args.samples / m
-    print(
-        f"plain loop (nested_loop + step_metrics), timed on {m} samples: {tl:.3f} s "
-        f"({1e3 * tl / m:.2f} ms/sample); EXTRAPOLATED to {args.samples}: {tl_full:.1f} s"
-    )
+    if m == args.samples:
+        print(
+            f"plain loop (nested_loop + step_metrics), {m} samples: {tl:.1f} s "
+            f"({1e3 * tl / m:.2f} ms/sample)"
+        )
+    else:
+        print(
+            f"plain loop (nested_loop + step_metrics), timed on {m} samples: {tl:.3f} s "
+            f"({1e3 * tl / m:.2f} ms/sample); EXTRAPOLATED to {args.samples}: {tl_full:.1f} s"
+        )
     print(
         f"speed-up: {tl_full / tb1:.0f}x (1 thread), {tl_full / tb:.0f}x ({args.threads} threads)"
     )
