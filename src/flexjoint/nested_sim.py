@@ -35,7 +35,11 @@ Two controller modes:
 
 Metrics follow :mod:`flexjoint.metrics` definitions (overshoot relative to the
 final value, 10-90 % rise time, settling time at 5 % and 2 % bands), evaluated
-on the exact piecewise-LTI trajectory (crossings refined by root finding).
+on the exact piecewise-LTI trajectory (crossings refined by root finding). The
+final value is the steady state of the linear loop (the saturation is inactive
+at rest; Tustin and ZOH keep the DC gains, so it holds for the discrete mode
+too), not the last sample: a windup tail that has not settled by the end of the
+run shows as an infinite settling time.
 """
 
 from __future__ import annotations
