@@ -101,6 +101,10 @@ def test_continuous_small_step_equals_linear_nested_loop(ctrl, nested):
     print(f"continuous vs linear nested_loop: motor {d_m:.3g}, link {d_l:.3g} (x A)")
     assert d_m <= CONT_LINEAR_TOL and d_l <= CONT_LINEAR_TOL
     assert_allclose(res.torque, res.torque_command, rtol=0, atol=0)
+    # the refined torque peak against the linear r -> um response on a 1 us grid
+    tf = np.linspace(0.0, 0.05, 50001)
+    u_fine = control.forced_response(linear_loop(ctrl)[3, 0], T=tf, U=A * np.ones_like(tf))
+    assert_allclose(res.max_abs_torque_command, np.max(np.abs(u_fine.outputs)), rtol=1e-8)
 
 
 @pytest.mark.slow

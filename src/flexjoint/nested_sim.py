@@ -66,7 +66,13 @@ from .nested_sim_loop import (
     plant_with_load,
     quad,
 )
-from .switched import SaturatedSystem, Trajectory, integrate_saturated, trajectory_step_metrics
+from .switched import (
+    SaturatedSystem,
+    Trajectory,
+    integrate_saturated,
+    peak_abs,
+    trajectory_step_metrics,
+)
 
 __all__ = [
     "DEFAULT_TORQUE_LIMIT",
@@ -415,7 +421,10 @@ class SimulationResult:
             if m is not None:
                 out[key] = m.to_dict()
         out["definitions"] = {
-            "max_abs_torque": "max |um| of the saturated motor torque on the output grid (N m)",
+            "max_abs_torque": "max |um| of the saturated motor torque (N m): "
+            "min(max_abs_torque_command, torque_limit)",
+            "max_abs_torque_command": "max |Kt u_c| (N m): the largest grid value refined by a "
+            "bounded search on the exact trajectory (held values in the discrete mode)",
             "time_in_saturation": "total time with |Kt u_c| > torque_limit (s); continuous "
             "mode: between located switching instants; discrete mode: whole sample periods",
             "switching_times": "continuous mode: instants where |Kt u_c| crosses the limit "
@@ -480,6 +489,7 @@ def simulate_nested(
     Y = traj.outputs()
     L = st.torque_limit
     torque = np.clip(Y[:, 3], -L, L)
+    peak = peak_abs(traj, 3)
     load_on = st.load_step != 0.0
     extra: dict[str, Any] = {}
     motor = link = None
@@ -513,8 +523,8 @@ def simulate_nested(
         gear_ratio=c.params.Kr,
         motor_metrics=motor,
         link_metrics=link,
-        max_abs_torque=float(np.max(np.abs(torque))),
-        max_abs_torque_command=float(np.max(np.abs(Y[:, 3]))),
+        max_abs_torque=min(peak, L),
+        max_abs_torque_command=peak,
         time_in_saturation=float(t_sat),
         switching_times=tuple(float(e) for e in events),
         extra=extra,

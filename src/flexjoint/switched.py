@@ -45,6 +45,7 @@ __all__ = [
     "SaturatedSystem",
     "Trajectory",
     "integrate_saturated",
+    "peak_abs",
     "propagate",
     "trajectory_step_metrics",
 ]
@@ -293,6 +294,25 @@ def _first_crossing(f, t: np.ndarray, v: np.ndarray, level: float) -> float:
     if k == 0:
         return float(t[0])
     return float(opt.brentq(lambda x: f(x) - level, t[k - 1], t[k], xtol=1e-14, rtol=_EPS4))
+
+
+def peak_abs(traj: Trajectory, row: int) -> float:
+    """``max |y|`` of output ``row``: the largest grid value refined by a
+    bounded scalar search on the exact trajectory around it."""
+    y = traj.outputs()[:, row]
+    k = int(np.argmax(np.abs(y)))
+    best = float(abs(y[k]))
+    if 0 < k < y.size - 1:
+        sg = 1.0 if y[k] >= 0 else -1.0
+        t = traj.t
+        res = opt.minimize_scalar(
+            lambda x: -sg * traj.value(row, x),
+            bounds=(t[k - 1], t[k + 1]),
+            method="bounded",
+            options={"xatol": 1e-12 * max(1.0, t[k + 1])},
+        )
+        best = max(best, float(-res.fun))
+    return best
 
 
 def trajectory_step_metrics(
