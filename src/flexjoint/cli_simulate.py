@@ -49,7 +49,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--controller",
         type=Path,
         metavar="controller.json",
-        help="simulate this design output instead of designing",
+        help="simulate this design output (its controllers, blocks and plant parameters) "
+        "instead of designing; CONFIG then supplies only [simulation] and the requirements",
     )
     s.add_argument("--out", type=Path, default=Path("flexjoint-simulate"), help="output directory")
     s.add_argument("--mode", choices=("continuous", "discrete"), help="controller mode")
