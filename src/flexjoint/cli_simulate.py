@@ -52,7 +52,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="simulate this design output (its controllers, blocks and plant parameters) "
         "instead of designing; CONFIG then supplies only [simulation] and the requirements",
     )
-    s.add_argument("--out", type=Path, default=Path("flexjoint-simulate"), help="output directory")
+    s.add_argument(
+        "--out",
+        type=Path,
+        default=Path("flexjoint-simulate"),
+        help="output directory (default: %(default)s)",
+    )
     s.add_argument("--mode", choices=("continuous", "discrete"), help="controller mode")
     s.add_argument("--fs", type=float, metavar="HZ", help="sample rate of the discrete mode")
     s.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (discrete mode)")
