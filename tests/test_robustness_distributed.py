@@ -230,6 +230,18 @@ def _no_new_children(before, timeout=15.0):
     return [p for p in alive if "resource_tracker" not in " ".join(p.cmdline())]
 
 
+def test_worker_with_other_code_is_refused(client, monkeypatch):
+    # the client's code changes after the workers loaded theirs (an edit, a reinstall):
+    # a stale worker would give other numbers, so connecting must fail and name the module
+    from flexjoint.robustness import modal
+
+    monkeypatch.setattr(modal, "MODAL_COND_MAX", 2 * modal.MODAL_COND_MAX)
+    with pytest.raises(InputError, match=r"other flexjoint code .* flexjoint\.robustness\.modal"):
+        with fd.open_executor(scheduler=client.scheduler.address, timeout=30):
+            pass
+
+
+@pytest.mark.slow  # its own LocalCluster, whose worker imports flexjoint: ~2-5 s
 def test_open_executor_closes_local_cluster_on_error():
     before = _children()
     with pytest.raises(RuntimeError, match="inside"), fd.open_executor(workers=1) as ex:
@@ -273,7 +285,7 @@ def test_cli_processes_same_files(tmp_path, capsys):
     _, ref, _ = _analyze(tmp_path, "inproc", "--samples", "200")
     _, got_p, t = _analyze(tmp_path, "procs", "--samples", "200", "--processes", "2")
     print(f"analyze 200 samples, --processes 2: {t:.2f} s")
-    assert "2 worker processes (concurrent.futures)" in capsys.readouterr().out
+    assert "evaluated on 2 local worker processes (concurrent.futures)" in capsys.readouterr().out
     _assert_same_outputs(ref, got_p)
 
 
@@ -343,6 +355,16 @@ def test_dask_missing_names_option_and_install(tmp_path, monkeypatch):
         assert ex.executor is None and ex.mode == "in-process"
 
 
+def test_open_executor_pools_and_precedence():
+    # without Dask: one pool for the whole run; threads only when nothing else is asked for
+    with fd.open_executor(threads=2) as ex:
+        assert ex.mode == "threads"
+        assert list(ex.executor.map(abs, [-1, -2])) == [1, 2]
+    with fd.open_executor(processes=2, threads=3, field_prefix="--") as ex:
+        assert ex.mode == "processes" and ex.workers == 2
+        assert ex.description.endswith("(--threads 3 not used)")
+
+
 def test_modules_import_dask_lazily():
     # no module-level import of dask / distributed (the default path must work without it)
     for mod in (fd, cli_analyze):
@@ -357,7 +379,7 @@ def test_worker_environment_mismatch_is_an_error():
     # a stub client whose worker runs another numpy: results could differ -> refuse
     class Stub:
         def get_versions(self, check, packages):
-            mine = {"python": "3", "numpy": "2.0", "scipy": "1", "control": "0", "flexjoint": "1"}
+            mine = {"numpy": "2.0", "scipy": "1", "control": "0", "flexjoint": "1"}
             return {
                 "client": {"packages": mine},
                 "workers": {"tcp://w:1": {"packages": {**mine, "numpy": "1.26"}}},

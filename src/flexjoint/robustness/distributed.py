@@ -22,10 +22,14 @@ only when ``workers`` or ``scheduler`` is given. Chunk boundaries of evaluate
 do not depend on the executor, and every executor here returns the chunks in
 order, so the results are bitwise identical whichever way it runs — provided
 the workers run the same numpy, scipy, python-control and flexjoint as the
-client: for an external cluster this is checked on connection (a mismatch is
-an :class:`~flexjoint.errors.InputError`). Dask tasks are submitted through a
-bounded window (:class:`DaskMap`), so a campaign of millions of samples does
-not queue all its chunks on the scheduler at once.
+client, and the same flexjoint *code*: on connection the package versions of
+an external cluster are compared, and on every Dask cluster a fingerprint of
+the flexjoint code each worker has loaded (bytecode, names and constants of
+every function and class, module constants) is compared with the client's,
+so a worker left running on older code is refused (an
+:class:`~flexjoint.errors.InputError`) instead of giving other numbers. Dask
+tasks are submitted through a bounded window (:class:`DaskMap`), so a campaign
+of millions of samples does not queue all its chunks on the scheduler at once.
 
 :func:`map_margins` runs :func:`~flexjoint.robustness.margins.batch_loop_margins`
 the same way, chunk by chunk on one frequency grid chosen from the whole
@@ -49,13 +53,16 @@ True
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import math
+import sys
+import types
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -70,6 +77,7 @@ __all__ = [
     "Execution",
     "check_executor_options",
     "check_scheduler_address",
+    "code_fingerprint",
     "map_margins",
     "open_executor",
 ]
@@ -81,10 +89,14 @@ INSTALL_HINT = 'pip install "flexjoint[dask]"'
 #: Address schemes Dask's communication layer understands.
 SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 #: Packages whose versions must agree between the client and external workers
-#: for the results to be identical.
-SAME_VERSIONS = ("python", "numpy", "scipy", "control", "flexjoint")
+#: for the results to be identical (the numerics are theirs).
+SAME_VERSIONS = ("numpy", "scipy", "control", "flexjoint")
 #: Chunks in flight per worker thread in :class:`DaskMap`.
 WINDOW_PER_THREAD = 2
+#: Seconds allowed for every worker to import flexjoint and fingerprint its code.
+WARMUP_TIMEOUT = 120.0
+#: Modules the tasks run (imported on the workers before the code check).
+WORK_MODULES = ("flexjoint.robustness.batch", "flexjoint.robustness.margins")
 
 
 @dataclass(frozen=True)
@@ -220,6 +232,99 @@ class DaskMap:
         return results()
 
 
+def _const_key(c: Any) -> str:
+    if isinstance(c, types.CodeType):
+        return _code_key(c)
+    if isinstance(c, (frozenset, set)):  # iteration order depends on the hash seed
+        return "{" + ",".join(sorted(_const_key(x) for x in c)) + "}"
+    if isinstance(c, tuple):
+        return "(" + ",".join(_const_key(x) for x in c) + ")"
+    return repr(c)
+
+
+def _code_key(code: types.CodeType) -> str:
+    # deterministic across processes and install paths (no file names, no line numbers)
+    consts = ",".join(_const_key(c) for c in code.co_consts)
+    return f"{code.co_code.hex()}|{code.co_names}|{code.co_varnames}|{consts}"
+
+
+def _object_keys(name: str, obj: Any, module: str) -> Iterator[str]:
+    if isinstance(obj, types.FunctionType):
+        if obj.__module__ == module:
+            yield f"{name}:{_code_key(obj.__code__)}:{_const_key(obj.__defaults__)}"
+    elif isinstance(obj, type):
+        if obj.__module__ == module:
+            for k, v in sorted(vars(obj).items()):
+                f = v.fget if isinstance(v, property) else getattr(v, "__func__", v)
+                if isinstance(f, types.FunctionType):
+                    yield f"{name}.{k}:{_code_key(f.__code__)}"
+                elif isinstance(v, (int, float, str, tuple)):
+                    yield f"{name}.{k}={_const_key(v)}"
+    elif isinstance(obj, (int, float, complex, str, bytes, tuple, frozenset)):
+        yield f"{name}={_const_key(obj)}"
+
+
+def code_fingerprint(modules: Iterable[str] = WORK_MODULES) -> dict[str, str]:
+    """Digest of the code of every loaded ``flexjoint`` module (after importing ``modules``).
+
+    Covers the bytecode, names and constants of the functions and classes
+    defined in each module and its module-level constants — not file names or
+    line numbers, so identical code installed elsewhere gives the same digest.
+
+    Examples
+    --------
+    >>> fp = code_fingerprint()
+    >>> len(fp["flexjoint.robustness.batch"])
+    16
+    """
+    for m in modules:
+        importlib.import_module(m)
+    out = {}
+    for name, mod in sorted(sys.modules.items()):
+        if mod is None or not (name == "flexjoint" or name.startswith("flexjoint.")):
+            continue
+        h = hashlib.sha256()
+        for k, obj in sorted(vars(mod).items()):
+            for key in _object_keys(k, obj, name):
+                h.update(key.encode("utf-8", "backslashreplace"))
+                h.update(b"\0")
+        out[name] = h.hexdigest()[:16]
+    return out
+
+
+def _check_code(client: Any, address: str, field: str) -> None:
+    import time
+
+    workers = sorted(client.nthreads())
+    futs = {
+        w: client.submit(
+            code_fingerprint, WORK_MODULES, workers=[w], allow_other_workers=False, pure=False
+        )
+        for w in workers
+    }
+    try:
+        end = time.monotonic() + WARMUP_TIMEOUT
+        theirs = {w: f.result(timeout=max(0.0, end - time.monotonic())) for w, f in futs.items()}
+    except TimeoutError:
+        raise InputError(
+            field, f"the workers of {address} did not load flexjoint within {WARMUP_TIMEOUT:g} s"
+        ) from None
+    except Exception as exc:  # e.g. flexjoint cannot be imported on a worker
+        raise InputError(field, f"a worker of {address} cannot run flexjoint: {exc!r}") from None
+    finally:
+        client.cancel(list(futs.values()))
+    mine = code_fingerprint(WORK_MODULES)
+    for w, fp in theirs.items():
+        diff = sorted(m for m in set(fp) & set(mine) if fp[m] != mine[m])
+        if diff:
+            raise InputError(
+                field,
+                f"worker {w} of {address} runs other flexjoint code than this process in "
+                f"{', '.join(diff)} (edited or reinstalled since it started?): the results would "
+                "not be identical; restart the workers",
+            )
+
+
 def _versions(packages: dict[str, Any]) -> dict[str, Any]:
     return {k: packages.get(k) for k in SAME_VERSIONS}
 
@@ -256,6 +361,7 @@ def _dask_scheduler(stack: ExitStack, address: str, timeout: float, field: str) 
             field, f"no worker joined the Dask scheduler at {address} within {timeout:g} s"
         ) from None
     _check_workers(client, address, field)
+    _check_code(client, address, field)
     nt = client.nthreads()
     return Execution(
         executor=DaskMap(client),
@@ -278,6 +384,7 @@ def _dask_local(stack: ExitStack, workers: int, field: str) -> Execution:
     stack.callback(client.close)
     client.wait_for_workers(workers)
     address = cluster.scheduler_address
+    _check_code(client, address, field)  # also warms the workers up
     return Execution(
         executor=DaskMap(client),
         mode="dask-local",
@@ -294,8 +401,12 @@ def _pool(stack: ExitStack, kind: str, n: int) -> Execution:
     cls: type[Executor] = ProcessPoolExecutor if kind == "processes" else ThreadPoolExecutor
     ex = cls(max_workers=n)
     stack.callback(ex.shutdown, cancel_futures=True)
-    what = "worker processes (concurrent.futures)" if kind == "processes" else "threads"
-    return Execution(ex, kind, n, None, f"in-process, {n} {what}")
+    what = (
+        f"on {n} local worker processes (concurrent.futures)"
+        if kind == "processes"
+        else f"in-process, {n} threads"
+    )
+    return Execution(ex, kind, n, None, what)
 
 
 def check_executor_options(
@@ -416,6 +527,8 @@ def open_executor(
             ex = _pool(stack, "threads", threads)
         else:
             ex = Execution(None, "in-process", 1, None, "in-process, serial")
+        if threads > 1 and ex.mode != "threads":
+            ex = replace(ex, description=f"{ex.description} ({f}threads {threads} not used)")
         yield ex
 
 
