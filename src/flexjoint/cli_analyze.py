@@ -1,7 +1,7 @@
 """The ``flexjoint analyze`` subcommand: robustness of a nested design over an uncertainty box.
 
     flexjoint analyze CONFIG.toml [--samples N] [--method M] [--seed S] [--out DIR]
-        [--threads T | --processes P | --workers W | --scheduler ADDRESS]
+        [--threads T] [--processes P | --workers W | --scheduler ADDRESS]
         [--chunk C] [--no-figures] [-q]
 
 Where the batch engine runs (:func:`flexjoint.robustness.distributed.open_executor`,
@@ -39,8 +39,9 @@ Uncertain names: ``Jm, Jl, fm, f, K, Kr, d`` (motor-link parameters) and
 ``Kt`` (actuator gain). Without ``[uncertainty.controllers]`` the controllers
 come from :func:`flexjoint.design.design_nested` on the config. Every sample's
 nested loop is evaluated by :func:`flexjoint.robustness.batch.evaluate`
-(internal stability, exact overshoot / rise time / settling time) and checked
-against ``[position.requirements]``.
+(internal stability, exact overshoot / rise time / settling time), its position
+loop margins by :func:`flexjoint.robustness.distributed.map_margins` (same chunks),
+and checked against ``[position.requirements]``.
 
 Outputs in ``--out`` (atomic writes): ``samples.csv`` (one row per sample),
 ``summary.json`` (box, controllers, table rows with definitions, worst case,
@@ -87,7 +88,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         description="Design (or load) the nested controllers of CONFIG, sample the "
         "[uncertainty] box, evaluate every sample's nested closed loop (stability, exact "
         "step metrics) in batch and write samples.csv, summary.json, table.txt and a "
-        "Nichols chart.",
+        "Nichols chart. The batch runs in-process (default), on --processes worker "
+        "processes, on a local Dask cluster (--workers) or on an existing one "
+        "(--scheduler); the results are identical whichever way.",
     )
     a.add_argument("config", type=Path, metavar="CONFIG.toml", help="design config + [uncertainty]")
     a.add_argument("--samples", type=int, default=None, help="number of samples (lhs / random)")
