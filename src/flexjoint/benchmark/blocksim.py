@@ -2,29 +2,37 @@
 :func:`.simulate.simulate`.
 
 Inside one gear-spring segment and without torque saturation the sampled
-loop -- plant in the segment's modal coordinates, controller, delay line of
-the measured samples -- is one discrete linear time-invariant system
+loop -- plant, controller and the delay line of the measured samples -- is
+one discrete linear time-invariant system
 
-    s_{k+1} = A s_k + f_k,    s = [x (8, modal); x_c (n_c); Y_{k-1} .. Y_{k-q}]
+    s_{k+1} = A s_k + f_k,    s = [x (8); x_c (n_c); Y_{k-1} .. Y_{k-q}]
 
-(``q`` the loop delay in samples, one more with a fractional delay), driven by
-the known disturbance and noise terms ``f_k``. :func:`run_blocked` computes a
-whole block of ``w`` steps of it at once with a Hillis--Steele scan
-(``b[o:] += b[:-o] @ (A^o)^T`` for ``o = 1, 2, 4, ...``: ``log2 w`` matrix
-products in numpy), then looks for the first step that breaks the
-assumptions, with exactly the tests of the per-step loop: the end
-deflection leaves the segment, or the deflection rate changes sign with a
-possible excursion beyond a breakpoint, or ``|u|`` exceeds the torque limit
-(or anything non-finite). The steps before it are accepted; from it on the
-exact per-step loop of :mod:`.simulate` (with its slow path for breakpoint
-crossings and its saturation) runs a short stretch, and the block stepping
-resumes. The block length adapts: it doubles after a clean block up to
-:data:`MAX_BLOCK` and restarts at :data:`MIN_BLOCK` after a violation.
+(``x`` the plant state in physical coordinates, ``Y_j`` the measured sample
+of step ``j``, ``q`` the loop delay in samples, one more with a fractional
+delay), driven by the known disturbance and noise terms
+``f_k = Z_k F`` with ``Z_k = [wm0, wa0, dwm/h, dwa/h, 1, noise_k]``.
+:func:`run_blocked` computes a whole block of ``w`` steps of it at once with
+a Hillis--Steele scan (``b[o:] += b[:-o] @ (A^o)^T`` for ``o = 1, 2, 4,
+...``: ``log2 w`` matrix products in numpy), then finds the first step that
+breaks the assumptions, with the tests of the per-step loop of
+:mod:`.simulate`: the end deflection leaves the segment, or the deflection
+rate changes sign with a possible excursion beyond a breakpoint, or ``|u|``
+exceeds the torque limit (or anything is not finite). The steps before it
+are accepted; from it on the exact per-step loop (with its slow path for
+breakpoint crossings, its saturation and its divergence test) runs a short
+stretch, and the block stepping resumes. The block length adapts: it
+doubles after a clean block up to :data:`MAX_BLOCK` and restarts at
+:data:`MIN_BLOCK` after a violation; the stretch doubles (up to 1024 steps)
+while the first step of the next block violates again.
 
-The accepted steps are the same linear recursion as the per-step loop with
-the same constants, evaluated in a different order, so the two agree to
-round-off (the tests compare them to ``1e-9`` of the signal range over 55 s
-runs). Everything is deterministic: same inputs, bitwise the same result.
+Accuracy: the block works in physical coordinates (the modal basis of the
+per-step loop has near-parallel rigid-body columns; in dense products they
+would cost two to three digits) and the powers ``A^o`` are squared in
+extended precision where numpy has it. The accepted steps are the same
+linear recursion as the per-step loop, so the two agree to round-off
+accumulated over the run (tests: ``< 1e-9`` of the signal range on the
+nominal runs; the per-step loop's own modal rounding is of that order).
+Same inputs give bitwise the same result.
 """
 
 from __future__ import annotations
@@ -34,15 +42,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MAX_BLOCK", "MIN_BLOCK", "STRETCH", "block_matrices", "run_blocked", "scan"]
+__all__ = [
+    "CHUNK",
+    "MAX_BLOCK",
+    "MIN_BLOCK",
+    "STRETCH",
+    "block_matrices",
+    "block_states",
+    "run_blocked",
+    "scan",
+]
 
+#: steps of one chunk of the two-level scan (block lengths are multiples)
+CHUNK = 8
 #: first block length after a violation
 MIN_BLOCK = 32
 #: longest block
-MAX_BLOCK = 4096
+MAX_BLOCK = 2048
 #: steps of the per-step loop after a violation (doubling while violations persist)
-STRETCH = 16
+STRETCH = 4
 _MAX_STRETCH = 1024
+#: largest matrix product (rows x inner x columns) done in one BLAS call
+_MNK = 1 << 18
 
 
 @dataclass
@@ -51,16 +72,11 @@ class _SegLoop:
 
     lo: float
     hi: float
-    A: np.ndarray  # (ns, ns)
-    powers: list  # (o, (A^o)^T) for o = 1, 2, 4, ..., < MAX_BLOCK
-    cu: np.ndarray  # u = cu . s (+ D e0)
-    gu: np.ndarray  # (8,)
-    cv: np.ndarray  # (8,)
-    dr: np.ndarray  # deflection row (8,)
-    rr: np.ndarray  # deflection-rate row (8,)
-    qr: np.ndarray  # qm row (8,)
-    mid: tuple  # (rgu, rcv) of the fractional-delay sample, or ()
-    exo: np.ndarray  # (N, 8 or 9) per-step exogenous terms of the slope
+    toeplitz: np.ndarray  # (R*6, R*ns): chunk inputs -> chunk states from rest
+    stack: np.ndarray  # (ns, R*ns): [(A^1)^T .. (A^R)^T]
+    chunk_powers: list  # (o, (A^(R o))^T) for o = 1, 2, 4, ... < MAX_BLOCK / R
+    out: np.ndarray  # (ns, 3): s_k @ out = [deflection, deflection rate, u_k - Z_k @ du]
+    du: np.ndarray  # (6,): the direct part of u_k
 
 
 def block_matrices(
@@ -122,6 +138,28 @@ def block_matrices(
     return A, ce, cu
 
 
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` in row slices of at most :data:`_MNK` multiply-adds: OpenBLAS
+    starts threads above about that size, and for these small products the
+    thread hand-off costs far more than it gains (milliseconds per product
+    on a busy machine). The slices change no result: each row is the same
+    dot products.
+
+    Examples
+    --------
+    >>> a = np.arange(6.0).reshape(3, 2)
+    >>> bool(np.array_equal(_mm(a, np.eye(2)), a))
+    True
+    """
+    rows = max(1, _MNK // max(1, a.shape[1] * b.shape[1]))
+    if len(a) <= rows:
+        return a @ b
+    out = np.empty((len(a), b.shape[1]))
+    for i in range(0, len(a), rows):
+        np.matmul(a[i : i + rows], b, out=out[i : i + rows])
+    return out
+
+
 def scan(b: np.ndarray, powers: list) -> np.ndarray:
     """In place: ``b[i] <- sum_{j <= i} A^(i-j) b[j]`` (Hillis--Steele), with
     ``powers`` the pairs ``(o, (A^o)^T)`` for ``o = 1, 2, 4, ...``.
@@ -136,85 +174,95 @@ def scan(b: np.ndarray, powers: list) -> np.ndarray:
     for o, AT in powers:
         if o >= w:
             break
-        b[o:] += b[:-o] @ AT
+        b[o:] += _mm(b[:-o], AT)
     return b
 
 
-def _powers(A: np.ndarray) -> list:
-    """``(o, (A^o)^T)`` for ``o = 1, 2, 4, ... < MAX_BLOCK``, the squarings in
-    extended precision where the platform has it (``numpy.longdouble``): the
-    closed-loop matrix has large entries whose products cancel, and float
-    squarings would cost two to three digits."""
-    out, o, Ao = [], 1, A.astype(np.longdouble)
-    while o < MAX_BLOCK:
-        out.append((o, np.ascontiguousarray(Ao.astype(float).T)))
+def _chunk_constants(A: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+    """Toeplitz map, power stack and chunk powers of the two-level scan
+    (:func:`block_states`), in extended precision where the platform has it
+    (``numpy.longdouble``): ``A`` has large entries whose products cancel."""
+    ns, ni = len(A), len(F)
+    Al = A.astype(np.longdouble)
+    pw = [np.eye(ns, dtype=np.longdouble)]
+    for _ in range(CHUNK):
+        pw.append(Al @ pw[-1])
+    T = np.zeros((CHUNK * ni, CHUNK * ns), dtype=np.longdouble)
+    Fl = F.astype(np.longdouble)
+    for i in range(CHUNK):
+        for j in range(i + 1):
+            T[j * ni : (j + 1) * ni, i * ns : (i + 1) * ns] = Fl @ pw[i - j].T
+    stack = np.hstack([p.T for p in pw[1:]])
+    chunk, o, Ao = [], 1, pw[CHUNK]
+    while o < MAX_BLOCK // CHUNK:
+        chunk.append((o, np.ascontiguousarray(Ao.astype(float).T)))
         o, Ao = 2 * o, Ao @ Ao
-    return out
+    return np.ascontiguousarray(T.astype(float)), np.ascontiguousarray(stack.astype(float)), chunk
+
+
+def block_states(L: _SegLoop, s0: np.ndarray, Zb: np.ndarray) -> np.ndarray:
+    """States ``s_{k+1} .. s_{k+w}`` from ``s_k = s0`` and the inputs ``Zb``
+    (``w`` rows, a multiple of :data:`CHUNK`): a two-level scan. Each chunk
+    of ``R = CHUNK`` steps from rest is one product with the block-Toeplitz
+    map of ``A^i F``; the chunk-end states follow from a Hillis--Steele scan
+    with the powers of ``A^R``; each chunk then adds ``A^(i+1)`` times its
+    start state (one product with the stacked powers). About ``2 R n_i n +
+    2 n^2 (1 + log2(w/R)/R)`` flops per step instead of ``2 n^2 log2 w``.
+    """
+    R, ns = CHUNK, len(s0)
+    m = len(Zb) // R
+    loc = _mm(Zb.reshape(m, -1), L.toeplitz).reshape(m, R, ns)
+    c = loc[:, R - 1].copy()
+    c[0] += s0 @ L.stack[:, (R - 1) * ns :]
+    scan(c, L.chunk_powers)
+    prev = np.empty((m, ns))
+    prev[0] = s0
+    prev[1:] = c[:-1]
+    loc += _mm(prev, L.stack).reshape(m, R, ns)
+    return loc.reshape(m * R, ns)
 
 
 def _seg_loop(plant, seg: int, controller: tuple, q: int, cache: dict) -> _SegLoop:
-    """Block constants of segment ``seg`` in physical coordinates (from the
-    plant's matrix exponentials: no modal basis, whose near-parallel
-    rigid-body columns would cost digits in the dense products)."""
+    """Block constants of segment ``seg`` in physical coordinates, from the
+    plant's matrix exponentials."""
     got = cache.get(seg)
     if got is not None:
         return got
+    _, Bc, _, D = controller
+    nc = len(Bc)
     s = plant.segments[seg]
     E, Et = plant.expm[s.slope]
     c = s.offset
     P = E[:8, :8]
     gu = E[:8, 8] * plant.gain
-    cv = -c * E[:8, 8] + c * E[:8, 9]
     eye = np.eye(8)
-    dr, rr, qr = eye[0] - eye[1], eye[4] - eye[5], eye[0]
-    mid: tuple = ()
+    cols = [8, 11, 12, 15]  # [wm0, wa0, dwm/h, dwa/h] (simulate: plant.inputs)
+    ns = 8 + nc + q
+    F = np.zeros((6, ns))
+    F[:4, :8] = E[:8, cols].T
+    F[4, :8] = -c * E[:8, 8] + c * E[:8, 9]
+    du = np.zeros(6)
     if plant.theta:
-        r = Et[0, :8]
-        rgu = Et[0, 8] * plant.gain
-        mid = (rgu, -c * Et[0, 8] + c * Et[0, 9])
-        A, _, cu = block_matrices(P, gu, qr, controller, q, (r, rgu))
+        r, rgu = Et[0, :8], Et[0, 8] * plant.gain
+        A, _, cu = block_matrices(P, gu, eye[0], controller, q, (r, rgu))
+        F[:4, 8 + nc] = Et[0, cols]
+        F[4, 8 + nc] = -c * Et[0, 8] + c * Et[0, 9]
+        F[5, 8 + nc] = 1.0
     else:
-        A, _, cu = block_matrices(P, gu, qr, controller, q)
-    exo = cache.get(("exo", s.slope))
-    if exo is None:
-        cols = [8, 11, 12, 15]  # [wm0, wa0, dwm/h, dwa/h] (simulate: plant.inputs)
-        G = E[:8, cols]
-        if plant.theta:
-            G = np.vstack([G, Et[0, cols]])
-        exo = np.ascontiguousarray((G @ plant.inputs).T)
-        cache[("exo", s.slope)] = exo
-    got = _SegLoop(s.lo, s.hi, A, _powers(A), cu, gu, cv, dr, rr, qr, mid, exo)
+        A, _, cu = block_matrices(P, gu, eye[0], controller, q)
+        if q:
+            F[5, 8 + nc] = 1.0
+        else:  # e_k = -(qm_k + noise_k): the noise enters directly
+            du[5] = -D
+            F[5, :8] = -D * gu
+            F[5, 8 : 8 + nc] = -Bc
+    out = np.zeros((ns, 3))
+    out[:8, 0] = eye[0] - eye[1]
+    out[:8, 1] = eye[4] - eye[5]
+    out[:, 2] = cu
+    got = _SegLoop(s.lo, s.hi, *_chunk_constants(A, F), out, du)
     cache[seg] = got
     return got
-
-
-def _block(
-    L: _SegLoop, s0: np.ndarray, k: int, w: int, controller: tuple, q: int, noise: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """States ``s_{k+1} .. s_{k+w}`` and torques ``u_k .. u_{k+w-1}``."""
-    _, Bc, _, D = controller
-    nc = len(Bc)
-    ns = len(s0)
-    b = np.zeros((w, ns))
-    b[:, :8] = L.exo[k : k + w, :8]
-    b[:, :8] += L.cv
-    if q == 0:  # e_k = -(qm_k + noise_k): the noise enters directly
-        e0 = -noise[k : k + w]
-        b[:, :8] += np.outer(D * e0, L.gu)
-        b[:, 8 : 8 + nc] += np.outer(e0, Bc)
-    else:
-        e0 = None
-        b[:, 8 + nc] = noise[k : k + w]
-        if L.mid:
-            b[:, 8 + nc] += L.exo[k : k + w, 8] + L.mid[1]
-    b[0] += L.A @ s0
-    scan(b, L.powers)
-    u = np.empty(w)
-    u[0] = L.cu @ s0
-    u[1:] = b[:-1] @ L.cu
-    if e0 is not None:
-        u += D * e0
-    return b, u
 
 
 def _to_physical(plant, XS: list, seg: int, sw: list, k: int) -> np.ndarray:
@@ -276,12 +324,21 @@ def run_blocked(
     >>> r.info["block_steps"] + r.info["loop_steps"], r.info["block_steps"] > 3000
     (4000, True)
     """
-    Ac, Bc, Cc, D = controller
-    nc = len(Bc)
+    with np.errstate(all="ignore"):  # a diverging block is caught by the tests below
+        return _run_blocked(plant, controller, run, run_args, noise, n, seg, umax)
+
+
+def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):
+    nc = len(controller[1])
     q = plant.m + (1 if plant.theta else 0)
     frac = bool(plant.theta)
     segs, ctrl, _, slow, noise_list = run_args
     cache: dict = {}
+    plant.fast_scan = True
+    Z = np.empty((n, 6))
+    Z[:, :4] = plant.inputs.T
+    Z[:, 4] = 1.0
+    Z[:, 5] = noise[:n]
     Y: list[float] = [] if frac else [0.0 + noise_list[0]]
     U: list[float] = []
     SW: list[tuple[int, int]] = [(0, seg)]
@@ -294,43 +351,52 @@ def run_blocked(
     w_next, stretch = MIN_BLOCK, STRETCH
     stats = {"block_steps": 0, "loop_steps": 0, "blocks": 0, "stretches": 0}
     hh = plant.h / 2
+    iy = 8 + nc
+    s0 = np.empty(8 + nc + q)
     while k < n:
         L = _seg_loop(plant, seg, controller, q, cache)
-        w = min(w_next, n - k)
-        s0 = np.empty(8 + nc + q)
+        w = w_next
         s0[:8] = x
-        s0[8 : 8 + nc] = xc
+        s0[8:iy] = xc
         for i in range(q):
-            j = k - 1 - i
-            s0[8 + nc + i] = Y[j] if j >= 0 else 0.0
-        with np.errstate(all="ignore"):
-            b, u = _block(L, s0, k, w, controller, q, noise)
-            X = b[:, :8]
-            d = X[:, 0] - X[:, 1]
-            rb = X[:, 4] - X[:, 5]
-            ra_ = np.empty(w)
-            ra_[0], ra_[1:] = ra, rb[:-1]
+            s0[iy + i] = Y[k - 1 - i] if k - 1 - i >= 0 else 0.0
+        if k + w <= n:
+            b = block_states(L, s0, Z[k : k + w])
+        else:  # the last block: pad the inputs to whole chunks
+            Zb = np.zeros((-(-(n - k) // CHUNK) * CHUNK, 6))
+            Zb[: n - k] = Z[k:n]
+            b = block_states(L, s0, Zb)[: n - k]
+            w = n - k
+        o = _mm(b, L.out)  # deflection, rate at the step ends; u of the next step
+        d, rb = o[:, 0], o[:, 1]
+        u = np.empty(w)
+        u[0] = s0 @ L.out[:, 2]
+        u[1:] = o[:-1, 2]
+        if q == 0:
+            u += Z[k : k + w] @ L.du
+        # the tests of the per-step loop (simulate._loop_function), NaN-safe
+        bad = ~((d >= L.lo) & (d <= L.hi) & (np.abs(u) <= umax))
+        ra_ = np.empty(w)
+        ra_[0], ra_[1:] = ra, rb[:-1]
+        turn = ra_ * rb < 0.0
+        if turn.any():
             dp_ = np.empty(w)
             dp_[0], dp_[1:] = dp, d[:-1]
-            # the per-step loop's tests (simulate._loop_function), NaN-safe
-            bad = ~((d >= L.lo) & (d <= L.hi)) | ~(np.abs(u) <= umax)
             ex = hh * (np.abs(ra_) + np.abs(rb))
-            bad |= (ra_ * rb < 0.0) & (
-                (np.maximum(d, dp_) + ex > L.hi) | (np.minimum(d, dp_) - ex < L.lo)
-            )
+            bad |= turn & ((np.maximum(d, dp_) + ex > L.hi) | (np.minimum(d, dp_) - ex < L.lo))
         hit = np.flatnonzero(bad)
         j = int(hit[0]) if hit.size else w
         stats["blocks"] += 1
         if j:
             stats["block_steps"] += j
-            states[k + 1 : k + j + 1] = X[:j]
+            states[k + 1 : k + j + 1] = b[:j, :8]
             U.extend(u[:j].tolist())
             if frac:
-                Y.extend(b[:j, 8 + nc].tolist())
+                Y.extend(b[:j, iy].tolist())
             else:
-                Y.extend((X[:j, 0] + noise[k + 1 : k + j + 1]).tolist())
-            x = X[j - 1].copy()
-            xc = b[j - 1, 8 : 8 + nc].copy()
+                Y.extend((b[:j, 0] + noise[k + 1 : k + j + 1]).tolist())
+            x = b[j - 1, :8].copy()
+            xc = b[j - 1, 8:iy].copy()
             ra, dp = float(rb[j - 1]), float(d[j - 1])
             k += j
         if j == w:
@@ -342,6 +408,7 @@ def run_blocked(
         XS: list[tuple] = []
         i0 = len(SW)
         xm = plant.Ti[plant.segments[seg].slope] @ x
+        plant.window = (k, stop)
         seg0 = seg
         kk, seg, diverged, xc_t, ra, dp = run(
             k, stop, tuple(xm.tolist()), tuple(xc.tolist()), seg, segs, ctrl, plant, slow,
@@ -352,9 +419,9 @@ def run_blocked(
         if XS:
             Xp = _to_physical(plant, XS, seg0, SW[i0:], k)
             states[k + 1 : k + 1 + len(Xp)] = Xp
+            x = Xp[-1].copy()
         if diverged:
             return states, U, True, stats
-        x = Xp[-1].copy()
         xc = np.array(xc_t, dtype=float)
         k = kk
         # a violation in the first block step: the trouble goes on, stay longer

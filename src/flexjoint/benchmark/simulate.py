@@ -109,6 +109,12 @@ class BenchmarkModel:
         )
 
 
+@lru_cache(maxsize=1)
+def _nominal_params() -> FourMassParams:
+    """``benchmark_nominal`` (read once: the parameters are frozen)."""
+    return load_parameter_set("benchmark_nominal")
+
+
 def nominal_model() -> BenchmarkModel:
     """The nominal benchmark plant (``benchmark_nominal`` parameters, gain 1, 0.5 ms).
 
@@ -117,7 +123,7 @@ def nominal_model() -> BenchmarkModel:
     >>> nominal_model().params.Jm
     0.005
     """
-    return BenchmarkModel(load_parameter_set("benchmark_nominal"))
+    return BenchmarkModel(_nominal_params())
 
 
 def model_from_multipliers(mult: Mapping[str, float], name: str = "model") -> BenchmarkModel:
@@ -138,7 +144,7 @@ def model_from_multipliers(mult: Mapping[str, float], name: str = "model") -> Be
     if unknown:
         raise InputError(f"multipliers.{unknown[0]}", f"unknown; allowed: {list(MULTIPLIER_NAMES)}")
     m = {k: check_positive(f"multipliers.{k}", v, allow_zero=True) for k, v in mult.items()}
-    nom = load_parameter_set("benchmark_nominal")
+    nom = _nominal_params()
     changes: dict[str, float] = {}
     for key in MULTIPLIER_NAMES[:14]:
         pname = _PARAM_OF.get(key, key)
@@ -276,15 +282,21 @@ class _Plant:
     inputs: np.ndarray | None = None  # (4, N): wm0, wa0, dwm, dwa
     gain: float = 1.0
     expm: list = field(default_factory=list)  # per slope: (expm(M h), expm(M theta) or None)
+    window: tuple = (0, None)  # steps [k0, k1) that exo() covers
+    fast_scan: bool = False  # slow path: scan by a Vandermonde product instead of polyval
+    vander: dict = field(default_factory=dict)  # J -> (16, J+1) powers of the full-step grid
 
     def exo(self, slope: int) -> tuple:
-        """Per-step exogenous terms of ``slope`` (a float memoryview per modal
-        row: indexing gives Python floats, as fast as a list, without a copy)."""
-        got = self.exo_cache.get(slope)
+        """Per-step exogenous terms of ``slope`` on the steps of ``window``
+        (a float memoryview per modal row, indexed from ``window[0]``:
+        indexing gives Python floats, as fast as a list, without a copy)."""
+        key = (slope, *self.window)
+        got = self.exo_cache.get(key)
         if got is None:
-            E = np.ascontiguousarray(self.exo_gain[slope] @ self.inputs)
+            k0, k1 = self.window
+            E = np.ascontiguousarray(self.exo_gain[slope] @ self.inputs[:, k0:k1])
             got = tuple(memoryview(row) for row in E)
-            self.exo_cache[slope] = got
+            self.exo_cache[key] = got
         return got
 
 
@@ -422,7 +434,15 @@ def _slow_step(plant: _Plant, x: tuple, seg: int, force: tuple) -> tuple[tuple, 
         pd = V[:, 0] - V[:, 1]  # deflection polynomial, ascending powers
         pv = pd[::-1].tolist()
         grid = L * np.arange(1, _SCAN_POINTS + 1) / _SCAN_POINTS
-        vals = _horner_grid(pv, grid)
+        if not plant.fast_scan:
+            vals = _horner_grid(pv, grid)
+        elif a == 0.0:  # the same values to round-off; the scan only brackets
+            G = plant.vander.get(len(pd))
+            if G is None:
+                G = plant.vander[len(pd)] = grid[:, None] ** np.arange(len(pd))
+            vals = G @ pd
+        else:
+            vals = (grid[:, None] ** np.arange(len(pd))) @ pd
         out = np.nonzero((vals < s.lo - 1e-13) | (vals > s.hi + 1e-13))[0]
         if not len(out):
             tend = L
@@ -506,7 +526,9 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
 
     load("    ")
     w("    app_u = U.append; app_x = XS.append; app_y = Y.append")
+    w("    kb = plant.window[0]")
     w("    for k in range(k0, n):")
+    w("        kr = k - kb")
     w("        j = k - m" + (" - 1" if frac else ""))
     w("        e = -Y[j] if j >= 0 else 0.0")
     w("        u = " + " + ".join([f"cc{j}*c{j}" for j in range(nc)] + ["dd*e"]))
@@ -515,10 +537,10 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
         w(f"        t{i} = " + " + ".join([f"a{i}_{j}*c{j}" for j in range(nc)] + [f"b{i}*e"]))
     for i in range(8):
         terms = " + ".join(f"p{a}_{b}*x{b}" for a, b in pattern if a == i)
-        w(f"        n{i} = {terms} + gu{i}*u + e{i}[k] + cv{i}")
+        w(f"        n{i} = {terms} + gu{i}*u + e{i}[kr] + cv{i}")
     if frac:
         terms = " + ".join(f"r{j}*x{j}" for j in range(8))
-        w(f"        qmid = {terms} + rgu*u + em[k] + rcv")
+        w(f"        qmid = {terms} + rgu*u + em[kr] + rcv")
     w("        d = " + " + ".join(f"dr{i}*n{i}" for i in range(8)))
     w("        rb = " + " + ".join(f"rr{i}*n{i}" for i in range(8)))
     w("        go = d < lo or d > hi")
