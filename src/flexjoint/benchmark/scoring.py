@@ -31,10 +31,14 @@ loop can drift off without a large gear deflection).
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
 import time
 import tomllib
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from functools import lru_cache
 from importlib import resources
 from typing import Any
 
@@ -290,6 +294,59 @@ class BenchmarkResult:
         }
 
 
+@lru_cache(maxsize=2)
+def _scenario(seed: int) -> Scenario:
+    """The benchmark scenario of ``seed`` (built once per process; forked
+    workers inherit it)."""
+    return make_scenario(seed)
+
+
+def _score_one(job: tuple) -> tuple[dict[str, float] | None, dict, SimResult | None]:
+    """One closed-loop run of the benchmark (module level, so that a worker
+    process can run it): ``job = (controller matrices, model, tolerance or
+    None for a stability check, seed, keep_run)``. Returns the measures (None
+    for a stability check), the stability dict and the run if kept."""
+    (A, B, C, D, dt), model, tol, seed, keep = job
+    controller = control.ss(A, B, C, D, dt)
+    sc = _scenario(seed)
+    r = simulate(controller, model, sc)
+    st = stability(controller, model, r)
+    m = None if tol is None else measures(r.t, r.z, r.u, r.rms_adjust, tolerance=tol, ts=sc.ts)
+    return m, st, (r if keep else None)
+
+
+def _single_threaded_blas() -> None:
+    """Worker initializer: one BLAS thread per worker process (the products
+    here are small; with threads, OpenBLAS's idle threads spin and take the
+    core the other worker needs). Best effort: calls the bundled OpenBLAS
+    libraries' ``set_num_threads`` if they are found, else does nothing."""
+    import ctypes
+    import glob
+
+    site = os.path.dirname(os.path.dirname(np.__file__))
+    for pattern, names in (
+        (
+            "numpy.libs/*openblas*",
+            ("scipy_openblas_set_num_threads64_", "openblas_set_num_threads"),
+        ),
+        ("scipy.libs/*openblas*", ("scipy_openblas_set_num_threads", "openblas_set_num_threads")),
+    ):
+        for path in glob.glob(os.path.join(site, pattern)):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            for name in names:
+                fn = getattr(lib, name, None)
+                if fn is not None:
+                    fn(1)
+                    break
+
+
+def _default_workers() -> int:
+    return max(1, min(2, os.cpu_count() or 1))
+
+
 def run_benchmark(
     controller: control.StateSpace,
     *,
@@ -297,11 +354,15 @@ def run_benchmark(
     groups: Sequence[str] = ("nominal", "set1", "set2"),
     progress: Callable[[str], None] | None = None,
     keep_runs: bool = False,
+    workers: int | None = None,
 ) -> BenchmarkResult:
     """Score ``controller`` on the benchmark: nominal model, stability checks
     (nominal with loop gain x 2.5 and with delay x 4), model sets 1 and 2.
 
     Every run uses the same scenario and noise seed (as the package does).
+    The runs are independent and deterministic, so they run on ``workers``
+    processes (default: 2, or 1 on a one-core machine; 1 runs them in this
+    process) with exactly the results of a serial run.
 
     Examples
     --------
@@ -310,45 +371,72 @@ def run_benchmark(
     """
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()
-    sc: Scenario = make_scenario(seed)
+    if workers is None:
+        workers = _default_workers()
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InputError("workers", f"must be an integer >= 1, got {workers!r}")
+    if not isinstance(controller, control.StateSpace):
+        controller = control.ss(controller)
     sets = load_model_sets()
     unknown = [g for g in groups if g not in REQUIREMENTS]
     if unknown:
         raise InputError("groups", f"unknown {unknown[0]!r}; allowed: {sorted(REQUIREMENTS)}")
-    results: dict[str, GroupResult] = {}
-    runs: dict[str, SimResult] = {}
-    misses: list[str] = []
-
-    def one(model: BenchmarkModel, group: str) -> tuple[dict[str, float], dict, SimResult]:
-        r = simulate(controller, model, sc)
-        st = stability(controller, model, r)
-        tol = REQUIREMENTS[group][0]
-        m = measures(r.t, r.z, r.u, r.rms_adjust, tolerance=tol, ts=sc.ts)
-        return m, st, r
-
-    checks: dict[str, dict] = {}
+    _scenario(seed)  # built here, before the workers fork
+    mats = tuple(np.asarray(v, dtype=float) for v in (controller.A, controller.B,
+                                                        controller.C, controller.D))  # fmt: skip
+    ctrl = (*mats, controller.dt)
+    # the runs in the serial order: stability checks, then the groups' models
+    jobs: list[tuple[str, str | None, BenchmarkModel]] = []
     if "nominal" in groups:
         for label, mult in (("gain_x2.5", {"Gain": 2.5}), ("delay_x4", {"Delay": 4.0})):
-            say(f"stability check: nominal model with {label}")
-            model = model_from_multipliers(mult, name=f"nominal {label}")
-            r = simulate(controller, model, sc)
-            checks[label] = stability(controller, model, r)
-            if keep_runs:
-                runs[label] = r
-            if not checks[label]["stable"]:
-                misses.append(f"stability: nominal model with {label} is not stable")
+            jobs.append((label, None, model_from_multipliers(mult, name=f"nominal {label}")))
     for group in groups:
         models = [nominal_model()] if group == "nominal" else [
             model_from_multipliers(mult, name=f"{group} model {i + 1}")
             for i, mult in enumerate(sets[group])
         ]  # fmt: skip
+        jobs += [(model.name, group, model) for model in models]
+    args = [
+        (ctrl, model, None if group is None else REQUIREMENTS[group][0], seed, keep_runs)
+        for _, group, model in jobs
+    ]
+    msgs = [
+        f"stability check: nominal model with {label}" if group is None else f"simulating {label}"
+        for label, group, _ in jobs
+    ]
+    outputs = []
+    if workers == 1 or len(jobs) < 2:
+        for msg, arg in zip(msgs, args, strict=True):
+            say(msg)
+            outputs.append(_score_one(arg))
+    else:
+        with ProcessPoolExecutor(
+            max_workers=min(workers, len(jobs)),
+            mp_context=_context(),
+            initializer=_single_threaded_blas,
+        ) as ex:
+            futures = [ex.submit(_score_one, arg) for arg in args]
+            for msg, fut in zip(msgs, futures, strict=True):
+                say(msg)
+                outputs.append(fut.result())
+    results: dict[str, GroupResult] = {}
+    runs: dict[str, SimResult] = {}
+    misses: list[str] = []
+    checks: dict[str, dict] = {}
+    per_group: dict[str, list] = {g: [] for g in groups}
+    for (label, group, model), (m, st, r) in zip(jobs, outputs, strict=True):
+        if keep_runs and r is not None:
+            runs[label] = r
+        if group is None:
+            checks[label] = st
+            if not st["stable"]:
+                misses.append(f"stability: nominal model with {label} is not stable")
+        else:
+            per_group[group].append((model, m, st))
+    for group in groups:
         per_model = []
         worst = {k: -math.inf for k in MEASURES}
-        for model in models:
-            say(f"simulating {model.name}")
-            m, st, r = one(model, group)
-            if keep_runs:
-                runs[model.name] = r
+        for model, m, st in per_group[group]:
             per_model.append({"name": model.name, "measures": m, "stability": st})
             if not st["stable"]:
                 misses.append(f"stability: {model.name} is not stable")
@@ -364,3 +452,11 @@ def run_benchmark(
     if not misses and all(g in results for g in GROUP_WEIGHTS):
         total = sum(GROUP_WEIGHTS[g] * results[g].K for g in GROUP_WEIGHTS)  # type: ignore[operator]
     return BenchmarkResult(results, checks, total, misses, time.perf_counter() - t0, runs)
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    """``fork`` where the platform has it (workers inherit the imported
+    modules and the scenario: no start-up cost), else the default."""
+    if "fork" in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context()

@@ -52,7 +52,7 @@ from scipy.optimize import brentq
 from ..errors import InputError, check_positive
 from ..models import FourMassParams, load_parameter_set
 from ..models.fourmass import TOOL_WEIGHTS_MM, gear_breakpoints, gear_torque
-from .blocksim import run_blocked
+from .blocksim import _mm, run_blocked
 from .scenario import SAMPLE_TIME, Scenario
 
 __all__ = [
@@ -682,10 +682,11 @@ def simulate(
         states = np.full((n + 1, 8), np.nan)
         bounds = [s for s, _ in SW] + [len(XS)]
         for (start, sg), stop in zip(SW, bounds[1:], strict=True):
-            states[start:stop] = modal[start:stop] @ plant.T[plant.segments[sg].slope].T
+            states[start:stop] = _mm(modal[start:stop], plant.T[plant.segments[sg].slope].T)
     u = np.full(n, np.nan)
     u[: len(U)] = U
-    z = states[:, 1:4] @ TOOL_WEIGHTS_MM
+    w0, w1, w2 = (float(v) for v in TOOL_WEIGHTS_MM)  # not a threaded BLAS gemv
+    z = states[:, 1] * w0 + states[:, 2] * w1 + states[:, 3] * w2
     return SimResult(
         t=scenario.t,
         qm=states[:, 0],
