@@ -143,3 +143,23 @@ def test_pid_whole_benchmark_scores():
     for g in ("set1", "set2"):
         assert r.groups[g].K >= max(criterion(pm["measures"]) for pm in r.groups[g].models)
     assert r.seconds < 60
+    # regression: the total of the per-step stepper before block stepping and
+    # worker processes (flexjoint benchmark --pid, printed to 2 decimals)
+    assert f"{r.total:.2f}" == "184.76"
+
+
+def test_benchmark_on_workers_equals_serial():
+    # the runs are independent and deterministic: two worker processes give
+    # bitwise the same summary as one process (nominal group: 3 runs)
+    K = example_pid()
+    a = run_benchmark(K, groups=("nominal",), workers=1).to_dict()
+    b = run_benchmark(K, groups=("nominal",), workers=2).to_dict()
+    a.pop("seconds")
+    b.pop("seconds")
+    assert a == b
+    assert set(a["stability_checks"]) == {"gain_x2.5", "delay_x4"}
+
+
+def test_benchmark_workers_bad_input():
+    with pytest.raises(InputError, match="^workers:"):
+        run_benchmark(example_pid(), groups=("nominal",), workers=0)

@@ -133,3 +133,120 @@ def test_physical_coordinate_fallback_matches_solve_ivp(monkeypatch):
     mine, ref = simulate(K, m, sc), simulate_ivp(K, m, sc, rtol=1e-12, atol=1e-15)
     scale = np.abs(ref.states).max(axis=0)
     assert_allclose(mine.states / scale, ref.states / scale, rtol=0, atol=IVP_RTOL)
+
+
+# --- block stepping (flexjoint.benchmark.blocksim) against the per-step loop ---
+
+BLOCK_RTOL = 1e-9  # brief: same run, two evaluation orders of the same recursion
+
+
+def _max_rel(a, b):
+    """max |a - b| over the run relative to max |b| (NaN-free runs)."""
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+@pytest.fixture(scope="module")
+def hinf_controller():
+    from flexjoint.benchmark.hinf_design import design_benchmark_controller
+
+    K, _ = design_benchmark_controller()
+    assert K.nstates == 14
+    return K
+
+
+@pytest.mark.parametrize(
+    ("case", "duration", "limit"),
+    [("pid", 20.0, 20.0), ("hinf", 12.0, 20.0), ("pid", 20.0, 6.0), ("hinf", 12.0, 5.0)],
+    ids=["nominal-pid", "nominal-hinf-14-states", "pid-saturating", "hinf-saturating"],
+)
+def test_block_stepping_equals_per_step_loop(case, duration, limit, request):
+    # reference: the per-step loop (method="step", the stepper before block
+    # stepping, bitwise unchanged); 12-20 s cover the pulses, the steps, two
+    # chirps with breakpoint crossings and (limit < 20) saturated stretches
+    K = example_pid() if case == "pid" else request.getfixturevalue("hinf_controller")
+    sc = make_scenario(0, duration=duration)
+    ref = simulate(K, nominal_model(), sc, method="step", torque_limit=limit)
+    got = simulate(K, nominal_model(), sc, method="block", torque_limit=limit)
+    assert got.info["block_steps"] > 0.8 * sc.n_steps  # mostly blocks
+    if limit < 20.0:
+        assert np.sum(np.abs(ref.u) == limit) > 100  # the torque does saturate
+    dz, du = _max_rel(got.z, ref.z), _max_rel(got.u, ref.u)
+    print(case, limit, "max rel dz", dz, "du", du, got.info)
+    assert dz < BLOCK_RTOL and du < 10 * BLOCK_RTOL  # u: noise-driven, 1e3 gain on qm
+    scale = np.abs(ref.states).max(axis=0)
+    assert_allclose(got.states / scale, ref.states / scale, rtol=0, atol=BLOCK_RTOL)
+
+
+def test_block_stepping_fractional_delay_model_agrees_with_both_references(monkeypatch):
+    # set 1 model 1: delay 0.55 ms (fractional), k1_pos 1.5. Two references:
+    # the per-step loop in modal coordinates (the default reference) and the
+    # same loop in physical coordinates (identity basis, independent rounding).
+    # Over seconds the modal basis accumulates ~1e-9 (its rigid-body columns
+    # are nearly parallel); the two physical-coordinate computations agree to
+    # 1e-10.
+    import flexjoint.benchmark.simulate as sim
+    from flexjoint.benchmark.scoring import load_model_sets
+
+    K = example_pid()
+    m = model_from_multipliers(load_model_sets()["set1"][0])
+    sc = make_scenario(0, duration=10.0)
+    got = simulate(K, m, sc)
+    assert got.info["delay_fraction_instant"] > 0
+    modal = simulate(K, m, sc, method="step")
+    monkeypatch.setattr(sim, "_modal_basis", lambda A: (np.eye(8), [(0, 8)]))
+    sim._loop_function.cache_clear()
+    phys = simulate(K, m, sc, method="step")
+    sim._loop_function.cache_clear()
+    d_phys, d_modal = _max_rel(got.z, phys.z), _max_rel(got.z, modal.z)
+    print("max rel dz vs physical-step", d_phys, "vs modal-step", d_modal)
+    assert d_phys < BLOCK_RTOL
+    assert d_modal < 10 * BLOCK_RTOL
+    assert _max_rel(modal.z, phys.z) < 10 * BLOCK_RTOL
+
+
+def test_block_states_equal_direct_recursion():
+    # independent: s_{k+1} = A s_k + F^T Z_k stepped one by one
+    from flexjoint.benchmark.blocksim import CHUNK, _chunk_constants, _SegLoop, block_states
+
+    rng = np.random.default_rng(4)
+    ns = 7
+    A = rng.standard_normal((ns, ns))
+    A *= 0.98 / np.abs(np.linalg.eigvals(A)).max()
+    F = rng.standard_normal((6, ns))
+    L = _SegLoop(-1.0, 1.0, *_chunk_constants(A, F), np.zeros((ns, 3)), np.zeros(6))
+    for w in (CHUNK, 5 * CHUNK, 64 * CHUNK):
+        Z = rng.standard_normal((w, 6))
+        s0 = rng.standard_normal(ns)
+        want, s = [], s0
+        for k in range(w):
+            s = A @ s + Z[k] @ F
+            want.append(s)
+        want = np.array(want)
+        assert_allclose(block_states(L, s0, Z), want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
+def test_block_stepping_is_deterministic_with_fractional_delay_and_saturation(hinf_controller):
+    m = model_from_multipliers({"Delay": 1.1, "k1_pos": 0.5})
+    sc = make_scenario(2, duration=3.0)
+    a = simulate(hinf_controller, m, sc, torque_limit=5.0)
+    b = simulate(hinf_controller, m, sc, torque_limit=5.0)
+    assert np.sum(np.abs(a.u) == 5.0) > 0
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.u, b.u)
+
+
+def test_unknown_method_names_the_field():
+    with pytest.raises(InputError, match="^method:"):
+        simulate(example_pid(), nominal_model(), make_scenario(0, duration=0.01), method="rk4")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["pid", "hinf"])
+def test_block_stepping_equals_per_step_loop_over_the_whole_scenario(case, request):
+    # the whole 55 s run of the benchmark's nominal model (reference: per-step loop)
+    K = example_pid() if case == "pid" else request.getfixturevalue("hinf_controller")
+    sc = make_scenario(0)
+    ref = simulate(K, nominal_model(), sc, method="step")
+    got = simulate(K, nominal_model(), sc)
+    dz, du = _max_rel(got.z, ref.z), _max_rel(got.u, ref.u)
+    print(case, "55 s: max rel dz", dz, "du", du, got.info)
+    assert dz < BLOCK_RTOL and du < 10 * BLOCK_RTOL
