@@ -219,15 +219,27 @@ def test_open_executor_external_scheduler_is_not_closed(client):
 
 
 def _children():
-    return {p.pid for p in psutil.Process().children(recursive=True) if p.is_running()}
+    return {p.pid for p in psutil.Process().children(recursive=True)}
+
+
+def _cmdline(p):
+    try:
+        return " ".join(p.cmdline())
+    except psutil.Error:  # exited meanwhile
+        return "resource_tracker"
 
 
 def _no_new_children(before, timeout=15.0):
     """Wait for processes started since ``before`` to exit; return those still alive."""
-    new = [psutil.Process(p) for p in _children() - before if psutil.pid_exists(p)]
+    new = []
+    for pid in _children() - before:
+        try:
+            new.append(psutil.Process(pid))
+        except psutil.Error:
+            pass
     _, alive = psutil.wait_procs(new, timeout)
     # multiprocessing's resource tracker is a long-lived helper, not a worker
-    return [p for p in alive if "resource_tracker" not in " ".join(p.cmdline())]
+    return [p for p in alive if "resource_tracker" not in _cmdline(p)]
 
 
 def test_worker_with_other_code_is_refused(client, monkeypatch):
