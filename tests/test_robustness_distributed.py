@@ -288,16 +288,16 @@ def test_cli_scheduler_same_files(tmp_path, client, capsys):
     _, got, t = _analyze(
         tmp_path, "sched", "--samples", "200", "--scheduler", client.scheduler.address
     )
-    print(f"\nanalyze 200 samples on the module's cluster (--scheduler): {t:.2f} s")
     assert "on the Dask scheduler" in capsys.readouterr().out
+    print(f"\nanalyze 200 samples on the module's cluster (--scheduler): {t:.2f} s")
     _assert_same_outputs(ref, got)
 
 
 def test_cli_processes_same_files(tmp_path, capsys):
     _, ref, _ = _analyze(tmp_path, "inproc", "--samples", "200")
     _, got_p, t = _analyze(tmp_path, "procs", "--samples", "200", "--processes", "2")
-    print(f"analyze 200 samples, --processes 2: {t:.2f} s")
     assert "evaluated on 2 local worker processes (concurrent.futures)" in capsys.readouterr().out
+    print(f"\nanalyze 200 samples, --processes 2: {t:.2f} s")
     _assert_same_outputs(ref, got_p)
 
 

@@ -189,6 +189,13 @@ class DaskMap:
     client : distributed.Client
     window : int, optional
         Tasks in flight.
+
+    Examples
+    --------
+    >>> from distributed import Client, LocalCluster              # doctest: +SKIP
+    >>> with LocalCluster(n_workers=2) as lc, Client(lc) as c:      # doctest: +SKIP
+    ...     list(DaskMap(c, window=2).map(abs, [-1, -2, -3]))
+    [1, 2, 3]
     """
 
     def __init__(self, client: Any, window: int | None = None) -> None:
