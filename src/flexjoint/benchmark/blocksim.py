@@ -56,12 +56,14 @@ __all__ = [
 #: steps of one chunk of the two-level scan (block lengths are multiples)
 CHUNK = 8
 #: first block length after a violation
-MIN_BLOCK = 32
+MIN_BLOCK = 64
 #: longest block
 MAX_BLOCK = 2048
-#: steps of the per-step loop after a violation (doubling while violations persist)
-STRETCH = 4
+#: single steps after a violation (doubling while violations persist)
+STRETCH = 1
 _MAX_STRETCH = 1024
+#: stretches from this length on run in the generated per-step loop
+_LOOP_STRETCH = 16
 #: largest matrix product (rows x inner x columns) done in one BLAS call
 _MNK = 1 << 18
 
@@ -77,6 +79,7 @@ class _SegLoop:
     chunk_powers: list  # (o, (A^(R o))^T) for o = 1, 2, 4, ... < MAX_BLOCK / R
     out: np.ndarray  # (ns, 3): s_k @ out = [deflection, deflection rate, u_k - Z_k @ du]
     du: np.ndarray  # (6,): the direct part of u_k
+    step: tuple = ()  # single steps: P, gu, cv, G (4 -> 8), and r, rgu, Gr (4,), rcv or None
 
 
 def block_matrices(
@@ -260,9 +263,53 @@ def _seg_loop(plant, seg: int, controller: tuple, q: int, cache: dict) -> _SegLo
     out[:8, 0] = eye[0] - eye[1]
     out[:8, 1] = eye[4] - eye[5]
     out[:, 2] = cu
-    got = _SegLoop(s.lo, s.hi, *_chunk_constants(A, F), out, du)
+    one = (P, gu, F[4, :8].copy(), E[:8, cols].copy())
+    if plant.theta:
+        one += (r, rgu, Et[0, cols].copy(), float(F[4, 8 + nc]))
+    else:
+        one += (None, 0.0, None, 0.0)
+    got = _SegLoop(s.lo, s.hi, *_chunk_constants(A, F), out, du, one)
     cache[seg] = got
     return got
+
+
+def _one_step(plant, L, controller, q, k, x, xc, seg, ra, dp, Y, noise, umax):
+    """Step ``k`` exactly as the per-step loop of :mod:`.simulate` takes it
+    (saturation, breakpoint and extremum tests, slow path), in physical
+    coordinates. Returns ``(x, xc, seg, rate, deflection, u, Y_new)`` or None
+    when the run diverged."""
+    Ac, Bc, Cc, D = controller
+    P, gu, cv, G, r, rgu, Gr, rcv = L.step
+    if q:
+        e = -Y[k - q] if k - q >= 0 else 0.0
+    else:
+        e = -(float(x[0]) + float(noise[k]))
+    u = float(Cc @ xc) + D * e
+    if u > umax:
+        u = umax
+    elif u < -umax:
+        u = -umax
+    xc = Ac @ xc + Bc * e
+    w = plant.inputs[:, k]
+    xn = P @ x + gu * u + G @ w + cv
+    qmid = float(r @ x) + rgu * u + float(Gr @ w) + rcv if r is not None else 0.0
+    d, rb = float(xn[0] - xn[1]), float(xn[4] - xn[5])
+    go = d < L.lo or d > L.hi
+    if not go and ra * rb < 0.0:
+        ex = plant.h / 2 * (abs(ra) + abs(rb))
+        go = max(d, dp) + ex > L.hi or min(d, dp) - ex < L.lo
+    if go:
+        h = plant.h
+        force = (plant.gain * u + w[0], w[1], w[2] * h, w[3] * h)
+        xt, seg, qm2, bad = plant.slow_step(plant, tuple(x.tolist()), seg, force)
+        if bad:
+            return None
+        xn = np.array(xt)
+        if qm2 == qm2:
+            qmid = qm2
+        d, rb = float(xn[0] - xn[1]), float(xn[4] - xn[5])
+    y = qmid + float(noise[k]) if r is not None else float(xn[0]) + float(noise[k + 1])
+    return xn, xc, seg, rb, d, u, y
 
 
 def _to_physical(plant, XS: list, seg: int, sw: list, k: int) -> np.ndarray:
@@ -403,7 +450,23 @@ def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):
             w_next = min(2 * w_next, MAX_BLOCK)
             stretch = STRETCH
             continue
-        # a violation at step k: the exact per-step loop for a stretch
+        stats["stretches"] += 1
+        if stretch < _LOOP_STRETCH:  # a violation at step k: a few single steps
+            for _ in range(min(stretch, n - k)):
+                one = _one_step(plant, L, controller, q, k, x, xc, seg, ra, dp, Y, noise, umax)
+                if one is None:
+                    return states, U, True, stats
+                x, xc, seg, ra, dp, u_k, y_k = one
+                states[k + 1] = x
+                U.append(u_k)
+                Y.append(y_k)
+                stats["loop_steps"] += 1
+                k += 1
+                L = _seg_loop(plant, seg, controller, q, cache)
+            stretch = min(2 * stretch, _MAX_STRETCH) if j == 0 else STRETCH
+            w_next = MIN_BLOCK
+            continue
+        # a run of violations: the exact per-step loop for a stretch
         stop = min(k + stretch, n)
         XS: list[tuple] = []
         i0 = len(SW)
@@ -414,7 +477,6 @@ def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):
             k, stop, tuple(xm.tolist()), tuple(xc.tolist()), seg, segs, ctrl, plant, slow,
             noise_list, Y, U, XS, SW, umax, plant.m, hh, ra, dp,
         )  # fmt: skip
-        stats["stretches"] += 1
         stats["loop_steps"] += len(XS)
         if XS:
             Xp = _to_physical(plant, XS, seg0, SW[i0:], k)

@@ -39,7 +39,7 @@ in physical coordinates.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -285,6 +285,7 @@ class _Plant:
     window: tuple = (0, None)  # steps [k0, k1) that exo() covers
     fast_scan: bool = False  # slow path: scan by a Vandermonde product instead of polyval
     vander: dict = field(default_factory=dict)  # J -> (16, J+1) powers of the full-step grid
+    slow_step: Callable | None = None  # _slow_step (for blocksim, which cannot import it)
 
     def exo(self, slope: int) -> tuple:
         """Per-step exogenous terms of ``slope`` on the steps of ``window``
@@ -396,7 +397,10 @@ def _prepare(model: BenchmarkModel, h: float) -> _Plant:
         hi = min(float(gear.hi[i]), DIVERGED_DEFLECTION)
         segs.append(_Segment(lo, hi, c, si, consts, mid))
     expm = [(E, Et) for E, Et, _ in per_slope]
-    return _Plant(h, gear, segs, mpow, theta, m, Ts, Tis, exo_gain, pat, gain=model.gain, expm=expm)
+    return _Plant(
+        h, gear, segs, mpow, theta, m, Ts, Tis, exo_gain, pat, gain=model.gain, expm=expm,
+        slow_step=_slow_step,
+    )  # fmt: skip
 
 
 def _horner(c: list, t: float) -> float:
