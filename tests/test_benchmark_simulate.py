@@ -234,6 +234,19 @@ def test_block_stepping_is_deterministic_with_fractional_delay_and_saturation(hi
     assert np.array_equal(a.states, b.states) and np.array_equal(a.u, b.u)
 
 
+def test_block_stepping_diverges_at_the_same_step_as_the_per_step_loop():
+    # positive feedback, no saturation (as above): both engines cut the run at
+    # the step whose deflection crosses 1e3 rad
+    K = control.ss([], [], [], [[-50.0]], 0.5e-3)
+    sc = make_scenario(0, duration=0.5)
+    ref = simulate(K, nominal_model(), sc, torque_limit=1e9, method="step")
+    got = simulate(K, nominal_model(), sc, torque_limit=1e9)
+    assert ref.diverged and got.diverged
+    cut = np.flatnonzero(np.isnan(ref.z))[0]
+    assert np.flatnonzero(np.isnan(got.z))[0] == cut
+    assert _max_rel(got.z[:cut], ref.z[:cut]) < BLOCK_RTOL
+
+
 def test_unknown_method_names_the_field():
     with pytest.raises(InputError, match="^method:"):
         simulate(example_pid(), nominal_model(), make_scenario(0, duration=0.01), method="rk4")

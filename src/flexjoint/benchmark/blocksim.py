@@ -11,19 +11,22 @@ one discrete linear time-invariant system
 of step ``j``, ``q`` the loop delay in samples, one more with a fractional
 delay), driven by the known disturbance and noise terms
 ``f_k = Z_k F`` with ``Z_k = [wm0, wa0, dwm/h, dwa/h, 1, noise_k]``.
-:func:`run_blocked` computes a whole block of ``w`` steps of it at once with
-a Hillis--Steele scan (``b[o:] += b[:-o] @ (A^o)^T`` for ``o = 1, 2, 4,
-...``: ``log2 w`` matrix products in numpy), then finds the first step that
+:func:`run_blocked` computes a whole block of ``w`` steps of it at once
+(:func:`block_states`: chunks of 8 steps by one block-Toeplitz product, the
+chunk ends by a Hillis--Steele scan ``c[o:] += c[:-o] @ (A^(8o))^T``, a few
+matrix products in numpy per block), then finds the first step that
 breaks the assumptions, with the tests of the per-step loop of
 :mod:`.simulate`: the end deflection leaves the segment, or the deflection
 rate changes sign with a possible excursion beyond a breakpoint, or ``|u|``
 exceeds the torque limit (or anything is not finite). The steps before it
-are accepted; from it on the exact per-step loop (with its slow path for
-breakpoint crossings, its saturation and its divergence test) runs a short
-stretch, and the block stepping resumes. The block length adapts: it
-doubles after a clean block up to :data:`MAX_BLOCK` and restarts at
-:data:`MIN_BLOCK` after a violation; the stretch doubles (up to 1024 steps)
-while the first step of the next block violates again.
+are accepted; the violating step is taken exactly as the per-step loop takes
+it (:func:`_one_step`: saturation, the same tests, the slow path for
+breakpoint crossings and its divergence test), and the block stepping
+resumes. The block length adapts: it doubles after a clean block up to
+:data:`MAX_BLOCK` and restarts at :data:`MIN_BLOCK` after a violation; while
+the first step of the next block violates again the stretch of single steps
+doubles, and from 16 steps on (long saturation) a stretch runs in the
+generated per-step loop of :mod:`.simulate` (up to 1024 steps).
 
 Accuracy: the block works in physical coordinates (the modal basis of the
 per-step loop has near-parallel rigid-body columns; in dense products they

@@ -25,7 +25,15 @@ A fractional loop delay (``1.1 * 0.5 ms`` in the model sets) samples ``qm`` at
 ``t_{k-m-1} + (Ts - delta)``, which the integrator evaluates exactly inside the
 step; the held noise sample is the one active at ``t_k - tau``.
 
-The fast path is plain Python floats: a loop generated once per controller
+Two engines (``simulate(..., method=...)``). The default, ``"block"``
+(:mod:`.blocksim`), computes the stretches without breakpoint crossing or
+saturation as blocks of a linear time-invariant recursion in numpy and takes
+every other step exactly as the per-step loop does (its tests, saturation
+and slow path); it agrees with the per-step loop to round-off accumulated
+over the run and is 3-5x faster. ``"step"`` is the per-step loop below (the
+reference; unchanged by the block engine).
+
+The per-step loop is plain Python floats: a loop generated once per controller
 order, with the matrices unrolled into local variables (no numba). It steps
 the state in the real modal coordinates of each spring slope (the transition
 matrix is then block diagonal: 14 instead of 64 products), with the
@@ -499,7 +507,13 @@ def _slow_modal(plant: _Plant, xm: tuple, seg: int, k: int, u: float) -> tuple:
 def _loop_function(nc: int, frac: bool, pattern: tuple):
     """Generate the fast closed-loop stepping function for a controller of
     order ``nc`` (``frac``: fractional loop delay) and the modal sparsity
-    ``pattern`` of the plant's transition matrix."""
+    ``pattern`` of the plant's transition matrix.
+
+    ``_run`` steps ``k0 .. n-1`` from the modal state ``x``, controller state
+    ``xc`` and segment ``seg``; ``ra``, ``dp`` are the deflection rate and
+    deflection at the start of step ``k0`` (0 at rest). The exogenous rows of
+    ``plant.exo`` are indexed from ``plant.window[0]``. Returns ``(k, seg,
+    diverged, xc, ra, dp)`` at the end, so that a run can be continued."""
     X = [f"x{i}" for i in range(8)]
     N = [f"n{i}" for i in range(8)]
     XC = [f"c{i}" for i in range(nc)]
