@@ -24,8 +24,8 @@ order, so the results are bitwise identical whichever way it runs — provided
 the workers run the same numpy, scipy, python-control and flexjoint as the
 client, and the same flexjoint *code*: on connection the package versions of
 an external cluster are compared, and on every Dask cluster a fingerprint of
-the flexjoint code each worker has loaded (bytecode, names and constants of
-every function and class, module constants) is compared with the client's,
+the flexjoint code each worker has loaded
+(:func:`~flexjoint.robustness.fingerprint.code_fingerprint`) is compared with the client's,
 so a worker left running on older code is refused (an
 :class:`~flexjoint.errors.InputError`) instead of giving other numbers. Dask
 tasks are submitted through a bounded window (:class:`DaskMap`), so a campaign
@@ -53,11 +53,8 @@ True
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import math
-import sys
-import types
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
@@ -69,6 +66,7 @@ from urllib.parse import urlsplit
 import numpy as np
 
 from ..errors import InputError
+from .fingerprint import code_fingerprint
 
 __all__ = [
     "CONNECT_TIMEOUT",
@@ -77,7 +75,6 @@ __all__ = [
     "Execution",
     "check_executor_options",
     "check_scheduler_address",
-    "code_fingerprint",
     "map_margins",
     "open_executor",
 ]
@@ -237,66 +234,6 @@ class DaskMap:
                     pending.clear()
 
         return results()
-
-
-def _const_key(c: Any) -> str:
-    if isinstance(c, types.CodeType):
-        return _code_key(c)
-    if isinstance(c, (frozenset, set)):  # iteration order depends on the hash seed
-        return "{" + ",".join(sorted(_const_key(x) for x in c)) + "}"
-    if isinstance(c, tuple):
-        return "(" + ",".join(_const_key(x) for x in c) + ")"
-    return repr(c)
-
-
-def _code_key(code: types.CodeType) -> str:
-    # deterministic across processes and install paths (no file names, no line numbers)
-    consts = ",".join(_const_key(c) for c in code.co_consts)
-    return f"{code.co_code.hex()}|{code.co_names}|{code.co_varnames}|{consts}"
-
-
-def _object_keys(name: str, obj: Any, module: str) -> Iterator[str]:
-    if isinstance(obj, types.FunctionType):
-        if obj.__module__ == module:
-            yield f"{name}:{_code_key(obj.__code__)}:{_const_key(obj.__defaults__)}"
-    elif isinstance(obj, type):
-        if obj.__module__ == module:
-            for k, v in sorted(vars(obj).items()):
-                f = v.fget if isinstance(v, property) else getattr(v, "__func__", v)
-                if isinstance(f, types.FunctionType):
-                    yield f"{name}.{k}:{_code_key(f.__code__)}"
-                elif isinstance(v, (int, float, str, tuple)):
-                    yield f"{name}.{k}={_const_key(v)}"
-    elif isinstance(obj, (int, float, complex, str, bytes, tuple, frozenset)):
-        yield f"{name}={_const_key(obj)}"
-
-
-def code_fingerprint(modules: Iterable[str] = WORK_MODULES) -> dict[str, str]:
-    """Digest of the code of every loaded ``flexjoint`` module (after importing ``modules``).
-
-    Covers the bytecode, names and constants of the functions and classes
-    defined in each module and its module-level constants — not file names or
-    line numbers, so identical code installed elsewhere gives the same digest.
-
-    Examples
-    --------
-    >>> fp = code_fingerprint()
-    >>> len(fp["flexjoint.robustness.batch"])
-    16
-    """
-    for m in modules:
-        importlib.import_module(m)
-    out = {}
-    for name, mod in sorted(sys.modules.items()):
-        if mod is None or not (name == "flexjoint" or name.startswith("flexjoint.")):
-            continue
-        h = hashlib.sha256()
-        for k, obj in sorted(vars(mod).items()):
-            for key in _object_keys(k, obj, name):
-                h.update(key.encode("utf-8", "backslashreplace"))
-                h.update(b"\0")
-        out[name] = h.hexdigest()[:16]
-    return out
 
 
 def _check_code(client: Any, address: str, field: str) -> None:

@@ -1,0 +1,80 @@
+"""flexjoint.robustness.fingerprint: the digest follows the code, not file names or lines."""
+
+import sys
+import types
+
+import pytest
+
+from flexjoint.robustness.fingerprint import code_fingerprint
+
+NAME = "flexjoint._fingerprint_probe"
+
+
+def _module(src, filename):
+    m = types.ModuleType(NAME)
+    exec(compile(src, filename, "exec"), m.__dict__)  # noqa: S102
+    for obj in vars(m).values():
+        if isinstance(obj, (types.FunctionType, type)):
+            obj.__module__ = NAME
+    return m
+
+
+def _digest(monkeypatch, src, filename="a.py"):
+    monkeypatch.setitem(sys.modules, NAME, _module(src, filename))
+    return code_fingerprint()[NAME]
+
+
+SRC = """
+LIMIT = 1e10
+
+def f(x, k=2):
+    return k * x + len({1, 2})
+
+class C:
+    def g(self):
+        return 3.5
+"""
+
+
+def test_code_fingerprint_ignores_file_and_lines(monkeypatch):
+    ref = _digest(monkeypatch, SRC)
+    assert _digest(monkeypatch, "\n\n\n" + SRC, filename="/elsewhere/b.py") == ref
+
+
+def test_code_fingerprint_sees_code_constants_and_defaults(monkeypatch):
+    ref = _digest(monkeypatch, SRC)
+    for old, new in (
+        ("return k * x", "return k + x"),  # bytecode
+        ("LIMIT = 1e10", "LIMIT = 1e11"),  # module constant
+        ("k=2", "k=3"),  # default argument
+        ("return 3.5", "return 3.25"),  # method constant
+    ):
+        assert _digest(monkeypatch, SRC.replace(old, new)) != ref, old
+
+
+@pytest.mark.slow  # two fresh interpreters import flexjoint: ~3-6 s
+def test_code_fingerprint_independent_of_hash_seed(monkeypatch):
+    # `x in {...}` compiles to a frozenset constant, whose iteration order follows the
+    # hash seed (seeds 1 and 12345 order these five strings differently); interpreters
+    # with either seed must give the digest of this process
+    import os
+    import subprocess
+
+    src = SRC + "\ndef h(x):\n    return x in {'alpha', 'beta', 'gamma', 'delta', 'eps'}\n"
+    here = _digest(monkeypatch, src)
+    script = (
+        "import sys, types\n"
+        "from flexjoint.robustness.fingerprint import code_fingerprint\n"
+        f"m = types.ModuleType({NAME!r})\n"
+        "exec(compile(sys.argv[1], 'c.py', 'exec'), m.__dict__)\n"
+        "for o in vars(m).values():\n"
+        "    if isinstance(o, (types.FunctionType, type)): o.__module__ = m.__name__\n"
+        "sys.modules[m.__name__] = m\n"
+        f"print(code_fingerprint()[{NAME!r}])\n"
+    )
+    for seed in ("1", "12345"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        out = subprocess.run(
+            [sys.executable, "-c", script, src], capture_output=True, text=True, env=env, check=True
+        )
+        assert out.stdout.strip() == here, seed
