@@ -11,6 +11,7 @@ import argparse
 import ast
 import importlib
 import json
+import os
 import socket
 import sys
 import time
@@ -57,9 +58,10 @@ position = "4.23"
 def client():
     """One LocalCluster for the module; closed in teardown (workers must not leak)."""
     t0 = time.perf_counter()
-    cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
-    )
+    with fd._environ_kept():  # the nannies write worker settings into os.environ
+        cluster = distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+        )
     try:
         c = distributed.Client(cluster, set_as_default=False)
         try:
@@ -255,13 +257,14 @@ def test_worker_with_other_code_is_refused(client, monkeypatch):
 
 @pytest.mark.slow  # its own LocalCluster, whose worker imports flexjoint: ~2-5 s
 def test_open_executor_closes_local_cluster_on_error():
-    before = _children()
+    before, env = _children(), dict(os.environ)
     with pytest.raises(RuntimeError, match="inside"), fd.open_executor(workers=1) as ex:
         own = ex.executor.client
         pids = list(own.run(lambda: __import__("os").getpid()).values())
         assert ex.mode == "dask-local" and len(pids) == 1 and pids[0] in _children()
         raise RuntimeError("inside")
     assert own.status == "closed"
+    assert dict(os.environ) == env  # the nanny's worker settings did not stay here
     assert not _no_new_children(before)  # the worker (and its nanny) are gone
 
 

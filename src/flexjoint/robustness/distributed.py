@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
@@ -318,11 +319,28 @@ def _dask_scheduler(stack: ExitStack, address: str, timeout: float, field: str) 
     )
 
 
+@contextmanager
+def _environ_kept() -> Iterator[None]:
+    # Dask's nannies write their worker settings (OMP_NUM_THREADS=1, PYTHONHASHSEED,
+    # MALLOC_TRIM_THRESHOLD_, ...) into THIS process's os.environ before spawning;
+    # put it back so later subprocesses of the caller are not affected
+    before = dict(os.environ)
+    try:
+        yield
+    finally:
+        for k in set(os.environ) - set(before):
+            del os.environ[k]
+        for k, v in before.items():
+            if os.environ.get(k) != v:
+                os.environ[k] = v
+
+
 def _dask_local(stack: ExitStack, workers: int, field: str) -> Execution:
     distributed = _import_distributed(field)
-    cluster = distributed.LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
-    )
+    with _environ_kept():
+        cluster = distributed.LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+        )
     stack.callback(cluster.close)
     client = distributed.Client(cluster, set_as_default=False)
     stack.callback(client.close)
