@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=_design)
     r = sub.add_parser(
         "reproduce",
-        help="re-run the source study's chapters 2-4 claim by claim",
+        help="re-run the source study's chapters 2-5 claim by claim",
         description="Recompute the study's plants, specs, weights, syntheses and closed "
         "loops from physics and write claims.json and report.html.",
     )
