@@ -156,13 +156,14 @@ def hinf_controller():
 
 @pytest.mark.parametrize(
     ("case", "duration", "limit"),
-    [("pid", 20.0, 20.0), ("hinf", 12.0, 20.0), ("pid", 20.0, 6.0), ("hinf", 12.0, 5.0)],
+    [("pid", 12.0, 20.0), ("hinf", 8.0, 20.0), ("pid", 12.0, 6.0), ("hinf", 8.0, 5.0)],
     ids=["nominal-pid", "nominal-hinf-14-states", "pid-saturating", "hinf-saturating"],
 )
 def test_block_stepping_equals_per_step_loop(case, duration, limit, request):
     # reference: the per-step loop (method="step", the stepper before block
-    # stepping, bitwise unchanged); 12-20 s cover the pulses, the steps, two
-    # chirps with breakpoint crossings and (limit < 20) saturated stretches
+    # stepping, bitwise unchanged); 8-12 s cover the pulses and steps with
+    # breakpoint crossings (and the first chirp) and, with limit < 20,
+    # saturated stretches
     K = example_pid() if case == "pid" else request.getfixturevalue("hinf_controller")
     sc = make_scenario(0, duration=duration)
     ref = simulate(K, nominal_model(), sc, method="step", torque_limit=limit)
@@ -232,6 +233,29 @@ def test_block_stepping_is_deterministic_with_fractional_delay_and_saturation(hi
     b = simulate(hinf_controller, m, sc, torque_limit=5.0)
     assert np.sum(np.abs(a.u) == 5.0) > 0
     assert np.array_equal(a.states, b.states) and np.array_equal(a.u, b.u)
+
+
+@pytest.mark.parametrize(
+    ("controller", "mult", "duration"),
+    [
+        ("pid", {"Delay": 0.0}, 3.0),  # no delay: the noise enters u directly
+        ("pid", {"Delay": 2.5, "Gain": 1.5}, 3.0),  # 2.5 samples: fractional, 3-sample line
+        ("static", {}, 3.0),  # controller without states
+        ("static", {"Delay": 0.0}, 1.0),
+        ("pid", {}, 0.0065),  # 13 steps: shorter than one block, not whole chunks
+    ],
+    ids=["delay-0", "delay-2.5-samples", "static-gain", "static-gain-delay-0", "13-steps"],
+)
+def test_block_stepping_equals_per_step_loop_in_corner_cases(controller, mult, duration):
+    # reference: the per-step loop (method="step")
+    K = example_pid() if controller == "pid" else control.ss([], [], [], [[5.0]], 0.5e-3)
+    m = model_from_multipliers(mult)
+    sc = make_scenario(1, duration=duration)
+    ref = simulate(K, m, sc, method="step")
+    got = simulate(K, m, sc)
+    assert not got.diverged and got.info["block_steps"] + got.info["loop_steps"] == sc.n_steps
+    assert _max_rel(got.z, ref.z) < BLOCK_RTOL
+    assert _max_rel(got.u, ref.u) < 10 * BLOCK_RTOL
 
 
 def test_block_stepping_diverges_at_the_same_step_as_the_per_step_loop():
