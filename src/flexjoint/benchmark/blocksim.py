@@ -157,9 +157,10 @@ def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     >>> bool(np.array_equal(_mm(a, np.eye(2)), a))
     True
     """
-    rows = max(1, _MNK // max(1, a.shape[1] * b.shape[1]))
-    if len(a) <= rows:
+    inner = a.shape[1] * b.shape[1]
+    if len(a) * inner <= _MNK:
         return a @ b
+    rows = max(1, _MNK // max(1, inner))
     out = np.empty((len(a), b.shape[1]))
     for i in range(0, len(a), rows):
         np.matmul(a[i : i + rows], b, out=out[i : i + rows])

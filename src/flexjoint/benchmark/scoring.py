@@ -46,6 +46,7 @@ import control
 import numpy as np
 
 from ..errors import InputError
+from ._threads import set_blas_threads, single_blas_thread
 from .scenario import SIM_TIME, Scenario, make_scenario
 from .simulate import (
     MULTIPLIER_NAMES,
@@ -315,34 +316,6 @@ def _score_one(job: tuple) -> tuple[dict[str, float] | None, dict, SimResult | N
     return m, st, (r if keep else None)
 
 
-def _single_threaded_blas() -> None:
-    """Worker initializer: one BLAS thread per worker process (the products
-    here are small; with threads, OpenBLAS's idle threads spin and take the
-    core the other worker needs). Best effort: calls the bundled OpenBLAS
-    libraries' ``set_num_threads`` if they are found, else does nothing."""
-    import ctypes
-    import glob
-
-    site = os.path.dirname(os.path.dirname(np.__file__))
-    for pattern, names in (
-        (
-            "numpy.libs/*openblas*",
-            ("scipy_openblas_set_num_threads64_", "openblas_set_num_threads"),
-        ),
-        ("scipy.libs/*openblas*", ("scipy_openblas_set_num_threads", "openblas_set_num_threads")),
-    ):
-        for path in glob.glob(os.path.join(site, pattern)):
-            try:
-                lib = ctypes.CDLL(path)
-            except OSError:
-                continue
-            for name in names:
-                fn = getattr(lib, name, None)
-                if fn is not None:
-                    fn(1)
-                    break
-
-
 def _default_workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
@@ -406,14 +379,16 @@ def run_benchmark(
     ]
     outputs = []
     if workers == 1 or len(jobs) < 2:
-        for msg, arg in zip(msgs, args, strict=True):
-            say(msg)
-            outputs.append(_score_one(arg))
+        with single_blas_thread():
+            for msg, arg in zip(msgs, args, strict=True):
+                say(msg)
+                outputs.append(_score_one(arg))
     else:
         with ProcessPoolExecutor(
             max_workers=min(workers, len(jobs)),
             mp_context=_context(),
-            initializer=_single_threaded_blas,
+            initializer=set_blas_threads,
+            initargs=(1,),
         ) as ex:
             futures = [ex.submit(_score_one, arg) for arg in args]
             for msg, fut in zip(msgs, futures, strict=True):

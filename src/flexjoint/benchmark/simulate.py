@@ -59,6 +59,7 @@ from scipy.optimize import brentq
 from ..errors import InputError, check_positive
 from ..models import FourMassParams, load_parameter_set
 from ..models.fourmass import TOOL_WEIGHTS_MM, gear_breakpoints
+from ._threads import single_blas_thread
 from .blocksim import _mm, run_blocked
 from .scenario import SAMPLE_TIME, Scenario
 
@@ -441,7 +442,11 @@ def _slow_step(plant: _Plant, x: tuple, seg: int, force: tuple) -> tuple[tuple, 
     for _ in range(64):
         s = plant.segments[seg]
         L = h - a
-        V = plant.mpow[gear.slope_index[seg]] @ z  # (J+1, 16): M^j z / j!
+        Mp = plant.mpow[gear.slope_index[seg]]
+        if plant.fast_scan:  # one matrix-vector product instead of J+1
+            V = (Mp.reshape(-1, 16) @ z).reshape(-1, 16)
+        else:
+            V = Mp @ z  # (J+1, 16): M^j z / j!
         pd = V[:, 0] - V[:, 1]  # deflection polynomial, ascending powers
         pv = pd[::-1].tolist()
         grid = L * np.arange(1, _SCAN_POINTS + 1) / _SCAN_POINTS
@@ -660,6 +665,17 @@ def simulate(
     >>> r.diverged, r.u.shape, bool(abs(r.z).max() < 10)
     (False, (2000,), True)
     """
+    with single_blas_thread():
+        return _simulate(controller, model, scenario, torque_limit, method)
+
+
+def _simulate(
+    controller: control.StateSpace,
+    model: BenchmarkModel,
+    scenario: Scenario,
+    torque_limit: float,
+    method: str,
+) -> SimResult:
     h = scenario.ts
     K = _check_controller(controller, h)
     umax = check_positive("torque_limit", torque_limit)
