@@ -287,3 +287,12 @@ def test_block_stepping_equals_per_step_loop_over_the_whole_scenario(case, reque
     dz, du = _max_rel(got.z, ref.z), _max_rel(got.u, ref.u)
     print(case, "55 s: max rel dz", dz, "du", du, got.info)
     assert dz < BLOCK_RTOL and du < 10 * BLOCK_RTOL
+
+
+def test_single_blas_thread_restores_the_thread_counts():
+    from flexjoint.benchmark._threads import _controls, single_blas_thread
+
+    before = [get() for get, _ in _controls()]
+    with single_blas_thread():
+        assert all(get() == 1 for get, _ in _controls())
+    assert [get() for get, _ in _controls()] == before
