@@ -348,7 +348,8 @@ def run_blocked(
     run : callable
         The per-step loop of :func:`.simulate._loop_function`.
     run_args : tuple
-        Its fixed arguments ``(segs, ctrl, plant, slow, noise_list)``.
+        Its fixed arguments ``(segs, ctrl, plant, slow, noise_list)``
+        (``noise_list`` None: made from ``noise`` when the loop first runs).
     noise : numpy.ndarray
         ``N + 1`` measurement-noise samples.
     n, seg : int
@@ -390,7 +391,7 @@ def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):
     Z[:, :4] = plant.inputs.T
     Z[:, 4] = 1.0
     Z[:, 5] = noise[:n]
-    Y: list[float] = [] if frac else [0.0 + noise_list[0]]
+    Y: list[float] = [] if frac else [0.0 + float(noise[0])]
     U: list[float] = []
     SW: list[tuple[int, int]] = [(0, seg)]
     states = np.full((n + 1, 8), np.nan)
@@ -477,6 +478,8 @@ def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):
         xm = plant.Ti[plant.segments[seg].slope] @ x
         plant.window = (k, stop)
         seg0 = seg
+        if noise_list is None:
+            noise_list = noise.tolist()
         kk, seg, diverged, xc_t, ra, dp = run(
             k, stop, tuple(xm.tolist()), tuple(xc.tolist()), seg, segs, ctrl, plant, slow,
             noise_list, Y, U, XS, SW, umax, plant.m, hh, ra, dp,

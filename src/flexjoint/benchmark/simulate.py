@@ -693,7 +693,7 @@ def _simulate(
     ctrl = tuple(float(v) for v in np.concatenate([A.ravel(), B.ravel(), C.ravel(), D.ravel()]))
     run = _loop_function(nc, bool(plant.theta), plant.pattern)
     seg = plant.gear.locate(0.0)
-    noise = scenario.noise.tolist()
+    noise = scenario.noise.tolist() if method == "step" else None  # block: made when needed
     x0 = (0.0,) * 8
     info: dict = {"delay_samples": plant.m, "delay_fraction_instant": plant.theta}
     if method == "block":
