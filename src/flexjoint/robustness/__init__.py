@@ -7,7 +7,10 @@
 * :mod:`.modal` — exact step metrics of many systems from their modal form;
 * :mod:`.margins` — batched crossover / phase / gain / stability margins;
 * :mod:`.tables` — study-form range tables, CSV and JSON;
-* :mod:`.chapter5` — the study's chapter 5 recomputed (Table 5.1, corners).
+* :mod:`.chapter5` — the study's chapter 5 recomputed (Table 5.1, corners);
+* :mod:`.distributed` — where a sweep runs: in-process, threads, processes, a
+  local Dask cluster or an existing one (optional extra ``flexjoint[dask]``);
+* :mod:`.fingerprint` — code fingerprint that keeps Dask workers honest.
 
 Examples
 --------

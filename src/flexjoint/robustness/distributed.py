@@ -497,11 +497,10 @@ def open_executor(
 # --------------------------------------------------------------------------- margins
 def _margin_range(v: Mapping[str, np.ndarray], Kv: Any, Kp: Any) -> tuple[float, float]:
     # the default grid of batch_loop_margins, from the WHOLE sample set, so that
-    # every chunk uses the same frequencies (a test checks it against the default)
-    roots = np.abs(np.array(Kv.zeros + Kv.poles + Kp.zeros + Kp.poles, dtype=complex))
-    wn = math.sqrt(float(np.median(v["K"] / v["Jl"])))
-    roots = np.concatenate([roots[roots > 0], [wn, float(np.median(v["d"] / v["Jl"]))]])
-    return 1e-3 * float(roots.min()), 1e3 * float(roots.max())
+    # every chunk uses the same frequencies
+    from .margins import default_omega_range
+
+    return default_omega_range(v, Kv, Kp)
 
 
 def _margins_work(job: tuple) -> dict[str, np.ndarray]:

@@ -40,7 +40,7 @@ from ..errors import InputError, check_positive
 from ..synthesis.simplify import Zpk
 from .batch import _values
 
-__all__ = ["batch_loop_margins", "position_open_loop_response"]
+__all__ = ["batch_loop_margins", "default_omega_range", "position_open_loop_response"]
 
 #: Frequency grid points per decade for the bracketing.
 POINTS_PER_DECADE = 60
@@ -103,6 +103,29 @@ def _bisect(fun, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.sqrt(lo * hi)
 
 
+def default_omega_range(values: Mapping[str, Any], Gc_v: Any, Gc_p: Any) -> tuple[float, float]:
+    """Default frequency range of :func:`batch_loop_margins` (rad/s): ``1e-3``
+    times the slowest to ``1e3`` times the fastest non-zero root of the
+    controllers and of the plant's resonance ``sqrt(K/Jl)`` and ``d/Jl``
+    (medians over the samples).
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox
+    >>> box = UncertainBox.from_spec(load_parameter_set("comau_axis1"), 1.0, {"Jl": {"rel": 0.1}})
+    >>> lo, hi = default_omega_range(box.fill({}, 1), 2.0, 1.0)
+    >>> bool(lo < 1.0 < hi)
+    True
+    """
+    v = {k: np.asarray(values[k], dtype=float) for k in ("K", "Jl", "d")}
+    Kv, Kp = _zpk("Gc_v", Gc_v), _zpk("Gc_p", Gc_p)
+    roots = np.abs(np.array(Kv.zeros + Kv.poles + Kp.zeros + Kp.poles, dtype=complex))
+    wn = math.sqrt(float(np.median(v["K"] / v["Jl"])))
+    roots = np.concatenate([roots[roots > 0], [wn, float(np.median(v["d"] / v["Jl"]))]])
+    return 1e-3 * float(roots.min()), 1e3 * float(roots.max())
+
+
 def batch_loop_margins(
     values: Mapping[str, Any],
     Gc_v: Any,
@@ -136,10 +159,7 @@ def batch_loop_margins(
     g = 1.0 / check_positive("blocks.Kd", Kd)
     Gr = check_positive("blocks.Gr", Gr)
     if omega_range is None:
-        roots = np.abs(np.array(Kv.zeros + Kv.poles + Kp.zeros + Kp.poles, dtype=complex))
-        wn = math.sqrt(float(np.median(v["K"] / v["Jl"])))
-        roots = np.concatenate([roots[roots > 0], [wn, float(np.median(v["d"] / v["Jl"]))]])
-        lo, hi = 1e-3 * float(roots.min()), 1e3 * float(roots.max())
+        lo, hi = default_omega_range(v, Kv, Kp)
     else:
         lo, hi = (check_positive("omega_range", x) for x in omega_range)
         if not hi > lo:
