@@ -30,7 +30,9 @@ Two engines (``simulate(..., method=...)``). The default, ``"block"``
 saturation as blocks of a linear time-invariant recursion in numpy and takes
 every other step exactly as the per-step loop does (its tests, saturation
 and slow path); it agrees with the per-step loop to round-off accumulated
-over the run and is 3-5x faster. ``"step"`` is the per-step loop below (the
+over the run and is 4-9x faster (55 s nominal run: 0.18 s
+(PID) and 0.21 s (14-state H-inf) against 0.75 s and 1.9 s, 2-core machine
+under load). ``"step"`` is the per-step loop below (the
 reference; unchanged by the block engine).
 
 The per-step loop is plain Python floats: a loop generated once per controller
@@ -655,7 +657,7 @@ def simulate(
         ``"block"`` (default): block stepping of the linear stretches
         (:mod:`.blocksim`) with the exact per-step loop where a step crosses
         a breakpoint or saturates; ``"step"``: the per-step loop throughout
-        (the reference; same results to round-off, about 3x slower).
+        (the reference; same results to round-off, 4-9x slower).
 
     Examples
     --------
