@@ -317,6 +317,8 @@ def _score_one(job: tuple) -> tuple[dict[str, float] | None, dict, SimResult | N
 
 
 def _default_workers() -> int:
+    if multiprocessing.current_process().daemon:  # a pool worker may not have children
+        return 1
     return max(1, min(2, os.cpu_count() or 1))
 
 
