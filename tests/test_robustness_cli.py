@@ -125,3 +125,30 @@ def test_analyze_controllers_from_design_json_with_nichols(tmp_path):
     rows2 = json.loads((tmp_path / "o2" / "summary.json").read_text())["rows"]
     assert_allclose(summ["rows"][0]["rise_time"], rows2[0]["rise_time"], rtol=1e-9)
     assert rc == rc2
+
+
+def test_analyze_writes_histograms_scatter_and_report(tmp_path):
+    rc, out = _run(tmp_path, UNC.format(method="lhs"), "--samples", "24")
+    assert rc in (0, 1)
+    for name in ("nichols.svg", "histograms.svg", "scatter.svg"):
+        assert (out / name).read_text().lstrip().startswith("<?xml"), name
+    html = (out / "report.html").read_text()
+    assert "Uncertainty box" in html and "Ranges over the samples" in html
+    assert html.count("<svg") >= 3  # the three figures are inlined
+    # the report's table is the same text as table.txt
+    first = (out / "table.txt").read_text().splitlines()[0].split()[0]
+    assert first in html
+
+
+def test_analyze_output_set_is_not_half_written_on_failure(tmp_path, monkeypatch):
+    # a figure that fails leaves no file of the set behind (all-or-nothing write)
+    import flexjoint.plots.robustness as pr
+
+    def boom(*a, **k):
+        raise RuntimeError("figure failed")
+
+    monkeypatch.setattr(pr, "metric_scatter", boom)
+    with pytest.raises(RuntimeError, match="figure failed"):
+        _run(tmp_path, UNC.format(method="lhs"), "--samples", "12")
+    out = tmp_path / "out"
+    assert not out.exists() or not any(out.iterdir())

@@ -43,10 +43,13 @@ nested loop is evaluated by :func:`flexjoint.robustness.batch.evaluate`
 loop margins by :func:`flexjoint.robustness.distributed.map_margins` (same chunks),
 and checked against ``[position.requirements]``.
 
-Outputs in ``--out`` (atomic writes): ``samples.csv`` (one row per sample),
+Outputs in ``--out``, written as one atomic set
+(:func:`flexjoint.robustness.analysis_output.write_analysis`): ``samples.csv``
+(one row per sample; a grid: ``samples_<parameter>.csv`` per row),
 ``summary.json`` (box, controllers, table rows with definitions, worst case,
 requirement pass counts), ``table.txt`` and, unless ``--no-figures``,
-``nichols.svg`` (open loops ``L_p`` of up to 40 samples). Exit status: 0 when
+``nichols.svg`` (open loops ``L_p`` of up to 40 samples), ``histograms.svg``,
+``scatter.svg`` (metrics against the uncertain parameters) and ``report.html``. Exit status: 0 when
 every sample is stable and meets the requirements, 1 otherwise, 2 on bad input.
 """
 
@@ -68,7 +71,6 @@ __all__ = ["add_parser", "load_analyze_config", "run"]
 _UNC = {"method", "samples", "seed", "points", "chunk", "threads", "worst_case"}
 _UNC_ALL = _UNC | {"parameters", "controllers"}
 METHODS = ("lhs", "random", "corners", "grid")
-NICHOLS_SAMPLES = 40
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -267,12 +269,12 @@ def _requirements(req: Any, res: Any) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``flexjoint analyze``; returns the exit status (0 / 1; bad input raises)."""
-    from .io import atomic_write_text
     from .lti import to_zpk
     from .robustness import UncertainBox, worst_case
+    from .robustness.analysis_output import write_analysis
     from .robustness.batch import evaluate
     from .robustness.distributed import check_executor_options, map_margins, open_executor
-    from .robustness.tables import DEFINITIONS, format_table, summary_row, write_csv, write_json
+    from .robustness.tables import DEFINITIONS, format_table, summary_row
 
     t0 = time.perf_counter()
 
@@ -337,12 +339,6 @@ def run(args: argparse.Namespace) -> int:
                 else "an unstable point exists in the box: " + str(wc.point)
             )
     ran = ex.description
-    args.out.mkdir(parents=True, exist_ok=True)
-    if len(results) == 1:
-        write_csv(args.out / "samples.csv", results[0][1])
-    else:
-        for s, r in results:  # grid: one file per parameter row
-            write_csv(args.out / f"samples_{s.label.split()[0]}.csv", r)
     req = cfg.position.requirements
     checks = [_requirements(req, r) for _, r in results]
 
@@ -365,11 +361,11 @@ def run(args: argparse.Namespace) -> int:
         "worst_case_overshoot": wc.to_dict() if wc is not None else None,
         "definitions": DEFINITIONS,
     }
-    write_json(args.out / "summary.json", summary)
-    atomic_write_text(args.out / "table.txt", table + "\n")
     if not args.no_figures:
-        say("Nichols chart of the position open loops")
-        _nichols(args.out / "nichols.svg", results[0][0], Kv, Kp, b)
+        say("figures (Nichols chart, histograms, scatter) and report.html")
+    write_analysis(
+        args.out, results, summary, table, figures=not args.no_figures, Gc_v=Kv, Gc_p=Kp, blocks=b
+    )
     print(table)
     n_ok = sum(c["all_passed"] for c in checks)
     n_st = sum(c["stable"] for c in checks)
@@ -378,25 +374,3 @@ def run(args: argparse.Namespace) -> int:
         f"({req.describe()}); evaluated {ran}; wrote {args.out}/"
     )
     return 0 if n_ok == total else 1
-
-
-def _nichols(path: Path, s: Any, Kv: Any, Kp: Any, b: Any) -> None:
-    from .io import atomic_write_text
-    from .loops import LoopBlocks, nested_loop
-    from .models import motorlink_ss
-    from .plots import nichols_plot
-    from .plots._common import figure_svg
-    from .synthesis.simplify import Zpk
-
-    Kv, Kp = (K.ss() if isinstance(K, Zpk) else K for K in (Kv, Kp))
-    n = min(s.n, NICHOLS_SAMPLES)
-    idx = np.linspace(0, s.n - 1, n).astype(int)
-    Ls = []
-    for i in idx:
-        q = s.box.nominal.replace(
-            **{k: float(s.values[k][i]) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")}
-        )
-        blocks = LoopBlocks(Kt=float(s.values["Kt"][i]), Gs=b.Gs, Kd=b.Kd, Gr=b.Gr)
-        Ls.append(nested_loop(motorlink_ss(q), Kv, Kp, blocks).position.L)
-    fig = nichols_plot({f"L_p, {n} samples": Ls}, title="position open loops over the box")
-    atomic_write_text(path, figure_svg(fig))

@@ -33,7 +33,7 @@ from ..io import atomic_write_json, atomic_write_text
 from .batch import BatchResult
 from .sweep import Samples
 
-__all__ = ["DEFINITIONS", "format_table", "summary_row", "write_csv", "write_json"]
+__all__ = ["DEFINITIONS", "csv_text", "format_table", "summary_row", "write_csv", "write_json"]
 
 #: What every summary column means.
 DEFINITIONS = {
@@ -148,6 +148,24 @@ def write_csv(path: str | Path, result: BatchResult) -> Path:
     >>> p.read_text().splitlines()[0].split(",")[:3]
     ['Jm', 'Jl', 'fm']
     """
+    return atomic_write_text(path, csv_text(result))
+
+
+def csv_text(result: BatchResult) -> str:
+    """The CSV text of :func:`write_csv` (header, then one row per sample).
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox, corners
+    >>> from flexjoint.robustness.batch import evaluate
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> r = evaluate(corners(box).values, printed_tf("4.13"), printed_tf("4.23"))
+    >>> len(csv_text(r).splitlines())
+    3
+    """
     cols = result.columns()
     names = list(cols)
     buf = io.StringIO()
@@ -163,7 +181,7 @@ def write_csv(path: str | Path, result: BatchResult) -> Path:
             else:
                 row.append(repr(float(v)))
         w.writerow(row)
-    return atomic_write_text(path, buf.getvalue())
+    return buf.getvalue()
 
 
 def write_json(path: str | Path, obj: Any) -> Path:
