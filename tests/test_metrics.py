@@ -193,3 +193,35 @@ def test_loop_margins_type1_state_space_has_no_spurious_phase_crossover():
         # independent crossover (root finding) agrees with stability_margins
         assert_allclose(m.omega_c, m.gain_crossovers[0], rtol=1e-9)
         assert_allclose(abs(L(1j * m.omega_c)), 1.0, rtol=1e-9)
+
+
+def test_step_metrics_peak_two_nearly_equal_humps_takes_the_higher():
+    # regression (found by benchmarks/sweep.py on 10,000 samples): a COMAU nested
+    # loop whose response has two humps 9e-10 apart (0.3409 s and 0.3782 s); the
+    # grid maximum sat on the lower one. Reference: the exact response
+    # (expm of the augmented matrix) maximised around each hump.
+    import scipy.linalg as sla
+    from scipy.optimize import minimize_scalar
+
+    from flexjoint.loops import LoopBlocks, nested_loop
+    from flexjoint.models import load_parameter_set, motorlink_ss
+    from flexjoint.study.printed import printed_tf
+
+    q = load_parameter_set("comau_axis1").replace(
+        Jm=0.013668929516140302, Jl=454.5500636056728, Kr=195.5248660052639, d=19334.869896477143
+    )
+    T = nested_loop(motorlink_ss(q), printed_tf("4.13"), printed_tf("4.23"), LoopBlocks(Kt=1.0536))
+    m = step_metrics(T.position.T)
+    A, B, C = (np.asarray(x) for x in (T.position.T.A, T.position.T.B, T.position.T.C))
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n] = A, B[:, 0]
+    yf = float((-C @ np.linalg.solve(A, B))[0, 0])
+
+    def y(t):
+        return float((C @ sla.expm(M * t)[:n, n])[0]) / yf
+
+    peaks = [-minimize_scalar(lambda t: -y(t), bounds=(t0 - 0.01, t0 + 0.01), method="bounded",
+                              options={"xatol": 1e-12}).fun for t0 in (0.341, 0.378)]  # fmt: skip
+    assert peaks[0] > peaks[1]  # the earlier hump is the higher one
+    assert_allclose(m.overshoot, peaks[0] - 1.0, rtol=1e-8)  # exact maximum, refined

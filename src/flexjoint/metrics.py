@@ -178,6 +178,11 @@ def step_response_exact(
     return t, sys.output(X) if sys.n else np.full(t.shape, sys.d)
 
 
+#: Grid local maxima within this fraction of the grid overshoot of the grid
+#: maximum are refined as peak candidates (see :func:`step_metrics`).
+PEAK_CANDIDATE_FRACTION = 0.1
+
+
 def _horizon(poles: np.ndarray, t_final: float | None, max_horizon: float) -> float:
     if t_final is not None:
         return check_positive("t_final", t_final)
@@ -318,12 +323,18 @@ def step_metrics(
 
     k = int(np.argmax(r))
     rmax, tpk = float(r[k]), float(times[k])
-    if 0 < k < times.size - 1:
+    # every interior grid local maximum within PEAK_CANDIDATE_FRACTION of the grid
+    # overshoot of the grid maximum is refined: two humps of nearly equal height
+    # may swap between the grid and the exact response
+    thr = rmax - PEAK_CANDIDATE_FRACTION * abs(rmax - 1.0) - 1e-12
+    inner = np.arange(1, times.size - 1)
+    cand = inner[(r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (r[1:-1] >= thr)]
+    for kc in cand:
         res = opt.minimize_scalar(
             lambda t: -r_at(t),
-            bounds=(times[k - 1], times[k + 1]),
+            bounds=(times[kc - 1], times[kc + 1]),
             method="bounded",
-            options={"xatol": 1e-12 * max(1.0, times[k + 1])},
+            options={"xatol": 1e-12 * max(1.0, times[kc + 1])},
         )
         if -res.fun > rmax:
             rmax, tpk = float(-res.fun), float(res.x)
