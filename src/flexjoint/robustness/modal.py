@@ -164,8 +164,8 @@ def _grid_response(
     """``c0 + Re Σ a_i e^{λ_i t}`` on the grid segments for every sample, ``(N, T)``.
 
     Conjugate modes are folded (weight 2 on the upper one, the lower one
-    skipped) and modes with a negligible residue are skipped. The factors
-    ``e^{λ_i t}`` are advanced from grid point to grid point by one complex
+    skipped) and modes with a negligible residue are skipped. The terms
+    ``a_i e^{λ_i t}`` are advanced from grid point to grid point by one complex
     multiplication by ``e^{λ_i h}`` (relative error ``~ T ε``, far below what
     the grid is used for: it only brackets crossings and extrema, which are
     then refined on the exact formula), for all samples at once; at the start
@@ -180,11 +180,10 @@ def _grid_response(
     # mode-major layout (n, N): the live modes are a contiguous block of rows
     lam_s = np.ascontiguousarray(np.take_along_axis(np.where(osc, lam, lam.real), order, axis=1).T)
     a_s = np.ascontiguousarray(np.take_along_axis(np.where(live, aw, 0.0), order, axis=1).T)
-    amp_s = np.abs(a_s)
     N, n = lam.shape
     T = sum(c for _, _, c in segs)
     r = np.empty((T, N))  # filled row by row (contiguous), transposed at the end
-    z = np.ones((n, N), dtype=complex)  # e^{λ t} at the current grid point
+    z = a_s.copy()  # the terms a_i e^{λ_i t} at the current grid point
     i0 = int(np.argmax(np.any(live, axis=0))) if live.any() else n
     row = 0
     with np.errstate(under="ignore"):
@@ -192,7 +191,7 @@ def _grid_response(
             # by construction (see _grid) the first point of every segment but
             # the first lies one step h of that segment after the previous point
             if i0 < n:
-                env = np.max(amp_s[i0:] * np.abs(z[i0:]), axis=1)
+                env = np.max(np.abs(z[i0:]), axis=1)
                 alive = np.nonzero(env > DROP_TOL)[0]
                 i0 = n if alive.size == 0 else i0 + int(alive[0])
             if i0 >= n:
@@ -200,12 +199,12 @@ def _grid_response(
                 row += cnt
                 continue
             zz = z[i0:]
-            aa = a_s[i0:]
+            zr = zz.real  # a view: the sum of the real parts is the response
             step = np.exp(lam_s[i0:] * h)
             for j in range(cnt):
                 if j or k:
                     zz *= step
-                r[row] = np.einsum("mn,mn->n", aa, zz).real
+                np.sum(zr, axis=0, out=r[row])
                 row += 1
     r += c0
     return r.T
@@ -287,6 +286,10 @@ def _metrics_modal(
         return fun
 
     out: dict[str, Any] = {}
+    # grid local maxima of r (interior, not on the clamped tail), shared below
+    Tn = r.shape[1]
+    inc = tt[:, 2:] > tt[:, 1:-1]
+    lmax = (r[:, 1:-1] >= r[:, :-2]) & (r[:, 1:-1] >= r[:, 2:]) & inc
     # rise: first crossings of 10 % and 90 %
     cross = {}
     for level in (0.1, 0.9):
@@ -306,16 +309,10 @@ def _metrics_modal(
             tc[sel_i] = _refine(lambda idx, t, f=f, s=sel_i: f(s[idx], t), lo, hi, x0)
         # a grid local maximum just below the level, before the first crossing
         # found, may reach the level between grid points
-        Tn = r.shape[1]
         kf = np.where(anyhit, k, Tn)
-        kk = np.arange(1, Tn - 1)
-        cand = (
-            (r[:, 1:-1] >= r[:, :-2])
-            & (r[:, 1:-1] >= r[:, 2:])
-            & (r[:, 1:-1] > level - NEAR_LEVEL)
-            & (kk[None, :] < kf[:, None])
-            & (tt[:, 2:] > tt[:, 1:-1])
-        )
+        K = int(min(Tn - 2, kf.max()))  # only columns before some first crossing
+        kk = np.arange(1, K + 1)
+        cand = lmax[:, :K] & (r[:, 1 : K + 1] > level - NEAR_LEVEL) & (kk[None, :] < kf[:, None])
         si, ki = np.nonzero(cand)
         if si.size:
             ki = ki + 1
@@ -351,13 +348,7 @@ def _metrics_modal(
     rmax = r[rows, k]
     tpk = tt[rows, k]
     thr = rmax - NEAR_PEAK * np.abs(rmax - 1.0) - 1e-12
-    cand = (
-        (r[:, 1:-1] >= r[:, :-2])
-        & (r[:, 1:-1] >= r[:, 2:])
-        & (r[:, 1:-1] >= thr[:, None])
-        & (tt[:, 2:] > tt[:, 1:-1])
-    )
-    si, ki = np.nonzero(cand)
+    si, ki = np.nonzero(lmax & (r[:, 1:-1] >= thr[:, None]))
     if si.size:
         ki = ki + 1
         lo, hi = tt[si, ki - 1], tt[si, ki + 1]
@@ -390,6 +381,7 @@ def _metrics_modal(
     out["peak_time"] = np.where(ov > 0, tpk, np.nan)
     # settling: last exit from each band
     err = np.abs(r - 1.0)
+    lmax_e = (err[:, 1:-1] >= err[:, :-2]) & (err[:, 1:-1] >= err[:, 2:]) & inc
     sett = {}
     for b in bands:
         outside = err > b
@@ -417,18 +409,13 @@ def _metrics_modal(
         # a local extremum between grid points may leave the band although the
         # neighbouring samples are inside: check every grid local maximum of
         # |r - 1| above NEAR_BAND * b after the last exit found
-        Tn = r.shape[1]
         jl = np.where(anyout, j, -1)
-        k = np.arange(1, Tn - 1)
-        cand = (
-            (err[:, 1:-1] >= err[:, :-2])
-            & (err[:, 1:-1] >= err[:, 2:])
-            & (err[:, 1:-1] > NEAR_BAND * b)
-            & (err[:, 1:-1] <= b)
-            & (k[None, :] > jl[:, None])
-            & (tt[:, 2:] > tt[:, 1:-1])
-        )
+        J = int(max(0, jl.min()))  # only columns after some last exit
+        k = np.arange(J + 1, Tn - 1)
+        e_in = err[:, J + 1 : -1]
+        cand = lmax_e[:, J:] & (e_in > NEAR_BAND * b) & (e_in <= b) & (k[None, :] > jl[:, None])
         si, ki = np.nonzero(cand)
+        ki = ki + J
         if si.size:
             ki = ki + 1
             sg = np.where(r[si, ki] > 1.0, 1.0, -1.0)
@@ -483,10 +470,15 @@ def _residues_from_poles(
     if mu.shape != lam.shape:
         raise InputError("open_loop_poles", f"must have shape {lam.shape}, got {mu.shape}")
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        num = np.prod(lam[:, :, None] - mu[:, None, :], axis=2)
-        dl = lam[:, :, None] - lam[:, None, :]
-        dl[:, np.arange(n), np.arange(n)] = 1.0
-        rho = -num / np.prod(dl, axis=2)
+        lt = lam.T  # mode-major: the products run over contiguous rows
+        num = np.ones(lt.shape, dtype=complex)
+        den = np.ones(lt.shape, dtype=complex)
+        for k in range(n):
+            num *= lt - mu[:, k]
+            d = lt - lt[k]
+            d[k] = 1.0
+            den *= d
+        rho = (-num / den).T
         g = rho / lam
         gsum = np.abs(g).sum(axis=1)
         cond = gsum / np.abs(dc)
