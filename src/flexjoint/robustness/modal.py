@@ -184,6 +184,7 @@ def _grid_response(
     T = sum(c for _, _, c in segs)
     r = np.empty((T, N))  # filled row by row (contiguous), transposed at the end
     z = a_s.copy()  # the terms a_i e^{λ_i t} at the current grid point
+    h_prev, i_step, step_all = math.nan, 0, z
     i0 = int(np.argmax(np.any(live, axis=0))) if live.any() else n
     row = 0
     with np.errstate(under="ignore"):
@@ -200,7 +201,9 @@ def _grid_response(
                 continue
             zz = z[i0:]
             zr = zz.real  # a view: the sum of the real parts is the response
-            step = np.exp(lam_s[i0:] * h)
+            if h != h_prev:
+                step_all, h_prev, i_step = np.exp(lam_s[i0:] * h), h, i0
+            step = step_all[i0 - i_step :]  # the same step: reuse e^{λ h}
             for j in range(cnt):
                 if j or k:
                     zz *= step
