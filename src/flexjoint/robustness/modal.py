@@ -272,6 +272,14 @@ def _metrics_modal(
     tt = np.concatenate([tt, horizon[:, None]], axis=1)
     r = np.concatenate([r, rH[:, None]], axis=1)
     rows = np.arange(N)
+    # exact evaluations below: conjugate pairs folded (weight 2 on the upper
+    # mode, the lower one dropped; Re(a e^{λt}) + Re(ā e^{λ̄t}) = 2 Re(a e^{λt})),
+    # zero-weight columns moved last and cut where every sample has one
+    wf = np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
+    keep = np.argsort(wf == 0.0, axis=1, kind="stable")
+    nf = int((wf != 0.0).sum(axis=1).max())
+    lam = np.take_along_axis(lam, keep, axis=1)[:, :nf]
+    a = np.take_along_axis(a * wf, keep, axis=1)[:, :nf]
 
     def resp(idx, t, deriv=0):
         e = np.exp(lam[idx] * t[:, None])
