@@ -336,7 +336,7 @@ def test_unstable_linear_loop_is_input_error():
 
 
 def test_controller_must_be_continuous():
-    with pytest.raises(InputError, match="Gc_v: must be a continuous-time controller"):
+    with pytest.raises(InputError, match="Gc_v: must be a continuous-time"):
         NestedControllers(
             load_parameter_set("comau_axis1"),
             LoopBlocks(Kt=1.0),

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.linalg as la
 
 from .errors import InputError, check_positive, check_range
-from .lti import frequency_response, is_stable, ssbal, to_zpk, zpk_ss
+from .lti import continuous_siso_ss, frequency_response, is_stable, ssbal, to_zpk
 from .metrics import step_metrics
 
 __all__ = [
@@ -78,26 +78,7 @@ def _fs(fs: Any) -> float:
 
 
 def _siso_ct(name: str, sys: Any) -> control.StateSpace:
-    """Balanced continuous SISO state space; transfer functions go through
-    their roots (:func:`lti.zpk_ss`), never a companion form."""
-    if not isinstance(sys, control.LTI):
-        raise InputError(name, f"must be a python-control LTI system, got {type(sys).__name__}")
-    if sys.ninputs != 1 or sys.noutputs != 1:
-        raise InputError(name, "must be SISO")
-    if sys.isdtime(strict=True):
-        raise InputError(name, "must be a continuous-time system (dt = 0)")
-    if isinstance(sys, control.TransferFunction):
-        num = np.trim_zeros(np.atleast_1d(np.squeeze(sys.num[0][0])), "f")
-        den = np.trim_zeros(np.atleast_1d(np.squeeze(sys.den[0][0])), "f")
-        if num.size > den.size:
-            raise InputError(name, "is improper (more zeros than poles)")
-        k, z, p = to_zpk(sys, cancel_rtol=0.0)
-        ss = zpk_ss(k, z, p) if p.size else control.ss([], [], [], [[k]])
-    else:
-        ss = ssbal(control.ss(sys))
-    if not np.all(np.isfinite(np.concatenate([m.ravel() for m in (ss.A, ss.B, ss.C, ss.D)]))):
-        raise InputError(name, "has non-finite matrix entries")
-    return ss
+    return continuous_siso_ss(name, sys)
 
 
 def nyquist_ratio(K: control.LTI, fs: float) -> float:

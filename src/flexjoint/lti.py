@@ -17,6 +17,7 @@ module constants so tests can refer to them.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import control
 import numpy as np
@@ -29,6 +30,7 @@ __all__ = [
     "MINREAL_RTOL",
     "STABILITY_MARGIN",
     "as_ss",
+    "continuous_siso_ss",
     "dcgain",
     "frequency_response",
     "hinf_norm",
@@ -575,3 +577,35 @@ def frequency_response(sys: control.LTI, omega: np.ndarray) -> np.ndarray:
             out[i : i + step] = (C @ sol)[:, 0, 0] + D[0, 0]
         return out
     return np.asarray(sys(x), dtype=complex).reshape(-1)
+
+
+def continuous_siso_ss(name: str, sys: Any) -> control.StateSpace:
+    """Balanced continuous-time SISO state space of an LTI object.
+
+    Transfer functions go through their roots (:func:`zpk_ss`), never a
+    companion form; state-space models are balanced (:func:`ssbal`). Not an
+    LTI, not SISO, discrete-time, improper or non-finite -> ``InputError(name)``.
+
+    Examples
+    --------
+    >>> continuous_siso_ss("K", control.tf([2.0], [1.0, 0.0])).nstates
+    1
+    """
+    if not isinstance(sys, control.LTI):
+        raise InputError(name, f"must be a python-control LTI system, got {type(sys).__name__}")
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise InputError(name, "must be SISO")
+    if sys.isdtime(strict=True):
+        raise InputError(name, "must be a continuous-time system (dt = 0)")
+    if isinstance(sys, control.TransferFunction):
+        num = np.trim_zeros(np.atleast_1d(np.squeeze(sys.num[0][0])), "f")
+        den = np.trim_zeros(np.atleast_1d(np.squeeze(sys.den[0][0])), "f")
+        if num.size > den.size:
+            raise InputError(name, "is improper (more zeros than poles)")
+        k, z, p = to_zpk(sys, cancel_rtol=0.0)
+        ss = zpk_ss(k, z, p) if p.size else control.ss([], [], [], [[k]])
+    else:
+        ss = ssbal(control.ss(sys))
+    if not np.all(np.isfinite(np.concatenate([m.ravel() for m in (ss.A, ss.B, ss.C, ss.D)]))):
+        raise InputError(name, "has non-finite matrix entries")
+    return ss

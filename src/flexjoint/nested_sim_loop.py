@@ -27,8 +27,9 @@ import numpy as np
 
 from .errors import InputError
 from .loops import LoopBlocks
-from .lti import ssbal, to_zpk, zpk_ss
+from .lti import continuous_siso_ss, ssbal
 from .models import MotorLinkParams
+from .models.motorlink import motorlink_matrices
 
 __all__ = [
     "LoopMatrices",
@@ -58,21 +59,7 @@ def controller_ss(name: str, K: Any) -> control.StateSpace:
         return control.ss([], [], [], [[float(K)]])
     if not isinstance(K, control.LTI):
         raise InputError(name, f"must be a number or a python-control LTI, got {type(K).__name__}")
-    if K.ninputs != 1 or K.noutputs != 1:
-        raise InputError(name, "must be SISO")
-    if K.isdtime(strict=True):
-        raise InputError(name, "must be a continuous-time controller (dt = 0)")
-    if isinstance(K, control.TransferFunction):
-        num = np.trim_zeros(np.atleast_1d(np.squeeze(K.num[0][0])), "f")
-        den = np.trim_zeros(np.atleast_1d(np.squeeze(K.den[0][0])), "f")
-        if num.size > den.size:
-            raise InputError(name, "is improper (more zeros than poles)")
-        k, z, p = to_zpk(K, cancel_rtol=0.0)
-        return zpk_ss(k, z, p) if p.size else control.ss([], [], [], [[k]])
-    ss = ssbal(control.ss(K))
-    if not all(np.all(np.isfinite(m)) for m in (ss.A, ss.B, ss.C, ss.D)):
-        raise InputError(name, "has non-finite matrix entries")
-    return ss
+    return continuous_siso_ss(name, K)
 
 
 @dataclass(frozen=True)
@@ -126,16 +113,8 @@ def plant_with_load(p: MotorLinkParams) -> control.StateSpace:
     >>> P.nstates, P.ninputs, P.noutputs
     (4, 2, 3)
     """
-    Jm, Jl, fm, f, K, Kr, d = p.Jm, p.Jl, p.fm, p.f, p.K, p.Kr, p.d
-    A = np.array(
-        [
-            [0.0, 1.0, 0.0, 0.0],
-            [-K / (Kr**2 * Jm), -(fm + d / Kr**2) / Jm, K / (Kr * Jm), d / (Kr * Jm)],
-            [0.0, 0.0, 0.0, 1.0],
-            [K / (Kr * Jl), d / (Kr * Jl), -K / Jl, -(f + d) / Jl],
-        ]
-    )
-    B = np.array([[0.0, 0.0], [1.0 / Jm, 0.0], [0.0, 0.0], [0.0, 1.0 / Jl]])
+    A, b = motorlink_matrices(p)
+    B = np.column_stack([b[:, 0], [0.0, 0.0, 0.0, 1.0 / p.Jl]])
     return ssbal(control.ss(A, B, np.eye(3, 4), np.zeros((3, 2))))
 
 

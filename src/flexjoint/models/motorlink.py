@@ -21,13 +21,21 @@ from ..errors import InputError
 from ..lti import ssbal
 from .params import MotorLinkParams
 
-__all__ = ["motor_to_link_ss", "motorlink_ss"]
+__all__ = ["motor_to_link_ss", "motorlink_matrices", "motorlink_ss"]
 
 Output = Literal["qm", "qm_dot", "q", "all"]
 
 
-def _full(p: MotorLinkParams) -> tuple[np.ndarray, np.ndarray]:
-    # states [qm, qm', q, q']
+def motorlink_matrices(p: MotorLinkParams) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of (4.1)-(4.2) with states ``[qm, qm', q, q']`` and input ``um``.
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> A, B = motorlink_matrices(load_parameter_set("comau_axis1"))
+    >>> A.shape, B.shape
+    ((4, 4), (4, 1))
+    """
     Jm, Jl, fm, f, K, Kr, d = p.Jm, p.Jl, p.fm, p.f, p.K, p.Kr, p.d
     A = np.array(
         [
@@ -72,7 +80,7 @@ def motorlink_ss(p: MotorLinkParams, output: Output = "qm_dot") -> control.State
         B = np.array([[0.0], [1.0 / Jm], [0.0]])
         C = np.array([[0.0, 1.0, 0.0]])
         return ssbal(control.ss(A, B, C, [[0.0]]))
-    A, B = _full(p)
+    A, B = motorlink_matrices(p)
     rows = {"qm": [1.0, 0, 0, 0], "q": [0, 0, 1.0, 0]}
     if output in rows:
         C = np.array([rows[output]])
