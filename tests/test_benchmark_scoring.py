@@ -163,3 +163,15 @@ def test_benchmark_on_workers_equals_serial():
 def test_benchmark_workers_bad_input():
     with pytest.raises(InputError, match="^workers:"):
         run_benchmark(example_pid(), groups=("nominal",), workers=0)
+
+
+def test_bad_controller_in_worker_processes_is_an_input_error():
+    # with workers=2 the runs are on worker processes: the InputError (field named)
+    # must come back as such, not as a broken process pool
+    import control
+
+    from flexjoint.benchmark.scoring import run_benchmark
+    from flexjoint.errors import InputError
+
+    with pytest.raises(InputError, match="controller.dt"):
+        run_benchmark(control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), workers=2)

@@ -60,3 +60,18 @@ def test_atomic_write_files_refuses_directory_target_before_writing(tmp_path):
         atomic_write_files(tmp_path, {"a.txt": b"new", "b.txt": b"new"})
     assert (tmp_path / "a.txt").read_text() == "old"  # nothing of the set was written
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_input_error_survives_pickling_with_field_and_message():
+    # errors raised in worker processes are pickled back to the caller
+    import pickle
+
+    from flexjoint.errors import InputError
+
+    e = pickle.loads(pickle.dumps(InputError("controller.dt", "must be discrete")))
+    assert isinstance(e, InputError)
+    assert (e.field, e.message, str(e)) == (
+        "controller.dt",
+        "must be discrete",
+        "controller.dt: must be discrete",
+    )

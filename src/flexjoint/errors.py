@@ -45,7 +45,13 @@ class InputError(FlexjointError, ValueError):
 
     def __init__(self, field: str, message: str) -> None:
         self.field = field
+        self.message = message
         super().__init__(f"{field}: {message}")
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        # picklable as (field, message): errors raised in worker processes
+        # (benchmark scoring, batch chunks, Dask) reach the caller intact
+        return (type(self), (self.field, self.message))
 
 
 class SynthesisError(FlexjointError):
