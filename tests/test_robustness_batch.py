@@ -254,3 +254,25 @@ def test_residues_from_wrong_open_loop_poles_fall_back():
     )
     assert m["fallback"].all()
     assert_allclose(m["rise_time"], np.log(9.0) / a, rtol=1e-6)  # still exact via expm
+
+
+def test_peak_of_ringing_response_does_not_depend_on_the_chunk():
+    # regression (review): r = 1 - e^{-t} + A e^{-σt} sin(ωt) with a small overshoot
+    # but strong ringing; batched with a second sample whose faster ringing sets the
+    # grid, the higher hump read more than 0.1 x overshoot low on the grid and was
+    # not refined. Reference: the closed form on a 25 us grid (peak error < 1e-8).
+    def metrics(ws, As):
+        ws, As = np.array(ws), np.array(As)
+        s, N = 0.02 * ws, len(ws)
+        lam = np.stack([-np.ones(N), -s + 1j * ws, -s - 1j * ws], 1)
+        a = np.stack([-np.ones(N) + 0j, -0.5j * As, 0.5j * As], 1)
+        return modal_mod._metrics_modal(lam, a, np.ones(N), np.full(N, 10.0), (0.05,))
+
+    w0, A0 = 38.7285, 0.3808
+    t = np.linspace(0.0, 10.0, 400001)
+    r = 1 - np.exp(-t) + A0 * np.exp(-0.02 * w0 * t) * np.sin(w0 * t)
+    alone = metrics([w0], [A0])
+    paired = metrics([w0, 39.865], [A0, 0.290])
+    assert_allclose(alone["overshoot"][0], r.max() - 1, rtol=1e-6)
+    assert_allclose(paired["overshoot"][0], alone["overshoot"][0], rtol=1e-10)
+    assert_allclose(paired["peak_time"][0], alone["peak_time"][0], rtol=1e-10)

@@ -68,6 +68,11 @@ NEAR_LEVEL = 0.01
 #: Grid local maxima within this fraction of the grid overshoot ``max r - 1`` of
 #: the grid maximum are refined as peak candidates.
 NEAR_PEAK = 0.1
+#: Bound on ``(|λ| h)^2 / 8`` for every significant mode: the grid caps ``ω h`` at
+#: ``2π/PERIOD_POINTS`` and ``|σ| h`` at ``REAL_STEP``, so ``(|λ| h)^2 <= 0.524``;
+#: a local extremum of the exact response exceeds the grid values next to it by
+#: at most ``h^2/8 max|r''| <= GRID_SAG Σ_i |a_i| e^{σ_i t}`` (rounded up).
+GRID_SAG = 0.07
 #: Iterations of the safeguarded Newton refinement.
 REFINE_ITER = 60
 
@@ -170,7 +175,9 @@ def _grid_response(
     the grid is used for: it only brackets crossings and extrema, which are
     then refined on the exact formula), for all samples at once; at the start
     of each segment the modes that have decayed below :data:`DROP_TOL` for
-    every sample are left out."""
+    every sample are left out. Also returns ``E`` ``(N, T)``: the envelope
+    ``Σ_i |a_i| e^{Re(λ_i) t}`` at the start of each point's segment, an upper
+    bound on it over the segment (every term decays)."""
     w = np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
     aw = a * w
     amp = np.abs(aw)
@@ -187,14 +194,19 @@ def _grid_response(
     h_prev, i_step, step_all = math.nan, 0, z
     i0 = int(np.argmax(np.any(live, axis=0))) if live.any() else n
     row = 0
+    E = np.empty((T, N))  # Σ_i |a_i e^{λ_i t}| at the start of each point's segment
     with np.errstate(under="ignore"):
         for k, (_t0, h, cnt) in enumerate(segs):
             # by construction (see _grid) the first point of every segment but
             # the first lies one step h of that segment after the previous point
             if i0 < n:
-                env = np.max(np.abs(z[i0:]), axis=1)
+                mag = np.abs(z[i0:])
+                env = np.max(mag, axis=1)
                 alive = np.nonzero(env > DROP_TOL)[0]
+                E[row : row + cnt] = mag.sum(axis=0) + n * DROP_TOL
                 i0 = n if alive.size == 0 else i0 + int(alive[0])
+            else:
+                E[row : row + cnt] = n * DROP_TOL
             if i0 >= n:
                 r[row : row + cnt] = 0.0
                 row += cnt
@@ -210,7 +222,7 @@ def _grid_response(
                 np.sum(zr, axis=0, out=r[row])
                 row += 1
     r += c0
-    return r.T
+    return r.T, E.T
 
 
 def _envelope(
@@ -258,11 +270,13 @@ def _metrics_modal(
     osc = np.abs(lam.imag) > 1e-12 * (1.0 + np.abs(lam))
     sig = osc & (amp > AMPLITUDE_TOL)
     ring = _envelope(np.abs(lam.imag[sig]), amp[sig], -lam.real[sig])
-    rsig = ~osc & (amp > AMPLITUDE_TOL)
+    # decay-rate caps from every significant mode, oscillatory ones included, so
+    # that |λ| h <= sqrt(REAL_STEP^2 + (2π/PERIOD_POINTS)^2) for all of them
+    rsig = amp > AMPLITUDE_TOL
     real = _envelope(-lam.real[rsig], amp[rsig], -lam.real[rsig])
     segs = _grid(wmax, float(horizon.max()), ring, real)
     t_grid = _grid_times(segs)
-    r = _grid_response(lam, a, c0, segs, osc)
+    r, E = _grid_response(lam, a, c0, segs, osc)
     # per-sample horizon: clamp the grid and append r(H)
     eH = np.exp(lam * horizon[:, None])
     rH = c0 + np.real(np.sum(a * eH, axis=1))
@@ -272,6 +286,10 @@ def _metrics_modal(
     tt = np.concatenate([tt, horizon[:, None]], axis=1)
     r = np.concatenate([r, rH[:, None]], axis=1)
     rows = np.arange(N)
+    # how far a local extremum of the exact response may lie beyond the grid
+    # values around it: h^2/8 max|r''| <= GRID_SAG Σ|a_i| e^{σ_i t} for the
+    # significant modes, whose steps the grid caps; 2 AMPLITUDE_TOL for each other
+    S = GRID_SAG * np.concatenate([E, E[:, -1:]], axis=1) + 2.0 * n * AMPLITUDE_TOL
     # exact evaluations below: conjugate pairs folded (weight 2 on the upper
     # mode, the lower one dropped; Re(a e^{λt}) + Re(ā e^{λ̄t}) = 2 Re(a e^{λt})),
     # zero-weight columns moved last and cut where every sample has one
@@ -323,7 +341,9 @@ def _metrics_modal(
         kf = np.where(anyhit, k, Tn)
         K = int(min(Tn - 2, kf.max()))  # only columns before some first crossing
         kk = np.arange(1, K + 1)
-        cand = lmax[:, :K] & (r[:, 1 : K + 1] > level - NEAR_LEVEL) & (kk[None, :] < kf[:, None])
+        r_in = r[:, 1 : K + 1]
+        near = (r_in > level - NEAR_LEVEL) | (r_in + S[:, 1 : K + 1] >= level)
+        cand = lmax[:, :K] & near & (kk[None, :] < kf[:, None])
         si, ki = np.nonzero(cand)
         if si.size:
             ki = ki + 1
@@ -359,7 +379,8 @@ def _metrics_modal(
     rmax = r[rows, k]
     tpk = tt[rows, k]
     thr = rmax - NEAR_PEAK * np.abs(rmax - 1.0) - 1e-12
-    si, ki = np.nonzero(lmax & (r[:, 1:-1] >= thr[:, None]))
+    r_in = r[:, 1:-1]
+    si, ki = np.nonzero(lmax & ((r_in >= thr[:, None]) | (r_in + S[:, 1:-1] >= rmax[:, None])))
     if si.size:
         ki = ki + 1
         lo, hi = tt[si, ki - 1], tt[si, ki + 1]
@@ -424,7 +445,8 @@ def _metrics_modal(
         J = int(max(0, jl.min()))  # only columns after some last exit
         k = np.arange(J + 1, Tn - 1)
         e_in = err[:, J + 1 : -1]
-        cand = lmax_e[:, J:] & (e_in > NEAR_BAND * b) & (e_in <= b) & (k[None, :] > jl[:, None])
+        near = (e_in > NEAR_BAND * b) | (e_in + S[:, J + 1 : -1] > b)
+        cand = lmax_e[:, J:] & near & (e_in <= b) & (k[None, :] > jl[:, None])
         si, ki = np.nonzero(cand)
         ki = ki + J
         if si.size:
