@@ -276,3 +276,21 @@ def test_peak_of_ringing_response_does_not_depend_on_the_chunk():
     assert_allclose(alone["overshoot"][0], r.max() - 1, rtol=1e-6)
     assert_allclose(paired["overshoot"][0], alone["overshoot"][0], rtol=1e-10)
     assert_allclose(paired["peak_time"][0], alone["peak_time"][0], rtol=1e-10)
+
+
+def test_batch_step_metrics_bad_inputs_name_the_field():
+    A = np.array([[[-1.0]], [[-2.0]]])
+    B = np.array([[1.0], [2.0]])
+    C = np.array([1.0])
+    with pytest.raises(InputError, match=r"^A: sample 1 is not stable"):
+        batch.batch_step_metrics(np.array([[[-1.0]], [[1.0]]]), B, C)
+    with pytest.raises(InputError, match=r"^max_horizon"):
+        batch.batch_step_metrics(A, B, C, max_horizon=float("nan"))
+    with pytest.raises(InputError, match=r"^max_horizon"):
+        batch.batch_step_metrics(A, B, C, max_horizon=0.0)
+    with pytest.raises(InputError, match=r"^A: must be finite"):
+        batch.batch_step_metrics(np.array([[[np.nan]], [[-2.0]]]), B, C)
+    with pytest.raises(InputError, match=r"^B: must have shape"):
+        batch.batch_step_metrics(A, B[:1], C)
+    with pytest.raises(InputError, match=r"^settling_bands"):
+        batch.batch_step_metrics(A, B, C, settling_bands=(1.5,))

@@ -32,7 +32,7 @@ from typing import Any
 import control
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FlexjointError, InputError
 from ..metrics import MAX_HORIZON, step_metrics
 
 __all__ = ["MODAL_COND_MAX", "batch_step_metrics"]
@@ -491,6 +491,32 @@ def _metrics_modal(
 
 #: Relative tolerance of the a posteriori checks of residues from poles.
 RESIDUE_CHECK_RTOL = 1e-9
+#: Largest ``|c0 - 1|``: the modal form's limit against the DC gain of the linear
+#: solve (both normalised); larger samples take the per-sample path.
+FINAL_VALUE_TOL = 1e-9
+
+
+def _check_systems(
+    A: Any, B: Any, C: Any, D: Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    try:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        C = np.asarray(C, dtype=float)
+        D = float(D)
+    except (TypeError, ValueError) as exc:
+        raise InputError("A", f"A, B, C, D must be real arrays / a number: {exc}") from None
+    if A.ndim != 3 or A.shape[1] != A.shape[2] or A.shape[1] == 0:
+        raise InputError("A", f"must have shape (N, n, n) with n >= 1, got {A.shape}")
+    N, n = A.shape[:2]
+    if B.shape != (N, n):
+        raise InputError("B", f"must have shape {(N, n)}, got {B.shape}")
+    if C.shape != (n,):
+        raise InputError("C", f"must have shape {(n,)}, got {C.shape}")
+    for name, arr in (("A", A), ("B", B), ("C", C), ("D", np.array(D))):
+        if not np.all(np.isfinite(arr)):
+            raise InputError(name, "must be finite (NaN or inf found)")
+    return A, B, C, D
 
 
 def _residues_from_poles(
@@ -567,9 +593,15 @@ def batch_step_metrics(
     >>> np.round(m["rise_time"], 6).tolist()   # ln 9 / a for 1/(s/a + 1)
     [2.197225, 1.098612]
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
-    C = np.asarray(C, dtype=float)
+    A, B, C, D = _check_systems(A, B, C, D)
+    mh = float(max_horizon) if isinstance(max_horizon, (int, float, np.floating)) else math.nan
+    if not (math.isfinite(mh) and mh > 0):
+        raise InputError(
+            "max_horizon", f"must be a finite number of seconds > 0, got {max_horizon!r}"
+        )
+    bands = tuple(settling_bands)
+    if not bands or any(not (isinstance(b, (int, float)) and 0.0 < b < 1.0) for b in bands):
+        raise InputError("settling_bands", "must be relative band half-widths in (0, 1)")
     N = A.shape[0]
     yf = D - np.einsum("j,nj->n", C, np.linalg.solve(A, B[:, :, None])[:, :, 0])
     if open_loop_poles is None:
@@ -582,10 +614,22 @@ def batch_step_metrics(
     else:
         lam = np.linalg.eigvals(A) if eig is None else eig[0]
         rho, cond = _residues_from_poles(lam, np.asarray(open_loop_poles), B @ C, yf - D)
+    bad = np.nonzero(~np.all(lam.real < 0.0, axis=1))[0]
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            "A",
+            f"sample {i} is not stable (max Re(pole) = {lam[i].real.max():.6g}); "
+            "step metrics need stable systems",
+        )
     scale = np.max(np.abs(lam), axis=1)
     small = np.min(np.abs(lam), axis=1) <= 1e-9 * scale
     zero_dc = np.abs(yf) <= 1e-14 * (1.0 + abs(D) + np.abs(C).sum())
     modal = (cond <= MODAL_COND_MAX) & ~small & ~zero_dc & np.all(np.isfinite(rho), axis=1)
+    # the limit of the modal form must be the DC gain from the linear solve
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c0_all = np.real(D - np.sum(rho / lam, axis=1)) / yf
+    modal &= np.abs(c0_all - 1.0) <= FINAL_VALUE_TOL
     # lightly damped significant oscillations would need a huge common grid:
     # such samples take the per-sample path
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -597,8 +641,7 @@ def batch_step_metrics(
         ring_points = np.where(osc, t_sig * np.abs(lam.imag) / (2 * np.pi) * PERIOD_POINTS, 0.0)
     modal &= np.max(ring_points, axis=1) <= MAX_RING_POINTS
     slow = np.min(-lam.real, axis=1)
-    horizon = np.minimum(10.0 / slow, max_horizon)
-    bands = tuple(settling_bands)
+    horizon = np.minimum(10.0 / slow, mh)
     out = {
         "final_value": yf,
         "overshoot": np.full(N, np.nan),
@@ -611,19 +654,21 @@ def batch_step_metrics(
     idx = np.nonzero(modal)[0]
     if idx.size:
         a = rho[idx] / (lam[idx] * yf[idx, None])
-        c0 = np.real(D - np.sum(rho[idx] / lam[idx], axis=1)) / yf[idx]
-        m = _metrics_modal(lam[idx], a, c0, horizon[idx], bands)
+        m = _metrics_modal(lam[idx], a, c0_all[idx], horizon[idx], bands)
         out["overshoot"][idx] = m["overshoot"]
         out["rise_time"][idx] = m["rise_time"]
         out["peak_time"][idx] = m["peak_time"]
         for b in bands:
             out["settling_times"][b][idx] = m["settling_times"][b]
     for i in np.nonzero(~modal & ~zero_dc)[0]:
-        sm = step_metrics(
-            control.ss(A[i], B[i][:, None], C[None, :], [[D]]),
-            settling_bands=bands,
-            max_horizon=max_horizon,
-        )
+        try:
+            sm = step_metrics(
+                control.ss(A[i], B[i][:, None], C[None, :], [[D]]),
+                settling_bands=bands,
+                max_horizon=mh,
+            )
+        except (FlexjointError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+            continue  # numerically intractable sample: metrics stay NaN (fallback True)
         out["overshoot"][i] = sm.overshoot
         out["rise_time"][i] = sm.rise_time
         out["peak_time"][i] = sm.peak_time
