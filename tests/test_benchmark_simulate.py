@@ -292,7 +292,41 @@ def test_block_stepping_equals_per_step_loop_over_the_whole_scenario(case, reque
 def test_single_blas_thread_restores_the_thread_counts():
     from flexjoint.benchmark._threads import _controls, single_blas_thread
 
+    if not _controls():
+        pytest.skip("no bundled OpenBLAS found: nothing to set")
     before = [get() for get, _ in _controls()]
     with single_blas_thread():
         assert all(get() == 1 for get, _ in _controls())
+    assert [get() for get, _ in _controls()] == before
+
+
+def test_single_blas_thread_from_overlapping_threads_restores_the_counts():
+    # two threads whose bodies overlap: the first exit must not restore while the
+    # other still runs, the last exit restores the original counts (review)
+    import threading
+
+    from flexjoint.benchmark._threads import _controls, single_blas_thread
+
+    if not _controls():
+        pytest.skip("no bundled OpenBLAS found: nothing to set")
+    before = [get() for get, _ in _controls()]
+    inside, release, seen = threading.Barrier(2), threading.Event(), []
+
+    def first():
+        with single_blas_thread():
+            inside.wait()
+            release.wait()
+
+    def second():
+        with single_blas_thread():
+            inside.wait()
+        seen.append([get() for get, _ in _controls()])  # first still inside
+        release.set()
+
+    ts = [threading.Thread(target=f) for f in (first, second)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join(10)
+    assert seen and all(n == 1 for n in seen[0])
     assert [get() for get, _ in _controls()] == before

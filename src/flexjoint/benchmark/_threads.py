@@ -16,6 +16,7 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
@@ -23,6 +24,9 @@ from functools import lru_cache
 import numpy as np
 
 __all__ = ["set_blas_threads", "single_blas_thread"]
+
+_lock = threading.Lock()
+_state: dict = {"depth": 0, "saved": []}  # process-wide nesting count and saved counts
 
 # (file pattern next to the numpy package, (get, set) symbol names)
 _LIBS = (
@@ -67,6 +71,9 @@ def set_blas_threads(n: int) -> None:
 def single_blas_thread() -> Iterator[None]:
     """Run the body with one BLAS thread, then restore the previous counts.
 
+    Safe to use from several threads at once and nested: the process-wide
+    setting is saved by the first entry and restored by the last exit.
+
     Examples
     --------
     >>> with single_blas_thread():
@@ -75,11 +82,17 @@ def single_blas_thread() -> Iterator[None]:
     [[2.0, 2.0], [2.0, 2.0]]
     """
     ctl = _controls()
-    before = [get_fn() for get_fn, _ in ctl]
-    for _, set_fn in ctl:
-        set_fn(1)
+    with _lock:  # the setting is process-wide: nest by counting, restore once
+        if _state["depth"] == 0:
+            _state["saved"] = [get_fn() for get_fn, _ in ctl]
+            for _, set_fn in ctl:
+                set_fn(1)
+        _state["depth"] += 1
     try:
         yield
     finally:
-        for (_, set_fn), n in zip(ctl, before, strict=True):
-            set_fn(n)
+        with _lock:
+            _state["depth"] -= 1
+            if _state["depth"] == 0:
+                for (_, set_fn), n in zip(ctl, _state["saved"], strict=True):
+                    set_fn(n)
