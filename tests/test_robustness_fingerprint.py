@@ -78,3 +78,28 @@ def test_code_fingerprint_independent_of_hash_seed(monkeypatch):
             [sys.executable, "-c", script, src], capture_output=True, text=True, env=env, check=True
         )
         assert out.stdout.strip() == here, seed
+
+
+def test_fingerprint_follows_wrapped_functions_containers_and_data():
+    # review: lru_cache / contextmanager bodies and dict constants were not hashed
+    import types
+
+    from flexjoint.robustness.fingerprint import _object_keys
+
+    src1 = (
+        "import functools, contextlib\nTABLE = {'a': 1.0}\n"
+        "@functools.lru_cache\ndef f(x):\n    return x + 1\n"
+        "@contextlib.contextmanager\ndef cm():\n    yield 1\n"
+    )
+
+    def keys(src):
+        g = {"__name__": "flexjoint.fake"}
+        exec(compile(src, "x", "exec"), g)  # noqa: S102
+        return {n: [k for k in _object_keys(n, o, "flexjoint.fake")] for n, o in g.items()}
+
+    base = keys(src1)
+    for old, new, name in (("x + 1", "x + 2", "f"), ("yield 1", "yield 2", "cm"),
+                           ("'a': 1.0", "'a': 2.0", "TABLE")):  # fmt: skip
+        assert keys(src1.replace(old, new))[name] != base[name], name
+    assert "flexjoint:data" in code_fingerprint()  # the package's TOML data files
+    assert types is not None

@@ -22,7 +22,10 @@ import importlib
 import sys
 import types
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 __all__ = ["code_fingerprint"]
 
@@ -32,9 +35,31 @@ def _const_key(c: Any) -> str:
         return _code_key(c)
     if isinstance(c, (frozenset, set)):  # iteration order depends on the hash seed
         return "{" + ",".join(sorted(_const_key(x) for x in c)) + "}"
-    if isinstance(c, tuple):
+    if isinstance(c, (tuple, list)):
         return "(" + ",".join(_const_key(x) for x in c) + ")"
-    return repr(c)
+    if isinstance(c, dict):
+        items = sorted((_const_key(k), _const_key(v)) for k, v in c.items())
+        return "{" + ",".join(f"{k}:{v}" for k, v in items) + "}"
+    if isinstance(c, np.ndarray):
+        return f"array{c.dtype}{c.shape}:{hashlib.sha256(np.ascontiguousarray(c)).hexdigest()}"
+    if c is None or isinstance(c, (bool, int, float, complex, str, bytes)):
+        return repr(c)
+    f = _unwrap(c)
+    if isinstance(f, types.FunctionType):
+        return _code_key(f.__code__)
+    if isinstance(c, type):
+        return f"{c.__module__}.{c.__qualname__}"
+    # any other object: its type only (its repr may hold a memory address)
+    return f"<{type(c).__module__}.{type(c).__qualname__}>"
+
+
+def _unwrap(obj: Any) -> Any:
+    # lru_cache / functools.wraps / contextmanager wrappers keep the real function
+    # in __wrapped__
+    seen = 0
+    while hasattr(obj, "__wrapped__") and seen < 10:
+        obj, seen = obj.__wrapped__, seen + 1
+    return obj
 
 
 def _code_key(code: types.CodeType) -> str:
@@ -43,28 +68,46 @@ def _code_key(code: types.CodeType) -> str:
     return f"{code.co_code.hex()}|{code.co_names}|{code.co_varnames}|{consts}"
 
 
+_PLAIN = (int, float, complex, str, bytes, tuple, frozenset, list, dict, np.ndarray)
+
+
 def _object_keys(name: str, obj: Any, module: str) -> Iterator[str]:
-    if isinstance(obj, types.FunctionType):
-        if obj.__module__ == module:
-            yield f"{name}:{_code_key(obj.__code__)}:{_const_key(obj.__defaults__)}"
+    fn = _unwrap(obj)
+    if isinstance(fn, types.FunctionType):
+        if fn.__module__ == module:
+            yield f"{name}:{_code_key(fn.__code__)}:{_const_key(fn.__defaults__)}"
     elif isinstance(obj, type):
         if obj.__module__ == module:
             for k, v in sorted(vars(obj).items()):
-                f = v.fget if isinstance(v, property) else getattr(v, "__func__", v)
+                f = v.fget if isinstance(v, property) else _unwrap(getattr(v, "__func__", v))
                 if isinstance(f, types.FunctionType):
                     yield f"{name}.{k}:{_code_key(f.__code__)}"
-                elif isinstance(v, (int, float, str, tuple)):
+                elif isinstance(v, _PLAIN) and not k.startswith("__"):
+                    # (dunder data such as __slotnames__ is added at run time by pickling)
                     yield f"{name}.{k}={_const_key(v)}"
-    elif isinstance(obj, (int, float, complex, str, bytes, tuple, frozenset)):
+    elif isinstance(obj, _PLAIN):
         yield f"{name}={_const_key(obj)}"
+
+
+def _data_files() -> Iterator[str]:
+    """Digests of the package data files (printed study data, parameter sets, configs)."""
+    import flexjoint
+
+    root = Path(flexjoint.__file__).resolve().parent
+    for path in sorted(root.rglob("*.toml")):
+        rel = path.relative_to(root).as_posix()
+        yield f"{rel}:{hashlib.sha256(path.read_bytes()).hexdigest()}"
 
 
 def code_fingerprint(modules: Iterable[str] = ()) -> dict[str, str]:
     """Digest of the code of every loaded ``flexjoint`` module (after importing ``modules``).
 
     Covers the bytecode, names and constants of the functions and classes
-    defined in each module and its module-level constants — not file names or
-    line numbers, so identical code installed elsewhere gives the same digest.
+    defined in each module (wrapped ones — ``lru_cache``, ``contextmanager`` —
+    through ``__wrapped__``), its module-level constants (numbers, strings,
+    containers, arrays) and, under ``"flexjoint:data"``, the package's TOML
+    data files — not file names or line numbers, so identical code installed
+    elsewhere gives the same digest.
 
     Examples
     --------
@@ -80,8 +123,12 @@ def code_fingerprint(modules: Iterable[str] = ()) -> dict[str, str]:
             continue
         h = hashlib.sha256()
         for k, obj in sorted(vars(mod).items()):
+            if k.startswith("__"):  # __builtins__, __spec__, __file__, ...
+                continue
             for key in _object_keys(k, obj, name):
                 h.update(key.encode("utf-8", "backslashreplace"))
                 h.update(b"\0")
         out[name] = h.hexdigest()[:16]
+    data = hashlib.sha256("\0".join(_data_files()).encode())
+    out["flexjoint:data"] = data.hexdigest()[:16]
     return out
