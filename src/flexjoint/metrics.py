@@ -25,6 +25,7 @@ by a bounded scalar search.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -260,6 +261,73 @@ def _first_crossing(f, times: np.ndarray, vals: np.ndarray, level: float) -> flo
     return float(opt.brentq(lambda t: f(t) - level, times[k - 1], times[k], xtol=1e-14, rtol=1e-13))
 
 
+def refine_on_grid(
+    f: Callable[[float], float], times: np.ndarray, r: np.ndarray, bands: tuple[float, ...]
+) -> tuple[float, float, float, float, dict[float, float]]:
+    """Rise time, overshoot, peak and settling times of a normalised response.
+
+    ``r`` samples the response (final value 1) at ``times``; ``f(t)`` evaluates
+    it exactly anywhere. Crossings of 10 % / 90 % and the last exits from each
+    band are bracketed on the samples and found by root finding on ``f``; every
+    interior sampled local maximum within :data:`PEAK_CANDIDATE_FRACTION` of the
+    sampled overshoot of the sampled maximum is refined by a bounded scalar
+    search (two humps of nearly equal height may swap between the samples and
+    the exact response). Returns ``(rise, overshoot, r_max, t_peak, settling)``.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 10.0, 201)
+    >>> f = lambda x: 1.0 - math.exp(-x)
+    >>> rise, ov, rmax, tpk, st = refine_on_grid(f, t, 1.0 - np.exp(-t), (0.05,))
+    >>> round(rise, 6), ov, round(st[0.05], 6)     # ln 9, none, ln 20
+    (2.197225, 0.0, 2.995732)
+    """
+    t10 = _first_crossing(f, times, r, 0.1)
+    t90 = _first_crossing(f, times, r, 0.9)
+    rise = t90 - t10
+
+    k = int(np.argmax(r))
+    rmax, tpk = float(r[k]), float(times[k])
+    # every interior grid local maximum within PEAK_CANDIDATE_FRACTION of the grid
+    # overshoot of the grid maximum is refined: two humps of nearly equal height
+    # may swap between the grid and the exact response
+    thr = rmax - PEAK_CANDIDATE_FRACTION * abs(rmax - 1.0) - 1e-12
+    inner = np.arange(1, times.size - 1)
+    cand = inner[(r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (r[1:-1] >= thr)]
+    for kc in cand:
+        res = opt.minimize_scalar(
+            lambda t: -f(t),
+            bounds=(times[kc - 1], times[kc + 1]),
+            method="bounded",
+            options={"xatol": 1e-12 * max(1.0, times[kc + 1])},
+        )
+        if -res.fun > rmax:
+            rmax, tpk = float(-res.fun), float(res.x)
+    overshoot = max(0.0, rmax - 1.0)
+
+    settling: dict[float, float] = {}
+    err = np.abs(r - 1.0)
+    for b in bands:
+        outside = np.nonzero(err > b)[0]
+        if outside.size == 0:
+            settling[b] = 0.0
+        elif outside[-1] == times.size - 1:
+            settling[b] = math.inf
+        else:
+            j = int(outside[-1])
+            sgn = 1.0 if r[j] > 1.0 else -1.0
+            settling[b] = float(
+                opt.brentq(
+                    lambda t, s=sgn, b=b: s * (f(t) - 1.0) - b,
+                    times[j],
+                    times[j + 1],
+                    xtol=1e-14,
+                    rtol=1e-13,
+                )
+            )
+    return rise, overshoot, rmax, tpk, settling
+
+
 def step_metrics(
     T: control.LTI,
     *,
@@ -317,53 +385,12 @@ def step_metrics(
         Phi, gam = sys.transition(t - times[k])
         return float(sys.output(Phi @ X[:, k] + gam) / yf)
 
-    t10 = _first_crossing(r_at, times, r, 0.1)
-    t90 = _first_crossing(r_at, times, r, 0.9)
-    rise = t90 - t10
-
-    k = int(np.argmax(r))
-    rmax, tpk = float(r[k]), float(times[k])
-    # every interior grid local maximum within PEAK_CANDIDATE_FRACTION of the grid
-    # overshoot of the grid maximum is refined: two humps of nearly equal height
-    # may swap between the grid and the exact response
-    thr = rmax - PEAK_CANDIDATE_FRACTION * abs(rmax - 1.0) - 1e-12
-    inner = np.arange(1, times.size - 1)
-    cand = inner[(r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (r[1:-1] >= thr)]
-    for kc in cand:
-        res = opt.minimize_scalar(
-            lambda t: -r_at(t),
-            bounds=(times[kc - 1], times[kc + 1]),
-            method="bounded",
-            options={"xatol": 1e-12 * max(1.0, times[kc + 1])},
-        )
-        if -res.fun > rmax:
-            rmax, tpk = float(-res.fun), float(res.x)
-    overshoot = max(0.0, rmax - 1.0)
+    rise, overshoot, rmax, tpk, settling = refine_on_grid(r_at, times, r, bands)
     if overshoot == 0.0:
         peak_time, peak_value = math.nan, yf
     else:
         peak_time, peak_value = tpk, rmax * yf
 
-    settling: dict[float, float] = {}
-    err = np.abs(r - 1.0)
-    for b in bands:
-        outside = np.nonzero(err > b)[0]
-        if outside.size == 0:
-            settling[b] = 0.0
-        elif outside[-1] == times.size - 1:
-            settling[b] = math.inf
-        else:
-            j = int(outside[-1])
-            sgn = 1.0 if r[j] > 1.0 else -1.0
-            settling[b] = float(
-                opt.brentq(
-                    lambda t, s=sgn, b=b: s * (r_at(t) - 1.0) - b,
-                    times[j],
-                    times[j + 1],
-                    xtol=1e-14,
-                    rtol=1e-13,
-                )
-            )
     return StepMetrics(
         final_value=yf,
         overshoot=overshoot,

@@ -38,7 +38,7 @@ import scipy.linalg as la
 import scipy.optimize as opt
 
 from .errors import FlexjointError
-from .metrics import StepMetrics
+from .metrics import StepMetrics, refine_on_grid
 
 __all__ = [
     "MAX_EVENTS_PER_STEP",
@@ -286,16 +286,6 @@ STEP_DEFINITIONS = {
 }
 
 
-def _first_crossing(f, t: np.ndarray, v: np.ndarray, level: float) -> float:
-    i = np.nonzero(v >= level)[0]
-    if i.size == 0:
-        return math.nan
-    k = int(i[0])
-    if k == 0:
-        return float(t[0])
-    return float(opt.brentq(lambda x: f(x) - level, t[k - 1], t[k], xtol=1e-14, rtol=_EPS4))
-
-
 def peak_abs(traj: Trajectory, row: int) -> float:
     """``max |y|`` of output ``row``: the largest grid value refined by a
     bounded scalar search on the exact trajectory around it."""
@@ -334,33 +324,7 @@ def trajectory_step_metrics(
     def f(x: float) -> float:
         return traj.value(row, x) / yf
 
-    rise = _first_crossing(f, t, r, 0.9) - _first_crossing(f, t, r, 0.1)
-    k = int(np.argmax(r))
-    rmax, tpk = float(r[k]), float(t[k])
-    if 0 < k < t.size - 1:
-        res = opt.minimize_scalar(
-            lambda x: -f(x),
-            bounds=(t[k - 1], t[k + 1]),
-            method="bounded",
-            options={"xatol": 1e-12 * max(1.0, t[k + 1])},
-        )
-        if -res.fun > rmax:
-            rmax, tpk = float(-res.fun), float(res.x)
-    overshoot = max(0.0, rmax - 1.0)
-    settling: dict[float, float] = {}
-    err = np.abs(r - 1.0)
-    for b in bands:
-        out = np.nonzero(err > b)[0]
-        if out.size == 0:
-            settling[b] = 0.0
-        elif out[-1] == t.size - 1:
-            settling[b] = math.inf
-        else:
-            j = int(out[-1])
-            sg = 1.0 if r[j] > 1.0 else -1.0
-            settling[b] = float(
-                opt.brentq(lambda x, s=sg, b=b: s * (f(x) - 1.0) - b, t[j], t[j + 1], xtol=1e-14)
-            )
+    rise, overshoot, rmax, tpk, settling = refine_on_grid(f, t, r, tuple(bands))
     return StepMetrics(
         final_value=yf,
         overshoot=overshoot,
