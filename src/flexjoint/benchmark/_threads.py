@@ -17,6 +17,7 @@ import ctypes
 import glob
 import os
 import threading
+import types
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
@@ -26,7 +27,9 @@ import numpy as np
 __all__ = ["set_blas_threads", "single_blas_thread"]
 
 _lock = threading.Lock()
-_state: dict = {"depth": 0, "saved": []}  # process-wide nesting count and saved counts
+# process-wide nesting count and saved thread counts (run-time state: an object,
+# not a module-level container, so the Dask code fingerprint does not see it)
+_state = types.SimpleNamespace(depth=0, saved=[])
 
 # (file pattern next to the numpy package, (get, set) symbol names)
 _LIBS = (
@@ -83,16 +86,16 @@ def single_blas_thread() -> Iterator[None]:
     """
     ctl = _controls()
     with _lock:  # the setting is process-wide: nest by counting, restore once
-        if _state["depth"] == 0:
-            _state["saved"] = [get_fn() for get_fn, _ in ctl]
+        if _state.depth == 0:
+            _state.saved = [get_fn() for get_fn, _ in ctl]
             for _, set_fn in ctl:
                 set_fn(1)
-        _state["depth"] += 1
+        _state.depth += 1
     try:
         yield
     finally:
         with _lock:
-            _state["depth"] -= 1
-            if _state["depth"] == 0:
-                for (_, set_fn), n in zip(ctl, _state["saved"], strict=True):
+            _state.depth -= 1
+            if _state.depth == 0:
+                for (_, set_fn), n in zip(ctl, _state.saved, strict=True):
                     set_fn(n)

@@ -79,18 +79,15 @@ def _figures(
     from ..plots import nichols_plot
     from ..plots.robustness import metric_histograms, metric_scatter
 
-    s0, r0 = results[0]
+    s0 = results[0][0]
     loops = nichols_loops(s0, Gc_v, Gc_p, blocks)
     figs = {
         "nichols.svg": nichols_plot(
             {f"L_p, {len(loops)} samples": loops}, title="position open loops over the box"
         )
     }
-    cols: dict[str, np.ndarray] = {}
-    for _, r in results:
-        for k, v in r.columns().items():
-            cols.setdefault(k, []).append(np.asarray(v, dtype=float))  # type: ignore[attr-defined]
-    cols = {k: np.concatenate(v) for k, v in cols.items()}  # type: ignore[arg-type]
+    parts = [r.columns() for _, r in results]
+    cols = {k: np.concatenate([np.asarray(c[k], dtype=float) for c in parts]) for k in parts[0]}
     metrics = ("overshoot", "rise_time", "settling_time_5%")
     n = int(cols["stable"].size)
     figs["histograms.svg"] = metric_histograms(cols, metrics, title=f"{n} samples")

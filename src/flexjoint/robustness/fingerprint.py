@@ -107,7 +107,8 @@ def code_fingerprint(modules: Iterable[str] = ()) -> dict[str, str]:
     through ``__wrapped__``), its module-level constants (numbers, strings,
     containers, arrays) and, under ``"flexjoint:data"``, the package's TOML
     data files — not file names or line numbers, so identical code installed
-    elsewhere gives the same digest.
+    elsewhere gives the same digest. Module-level containers are taken as
+    constants: run-time state must live in objects (hashed by type only).
 
     Examples
     --------
