@@ -159,6 +159,11 @@ def _refine(fun, lo: np.ndarray, hi: np.ndarray, x0: np.ndarray | None = None) -
 DROP_TOL = 1e-15
 
 
+def _fold_weights(lam: np.ndarray, osc: np.ndarray) -> np.ndarray:
+    """Weights folding conjugate pairs: 2 on the upper mode, 0 on the lower, 1 on real ones."""
+    return np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
+
+
 def _grid_response(
     lam: np.ndarray,
     a: np.ndarray,
@@ -178,7 +183,7 @@ def _grid_response(
     every sample are left out. Also returns ``E`` ``(N, T)``: the envelope
     ``Σ_i |a_i| e^{Re(λ_i) t}`` at the start of each point's segment, an upper
     bound on it over the segment (every term decays)."""
-    w = np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
+    w = _fold_weights(lam, osc)
     aw = a * w
     amp = np.abs(aw)
     live = amp > DROP_TOL
@@ -293,7 +298,7 @@ def _metrics_modal(
     # exact evaluations below: conjugate pairs folded (weight 2 on the upper
     # mode, the lower one dropped; Re(a e^{λt}) + Re(ā e^{λ̄t}) = 2 Re(a e^{λt})),
     # zero-weight columns moved last and cut where every sample has one
-    wf = np.where(osc, np.where(lam.imag > 0, 2.0, 0.0), 1.0)
+    wf = _fold_weights(lam, osc)
     keep = np.argsort(wf == 0.0, axis=1, kind="stable")
     nf = int((wf != 0.0).sum(axis=1).max())
     lam = np.take_along_axis(lam, keep, axis=1)[:, :nf]
