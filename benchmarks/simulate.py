@@ -1,6 +1,6 @@
 """Benchmark: the 55 s four-mass benchmark scenario, example PID, nominal plant.
 
-Times flexjoint's exact piecewise-linear stepping (``flexjoint.benchmark.simulate``)
+Times flexjoint's exact piecewise-linear stepping (``flexjoint.robot_benchmark.simulate``)
 against a straightforward ``scipy.integrate.solve_ivp`` implementation of the
 same run (``simulate_ivp``: one solve_ivp call per 0.5 ms ZOH interval on the
 nonlinear model with ``gear_torque``, same disturbances, noise and delay), in
@@ -28,10 +28,10 @@ import time
 
 import numpy as np
 
-from flexjoint.benchmark.controllers import example_pid
-from flexjoint.benchmark.scenario import make_scenario
-from flexjoint.benchmark.scoring import run_benchmark
-from flexjoint.benchmark.simulate import nominal_model, simulate, simulate_ivp
+from flexjoint.robot_benchmark.controllers import example_pid
+from flexjoint.robot_benchmark.scenario import make_scenario
+from flexjoint.robot_benchmark.scoring import run_benchmark
+from flexjoint.robot_benchmark.simulate import nominal_model, simulate, simulate_ivp
 
 
 def _children_cpu() -> float:
@@ -110,7 +110,7 @@ def main() -> None:
     if not args.no_benchmark:
         _time_benchmark(K, "example PID")
         if args.hinf:
-            from flexjoint.benchmark.hinf_design import design_benchmark_controller
+            from flexjoint.robot_benchmark.hinf_design import design_benchmark_controller
 
             _time_benchmark(design_benchmark_controller()[0], "H-inf loop shaping (14 states)")
 

@@ -6,8 +6,8 @@ d ± 30 % uncertain (Table 5.1 ranges), uniform random samples (seed 0).
 
 1. ``--samples`` (default 10,000) samples through
    :func:`flexjoint.robustness.batch.evaluate`;
-2. the plain loop — ``flexjoint.loops.nested_loop`` (python-control
-   interconnection) + ``flexjoint.metrics.step_metrics`` per sample — on the
+2. the plain loop — ``flexjoint.analysis.loops.nested_loop`` (python-control
+   interconnection) + ``flexjoint.analysis.metrics.step_metrics`` per sample — on the
    same samples (about 3 minutes for 10,000; ``--loop-samples M`` times only
    the first M and extrapolates linearly, printed as such); the largest
    relative difference of every metric between the two;
@@ -27,8 +27,8 @@ import time
 
 import numpy as np
 
-from flexjoint.loops import LoopBlocks, nested_loop
-from flexjoint.metrics import step_metrics
+from flexjoint.analysis.loops import LoopBlocks, nested_loop
+from flexjoint.analysis.metrics import step_metrics
 from flexjoint.models import load_parameter_set, motorlink_ss
 from flexjoint.robustness import UncertainBox, random_samples
 from flexjoint.robustness.batch import evaluate

@@ -32,7 +32,7 @@ def test_design_missing_config_is_one_line_error(capsys):
 
 
 def test_design_bad_field_names_the_field(tmp_path, capsys):
-    from flexjoint.config import default_config_text
+    from flexjoint.design.config import default_config_text
 
     p = tmp_path / "c.toml"
     p.write_text(default_config_text().replace("Kt = 1.0536", "Kt = -1.0"))
@@ -41,7 +41,7 @@ def test_design_bad_field_names_the_field(tmp_path, capsys):
 
 
 def test_design_nan_value_is_named(tmp_path, capsys):
-    from flexjoint.config import default_config_text
+    from flexjoint.design.config import default_config_text
 
     cfg = tmp_path / "c.toml"
     cfg.write_text(default_config_text().replace("Kt = 1.0536", "Kt = nan"))
@@ -72,12 +72,12 @@ def test_design_out_is_a_file_fails_before_designing(tmp_path, capsys):
 
 
 def test_unexpected_exception_is_one_line_exit_3(monkeypatch, capsys, tmp_path):
-    import flexjoint.config
+    import flexjoint.design.config
 
     def boom(*_a, **_k):
         raise ZeroDivisionError("synthetic")
 
-    monkeypatch.setattr(flexjoint.config, "default_config", boom)
+    monkeypatch.setattr(flexjoint.design.config, "default_config", boom)
     monkeypatch.delenv("FLEXJOINT_DEBUG", raising=False)
     assert main(["design", "--quiet", "--out", str(tmp_path / "o")]) == 3
     err = capsys.readouterr().err.strip().splitlines()
@@ -86,7 +86,7 @@ def test_unexpected_exception_is_one_line_exit_3(monkeypatch, capsys, tmp_path):
 
 @pytest.mark.slow
 def test_missed_requirement_exits_1_and_names_it(tmp_path, capsys):
-    from flexjoint.config import default_config_text
+    from flexjoint.design.config import default_config_text
 
     cfg = tmp_path / "c.toml"
     text = default_config_text().replace(

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from flexjoint.analysis.loops import LoopBlocks
 from flexjoint.cli import main
-from flexjoint.config import default_config_text, parse_config, parse_simulation
+from flexjoint.design.config import default_config_text, parse_config, parse_simulation
 from flexjoint.errors import InputError
-from flexjoint.io import lti_to_dict
-from flexjoint.loops import LoopBlocks
+from flexjoint.fileio import lti_to_dict
 from flexjoint.models import load_parameter_set
-from flexjoint.nested_sim import NestedControllers, SimulationSettings, simulate_nested
-from flexjoint.simulation_output import CSV_COLUMNS, load_controllers
+from flexjoint.simulate.nested import NestedControllers, SimulationSettings, simulate_nested
+from flexjoint.simulate.output import CSV_COLUMNS, load_controllers
 from flexjoint.study.printed import printed_tf
 
 FILES = {"simulation.json", "simulation.csv", "simulation.svg"}

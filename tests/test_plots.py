@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from flexjoint.analysis.nichols_loci import s_locus_curve, t_locus_curve
 from flexjoint.errors import InputError
-from flexjoint.nichols_loci import s_locus_curve, t_locus_curve
 from flexjoint.plots import (
     _common,
     bode_plot,
@@ -52,7 +52,7 @@ def test_plots_import_adds_no_matplotlib_module():
     code = (
         "import sys, control\n"
         "before = {m for m in sys.modules if m.startswith('matplotlib')}\n"
-        "import flexjoint.plots, flexjoint.nichols_loci\n"
+        "import flexjoint.plots, flexjoint.analysis.nichols_loci\n"
         "after = {m for m in sys.modules if m.startswith('matplotlib')}\n"
         "print(sorted(after - before))\n"
     )

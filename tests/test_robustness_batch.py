@@ -1,8 +1,8 @@
 """Batch engine (flexjoint.robustness.batch) against per-sample flexjoint computations.
 
-Reference for every number: flexjoint.loops.nested_loop on the physics plant
+Reference for every number: flexjoint.analysis.loops.nested_loop on the physics plant
 (flexjoint.models.motorlink_ss of the sample's parameters) and
-flexjoint.metrics.step_metrics on its position closed loop — an independent
+flexjoint.analysis.metrics.step_metrics on its position closed loop — an independent
 path (python-control interconnection, ssbal realisation, expm discretisation).
 """
 
@@ -14,9 +14,9 @@ from numpy.testing import assert_allclose
 
 import flexjoint.robustness.batch as batch
 import flexjoint.robustness.modal as modal_mod
+from flexjoint.analysis.loops import LoopBlocks, nested_loop
+from flexjoint.analysis.metrics import step_metrics
 from flexjoint.errors import InputError
-from flexjoint.loops import LoopBlocks, nested_loop
-from flexjoint.metrics import step_metrics
 from flexjoint.models import load_parameter_set, motorlink_ss
 from flexjoint.robustness import UncertainBox, corners, random_samples
 from flexjoint.robustness.batch import evaluate

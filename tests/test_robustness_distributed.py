@@ -21,8 +21,8 @@ import numpy as np
 import psutil
 import pytest
 
-from flexjoint import cli_analyze
-from flexjoint.config import default_config_text
+from flexjoint.cli import analyze as cli_analyze
+from flexjoint.design.config import default_config_text
 from flexjoint.errors import InputError
 from flexjoint.models import load_parameter_set
 from flexjoint.robustness import UncertainBox, batch_loop_margins, evaluate, latin_hypercube

@@ -1,13 +1,13 @@
-"""Batched loop margins (flexjoint.robustness.margins) vs flexjoint.metrics.loop_margins."""
+"""Batched loop margins (flexjoint.robustness.margins) vs flexjoint.analysis.metrics.loop_margins."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from flexjoint.analysis.loops import LoopBlocks, nested_loop
+from flexjoint.analysis.metrics import loop_margins
 from flexjoint.errors import InputError
-from flexjoint.loops import LoopBlocks, nested_loop
 from flexjoint.lti import frequency_response
-from flexjoint.metrics import loop_margins
 from flexjoint.models import load_parameter_set, motorlink_ss
 from flexjoint.robustness import UncertainBox, random_samples
 from flexjoint.robustness.margins import batch_loop_margins, position_open_loop_response

@@ -12,12 +12,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from flexjoint.analysis.loops import LoopBlocks, nested_loop, velocity_loop
 from flexjoint.errors import InputError
 from flexjoint.factored import parse_factored
-from flexjoint.loops import LoopBlocks, nested_loop, velocity_loop
 from flexjoint.lti import zpk
 from flexjoint.models import load_parameter_set, motorlink_ss
-from flexjoint.study import reproduce_ch2, reproduce_ch5, reproduce_report
+from flexjoint.study import chapter2 as reproduce_ch2
+from flexjoint.study import chapter5 as reproduce_ch5
+from flexjoint.study import report as reproduce_report
+from flexjoint.study.chapter4 import implied_kt, plant_claims, short_horizon_metrics
 from flexjoint.study.claims import STATUSES, compare
 from flexjoint.study.printed import printed_claim, printed_tf
 from flexjoint.study.reproduce import (
@@ -30,7 +33,6 @@ from flexjoint.study.reproduce import (
     spec_claims,
     structure_note,
 )
-from flexjoint.study.reproduce_ch4 import implied_kt, plant_claims, short_horizon_metrics
 
 #: Fields of every record of claims.json (the brief / flexjoint.study.claims.Claim).
 FIELDS = {"eq", "quantity", "thesis", "computed", "unit", "rel_diff", "status", "note", "tolerance"}

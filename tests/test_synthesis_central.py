@@ -233,7 +233,7 @@ def test_central_general_d11_controller_matches_sb10ad():
 def position_plant():
     """P = T_v/s with the velocity loop closed by the post-processed ch-4
     central controller (lowest pole → 0, fast pole → 800, ×1.2, SPEC §5)."""
-    from flexjoint.loops import LoopBlocks, integrator, velocity_loop
+    from flexjoint.analysis.loops import LoopBlocks, integrator, velocity_loop
 
     Gp = ch4_plant("physics")
     W1, W2 = ch4_weights()

@@ -17,7 +17,7 @@ import control
 import numpy as np
 
 from ..errors import InputError
-from ..io import atomic_open
+from ..fileio import atomic_open
 from ..lti import frequency_response  # noqa: F401  (re-exported)
 
 if TYPE_CHECKING:  # pragma: no cover - typing only

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any
 import control
 import numpy as np
 
+from ..analysis.nichols_loci import gain_db
 from ..errors import InputError
-from ..nichols_loci import gain_db
 from ._common import (
     check_omega,
     check_siso,

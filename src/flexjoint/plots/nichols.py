@@ -1,6 +1,6 @@
 """Nichols chart of open loops with the constant-|T| and constant-|S| loci.
 
-The loci come from :mod:`flexjoint.nichols_loci` (pure computation); this
+The loci come from :mod:`flexjoint.analysis.nichols_loci` (pure computation); this
 module only evaluates open-loop frequency responses and draws. Many loops
 (e.g. hundreds of samples of an uncertainty box) are drawn as one
 :class:`~matplotlib.collections.LineCollection` per label.
@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 import control
 import numpy as np
 
+from ..analysis.nichols_loci import gain_db, s_locus_curve, t_locus_curve
 from ..errors import InputError
-from ..nichols_loci import gain_db, s_locus_curve, t_locus_curve
 from ._common import (
     check_omega,
     check_siso,

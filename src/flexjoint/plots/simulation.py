@@ -31,7 +31,7 @@ def simulation_plot(result: Any, *, title: str | None = None) -> Figure:
 
     Parameters
     ----------
-    result : flexjoint.nested_sim.SimulationResult
+    result : flexjoint.simulate.nested.SimulationResult
     title : str, optional
 
     Returns
@@ -40,10 +40,10 @@ def simulation_plot(result: Any, *, title: str | None = None) -> Figure:
 
     Examples
     --------
-    >>> from flexjoint.loops import LoopBlocks
+    >>> from flexjoint.analysis.loops import LoopBlocks
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.models import load_parameter_set
-    >>> from flexjoint.nested_sim import NestedControllers, SimulationSettings, simulate_nested
+    >>> from flexjoint.simulate.nested import NestedControllers, SimulationSettings, simulate_nested
     >>> c = NestedControllers(load_parameter_set("comau_axis1"), LoopBlocks(Kt=1.0),
     ...                       zpk(0.5, [-1.0], [0.0]), 20.0)
     >>> res = simulate_nested(c, SimulationSettings(amplitude=2.0, duration=0.5))

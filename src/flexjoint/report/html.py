@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputError
-from ..io import atomic_open
+from ..fileio import atomic_open
 
 __all__ = ["CLAIM_COLUMNS", "CLAIM_STATUSES", "Report", "format_value"]
 

@@ -6,7 +6,7 @@ loops of up to :data:`NICHOLS_SAMPLES` samples against the constant-|S| and
 constant-|T| loci), ``histograms.svg`` (metric distributions),
 ``scatter.svg`` (every metric against every uncertain parameter) and a
 self-contained ``report.html`` — and only then writes them with
-:func:`flexjoint.io.atomic_write_files`: a failure midway leaves no partial set.
+:func:`flexjoint.fileio.atomic_write_files`: a failure midway leaves no partial set.
 
 Examples
 --------
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..io import atomic_write_files, json_ready
+from ..fileio import atomic_write_files, json_ready
 from .tables import csv_text
 
 __all__ = ["NICHOLS_SAMPLES", "nichols_loops", "write_analysis"]
@@ -58,7 +58,7 @@ def nichols_loops(samples: Any, Gc_v: Any, Gc_p: Any, blocks: Any, n: int = NICH
     n : int
         At most this many loops.
     """
-    from ..loops import LoopBlocks, nested_loop
+    from ..analysis.loops import LoopBlocks, nested_loop
     from ..models import motorlink_ss
     from ..synthesis.simplify import Zpk
 

@@ -13,7 +13,7 @@ controller states)::
     e_p = r - qm,   r_v = Gr (C_p x_p + D_p e_p),   e_v = r_v - Gs Gf qm',
     u = C_v x_v + D_v e_v,   torque = Kt u,
 
-exactly the interconnection of :func:`flexjoint.loops.nested_loop`. A fixed
+exactly the interconnection of :func:`flexjoint.analysis.loops.nested_loop`. A fixed
 diagonal scaling (from balancing the first sample's matrix) conditions every
 sample the same way.
 
@@ -34,16 +34,16 @@ Then, in batch:
   The response is evaluated on a piecewise-uniform time grid chosen from the
   poles (fine where the fastest modes act, steps capped by the significant
   oscillatory and real modes, growing up to ten times the slowest time
-  constant of each sample, as :func:`flexjoint.metrics.step_metrics`), and
+  constant of each sample, as :func:`flexjoint.analysis.metrics.step_metrics`), and
   the first crossings, the peak and the settling exits are refined by a
   vectorised safeguarded Newton / bisection iteration on the exact modal
   formula (for the peak, on its derivative) — see :mod:`.modal`;
 * samples whose residues fail the checks or amplify round-off (``Σ|ρ_i/λ_i| /
   |y_f|`` above :data:`MODAL_COND_MAX`) or with a pole near the origin fall
-  back to :func:`flexjoint.metrics.step_metrics` on that sample's state space
+  back to :func:`flexjoint.analysis.metrics.step_metrics` on that sample's state space
   (exact discretisation through ``expm``); ``BatchResult.fallback`` marks them.
 
-The definitions are those of :func:`flexjoint.metrics.step_metrics`: final
+The definitions are those of :func:`flexjoint.analysis.metrics.step_metrics`: final
 value = DC gain, overshoot relative to it, rise time 10 → 90 % of it (first
 crossings), settling time = last exit from the band (``inf`` if outside at
 the horizon). Work is done in chunks of ``chunk`` samples (bounded memory),
@@ -73,9 +73,9 @@ import control
 import numpy as np
 import scipy.linalg as la
 
+from ..analysis.metrics import MAX_HORIZON
 from ..errors import InputError, check_positive
 from ..lti import STABILITY_MARGIN, ssbal
-from ..metrics import MAX_HORIZON
 from ..synthesis.simplify import Zpk
 from .modal import MODAL_COND_MAX, batch_step_metrics
 from .uncertain import PARAMETERS, is_physical
@@ -182,7 +182,7 @@ def nested_matrices(
     Gc_v, Gc_p : Zpk, LTI or float
         Fixed velocity and position controllers.
     Gs, Kd, Gr : float
-        Loop blocks of :class:`flexjoint.loops.LoopBlocks` (``Gf = 1/(Kd Gs)``).
+        Loop blocks of :class:`flexjoint.analysis.loops.LoopBlocks` (``Gf = 1/(Kd Gs)``).
     scale : array, optional
         Diagonal state scaling; default from balancing the first sample.
 
@@ -406,7 +406,7 @@ def evaluate(
     Gc_v, Gc_p : Zpk, LTI or float
         Fixed controllers.
     Gs, Kd, Gr : float
-        Loop blocks (see :class:`flexjoint.loops.LoopBlocks`); ``Kt`` is a
+        Loop blocks (see :class:`flexjoint.analysis.loops.LoopBlocks`); ``Kt`` is a
         sampled parameter.
     chunk : int
         Samples per chunk (memory is about ``chunk · n · T · 16`` bytes for a

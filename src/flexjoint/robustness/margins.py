@@ -11,7 +11,7 @@ the controllers are evaluated from their gain, zeros and poles. On a log
 frequency grid the gain crossovers (``|L| = 1``) and phase crossovers
 (``Im L = 0`` with ``Re L < 0``) are bracketed, then refined by vectorised
 bisection on the exact formula. The margins follow
-``control.stability_margins`` (used by :func:`flexjoint.metrics.loop_margins`):
+``control.stability_margins`` (used by :func:`flexjoint.analysis.metrics.loop_margins`):
 the phase margin ``remainder(arg L(jωc), 360°) − 180°`` of smallest modulus
 over the gain crossovers, the gain margin ``1/|L(jω180)|`` of smallest
 ``|log|`` over the phase crossovers (``inf`` if none), and the stability margin

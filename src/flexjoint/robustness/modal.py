@@ -13,8 +13,8 @@ bisection iteration on the exact formula, and grid local maxima close to a
 level or a band are refined as well so that an excursion between grid points
 is not missed. Samples with ill-conditioned residues, a pole near the origin
 or long lightly damped ringing fall back to
-:func:`flexjoint.metrics.step_metrics` (exact ``expm`` discretisation).
-Definitions are those of :func:`flexjoint.metrics.step_metrics`.
+:func:`flexjoint.analysis.metrics.step_metrics` (exact ``expm`` discretisation).
+Definitions are those of :func:`flexjoint.analysis.metrics.step_metrics`.
 
 Examples
 --------
@@ -32,8 +32,8 @@ from typing import Any
 import control
 import numpy as np
 
+from ..analysis.metrics import MAX_HORIZON, step_metrics
 from ..errors import FlexjointError, InputError
-from ..metrics import MAX_HORIZON, step_metrics
 
 __all__ = ["MODAL_COND_MAX", "batch_step_metrics"]
 

@@ -3,7 +3,7 @@
 A table row summarises one sample set (a Table 5.1 row, a corner set, a random
 set): the parameter ranges, how many samples are internally stable, and the
 overshoot, rise-time (10–90 %) and settling-time (5 %) ranges over the stable
-samples. Files are written atomically through :mod:`flexjoint.io`.
+samples. Files are written atomically through :mod:`flexjoint.fileio`.
 
 Examples
 --------
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io import atomic_write_json, atomic_write_text
+from ..fileio import atomic_write_json, atomic_write_text
 from .batch import BatchResult
 from .sweep import Samples
 
@@ -185,5 +185,5 @@ def csv_text(result: BatchResult) -> str:
 
 
 def write_json(path: str | Path, obj: Any) -> Path:
-    """JSON (NaN/inf as null), atomically — :func:`flexjoint.io.atomic_write_json`."""
+    """JSON (NaN/inf as null), atomically — :func:`flexjoint.fileio.atomic_write_json`."""
     return atomic_write_json(path, obj)

@@ -41,7 +41,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError, check_finite, check_positive
 from ..factored import REAL_ROOT_RTOL, ZERO_ROOT_ATOL, Factored, printed_rtol
-from ..io import atomic_open
+from ..fileio import atomic_open
 from ..lti import to_zpk
 from .printed import PrintedClaim
 

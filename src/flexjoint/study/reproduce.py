@@ -13,8 +13,8 @@ Every claim gets one of three statuses: ``reproduced`` (within the tolerance of
 :data:`TOLERANCES`), ``differs`` (with a note on what does agree), or
 ``explained`` (a known cause, cited by its SPEC §12 inconsistency id).
 
-The chapter work lives in :mod:`.reproduce_ch2`, :mod:`.reproduce_ch3`,
-:mod:`.reproduce_ch4`, :mod:`.reproduce_ch5`; the HTML report and figures in
+The chapter work lives in :mod:`.chapter2`, :mod:`.chapter3`,
+:mod:`.chapter4`, :mod:`.chapter5`; the HTML report and figures in
 :mod:`.reproduce_report`.
 
 Examples
@@ -37,11 +37,11 @@ from typing import Any
 import control
 import numpy as np
 
+from ..analysis.metrics import step_metrics
 from ..errors import FlexjointError, InputError
 from ..factored import Factored, factored_from_roots
 from ..lti import to_zpk
-from ..metrics import step_metrics
-from ..specs import Specs, constraints
+from ..shaping.specs import Specs, constraints
 from .claims import Claim, claims_summary, compare, compare_printed, compare_tf
 from .printed import inconsistency, load_common, printed_claim
 
@@ -340,7 +340,7 @@ def printed4(pc: Any, value: float, *, atol: float = 0.0) -> Claim:
 
 def _rise_0_100(T: control.LTI, m: Any) -> float:
     """First time the step response reaches its final value (0→100 % rise time)."""
-    from ..metrics import step_response_exact
+    from ..analysis.metrics import step_response_exact
 
     t, y = step_response_exact(T, t_final=m.peak_time)
     tt = np.linspace(0.0, float(t[-1]), 20001)
@@ -449,7 +449,9 @@ def spec_claims() -> list[Claim]:
     for pc in load_common().claims:
         if pc.quantity in values:
             cl = compare_printed(pc, values[pc.quantity])
-            out.append(with_note([cl], "from the specs of common.toml via flexjoint.specs")[0])
+            out.append(
+                with_note([cl], "from the specs of common.toml via flexjoint.shaping.specs")[0]
+            )
     z = c.zeta
     typo = c.omega_n1 * math.sqrt(max(math.sqrt(1.0 - 4.0 * z**4) - 2.0 * z * z, 0.0))
     pc = printed_claim("§3", "omega_c1")
@@ -520,14 +522,14 @@ def reproduce(
         raise InputError("out_dir", f"{str(out)!r} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
 
-    from . import reproduce_ch2, reproduce_ch3, reproduce_ch4, reproduce_ch5
-    from .reproduce_report import write_outputs
+    from . import chapter2, chapter3, chapter4, chapter5
+    from .report import write_outputs
 
     runners = {
-        2: reproduce_ch2.chapter2,
-        3: reproduce_ch3.chapter3,
-        4: reproduce_ch4.chapter4,
-        5: reproduce_ch5.chapter5,
+        2: chapter2.chapter2,
+        3: chapter3.chapter3,
+        4: chapter4.chapter4,
+        5: chapter5.chapter5,
     }
     timings: dict[str, float] = {}
     t0 = time.perf_counter()

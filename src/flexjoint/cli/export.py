@@ -1,0 +1,97 @@
+"""The ``flexjoint export`` subcommand (thin: the work is in :mod:`flexjoint.discrete.export`).
+
+    flexjoint export CONTROLLER.json --fs HZ --format json|c
+        [--loop velocity|position|both] [--method tustin|zoh] [--prewarp RAD_S]
+        [--allow-fast-poles] [--out DIR]
+
+Wired into :mod:`flexjoint.cli.main` by ``cli_export.add_parser(sub)``; errors are
+reported by ``cli.main`` (exit status 2, one ``error: <field>: ...`` line).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the ``export`` subcommand on ``subparsers``.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser(prog="flexjoint")
+    >>> e = add_parser(p.add_subparsers(dest="command"))
+    >>> a = p.parse_args(["export", "c.json", "--fs", "2000", "--format", "c"])
+    >>> a.fs, a.format, a.loop, a.method, a.prewarp
+    (2000.0, 'c', 'both', 'tustin', None)
+    """
+    e = subparsers.add_parser(
+        "export",
+        help="discretise a designed controller and export it (JSON or C header)",
+        description="Discretise the loop controllers of a controller.json (written by "
+        "`flexjoint design`) at the sample rate FS (Tustin, optionally prewarped, or ZOH), "
+        "check the discrete frequency response against the continuous one up to 0.2 x "
+        "Nyquist, split into real second-order sections (direct form II transposed) and "
+        "write flexjoint_<loop>.json or a self-contained C99 header flexjoint_<loop>.h.",
+    )
+    e.add_argument("controller", type=Path, metavar="CONTROLLER.json", help="design output")
+    e.add_argument("--fs", type=float, required=True, metavar="HZ", help="sample rate (Hz)")
+    e.add_argument("--format", choices=("json", "c"), required=True, help="coefficient file format")
+    e.add_argument(
+        "--loop",
+        choices=("velocity", "position", "both"),
+        default="both",
+        help="which loop controller(s) to export (default: both)",
+    )
+    e.add_argument(
+        "--method", choices=("tustin", "zoh"), default="tustin", help="discretisation method"
+    )
+    e.add_argument(
+        "--prewarp",
+        type=float,
+        default=None,
+        metavar="RAD_S",
+        help="Tustin prewarping frequency (rad/s), in (0, pi*fs)",
+    )
+    e.add_argument(
+        "--allow-fast-poles",
+        action="store_true",
+        help="discretise (with a warning) even if a controller pole lies beyond Nyquist",
+    )
+    e.add_argument("--out", type=Path, default=Path("flexjoint-export"), help="output directory")
+    e.set_defaults(func=run)
+    return e
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``flexjoint export``; prints one line per exported loop.
+
+    Returns 0 on success; bad input raises :class:`flexjoint.errors.InputError`
+    (turned into exit status 2 by ``cli.main``).
+    """
+    from ..discrete.export import LOOPS, export_controller
+
+    loops = LOOPS if args.loop == "both" else (args.loop,)
+    results = export_controller(
+        args.controller,
+        args.fs,
+        args.format,
+        loops=loops,
+        method=args.method,
+        prewarp=args.prewarp,
+        out=args.out,
+        allow_fast_poles=args.allow_fast_poles,
+    )
+    for r in results:
+        c = r.comparison
+        print(
+            f"{r.loop:9s} controller: {r.sos.n_sections} sections at {r.sos.fs:g} Hz "
+            f"({args.method}), fastest pole {r.nyquist_ratio:.3g} x Nyquist, "
+            f"max |Kd - K|/|K| = {c.max_rel_diff:.3g} at {c.omega_at_max:.4g} rad/s "
+            f"(up to {c.max_fraction:g} x Nyquist); wrote {r.path}"
+        )
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,421 @@
+"""TOML design configurations: schema, validation and the built-in default.
+
+A config names a parameter set (built-in or a file), optional parameter
+overrides, the loop blocks, the solver, and for each loop either explicit
+weights or ``weights = "from_specs"`` with specs and shaping frequencies. Every
+problem is an :class:`~flexjoint.errors.InputError` naming the dotted field.
+
+Schema (see ``flexjoint/configs/comau_axis1_ch4.toml`` for a full example)::
+
+    name = "..."
+    [plant]      parameter_set = "comau_axis1" | "path.toml";  [plant.parameters] overrides
+    [blocks]     Kt (required), Kt_note, Gs, Kd
+    [solver]     name = "central" | "lmi" | "riccati", relax
+    [velocity] / [position]
+        W1, lambda, W2, [W3], [WS], [WT]      transfer functions as factored strings
+        or: weights = "from_specs", [.specs] overshoot, rise_time, settling_time,
+            ramp_error, and omega1, omega3, lam_factor
+        [.post]  cancel_rtol, remove_pairs_below, integrator, fast_pole, kc, [.post.kc_search]
+        [.requirements] overshoot_max, rise_time_max, settling_time_max
+    [simulation] (optional, read by `flexjoint simulate`; see parse_simulation)
+        amplitude, reference, duration, torque_limit, mode, fs, method,
+        load_step, load_time, substeps
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+
+from ..analysis.loops import LoopBlocks
+from ..errors import FlexjointError, InputError, check_positive
+from ..factored import parse_factored
+from ..models import MotorLinkParams, load_parameter_set
+from ..shaping.specs import Specs, constraints
+from ..shaping.weights import weights_from_constraints
+from .job import DesignConfig, KcSearch, LoopSpec, PostProcessing, Requirements
+
+__all__ = [
+    "DEFAULT_CONFIG",
+    "default_config",
+    "load_config",
+    "parse_config",
+    "parse_simulation",
+    "read_toml",
+]
+
+#: Name of the built-in default config (the study's chapter-4 design).
+DEFAULT_CONFIG = "comau_axis1_ch4"
+SOLVERS = ("central", "lmi", "riccati")
+
+_TOP = {"name", "description", "plant", "blocks", "solver", "velocity", "position", "simulation"}
+_LOOP = {
+    "link_requirements",
+    "W1",
+    "lambda",
+    "W2",
+    "W3",
+    "WS",
+    "WT",
+    "weights",
+    "specs",
+    "omega1",
+    "omega3",
+    "lam_factor",
+    "post",
+    "requirements",
+}
+_POST = {"cancel_rtol", "remove_pairs_below", "integrator", "fast_pole", "kc", "kc_search"}
+_KCS = {"lo", "hi", "points", "phase_margin_min", "gain_margin_min_db", "safety"}
+_REQ = {"overshoot_max", "rise_time_max", "settling_time_max"}
+_SPECS = {"overshoot", "rise_time", "settling_time", "settling_band", "ramp_error"}
+_SIM_NUMBERS = {"amplitude", "duration", "torque_limit", "fs", "load_step", "load_time"}
+_SIM_WORDS = {"reference", "mode", "method"}
+
+
+def _table(where: str, value: Any, allowed: set[str]) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise InputError(where, f"must be a table, got {type(value).__name__}")
+    unknown = sorted(set(value) - allowed)
+    if unknown:
+        raise InputError(
+            f"{where}.{unknown[0]}" if where else unknown[0],
+            f"unknown key; allowed: {sorted(allowed)}",
+        )
+    return value
+
+
+def _number(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(where, f"must be a number, got {value!r}")
+    return float(value)
+
+
+def _tf(where: str, value: Any) -> control.TransferFunction:
+    if isinstance(value, bool):
+        raise InputError(where, f"must be a transfer function string or a number, got {value!r}")
+    if isinstance(value, (int, float)):
+        return control.tf([float(value)], [1.0])
+    if not isinstance(value, str):
+        raise InputError(where, f"must be a transfer function string, got {type(value).__name__}")
+    return parse_factored(value, field=where).tf()
+
+
+def _check_weight(
+    where: str, W: control.TransferFunction, *, allow_origin: bool, proper: bool = True
+) -> None:
+    """Positive gain, proper (synthesis weights; verification weights WS, WT may
+    be improper), and stable (poles at the origin allowed for W1, WS)."""
+    from ..lti import to_zpk
+
+    k, z, p = to_zpk(W, cancel_rtol=0.0)
+    if not k > 0 or not np.isfinite(k):
+        raise InputError(where, f"weight gain must be finite and > 0, got {k:g}")
+    if proper and len(z) > len(p):
+        raise InputError(
+            where,
+            f"improper weight ({len(z)} zeros > {len(p)} poles); "
+            "weights must be proper (put derivative factors on the plant side)",
+        )
+    bad = [r for r in p if r.real > 0 or (r.real == 0 and not (allow_origin and abs(r) == 0))]
+    if bad:
+        raise InputError(
+            where,
+            f"unstable weight: poles {[complex(b) for b in bad]} must have "
+            "negative real parts" + (" (or lie at the origin)" if allow_origin else ""),
+        )
+
+
+def _post(where: str, t: dict[str, Any]) -> PostProcessing:
+    t = _table(where, t, _POST)
+    kw: dict[str, Any] = {}
+    for key in ("cancel_rtol", "remove_pairs_below", "fast_pole", "kc"):
+        if key in t:
+            kw[key] = _number(f"{where}.{key}", t[key])
+    if "integrator" in t:
+        if not isinstance(t["integrator"], bool):
+            raise InputError(
+                f"{where}.integrator", f"must be true or false, got {t['integrator']!r}"
+            )
+        kw["integrator"] = t["integrator"]
+    if "kc_search" in t:
+        s = _table(f"{where}.kc_search", t["kc_search"], _KCS)
+        skw = {k: _number(f"{where}.kc_search.{k}", v) for k, v in s.items() if k != "points"}
+        if "points" in s:
+            if not isinstance(s["points"], int) or isinstance(s["points"], bool):
+                raise InputError(
+                    f"{where}.kc_search.points", f"must be an integer, got {s['points']!r}"
+                )
+            skw["points"] = s["points"]
+        kw["kc_search"] = _wrap(f"{where}.kc_search", KcSearch, **skw)
+    return _wrap(where, PostProcessing, **kw)
+
+
+def _wrap(where: str, cls: type, **kw: Any) -> Any:
+    """Construct ``cls`` and prefix the field names of its errors with ``where``."""
+    try:
+        return cls(**kw)
+    except InputError as exc:
+        field = exc.field
+        for prefix in ("kc_search.", "post.", "requirements.", "blocks.", "specs."):
+            if field.startswith(prefix):
+                field = field[len(prefix) :]
+        raise InputError(f"{where}.{field}", str(exc).split(": ", 1)[1]) from None
+
+
+def _requirements(where: str, value: Any) -> Requirements:
+    r = _table(where, value, _REQ)
+    return _wrap(where, Requirements, **{k: _number(f"{where}.{k}", v) for k, v in r.items()})
+
+
+def _loop(where: str, t: Any) -> LoopSpec:
+    t = _table(where, t, _LOOP)
+    req = _requirements(f"{where}.requirements", t.get("requirements", {}))
+    link_req = None
+    if "link_requirements" in t:
+        link_req = _requirements(f"{where}.link_requirements", t["link_requirements"])
+    post = _post(f"{where}.post", t.get("post", {}))
+    extra = {k: _tf(f"{where}.{k}", t[k]) for k in ("W3", "WS", "WT") if k in t}
+    for key in ("WS", "WT"):
+        if key in extra:
+            _check_weight(f"{where}.{key}", extra[key], allow_origin=True, proper=False)
+    if t.get("weights") == "from_specs":
+        for key in ("W1", "W2", "lambda"):
+            if key in t:
+                raise InputError(f"{where}.{key}", 'must not be given with weights = "from_specs"')
+        sp = _table(f"{where}.specs", t.get("specs", {}), _SPECS)
+        for key in ("overshoot", "rise_time", "settling_time"):
+            if key not in sp:
+                raise InputError(f"{where}.specs.{key}", 'required with weights = "from_specs"')
+        specs = _wrap(
+            f"{where}.specs", Specs, **{k: _number(f"{where}.specs.{k}", v) for k, v in sp.items()}
+        )
+        for key in ("omega1", "omega3"):
+            if key not in t:
+                raise InputError(f"{where}.{key}", 'required with weights = "from_specs"')
+        c = constraints(specs)
+        omega1 = _number(f"{where}.omega1", t["omega1"])
+        omega3 = _number(f"{where}.omega3", t["omega3"])
+        lam_factor = _number(f"{where}.lam_factor", t.get("lam_factor", 0.1))
+        try:
+            w = weights_from_constraints(c, omega1, omega3, lam_factor)
+        except InputError as exc:
+            raise InputError(f"{where}.{exc.field}", str(exc).split(": ", 1)[1]) from None
+        return LoopSpec(
+            W1=w.WS,
+            lam=w.lam,
+            W2=w.W2mod,
+            post=post,
+            requirements=req,
+            link_requirements=link_req,
+            WS=extra.get("WS", w.WS),
+            WT=extra.get("WT", w.WT),
+            W3=extra.get("W3"),
+        )
+    if "weights" in t:
+        raise InputError(
+            f"{where}.weights", f'the only allowed value is "from_specs", got {t["weights"]!r}'
+        )
+    for key in ("W1", "W2", "lambda"):
+        if key not in t:
+            raise InputError(f"{where}.{key}", 'missing (or set weights = "from_specs")')
+    lam = check_positive(f"{where}.lambda", _number(f"{where}.lambda", t["lambda"]))
+    spec = LoopSpec(
+        W1=_tf(f"{where}.W1", t["W1"]),
+        lam=lam,
+        W2=_tf(f"{where}.W2", t["W2"]),
+        post=post,
+        requirements=req,
+        link_requirements=link_req,
+        **extra,
+    )
+    _check_weight(f"{where}.W1", spec.W1, allow_origin=True)
+    _check_weight(f"{where}.W2", control.tf(spec.W2), allow_origin=False)
+    if spec.W3 is not None:
+        _check_weight(f"{where}.W3", control.tf(spec.W3), allow_origin=False)
+    return spec
+
+
+def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> DesignConfig:
+    """Validate a config mapping (as read from TOML) into a :class:`DesignConfig`.
+
+    Examples
+    --------
+    >>> parse_config({"plant": {}})
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: plant.parameter_set: missing
+    """
+    data = _table("", data, _TOP)
+    plant = _table("plant", data.get("plant", {}), {"parameter_set", "parameters"})
+    if "parameter_set" not in plant:
+        raise InputError("plant.parameter_set", "missing")
+    ps = plant["parameter_set"]
+    if not isinstance(ps, str):
+        raise InputError("plant.parameter_set", f"must be a name or a path, got {ps!r}")
+    if ps.endswith(".toml") and base_dir is not None and not Path(ps).is_absolute():
+        ps = str(base_dir / ps)
+    try:
+        params = load_parameter_set(ps)
+    except InputError as exc:
+        field = exc.field if exc.field.startswith("plant.") else f"plant.{exc.field}"
+        raise InputError(field, str(exc).split(": ", 1)[1]) from None
+    if not isinstance(params, MotorLinkParams):
+        raise InputError(
+            "plant.parameter_set",
+            f"the nested design needs a motor-link model, {ps!r} is a {type(params).__name__}",
+        )
+    overrides = plant.get("parameters", {})
+    if not isinstance(overrides, dict):
+        raise InputError("plant.parameters", "must be a table of parameter overrides")
+    for key, value in overrides.items():
+        if key not in ("Jm", "Jl", "fm", "f", "K", "Kr", "d"):
+            raise InputError(
+                f"plant.parameters.{key}", "unknown parameter; allowed: Jm, Jl, fm, f, K, Kr, d"
+            )
+        params = _replace(params, key, value)
+    if "blocks" not in data:
+        raise InputError(
+            "blocks.Kt", "missing (the motor torque constant; the study's (4.15) implies 1.0536)"
+        )
+    bl = _table("blocks", data["blocks"], {"Kt", "Kt_note", "Gs", "Kd"})
+    if "Kt" not in bl:
+        raise InputError(
+            "blocks.Kt", "missing (the motor torque constant; the study's (4.15) implies 1.0536)"
+        )
+    note = bl.get("Kt_note", "given in the config")
+    if not isinstance(note, str):
+        raise InputError("blocks.Kt_note", "must be a string")
+    bkw = {k: _number(f"blocks.{k}", bl[k]) for k in ("Kt", "Gs", "Kd") if k in bl}
+    blocks = _wrap("blocks", LoopBlocks, Kt_note=note, **bkw)
+    sol = _table("solver", data.get("solver", {}), {"name", "relax"})
+    solver = sol.get("name", "central")
+    if solver not in SOLVERS:
+        raise InputError("solver.name", f"must be one of {list(SOLVERS)}, got {solver!r}")
+    relax = _number("solver.relax", sol.get("relax", 1.02))
+    if not 1.0005 <= relax <= 2.0:
+        raise InputError("solver.relax", f"must lie in [1.0005, 2], got {relax:g}")
+    for key in ("velocity", "position"):
+        if key not in data:
+            raise InputError(key, "missing loop table")
+    if "simulation" in data:
+        parse_simulation(data["simulation"])  # validated now; used by `flexjoint simulate`
+    name = data.get("name", "design")
+    if not isinstance(name, str) or not name:
+        raise InputError("name", f"must be a non-empty string, got {name!r}")
+    return DesignConfig(
+        params=params,
+        blocks=blocks,
+        velocity=_loop("velocity", data["velocity"]),
+        position=_loop("position", data["position"]),
+        solver=solver,
+        relax=relax,
+        name=name,
+        parameter_set=plant["parameter_set"],
+    )
+
+
+def parse_simulation(value: Any = None, **overrides: Any) -> Any:
+    """Validate the optional ``[simulation]`` table into
+    :class:`flexjoint.simulate.nested.SimulationSettings`.
+
+    Keys: ``amplitude`` (rad, motor-angle reference step, or ramp slope in
+    rad/s), ``reference`` ("step" | "ramp"), ``duration`` (s),
+    ``torque_limit`` (N m, ``inf`` allowed), ``mode`` ("continuous" |
+    "discrete"), ``fs`` (Hz), ``method`` ("tustin" | "zoh"), ``load_step``
+    (N m on the link), ``load_time`` (s), ``substeps`` (integer). Missing keys
+    take the defaults of ``SimulationSettings``. ``overrides`` (e.g. command
+    line flags) replace table values; ``None`` means "not given".
+
+    Examples
+    --------
+    >>> parse_simulation({"amplitude": 0.5, "mode": "discrete"}, fs=4000.0).fs
+    4000.0
+    >>> parse_simulation({"torque_limit": -3})
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: simulation.torque_limit: must be > 0 (N m) or inf, got -3.0
+    """
+    from ..simulate.nested import SimulationSettings
+
+    t = _table(
+        "simulation", {} if value is None else value, _SIM_NUMBERS | _SIM_WORDS | {"substeps"}
+    )
+    kw: dict[str, Any] = {
+        k: _number(f"simulation.{k}", v) for k, v in t.items() if k in _SIM_NUMBERS
+    }
+    for key in _SIM_WORDS & set(t):
+        if not isinstance(t[key], str):
+            raise InputError(f"simulation.{key}", f"must be a string, got {t[key]!r}")
+        kw[key] = t[key]
+    if "substeps" in t:
+        if isinstance(t["substeps"], bool) or not isinstance(t["substeps"], int):
+            raise InputError("simulation.substeps", f"must be an integer, got {t['substeps']!r}")
+        kw["substeps"] = t["substeps"]
+    for key, v in overrides.items():
+        if key not in _SIM_NUMBERS | _SIM_WORDS | {"substeps"}:
+            raise InputError(f"simulation.{key}", "unknown setting")
+        if v is not None:
+            kw[key] = v
+    return SimulationSettings(**kw)
+
+
+def _replace(params: MotorLinkParams, key: str, value: Any) -> MotorLinkParams:
+    v = _number(f"plant.parameters.{key}", value)
+    try:
+        return params.replace(**{key: v})
+    except InputError as exc:
+        raise InputError(f"plant.parameters.{key}", str(exc).split(": ", 1)[1]) from None
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; unreadable or invalid files are an ``InputError`` on ``config``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("config", f"file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError("config", f"cannot read {path}: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("config", f"{path} is not valid TOML: {exc}") from None
+
+
+def load_config(path: str | Path) -> DesignConfig:
+    """Read and validate a TOML design config.
+
+    Examples
+    --------
+    >>> load_config("missing.toml")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: config: file not found: missing.toml
+    """
+    p = Path(path)
+    return parse_config(read_toml(p), base_dir=p.parent)
+
+
+def default_config_text() -> str:
+    """The built-in default config as TOML text (a template for users)."""
+    return (resources.files("flexjoint.configs") / f"{DEFAULT_CONFIG}.toml").read_text("utf-8")
+
+
+def default_config() -> DesignConfig:
+    """The built-in default: the study's chapter-4 COMAU axis-1 nested design.
+
+    Examples
+    --------
+    >>> default_config().blocks.Kt
+    1.0536
+    """
+    try:
+        return parse_config(tomllib.loads(default_config_text()))
+    except FlexjointError as exc:  # pragma: no cover - shipped data is tested
+        raise FlexjointError(f"built-in config is invalid: {exc}") from exc

@@ -1,0 +1,474 @@
+"""The main job: physical joint + loop specs -> verified nested H-infinity controller.
+
+:func:`design_nested` runs, for the velocity loop and then the position loop:
+
+1. the synthesis plant (velocity: ``Kt Gs Gf Gp``; position: ``T_v / s``),
+2. the mixed-sensitivity synthesis with ``W1mod = W1 s^k/(s+lambda)^k`` (1.27)
+   and ``W2`` (1.28), verified by :mod:`flexjoint.synthesis` (re-measured
+   ``||Tzw||inf`` and internal stability),
+3. the study's post-processing steps (SPEC §5), each re-verified,
+4. the gain ``Kc``: given, or searched as the largest gain that meets the loop's
+   requirements (overshoot, rise time, stability margins),
+5. the loop's metrics from the state-space closed loop with the physical blocks.
+
+Every decision is recorded in :attr:`LoopDesign.log`, so a reviewer can see what
+was tried and why the design stopped.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import numpy as np
+
+from ..analysis.loops import Loop, LoopBlocks, NestedLoop, integrator, nested_loop, velocity_loop
+from ..analysis.metrics import LoopMargins, StepMetrics, loop_margins, step_metrics
+from ..errors import FlexjointError, InputError, check_positive, check_range
+from ..lti import minreal_ss, to_zpk
+from ..models import MotorLinkParams, motor_to_link_ss, motorlink_ss
+from ..shaping.weights import w1mod
+from ..synthesis import HinfResult, mixsyn
+from ..synthesis.simplify import SimplifyResult, Zpk, simplify_controller
+
+__all__ = [
+    "DesignConfig",
+    "KcSearch",
+    "LoopDesign",
+    "LoopSpec",
+    "NestedDesign",
+    "PostProcessing",
+    "Requirements",
+    "design_nested",
+]
+
+Progress = Callable[[str], None]
+#: Bisection steps refining Kc between two grid points (ratio^(1/2^8) precision).
+KC_BISECT_STEPS = 8
+
+
+@dataclass(frozen=True)
+class Requirements:
+    """Time-domain requirements a loop is checked against (``None``: not checked).
+
+    Examples
+    --------
+    >>> Requirements(overshoot_max=0.01, rise_time_max=0.2).rise_time_max
+    0.2
+    """
+
+    overshoot_max: float | None = None
+    rise_time_max: float | None = None
+    settling_time_max: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.overshoot_max is not None:
+            # a fraction (0.01 = 1 %); 10 meaning "10 %" would silently allow 1000 %
+            check_range("requirements.overshoot_max", self.overshoot_max, 0.0, 1.0, hi_open=True)
+        for name in ("rise_time_max", "settling_time_max"):
+            v = getattr(self, name)
+            if v is not None:
+                check_positive(f"requirements.{name}", v)
+
+    def describe(self, scale: float = 1.0) -> str:
+        """The requirements as text, e.g. ``overshoot <= 0.8 %, rise time <= 0.16 s``."""
+        parts = []
+        if self.overshoot_max is not None:
+            parts.append(f"overshoot <= {100 * scale * self.overshoot_max:.3g} %")
+        if self.rise_time_max is not None:
+            parts.append(f"rise time <= {scale * self.rise_time_max:.3g} s")
+        if self.settling_time_max is not None:
+            parts.append(f"settling time <= {scale * self.settling_time_max:.3g} s")
+        return ", ".join(parts) or "no requirements"
+
+    def check(self, m: StepMetrics, scale: float = 1.0) -> dict[str, dict[str, Any]]:
+        """Each requirement with the measured value and a pass flag against
+        ``scale`` times the limit (``scale < 1``: with a safety margin)."""
+        out: dict[str, dict[str, Any]] = {}
+        pairs = (
+            ("overshoot", self.overshoot_max, m.overshoot),
+            ("rise_time", self.rise_time_max, m.rise_time),
+            ("settling_time", self.settling_time_max, m.settling_time),
+        )
+        for name, limit, value in pairs:
+            if limit is not None:
+                out[name] = {"limit": limit, "value": value, "passed": bool(value <= scale * limit)}
+        return out
+
+
+@dataclass(frozen=True)
+class KcSearch:
+    """Search for the largest loop gain ``Kc`` in ``[lo, hi]`` that keeps the loop
+    stable, meets :attr:`LoopSpec.requirements` (and the link requirements) with
+    the safety factor applied to every limit (``safety = 0.8``: aim at 80 % of
+    each limit, so the final design meets its requirements with a margin), and
+    the margin floors.
+
+    Examples
+    --------
+    >>> KcSearch(lo=0.1, hi=10.0).points
+    25
+    """
+
+    lo: float = 0.1
+    hi: float = 10.0
+    points: int = 25
+    phase_margin_min: float = 45.0
+    gain_margin_min_db: float = 6.0
+    safety: float = 0.8
+
+    def __post_init__(self) -> None:
+        check_range("kc_search.safety", self.safety, 0.0, 1.0, lo_open=True)
+        check_positive("kc_search.lo", self.lo)
+        check_positive("kc_search.hi", self.hi)
+        if self.hi <= self.lo:
+            raise InputError("kc_search.hi", f"must be > lo = {self.lo:g}, got {self.hi:g}")
+        if not isinstance(self.points, int) or not 3 <= self.points <= 400:
+            raise InputError(
+                "kc_search.points", f"must be an integer in [3, 400], got {self.points!r}"
+            )
+        check_positive("kc_search.phase_margin_min", self.phase_margin_min, allow_zero=True)
+        check_positive("kc_search.gain_margin_min_db", self.gain_margin_min_db, allow_zero=True)
+
+
+@dataclass(frozen=True)
+class PostProcessing:
+    """The study's controller post-processing (SPEC §5), in its order.
+
+    Parameters
+    ----------
+    remove_pairs_below : float, optional
+        Step 1: drop real pole-zero pairs below this frequency (rad/s).
+    cancel_rtol : float, optional
+        Cancel pole-zero pairs that coincide to this relative tolerance.
+    integrator : bool
+        Step 2: move the lowest pole to the origin.
+    fast_pole : float, optional
+        Step 3: replace the fastest real pole, if faster than this, by ``-fast_pole``.
+    kc : float, optional
+        Step 4: fixed gain; ignored when ``kc_search`` is given.
+    kc_search : KcSearch, optional
+    """
+
+    remove_pairs_below: float | None = None
+    cancel_rtol: float | None = 1e-4
+    integrator: bool = False
+    fast_pole: float | None = None
+    kc: float = 1.0
+    kc_search: KcSearch | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("remove_pairs_below", "cancel_rtol", "fast_pole"):
+            v = getattr(self, name)
+            if v is not None:
+                check_positive(f"post.{name}", v)
+        check_positive("post.kc", self.kc)
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """Weights, post-processing and requirements of one loop.
+
+    ``W1`` is the sensitivity weight as designed (poles at the origin allowed);
+    the synthesis uses ``W1mod = W1 s^k/(s+lam)^k`` (1.27) with ``k`` its number of
+    poles at the origin. ``W2`` is the synthesis weight on ``T`` (``W2mod``,
+    1.28); ``W3`` an optional weight on ``K S``. ``WS``/``WT`` are verification
+    weights reported with the result.
+    """
+
+    W1: control.LTI
+    lam: float
+    W2: control.LTI | float
+    W3: control.LTI | float | None = None
+    post: PostProcessing = field(default_factory=PostProcessing)
+    requirements: Requirements = field(default_factory=Requirements)
+    WS: control.LTI | None = None
+    WT: control.LTI | None = None
+    link_requirements: Requirements | None = None
+
+    def __post_init__(self) -> None:
+        check_positive("lam", self.lam)
+
+    def w1mod(self) -> control.TransferFunction:
+        """The synthesis-ready ``W1mod`` (1.27)."""
+        _, _, p = to_zpk(control.tf(self.W1), cancel_rtol=0.0)
+        k = int(np.sum(np.abs(p) < 1e-12))
+        return control.tf(self.W1) if k == 0 else w1mod(control.tf(self.W1), k, self.lam)
+
+
+@dataclass(frozen=True)
+class DesignConfig:
+    """Everything the nested design needs (see :mod:`flexjoint.design.config` for TOML).
+
+    Examples
+    --------
+    >>> from flexjoint.design.config import default_config
+    >>> default_config().solver
+    'central'
+    """
+
+    params: MotorLinkParams
+    blocks: LoopBlocks
+    velocity: LoopSpec
+    position: LoopSpec
+    solver: str = "central"
+    relax: float = 1.02
+    name: str = "design"
+    parameter_set: str = ""
+
+
+@dataclass(frozen=True)
+class LoopDesign:
+    """One designed loop: synthesis, post-processing, final controller, metrics."""
+
+    name: str
+    synthesis: HinfResult
+    simplify: SimplifyResult
+    kc: float
+    controller: Zpk
+    loop: Loop
+    metrics: StepMetrics
+    margins: LoopMargins
+    requirements: dict[str, dict[str, Any]]
+    log: tuple[str, ...]
+
+    @property
+    def passed(self) -> bool:
+        """All requirements met and the loop internally stable."""
+        return self.loop.stable and all(r["passed"] for r in self.requirements.values())
+
+
+@dataclass(frozen=True)
+class NestedDesign:
+    """The nested design: both loops, the full nested loop and the link output."""
+
+    config: DesignConfig
+    velocity: LoopDesign
+    position: LoopDesign
+    nested: NestedLoop
+    link_metrics: StepMetrics | None
+
+    @property
+    def passed(self) -> bool:
+        """Both loops meet their requirements; the nested loop is internally stable."""
+        return self.velocity.passed and self.position.passed and self.nested.stable
+
+
+def _steps(post: PostProcessing, K: Zpk) -> list[tuple[str, dict[str, Any]]]:
+    steps: list[tuple[str, dict[str, Any]]] = []
+    if post.cancel_rtol is not None:
+        steps.append(("cancel_coincident_pairs", {"rtol": post.cancel_rtol}))
+    if post.remove_pairs_below is not None:
+        steps.append(("remove_low_frequency_pairs", {"omega_max": post.remove_pairs_below}))
+    if post.integrator:
+        steps.append(("integrator_from_lowest_pole", {}))
+    if post.fast_pole is not None:
+        real = [abs(p) for p in K.poles if p.imag == 0 and p.real < 0]
+        fastest = max(real, default=0.0)
+        if fastest > post.fast_pole:
+            steps.append(("replace_fast_pole", {"old": fastest, "new": post.fast_pole}))
+    return steps
+
+
+Evaluator = Callable[[Zpk], tuple[Loop, control.StateSpace | None]]
+
+
+@dataclass(frozen=True)
+class _Eval:
+    loop: Loop
+    metrics: StepMetrics | None
+    margins: LoopMargins | None
+    link: StepMetrics | None
+
+
+def _evaluate(make_loop: Evaluator, K: Zpk) -> _Eval:
+    loop, link = make_loop(K)
+    if not loop.stable:
+        return _Eval(loop, None, None, None)
+    try:
+        # metrics are input-output properties: evaluate them on minimal
+        # realisations (internal stability was judged on the full loop above)
+        m, mg = step_metrics(minreal_ss(loop.T)), loop_margins(minreal_ss(loop.L))
+        ml = step_metrics(minreal_ss(link)) if link is not None else None
+    except FlexjointError:
+        return _Eval(loop, None, None, None)
+    return _Eval(loop, m, mg, ml)
+
+
+def _checks(spec: LoopSpec, ev: _Eval, scale: float = 1.0) -> dict[str, dict[str, Any]]:
+    assert ev.metrics is not None
+    out = spec.requirements.check(ev.metrics, scale)
+    if spec.link_requirements is not None and ev.link is not None:
+        out.update(
+            {f"link_{k}": v for k, v in spec.link_requirements.check(ev.link, scale).items()}
+        )
+    return out
+
+
+def _search_kc(
+    make_loop: Evaluator, K: Zpk, spec: LoopSpec, log: list[str], spec_name: str = "loop"
+) -> float:
+    s = spec.post.kc_search
+    assert s is not None
+    grid = np.geomspace(s.lo, s.hi, s.points)
+
+    def ok(kc: float) -> tuple[bool, str]:
+        ev = _evaluate(make_loop, Zpk(K.gain * kc, K.zeros, K.poles))
+        if ev.metrics is None or ev.margins is None:
+            return False, "unstable"
+        m, mg = ev.metrics, ev.margins
+        checks = _checks(spec, ev, s.safety)
+        gm_db = 20 * math.log10(mg.gain_margin) if 0 < mg.gain_margin < math.inf else math.inf
+        good = all(c["passed"] for c in checks.values())
+        good &= mg.phase_margin >= s.phase_margin_min and gm_db >= s.gain_margin_min_db
+        why = (
+            f"overshoot {100 * m.overshoot:.3f} %, tr {m.rise_time:.4g} s, "
+            f"PM {mg.phase_margin:.1f} deg, GM {gm_db:.1f} dB"
+        )
+        if ev.link is not None:
+            why += f", link overshoot {100 * ev.link.overshoot:.3f} %"
+        return bool(good), why
+
+    best = None
+    for kc in grid:
+        good, why = ok(float(kc))
+        log.append(f"Kc = {kc:.4g}: {'meets' if good else 'misses'} the requirements ({why})")
+        if good:
+            best = float(kc)
+    if best is None:
+        tried = [line for line in log if line.startswith("Kc = ") and "unstable" not in line]
+        shown = "; ".join(tried[:: max(1, len(tried) // 6)][:6]) or "every gain tried was unstable"
+        raise FlexjointError(
+            f"{spec_name}.post.kc_search: no Kc in [{s.lo:g}, {s.hi:g}] meets "
+            f"{spec.requirements.describe(s.safety)}"
+            + (
+                f" and link {spec.link_requirements.describe(s.safety)}"
+                if spec.link_requirements
+                else ""
+            )
+            + f" (the limits times safety = {s.safety:g})"
+            + f" with PM >= {s.phase_margin_min:g} deg and GM >= {s.gain_margin_min_db:g} dB; "
+            f"tried {len(grid)} gains, e.g. {shown}"
+        )
+    # refine between the best grid point and the next one by bisection
+    i = int(np.searchsorted(grid, best))
+    if i + 1 < grid.size:
+        lo, hi = best, float(grid[i + 1])
+        for _ in range(KC_BISECT_STEPS):
+            mid = math.sqrt(lo * hi)
+            if ok(mid)[0]:
+                lo = mid
+            else:
+                hi = mid
+        best = lo
+    log.append(
+        f"Kc = {best:.6g} chosen: the largest gain found meeting every requirement "
+        f"at {100 * s.safety:g} % of its limit"
+    )
+    return best
+
+
+def _design_loop(
+    name: str,
+    Gsyn: control.StateSpace,
+    make_loop: Evaluator,
+    spec: LoopSpec,
+    cfg: DesignConfig,
+    progress: Progress,
+) -> LoopDesign:
+    log: list[str] = []
+    progress(f"{name} loop: H-infinity synthesis ({cfg.solver})")
+    W1m = spec.w1mod()
+    try:
+        res = mixsyn(Gsyn, W1m, spec.W2, spec.W3, solver=cfg.solver, relax=cfg.relax)
+    except FlexjointError as exc:
+        raise FlexjointError(f"{name} loop synthesis ({cfg.solver}): {exc}") from exc
+    log.append(
+        f"synthesis ({res.solver}): gamma_opt = {res.gamma_opt:.6g}, achieved "
+        f"||Tzw||inf = {res.gamma:.6g} (re-measured), closed loop internally stable"
+    )
+    log.extend(f"solver note: {n}" for n in res.notes)
+    K0 = Zpk.from_lti(res.controller)
+    progress(f"{name} loop: post-processing")
+    try:
+        simp = simplify_controller(K0, Gsyn, _steps(spec.post, K0))
+    except FlexjointError as exc:
+        raise FlexjointError(f"{name}.post: post-processing failed: {exc}") from exc
+    for st in simp.steps:
+        log.append(f"step {st.name}: {st.note}")
+    K = simp.controller
+    if spec.post.kc_search is not None:
+        progress(f"{name} loop: searching Kc")
+        kc = _search_kc(make_loop, K, spec, log, name)
+    else:
+        kc = spec.post.kc
+        log.append(f"Kc = {kc:g} (given)")
+    Kf = Zpk(K.gain * kc, K.zeros, K.poles)
+    ev = _evaluate(make_loop, Kf)
+    if ev.metrics is None or ev.margins is None:
+        ev.loop.require_stable(f"{name} loop")
+        raise FlexjointError(f"{name} loop: metrics could not be computed")
+    return LoopDesign(
+        name=name,
+        synthesis=res,
+        simplify=simp,
+        kc=kc,
+        controller=Kf,
+        loop=ev.loop,
+        metrics=ev.metrics,
+        margins=ev.margins,
+        requirements=_checks(spec, ev),
+        log=tuple(log),
+    )
+
+
+def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> NestedDesign:
+    """Design the velocity loop, then the position loop around it.
+
+    Parameters
+    ----------
+    cfg : DesignConfig
+    progress : callable, optional
+        Called with a short message before each stage.
+
+    Returns
+    -------
+    NestedDesign
+
+    Examples
+    --------
+    >>> from flexjoint.design.config import default_config
+    >>> d = design_nested(default_config())  # doctest: +SKIP
+    >>> d.passed  # doctest: +SKIP
+    True
+    """
+    say = progress or (lambda _msg: None)
+    Gp = motorlink_ss(cfg.params, "qm_dot")
+    b = cfg.blocks
+    Gv = minreal_ss(control.ss(Gp) * b.loop_gain)
+    vel = _design_loop(
+        "velocity",
+        Gv,
+        lambda K: (velocity_loop(Gp, K.ss(), b), None),
+        cfg.velocity,
+        cfg,
+        say,
+    )
+    Tv = minreal_ss(vel.loop.T)
+    Gpos = control.series(Tv, integrator())
+    Gpl = motor_to_link_ss(cfg.params)
+    Kv = vel.controller.ss()
+
+    def full_loop(K: Zpk) -> tuple[Loop, control.StateSpace | None]:
+        # position metrics from the full nested loop on the physics plant
+        nl = nested_loop(Gp, Kv, K.ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
+        return nl.position, nl.link if nl.stable else None
+
+    pos = _design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
+    say("nested loop: full state-space closed loop and link output")
+    nl = nested_loop(Gp, Kv, pos.controller.ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
+    link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None
+    return NestedDesign(config=cfg, velocity=vel, position=pos, nested=nl, link_metrics=link_m)

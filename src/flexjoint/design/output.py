@@ -1,0 +1,264 @@
+"""Files of a design run: ``controller.json``, ``metrics.json``, figures, ``report.html``.
+
+Everything is rendered in memory first, then written to temporary files which
+are renamed into place only when all of them are complete
+(:func:`flexjoint.fileio.atomic_write_files`): a failing run leaves the previous
+set of files, never a half-written file or a mixed set.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import control
+
+from ..analysis.loops import integrator
+from ..fileio import atomic_write_files, json_ready, lti_to_dict
+from ..lti import minreal_ss
+from ..models import motor_to_link_ss, motorlink_ss
+from ..shaping.specs import complementary_peak, damping_from_overshoot, sensitivity_peak
+from .job import LoopDesign, NestedDesign
+
+__all__ = ["controller_record", "design_figures", "metrics_record", "write_design"]
+
+
+def _loop_controller(ld: LoopDesign) -> dict[str, Any]:
+    K = ld.controller
+    rec = lti_to_dict(K.ss())
+    rec["zpk"] = {
+        "gain": K.gain,
+        "zeros": [[z.real, z.imag] for z in K.zeros],
+        "poles": [[p.real, p.imag] for p in K.poles],
+    }
+    rec["kc"] = ld.kc
+    rec["synthesis"] = {
+        "solver": ld.synthesis.solver,
+        "gamma_opt": ld.synthesis.gamma_opt,
+        "gamma_achieved": ld.synthesis.gamma,
+        "order": ld.synthesis.controller.nstates,
+        "notes": list(ld.synthesis.notes),
+    }
+    rec["post_processing"] = [{"step": s.name, "note": s.note} for s in ld.simplify.steps]
+    return rec
+
+
+def controller_record(d: NestedDesign) -> dict[str, Any]:
+    """The content of ``controller.json``.
+
+    ``zpk`` holds the gain and the roots as ``[re, im]`` pairs, ``ss`` a
+    minimal, diagonally scaled realisation; ``blocks`` the fixed loop blocks used.
+    """
+    b = d.config.blocks
+    p = d.config.params
+    return {
+        "name": d.config.name,
+        "conventions": {
+            "zpk": "K(s) = gain * prod(s - zero) / prod(s - pole); roots as [re, im]",
+            "ss": "dx/dt = A x + B e, u = C x + D e (e: loop error)",
+            "velocity": "u_m = Kt * Gc_v(s) * (Gr r_v - Gs Gf qm'), motor speed qm' in rad/s",
+            "position": "r_v = Gc_p(s) * (r - qm), motor angle qm in rad",
+            "kc": "already included in zpk.gain and in ss; do not apply it again",
+        },
+        "velocity": _loop_controller(d.velocity),
+        "position": _loop_controller(d.position),
+        "blocks": {
+            "Kt": b.Kt,
+            "Kt_note": b.Kt_note,
+            "Gs": b.Gs,
+            "Gf": b.Gf,
+            "Gr": b.Gr,
+            "Kd": b.Kd,
+        },
+        "plant": {
+            "model": (
+                "motor-link model (4.1-4.2): Jm qm'' = um - fm qm' - Tl/Kr, Jl q'' = -f q' + Tl, "
+                "Tl = K (qm/Kr - q) + d (qm'/Kr - q'); K, d, f act on the link side; SI units "
+                "(kg m^2, N m/rad, N m s/rad); input um [N m], velocity loop output qm' [rad/s], "
+                "position loop output qm [rad], link angle q [rad]"
+            ),
+            "parameter_set": d.config.parameter_set,
+            "parameters": {k: getattr(p, k) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")},
+        },
+    }
+
+
+def _loop_metrics(ld: LoopDesign, T: control.LTI | None = None) -> dict[str, Any]:
+    from ..analysis.metrics import step_metrics
+
+    m = ld.metrics if T is None else step_metrics(T)
+    mg = ld.margins.to_dict()
+    return {
+        "stable": ld.loop.stable,
+        "step": m.to_dict(),
+        "overshoot": m.overshoot,
+        "rise_time": m.rise_time,
+        "settling_time_5pct": m.settling_times.get(0.05),
+        "settling_time_2pct": m.settling_times.get(0.02),
+        "gamma": ld.synthesis.gamma,
+        "gamma_opt": ld.synthesis.gamma_opt,
+        "crossover_frequency": mg["omega_c"],
+        "gain_margin_dB": mg["gain_margin_dB"],
+        "phase_margin_deg": mg["phase_margin"],
+        "margins": mg,
+        "requirements": ld.requirements,
+        "slowest_closed_loop_pole": _slowest(ld.loop.poles),
+        "passed": ld.passed,
+        "kc": ld.kc,
+        "log": list(ld.log),
+    }
+
+
+def _slowest(poles: Any) -> list[float] | None:
+    """The closed-loop pole closest to the imaginary axis, ``[re, im]``: a slow
+    mode the reference step may hide (e.g. a cancelled plant pole that still
+    shows in the response to a torque disturbance)."""
+    import numpy as np
+
+    p = np.asarray(poles, dtype=complex)
+    if p.size == 0:
+        return None
+    k = int(np.argmax(p.real))
+    return [float(p[k].real), float(p[k].imag)]
+
+
+def metrics_record(d: NestedDesign) -> dict[str, Any]:
+    """The content of ``metrics.json`` (per loop, with definitions).
+
+    The position-loop step metrics are those of the full nested closed loop
+    (every block's states, physics plant), not of a reduced model.
+    """
+    rec = {
+        "velocity": _loop_metrics(d.velocity),
+        "position": _loop_metrics(d.position, d.nested.position.T),
+        "nested_stable": d.nested.stable,
+        "passed": d.passed,
+        "definitions": {
+            **d.velocity.metrics.definitions,
+            **d.velocity.margins.definitions,
+            "gamma": "achieved ||Tzw||inf of the synthesis closed loop, re-measured independently",
+            "slowest_closed_loop_pole": "[re, im] of the closed-loop pole closest to the "
+            "imaginary axis (full state-space loop); a mode cancelled in the reference "
+            "response still shows in disturbance responses",
+        },
+    }
+    if d.link_metrics is not None:
+        rec["link"] = {
+            "note": "link angle q times Kr (motor-side units) for a unit position step",
+            "step": d.link_metrics.to_dict(),
+            "overshoot": d.link_metrics.overshoot,
+            "rise_time": d.link_metrics.rise_time,
+            "settling_time_5pct": d.link_metrics.settling_times.get(0.05),
+        }
+    return rec
+
+
+def _peaks(overshoot: float | None) -> tuple[float | None, float | None]:
+    if overshoot is None or not 0 < overshoot < 1:
+        return None, None
+    z = damping_from_overshoot(overshoot)
+    return complementary_peak(z), sensitivity_peak(z)
+
+
+def design_figures(d: NestedDesign) -> dict[str, Any]:
+    """Figures of a design (matplotlib ``Figure`` objects, by file stem)."""
+    from . import plots
+
+    figs: dict[str, Any] = {}
+    for ld, spec in ((d.velocity, d.config.velocity), (d.position, d.config.position)):
+        Tp0, Sp0 = _peaks(spec.requirements.overshoot_max)
+        figs[f"nichols_{ld.name}"] = plots.nichols_plot(
+            {f"L_{ld.name[0]}": ld.loop.L}, Tp0=Tp0, Sp0=Sp0, title=f"{ld.name} loop, Nichols chart"
+        )
+        if spec.WS is not None and spec.WT is not None:
+            figs[f"weights_{ld.name}"] = plots.weights_plot(
+                ld.loop.S,
+                ld.loop.T,
+                control.tf(1, 1) / control.tf(spec.WS),
+                control.tf(1, 1) / control.tf(spec.WT),
+                title=f"{ld.name} loop: |S|, |T| against the weight bounds",
+            )
+    steps = {"velocity T_v": d.nested.velocity.T, "position T_p": d.nested.position.T}
+    if d.nested.link is not None:
+        steps["link (x Kr)"] = d.nested.link
+    figs["step"] = plots.step_plot(steps, title="Unit step responses (state-space closed loops)")
+    p = d.config.params
+    figs["bode_plants"] = plots.bode_plot(
+        {
+            "Gp: torque -> motor speed": motorlink_ss(p, "qm_dot"),
+            "T_v/s: speed reference -> motor angle": control.series(
+                minreal_ss(d.nested.velocity.T), integrator()
+            ),
+            "Gpl: motor angle -> link angle": motor_to_link_ss(p),
+        },
+        title="Plants (from the physical parameters)",
+    )
+    figs["bode_controllers"] = plots.bode_plot(
+        {"Gc_v": d.velocity.controller.tf(), "Gc_p": d.position.controller.tf()},
+        title="Controllers",
+    )
+    return figs
+
+
+def _report_html(d: NestedDesign, figs: dict[str, Any], metrics: dict[str, Any]) -> str:
+    from ..factored import factored_from_lti
+    from ..report import Report
+
+    r = Report(f"flexjoint design: {d.config.name}")
+    r.add_paragraph(
+        f"Plant: parameter set {d.config.parameter_set!r}; Kt = {d.config.blocks.Kt:g} "
+        f"({d.config.blocks.Kt_note}). Solver: {d.config.solver}. "
+        f"Verdict: {'all requirements met' if d.passed else 'REQUIREMENTS MISSED'}."
+    )
+    rows = []
+    for ld in (d.velocity, d.position):
+        m = metrics[ld.name]
+        rows.append(
+            {
+                "loop": ld.name,
+                "controller": str(factored_from_lti(ld.controller.tf(), digits=5)),
+                "gamma": m["gamma"],
+                "overshoot_%": 100 * m["overshoot"],
+                "rise_time_s": m["rise_time"],
+                "settling_5%_s": m["settling_time_5pct"],
+                "crossover_rad/s": m["crossover_frequency"],
+                "PM_deg": m["phase_margin_deg"],
+                "GM_dB": m["gain_margin_dB"],
+                "passed": m["passed"],
+            }
+        )
+    r.add_table(rows, caption="Designed loops (metrics from the state-space closed loops)")
+    for ld in (d.velocity, d.position):
+        r.add_heading(f"{ld.name} loop: what the designer did", level=3)
+        r.add_table([[line] for line in ld.log], header=["step"])
+    r.add_definitions(metrics["definitions"], caption="Definitions")
+    for stem, fig in figs.items():
+        r.add_figure(fig, caption=stem.replace("_", " "))
+    return r.to_html()
+
+
+def write_design(d: NestedDesign, out_dir: str | Path, *, figures: bool = True) -> dict[str, Path]:
+    """Write ``controller.json``, ``metrics.json``, figures (SVG) and ``report.html``.
+
+    Returns the paths written, by name.
+    """
+    from ..plots._common import figure_svg
+
+    out = Path(out_dir)
+    ctrl = json_ready(controller_record(d))
+    metrics = json_ready(metrics_record(d))
+    figs = design_figures(d) if figures else {}
+    svgs = {stem: figure_svg(fig) for stem, fig in figs.items()}
+    html = _report_html(d, figs, metrics_record(d))
+    files = {
+        "controller.json": _json_bytes(ctrl),
+        "metrics.json": _json_bytes(metrics),
+        **{f"{stem}.svg": svg.encode("utf-8") for stem, svg in svgs.items()},
+        "report.html": html.encode("utf-8"),
+    }
+    return atomic_write_files(out, files)
+
+
+def _json_bytes(obj: Any) -> bytes:
+    return (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode("utf-8")

@@ -1,0 +1,220 @@
+"""An H-infinity controller for the four-mass benchmark, designed with
+flexjoint's own synthesis (:func:`flexjoint.synthesis.hinfsyn`).
+
+Method: H-infinity loop shaping (McFarlane–Glover), with the benchmark's own
+PID as the loop shape.
+
+1. *Shaping.*  ``W1 = c (KP + KI/(s + eps) + KD s/(tau s + 1))`` is the
+   continuous twin of the package's example PID (``KP = 12, KI = 30,
+   KD = 1.2``; ``tau = 0.72 ms`` is the derivative filter pole ``z = FF = 0.5``
+   at ``Ts = 0.5 ms``).  That PID is a collocated, damping controller that
+   already meets every requirement, so it is a sound loop shape.
+2. *Shaped plant.*  ``Gs = Pade(tau_d) G_qm W1``: ``G_qm`` is the linear
+   model ``u -> qm`` (:func:`flexjoint.models.fourmass_linear`), ``Pade`` a
+   Padé approximation of the loop delay plus half a sample of the zero-order
+   hold (0.5 + 0.25 ms).
+3. *Robust stabilisation.*  ``K_inf`` minimises the four-block norm
+   ``|| [K_inf; I] (I - Gs K_inf)^-1 [Gs, I] ||_inf`` (input disturbance and
+   output noise to control and output), posed as a generalised plant
+   (inputs ``[w1, w2, u]``, outputs ``[u, y, y]`` with
+   ``y = Gs (u + w1) + w2``) and solved with :func:`hinfsyn` (``"central"``,
+   every result verified).  The controller is ``W1 K_inf``: it keeps the
+   PID's shape where that is good and corrects it near crossover.
+4. *Discretisation.*  Tustin at 2 kHz (``Ts = 0.5 ms``), no order reduction
+   (14 states at the defaults).
+
+Design model (the two tuning constants that matter, with why):
+
+* ``k1_factor = 0.4``: the gear stiffness of the design model, between
+  ``k1_low = k1/6`` (small deflections: settling, noise) and ``k1`` (large
+  disturbances).  Designs at ``k1`` or ``k1_low`` destabilise the other.
+* ``damping_factor = 50``: the internal dampings ``d1..d3`` of the design
+  model are multiplied by 50.  The central controller places poles on the
+  lightly damped anti-resonance zeros of ``u -> qm``; at the true damping
+  these near-cancellations break under the model-set variations (with factor
+  1, 9 of the 23 benchmark loops had a slightly unstable mode near 36 rad/s).
+  With a well-damped design model, the controller's poles there are damped
+  and every loop of the benchmark is stable.  Totals found: factor 20
+  gives 168.68, 30 gives 156.59, 50 gives 154.28; at 80 a controller pole
+  moves beyond the Nyquist frequency, so 50 is the default.
+* ``gain = 1.35``: the PID shape scaled by 1.35 (totals at factor 50: gain
+  1.0 -> 154.28, 1.2 -> 150.29, 1.35 -> 149.03, 1.5 -> 149.34; at 1.6 with
+  factor 20, set 2 missed its 4 s settling time).  ``k1_factor`` 0.5 instead
+  of 0.4 changes the total by 0.1.
+
+With these defaults the benchmark gives (``run_benchmark``, seed 0):
+K nominal 66.92, set 1 83.55, set 2 84.44, total 149.03, against 184.76 for
+the example PID; every requirement is met.
+
+Sign convention: the returned discrete controller maps ``e = r - qm`` to the
+torque ``u`` (:mod:`.controllers`), i.e. it is ``-W1 K_inf``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any
+
+import control
+import numpy as np
+
+from ..discrete.discretise import DiscretisationWarning, discretize, nyquist_ratio
+from ..errors import InputError, check_positive, check_range
+from ..models import fourmass_linear, load_parameter_set
+from ..synthesis import GeneralizedPlant, hinfsyn
+from .scenario import SAMPLE_TIME
+
+__all__ = ["DEFAULTS", "design_benchmark_controller", "loop_shaping_plant", "shaping_weight"]
+
+#: Tuning constants of :func:`design_benchmark_controller` (module docstring).
+DEFAULTS: dict[str, float] = {
+    "gain": 1.35,  # c: scale of the PID shaping weight
+    "k1_factor": 0.4,  # design stiffness k1_factor * k1
+    "damping_factor": 50.0,  # d1..d3 multiplier of the design model
+    "delay": 0.75e-3,  # loop delay 0.5 ms + half a ZOH sample 0.25 ms [s]
+    "integrator_pole": 1e-3,  # W1's integrator at -eps [rad/s]
+    "relax": 1.05,  # central controller built at relax * gamma_opt
+}
+#: The example PID's gains (BENCHMARK.md) and its derivative filter time
+#: constant -1/(ln(FF)/Ts) with FF = 0.5, Ts = 0.5 ms.
+PID_GAINS = {"KP": 12.0, "KI": 30.0, "KD": 1.2, "tau": -SAMPLE_TIME / np.log(0.5)}
+
+
+def shaping_weight(gain: float = 1.0, integrator_pole: float = 1e-3) -> control.StateSpace:
+    """The loop-shaping weight ``W1 = c (KP + KI/(s + eps) + KD s/(tau s + 1))``.
+
+    Examples
+    --------
+    >>> W1 = shaping_weight()
+    >>> W1.nstates, round(float(abs(W1(1j * 1e7))))  # KP + KD/tau at high frequency
+    (2, 1676)
+    """
+    c = check_positive("gain", gain)
+    eps = check_positive("integrator_pole", integrator_pole)
+    g = PID_GAINS
+    W = (
+        control.tf([g["KP"]], [1.0])
+        + control.tf([g["KI"]], [1.0, eps])
+        + control.tf([g["KD"], 0.0], [g["tau"], 1.0])
+    )
+    return control.ss(c * W)
+
+
+def loop_shaping_plant(Gs: control.StateSpace) -> GeneralizedPlant:
+    """Generalised plant of the four-block (normalised coprime factor) problem
+    for a SISO shaped plant ``Gs``: inputs ``[w1, w2, u]``, outputs
+    ``[u, y, y]``, ``y = Gs (u + w1) + w2``.
+
+    Examples
+    --------
+    >>> P = loop_shaping_plant(control.ss(control.tf([1.0], [1.0, 1.0])))
+    >>> P.nw, P.nz, P.nstates
+    (2, 2, 1)
+    """
+    if not isinstance(Gs, control.StateSpace) or Gs.ninputs != 1 or Gs.noutputs != 1:
+        raise InputError("Gs", "must be a SISO control.StateSpace")
+    A, B, C, D = Gs.A, Gs.B, Gs.C, float(Gs.D[0, 0])
+    n = A.shape[0]
+    Bp = np.hstack([B, np.zeros((n, 1)), B])
+    Cp = np.vstack([np.zeros((1, n)), C, C])
+    Dp = np.array([[0.0, 0.0, 1.0], [D, 1.0, D], [D, 1.0, D]])
+    return GeneralizedPlant.from_ss(control.ss(A, Bp, Cp, Dp), nmeas=1, ncon=1, z_names=("u", "y"))
+
+
+def design_benchmark_controller(
+    *,
+    gain: float = DEFAULTS["gain"],
+    k1_factor: float = DEFAULTS["k1_factor"],
+    damping_factor: float = DEFAULTS["damping_factor"],
+    delay: float = DEFAULTS["delay"],
+    pade_order: int = 2,
+    integrator_pole: float = DEFAULTS["integrator_pole"],
+    relax: float = DEFAULTS["relax"],
+    method: str = "tustin",
+) -> tuple[control.StateSpace, dict[str, Any]]:
+    """Design the benchmark controller (method: module docstring).
+
+    Parameters
+    ----------
+    gain : float
+        Scale ``c`` of the PID shaping weight, > 0 (default 1.35).
+    k1_factor : float
+        Design gear stiffness as a fraction of ``k1``, in [1/6, 1] (``k1_low``
+        to ``k1``).
+    damping_factor : float
+        Multiplier of the design model's dampings ``d1..d3``, in [1, 100].
+    delay : float
+        Delay [s] approximated in the design plant, in [0, 5e-3].
+    pade_order : int
+        Order of the Padé approximation, 1..4.
+    integrator_pole, relax : float
+        ``W1``'s integrator pole (rad/s, > 0) and the ``relax`` of
+        :func:`hinfsyn`.
+    method : {"tustin", "zoh"}
+        Discretisation at ``Ts = 0.5 ms``.
+
+    Returns
+    -------
+    controller : control.StateSpace
+        Discrete (``dt = 0.5 ms``), ``e = r - qm`` to ``u``; ready for
+        :func:`flexjoint.robot_benchmark.scoring.run_benchmark`.
+    report : dict
+        ``gamma`` (verified four-block norm), ``gamma_opt``, ``order``,
+        ``continuous`` (the continuous controller), ``parameters``,
+        ``design_time_s``, ``nyquist_ratio`` (fastest pole / Nyquist), ``notes``.
+
+    Examples
+    --------
+    >>> K, rep = design_benchmark_controller()
+    >>> K.dt, rep["order"], bool(1.0 < rep["gamma"] < 2.0)
+    (0.0005, 14, True)
+    >>> design_benchmark_controller(k1_factor=2.0)
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: k1_factor: must lie in [0.166667, 1], got 2
+    """
+    t0 = time.perf_counter()
+    k1_factor = check_range("k1_factor", k1_factor, 1.0 / 6.0, 1.0)
+    damping_factor = check_range("damping_factor", damping_factor, 1.0, 100.0)
+    delay = check_range("delay", delay, 0.0, 5e-3)
+    if not isinstance(pade_order, int) or not 1 <= pade_order <= 4:
+        raise InputError("pade_order", f"must be an integer in [1, 4], got {pade_order!r}")
+    if method not in ("tustin", "zoh"):
+        raise InputError("method", f"must be 'tustin' or 'zoh', got {method!r}")
+    W1 = shaping_weight(gain, integrator_pole)
+    p = load_parameter_set("benchmark_nominal")
+    pd = p.replace(d1=p.d1 * damping_factor, d2=p.d2 * damping_factor, d3=p.d3 * damping_factor)
+    G = fourmass_linear(pd, k1=p.k1 * k1_factor)[0, 0]
+    if delay > 0.0:
+        num, den = control.pade(delay, pade_order)
+        G = control.series(G, control.ss(control.tf(num, den)))
+    Gs = control.ss(control.series(W1, G))
+    res = hinfsyn(loop_shaping_plant(Gs), "central", relax=relax)
+    K_ct = -control.ss(control.series(res.controller, W1))
+    notes = list(res.notes)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DiscretisationWarning)
+        Kd = discretize(K_ct, 1.0 / SAMPLE_TIME, method)
+    notes += [str(w.message) for w in caught if issubclass(w.category, DiscretisationWarning)]
+    report = {
+        "method": "H-infinity loop shaping (four-block), PID shaping weight",
+        "gamma": float(res.gamma),
+        "gamma_opt": float(res.gamma_opt),
+        "order": int(Kd.nstates),
+        "continuous": K_ct,
+        "parameters": {
+            "gain": float(gain),
+            "k1_factor": k1_factor,
+            "damping_factor": damping_factor,
+            "delay": delay,
+            "pade_order": pade_order,
+            "integrator_pole": float(integrator_pole),
+            "relax": float(relax),
+            "discretisation": method,
+        },
+        "design_time_s": time.perf_counter() - t0,
+        "nyquist_ratio": float(nyquist_ratio(K_ct, 1.0 / SAMPLE_TIME)),
+        "notes": notes,
+    }
+    return Kd, report

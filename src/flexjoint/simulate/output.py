@@ -1,0 +1,200 @@
+"""Files of a simulation run, and the controllers of a ``controller.json``.
+
+* :func:`load_controllers` reads the ``controller.json`` of ``flexjoint design``
+  (both loop controllers through :func:`flexjoint.discrete.export.load_controller_json`,
+  the blocks and the plant parameters) into a
+  :class:`flexjoint.simulate.loop.NestedControllers`;
+* :func:`write_simulation` writes ``simulation.json`` (settings, metrics,
+  conventions), ``simulation.csv`` (the signals) and ``simulation.svg`` as one
+  atomic set (:func:`flexjoint.fileio.atomic_write_files`).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.loops import LoopBlocks
+from ..errors import InputError
+from ..fileio import atomic_write_files, json_ready
+from ..models import MotorLinkParams
+from .loop import NestedControllers
+from .nested import SimulationResult
+
+__all__ = [
+    "CONVENTIONS",
+    "CSV_COLUMNS",
+    "load_controllers",
+    "simulation_csv",
+    "simulation_record",
+    "write_simulation",
+]
+
+#: Columns of ``simulation.csv`` (name, unit, ``SimulationResult`` attribute).
+CSV_COLUMNS = (
+    ("t", "s", "t"),
+    ("r", "rad", "r"),
+    ("qm", "rad", "qm"),
+    ("qm_dot", "rad/s", "qm_dot"),
+    ("q", "rad", "q"),
+    ("torque_command", "N m", "torque_command"),
+    ("torque", "N m", "torque"),
+)
+
+CONVENTIONS = {
+    "loop": "the nested loop of flexjoint.analysis.loops.nested_loop: e_p = r - qm, r_v = Gc_p e_p, "
+    "e_v = Gr r_v - Gs Gf qm', u_c = Gc_v e_v, torque_command = Kt u_c, "
+    "torque um = sat(torque_command) at +-torque_limit; no anti-windup",
+    "saturation": "on the motor torque um (N m), after the actuator gain Kt",
+    "plant": "motor-link model (4.1)-(4.2), 4 states [qm, qm', q, q'], inputs um and a load "
+    "torque on the link (Jl q'' = -f q' + Tl + tau_load), balanced realisation",
+    "reference": "r is the motor-angle reference (rad, motor side); the link follows r / Kr",
+    "units": "t s; r, qm, q rad; qm_dot rad/s; torques N m; positive load torque drives the "
+    "link in the positive direction",
+    "continuous": "controllers in continuous time; exact piecewise-LTI integration (matrix "
+    "exponentials), saturation switchings located to round-off by Brent's method",
+    "discrete": "controllers discretised at fs (flexjoint.discrete.discretise.discretize, Tustin or ZOH); "
+    "qm, qm' sampled at t_k = k/fs, torque computed and applied at t_k (no computation "
+    "delay) and held to t_{k+1}; plant integrated exactly between samples (expm)",
+    "csv": "one row per output time; torque columns are the values applied from that time on",
+    "json": "non-finite numbers are written as null (torque_limit null: no saturation; "
+    "a settling time null: not settled within the window)",
+}
+
+
+def _read(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        rec = json.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError("--controller", f"cannot read {p}: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError("--controller", f"{p} is not valid JSON: {exc}") from None
+    if not isinstance(rec, dict):
+        raise InputError("--controller", f"{p} must hold a JSON object")
+    return rec
+
+
+def _section(rec: dict[str, Any], key: str) -> dict[str, Any]:
+    v = rec.get(key)
+    if not isinstance(v, dict):
+        raise InputError(key, "missing (an object; written by `flexjoint design`)")
+    return v
+
+
+def load_controllers(path: str | Path) -> NestedControllers:
+    """The nested loop of a ``controller.json``: both controllers (``zpk``,
+    Kc included, checked against ``ss``), ``blocks`` and ``plant.parameters``.
+
+    Examples
+    --------
+    >>> import json, tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "controller.json"
+    >>> pars = dict(Jm=0.0136, Jl=463.2, fm=0.0017, f=0.0, K=6.7e6, Kr=191.35, d=26951.0)
+    >>> _ = p.write_text(json.dumps({
+    ...     "velocity": {"zpk": {"gain": 0.5, "zeros": [[-1, 0]], "poles": [[0, 0]]}},
+    ...     "position": {"zpk": {"gain": 20.0, "zeros": [], "poles": []}},
+    ...     "blocks": {"Kt": 1.0}, "plant": {"parameters": pars}}))
+    >>> c = load_controllers(p)
+    >>> c.velocity.nstates, c.blocks.Kt, c.params.Kr
+    (1, 1.0, 191.35)
+    """
+    from ..discrete.export import load_controller_json
+
+    rec = _read(path)
+    vel = load_controller_json(path, "velocity")
+    pos = load_controller_json(path, "position")
+    b = _section(rec, "blocks")
+    if "Kt" not in b:
+        raise InputError("blocks.Kt", "missing")
+    bkw: dict[str, Any] = {}
+    for key in ("Kt", "Gs", "Kd", "Gr"):
+        if key in b:
+            v = b[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"blocks.{key}", f"must be a number, got {v!r}")
+            bkw[key] = float(v)
+    try:
+        blocks = LoopBlocks(Kt_note=str(b.get("Kt_note", "")), **bkw)
+    except InputError as exc:
+        raise InputError(exc.field, str(exc).split(": ", 1)[1]) from None
+    pars = _section(_section(rec, "plant"), "parameters")
+    names = ("Jm", "Jl", "fm", "f", "K", "Kr", "d")
+    missing = [n for n in names if n not in pars]
+    if missing:
+        raise InputError(f"plant.parameters.{missing[0]}", "missing")
+    try:
+        params = MotorLinkParams(**{n: pars[n] for n in names})
+    except InputError as exc:
+        raise InputError(
+            "plant.parameters." + exc.field.split(".")[-1], str(exc).split(": ", 1)[1]
+        ) from None
+    return NestedControllers(
+        params=params, blocks=blocks, velocity=vel.K, position=pos.K, name=vel.name
+    )
+
+
+def simulation_record(result: SimulationResult, meta: dict[str, Any] | None = None) -> dict:
+    """The content of ``simulation.json`` (JSON-ready)."""
+    p = result.settings
+    rec = {
+        "name": result.name,
+        "settings": p.to_dict(),
+        "gear_ratio": result.gear_ratio,
+        "metrics": result.metrics(),
+        "conventions": dict(CONVENTIONS),
+        "csv_columns": [{"name": n, "unit": u} for n, u, _ in CSV_COLUMNS],
+        "samples": int(result.t.size),
+    }
+    if meta:
+        rec["run"] = dict(meta)
+    return json_ready(rec)
+
+
+def simulation_csv(result: SimulationResult) -> str:
+    """The signals as CSV text: a header line, then one row per output time.
+
+    Examples
+    --------
+    >>> from flexjoint.analysis.loops import LoopBlocks
+    >>> from flexjoint.lti import zpk
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.simulate.nested import NestedControllers, SimulationSettings, simulate_nested
+    >>> c = NestedControllers(load_parameter_set("comau_axis1"), LoopBlocks(Kt=1.0),
+    ...                       zpk(0.5, [-1.0], [0.0]), 20.0)
+    >>> text = simulation_csv(simulate_nested(c, SimulationSettings(amplitude=0.01)))
+    >>> text.splitlines()[0]
+    't,r,qm,qm_dot,q,torque_command,torque'
+    """
+    data = np.column_stack([np.asarray(getattr(result, a), float) for _, _, a in CSV_COLUMNS])
+    buf = io.StringIO()
+    buf.write(",".join(n for n, _, _ in CSV_COLUMNS) + "\n")
+    np.savetxt(buf, data, delimiter=",", fmt="%.17g")
+    return buf.getvalue()
+
+
+def write_simulation(
+    result: SimulationResult,
+    out_dir: str | Path,
+    *,
+    figures: bool = True,
+    meta: dict[str, Any] | None = None,
+) -> dict[str, Path]:
+    """Write ``simulation.json``, ``simulation.csv`` and (with ``figures``)
+    ``simulation.svg`` into ``out_dir`` as one atomic set; returns the paths."""
+    files = {
+        "simulation.json": (
+            json.dumps(simulation_record(result, meta), indent=2, allow_nan=False) + "\n"
+        ).encode("utf-8"),
+        "simulation.csv": simulation_csv(result).encode("utf-8"),
+    }
+    if figures:
+        from ..plots._common import figure_svg
+        from ..plots.simulation import simulation_plot
+
+        files["simulation.svg"] = figure_svg(simulation_plot(result)).encode("utf-8")
+    return atomic_write_files(out_dir, files)
