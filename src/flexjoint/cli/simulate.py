@@ -88,9 +88,9 @@ def run(args: argparse.Namespace) -> int:
     from ..simulate.loop import controllers_from_design
     from ..simulate.nested import simulate_nested
     from ..simulate.output import load_controllers, write_simulation
-    from .main import _Progress
+    from .progress import Progress
 
-    say = _Progress(args.quiet)
+    say = Progress(args.quiet)
     prepare_output_dir(args.out)
     if args.config is None:
         import tomllib

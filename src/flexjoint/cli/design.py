@@ -1,0 +1,84 @@
+"""The ``flexjoint design`` subcommand (thin: the job is :func:`flexjoint.design_nested`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .progress import Progress
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the subcommand on ``subparsers`` and return its parser."""
+    d = subparsers.add_parser(
+        "design",
+        help="design a verified nested velocity/position controller",
+        description="Design a nested velocity/position H-infinity controller from a TOML "
+        "config (default: the built-in COMAU axis-1 design of the study's chapter 4) and "
+        "write controller.json, metrics.json, figures and report.html. Exit status: 0 met, "
+        "1 a requirement missed, 2 bad input or infeasible design, 3 internal error.",
+    )
+    d.add_argument(
+        "config", nargs="?", type=Path, help="TOML design config (see `flexjoint config`)"
+    )
+    d.add_argument(
+        "--out",
+        type=Path,
+        default=Path("flexjoint-out"),
+        help="output directory (default: %(default)s)",
+    )
+    d.add_argument("--no-figures", action="store_true", help="skip figures (faster)")
+    d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    d.set_defaults(func=run)
+    return d
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``flexjoint design``: load or build the config, design, write the outputs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of the subcommand.
+
+    Returns
+    -------
+    int
+        The exit status (bad input raises; :func:`flexjoint.cli.main` maps it to 2).
+    """
+    from ..design.config import default_config, load_config
+    from ..design.job import design_nested
+    from ..design.output import write_design
+    from ..fileio import prepare_output_dir
+
+    say = Progress(args.quiet)
+    prepare_output_dir(args.out)  # fail now, not after the design
+    if args.config is None:
+        say("no config given: the built-in default (COMAU axis 1, chapter-4 nested design)")
+        cfg = default_config()
+    else:
+        cfg = load_config(args.config)
+    say(f"Kt = {cfg.blocks.Kt:g}: {cfg.blocks.Kt_note}")
+    d = design_nested(cfg, progress=say)
+    say(f"writing results to {args.out}")
+    paths = write_design(d, args.out, figures=not args.no_figures)
+    for ld in (d.velocity, d.position):
+        m = ld.metrics
+        print(
+            f"{ld.name:9s} loop: gamma = {ld.synthesis.gamma:.5g}, Kc = {ld.kc:.4g}, "
+            f"overshoot = {100 * m.overshoot:.3f} %, rise time (10-90 %) = {m.rise_time:.4g} s, "
+            f"settling (5 %) = {m.settling_time:.4g} s, PM = {ld.margins.phase_margin:.1f} deg"
+        )
+    missed = [
+        f"{ld.name} {name} = {r['value']:.4g} > {r['limit']:.4g}"
+        for ld in (d.velocity, d.position)
+        for name, r in ld.requirements.items()
+        if not r["passed"]
+    ]
+    verdict = (
+        "met" if d.passed else "MISSED (" + "; ".join(missed or ["nested loop unstable"]) + ")"
+    )
+    print(f"requirements {verdict}; wrote {', '.join(sorted(paths))}")
+    return 0 if d.passed else 1
