@@ -99,3 +99,27 @@ def test_missed_requirement_exits_1_and_names_it(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "requirements MISSED (velocity rise_time = " in out
     assert (tmp_path / "o" / "metrics.json").is_file()  # the outputs say what was missed
+
+
+def test_reproduce_input_error_exits_2_naming_the_field(tmp_path, monkeypatch, capsys):
+    # an InputError raised inside a chapter keeps its type and field through
+    # reproduce (it used to become a TypeError: exit 3 instead of 2)
+    from flexjoint.errors import InputError
+    from flexjoint.study import chapter2
+
+    def bad():
+        raise InputError("params.Jm", "must be > 0, got -1")
+
+    monkeypatch.setattr(chapter2, "chapter2", bad)
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "error: params.Jm: reproduction of chapter 2 failed: must be > 0, got -1"
+    assert "\n" not in err and not (tmp_path / "r" / "claims.json").exists()
+
+
+def test_with_context_keeps_the_error_class():
+    from flexjoint.errors import SynthesisError, VerificationError, with_context
+
+    for cls in (SynthesisError, VerificationError):
+        e = with_context(cls("gamma"), "velocity loop")
+        assert type(e) is cls and str(e) == "velocity loop: gamma"

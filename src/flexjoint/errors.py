@@ -18,6 +18,7 @@ __all__ = [
     "check_finite",
     "check_positive",
     "check_range",
+    "with_context",
 ]
 
 
@@ -125,3 +126,39 @@ def check_range(
         interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
         raise InputError(field, f"must lie in {interval}, got {x:g}")
     return x
+
+
+def with_context(exc: FlexjointError, context: str) -> FlexjointError:
+    """The same kind of error as ``exc`` with ``context`` put before its message.
+
+    An :class:`InputError` keeps its field (so the command line still names it and
+    exits with status 2); every other :class:`FlexjointError` keeps its class, so
+    callers can still catch a :class:`SynthesisError` or a
+    :class:`VerificationError` by type. Raise the result ``from exc``.
+
+    Parameters
+    ----------
+    exc : FlexjointError
+        The error to re-raise.
+    context : str
+        What was being done, e.g. ``"reproduction of chapter 4 failed"``.
+
+    Returns
+    -------
+    FlexjointError
+        A new exception of the same class.
+
+    Examples
+    --------
+    >>> e = with_context(InputError("Jm", "must be > 0, got -1"), "chapter 4")
+    >>> type(e).__name__, e.field, str(e)
+    ('InputError', 'Jm', 'Jm: chapter 4: must be > 0, got -1')
+    >>> type(with_context(SynthesisError("gamma infeasible"), "velocity loop")).__name__
+    'SynthesisError'
+    """
+    if isinstance(exc, InputError):
+        return InputError(exc.field, f"{context}: {exc.message}")
+    try:
+        return type(exc)(f"{context}: {exc}")
+    except TypeError:  # a subclass with another constructor: keep the base class
+        return FlexjointError(f"{context}: {exc}")

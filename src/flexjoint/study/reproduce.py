@@ -38,7 +38,7 @@ import control
 import numpy as np
 
 from ..analysis.metrics import step_metrics
-from ..errors import FlexjointError, InputError
+from ..errors import FlexjointError, InputError, with_context
 from ..factored import Factored, factored_from_roots
 from ..lti import to_zpk
 from ..shaping.specs import Specs, constraints
@@ -543,7 +543,7 @@ def reproduce(
         try:
             outputs[n] = runners[n]()
         except FlexjointError as exc:
-            raise type(exc)(f"reproduction of chapter {n} failed: {exc}") from exc
+            raise with_context(exc, f"reproduction of chapter {n} failed") from exc
         claims += outputs[n].claims
         timings[f"chapter{n}"] = time.perf_counter() - t1
     syntheses = [s for o in outputs.values() for s in o.syntheses]
