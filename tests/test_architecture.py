@@ -57,8 +57,9 @@ def _import_graph() -> dict[str, set[str]]:
                 cands = [a.name for a in node.names]
             else:
                 continue
-            for c in cands:
+            for cand in cands:
                 # a submodule import implies its package's __init__ (Python runs it)
+                c = cand
                 while c and c not in mods:
                     c = c.rpartition(".")[0]
                 if c and c != name and not name.startswith(c + "."):
