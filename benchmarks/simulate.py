@@ -29,9 +29,10 @@ import time
 import numpy as np
 
 from flexjoint.robot_benchmark.controllers import example_pid
+from flexjoint.robot_benchmark.ivp import simulate_ivp
 from flexjoint.robot_benchmark.scenario import make_scenario
 from flexjoint.robot_benchmark.scoring import run_benchmark
-from flexjoint.robot_benchmark.simulate import nominal_model, simulate, simulate_ivp
+from flexjoint.robot_benchmark.simulate import nominal_model, simulate
 
 
 def _children_cpu() -> float:
@@ -112,7 +113,9 @@ def main() -> None:
         if args.hinf:
             from flexjoint.robot_benchmark.hinf_design import design_benchmark_controller
 
-            _time_benchmark(design_benchmark_controller()[0], "H-inf loop shaping (14 states)")
+            _time_benchmark(
+                design_benchmark_controller().controller, "H-inf loop shaping (14 states)"
+            )
 
 
 if __name__ == "__main__":

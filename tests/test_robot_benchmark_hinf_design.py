@@ -55,17 +55,17 @@ def test_loop_shaping_plant_channels_are_the_four_blocks():
 
 
 def test_design_is_verified_discrete_and_of_stated_order(design):
-    K, rep = design
+    K, rep = design.controller, design
     assert K.dt == TS
-    assert rep["order"] == K.nstates == 14
+    assert rep.order == K.nstates == 14
     # the central controller is built at relax * gamma_opt (hinfsyn, relax = 1.05)
-    assert rep["gamma_opt"] <= rep["gamma"] <= 1.05 * rep["gamma_opt"] * (1 + 1e-6)
-    assert rep["nyquist_ratio"] < 1.0
+    assert rep.gamma_opt <= rep.gamma <= 1.05 * rep.gamma_opt * (1 + 1e-6)
+    assert rep.nyquist_ratio < 1.0
 
 
 def test_design_every_benchmark_loop_is_linearly_stable(design):
     # the linearised sampled loops the scoring checks (scoring.stability), all 23 models
-    K, _ = design
+    K = design.controller
     sets = load_model_sets()
     models = [
         nominal_model(),
@@ -81,7 +81,7 @@ def test_design_every_benchmark_loop_is_linearly_stable(design):
 def test_design_undamped_model_is_not_robust():
     # the reason for damping_factor (module docstring): with the true damping
     # some model-set loop goes unstable
-    K, _ = design_benchmark_controller(damping_factor=1.0)
+    K = design_benchmark_controller(damping_factor=1.0).controller
     sets = load_model_sets()
     radii = [
         float(np.max(np.abs(closed_loop_discrete(K, model_from_multipliers(m), None).poles())))
@@ -108,7 +108,7 @@ def test_design_bad_input_raises(kw, field):
 
 @pytest.mark.slow
 def test_design_meets_requirements_and_beats_pid(design):
-    K, _ = design
+    K = design.controller
     r = run_benchmark(K)
     worst_ts = {g: max(v.measures[f"Ts{i}"] for i in range(1, 5)) for g, v in r.groups.items()}
     noise = {g: v.measures["torque_noise"] for g, v in r.groups.items()}

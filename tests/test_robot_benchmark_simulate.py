@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose
 from flexjoint.errors import InputError
 from flexjoint.models import fourmass_linear, gear_torque, load_parameter_set
 from flexjoint.robot_benchmark.controllers import example_pid
+from flexjoint.robot_benchmark.ivp import simulate_ivp
 from flexjoint.robot_benchmark.scenario import make_scenario
 from flexjoint.robot_benchmark.simulate import (
     closed_loop_discrete,
@@ -19,7 +20,6 @@ from flexjoint.robot_benchmark.simulate import (
     model_from_multipliers,
     nominal_model,
     simulate,
-    simulate_ivp,
 )
 
 EXACT = 1e-12  # same piecewise-linear function, different evaluation
@@ -149,7 +149,7 @@ def _max_rel(a, b):
 def hinf_controller():
     from flexjoint.robot_benchmark.hinf_design import design_benchmark_controller
 
-    K, _ = design_benchmark_controller()
+    K = design_benchmark_controller().controller
     assert K.nstates == 14
     return K
 

@@ -256,9 +256,8 @@ def test_switched_integrator_locates_analytic_switching():
     M1 = np.array([[-1.0, 1.0], [0.0, 0.0]])
     M2 = np.array([[-1.0, -1.0], [0.0, 0.0]])
     sys = SaturatedSystem((M0, M1, M2), np.array([-2.0, 2.0]), 1.0)
-    tr, ev, t_sat = integrate_saturated(
-        sys, np.array([0.0, 1.0]), np.linspace(0, 2, 101), np.eye(2)
-    )
+    run = integrate_saturated(sys, np.array([0.0, 1.0]), np.linspace(0, 2, 101), np.eye(2))
+    tr, ev, t_sat = run.trajectory, run.switchings, run.time_saturated
     assert_allclose(ev, [math.log(2.0)], rtol=1e-14)  # analytic: t = ln 2
     assert_allclose(t_sat, math.log(2.0), rtol=1e-14)
     t = tr.t[tr.t > ev[0]]

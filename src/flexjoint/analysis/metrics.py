@@ -40,9 +40,11 @@ from ..lti import frequency_response, is_stable, ssbal, to_zpk
 __all__ = [
     "LoopMargins",
     "RampError",
+    "RefinedResponse",
     "StepMetrics",
     "loop_margins",
     "ramp_error",
+    "refine_on_grid",
     "step_metrics",
     "step_response_exact",
 ]
@@ -261,9 +263,25 @@ def _first_crossing(f, times: np.ndarray, vals: np.ndarray, level: float) -> flo
     return float(opt.brentq(lambda t: f(t) - level, times[k - 1], times[k], xtol=1e-14, rtol=1e-13))
 
 
+@dataclass(frozen=True)
+class RefinedResponse:
+    """Metrics of a normalised response (final value 1), refined on its exact form.
+
+    ``rise_time`` (10 % to 90 %), ``overshoot`` (``max(0, r_max - 1)``), the
+    peak ``r_max`` and its instant ``t_peak`` (the sampled maximum if nothing
+    exceeds it), and ``settling_times`` per band (``inf``: not settled).
+    """
+
+    rise_time: float
+    overshoot: float
+    r_max: float
+    t_peak: float
+    settling_times: dict[float, float]
+
+
 def refine_on_grid(
     f: Callable[[float], float], times: np.ndarray, r: np.ndarray, bands: tuple[float, ...]
-) -> tuple[float, float, float, float, dict[float, float]]:
+) -> RefinedResponse:
     """Rise time, overshoot, peak and settling times of a normalised response.
 
     ``r`` samples the response (final value 1) at ``times``; ``f(t)`` evaluates
@@ -272,14 +290,30 @@ def refine_on_grid(
     interior sampled local maximum within :data:`PEAK_CANDIDATE_FRACTION` of the
     sampled overshoot of the sampled maximum is refined by a bounded scalar
     search (two humps of nearly equal height may swap between the samples and
-    the exact response). Returns ``(rise, overshoot, r_max, t_peak, settling)``.
+    the exact response).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(t)``: the normalised response at any ``t`` in ``[times[0], times[-1]]``.
+    times : numpy.ndarray
+        Increasing sample instants.
+    r : numpy.ndarray
+        ``f`` at ``times``.
+    bands : tuple of float
+        Settling band half-widths (relative to the final value 1).
+
+    Returns
+    -------
+    RefinedResponse
+        Rise time, overshoot, peak and its instant, settling times.
 
     Examples
     --------
     >>> t = np.linspace(0.0, 10.0, 201)
     >>> f = lambda x: 1.0 - math.exp(-x)
-    >>> rise, ov, rmax, tpk, st = refine_on_grid(f, t, 1.0 - np.exp(-t), (0.05,))
-    >>> round(rise, 6), ov, round(st[0.05], 6)     # ln 9, none, ln 20
+    >>> m = refine_on_grid(f, t, 1.0 - np.exp(-t), (0.05,))
+    >>> round(m.rise_time, 6), m.overshoot, round(m.settling_times[0.05], 6)  # ln 9, none, ln 20
     (2.197225, 0.0, 2.995732)
     """
     t10 = _first_crossing(f, times, r, 0.1)
@@ -325,7 +359,7 @@ def refine_on_grid(
                     rtol=1e-13,
                 )
             )
-    return rise, overshoot, rmax, tpk, settling
+    return RefinedResponse(rise, overshoot, rmax, tpk, settling)
 
 
 def step_metrics(
@@ -385,17 +419,17 @@ def step_metrics(
         Phi, gam = sys.transition(t - times[k])
         return float(sys.output(Phi @ X[:, k] + gam) / yf)
 
-    rise, overshoot, rmax, tpk, settling = refine_on_grid(r_at, times, r, bands)
-    if overshoot == 0.0:
+    ref = refine_on_grid(r_at, times, r, bands)
+    if ref.overshoot == 0.0:
         peak_time, peak_value = math.nan, yf
     else:
-        peak_time, peak_value = tpk, rmax * yf
+        peak_time, peak_value = ref.t_peak, ref.r_max * yf
 
     return StepMetrics(
         final_value=yf,
-        overshoot=overshoot,
-        rise_time=rise,
-        settling_times=settling,
+        overshoot=ref.overshoot,
+        rise_time=ref.rise_time,
+        settling_times=ref.settling_times,
         peak_time=peak_time,
         peak_value=peak_value,
         undershoot=max(0.0, -float(np.min(r))),

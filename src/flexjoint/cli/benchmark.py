@@ -85,10 +85,9 @@ def run(args: argparse.Namespace) -> int:
         from ..robot_benchmark.hinf_design import design_benchmark_controller
 
         say("designing the H-infinity loop-shaping controller (central solver, Tustin at 0.5 ms)")
-        K, rep = design_benchmark_controller()
-        label = (
-            f"flexjoint H-infinity loop shaping ({rep['order']} states, gamma {rep['gamma']:.4g})"
-        )
+        d = design_benchmark_controller()
+        K = d.controller
+        label = f"flexjoint H-infinity loop shaping ({d.order} states, gamma {d.gamma:.4g})"
     elif args.pid:
         K, label = example_pid(), "example PID"
     else:

@@ -47,6 +47,7 @@ import numpy as np
 
 __all__ = [
     "CHUNK",
+    "BlockedRun",
     "MAX_BLOCK",
     "MIN_BLOCK",
     "STRETCH",
@@ -327,6 +328,18 @@ def _to_physical(plant, XS: list, seg: int, sw: list, k: int) -> np.ndarray:
     return X
 
 
+@dataclass(frozen=True)
+class BlockedRun:
+    """Result of :func:`run_blocked`: ``(n + 1, 8)`` physical ``states`` (NaN
+    after a divergence), the torques ``u``, ``diverged`` and the step counts
+    ``stats`` (``block_steps``, ``loop_steps``, ``blocks``, ``stretches``)."""
+
+    states: np.ndarray
+    u: list[float]
+    diverged: bool
+    stats: dict
+
+
 def run_blocked(
     plant,
     controller: tuple[np.ndarray, np.ndarray, np.ndarray, float],
@@ -336,7 +349,7 @@ def run_blocked(
     n: int,
     seg: int,
     umax: float,
-) -> tuple[np.ndarray, list[float], bool, dict]:
+) -> BlockedRun:
     """The whole run by block stepping with per-step stretches.
 
     Parameters
@@ -359,13 +372,8 @@ def run_blocked(
 
     Returns
     -------
-    states : numpy.ndarray
-        ``(n + 1, 8)`` physical states (NaN after a divergence).
-    U : list of float
-        Torques.
-    diverged : bool
-    stats : dict
-        ``block_steps``, ``loop_steps``, ``blocks``, ``stretches``.
+    BlockedRun
+        Physical states, torques, the divergence flag and the step counts.
 
     Examples
     --------
@@ -377,7 +385,10 @@ def run_blocked(
     (4000, True)
     """
     with np.errstate(all="ignore"):  # a diverging block is caught by the tests below
-        return _run_blocked(plant, controller, run, run_args, noise, n, seg, umax)
+        states, u, diverged, stats = _run_blocked(
+            plant, controller, run, run_args, noise, n, seg, umax
+        )
+    return BlockedRun(states, u, diverged, stats)
 
 
 def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):

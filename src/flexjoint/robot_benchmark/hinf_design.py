@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -65,7 +66,13 @@ from ..models import fourmass_linear, load_parameter_set
 from ..synthesis import GeneralizedPlant, hinfsyn
 from .scenario import SAMPLE_TIME
 
-__all__ = ["DEFAULTS", "design_benchmark_controller", "loop_shaping_plant", "shaping_weight"]
+__all__ = [
+    "DEFAULTS",
+    "BenchmarkDesign",
+    "design_benchmark_controller",
+    "loop_shaping_plant",
+    "shaping_weight",
+]
 
 #: Tuning constants of :func:`design_benchmark_controller` (module docstring).
 DEFAULTS: dict[str, float] = {
@@ -122,6 +129,29 @@ def loop_shaping_plant(Gs: control.StateSpace) -> GeneralizedPlant:
     return GeneralizedPlant.from_ss(control.ss(A, Bp, Cp, Dp), nmeas=1, ncon=1, z_names=("u", "y"))
 
 
+@dataclass(frozen=True)
+class BenchmarkDesign:
+    """Result of :func:`design_benchmark_controller`.
+
+    ``controller``: discrete (``dt = 0.5 ms``), ``e = r - qm`` to ``u``;
+    ``continuous``: the controller before discretisation; ``gamma`` (verified
+    four-block norm), ``gamma_opt``, ``order`` (states), ``parameters`` (the
+    design's arguments), ``design_time_s``, ``nyquist_ratio`` (fastest pole /
+    Nyquist), ``notes`` and the ``method`` in words.
+    """
+
+    controller: control.StateSpace
+    method: str
+    gamma: float
+    gamma_opt: float
+    order: int
+    continuous: control.StateSpace
+    parameters: dict[str, Any]
+    design_time_s: float
+    nyquist_ratio: float
+    notes: list[str]
+
+
 def design_benchmark_controller(
     *,
     gain: float = DEFAULTS["gain"],
@@ -132,7 +162,7 @@ def design_benchmark_controller(
     integrator_pole: float = DEFAULTS["integrator_pole"],
     relax: float = DEFAULTS["relax"],
     method: str = "tustin",
-) -> tuple[control.StateSpace, dict[str, Any]]:
+) -> BenchmarkDesign:
     """Design the benchmark controller (method: module docstring).
 
     Parameters
@@ -156,18 +186,16 @@ def design_benchmark_controller(
 
     Returns
     -------
-    controller : control.StateSpace
-        Discrete (``dt = 0.5 ms``), ``e = r - qm`` to ``u``; ready for
-        :func:`flexjoint.robot_benchmark.scoring.run_benchmark`.
-    report : dict
-        ``gamma`` (verified four-block norm), ``gamma_opt``, ``order``,
-        ``continuous`` (the continuous controller), ``parameters``,
-        ``design_time_s``, ``nyquist_ratio`` (fastest pole / Nyquist), ``notes``.
+    BenchmarkDesign
+        The discrete controller (ready for
+        :func:`flexjoint.robot_benchmark.scoring.run_benchmark`), the
+        continuous one, ``gamma``, ``gamma_opt``, ``order``, ``parameters``,
+        ``design_time_s``, ``nyquist_ratio`` and ``notes``.
 
     Examples
     --------
-    >>> K, rep = design_benchmark_controller()
-    >>> K.dt, rep["order"], bool(1.0 < rep["gamma"] < 2.0)
+    >>> d = design_benchmark_controller()
+    >>> d.controller.dt, d.order, bool(1.0 < d.gamma < 2.0)
     (0.0005, 14, True)
     >>> design_benchmark_controller(k1_factor=2.0)
     Traceback (most recent call last):
@@ -197,13 +225,14 @@ def design_benchmark_controller(
         warnings.simplefilter("always", DiscretisationWarning)
         Kd = discretize(K_ct, 1.0 / SAMPLE_TIME, method)
     notes += [str(w.message) for w in caught if issubclass(w.category, DiscretisationWarning)]
-    report = {
-        "method": "H-infinity loop shaping (four-block), PID shaping weight",
-        "gamma": float(res.gamma),
-        "gamma_opt": float(res.gamma_opt),
-        "order": int(Kd.nstates),
-        "continuous": K_ct,
-        "parameters": {
+    return BenchmarkDesign(
+        controller=Kd,
+        method="H-infinity loop shaping (four-block), PID shaping weight",
+        gamma=float(res.gamma),
+        gamma_opt=float(res.gamma_opt),
+        order=int(Kd.nstates),
+        continuous=K_ct,
+        parameters={
             "gain": float(gain),
             "k1_factor": k1_factor,
             "damping_factor": damping_factor,
@@ -213,8 +242,7 @@ def design_benchmark_controller(
             "relax": float(relax),
             "discretisation": method,
         },
-        "design_time_s": time.perf_counter() - t0,
-        "nyquist_ratio": float(nyquist_ratio(K_ct, 1.0 / SAMPLE_TIME)),
-        "notes": notes,
-    }
-    return Kd, report
+        design_time_s=time.perf_counter() - t0,
+        nyquist_ratio=float(nyquist_ratio(K_ct, 1.0 / SAMPLE_TIME)),
+        notes=notes,
+    )

@@ -1,7 +1,7 @@
 """Reference implementation of the benchmark loop with
-:func:`scipy.integrate.solve_ivp` (re-exported by :mod:`.simulate`): one
-ODE solve per sample interval on the nonlinear model, no segment logic. For
-tests and the speed benchmark (about a millisecond per step).
+:func:`scipy.integrate.solve_ivp`: one ODE solve per sample interval on the
+nonlinear model, no segment logic. For tests and the speed benchmark (about a
+millisecond per step).
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..errors import check_positive
-from ..models.fourmass import TOOL_WEIGHTS_MM, gear_torque
+from ..models.fourmass import TOOL_WEIGHTS_MM, fourmass_matrices, gear_torque
+from .model import TORQUE_LIMIT, BenchmarkModel, SimResult, check_controller
 from .scenario import Scenario
-from .simulate import TORQUE_LIMIT, BenchmarkModel, SimResult, _check_controller, _mechanics
 
 __all__ = ["simulate_ivp"]
 
@@ -30,7 +30,8 @@ def simulate_ivp(
     atol: float = 1e-13,
     method: str = "DOP853",
 ) -> SimResult:
-    """Straightforward reference implementation of :func:`simulate`: one
+    """Straightforward reference implementation of
+    :func:`flexjoint.robot_benchmark.simulate.simulate`: one
     :func:`scipy.integrate.solve_ivp` call per sample interval on the nonlinear
     model with :func:`flexjoint.models.gear_torque` (no segment logic), the same
     ZOH torque, the same piecewise-linear disturbances and the same delayed,
@@ -42,16 +43,17 @@ def simulate_ivp(
     --------
     >>> from flexjoint.robot_benchmark.controllers import example_pid
     >>> from flexjoint.robot_benchmark.scenario import make_scenario
-    >>> from flexjoint.robot_benchmark.simulate import nominal_model
+    >>> from flexjoint.robot_benchmark.model import nominal_model
     >>> r = simulate_ivp(example_pid(), nominal_model(), make_scenario(0, duration=0.01))
     >>> r.states.shape
     (21, 8)
     """
     h = scenario.ts
-    K = _check_controller(controller, h)
+    K = check_controller(controller, h)
     umax = check_positive("torque_limit", torque_limit)
     p = model.params
-    A0, Bf = _mechanics(p, 0.0)  # gear spring added as a nonlinear force
+    mech = fourmass_matrices(p, 0.0)  # gear spring added as a nonlinear force
+    A0, Bf = mech.A, mech.Bf
     Ac, Bc = np.asarray(K.A), np.asarray(K.B)[:, 0]
     Cc, Dc = np.asarray(K.C)[0], float(K.D[0, 0])
     tau = model.delay

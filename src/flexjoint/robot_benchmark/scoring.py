@@ -47,16 +47,15 @@ import numpy as np
 
 from ..errors import InputError
 from ._threads import set_blas_threads, single_blas_thread
-from .scenario import SIM_TIME, Scenario, make_scenario
-from .simulate import (
+from .model import (
     MULTIPLIER_NAMES,
     BenchmarkModel,
     SimResult,
-    closed_loop_discrete,
     model_from_multipliers,
     nominal_model,
-    simulate,
 )
+from .scenario import SIM_TIME, Scenario, make_scenario
+from .simulate import closed_loop_discrete, simulate
 
 __all__ = [
     "ALPHA",

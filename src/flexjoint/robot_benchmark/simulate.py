@@ -49,7 +49,7 @@ in physical coordinates.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -59,181 +59,40 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from ..errors import InputError, check_positive
-from ..models import FourMassParams, load_parameter_set
-from ..models.fourmass import TOOL_WEIGHTS_MM, gear_breakpoints
+from ..models.fourmass import TOOL_WEIGHTS_MM, GearSegments, fourmass_matrices, gear_segments
+from ..models.params import FourMassParams
 from ._threads import single_blas_thread
 from .blocksim import _mm, run_blocked
+from .model import (
+    MULTIPLIER_NAMES,
+    NOMINAL_DELAY,
+    TORQUE_LIMIT,
+    BenchmarkModel,
+    SimResult,
+    check_controller,
+    model_from_multipliers,
+    nominal_model,
+)
 from .scenario import SAMPLE_TIME, Scenario
 
 __all__ = [
+    # defined in .model, importable from here as well
     "MULTIPLIER_NAMES",
     "NOMINAL_DELAY",
     "TORQUE_LIMIT",
     "BenchmarkModel",
-    "GearSegments",
     "SimResult",
-    "closed_loop_discrete",
-    "continuous_plant",
-    "gear_segments",
     "model_from_multipliers",
     "nominal_model",
+    # the exact simulator
+    "closed_loop_discrete",
+    "continuous_plant",
     "simulate",
-    "simulate_ivp",
 ]
 
-#: saturation of the controller torque [N m] (the benchmark's, not the study's 25)
-TORQUE_LIMIT = 20.0
-#: nominal loop delay [s]
-NOMINAL_DELAY = 0.5e-3
-#: multiplier columns of a model-set row (BENCHMARK.md, "Model sets")
-MULTIPLIER_NAMES = (
-    "Jm", "Ja1", "Ja2", "Ja3", "k1", "k2", "k3", "d1", "d2", "d3",
-    "fm", "fa1", "fa2", "fa3", "Gain", "Delay", "k1_low", "k1_pos",
-)  # fmt: skip
-_PARAM_OF = {"Ja1": "J1", "Ja2": "J2", "Ja3": "J3", "fa1": "f1", "fa2": "f2", "fa3": "f3"}
 #: deflection [rad] beyond which a run counts as diverged
 DIVERGED_DEFLECTION = 1e3
 _SCAN_POINTS = 16
-
-
-@dataclass(frozen=True)
-class BenchmarkModel:
-    """One plant of the benchmark: physical parameters, loop gain and delay.
-
-    Examples
-    --------
-    >>> m = nominal_model()
-    >>> m.gain, m.delay, m.params.k1_low
-    (1.0, 0.0005, 16.666666666666668)
-    """
-
-    params: FourMassParams
-    gain: float = 1.0
-    delay: float = NOMINAL_DELAY
-    name: str = "nominal"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "gain", check_positive("model.gain", self.gain))
-        object.__setattr__(
-            self, "delay", check_positive("model.delay", self.delay, allow_zero=True)
-        )
-
-
-@lru_cache(maxsize=1)
-def _nominal_params() -> FourMassParams:
-    """``benchmark_nominal`` (read once: the parameters are frozen)."""
-    return load_parameter_set("benchmark_nominal")
-
-
-def nominal_model() -> BenchmarkModel:
-    """The nominal benchmark plant (``benchmark_nominal`` parameters, gain 1, 0.5 ms).
-
-    Examples
-    --------
-    >>> nominal_model().params.Jm
-    0.005
-    """
-    return BenchmarkModel(_nominal_params())
-
-
-def model_from_multipliers(mult: Mapping[str, float], name: str = "model") -> BenchmarkModel:
-    """A benchmark plant from one model-set row of multipliers.
-
-    Every key of :data:`MULTIPLIER_NAMES` may be given (missing ones are 1).
-    As in the benchmark's ``MakeFourMassRobot.m``, ``k1_low`` multiplies the
-    *nominal* low stiffness ``100/6`` (not ``k1/6`` of the varied ``k1``) and
-    ``k1_pos`` scales the break point (and with it the segment width).
-
-    Examples
-    --------
-    >>> m = model_from_multipliers({"k1": 1.15, "k1_low": 0.8, "k1_pos": 1.5, "Delay": 1.1})
-    >>> round(m.params.k1, 6), round(m.params.k1_low, 6), m.params.break_point, m.delay
-    (115.0, 13.333333, 0.096, 0.00055)
-    """
-    unknown = sorted(set(mult) - set(MULTIPLIER_NAMES))
-    if unknown:
-        raise InputError(f"multipliers.{unknown[0]}", f"unknown; allowed: {list(MULTIPLIER_NAMES)}")
-    m = {k: check_positive(f"multipliers.{k}", v, allow_zero=True) for k, v in mult.items()}
-    nom = _nominal_params()
-    changes: dict[str, float] = {}
-    for key in MULTIPLIER_NAMES[:14]:
-        pname = _PARAM_OF.get(key, key)
-        changes[pname] = getattr(nom, pname) * m.get(key, 1.0)
-    k1_low = nom.k1_low * m.get("k1_low", 1.0)
-    if k1_low <= 0:
-        raise InputError("multipliers.k1_low", "must be > 0")
-    changes["k1_low_ratio"] = changes["k1"] / k1_low
-    changes["break_point"] = nom.break_point * m.get("k1_pos", 1.0)
-    params = nom.replace(**changes)
-    return BenchmarkModel(
-        params, gain=m.get("Gain", 1.0), delay=NOMINAL_DELAY * m.get("Delay", 1.0), name=name
-    )
-
-
-@dataclass(frozen=True)
-class GearSegments:
-    """Affine pieces ``tau = slope * x + offset`` of the gear spring on
-    ``[lo, hi]``, sorted by deflection; ``slope_index`` maps each piece to
-    ``slopes`` (pieces with equal slope share the matrices)."""
-
-    lo: np.ndarray
-    hi: np.ndarray
-    slope: np.ndarray
-    offset: np.ndarray
-    slopes: np.ndarray
-    slope_index: np.ndarray
-
-    def locate(self, x: float) -> int:
-        """Index of the piece containing deflection ``x``."""
-        return int(np.clip(np.searchsorted(self.hi, x, side="left"), 0, len(self.hi) - 1))
-
-
-def gear_segments(p: FourMassParams) -> GearSegments:
-    """The gear spring of :func:`flexjoint.models.gear_torque` as affine pieces.
-
-    Examples
-    --------
-    >>> g = gear_segments(load_parameter_set("benchmark_nominal"))
-    >>> len(g.lo), [round(float(k), 2) for k in g.slopes]
-    (9, [16.67, 37.5, 58.33, 79.17, 100.0])
-    """
-    x, tau = gear_breakpoints(p)
-    n = len(x) - 1
-    slopes = list(np.linspace(p.k1_low, p.k1, n)) + [p.k1]
-    starts, ks, c0 = [], [], []
-    for i in range(n + 1):
-        k = slopes[i]
-        if ks and math.isclose(k, ks[-1], rel_tol=1e-12):
-            continue
-        starts.append(x[i])
-        ks.append(k)
-        c0.append(tau[i] - k * x[i])
-    pos = [(starts[i], starts[i + 1] if i + 1 < len(starts) else np.inf, ks[i], c0[i])
-           for i in range(len(starts))]  # fmt: skip
-    pieces = [(-b, -a, k, -c) for a, b, k, c in reversed(pos[1:])]
-    pieces.append((-pos[0][1], pos[0][1], pos[0][2], 0.0))
-    pieces += pos[1:]
-    lo, hi, sl, off = (np.array(v, dtype=float) for v in zip(*pieces, strict=True))
-    uniq = np.array(ks, dtype=float)
-    idx = np.array([int(np.argmin(np.abs(uniq - k))) for k in sl])
-    return GearSegments(lo, hi, sl, off, uniq, idx)
-
-
-def _mechanics(p: FourMassParams, k1: float) -> tuple[np.ndarray, np.ndarray]:
-    """``A`` (8x8) and ``Bf`` (8x4, generalised forces on the four masses)."""
-    J = np.array([p.Jm, p.J1, p.J2, p.J3])
-    f = np.array([p.fm, p.f1, p.f2, p.f3])
-    K = np.zeros((4, 4))
-    D = np.diag(f)
-    for i, (kk, dd) in enumerate(zip((k1, p.k2, p.k3), (p.d1, p.d2, p.d3), strict=True)):
-        e = np.zeros(4)
-        e[i], e[i + 1] = 1.0, -1.0
-        K += kk * np.outer(e, e)
-        D += dd * np.outer(e, e)
-    Minv = np.diag(1.0 / J)
-    A = np.block([[np.zeros((4, 4)), np.eye(4)], [-Minv @ K, -Minv @ D]])
-    Bf = np.vstack([np.zeros((4, 4)), Minv])
-    return A, Bf
 
 
 def continuous_plant(model: BenchmarkModel, k1: float | None = None) -> control.StateSpace:
@@ -245,17 +104,15 @@ def continuous_plant(model: BenchmarkModel, k1: float | None = None) -> control.
     >>> continuous_plant(nominal_model()).nstates
     8
     """
-    p = model.params
-    A, Bf = _mechanics(p, p.k1 if k1 is None else float(k1))
-    B = Bf[:, [0, 0, 3]]
-    C = np.zeros((2, 8))
-    C[0, 0] = 1.0
-    C[1, 1:4] = TOOL_WEIGHTS_MM
-    return control.ss(A, B, C, np.zeros((2, 3)))
+    m = fourmass_matrices(model.params, k1)
+    return control.ss(m.A, m.B, m.C, np.zeros((2, 3)))
 
 
 def _augmented(p: FourMassParams, k1: float) -> np.ndarray:
-    A, Bf = _mechanics(p, k1)
+    """``M`` (16x16) of ``[x; F; dF]``: the plant driven by forces ``F`` that
+    are linear in time over a step (``dF`` constant)."""
+    mech = fourmass_matrices(p, k1)
+    A, Bf = mech.A, mech.Bf
     M = np.zeros((16, 16))
     M[:8, :8] = A
     M[:8, 8:12] = Bf
@@ -601,38 +458,6 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
     return ns["_run"]
 
 
-@dataclass(frozen=True)
-class SimResult:
-    """One closed-loop run on the sample grid.
-
-    ``t``, ``qm``, ``z`` (tool position, mm) and ``states`` have ``N + 1``
-    samples; ``u`` (saturated controller torque, before the loop gain) and
-    ``rms_adjust`` have ``N`` (held over each step). A diverged run is cut at
-    the step it diverged (``diverged`` True, the rest NaN).
-    """
-
-    t: np.ndarray
-    qm: np.ndarray
-    z: np.ndarray
-    u: np.ndarray
-    states: np.ndarray
-    rms_adjust: np.ndarray
-    diverged: bool
-    model: BenchmarkModel
-    ts: float
-    info: dict = field(default_factory=dict)
-
-
-def _check_controller(K: control.StateSpace, ts: float) -> control.StateSpace:
-    if not isinstance(K, control.StateSpace):
-        K = control.ss(K)
-    if K.ninputs != 1 or K.noutputs != 1:
-        raise InputError("controller", f"must be SISO (e -> u), got {K.ninputs}x{K.noutputs}")
-    if not K.isdtime(strict=True) or not math.isclose(float(K.dt), ts, rel_tol=1e-9):
-        raise InputError("controller.dt", f"must be discrete with dt = {ts:g} s, got {K.dt!r}")
-    return K
-
-
 def simulate(
     controller: control.StateSpace,
     model: BenchmarkModel,
@@ -679,7 +504,7 @@ def _simulate(
     method: str,
 ) -> SimResult:
     h = scenario.ts
-    K = _check_controller(controller, h)
+    K = check_controller(controller, h)
     umax = check_positive("torque_limit", torque_limit)
     if method not in ("block", "step"):
         raise InputError("method", f"must be 'block' or 'step', got {method!r}")
@@ -699,11 +524,12 @@ def _simulate(
     x0 = (0.0,) * 8
     info: dict = {"delay_samples": plant.m, "delay_fraction_instant": plant.theta}
     if method == "block":
-        states, U, bad, stats = run_blocked(
+        blocked = run_blocked(
             plant, (A, B[:, 0], C[0], float(D[0, 0])), run,
             (plant.segments, ctrl, plant, _slow_modal, noise), scenario.noise, n, seg, umax,
         )  # fmt: skip
-        info.update(stats)
+        states, U, bad = blocked.states, blocked.u, blocked.diverged
+        info.update(blocked.stats)
     else:
         Y: list[float] = [] if plant.theta else [0.0 + noise[0]]
         U = []
@@ -784,11 +610,7 @@ def closed_loop_discrete(
     >>> bool(np.abs(cl.poles()).max() < 1)
     True
     """
-    K = _check_controller(controller, float(controller.dt) if controller.dt else SAMPLE_TIME)
+    K = check_controller(controller, float(controller.dt) if controller.dt else SAMPLE_TIME)
     kk = model.params.k1 if k1 is None else check_positive("k1", k1)
     P = _discrete_plant(model, kk, float(K.dt))
     return control.feedback(control.series(K, P), 1, sign=-1)
-
-
-# the solve_ivp reference lives in its own module; re-exported here
-from .ivp import simulate_ivp  # noqa: E402

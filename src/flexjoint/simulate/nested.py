@@ -67,6 +67,7 @@ from .loop import (
     quad,
 )
 from .switched import (
+    SaturatedRun,
     SaturatedSystem,
     Trajectory,
     integrate_saturated,
@@ -201,9 +202,7 @@ def _z0(st: SimulationSettings, load_at_zero: bool) -> tuple[float, float, float
     return r0, slope, st.load_step if load_at_zero else 0.0
 
 
-def _run_continuous(
-    lp: LoopMatrices, st: SimulationSettings
-) -> tuple[Trajectory, list[float], float]:
+def _run_continuous(lp: LoopMatrices, st: SimulationSettings) -> SaturatedRun:
     """The closed loop with ``z = [x; r; slope; tau; 1]`` in its three regimes,
     integrated by :func:`flexjoint.simulate.switched.integrate_saturated`."""
     n = lp.Ax.shape[0]
@@ -273,9 +272,7 @@ def _discrete_controllers(c: NestedControllers, st: SimulationSettings):
     return out
 
 
-def _run_discrete(
-    c: NestedControllers, st: SimulationSettings
-) -> tuple[Trajectory, list[float], float]:
+def _run_discrete(c: NestedControllers, st: SimulationSettings) -> SaturatedRun:
     """Sampled controllers, held saturated torque, exact plant between samples."""
     P = plant_with_load(c.params)
     Kp, Kv = _discrete_controllers(c, st)
@@ -353,7 +350,7 @@ def _run_discrete(
     traj = Trajectory(
         t=np.asarray(times), Z=np.asarray(states), idx=np.zeros(len(times) - 1, int), M=(Mp,), C=C
     )
-    return traj, events, t_sat
+    return SaturatedRun(traj, events, t_sat)
 
 
 def _grid_points(sub: np.ndarray, t_end: float, extra: float | None) -> np.ndarray:
@@ -482,10 +479,8 @@ def simulate_nested(
             "the linear nested loop is not internally stable; unstable poles: "
             f"{np.round(ev[ev.real >= 0], 6).tolist()}",
         )
-    if st.mode == "continuous":
-        traj, events, t_sat = _run_continuous(lp, st)
-    else:
-        traj, events, t_sat = _run_discrete(c, st)
+    run = _run_continuous(lp, st) if st.mode == "continuous" else _run_discrete(c, st)
+    traj, events, t_sat = run.trajectory, run.switchings, run.time_saturated
     Y = traj.outputs()
     L = st.torque_limit
     torque = np.clip(Y[:, 3], -L, L)
@@ -533,5 +528,6 @@ def simulate_nested(
 
 
 def simulate_design(d: Any, settings: SimulationSettings | None = None) -> SimulationResult:
-    """:func:`simulate_nested` on the controllers of a :class:`flexjoint.design.job.NestedDesign`."""
+    """:func:`simulate_nested` on the controllers of a
+    :class:`flexjoint.design.job.NestedDesign`."""
     return simulate_nested(controllers_from_design(d), settings)

@@ -42,6 +42,7 @@ from ..errors import FlexjointError
 
 __all__ = [
     "MAX_EVENTS_PER_STEP",
+    "SaturatedRun",
     "SaturatedSystem",
     "Trajectory",
     "integrate_saturated",
@@ -118,6 +119,17 @@ class SaturatedSystem:
         return 0 if (mode == 1 and v < L) or (mode == 2 and v > -L) else mode
 
 
+@dataclass(frozen=True)
+class SaturatedRun:
+    """Result of :func:`integrate_saturated`: the exact ``trajectory``, the
+    instants of the saturation ``switchings`` (s) and the time spent
+    saturated, ``time_saturated`` (s)."""
+
+    trajectory: Trajectory
+    switchings: list[float]
+    time_saturated: float
+
+
 def _hermite_max(fa: float, fb: float, da: float, db: float, dt: float) -> float:
     """Upper estimate of ``max f`` on ``[0, dt]``: the cubic Hermite interpolant
     of the end values and slopes plus a generous margin (a quarter of the
@@ -173,7 +185,7 @@ def integrate_saturated(
     *,
     reset_at: float | None = None,
     reset: Callable[[np.ndarray], np.ndarray] | None = None,
-) -> tuple[Trajectory, list[float], float]:
+) -> SaturatedRun:
     """Integrate exactly on ``grid``, locating every switching (module docstring).
 
     Parameters
@@ -192,15 +204,16 @@ def integrate_saturated(
 
     Returns
     -------
-    trajectory, switching times, time spent saturated (s)
+    SaturatedRun
+        The trajectory, the switching times and the time spent saturated (s).
 
     Examples
     --------
     >>> # x' = -x + u, u = sat(2 - 2x) at +-1: saturated until x = 0.5
     >>> M0 = np.array([[-3.0, 2.0], [0.0, 0.0]]); M1 = np.array([[-1.0, 1.0], [0.0, 0.0]])
     >>> s = SaturatedSystem((M0, M1, M1 * [[1, -1], [1, 1]]), np.array([-2.0, 2.0]), 1.0)
-    >>> tr, ev, ts = integrate_saturated(s, np.array([0.0, 1.0]), np.linspace(0, 2, 201), np.eye(2))
-    >>> round(ev[0], 12), round(float(np.log(2.0)), 12)
+    >>> run = integrate_saturated(s, np.array([0.0, 1.0]), np.linspace(0, 2, 201), np.eye(2))
+    >>> round(run.switchings[0], 12), round(float(np.log(2.0)), 12)
     (0.69314718056, 0.69314718056)
     """
     L = sys.limit
@@ -265,7 +278,7 @@ def integrate_saturated(
     traj = Trajectory(
         t=t[keep], Z=Z[keep], idx=np.asarray(idx, int)[keep_i], M=tuple(sys.modes), C=C
     )
-    return traj, events, t_sat
+    return SaturatedRun(traj, events, t_sat)
 
 
 # --------------------------------------------------------------------------- metrics
@@ -324,14 +337,15 @@ def trajectory_step_metrics(
     def f(x: float) -> float:
         return traj.value(row, x) / yf
 
-    rise, overshoot, rmax, tpk, settling = refine_on_grid(f, t, r, tuple(bands))
+    ref = refine_on_grid(f, t, r, tuple(bands))
+    overshoot = ref.overshoot
     return StepMetrics(
         final_value=yf,
         overshoot=overshoot,
-        rise_time=rise,
-        settling_times=settling,
-        peak_time=tpk if overshoot > 0 else math.nan,
-        peak_value=rmax * yf if overshoot > 0 else yf,
+        rise_time=ref.rise_time,
+        settling_times=ref.settling_times,
+        peak_time=ref.t_peak if overshoot > 0 else math.nan,
+        peak_value=ref.r_max * yf if overshoot > 0 else yf,
         undershoot=max(0.0, -float(np.min(r))),
         horizon=float(t[-1]),
         definitions=dict(STEP_DEFINITIONS),
