@@ -125,9 +125,9 @@ def test_first_order_batch_step_metrics_closed_form():
     # 1/(s/a + 1): rise time ln(9)/a, settling 5 % ln(20)/a, no overshoot
     a = np.array([1.0, 3.0, 50.0])
     m = batch.batch_step_metrics(-a[:, None, None], a[:, None], np.array([1.0]))
-    assert_allclose(m["rise_time"], np.log(9.0) / a, rtol=1e-12)
-    assert_allclose(m["settling_times"][0.05], np.log(20.0) / a, rtol=1e-12)
-    assert np.all(m["overshoot"] == 0.0)
+    assert_allclose(m.rise_time, np.log(9.0) / a, rtol=1e-12)
+    assert_allclose(m.settling_times[0.05], np.log(20.0) / a, rtol=1e-12)
+    assert np.all(m.overshoot == 0.0)
 
 
 def test_second_order_overshoot_closed_form():
@@ -139,8 +139,8 @@ def test_second_order_overshoot_closed_form():
     A[:, 1, 1] = -2 * z * wn
     B = np.tile([0.0, wn**2], (3, 1))
     m = batch.batch_step_metrics(A, B, np.array([1.0, 0.0]))
-    assert_allclose(m["overshoot"], np.exp(-np.pi * z / np.sqrt(1 - z**2)), rtol=1e-10)
-    assert_allclose(m["peak_time"], np.pi / (wn * np.sqrt(1 - z**2)), rtol=1e-10)
+    assert_allclose(m.overshoot, np.exp(-np.pi * z / np.sqrt(1 - z**2)), rtol=1e-10)
+    assert_allclose(m.peak_time, np.pi / (wn * np.sqrt(1 - z**2)), rtol=1e-10)
 
 
 def test_bad_inputs_name_the_field():
@@ -169,9 +169,9 @@ def test_lightly_damped_sample_takes_per_sample_path():
     A[:, 1, 1] = -2 * z * wn
     B = np.tile([0.0, wn**2], (2, 1))
     m = batch.batch_step_metrics(A, B, np.array([1.0, 0.0]), max_horizon=2.0)
-    assert m["fallback"].tolist() == [False, True]
+    assert m.fallback.tolist() == [False, True]
     # closed-form overshoot exp(-pi zeta / sqrt(1 - zeta^2)) for both paths
-    assert_allclose(m["overshoot"], np.exp(-np.pi * z / np.sqrt(1 - z**2)), rtol=1e-9)
+    assert_allclose(m.overshoot, np.exp(-np.pi * z / np.sqrt(1 - z**2)), rtol=1e-9)
 
 
 def test_settling_excursion_between_grid_points_is_found():
@@ -228,12 +228,12 @@ def test_residues_from_open_loop_poles_equal_eigenvector_residues():
         assert_allclose(np.sort_complex(direct[i]), np.sort_complex(mu[i]), rtol=1e-7, atol=1e-9)
     a = batch.batch_step_metrics(M.A, M.B, M.C, M.D)
     b = batch.batch_step_metrics(M.A, M.B, M.C, M.D, open_loop_poles=mu)
-    assert not a["fallback"].any() and not b["fallback"].any()
+    assert not a.fallback.any() and not b.fallback.any()
     RTOL = 1e-8  # both are exact formulas; residue round-off differs (~1e-9 measured)
     for key in ("final_value", "overshoot", "rise_time", "peak_time"):
-        assert_allclose(b[key], a[key], rtol=RTOL, atol=1e-13, err_msg=key)
+        assert_allclose(getattr(b, key), getattr(a, key), rtol=RTOL, atol=1e-13, err_msg=key)
     for band in (0.05, 0.02):
-        assert_allclose(b["settling_times"][band], a["settling_times"][band], rtol=RTOL)
+        assert_allclose(b.settling_times[band], a.settling_times[band], rtol=RTOL)
 
 
 def test_residues_from_poles_first_order_closed_form():
@@ -242,8 +242,8 @@ def test_residues_from_poles_first_order_closed_form():
     m = batch.batch_step_metrics(
         -a[:, None, None], a[:, None], np.array([1.0]), open_loop_poles=np.zeros((2, 1))
     )
-    assert_allclose(m["rise_time"], np.log(9.0) / a, rtol=1e-12)  # ln 9 / a
-    assert not m["fallback"].any()
+    assert_allclose(m.rise_time, np.log(9.0) / a, rtol=1e-12)  # ln 9 / a
+    assert not m.fallback.any()
 
 
 def test_residues_from_wrong_open_loop_poles_fall_back():
@@ -252,8 +252,8 @@ def test_residues_from_wrong_open_loop_poles_fall_back():
     m = batch.batch_step_metrics(
         -a[:, None, None], a[:, None], np.array([1.0]), open_loop_poles=np.full((2, 1), -0.5)
     )
-    assert m["fallback"].all()
-    assert_allclose(m["rise_time"], np.log(9.0) / a, rtol=1e-6)  # still exact via expm
+    assert m.fallback.all()
+    assert_allclose(m.rise_time, np.log(9.0) / a, rtol=1e-6)  # still exact via expm
 
 
 def test_peak_of_ringing_response_does_not_depend_on_the_chunk():

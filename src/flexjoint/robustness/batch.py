@@ -354,9 +354,9 @@ def _chunk(
             open_loop_poles=mu[ok],
         )
         for key in ("final_value", "overshoot", "rise_time", "peak_time", "horizon", "fallback"):
-            res[key][ok] = m[key]
+            res[key][ok] = getattr(m, key)
         for b in bands:
-            res["settling_times"][b][ok] = m["settling_times"][b]
+            res["settling_times"][b][ok] = m.settling_times[b]
     return res
 
 

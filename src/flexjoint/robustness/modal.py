@@ -20,13 +20,14 @@ Examples
 --------
 >>> A = np.array([[[-1.0]], [[-2.0]]]); B = np.array([[1.0], [2.0]])
 >>> m = batch_step_metrics(A, B, np.array([1.0]))
->>> np.round(m["rise_time"], 6).tolist()   # ln 9 / a for 1/(s/a + 1)
+>>> np.round(m.rise_time, 6).tolist()   # ln 9 / a for 1/(s/a + 1)
 [2.197225, 1.098612]
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -35,7 +36,7 @@ import numpy as np
 from ..analysis.metrics import MAX_HORIZON, step_metrics
 from ..errors import FlexjointError, InputError
 
-__all__ = ["MODAL_COND_MAX", "batch_step_metrics"]
+__all__ = ["MODAL_COND_MAX", "BatchStepMetrics", "batch_step_metrics"]
 
 #: Largest 1-norm condition estimate of the eigenvector matrix (or, for residues
 #: from poles, round-off amplification ``Σ|ρ_i/λ_i| / |y_f|``) for the modal path.
@@ -261,18 +262,88 @@ def _envelope(
     return list(zip(rs[last].tolist(), tss[first].tolist(), strict=True))
 
 
-def _metrics_modal(
-    lam: np.ndarray,
-    a: np.ndarray,
-    c0: np.ndarray,
-    horizon: np.ndarray,
-    bands: tuple[float, ...],
-) -> dict[str, Any]:
-    """Step metrics of modal responses ``r(t) = c0 + Re Σ a_i e^{λ_i t}`` (final value 1)."""
-    N, n = lam.shape
+class _Exact:
+    """Exact evaluations of ``r(t) = c0 + Re Σ a_i e^{λ_i t}`` and of the
+    functions whose roots the refinements find, on folded modes (conjugate
+    pairs: weight 2 on the upper mode, the lower one dropped;
+    ``Re(a e^{λt}) + Re(ā e^{λ̄t}) = 2 Re(a e^{λt})``), zero-weight columns
+    moved last and cut where every sample has one."""
+
+    def __init__(self, lam: np.ndarray, a: np.ndarray, c0: np.ndarray, osc: np.ndarray) -> None:
+        wf = _fold_weights(lam, osc)
+        keep = np.argsort(wf == 0.0, axis=1, kind="stable")
+        nf = int((wf != 0.0).sum(axis=1).max())
+        self.lam = np.take_along_axis(lam, keep, axis=1)[:, :nf]
+        self.a = np.take_along_axis(a * wf, keep, axis=1)[:, :nf]
+        self.c0 = c0
+
+    def resp(self, idx: np.ndarray, t: np.ndarray, deriv: int = 0) -> np.ndarray:
+        """``r`` (``deriv`` 0) or its derivative of order ``deriv`` for samples ``idx`` at ``t``."""
+        lam, a = self.lam, self.a
+        e = np.exp(lam[idx] * t[:, None])
+        if deriv == 0:
+            return self.c0[idx] + np.real(np.sum(a[idx] * e, axis=1))
+        return np.real(np.sum(a[idx] * lam[idx] ** deriv * e, axis=1))
+
+    def level(self, level: float, s: np.ndarray):
+        """``(r - level, r')`` of samples ``s[idx]``: roots are level crossings."""
+        lam, a, c0 = self.lam, self.a, self.c0
+
+        def fun(idx, t):
+            i = s[idx]
+            e = np.exp(lam[i] * t[:, None])
+            y = c0[i] + np.real(np.sum(a[i] * e, axis=1))
+            dy = np.real(np.sum(a[i] * lam[i] * e, axis=1))
+            return y - level, dy
+
+        return fun
+
+    def slope(self, s: np.ndarray, sg: np.ndarray | None = None):
+        """``(-sg r', -sg r'')`` of samples ``s[idx]`` (``sg`` None: 1): roots
+        are maxima of ``sg r``."""
+        lam, a = self.lam, self.a
+
+        def fun(idx, t):
+            e = np.exp(lam[s[idx]] * t[:, None])
+            al = a[s[idx]] * lam[s[idx]]
+            d1 = np.real(np.sum(al * e, axis=1))
+            d2 = np.real(np.sum(al * lam[s[idx]] * e, axis=1))
+            if sg is None:
+                return -d1, -d2
+            return -sg[idx] * d1, -sg[idx] * d2
+
+        return fun
+
+    def band(self, s: np.ndarray, sg: np.ndarray, b: float):
+        """``(b - sg (r - 1), -sg r')`` of samples ``s[idx]``: negative outside
+        the band on the side ``sg``, roots are band exits."""
+        lam, a, c0 = self.lam, self.a, self.c0
+
+        def fun(idx, t):
+            e = np.exp(lam[s[idx]] * t[:, None])
+            y = c0[s[idx]] + np.real(np.sum(a[s[idx]] * e, axis=1))
+            dy = np.real(np.sum(a[s[idx]] * lam[s[idx]] * e, axis=1))
+            return b - sg[idx] * (y - 1.0), -sg[idx] * dy
+
+        return fun
+
+
+def _first_per_sample(si: np.ndarray, key: np.ndarray) -> np.ndarray:
+    """Indices into ``si`` of the entry with the smallest ``key`` of each sample."""
+    order = np.lexsort((key, si))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = si[order][1:] != si[order][:-1]
+    return order[first]
+
+
+def _response_on_grid(
+    lam: np.ndarray, a: np.ndarray, c0: np.ndarray, horizon: np.ndarray, osc: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Grid times ``tt``, response ``r`` (clamped at each sample's horizon, ``r(H)``
+    appended) and the sag bound ``S`` of the exact response between grid points."""
+    n = lam.shape[1]
     wmax = float(np.max(np.abs(lam)))
     amp = np.abs(a)
-    osc = np.abs(lam.imag) > 1e-12 * (1.0 + np.abs(lam))
     sig = osc & (amp > AMPLITUDE_TOL)
     ring = _envelope(np.abs(lam.imag[sig]), amp[sig], -lam.real[sig])
     # decay-rate caps from every significant mode, oscillatory ones included, so
@@ -290,96 +361,64 @@ def _metrics_modal(
     r = np.where(valid, r, rH[:, None])
     tt = np.concatenate([tt, horizon[:, None]], axis=1)
     r = np.concatenate([r, rH[:, None]], axis=1)
-    rows = np.arange(N)
     # how far a local extremum of the exact response may lie beyond the grid
     # values around it: h^2/8 max|r''| <= GRID_SAG Σ|a_i| e^{σ_i t} for the
     # significant modes, whose steps the grid caps; 2 AMPLITUDE_TOL for each other
     S = GRID_SAG * np.concatenate([E, E[:, -1:]], axis=1) + 2.0 * n * AMPLITUDE_TOL
-    # exact evaluations below: conjugate pairs folded (weight 2 on the upper
-    # mode, the lower one dropped; Re(a e^{λt}) + Re(ā e^{λ̄t}) = 2 Re(a e^{λt})),
-    # zero-weight columns moved last and cut where every sample has one
-    wf = _fold_weights(lam, osc)
-    keep = np.argsort(wf == 0.0, axis=1, kind="stable")
-    nf = int((wf != 0.0).sum(axis=1).max())
-    lam = np.take_along_axis(lam, keep, axis=1)[:, :nf]
-    a = np.take_along_axis(a * wf, keep, axis=1)[:, :nf]
+    return tt, r, S
 
-    def resp(idx, t, deriv=0):
-        e = np.exp(lam[idx] * t[:, None])
-        if deriv == 0:
-            return c0[idx] + np.real(np.sum(a[idx] * e, axis=1))
-        return np.real(np.sum(a[idx] * lam[idx] ** deriv * e, axis=1))
 
-    def g_level(level):
-        def fun(idx, t):
-            e = np.exp(lam[idx] * t[:, None])
-            y = c0[idx] + np.real(np.sum(a[idx] * e, axis=1))
-            dy = np.real(np.sum(a[idx] * lam[idx] * e, axis=1))
-            return y - level, dy
-
-        return fun
-
-    out: dict[str, Any] = {}
-    # grid local maxima of r (interior, not on the clamped tail), shared below
-    Tn = r.shape[1]
-    inc = tt[:, 2:] > tt[:, 1:-1]
-    lmax = (r[:, 1:-1] >= r[:, :-2]) & (r[:, 1:-1] >= r[:, 2:]) & inc
-    # rise: first crossings of 10 % and 90 %
-    cross = {}
-    for level in (0.1, 0.9):
-        hit = r >= level
-        anyhit = hit.any(axis=1)
-        k = np.argmax(hit, axis=1)
-        tc = np.full(N, np.nan)
-        tc[anyhit & (k == 0)] = tt[anyhit & (k == 0), 0]
-        sel_i = np.nonzero(anyhit & (k > 0))[0]
-        if sel_i.size:
-            lo = tt[sel_i, k[sel_i] - 1]
-            hi = tt[sel_i, k[sel_i]]
-            f = g_level(level)
-            r_lo, r_hi = r[sel_i, k[sel_i] - 1], r[sel_i, k[sel_i]]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                x0 = lo + (hi - lo) * (level - r_lo) / (r_hi - r_lo)
-            tc[sel_i] = _refine(lambda idx, t, f=f, s=sel_i: f(s[idx], t), lo, hi, x0)
-        # a grid local maximum just below the level, before the first crossing
-        # found, may reach the level between grid points
-        kf = np.where(anyhit, k, Tn)
-        K = int(min(Tn - 2, kf.max()))  # only columns before some first crossing
-        kk = np.arange(1, K + 1)
-        r_in = r[:, 1 : K + 1]
-        near = (r_in > level - NEAR_LEVEL) | (r_in + S[:, 1 : K + 1] >= level)
-        cand = lmax[:, :K] & near & (kk[None, :] < kf[:, None])
-        si, ki = np.nonzero(cand)
+def _first_crossing(
+    ex: _Exact, tt: np.ndarray, r: np.ndarray, S: np.ndarray, lmax: np.ndarray, level: float
+) -> np.ndarray:
+    """First crossing of ``level`` per sample (NaN: none), refined on the exact response."""
+    N, Tn = r.shape
+    hit = r >= level
+    anyhit = hit.any(axis=1)
+    k = np.argmax(hit, axis=1)
+    tc = np.full(N, np.nan)
+    tc[anyhit & (k == 0)] = tt[anyhit & (k == 0), 0]
+    sel_i = np.nonzero(anyhit & (k > 0))[0]
+    if sel_i.size:
+        lo = tt[sel_i, k[sel_i] - 1]
+        hi = tt[sel_i, k[sel_i]]
+        r_lo, r_hi = r[sel_i, k[sel_i] - 1], r[sel_i, k[sel_i]]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x0 = lo + (hi - lo) * (level - r_lo) / (r_hi - r_lo)
+        tc[sel_i] = _refine(ex.level(level, sel_i), lo, hi, x0)
+    # a grid local maximum just below the level, before the first crossing
+    # found, may reach the level between grid points
+    kf = np.where(anyhit, k, Tn)
+    K = int(min(Tn - 2, kf.max()))  # only columns before some first crossing
+    kk = np.arange(1, K + 1)
+    r_in = r[:, 1 : K + 1]
+    near = (r_in > level - NEAR_LEVEL) | (r_in + S[:, 1 : K + 1] >= level)
+    cand = lmax[:, :K] & near & (kk[None, :] < kf[:, None])
+    si, ki = np.nonzero(cand)
+    if si.size:
+        ki = ki + 1
+        lo, hi = tt[si, ki - 1], tt[si, ki + 1]
+        ok = (ex.resp(si, lo, 1) > 0) & (ex.resp(si, hi, 1) < 0)
+        si, ki, lo, hi = si[ok], ki[ok], lo[ok], hi[ok]
+    if si.size:
+        text = _refine(ex.slope(si), lo, hi)
+        hit_max = ex.resp(si, text, 0) >= level
+        si, ki, lo, text = si[hit_max], ki[hit_max], lo[hit_max], text[hit_max]
         if si.size:
-            ki = ki + 1
-            lo, hi = tt[si, ki - 1], tt[si, ki + 1]
-            ok = (resp(si, lo, 1) > 0) & (resp(si, hi, 1) < 0)
-            si, ki, lo, hi = si[ok], ki[ok], lo[ok], hi[ok]
-        if si.size:
+            pick = _first_per_sample(si, ki)  # per sample the earliest
+            s2 = si[pick]
+            tc[s2] = _refine(ex.level(level, s2), lo[pick], text[pick])
+    return tc
 
-            def dfun(idx, t, s=si):
-                e = np.exp(lam[s[idx]] * t[:, None])
-                al = a[s[idx]] * lam[s[idx]]
-                return -np.real(np.sum(al * e, axis=1)), -np.real(
-                    np.sum(al * lam[s[idx]] * e, axis=1)
-                )
 
-            text = _refine(dfun, lo, hi)
-            ex = resp(si, text, 0) >= level
-            si, ki, lo, text = si[ex], ki[ex], lo[ex], text[ex]
-            if si.size:
-                order = np.lexsort((ki, si))  # per sample the earliest
-                first = np.ones(order.size, dtype=bool)
-                first[1:] = si[order][1:] != si[order][:-1]
-                pick = order[first]
-                s2 = si[pick]
-                f = g_level(level)
-                tc[s2] = _refine(lambda idx, t, f=f, s=s2: f(s[idx], t), lo[pick], text[pick])
-        cross[level] = tc
-    out["rise_time"] = cross[0.9] - cross[0.1]
-    # peak: every grid local maximum within NEAR_PEAK of the grid maximum (two
-    # humps of nearly equal height may swap on the grid), refined to the root
-    # of r' in its neighbouring intervals; the largest refined value wins
+def _peak(
+    ex: _Exact, tt: np.ndarray, r: np.ndarray, S: np.ndarray, lmax: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Peak value and time per sample: the grid maximum, or a refined local maximum above it."""
+    # every grid local maximum within NEAR_PEAK of the grid maximum (two humps
+    # of nearly equal height may swap on the grid), refined to the root of r'
+    # in its neighbouring intervals; the largest refined value wins
+    rows = np.arange(r.shape[0])
     k = np.argmax(r, axis=1)
     rmax = r[rows, k]
     tpk = tt[rows, k]
@@ -389,7 +428,7 @@ def _metrics_modal(
     if si.size:
         ki = ki + 1
         lo, hi = tt[si, ki - 1], tt[si, ki + 1]
-        br = (resp(si, lo, 1) > 0) & (resp(si, hi, 1) < 0)
+        br = (ex.resp(si, lo, 1) > 0) & (ex.resp(si, hi, 1) < 0)
         si, ki, lo, hi = si[br], ki[br], lo[br], hi[br]
         # vertex of the parabola through the three grid points as the start
         t1, r0, r1, r2 = tt[si, ki], r[si, ki - 1], r[si, ki], r[si, ki + 1]
@@ -397,101 +436,97 @@ def _metrics_modal(
             num = (t1 - lo) ** 2 * (r1 - r2) - (t1 - hi) ** 2 * (r1 - r0)
             x0 = t1 - 0.5 * num / ((t1 - lo) * (r1 - r2) - (t1 - hi) * (r1 - r0))
     if si.size:
-
-        def fun(idx, t, s=si):
-            e = np.exp(lam[s[idx]] * t[:, None])
-            al = a[s[idx]] * lam[s[idx]]
-            return -np.real(np.sum(al * e, axis=1)), -np.real(np.sum(al * lam[s[idx]] * e, axis=1))
-
-        tp = _refine(fun, lo, hi, x0)
-        rp = resp(si, tp, 0)
-        order = np.lexsort((-rp, si))  # per sample the highest refined peak first
-        first = np.ones(order.size, dtype=bool)
-        first[1:] = si[order][1:] != si[order][:-1]
-        pick = order[first]
+        tp = _refine(ex.slope(si), lo, hi, x0)
+        rp = ex.resp(si, tp, 0)
+        pick = _first_per_sample(si, -rp)  # per sample the highest refined peak
         s2, rp2, tp2 = si[pick], rp[pick], tp[pick]
         better = rp2 > rmax[s2]
         rmax[s2[better]] = rp2[better]
         tpk[s2[better]] = tp2[better]
-    ov = np.maximum(0.0, rmax - 1.0)
-    out["overshoot"] = ov
-    out["peak_time"] = np.where(ov > 0, tpk, np.nan)
-    # settling: last exit from each band
+    return rmax, tpk
+
+
+def _settling_time(
+    ex: _Exact,
+    tt: np.ndarray,
+    r: np.ndarray,
+    S: np.ndarray,
+    inc: np.ndarray,
+    err: np.ndarray,
+    lmax_e: np.ndarray,
+    b: float,
+) -> np.ndarray:
+    """Last exit from the band ``|r - 1| <= b`` per sample (``inf``: not settled)."""
+    Tn = r.shape[1]
+    outside = err > b
+    anyout = outside.any(axis=1)
+    j = (Tn - 1) - np.argmax(outside[:, ::-1], axis=1)
+    ts = np.where(anyout, np.nan, 0.0)
+    ts[anyout & (j == Tn - 1)] = np.inf
+    sel_i = np.nonzero(anyout & (j < Tn - 1))[0]
+    if sel_i.size:
+        jj = j[sel_i]
+        sgn = np.where(r[sel_i, jj] > 1.0, 1.0, -1.0)
+        lo, hi = tt[sel_i, jj], tt[sel_i, jj + 1]
+        e_lo, e_hi = err[sel_i, jj], err[sel_i, jj + 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x0 = lo + (hi - lo) * (e_lo - b) / (e_lo - e_hi)
+        ts[sel_i] = _refine(ex.band(sel_i, sgn, b), lo, hi, x0)
+    # a local extremum between grid points may leave the band although the
+    # neighbouring samples are inside: check every grid local maximum of
+    # |r - 1| above NEAR_BAND * b after the last exit found
+    jl = np.where(anyout, j, -1)
+    J = int(max(0, jl.min()))  # only columns after some last exit
+    k = np.arange(J + 1, Tn - 1)
+    e_in = err[:, J + 1 : -1]
+    near = (e_in > NEAR_BAND * b) | (e_in + S[:, J + 1 : -1] > b)
+    cand = lmax_e[:, J:] & near & (e_in <= b) & (k[None, :] > jl[:, None])
+    si, ki = np.nonzero(cand)
+    ki = ki + J
+    if si.size:
+        ki = ki + 1
+        sg = np.where(r[si, ki] > 1.0, 1.0, -1.0)
+        lo, hi = tt[si, ki - 1], tt[si, ki + 1]
+        dlo = sg * ex.resp(si, lo, 1)
+        dhi = sg * ex.resp(si, hi, 1)
+        ok = (dlo > 0) & (dhi < 0)
+        si, ki, sg, lo, hi = si[ok], ki[ok], sg[ok], lo[ok], hi[ok]
+    if si.size:
+        text = _refine(ex.slope(si, sg), lo, hi)
+        out = sg * (ex.resp(si, text, 0) - 1.0) > b
+        si, ki, sg, text, hi = si[out], ki[out], sg[out], text[out], hi[out]
+        if si.size:
+            pick = _first_per_sample(si, -ki)  # per sample the latest excursion
+            s2, sg2, lo2, hi2 = si[pick], sg[pick], text[pick], hi[pick]
+            ts[s2] = _refine(ex.band(s2, sg2, b), lo2, hi2)
+    return ts
+
+
+def _metrics_modal(
+    lam: np.ndarray,
+    a: np.ndarray,
+    c0: np.ndarray,
+    horizon: np.ndarray,
+    bands: tuple[float, ...],
+) -> dict[str, Any]:
+    """Step metrics of modal responses ``r(t) = c0 + Re Σ a_i e^{λ_i t}`` (final value 1)."""
+    osc = np.abs(lam.imag) > 1e-12 * (1.0 + np.abs(lam))
+    tt, r, S = _response_on_grid(lam, a, c0, horizon, osc)
+    ex = _Exact(lam, a, c0, osc)
+    # grid local maxima of r and of |r - 1| (interior, not on the clamped tail)
+    inc = tt[:, 2:] > tt[:, 1:-1]
+    lmax = (r[:, 1:-1] >= r[:, :-2]) & (r[:, 1:-1] >= r[:, 2:]) & inc
     err = np.abs(r - 1.0)
     lmax_e = (err[:, 1:-1] >= err[:, :-2]) & (err[:, 1:-1] >= err[:, 2:]) & inc
-    sett = {}
-    for b in bands:
-        outside = err > b
-        anyout = outside.any(axis=1)
-        j = (r.shape[1] - 1) - np.argmax(outside[:, ::-1], axis=1)
-        ts = np.where(anyout, np.nan, 0.0)
-        ts[anyout & (j == r.shape[1] - 1)] = np.inf
-        sel_i = np.nonzero(anyout & (j < r.shape[1] - 1))[0]
-        if sel_i.size:
-            jj = j[sel_i]
-            sgn = np.where(r[sel_i, jj] > 1.0, 1.0, -1.0)
-            lo, hi = tt[sel_i, jj], tt[sel_i, jj + 1]
-
-            def fun(idx, t, s=sel_i, sg=sgn, b=b):
-                e = np.exp(lam[s[idx]] * t[:, None])
-                y = c0[s[idx]] + np.real(np.sum(a[s[idx]] * e, axis=1))
-                dy = np.real(np.sum(a[s[idx]] * lam[s[idx]] * e, axis=1))
-                # g < 0 outside the band (left end), >= 0 inside (right end)
-                return b - sg[idx] * (y - 1.0), -sg[idx] * dy
-
-            e_lo, e_hi = err[sel_i, jj], err[sel_i, jj + 1]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                x0 = lo + (hi - lo) * (e_lo - b) / (e_lo - e_hi)
-            ts[sel_i] = _refine(fun, lo, hi, x0)
-        # a local extremum between grid points may leave the band although the
-        # neighbouring samples are inside: check every grid local maximum of
-        # |r - 1| above NEAR_BAND * b after the last exit found
-        jl = np.where(anyout, j, -1)
-        J = int(max(0, jl.min()))  # only columns after some last exit
-        k = np.arange(J + 1, Tn - 1)
-        e_in = err[:, J + 1 : -1]
-        near = (e_in > NEAR_BAND * b) | (e_in + S[:, J + 1 : -1] > b)
-        cand = lmax_e[:, J:] & near & (e_in <= b) & (k[None, :] > jl[:, None])
-        si, ki = np.nonzero(cand)
-        ki = ki + J
-        if si.size:
-            ki = ki + 1
-            sg = np.where(r[si, ki] > 1.0, 1.0, -1.0)
-            lo, hi = tt[si, ki - 1], tt[si, ki + 1]
-            dlo = sg * resp(si, lo, 1)
-            dhi = sg * resp(si, hi, 1)
-            ok = (dlo > 0) & (dhi < 0)
-            si, ki, sg, lo, hi = si[ok], ki[ok], sg[ok], lo[ok], hi[ok]
-        if si.size:
-
-            def dfun(idx, t, s=si, sg=sg):
-                e = np.exp(lam[s[idx]] * t[:, None])
-                al = a[s[idx]] * lam[s[idx]]
-                d1 = np.real(np.sum(al * e, axis=1))
-                d2 = np.real(np.sum(al * lam[s[idx]] * e, axis=1))
-                return -sg[idx] * d1, -sg[idx] * d2
-
-            text = _refine(dfun, lo, hi)
-            ex = sg * (resp(si, text, 0) - 1.0) > b
-            si, ki, sg, text, hi = si[ex], ki[ex], sg[ex], text[ex], hi[ex]
-            if si.size:
-                # per sample the latest excursion
-                order = np.lexsort((-ki, si))
-                first = np.ones(order.size, dtype=bool)
-                first[1:] = si[order][1:] != si[order][:-1]
-                pick = order[first]
-                s2, sg2, lo2, hi2 = si[pick], sg[pick], text[pick], hi[pick]
-
-                def efun(idx, t, s=s2, sg=sg2, b=b):
-                    e = np.exp(lam[s[idx]] * t[:, None])
-                    y = c0[s[idx]] + np.real(np.sum(a[s[idx]] * e, axis=1))
-                    dy = np.real(np.sum(a[s[idx]] * lam[s[idx]] * e, axis=1))
-                    return b - sg[idx] * (y - 1.0), -sg[idx] * dy
-
-                ts[s2] = _refine(efun, lo2, hi2)
-        sett[b] = ts
-    out["settling_times"] = sett
-    return out
+    t10, t90 = (_first_crossing(ex, tt, r, S, lmax, level) for level in (0.1, 0.9))
+    rmax, tpk = _peak(ex, tt, r, S, lmax)
+    ov = np.maximum(0.0, rmax - 1.0)
+    return {
+        "rise_time": t90 - t10,
+        "overshoot": ov,
+        "peak_time": np.where(ov > 0, tpk, np.nan),
+        "settling_times": {b: _settling_time(ex, tt, r, S, inc, err, lmax_e, b) for b in bands},
+    }
 
 
 #: Relative tolerance of the a posteriori checks of residues from poles.
@@ -552,6 +587,27 @@ def _residues_from_poles(
     return rho, cond
 
 
+@dataclass(frozen=True)
+class BatchStepMetrics:
+    """Step metrics of ``N`` systems (:func:`batch_step_metrics`), arrays of
+    length ``N``, NaN where undefined.
+
+    ``final_value``, ``overshoot`` (fraction), ``rise_time`` (10 % to 90 %),
+    ``settling_times`` (band -> array; ``inf``: not settled within the
+    horizon), ``peak_time`` (NaN without overshoot), ``horizon`` (s) and
+    ``fallback`` (True: computed per sample by
+    :func:`flexjoint.analysis.metrics.step_metrics`).
+    """
+
+    final_value: np.ndarray
+    overshoot: np.ndarray
+    rise_time: np.ndarray
+    settling_times: dict[float, np.ndarray]
+    peak_time: np.ndarray
+    horizon: np.ndarray
+    fallback: np.ndarray
+
+
 def batch_step_metrics(
     A: np.ndarray,
     B: np.ndarray,
@@ -562,7 +618,7 @@ def batch_step_metrics(
     max_horizon: float = MAX_HORIZON,
     eig: tuple[np.ndarray, np.ndarray | None] | None = None,
     open_loop_poles: np.ndarray | None = None,
-) -> dict[str, Any]:
+) -> BatchStepMetrics:
     """Exact step metrics of stable SISO systems ``(A[i], B[i], C, D)``, batched.
 
     Parameters
@@ -587,7 +643,7 @@ def batch_step_metrics(
 
     Returns
     -------
-    dict
+    BatchStepMetrics
         ``final_value, overshoot, rise_time, settling_times (band -> array),
         peak_time, horizon, fallback`` arrays (NaN where undefined).
 
@@ -595,7 +651,7 @@ def batch_step_metrics(
     --------
     >>> A = np.array([[[-1.0]], [[-2.0]]]); B = np.array([[1.0], [2.0]])
     >>> m = batch_step_metrics(A, B, np.array([1.0]))
-    >>> np.round(m["rise_time"], 6).tolist()   # ln 9 / a for 1/(s/a + 1)
+    >>> np.round(m.rise_time, 6).tolist()   # ln 9 / a for 1/(s/a + 1)
     [2.197225, 1.098612]
     """
     A, B, C, D = _check_systems(A, B, C, D)
@@ -680,4 +736,4 @@ def batch_step_metrics(
         out["horizon"][i] = sm.horizon
         for b in bands:
             out["settling_times"][b][i] = sm.settling_times[b]
-    return out
+    return BatchStepMetrics(**out)
