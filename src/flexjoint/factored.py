@@ -4,9 +4,11 @@ The source study prints every transfer function as a gain times products of
 ``s``, linear ``(s + a)`` and quadratic ``(s² + b s + c)`` factors, e.g.
 ``1324.6 (s+0.8279)(s²+112.6s+2.808·10⁴) / ((s+9474)(s+0.2439))``. This module
 parses that notation (ASCII ``s^2`` / ``2.808e4`` or the study's Unicode
-``s²`` / ``2.808·10⁴``), represents it as a :class:`Factored` value and builds a
-python-control transfer function from the roots factor by factor (the roots of
-each factor are computed on their own, never from an expanded polynomial).
+``s²`` / ``2.808·10⁴``), represents it as a :class:`Factored` value and converts it to the package's
+zero-pole-gain type :class:`flexjoint.lti.Zpk` (:attr:`Factored.zpk`) and back
+(:func:`factored_from_zpk`). The roots of each factor are computed on their
+own, never from an expanded polynomial. :class:`Factored` is the *notation*
+(factors, powers, printed digits); computations use the :class:`~flexjoint.lti.Zpk`.
 
 Each printed coefficient remembers how precisely it was printed: a number with
 ``k`` significant digits carries the relative half-unit of its last digit
@@ -19,7 +21,7 @@ Examples
 >>> f = parse_factored("200 (s^2 + 40.5 s + 5e4) / (s (s + 1)(s^2 + 56.7 s + 7e4))")
 >>> print(f)
 200 (s²+40.5s+5·10⁴) / (s (s+1)(s²+56.7s+7·10⁴))
->>> sorted(round(float(p.real), 2) for p in f.poles())
+>>> sorted(round(float(p.real), 2) for p in f.zpk.poles)
 [-28.35, -28.35, -1.0, 0.0]
 """
 
@@ -35,14 +37,14 @@ import control
 import numpy as np
 
 from .errors import InputError
-from .lti import to_zpk, zpk
+from .lti import Zpk, to_zpk
 
 __all__ = [
     "STUDY_MIN_DIGITS",
     "Factor",
     "Factored",
     "factored_from_lti",
-    "factored_from_roots",
+    "factored_from_zpk",
     "format_number",
     "parse_factored",
     "printed_rtol",
@@ -52,7 +54,7 @@ __all__ = [
 FactorKind = Literal["s", "linear", "quadratic"]
 
 #: Roots whose imaginary part is below this fraction of their modulus are
-#: treated as real by :func:`factored_from_roots`.
+#: treated as real by :func:`factored_from_zpk`.
 REAL_ROOT_RTOL = 1e-9
 #: The study prints at least this many significant digits (trailing zeros are
 #: dropped by its display format, so "216" means 216.0 and "0.17" means 0.1700).
@@ -287,13 +289,17 @@ class Factored:
     divisor: float = field(default=1.0, compare=False)
     gain_rtol: float = field(default=0.0, compare=False, repr=False)
 
-    def zeros(self) -> np.ndarray:
-        """All zeros (with multiplicity)."""
-        return _roots(self.num)
+    @property
+    def zpk(self) -> Zpk:
+        """The value as a :class:`~flexjoint.lti.Zpk`: ``gain`` and the roots of
+        the factors (with multiplicity, closed form per factor, in factor order).
 
-    def poles(self) -> np.ndarray:
-        """All poles (with multiplicity)."""
-        return _roots(self.den)
+        Examples
+        --------
+        >>> parse_factored("2 (s+1) / (s (s^2+2s+5))").zpk
+        Zpk(gain=2.0, zeros=[-1.0], poles=[0.0, (-1+2j), (-1-2j)])
+        """
+        return Zpk(self.gain, _roots(self.num), _roots(self.den))
 
     @property
     def relative_degree(self) -> int:
@@ -301,7 +307,7 @@ class Factored:
         return sum(f.degree for f in self.den) - sum(f.degree for f in self.num)
 
     def tf(self) -> control.TransferFunction:
-        """python-control transfer function built from the roots (:func:`flexjoint.lti.zpk`).
+        """python-control transfer function built from the roots (``self.zpk.to_tf()``).
 
         Examples
         --------
@@ -309,7 +315,7 @@ class Factored:
         >>> complex(G(1j))
         (0.3529411764705882-0.5882352941176471j)
         """
-        return zpk(self.gain, self.zeros(), self.poles())
+        return self.zpk.to_tf()
 
     def format(self, *, ascii: bool = False) -> str:
         """Text in the study's notation; ``ascii=True`` gives the parser's ASCII form."""
@@ -671,30 +677,37 @@ def parse_factored(text: str, field: str = "expr") -> Factored:
 # --------------------------------------------------------------------------- from LTI
 
 
-def factored_from_roots(
-    gain: float,
-    zeros: np.ndarray | list[complex],
-    poles: np.ndarray | list[complex],
-    *,
-    digits: int | None = None,
-) -> Factored:
-    """Group roots into the study's notation: ``s``, ``(s+a)``, ``(s²+bs+c)``.
+def factored_from_zpk(K: Zpk, *, digits: int | None = None) -> Factored:
+    """Group the roots of ``K`` into the study's notation: ``s``, ``(s+a)``, ``(s²+bs+c)``.
 
     Real roots become linear factors (in order of decreasing magnitude),
-    complex pairs quadratics, roots at 0 ``s``. With ``digits`` the
-    coefficients are rounded to that many significant digits (as printed) and
-    equal factors merged into powers.
+    complex pairs quadratics, roots at 0 ``s``. With ``digits`` the gain and
+    the coefficients are rounded to that many significant digits (as printed)
+    and equal factors merged into powers.
+
+    Parameters
+    ----------
+    K : flexjoint.lti.Zpk
+        The model.
+    digits : int, optional
+        Significant digits to round to.
+
+    Returns
+    -------
+    Factored
 
     Examples
     --------
     >>> z = [-20.25 + 222.69j, -20.25 - 222.69j]
-    >>> print(factored_from_roots(200.0, z, [0.0, -1.0], digits=4))
+    >>> print(factored_from_zpk(Zpk(200.0, z, [0.0, -1.0]), digits=4))
     200 (s²+40.5s+5·10⁴) / (s (s+1))
     """
+    if not isinstance(K, Zpk):
+        raise InputError("K", f"must be a flexjoint.lti.Zpk, got {type(K).__name__}")
     return Factored(
-        _round(gain, digits),
-        _group(np.asarray(zeros, complex), digits, "zeros"),
-        _group(np.asarray(poles, complex), digits, "poles"),
+        _round(K.gain, digits),
+        _group(K.zeros, digits, "zeros"),
+        _group(K.poles, digits, "poles"),
     )
 
 
@@ -738,5 +751,4 @@ def factored_from_lti(sys: control.LTI, *, digits: int | None = None) -> Factore
     """
     if not isinstance(sys, control.LTI):
         raise InputError("sys", f"must be a python-control LTI system, got {type(sys).__name__}")
-    k, z, p = to_zpk(sys)
-    return factored_from_roots(k, z, p, digits=digits)
+    return factored_from_zpk(to_zpk(sys), digits=digits)

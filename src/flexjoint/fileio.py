@@ -225,14 +225,9 @@ def lti_to_dict(sys: control.LTI) -> dict[str, Any]:
     >>> d["zpk"]["gain"], d["zpk"]["zeros"], len(d["ss"]["A"])
     (2.0, [[-1.0, 0.0]], 2)
     """
-    k, z, p = to_zpk(sys)
     ss = as_ss(sys)
     return {
-        "zpk": {
-            "gain": float(k),
-            "zeros": [[float(r.real), float(r.imag)] for r in np.sort_complex(z)],
-            "poles": [[float(r.real), float(r.imag)] for r in np.sort_complex(p)],
-        },
+        "zpk": to_zpk(sys).to_dict(),
         "ss": {
             "A": ss.A.tolist(),
             "B": ss.B.tolist(),

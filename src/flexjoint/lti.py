@@ -3,12 +3,19 @@
 python-control supplies the LTI objects and most analysis. What it only offers
 through Slycot (state-space ``minreal``, balancing) is provided here on SciPy:
 
-* :func:`zpk` builds a transfer function from gain, zeros and poles;
-* :func:`to_zpk` returns gain, zeros and poles of a SISO system;
+* :class:`Zpk` is the package's one zero-pole-gain type; :func:`to_zpk` returns
+  it for a SISO system, :func:`zpk_ss` realises it, :func:`zpk` is the
+  convenience constructor of a python-control transfer function from gain,
+  zeros and poles (it returns an LTI object, not a :class:`Zpk`);
 * :func:`ssbal` rescales a realisation's states (diagonal similarity);
 * :func:`minreal_ss` removes uncontrollable / unobservable states (staircase);
 * :func:`as_ss` converts anything LTI to a balanced minimal state space;
-* :func:`is_stable`, :func:`hinf_norm` measure properties of state-space models.
+* :func:`is_stable`, :func:`hinf_norm` (a :class:`HinfNorm`) measure properties
+  of state-space models.
+
+The zero-pole-gain layer (:class:`Zpk`, :func:`zpk`, :func:`to_zpk`,
+:func:`zpk_ss`, :func:`ssbal`) is defined in :mod:`flexjoint.zpk` and
+re-exported here.
 
 Tolerances are relative to the size of the matrices they act on and are named
 module constants so tests can refer to them.
@@ -16,7 +23,7 @@ module constants so tests can refer to them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -24,11 +31,14 @@ import numpy as np
 import scipy.linalg as la
 
 from .errors import InputError
+from .zpk import CANCEL_RTOL, Zpk, ssbal, to_zpk, zpk, zpk_ss
 
 __all__ = [
     "CANCEL_RTOL",
     "MINREAL_RTOL",
     "STABILITY_MARGIN",
+    "HinfNorm",
+    "Zpk",
     "as_ss",
     "continuous_siso_ss",
     "dcgain",
@@ -44,8 +54,6 @@ __all__ = [
 
 #: Relative singular-value threshold for rank decisions in :func:`minreal_ss`.
 MINREAL_RTOL = 1e-9
-#: Pole-zero pairs closer than this (relative) are cancelled by :func:`to_zpk`.
-CANCEL_RTOL = 1e-8
 #: State-space models up to this many states get the batched frequency response.
 BATCH_MAX_STATES = 80
 #: Elements of the batched (frequencies x n x n) array per chunk (bounded memory).
@@ -55,249 +63,6 @@ HINF_AGREE_RTOL = 1e-6
 #: A pole counts as stable when its real part is below ``-STABILITY_MARGIN``
 #: times (1 + its modulus); this keeps near-imaginary-axis poles from passing.
 STABILITY_MARGIN = 1e-10
-
-
-def _as_array(name: str, values: Sequence[complex] | np.ndarray) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(values, dtype=complex))
-    if arr.ndim != 1:
-        raise InputError(name, "must be a 1-D list of roots")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(name, "must contain finite numbers only")
-    return arr
-
-
-def _real_poly(name: str, roots: np.ndarray) -> np.ndarray:
-    poly = np.poly(roots) if roots.size else np.array([1.0])
-    poly = np.atleast_1d(poly)
-    if np.max(np.abs(poly.imag), initial=0.0) > 1e-9 * np.max(np.abs(poly)):
-        raise InputError(name, "complex roots must come in conjugate pairs")
-    return poly.real
-
-
-def zpk(
-    gain: float, zeros: Sequence[complex], poles: Sequence[complex]
-) -> control.TransferFunction:
-    """Transfer function ``gain * prod(s - z) / prod(s - p)``.
-
-    Parameters
-    ----------
-    gain : float
-        Leading coefficient ratio (the "root-locus" gain).
-    zeros, poles : sequence of complex
-        Roots; complex ones in conjugate pairs.
-
-    Returns
-    -------
-    control.TransferFunction
-
-    Examples
-    --------
-    >>> G = zpk(200.0, [], [0.0, -1.0])
-    >>> float(G(1j).real), float(G(1j).imag)
-    (-100.0, -100.0)
-    """
-    z = _as_array("zeros", zeros)
-    p = _as_array("poles", poles)
-    g = float(gain)
-    if not np.isfinite(g):
-        raise InputError("gain", f"must be finite, got {gain!r}")
-    return control.tf(g * _real_poly("zeros", z), _real_poly("poles", p))
-
-
-def to_zpk(
-    sys: control.LTI, cancel_rtol: float = CANCEL_RTOL
-) -> tuple[float, np.ndarray, np.ndarray]:
-    """Gain, zeros and poles of a SISO system.
-
-    For a state-space model the poles are the eigenvalues of ``A`` and the zeros
-    the invariant zeros of the system matrix, so no polynomial is ever formed;
-    uncontrollable or unobservable modes appear in both lists and pairs closer
-    than ``cancel_rtol * (1 + |p|)`` are cancelled (``cancel_rtol=0`` keeps them).
-
-    Examples
-    --------
-    >>> k, z, p = to_zpk(zpk(3.0, [-2.0], [-1.0, -5.0]))
-    >>> round(k, 12), z.real.tolist(), sorted(p.real.tolist())
-    (3.0, [-2.0], [-5.0, -1.0])
-    """
-    if sys.ninputs != 1 or sys.noutputs != 1:
-        raise InputError("sys", "to_zpk needs a SISO system")
-    if isinstance(sys, control.TransferFunction):
-        num = np.trim_zeros(np.atleast_1d(np.squeeze(sys.num[0][0])), "f")
-        den = np.trim_zeros(np.atleast_1d(np.squeeze(sys.den[0][0])), "f")
-        if num.size == 0:
-            return 0.0, np.array([], dtype=complex), np.roots(den).astype(complex)
-        k, z, p = (
-            float(num[0] / den[0]),
-            np.roots(num).astype(complex),
-            np.roots(den).astype(complex),
-        )
-    else:
-        ss = control.ss(sys)
-        if ss.nstates == 0:
-            return float(ss.D[0, 0]), np.array([], dtype=complex), np.array([], dtype=complex)
-        ss = ssbal(ss)
-        p = la.eigvals(ss.A).astype(complex)
-        z = _invariant_zeros(ss).astype(complex)
-        k = _zpk_gain(ss, z, p)
-    if cancel_rtol > 0:
-        z, p = _cancel(z, p, cancel_rtol)
-    return k, z, p
-
-
-def _zpk_gain(ss: control.StateSpace, z: np.ndarray, p: np.ndarray) -> float:
-    """Root-locus gain from the frequency response at a point away from every
-    root: ``k = G(s0) prod(s0 - p) / prod(s0 - z)``. (Markov parameters
-    ``C A^(r-1) B`` lose all accuracy for a stiff model of high relative degree.)"""
-    if len(p) == len(z):
-        return float(ss.D[0, 0])
-    mags = np.abs(np.concatenate([z, p]))
-    mags = mags[mags > 0]
-    w0 = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
-    best = None
-    for f in (1.0, 1.37, 0.61, 2.9, 0.23):  # a point not close to any root
-        s0 = 1j * w0 * f
-        dist = float(np.min(np.abs(np.concatenate([z, p]) - s0))) / (w0 * f)
-        if best is None or dist > best[1]:
-            best = (s0, dist)
-        if dist > 0.05:
-            break
-    s0 = best[0]
-    n = ss.nstates
-    g = (ss.C @ la.solve(s0 * np.eye(n) - ss.A, ss.B))[0, 0] + ss.D[0, 0]
-    k = g * np.prod(s0 - p) / np.prod(s0 - z)
-    return float(k.real)
-
-
-def _cancel(z: np.ndarray, p: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray]:
-    z = list(z)
-    keep_p = []
-    for pole in p:
-        if z:
-            d = np.abs(np.array(z) - pole)
-            i = int(np.argmin(d))
-            if d[i] <= rtol * (1.0 + abs(pole)):
-                z.pop(i)
-                continue
-        keep_p.append(pole)
-    return np.array(z, dtype=complex), np.array(keep_p, dtype=complex)
-
-
-def _invariant_zeros(ss: control.StateSpace) -> np.ndarray:
-    n = ss.nstates
-    if n == 0:
-        return np.array([], dtype=complex)
-    M = np.block([[ss.A, ss.B], [ss.C, ss.D]])
-    N = np.zeros_like(M)
-    N[:n, :n] = np.eye(n)
-    ab = la.eig(M, N, right=False, homogeneous_eigvals=True)
-    alpha, beta = ab[0], ab[1]
-    scale = max(la.norm(M, 1), 1.0)
-    finite = np.abs(beta) * scale * 1e12 > np.abs(alpha)
-    finite &= np.abs(beta) > 1e-14
-    return (alpha[finite] / beta[finite]).astype(complex)
-
-
-def zpk_ss(gain: float, zeros: Sequence[complex], poles: Sequence[complex]) -> control.StateSpace:
-    """Balanced state-space realisation of a proper zpk model, built as a
-    series of first- and second-order sections (no polynomial expansion).
-
-    Examples
-    --------
-    >>> G = zpk_ss(2e6, [-1.0], [-3.0, -1e6])
-    >>> G.nstates, round(dcgain(G), 9)
-    (2, 0.666666667)
-    """
-    z = _as_array("zeros", zeros)
-    p = _as_array("poles", poles)
-    if z.size > p.size:
-        raise InputError("zeros", f"improper model: {z.size} zeros > {p.size} poles")
-    sections = sorted(_pair_up(p), key=len, reverse=True)  # 2-pole sections first
-    assigned: list[list[complex]] = [[] for _ in sections]
-    zgroups = _pair_up(z)
-    pairs = [g for g in zgroups if len(g) == 2 and abs(g[0].imag) > 0]
-    singles = [r for g in zgroups if not (len(g) == 2 and abs(g[0].imag) > 0) for r in g]
-    for pair in pairs:  # a complex zero pair needs an empty 2-pole section
-        i = next(i for i, sec in enumerate(sections) if len(sec) == 2 and not assigned[i])
-        assigned[i] = list(pair)
-    for r in singles:
-        i = next(i for i, sec in enumerate(sections) if len(assigned[i]) < len(sec))
-        assigned[i].append(r)
-    sys = control.ss([], [], [], [[float(gain)]])
-    for sec, zz in zip(sections, assigned, strict=True):
-        sys = control.series(sys, _section_ss(_sec_poly(zz), _sec_poly(sec)))
-    return ssbal(sys)
-
-
-def _pair_up(roots: np.ndarray) -> list[list[complex]]:
-    """Group roots: complex pairs together, real roots in pairs where possible."""
-    cplx = [r for r in roots if r.imag > 1e-12 * (1 + abs(r))]
-    real = sorted([r.real for r in roots if abs(r.imag) <= 1e-12 * (1 + abs(r))])
-    groups: list[list[complex]] = [[complex(r), complex(np.conj(r))] for r in cplx]
-    while len(real) >= 2:
-        groups.append([complex(real.pop(0)), complex(real.pop(0))])
-    if real:
-        groups.append([complex(real.pop(0))])
-    return groups
-
-
-def _sec_poly(group: list[complex]) -> np.ndarray:
-    return np.atleast_1d(np.real(np.poly(group))) if group else np.array([1.0])
-
-
-def _section_ss(num: np.ndarray, den: np.ndarray) -> control.StateSpace:
-    n = len(den) - 1
-    num = np.concatenate([np.zeros(len(den) - len(num)), num])
-    d0 = num[0]
-    rem = num[1:] - d0 * den[1:]
-    A = np.zeros((n, n))
-    A[0, :] = -den[1:]
-    if n > 1:
-        A[1:, :-1] = np.eye(n - 1)
-    B = np.zeros((n, 1))
-    B[0, 0] = 1.0
-    C = rem.reshape(1, n)
-    return control.ss(A, B, C, [[d0]])
-
-
-def ssbal(sys: control.StateSpace) -> control.StateSpace:
-    """Diagonally rescale the states so that rows and columns of the system
-    matrix ``[[A, B], [C, D]]`` have comparable norms (LAPACK ``gebal``).
-
-    This is a similarity transformation: poles, zeros and the frequency
-    response are unchanged; only the conditioning of the realisation improves.
-
-    Examples
-    --------
-    >>> G = control.ss([[-1.0, 1e6], [0.0, -2.0]], [[0.0], [1e-3]], [[1.0, 0.0]], [[0.0]])
-    >>> B = ssbal(G)
-    >>> bool(np.allclose(control.dcgain(B), control.dcgain(G)))
-    True
-    """
-    n = sys.nstates
-    if n == 0:
-        return sys
-    S = np.zeros((n + sys.noutputs, n + sys.ninputs))
-    S[:n, :n] = np.abs(sys.A)
-    S[:n, n:] = np.abs(sys.B)
-    S[n:, :n] = np.abs(sys.C)
-    # balance only the state block, using the full system matrix's structure
-    _, (scale, _perm) = la.matrix_balance(
-        np.block(
-            [
-                [S[:n, :n], S[:n, n:] @ np.ones((sys.ninputs, n)) / max(sys.ninputs, 1)],
-                [np.ones((n, sys.noutputs)) @ S[n:, :n] / max(sys.noutputs, 1), np.zeros((n, n))],
-            ]
-        ),
-        permute=False,
-        separate=True,
-    )
-    t = scale[:n]
-    Ti = 1.0 / t
-    A = (Ti[:, None] * sys.A) * t[None, :]
-    B = Ti[:, None] * sys.B
-    C = sys.C * t[None, :]
-    return control.ss(A, B, C, sys.D, sys.dt)
 
 
 def _staircase(A: np.ndarray, B: np.ndarray, rtol: float) -> np.ndarray:
@@ -349,10 +114,11 @@ def minreal_ss(sys: control.StateSpace, rtol: float = MINREAL_RTOL) -> control.S
     if sys.nstates == 0:
         return sys
     if sys.ninputs == 1 and sys.noutputs == 1 and sys.isctime():
-        k, z, p = to_zpk(sys, cancel_rtol=max(rtol, CANCEL_RTOL))
-        if len(z) == len(p):
-            k = float(sys.D[0, 0]) if len(p) == 0 else k
-        return zpk_ss(k, z, p)
+        K = to_zpk(sys, cancel_rtol=max(rtol, CANCEL_RTOL))
+        k = K.gain
+        if len(K.zeros) == len(K.poles):
+            k = float(sys.D[0, 0]) if len(K.poles) == 0 else k
+        return zpk_ss(k, K.zeros, K.poles)
     sys = ssbal(sys)
     A, B, C, D = sys.A, sys.B, sys.C, sys.D
     Vc = _staircase(A, B, rtol)
@@ -477,7 +243,37 @@ def _hamiltonian_crosses(ss: control.StateSpace, gamma: float, tol: float = 1e-8
     return bool(np.any(np.abs(ev.real) <= tol * (1.0 + np.abs(ev))))
 
 
-def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
+@dataclass(frozen=True)
+class HinfNorm:
+    """Result of :func:`hinf_norm`.
+
+    Attributes
+    ----------
+    value : float
+        The H-infinity norm (largest singular value over frequency); ``inf``
+        for an unstable system.
+    peak_frequency : float
+        Frequency (rad/s) of the peak found on the grid; ``nan`` if unstable.
+    method : str
+        Which measurement gave ``value``: ``"agree"`` (grid and Hamiltonian
+        bisection agree to :data:`HINF_AGREE_RTOL`; the larger is returned),
+        ``"grid"`` (the bisection was higher but the bounded-real Hamiltonian
+        confirms the grid peak as an upper bound), ``"hamiltonian"`` (the
+        bisection value is kept), ``"static"`` (no states: the gain) or
+        ``"unstable"``.
+
+    Examples
+    --------
+    >>> HinfNorm(2.0, 1.0, "agree").value
+    2.0
+    """
+
+    value: float
+    peak_frequency: float
+    method: str
+
+
+def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> HinfNorm:
     """H-infinity norm of a stable continuous system and the peak frequency.
 
     Independent of any synthesis code. Two measurements on a balanced copy:
@@ -490,26 +286,32 @@ def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
     and is returned; otherwise the bisection value is kept. The result is
     therefore never below what the grid saw.
 
+    Parameters
+    ----------
+    sys : control.LTI
+        Continuous-time model (any number of inputs and outputs).
+    rtol : float
+        Tolerance of the Hamiltonian bisection.
+
     Returns
     -------
-    norm : float
-        ``inf`` for an unstable system.
-    omega_peak : float
-        Frequency (rad/s) of the peak found on the grid.
+    HinfNorm
+        ``value`` (``inf`` for an unstable system), ``peak_frequency`` (rad/s,
+        of the peak found on the grid) and the ``method`` that gave the value.
 
     Examples
     --------
-    >>> n, w = hinf_norm(control.tf([1.0], [1.0, 0.2, 1.0]))
-    >>> round(n, 4), round(w, 2)
-    (5.0252, 0.99)
+    >>> h = hinf_norm(control.tf([1.0], [1.0, 0.2, 1.0]))
+    >>> round(h.value, 4), round(h.peak_frequency, 2), h.method
+    (5.0252, 0.99, 'agree')
     """
     ss = control.ss(sys)
     if not is_stable(ss):
-        return float("inf"), float("nan")
+        return HinfNorm(float("inf"), float("nan"), "unstable")
     ss = ssbal(ss) if ss.nstates else ss
     grid_v, w_peak = _grid_peak(ss)
     if ss.nstates == 0:
-        return grid_v, w_peak
+        return HinfNorm(grid_v, w_peak, "static")
     # python-control's SciPy method needs a square D; padding with zero
     # inputs or outputs leaves every singular value unchanged.
     pad_in, pad_out = max(0, ss.noutputs - ss.ninputs), max(0, ss.ninputs - ss.noutputs)
@@ -521,10 +323,10 @@ def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> tuple[float, float]:
     )
     ham = float(control.system_norm(sq, p="inf", tol=rtol, method="scipy", print_warning=False))
     if ham <= grid_v * (1.0 + HINF_AGREE_RTOL):
-        return max(ham, grid_v), w_peak
+        return HinfNorm(max(ham, grid_v), w_peak, "agree")
     if not _hamiltonian_crosses(ss, grid_v * (1.0 + HINF_AGREE_RTOL)):
-        return grid_v, w_peak
-    return ham, w_peak
+        return HinfNorm(grid_v, w_peak, "grid")
+    return HinfNorm(ham, w_peak, "hamiltonian")
 
 
 def dcgain(sys: control.LTI) -> float:
@@ -602,8 +404,8 @@ def continuous_siso_ss(name: str, sys: Any) -> control.StateSpace:
         den = np.trim_zeros(np.atleast_1d(np.squeeze(sys.den[0][0])), "f")
         if num.size > den.size:
             raise InputError(name, "is improper (more zeros than poles)")
-        k, z, p = to_zpk(sys, cancel_rtol=0.0)
-        ss = zpk_ss(k, z, p) if p.size else control.ss([], [], [], [[k]])
+        K = to_zpk(sys, cancel_rtol=0.0)
+        ss = K.to_ss() if K.poles.size else control.ss([], [], [], [[K.gain]])
     else:
         ss = ssbal(control.ss(sys))
     if not np.all(np.isfinite(np.concatenate([m.ravel() for m in (ss.A, ss.B, ss.C, ss.D)]))):

@@ -479,7 +479,8 @@ def ramp_error(
         return RampError(Kd * R0 * abs(dS0), 1, 1.0 / dS0, dict(_RAMP_DEFS))
     Lss = _siso_ss("L", sys)
     _require_stable("L", control.feedback(Lss, 1), "closed loop")
-    k, z, p = to_zpk(sys)
+    Lz = to_zpk(sys)
+    k, z, p = Lz.gain, Lz.zeros, Lz.poles
     scale = 1.0 + float(np.max(np.abs(np.concatenate([p, z])), initial=0.0))
     p0 = np.abs(p) <= tol * scale
     z0 = np.abs(z) <= tol * scale
@@ -539,8 +540,8 @@ _MARGIN_DEFS = {
 
 
 def _gain_crossovers(L: control.StateSpace) -> tuple[float, ...]:
-    _, z, p = to_zpk(L)
-    r = np.abs(np.concatenate([z, p]))
+    Lz = to_zpk(L)
+    r = np.abs(np.concatenate([Lz.zeros, Lz.poles]))
     r = r[r > 0]
     lo = float(r.min()) * 1e-3 if r.size else 1e-3
     hi = float(r.max()) * 1e3 if r.size else 1e3
@@ -574,8 +575,8 @@ def loop_margins(L: control.LTI) -> LoopMargins:
     (0.7862, 51.83)
     """
     Lss = _siso_ss("L", L)
-    _, z, p = to_zpk(L)
-    r = np.abs(np.concatenate([z, p]))
+    Lz = to_zpk(L)
+    r = np.abs(np.concatenate([Lz.zeros, Lz.poles]))
     r = r[r > 1e-9 * float(np.max(r, initial=0.0))]
     epsw = 1e-6 * float(np.min(r)) if r.size else 0.0
     sysdata = L if isinstance(L, control.TransferFunction) else Lss

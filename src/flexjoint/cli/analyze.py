@@ -183,7 +183,7 @@ def _controller(where: str, v: Any) -> Any:
 
 
 def _from_json(where: str, path: Path) -> tuple[Any, Any]:
-    from ..synthesis.simplify import Zpk
+    from ..lti import Zpk
 
     try:
         rec = json.loads(path.read_text(encoding="utf-8"))
@@ -198,7 +198,7 @@ def _from_json(where: str, path: Path) -> tuple[Any, Any]:
                     z["gain"],
                     tuple(complex(a, b) for a, b in z["zeros"]),
                     tuple(complex(a, b) for a, b in z["poles"]),
-                )
+                ).canonical()
             )
         except (KeyError, TypeError, ValueError):
             raise InputError(where, f"{path} has no {loop}.zpk record") from None
@@ -269,7 +269,7 @@ def _requirements(req: Any, res: Any) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``flexjoint analyze``; returns the exit status (0 / 1; bad input raises)."""
-    from ..lti import to_zpk
+    from ..lti import Zpk, to_zpk
     from ..robustness import UncertainBox, worst_case
     from ..robustness.analysis_output import write_analysis
     from ..robustness.batch import evaluate
@@ -343,11 +343,8 @@ def run(args: argparse.Namespace) -> int:
     checks = [_requirements(req, r) for _, r in results]
 
     def zpk_rec(K: Any) -> dict[str, Any]:
-        import control
-
-        sysK = K.tf() if hasattr(K, "tf") and not isinstance(K, control.LTI) else K
-        k, z, p = to_zpk(sysK)
-        return {"gain": k, "zeros": z, "poles": p}
+        Kz = to_zpk(K.to_tf() if isinstance(K, Zpk) else K)
+        return {"gain": Kz.gain, "zeros": Kz.zeros, "poles": Kz.poles}
 
     table = format_table(rows)
     summary = {

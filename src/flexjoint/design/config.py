@@ -113,7 +113,8 @@ def _check_weight(
     be improper), and stable (poles at the origin allowed for W1, WS)."""
     from ..lti import to_zpk
 
-    k, z, p = to_zpk(W, cancel_rtol=0.0)
+    Wz = to_zpk(W, cancel_rtol=0.0)
+    k, z, p = Wz.gain, Wz.zeros, Wz.poles
     if not k > 0 or not np.isfinite(k):
         raise InputError(where, f"weight gain must be finite and > 0, got {k:g}")
     if proper and len(z) > len(p):

@@ -28,11 +28,11 @@ import numpy as np
 from ..analysis.loops import Loop, LoopBlocks, NestedLoop, integrator, nested_loop, velocity_loop
 from ..analysis.metrics import LoopMargins, StepMetrics, loop_margins, step_metrics
 from ..errors import FlexjointError, InputError, check_positive, check_range
-from ..lti import minreal_ss, to_zpk
+from ..lti import Zpk, minreal_ss, to_zpk
 from ..models import MotorLinkParams, motor_to_link_ss, motorlink_ss
 from ..shaping.weights import w1mod
 from ..synthesis import HinfResult, mixsyn
-from ..synthesis.simplify import SimplifyResult, Zpk, simplify_controller
+from ..synthesis.simplify import SimplifyResult, simplify_controller
 
 __all__ = [
     "DesignConfig",
@@ -194,7 +194,7 @@ class LoopSpec:
 
     def w1mod(self) -> control.TransferFunction:
         """The synthesis-ready ``W1mod`` (1.27)."""
-        _, _, p = to_zpk(control.tf(self.W1), cancel_rtol=0.0)
+        p = to_zpk(control.tf(self.W1), cancel_rtol=0.0).poles
         k = int(np.sum(np.abs(p) < 1e-12))
         return control.tf(self.W1) if k == 0 else w1mod(control.tf(self.W1), k, self.lam)
 
@@ -391,7 +391,7 @@ def _design_loop(
         f"||Tzw||inf = {res.gamma:.6g} (re-measured), closed loop internally stable"
     )
     log.extend(f"solver note: {n}" for n in res.notes)
-    K0 = Zpk.from_lti(res.controller)
+    K0 = Zpk.from_lti(res.controller).canonical()
     progress(f"{name} loop: post-processing")
     try:
         simp = simplify_controller(K0, Gsyn, _steps(spec.post, K0))
@@ -452,7 +452,7 @@ def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> Nested
     vel = _design_loop(
         "velocity",
         Gv,
-        lambda K: (velocity_loop(Gp, K.ss(), b), None),
+        lambda K: (velocity_loop(Gp, K.to_ss(), b), None),
         cfg.velocity,
         cfg,
         say,
@@ -460,15 +460,15 @@ def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> Nested
     Tv = minreal_ss(vel.loop.T)
     Gpos = control.series(Tv, integrator())
     Gpl = motor_to_link_ss(cfg.params)
-    Kv = vel.controller.ss()
+    Kv = vel.controller.to_ss()
 
     def full_loop(K: Zpk) -> tuple[Loop, control.StateSpace | None]:
         # position metrics from the full nested loop on the physics plant
-        nl = nested_loop(Gp, Kv, K.ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
+        nl = nested_loop(Gp, Kv, K.to_ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
         return nl.position, nl.link if nl.stable else None
 
     pos = _design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
     say("nested loop: full state-space closed loop and link output")
-    nl = nested_loop(Gp, Kv, pos.controller.ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
+    nl = nested_loop(Gp, Kv, pos.controller.to_ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
     link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None
     return NestedDesign(config=cfg, velocity=vel, position=pos, nested=nl, link_metrics=link_m)

@@ -26,7 +26,7 @@ __all__ = ["controller_record", "design_figures", "metrics_record", "write_desig
 
 def _loop_controller(ld: LoopDesign) -> dict[str, Any]:
     K = ld.controller
-    rec = lti_to_dict(K.ss())
+    rec = lti_to_dict(K.to_ss())
     rec["zpk"] = {
         "gain": K.gain,
         "zeros": [[z.real, z.imag] for z in K.zeros],
@@ -163,7 +163,7 @@ def _peaks(overshoot: float | None) -> tuple[float | None, float | None]:
 
 def design_figures(d: NestedDesign) -> dict[str, Any]:
     """Figures of a design (matplotlib ``Figure`` objects, by file stem)."""
-    from . import plots
+    from .. import plots
 
     figs: dict[str, Any] = {}
     for ld, spec in ((d.velocity, d.config.velocity), (d.position, d.config.position)):
@@ -195,7 +195,7 @@ def design_figures(d: NestedDesign) -> dict[str, Any]:
         title="Plants (from the physical parameters)",
     )
     figs["bode_controllers"] = plots.bode_plot(
-        {"Gc_v": d.velocity.controller.tf(), "Gc_p": d.position.controller.tf()},
+        {"Gc_v": d.velocity.controller.to_tf(), "Gc_p": d.position.controller.to_tf()},
         title="Controllers",
     )
     return figs
@@ -217,7 +217,7 @@ def _report_html(d: NestedDesign, figs: dict[str, Any], metrics: dict[str, Any])
         rows.append(
             {
                 "loop": ld.name,
-                "controller": str(factored_from_lti(ld.controller.tf(), digits=5)),
+                "controller": str(factored_from_lti(ld.controller.to_tf(), digits=5)),
                 "gamma": m["gamma"],
                 "overshoot_%": 100 * m["overshoot"],
                 "rise_time_s": m["rise_time"],

@@ -217,8 +217,8 @@ def _grid(ss_list: list[control.StateSpace], w_hi: float, n_points: int) -> np.n
     mags: list[float] = []
     for ss in ss_list:
         if ss.nstates:
-            k, z, p = to_zpk(ss, cancel_rtol=0.0)
-            mags += [abs(r) for r in np.concatenate([z, p]) if abs(r) > 0]
+            K = to_zpk(ss, cancel_rtol=0.0)
+            mags += [abs(r) for r in np.concatenate([K.zeros, K.poles]) if abs(r) > 0]
     w_lo = min([0.1 * m for m in mags if m < w_hi] + [1e-4 * w_hi])
     w = np.logspace(np.log10(w_lo), np.log10(w_hi), n_points)
     extra = [m for m in mags if w_lo < m < w_hi]

@@ -262,7 +262,8 @@ def to_sos(Kd: control.LTI) -> SOS:
         raise InputError("Kd", "must be a discrete-time python-control LTI model (dt > 0)")
     if Kd.ninputs != 1 or Kd.noutputs != 1:
         raise InputError("Kd", "must be SISO")
-    k, z, p = to_zpk(Kd, cancel_rtol=0.0)
+    Kz = to_zpk(Kd, cancel_rtol=0.0)
+    k, z, p = Kz.gain, Kz.zeros, Kz.poles
     if len(z) > len(p):
         raise InputError("Kd", f"is improper: {len(z)} zeros > {len(p)} poles")
     if not (np.isfinite(k) and np.all(np.isfinite(z)) and np.all(np.isfinite(p))):

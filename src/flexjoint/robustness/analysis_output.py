@@ -59,10 +59,10 @@ def nichols_loops(samples: Any, Gc_v: Any, Gc_p: Any, blocks: Any, n: int = NICH
         At most this many loops.
     """
     from ..analysis.loops import LoopBlocks, nested_loop
+    from ..lti import Zpk
     from ..models import motorlink_ss
-    from ..synthesis.simplify import Zpk
 
-    Kv, Kp = (K.ss() if isinstance(K, Zpk) else K for K in (Gc_v, Gc_p))
+    Kv, Kp = (K.to_ss() if isinstance(K, Zpk) else K for K in (Gc_v, Gc_p))
     m = min(samples.n, int(n))
     idx = np.unique(np.linspace(0, samples.n - 1, m).astype(int))
     loops = []

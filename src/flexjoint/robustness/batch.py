@@ -75,8 +75,7 @@ import scipy.linalg as la
 
 from ..analysis.metrics import MAX_HORIZON
 from ..errors import InputError, check_positive
-from ..lti import STABILITY_MARGIN, ssbal
-from ..synthesis.simplify import Zpk
+from ..lti import STABILITY_MARGIN, Zpk, ssbal
 from .modal import MODAL_COND_MAX, batch_step_metrics
 from .uncertain import PARAMETERS, is_physical
 
@@ -100,11 +99,11 @@ def _controller(name: str, K: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
             raise InputError(name, f"must be finite, got {K!r}")
         return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), float(K)
     if isinstance(K, Zpk):
-        ss = K.ss()
+        ss = K.to_ss()
     elif isinstance(K, control.TransferFunction):
         if K.ninputs != 1 or K.noutputs != 1:
             raise InputError(name, "must be SISO")
-        ss = Zpk.from_lti(K).ss()
+        ss = Zpk.from_lti(K).canonical().to_ss()
     elif isinstance(K, control.StateSpace):
         if K.ninputs != 1 or K.noutputs != 1:
             raise InputError(name, "must be SISO")

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, check_positive
-from ..synthesis.simplify import Zpk
+from ..lti import Zpk
 from .batch import _values
 
 __all__ = ["batch_loop_margins", "default_omega_range", "position_open_loop_response"]
@@ -52,7 +52,7 @@ def _zpk(name: str, K: Any) -> Zpk:
     if isinstance(K, (int, float, np.floating)) and not isinstance(K, bool):
         return Zpk(float(K), (), ())
     try:
-        return Zpk.from_lti(K)
+        return Zpk.from_lti(K).canonical()
     except InputError:
         raise InputError(
             name, f"must be a Zpk, a python-control LTI or a number, got {K!r}"

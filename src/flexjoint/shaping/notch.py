@@ -94,7 +94,7 @@ def resonant_pair(G: control.LTI) -> ResonantPair:
     """
     if G.ninputs != 1 or G.noutputs != 1:
         raise InputError("G", "notch_for_plant needs a SISO plant")
-    _, _, poles = to_zpk(G)
+    poles = to_zpk(G).poles
     cplx = [p for p in poles if p.imag > 1e-9 * max(1.0, abs(p))]
     if not cplx:
         raise InputError("G", "the plant has no complex (resonant) pole pair to cancel")

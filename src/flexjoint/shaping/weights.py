@@ -178,15 +178,16 @@ def w1mod(W1: control.LTI, order: int, lam: float) -> control.TransferFunction:
     --------
     >>> W1 = ws_weight(1e-4, 3e-4, 1.3611)
     >>> W = w1mod(W1, 1, 0.2439)
-    >>> k, z, p = to_zpk(W)
-    >>> round(k, 4), sorted(np.round(-p.real, 4).tolist())
+    >>> Wz = to_zpk(W)
+    >>> round(Wz.gain, 4), sorted(np.round(-Wz.poles.real, 4).tolist())
     (0.7347, [0.0003, 0.2439])
     """
     if isinstance(order, bool) or not isinstance(order, int) or order < 0:
         raise InputError("order", f"must be an integer >= 0, got {order!r}")
     lam = check_positive("lam", lam)
     _polys("W1", W1)
-    k, z, p = to_zpk(W1)
+    W1z = to_zpk(W1)
+    k, z, p = W1z.gain, W1z.zeros, W1z.poles
     tol = 1e-12 * (1.0 + float(np.max(np.abs(p), initial=0.0)))
     p = list(p)
     zeros = list(z)
@@ -381,8 +382,8 @@ def check_weight_peaks(
     """
     sp0 = check_positive("Sp0", Sp0)
     tp0 = check_positive("Tp0", Tp0)
-    ws_peak, _ = hinf_norm(_inverse_ss("WS", WS))
-    wt_peak, _ = hinf_norm(_inverse_ss("WT", WT))
+    ws_peak = hinf_norm(_inverse_ss("WS", WS)).value
+    wt_peak = hinf_norm(_inverse_ss("WT", WT)).value
     return PeakCheck(
         ws_inv_peak=ws_peak,
         wt_inv_peak=wt_peak,
@@ -488,8 +489,7 @@ def _check_weight_for_product(name: str, W: control.LTI, rel_deg_X: int) -> None
 
 
 def _rel_degree(X: control.StateSpace) -> int:
-    _, z, p = to_zpk(X)
-    return len(p) - len(z)
+    return to_zpk(X).relative_degree
 
 
 def np_rs_rp(

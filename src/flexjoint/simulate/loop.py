@@ -96,8 +96,8 @@ def controllers_from_design(d: Any) -> NestedControllers:
     return NestedControllers(
         params=d.config.params,
         blocks=d.config.blocks,
-        velocity=d.velocity.controller.ss(),
-        position=d.position.controller.ss(),
+        velocity=d.velocity.controller.to_ss(),
+        position=d.position.controller.to_ss(),
         name=d.config.name,
     )
 

@@ -21,7 +21,6 @@ import functools
 import control
 
 from ..analysis.loops import LoopBlocks, velocity_loop
-from ..lti import zpk_ss
 from ..models import load_parameter_set, twomass_ss
 from ..shaping.notch import notch_from_pole_pair, resonant_pair, zeta_from_real_poles
 from ..shaping.weights import w1mod, ws_omega2, ws_weight, wt_weight
@@ -95,7 +94,7 @@ def physics_plants() -> dict[str, control.LTI]:
     out = {"G": G, "Gv": Gv, "GN": GN, "zeta2": zeta2, "pair": pr}
     for name, plant in (("Gp", G), ("Gpv", Gv)):
         f = reduced_factored(control.series(control.ss(GN), plant))
-        out[name] = zpk_ss(f.gain, f.zeros(), f.poles())
+        out[name] = f.zpk.to_ss()
         out[name + "_factored"] = f
     return out
 
@@ -106,7 +105,7 @@ def plant_claims() -> tuple[list[Claim], dict[str, control.LTI]]:
     G = ph["G"]
     claims = tf_claims("2.19", printed_factored("2.19"), G, PHYSICS)
     f = reduced_factored(G)
-    zeros, poles = f.zeros(), f.poles()
+    zeros, poles = f.zpk.zeros, f.zpk.poles
     zp = next(z for z in zeros if z.imag > 0)
     pp = next(p for p in poles if p.imag > 0)
     reals = sorted((p.real for p in poles if abs(p.imag) == 0 and abs(p) > 1e-9), key=abs)

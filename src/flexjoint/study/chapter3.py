@@ -17,7 +17,6 @@ import control
 
 from ..analysis.loops import LoopBlocks, integrator, position_loop, velocity_loop
 from ..analysis.metrics import loop_margins
-from ..lti import zpk_ss
 from ..shaping.weights import w1mod, ws_weight
 from ..synthesis import pd_weight
 from .chapter2 import LAMBDA_FACTOR, PD_FAST_RATIO, PHYSICS, physics_plants, suffixed
@@ -146,7 +145,7 @@ def chapter3() -> ChapterOutput:
         )
     )
     Gpos_f = reduced_factored(Gpos)
-    Gpos_min = zpk_ss(Gpos_f.gain, Gpos_f.zeros(), Gpos_f.poles())
+    Gpos_min = Gpos_f.zpk.to_ss()
 
     # position synthesis (3.13)
     cl, W1p = _weights("3.12", "W1", OMEGA1_P)

@@ -27,7 +27,7 @@ import scipy.optimize as opt
 
 from ..analysis.loops import LoopBlocks, integrator, nested_loop, velocity_loop
 from ..analysis.metrics import step_metrics, step_response_exact
-from ..lti import to_zpk, zpk_ss
+from ..lti import to_zpk
 from ..models import load_parameter_set, motor_to_link_ss, motorlink_ss
 from ..shaping.weights import w1mod, ws_weight, wt_weight
 from ..synthesis import pd_weight
@@ -92,15 +92,15 @@ def _fitted_fm() -> tuple[float, float]:
     of the denominator quadratic it implies (SPEC §12 diagnosis)."""
     ph = physics()
     target = float(
-        printed_factored("4.3").poles().real[np.argmin(np.abs(printed_factored("4.3").poles()))]
+        printed_factored("4.3").zpk.poles.real[np.argmin(np.abs(printed_factored("4.3").zpk.poles))]
     )
 
     def real_pole(fm: float) -> float:
-        _, _, p = to_zpk(motorlink_ss(ph["p"].replace(fm=fm), "qm_dot"))
+        p = to_zpk(motorlink_ss(ph["p"].replace(fm=fm), "qm_dot")).poles
         return float(min(p, key=abs).real) - target
 
     fm = float(opt.brentq(real_pole, 1e-5, 0.1, xtol=1e-12))
-    _, _, p = to_zpk(motorlink_ss(ph["p"].replace(fm=fm), "qm_dot"))
+    p = to_zpk(motorlink_ss(ph["p"].replace(fm=fm), "qm_dot")).poles
     pair = next(r for r in p if r.imag > 0)
     return fm, -2.0 * pair.real
 
@@ -109,7 +109,7 @@ def plant_claims() -> list[Claim]:
     """(4.3), (4.5), (4.26) from the COMAU parameters."""
     ph = physics()
     fm, b = _fitted_fm()
-    _, _, p = to_zpk(ph["Gv"])
+    p = to_zpk(ph["Gv"]).poles
     preal = float(min(p, key=abs).real)
     pair = next(r for r in p if r.imag > 0)
     pf = printed_factored("4.3")
@@ -118,7 +118,7 @@ def plant_claims() -> list[Claim]:
         cl,
         "4.3-real-pole",
         f"physics gives {preal:.4g} with fm = {ph['p'].fm:g}; fm = {fm:.4g} would give the "
-        f"printed {float(min(pf.poles(), key=abs).real):.4g}",
+        f"printed {float(min(pf.zpk.poles, key=abs).real):.4g}",
         only=lambda c: c.quantity == "pole_real_1",
     )
     cl = explain(
@@ -272,7 +272,7 @@ def chapter4() -> ChapterOutput:
     for suffix, (G, label) in plants.items():
         Gk = control.series(control.ss(G), control.ss([], [], [], [[blocks.loop_gain]]))
         Gf = reduced_factored(Gk)
-        Gmin = zpk_ss(Gf.gain, Gf.zeros(), Gf.poles())
+        Gmin = Gf.zpk.to_ss()
         cl, rec = run_synthesis(
             "4.10",
             Gmin,
@@ -288,8 +288,8 @@ def chapter4() -> ChapterOutput:
             out.claims += _gamma_claims(rec, suffix, label)
 
     # velocity loops (4.12)-(4.16)
-    _, _, pph = to_zpk(ph["Gv"])
-    kz = printed_factored("4.13").zeros()
+    pph = to_zpk(ph["Gv"]).poles
+    kz = printed_factored("4.13").zpk.zeros
     pz = min(pph, key=abs).real
     czero = min(kz, key=lambda z: abs(z - pz)).real
     mismatch = (
@@ -345,7 +345,7 @@ def chapter4() -> ChapterOutput:
         )
     )
     Gpos_f = reduced_factored(Gpos)
-    Gpos_min = zpk_ss(Gpos_f.gain, Gpos_f.zeros(), Gpos_f.poles())
+    Gpos_min = Gpos_f.zpk.to_ss()
     W1p = ws_weight(c.S0_bound, OMEGA1_P, c.Sp0)
     out.claims += suffixed(
         tf_claims("4.19", printed_factored("4.19", "W1"), W1p, f"W1 = WS with ω1 = {OMEGA1_P:g}"),
@@ -397,7 +397,7 @@ def chapter4() -> ChapterOutput:
         if abs(ratio - blocks.loop_gain) <= 1e-3 * blocks.loop_gain:
             n2 = nested_loop(G, printed_tf("4.13"), printed_tf("4.23") * ratio, blocks)
             f2 = reduced_factored(n2.position.T)
-            big = sorted((-p.real for p in f2.poles() if abs(p) > 1.0), reverse=True)
+            big = sorted((-p.real for p in f2.zpk.poles if abs(p) > 1.0), reverse=True)
             note += (
                 " = Kt·Gs·Gf: with that factor once more in the loop the closed-loop poles are "
                 + ", ".join(f"{-x:.4g}" for x in big)

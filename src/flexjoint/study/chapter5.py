@@ -50,8 +50,8 @@ import control
 import numpy as np
 
 from ..analysis.loops import LoopBlocks, nested_loop, velocity_loop
-from ..factored import Factored, factored_from_roots
-from ..lti import to_zpk
+from ..factored import Factored, factored_from_zpk
+from ..lti import Zpk, to_zpk
 from ..models import load_parameter_set, motorlink_ss
 from ..shaping.weights import w1mod, ws_omega2, ws_weight
 from .ch5_tables import (
@@ -170,8 +170,9 @@ def _upper(roots: np.ndarray) -> list[complex]:
 def _velocity_structure(eq: str, K: Factored, Gp: control.LTI, suffix: str, label: str):
     c = study_constraints()
     out: list[Claim] = []
-    n0 = int(np.sum(np.abs(K.poles()) <= 1e-9))
-    _, zeros, poles = to_zpk(Gp)
+    n0 = int(np.sum(np.abs(K.zpk.poles) <= 1e-9))
+    Gpz = to_zpk(Gp)
+    zeros, poles = Gpz.zeros, Gpz.poles
     plant_int = int(np.sum(np.abs(poles) <= 1e-9))
     if not suffix:
         cl = compare(eq, "n_integrators", float(n0), float(c.system_type - plant_int), "", 0.0)
@@ -185,9 +186,9 @@ def _velocity_structure(eq: str, K: Factored, Gp: control.LTI, suffix: str, labe
         )
         lam = LAMBDA_FACTOR * c.omega_c
         out += _root_claim(
-            eq, "w1mod_pole", K.poles(), complex(-lam), "W1mod pole −λ = −0.1 ωc (1.27)"
+            eq, "w1mod_pole", K.zpk.poles, complex(-lam), "W1mod pole −λ = −0.1 ωc (1.27)"
         )
-    kz, kp = K.zeros(), K.poles()
+    kz, kp = K.zpk.zeros, K.zpk.poles
     for i, r in enumerate(_upper(poles), 1):
         kind = "pair" if abs(r.imag) > 0 else "real"
         out += suffixed(
@@ -220,14 +221,14 @@ def _position_structure(eq: str, eq_v: str, K: Factored) -> list[Claim]:
     c = study_constraints()
     v = velocity_loop(printed_tf("4.3"), printed_tf(eq_v), LoopBlocks(Kt=KT_IMPLIED))
     Tv = reduced_factored(v.T)  # near pole-zero pairs cancelled (CANCEL_RTOL)
-    tz, tp = Tv.zeros(), Tv.poles()
+    tz, tp = Tv.zpk.zeros, Tv.zpk.poles
     label = f"T_v of ({eq_v}) on the {PRINTED}, Kt = {KT_IMPLIED}"
     out: list[Claim] = []
     for i, r in enumerate(sorted(_upper(tp), key=lambda x: -abs(x)), 1):
         out += _root_claim(
             eq,
             f"zero_cancels_tv_pole_{i}",
-            K.zeros(),
+            K.zpk.zeros,
             r,
             f"controller zero cancelling a pole of {label}",
         )
@@ -235,12 +236,14 @@ def _position_structure(eq: str, eq_v: str, K: Factored) -> list[Claim]:
         out += _root_claim(
             eq,
             f"pole_cancels_tv_zero_{i}",
-            K.poles(),
+            K.zpk.poles,
             r,
             f"controller pole cancelling the zero of {label}",
         )
     lam = LAMBDA_FACTOR * c.omega_c
-    out += _root_claim(eq, "w1mod_pole", K.poles(), complex(-lam), "W1mod pole −λ = −0.1 ωc (1.27)")
+    out += _root_claim(
+        eq, "w1mod_pole", K.zpk.poles, complex(-lam), "W1mod pole −λ = −0.1 ωc (1.27)"
+    )
     return out
 
 
@@ -262,9 +265,9 @@ def derivation_claims() -> list[Claim]:
     'reproduced'
     """
     k4, k5 = printed_factored("4.13"), printed_factored("5.6")
-    p4, rest4 = _drop_fastest(k4.poles())
-    p5, rest5 = _drop_fastest(k5.poles())
-    z4, z5 = np.sort_complex(k4.zeros()), np.sort_complex(k5.zeros())
+    p4, rest4 = _drop_fastest(k4.zpk.poles)
+    p5, rest5 = _drop_fastest(k5.zpk.poles)
+    z4, z5 = np.sort_complex(k4.zpk.zeros), np.sort_complex(k5.zpk.zeros)
     same = len(rest4) == len(rest5) and len(z4) == len(z5)
     diff = (
         max(
@@ -317,9 +320,9 @@ def structure_claims() -> list[Claim]:
             out += cl
         out += _position_structure(ep, ev, printed_factored(ep))
     # diagnosis of (5.7): its denominator is that of (5.3), designed around T_v of (5.2)
-    d3, d7 = printed_factored("5.3").poles(), printed_factored("5.7").poles()
+    d3, d7 = printed_factored("5.3").zpk.poles, printed_factored("5.7").zpk.poles
     if len(d3) == len(d7) and np.allclose(np.sort_complex(d3), np.sort_complex(d7), rtol=1e-9):
-        z52 = ", ".join(f"{z.real:.4g}" for z in printed_factored("5.2").zeros() if z.imag == 0)
+        z52 = ", ".join(f"{z.real:.4g}" for z in printed_factored("5.2").zpk.zeros if z.imag == 0)
         diag = (
             "the printed (5.7) has exactly the denominator of (5.3) (solution I's position "
             f"controller, designed around T_v of (5.2), whose real zeros are {z52}): its poles fit "
@@ -351,7 +354,6 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
     ``_resynthesis``), and the ``Kc`` the print implies for this controller.
     """
     from ..errors import SynthesisError, VerificationError
-    from ..lti import zpk_ss
     from ..synthesis import mixsyn
 
     c = study_constraints()
@@ -359,7 +361,7 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
     Gf = reduced_factored(
         control.series(control.ss(printed_tf("4.3")), control.ss([], [], [], [[kt]]))
     )
-    G = zpk_ss(Gf.gain, Gf.zeros(), Gf.poles())
+    G = Gf.zpk.to_ss()
     W1m = w1mod(ws_weight(c.S0_bound, OMEGA1_V5, c.Sp0), 1, LAMBDA_FACTOR * c.omega_c)
     label = f"{PRINTED} × Kt·Gs·Gf = {kt:.5g}; W1mod = W1(5.4)·s/(s+λ), W2mod = 1/Tp0"
     try:
@@ -370,7 +372,7 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
         cl = compare_printed(pc, math.nan)
         return [dataclasses.replace(cl, note=f"{cl.note}; re-synthesis FAILED: {exc}")], rec
     K = reduced_factored(res.controller)
-    poles = K.poles()
+    poles = K.zpk.poles
     i_slow, i_fast = int(np.argmin(np.abs(poles))), int(np.argmax(np.abs(poles)))
     p_slow, p_fast = poles[i_slow], abs(poles[i_fast])
     poles = poles.copy()
@@ -378,7 +380,7 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
     k_post = K.gain * FAST_POLE_52 / p_fast
     kc = load_chapter(5).kc["5.2"]
     printed = printed_factored("5.2")
-    post = factored_from_roots(kc * k_post, K.zeros(), poles)
+    post = factored_from_zpk(Zpk(kc * k_post, K.zpk.zeros, poles))
     how = (
         f"re-synthesis on the {label}: central controller, γ_opt = {res.gamma_opt:.6g}; "
         f"post-processed (SPEC §5): pole {p_slow.real:.3g} -> 0, fast pole −{p_fast:.6g} -> "

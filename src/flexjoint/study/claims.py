@@ -42,7 +42,7 @@ from scipy.optimize import linear_sum_assignment
 from ..errors import InputError, check_finite, check_positive
 from ..factored import REAL_ROOT_RTOL, ZERO_ROOT_ATOL, Factored, printed_rtol
 from ..fileio import atomic_open
-from ..lti import to_zpk
+from ..lti import Zpk, to_zpk
 from .printed import PrintedClaim
 
 __all__ = [
@@ -254,9 +254,9 @@ def _items_from_factored(factors: Iterable, rtol: float | None) -> list[_Item]:
     return out
 
 
-def _zpk_of(field: str, sys: Factored | control.LTI) -> tuple[float, np.ndarray, np.ndarray]:
+def _zpk_of(field: str, sys: Factored | control.LTI) -> Zpk:
     if isinstance(sys, Factored):
-        return sys.gain, sys.zeros(), sys.poles()
+        return sys.zpk
     if isinstance(sys, control.LTI):
         return to_zpk(sys)
     raise InputError(
@@ -394,8 +394,10 @@ def compare_tf(
     >>> claims_summary(claims)
     {'reproduced': 9, 'differs': 0, 'explained': 0, 'total': 9}
     """
-    kt, zt, pt = _zpk_of("thesis_tf", thesis_tf)
-    kc, zc, pc = _zpk_of("computed_tf", computed_tf)
+    thesis_zpk = _zpk_of("thesis_tf", thesis_tf)
+    computed_zpk = _zpk_of("computed_tf", computed_tf)
+    kt, zt, pt = thesis_zpk.gain, thesis_zpk.zeros, thesis_zpk.poles
+    kc, zc, pc = computed_zpk.gain, computed_zpk.zeros, computed_zpk.poles
     if rtol is None and not isinstance(thesis_tf, Factored):
         raise InputError(
             "rtol", "needed when thesis_tf is not a Factored (no printed digits known)"

@@ -39,8 +39,8 @@ import numpy as np
 
 from ..analysis.metrics import step_metrics
 from ..errors import FlexjointError, InputError
-from ..factored import Factored, factored_from_roots
-from ..lti import to_zpk
+from ..factored import Factored, factored_from_zpk
+from ..lti import Zpk, to_zpk
 from ..shaping.specs import Specs, constraints
 from .claims import Claim, claims_summary, compare, compare_printed, compare_tf
 from .printed import inconsistency, load_common, printed_claim
@@ -228,8 +228,8 @@ def _cancel(
 ) -> tuple[list, list]:
     z = list(z)
     keep = []
-    lz = like.zeros() if like is not None else []
-    lp = like.poles() if like is not None else []
+    lz = like.zpk.zeros if like is not None else []
+    lp = like.zpk.poles if like is not None else []
     for pole in sorted(p, key=abs):
         if z:
             d = np.array([abs(zz - pole) for zz in z])
@@ -258,15 +258,15 @@ def reduced_factored(
     --------
     >>> from flexjoint.lti import zpk
     >>> f = reduced_factored(zpk(2.0, [-1.0005, -3.0], [-1.0, -5.0, 0.0]))
-    >>> sorted(round(abs(complex(p)), 9) for p in f.poles()), len(f.zeros())
+    >>> sorted(round(abs(complex(p)), 9) for p in f.zpk.poles), len(f.zpk.zeros)
     ([0.0, 5.0], 1)
     """
-    k, z, p = to_zpk(control.ss(sys), cancel_rtol=0.0)
-    z2, p2 = _cancel(list(z), list(p), rtol, like)
+    K = to_zpk(control.ss(sys), cancel_rtol=0.0)
+    z2, p2 = _cancel(list(K.zeros), list(K.poles), rtol, like)
     z2 = [complex(r.real, 0.0) if abs(r.imag) <= 1e-7 * abs(r) else r for r in z2]
     p2 = [complex(r.real, 0.0) if abs(r.imag) <= 1e-7 * abs(r) else r for r in p2]
     p2 = [0j if abs(r) <= 1e-9 else r for r in p2]
-    return factored_from_roots(k, np.array(z2, complex), np.array(p2, complex))
+    return factored_from_zpk(Zpk(K.gain, np.array(z2, complex), np.array(p2, complex)))
 
 
 def _cancelled(roots_a: Sequence[complex], roots_b: Sequence[complex], rtol: float) -> list:
@@ -303,11 +303,11 @@ def structure_note(
     >>> structure_note(K, K, G).split(";")[0]
     'plant poles cancelled by controller zeros: computed [-1], printed [-1] (same)'
     """
-    gz, gp = plant.zeros(), plant.poles()
+    gz, gp = plant.zpk.zeros, plant.zpk.poles
     out = []
     for what, plant_roots, ck, pk in (
-        ("plant poles cancelled by controller zeros", gp, computed.zeros(), printed.zeros()),
-        ("plant zeros cancelled by controller poles", gz, computed.poles(), printed.poles()),
+        ("plant poles cancelled by controller zeros", gp, computed.zpk.zeros, printed.zpk.zeros),
+        ("plant zeros cancelled by controller poles", gz, computed.zpk.poles, printed.zpk.poles),
     ):
         c = _cancelled(plant_roots, ck, rtol)
         p = _cancelled(plant_roots, pk, rtol)
@@ -315,7 +315,7 @@ def structure_note(
             "same" if len(c) == len(p) and len(_cancelled(c, p, rtol)) == len(c) else "not the same"
         )
         out.append(f"{what}: computed {_fmt_roots(c)}, printed {_fmt_roots(p)} ({same})")
-    cp = computed.poles()
+    cp = computed.zpk.poles
     slow = [r for r in cp if abs(r) < 1e-3]
     rhp = [r for r in cp if r.real > 1e-9 and abs(r) >= 1e-3]
     out.append(
@@ -579,10 +579,10 @@ def _shift_integrators(G: control.LTI, eps: float) -> control.StateSpace | None:
     from ..lti import zpk_ss
 
     f = reduced_factored(G)
-    poles = f.poles()
+    poles = f.zpk.poles
     if not np.any(np.abs(poles) <= 1e-9):
         return None
-    return zpk_ss(f.gain, f.zeros(), [p if abs(p) > 1e-9 else -eps for p in poles])
+    return zpk_ss(f.gain, f.zpk.zeros, [p if abs(p) > 1e-9 else -eps for p in poles])
 
 
 def _solve(G, W1, W2, solver):
@@ -669,7 +669,7 @@ def run_synthesis(
     if printed is not None:
         struct = structure_note(K, printed, plant)
     else:
-        struct = f"controller poles {_fmt_roots(K.poles())}, zeros {_fmt_roots(K.zeros())}"
+        struct = f"controller poles {_fmt_roots(K.zpk.poles)}, zeros {_fmt_roots(K.zpk.zeros)}"
     note = (
         f"synthesis re-run on {plant_label}, W2 = {used}, {solver.upper()} solver, "
         f"γ_opt = {res.gamma_opt:.6g}, achieved {res.gamma:.6g}; {struct}"

@@ -12,9 +12,11 @@ The study edits every solver output by hand:
 after each one that the loop with the plant stays internally stable (closed loop
 formed in state space from the plant and a cascade realisation of the controller).
 
-Controllers are handled as :class:`Zpk` — gain, zeros, poles — so that no
-polynomial with roots from 1e-7 to 1e4 is ever formed. The gain is the
-"root-locus" gain (ratio of leading coefficients), as the study prints it.
+Controllers are handled as :class:`flexjoint.lti.Zpk` — gain, zeros, poles —
+so that no polynomial with roots from 1e-7 to 1e4 is ever formed. The gain is
+the "root-locus" gain (ratio of leading coefficients), as the study prints it.
+Every step works on, and returns, the canonical form (:meth:`Zpk.canonical`:
+roots sorted by modulus, near-real roots made real).
 
 Gain conventions (they reproduce the study's printed numbers):
 
@@ -38,12 +40,11 @@ import numpy as np
 import scipy.linalg as la
 
 from ..errors import InputError, VerificationError, check_positive
-from ..lti import is_stable, ssbal, to_zpk, zpk_ss
+from ..lti import Zpk, is_stable, ssbal
 
 __all__ = [
     "SimplifyResult",
     "SimplifyStep",
-    "Zpk",
     "cancel_coincident_pairs",
     "integrator_from_lowest_pole",
     "remove_low_frequency_pairs",
@@ -52,113 +53,20 @@ __all__ = [
     "simplify_controller",
 ]
 
-#: Roots with ``|r| <= ORIGIN_TOL`` count as at the origin.
-ORIGIN_TOL = 1e-14
-#: Imaginary parts below ``REAL_TOL * |r|`` count as real.
-REAL_TOL = 1e-9
+
+def _controller(K: Zpk | control.LTI) -> Zpk:
+    """The controller in canonical form (:meth:`flexjoint.lti.Zpk.canonical`:
+    roots snapped and sorted by modulus), proper."""
+    if not isinstance(K, (Zpk, control.LTI)):
+        raise InputError("K", f"must be a Zpk or a python-control LTI, got {type(K).__name__}")
+    Kz = Zpk.from_lti(K).canonical()
+    if Kz.relative_degree < 0:
+        raise InputError("K", "controller is improper (more zeros than poles)")
+    return Kz
 
 
-def _clean(roots: Sequence[complex] | np.ndarray) -> tuple[complex, ...]:
-    out = []
-    for r in np.atleast_1d(np.asarray(roots, dtype=complex)):
-        if abs(r) <= ORIGIN_TOL:
-            out.append(0j)
-        elif abs(r.imag) <= REAL_TOL * abs(r):
-            out.append(complex(r.real, 0.0))
-        else:
-            out.append(complex(r))
-    return tuple(sorted(out, key=lambda x: (abs(x), x.imag)))
-
-
-@dataclass(frozen=True)
-class Zpk:
-    """SISO transfer function as gain, zeros and poles.
-
-    ``H(s) = gain · Π(s − z) / Π(s − p)``.
-
-    Examples
-    --------
-    >>> K = Zpk(2.0, (-1.0,), (0.0, -10.0))
-    >>> K.describe()
-    '2 (s+1) / (s (s+10))'
-    >>> bool(abs(K(1j) - complex(K.ss()(1j).item())) < 1e-12)
-    True
-    """
-
-    gain: float
-    zeros: tuple[complex, ...]
-    poles: tuple[complex, ...]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "gain", float(self.gain))
-        object.__setattr__(self, "zeros", _clean(self.zeros))
-        object.__setattr__(self, "poles", _clean(self.poles))
-        if not np.isfinite(self.gain):
-            raise InputError("gain", f"must be finite, got {self.gain}")
-        if len(self.zeros) > len(self.poles):
-            raise InputError("K", "controller is improper (more zeros than poles)")
-
-    @classmethod
-    def from_lti(cls, sys: control.LTI | Zpk) -> Zpk:
-        """Convert a SISO LTI object (or pass a :class:`Zpk` through)."""
-        if isinstance(sys, Zpk):
-            return sys
-        if not isinstance(sys, control.LTI):
-            raise InputError(
-                "K", f"must be a Zpk or a python-control LTI, got {type(sys).__name__}"
-            )
-        k, z, p = to_zpk(sys)
-        return cls(k, tuple(z), tuple(p))
-
-    def tf(self) -> control.TransferFunction:
-        """Transfer-function form (polynomials; for display and evaluation)."""
-        num = self.gain * np.real(np.poly(self.zeros)) if self.zeros else np.array([self.gain])
-        den = np.real(np.poly(self.poles)) if self.poles else np.array([1.0])
-        return control.tf(num, den)
-
-    def ss(self) -> control.StateSpace:
-        """Balanced cascade realisation of first/second-order sections."""
-        return _cascade_ss(self)
-
-    def __call__(self, s: complex) -> complex:
-        """Evaluate the transfer function at the complex frequency ``s``."""
-        return (
-            self.gain * np.prod([s - z for z in self.zeros]) / np.prod([s - p for p in self.poles])
-        )
-
-    def describe(self) -> str:
-        """Factored text such as ``134.22 (s+0.8279) / (s (s+800))``."""
-
-        def factors(roots: tuple[complex, ...]) -> str:
-            parts, seen = [], set()
-            for r in roots:
-                if r == 0:
-                    parts.append("s")
-                elif r.imag == 0:
-                    parts.append(f"(s{-r.real:+.4g})")
-                elif r.imag > 0 and r not in seen:
-                    seen.add(r)
-                    parts.append(f"(s^2{-2 * r.real:+.4g}s{abs(r) ** 2:+.4g})")
-            return " ".join(parts) or "1"
-
-        return f"{self.gain:.5g} {factors(self.zeros)} / ({factors(self.poles)})"
-
-
-def _groups(roots: tuple[complex, ...]) -> list[np.ndarray]:
-    """Real polynomials of degree 1 (real roots) or 2 (conjugate pairs)."""
-    polys = []
-    for r in roots:
-        if r.imag == 0:
-            polys.append(np.array([1.0, -r.real]))
-        elif r.imag > 0:
-            polys.append(np.array([1.0, -2.0 * r.real, abs(r) ** 2]))
-    return polys
-
-
-def _cascade_ss(K: Zpk) -> control.StateSpace:
-    """Balanced cascade of first/second-order sections (:func:`flexjoint.lti.zpk_ss`),
-    the same realisation with or without Slycot."""
-    return zpk_ss(K.gain, K.zeros, K.poles)
+def _make(gain: float, zeros: Sequence[complex], poles: Sequence[complex]) -> Zpk:
+    return Zpk(gain, zeros, poles).canonical()
 
 
 # --------------------------------------------------------------------------- steps
@@ -181,7 +89,7 @@ def remove_low_frequency_pairs(
     >>> remove_low_frequency_pairs(K, 1e-2).describe()
     '3 (s+5) / ((s+50) (s+100))'
     """
-    K = Zpk.from_lti(K)
+    K = _controller(K)
     wmax = check_positive("omega_max", omega_max)
     if rtol is not None:
         rtol = check_positive("rtol", rtol)
@@ -201,7 +109,7 @@ def remove_low_frequency_pairs(
         used_p.add(j)
     drop_z = [zs[i] for i in used_z]
     drop_p = [ps[j] for j in used_p]
-    return Zpk(K.gain, _without(K.zeros, drop_z), _without(K.poles, drop_p))
+    return _make(K.gain, _without(K.zeros, drop_z), _without(K.poles, drop_p))
 
 
 def cancel_coincident_pairs(K: Zpk | control.LTI, rtol: float = 1e-5) -> Zpk:
@@ -216,7 +124,7 @@ def cancel_coincident_pairs(K: Zpk | control.LTI, rtol: float = 1e-5) -> Zpk:
     >>> cancel_coincident_pairs(Zpk(2.0, (-3.0, -10.0), (-3.0000001, -1.0))).describe()
     '2 (s+10) / ((s+1))'
     """
-    K = Zpk.from_lti(K)
+    K = _controller(K)
     tol = check_positive("rtol", rtol)
     zeros, poles = list(K.zeros), list(K.poles)
     for z in list(zeros):
@@ -225,10 +133,10 @@ def cancel_coincident_pairs(K: Zpk | control.LTI, rtol: float = 1e-5) -> Zpk:
             best = min(match, key=lambda p: abs(p - z))
             poles.remove(best)
             zeros.remove(z)
-    return Zpk(K.gain, tuple(zeros), tuple(poles))
+    return _make(K.gain, zeros, poles)
 
 
-def _without(roots: tuple[complex, ...], drop: list[complex]) -> tuple[complex, ...]:
+def _without(roots: np.ndarray, drop: list[complex]) -> tuple[complex, ...]:
     out = list(roots)
     for d in drop:
         out.remove(d)
@@ -251,8 +159,8 @@ def integrator_from_lowest_pole(K: Zpk | control.LTI) -> Zpk:
     >>> integrator_from_lowest_pole(Zpk(2.0, (-1.0,), (-2.9e-4, -10.0))).describe()
     '2 (s+1) / (s (s+10))'
     """
-    K = Zpk.from_lti(K)
-    if not K.poles:
+    K = _controller(K)
+    if K.poles.size == 0:
         raise InputError("K", "has no poles; cannot create an integrator")
     if any(p == 0 for p in K.poles):
         return K
@@ -261,7 +169,7 @@ def integrator_from_lowest_pole(K: Zpk | control.LTI) -> Zpk:
         raise InputError("K", f"the lowest pole {p:.4g} is complex; cannot move it to the origin")
     if p.real > 0:
         raise InputError("K", f"the lowest pole {p.real:.4g} is unstable")
-    return Zpk(K.gain, K.zeros, (0j,) + _without(K.poles, [p]))
+    return _make(K.gain, K.zeros, (0j,) + _without(K.poles, [p]))
 
 
 def replace_fast_pole(K: Zpk | control.LTI, old: float, new: float, *, rtol: float = 1e-3) -> Zpk:
@@ -275,10 +183,10 @@ def replace_fast_pole(K: Zpk | control.LTI, old: float, new: float, *, rtol: flo
     Examples
     --------
     >>> K = replace_fast_pole(Zpk(1324.6, (-0.8279,), (-9474.0, 0.0)), 9474, 800)
-    >>> round(K.gain, 2), K.poles
-    (111.85, (0j, (-800+0j)))
+    >>> round(K.gain, 2), K.poles.tolist()
+    (111.85, [0j, (-800+0j)])
     """
-    K = Zpk.from_lti(K)
+    K = _controller(K)
     o = abs(float(old))
     n = check_positive("new", abs(float(new)))
     check_positive("old", o)
@@ -292,7 +200,7 @@ def replace_fast_pole(K: Zpk | control.LTI, old: float, new: float, *, rtol: flo
             f"no real pole within rtol={rtol:g} of -{o:g}; real poles: "
             + ", ".join(f"{p.real:.6g}" for p in real),
         )
-    return Zpk(K.gain * n / abs(best), K.zeros, _without(K.poles, [best]) + (complex(-n),))
+    return _make(K.gain * n / abs(best), K.zeros, _without(K.poles, [best]) + (complex(-n),))
 
 
 def scale(K: Zpk | control.LTI, Kc: float) -> Zpk:
@@ -303,8 +211,8 @@ def scale(K: Zpk | control.LTI, Kc: float) -> Zpk:
     >>> scale(Zpk(111.85, (), (-800.0,)), 1.2).gain
     134.22
     """
-    K = Zpk.from_lti(K)
-    return Zpk(K.gain * check_positive("Kc", Kc), K.zeros, K.poles)
+    K = _controller(K)
+    return _make(K.gain * check_positive("Kc", Kc), K.zeros, K.poles)
 
 
 _STEPS = {
@@ -342,7 +250,7 @@ class SimplifyResult:
 
 
 def _loop_stable(K: Zpk, G: control.StateSpace) -> tuple[bool, np.ndarray]:
-    cl = control.feedback(control.series(K.ss(), G), 1)
+    cl = control.feedback(control.series(K.to_ss(), G), 1)
     ev = la.eigvals(cl.A) if cl.nstates else np.array([])
     return is_stable(cl), ev
 
@@ -384,7 +292,7 @@ def simplify_controller(
     if not isinstance(G, control.LTI) or G.ninputs != 1 or G.noutputs != 1:
         raise InputError("G", "must be a SISO python-control LTI plant")
     Gss = ssbal(control.ss(G))
-    Kz = Zpk.from_lti(K)
+    Kz = _controller(K)
     ok, ev = _loop_stable(Kz, Gss)
     record = [SimplifyStep("input", {}, Kz, ok, _note(ok, ev, "controller as given"))]
     for item in steps:

@@ -150,7 +150,8 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
     poles = la.eigvals(T.A) if T.nstates else np.array([], dtype=complex)
     stable = is_stable(T)
     if stable:
-        nrm, wpk = hinf_norm(_square(T))
+        h = hinf_norm(_square(T))
+        nrm, wpk = h.value, h.peak_frequency
     else:
         nrm, wpk = float("inf"), float("nan")
     passed = bool(stable and nrm <= (1.0 + NORM_RTOL) * g)
