@@ -102,7 +102,8 @@ def test_analyze_controllers_from_design_json_with_nichols(tmp_path):
 
     rec = {}
     for loop, eq in (("velocity", "4.13"), ("position", "4.23")):
-        k, z, p = to_zpk(printed_tf(eq))
+        Gz = to_zpk(printed_tf(eq))
+        k, z, p = Gz.gain, Gz.zeros, Gz.poles
         rec[loop] = {
             "zpk": {
                 "gain": k,

@@ -14,12 +14,13 @@ from flexjoint.factored import (
     Factor,
     Factored,
     factored_from_lti,
-    factored_from_roots,
+    factored_from_zpk,
     format_number,
     parse_factored,
     printed_rtol,
     significant_digits,
 )
+from flexjoint.lti import Zpk
 
 #: closed-form roots of each factor are exact up to a few ulps
 ROOT_RTOL = 1e-12
@@ -51,8 +52,8 @@ def test_parse_219_roots_and_gain_match_hand_formulas():
     # (2.19): zeros -20.25 ± j sqrt(5e4 - 20.25²), poles 0, -1, -28.35 ± j sqrt(7e4 - 28.35²)
     f = parse_factored("200 (s^2 + 40.5 s + 5e4) / (s (s + 1)(s^2 + 56.7 s + 7e4))")
     assert f.gain == 200.0
-    assert_allclose(_sorted(f.zeros()), _sorted(_pair(40.5, 5e4)), rtol=ROOT_RTOL)
-    assert_allclose(_sorted(f.poles()), _sorted([0.0, -1.0, *_pair(56.7, 7e4)]), rtol=ROOT_RTOL)
+    assert_allclose(_sorted(f.zpk.zeros), _sorted(_pair(40.5, 5e4)), rtol=ROOT_RTOL)
+    assert_allclose(_sorted(f.zpk.poles), _sorted([0.0, -1.0, *_pair(56.7, 7e4)]), rtol=ROOT_RTOL)
     assert f.relative_degree == 2
 
 
@@ -61,8 +62,8 @@ def test_parse_410_roots_and_gain_match_hand_formulas():
     assert f.gain == 1324.6
     zeros = [-0.8279, -0.3794, *_pair(112.6, 2.808e4)]
     poles = [-9474.0, -0.2439, -0.0002906, *_pair(58.18, 1.455e4)]
-    assert_allclose(_sorted(f.zeros()), _sorted(zeros), rtol=ROOT_RTOL)
-    assert_allclose(_sorted(f.poles()), _sorted(poles), rtol=ROOT_RTOL)
+    assert_allclose(_sorted(f.zpk.zeros), _sorted(zeros), rtol=ROOT_RTOL)
+    assert_allclose(_sorted(f.zpk.poles), _sorted(poles), rtol=ROOT_RTOL)
 
 
 def test_parse_unicode_form_equals_ascii_form():
@@ -99,10 +100,10 @@ def test_round_trip_through_both_notations(text):
 
 def test_simple_forms():
     s = parse_factored("s")
-    assert s.gain == 1.0 and s.zeros().tolist() == [0j] and s.poles().size == 0
+    assert s.gain == 1.0 and s.zpk.zeros.tolist() == [0j] and s.zpk.poles.size == 0
     w2 = parse_factored("(s+32)^2/1.0487")
     assert_allclose(w2.gain, 1.0 / 1.0487, rtol=ROOT_RTOL)
-    assert w2.zeros().tolist() == [-32.0, -32.0] and w2.relative_degree == -2
+    assert w2.zpk.zeros.tolist() == [-32.0, -32.0] and w2.relative_degree == -2
     const = parse_factored("2.5")
     assert const.gain == 2.5 and not const.num and not const.den
     # (2.31) in time-constant form: 1.0487 / (s/10 + 1)² = 104.87 / (s + 10)²
@@ -231,11 +232,11 @@ def test_factored_from_lti_groups_roots_in_study_notation():
     assert_allclose(g.den[2].coeffs, (56.7, 7e4), rtol=1e-9)
 
 
-def test_factored_from_roots_merges_equal_factors_when_rounded():
+def test_factored_from_zpk_merges_equal_factors_when_rounded():
     # a numerically split triple root (imaginary parts below REAL_ROOT_RTOL count as real)
-    f = factored_from_roots(2.0, [-32.0 + 1e-9j, -32.0 - 1e-9j, -32.0000001], [-1.0], digits=4)
+    f = factored_from_zpk(Zpk(2.0, [-32.0 + 1e-9j, -32.0 - 1e-9j, -32.0000001], [-1.0]), digits=4)
     assert f.num == (Factor("linear", (32.0,), 3),)
-    h = factored_from_roots(1.0, [-3.0, -3.0], [], digits=4)
+    h = factored_from_zpk(Zpk(1.0, [-3.0, -3.0], []), digits=4)
     assert h.num == (Factor("linear", (3.0,), 2),)
 
 
@@ -246,7 +247,7 @@ def test_factored_from_lti_rejects_bad_input():
     with pytest.raises(InputError, match="SISO"):
         factored_from_lti(mimo)
     with pytest.raises(InputError, match="conjugate pairs"):
-        factored_from_roots(1.0, [1j], [])
+        factored_from_zpk(Zpk(1.0, [1j], []))
 
 
 def test_factored_is_frozen_and_compares_by_value():
@@ -254,3 +255,29 @@ def test_factored_is_frozen_and_compares_by_value():
     with pytest.raises(AttributeError):
         f.gain = 2.0  # type: ignore[misc]
     assert f == Factored(1.0, (Factor("linear", (1.0,)),), ())
+
+
+def test_factored_zpk_round_trip():
+    f = parse_factored("200 (s^2 + 40.5 s + 5e4) / (s (s + 1)(s^2 + 56.7 s + 7e4))")
+    K = f.zpk
+    assert isinstance(K, Zpk) and K.gain == f.gain == 200.0
+    # roots in factor order, each factor's roots in closed form
+    assert_allclose(K.zeros, _pair(40.5, 5e4), rtol=ROOT_RTOL)
+    assert K.poles[0] == 0j and K.poles[1] == -1.0
+    # back: rounding to the printed digits recovers the value exactly; without
+    # rounding the coefficients are |r|^2 and -2 Re r of the closed-form roots
+    assert factored_from_zpk(K, digits=4) == f
+    g = factored_from_zpk(K)
+    assert [x.kind for x in g.den] == [x.kind for x in f.den]
+    assert_allclose(g.num[0].coeffs, f.num[0].coeffs, rtol=ROOT_RTOL)
+    assert f.tf().num == K.to_tf().num and f.tf().den == K.to_tf().den
+    # improper notation converts too (the study's verification weights)
+    w2 = parse_factored("(s+32)^2/1.0487").zpk
+    assert w2.relative_degree == -2 and w2.zeros.tolist() == [-32.0, -32.0]
+
+
+def test_factored_from_zpk_rounds_and_rejects_non_zpk():
+    K = Zpk(1324.6123, [-0.82791], [0.0, -9474.04])
+    assert str(factored_from_zpk(K, digits=4)) == "1325 (s+0.8279) / (s (s+9474))"
+    with pytest.raises(InputError, match="K: must be a flexjoint.lti.Zpk"):
+        factored_from_zpk((1.0, [], [-1.0]))  # type: ignore[arg-type]

@@ -35,7 +35,8 @@ def _quadratic(pair):
 
 def test_twomass_angle_plant_matches_2_19():
     # (2.19): 200 (s^2 + 40.5 s + 5e4) / (s (s + 1)(s^2 + 56.7 s + 7e4))
-    k, z, p = to_zpk(twomass_ss(load_parameter_set("benchmark_nominal").reduced(), "angle"))
+    Gz = to_zpk(twomass_ss(load_parameter_set("benchmark_nominal").reduced(), "angle"))
+    k, z, p = Gz.gain, Gz.zeros, Gz.poles
     assert_allclose(k, 200.0, rtol=PRINTED_4DIGITS)
     assert_allclose(_quadratic(z), [40.5, 5e4], rtol=PRINTED_4DIGITS)
     p = _sorted_roots(p)
@@ -47,7 +48,8 @@ def test_twomass_angle_plant_matches_2_19():
 
 def test_twomass_resonance_matches_2_24():
     # (2.20-2.24): zeros -20.25 +- 222.69j; poles -28.35 +- 263.05j; zeta 0.1072, wn 264.5751
-    _, z, p = to_zpk(twomass_ss(load_parameter_set("benchmark_nominal").reduced(), "angle"))
+    Gz = to_zpk(twomass_ss(load_parameter_set("benchmark_nominal").reduced(), "angle"))
+    z, p = Gz.zeros, Gz.poles
     zz = z[z.imag > 0][0]
     pp = p[p.imag > 1][0]
     assert_allclose([zz.real, zz.imag], [-20.25, 222.69], rtol=PRINTED_4DIGITS)
@@ -59,13 +61,14 @@ def test_twomass_resonance_matches_2_24():
 def test_twomass_speed_plant_is_minimal_and_drops_integrator():
     G = twomass_ss(load_parameter_set("benchmark_nominal").reduced(), "speed")
     assert G.nstates == 3
-    _, _, p = to_zpk(G)
+    p = to_zpk(G).poles
     assert np.all(p.real < 0)
 
 
 def test_motorlink_link_transfer_matches_4_26():
     # (4.26): Gpl = 0.30406 (s + 250) / (s^2 + 58.18 s + 1.455e4)
-    k, z, p = to_zpk(motor_to_link_ss(load_parameter_set("comau_axis1")))
+    Gz = to_zpk(motor_to_link_ss(load_parameter_set("comau_axis1")))
+    k, z, p = Gz.gain, Gz.zeros, Gz.poles
     assert_allclose(k, 0.30406, rtol=PRINTED_4DIGITS)
     assert_allclose(-z.real, [250.0], rtol=PRINTED_4DIGITS)
     assert_allclose(_quadratic(p), [58.18, 1.455e4], rtol=PRINTED_4DIGITS)
@@ -74,7 +77,8 @@ def test_motorlink_link_transfer_matches_4_26():
 def test_motorlink_velocity_plant_physics_differs_from_printed_4_3_real_pole():
     # (4.3) prints the real pole at -0.3794; the physics (and the study's own
     # roots list (4.5)) give -0.0666 (SPEC §12); the zeros are those of (4.26).
-    k, z, p = to_zpk(motorlink_ss(load_parameter_set("comau_axis1")))
+    Gz = to_zpk(motorlink_ss(load_parameter_set("comau_axis1")))
+    k, z, p = Gz.gain, Gz.zeros, Gz.poles
     assert_allclose(k, 73.529, rtol=PRINTED_4DIGITS)
     assert_allclose(_quadratic(z), [58.18, 1.455e4], rtol=PRINTED_4DIGITS)
     real = p[np.abs(p.imag) < 1e-9].real
@@ -85,7 +89,7 @@ def test_motorlink_velocity_plant_physics_differs_from_printed_4_3_real_pole():
 def test_motorlink_velocity_plant_with_larger_friction_gives_printed_pole():
     # SPEC §12: a motor friction of ~0.00996 reproduces the printed -0.3794.
     p = load_parameter_set("comau_axis1").replace(fm=0.00996)
-    _, _, poles = to_zpk(motorlink_ss(p))
+    poles = to_zpk(motorlink_ss(p)).poles
     real = poles[np.abs(poles.imag) < 1e-9].real
     assert_allclose(real, [-0.3794], rtol=5e-3)
 

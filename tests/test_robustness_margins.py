@@ -7,12 +7,11 @@ from numpy.testing import assert_allclose
 from flexjoint.analysis.loops import LoopBlocks, nested_loop
 from flexjoint.analysis.metrics import loop_margins
 from flexjoint.errors import InputError
-from flexjoint.lti import frequency_response
+from flexjoint.lti import Zpk, frequency_response
 from flexjoint.models import load_parameter_set, motorlink_ss
 from flexjoint.robustness import UncertainBox, random_samples
 from flexjoint.robustness.margins import batch_loop_margins, position_open_loop_response
 from flexjoint.study.printed import printed_tf
-from flexjoint.synthesis.simplify import Zpk
 
 P = load_parameter_set("comau_axis1")
 #: margins agree with control.stability_margins on the state-space loop to this

@@ -112,7 +112,7 @@ def test_w1mod_matches_4_9():
     assert_allclose(num, [1.0, 2.857, 4.083], rtol=SIG4_RTOL)
     assert_allclose(den, np.poly([-3e-4, -0.2439]), rtol=SIG4_RTOL)
     # W1mod is stable (the integrator was replaced by the pole at -lambda)
-    _, _, p = to_zpk(w.W1mod)
+    p = to_zpk(w.W1mod).poles
     assert np.all(p.real < 0)
     # W2mod = 1/Tp0 (1.28)
     assert_allclose(w.W2mod(0.0).real, 1 / 1.0487, rtol=SIG4_RTOL)
@@ -121,11 +121,13 @@ def test_w1mod_matches_4_9():
 
 def test_w1mod_higher_order_and_no_integrator():
     W1 = zpk(2.0, [-1.0], [0.0, 0.0, -10.0])
-    k, z, p = to_zpk(w1mod(W1, 2, 0.5))
+    Gz = to_zpk(w1mod(W1, 2, 0.5))
+    k, z, p = Gz.gain, Gz.zeros, Gz.poles
     assert_allclose(k, 2.0, rtol=EXACT_RTOL)
     assert_allclose(np.sort(p.real), [-10.0, -0.5, -0.5], rtol=1e-6)
     # no pole at 0: s^k is kept as zeros
-    _, z, p = to_zpk(w1mod(zpk(1.0, [], [-1.0]), 1, 0.5))
+    Gz = to_zpk(w1mod(zpk(1.0, [], [-1.0]), 1, 0.5))
+    z, p = Gz.zeros, Gz.poles
     assert_allclose(np.abs(z), [0.0], atol=1e-12)
 
 

@@ -158,7 +158,7 @@ def test_write_claims_json_rejects_missing_directory_and_bad_items(tmp_path):
 
 def test_compare_tf_printed_against_its_own_roots_reproduces_everything():
     thesis = printed_factored("4.10")
-    computed = zpk(thesis.gain, thesis.zeros(), thesis.poles())
+    computed = thesis.zpk.to_tf()
     claims = compare_tf("4.10", thesis, computed)
     names = [c.quantity for c in claims]
     assert names[:3] == ["gain", "n_zeros", "n_poles"]

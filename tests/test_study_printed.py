@@ -37,9 +37,9 @@ def test_every_printed_tf_parses_and_builds_a_transfer_function(entry):
     f = entry.factored
     G = entry.tf()
     # the TF's poles (np.roots of its denominator) are the factors' roots
-    scale = max(1.0, float(np.max(np.abs(f.poles()), initial=1.0)))
+    scale = max(1.0, float(np.max(np.abs(f.zpk.poles), initial=1.0)))
     got = np.sort_complex(np.asarray(G.poles(), complex))
-    want = np.sort_complex(f.poles())
+    want = np.sort_complex(f.zpk.poles)
     assert got.size == want.size
     for w in want:
         assert np.min(np.abs(got - w)) <= POLY_ROOT_RTOL * scale
@@ -91,7 +91,7 @@ def test_219_printed_roots_match_roots_of_printed_219():
     # consistency of the study with itself: the roots (2.20–2.24) listed for (2.19)
     # are the roots of the printed (2.19), to the printed digits
     f = printed_factored("2.19")
-    zeros, poles = f.zeros(), f.poles()
+    zeros, poles = f.zpk.zeros, f.zpk.poles
     zu = zeros[np.argmax(zeros.imag)]
     pu = poles[np.argmax(poles.imag)]
     computed = {
@@ -201,7 +201,7 @@ def test_printed_claims_are_well_formed():
 
 def test_entry_validation_names_the_field():
     good = {"eq": "9.1", "name": "G", "role": "plant", "expr": "1/(s+1)", "description": "x"}
-    assert printed._tf_entry(9, "t", good).factored.poles().tolist() == [-1.0]
+    assert printed._tf_entry(9, "t", good).factored.zpk.poles.tolist() == [-1.0]
     with pytest.raises(InputError, match=r"t: unknown keys \['colour'\]"):
         printed._tf_entry(9, "t", {**good, "colour": "red"})
     with pytest.raises(InputError, match="t.role: must be one of"):

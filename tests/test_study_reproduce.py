@@ -67,10 +67,10 @@ def test_spec_claims_reproduced_to_printed_digits():
 def test_reduced_factored_cancels_near_pairs_unless_printed_keeps_them():
     sys = zpk(2.0, [-1.0005, -3.0], [-1.0, -5.0, 0.0])
     f = reduced_factored(sys)
-    assert_allclose(sorted(-f.poles().real), [0.0, 5.0], atol=1e-9)
+    assert_allclose(sorted(-f.zpk.poles.real), [0.0, 5.0], atol=1e-9)
     # a printed doublet (s+1.0005)/(s+1) is kept when the print keeps it
     like = parse_factored("2 (s+1.0005)(s+3) / (s (s+1)(s+5))")
-    assert len(reduced_factored(sys, like=like).poles()) == 3
+    assert len(reduced_factored(sys, like=like).zpk.poles) == 3
 
 
 def test_explain_only_touches_differing_claims_and_validates_id():

@@ -15,7 +15,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from flexjoint.errors import InputError, SynthesisError, VerificationError
-from flexjoint.lti import is_stable
+from flexjoint.lti import Zpk, is_stable
 from flexjoint.synthesis import GeneralizedPlant, hinfsyn, mixsyn, mixsyn_plant
 from flexjoint.synthesis.central import (
     DEFAULT_DELTA,
@@ -24,7 +24,6 @@ from flexjoint.synthesis.central import (
     solve_central,
 )
 from flexjoint.synthesis.simplify import (
-    Zpk,
     integrator_from_lowest_pole,
     replace_fast_pole,
     scale,
@@ -240,7 +239,7 @@ def position_plant():
     Kc = Zpk.from_lti(hinfsyn(mixsyn_plant(1.0536 * Gp, W1, W2), "central").controller)
     fast = max(abs(p) for p in Kc.poles)
     Kv = scale(replace_fast_pole(integrator_from_lowest_pole(Kc), fast, 800.0), 1.2)
-    loop = velocity_loop(Gp, Kv.ss(), LoopBlocks(Kt=1.0536))
+    loop = velocity_loop(Gp, Kv.to_ss(), LoopBlocks(Kt=1.0536))
     assert loop.stable
     return control.series(loop.T, integrator()), Kv
 

@@ -9,9 +9,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from flexjoint.errors import InputError, VerificationError
-from flexjoint.lti import zpk
+from flexjoint.lti import Zpk, zpk
 from flexjoint.synthesis.simplify import (
-    Zpk,
     integrator_from_lowest_pole,
     remove_low_frequency_pairs,
     replace_fast_pole,
@@ -140,7 +139,7 @@ def test_remove_low_frequency_pairs_with_rtol_requires_near_cancellation():
     K = remove_low_frequency_pairs(k_2_34(), 1e-2, rtol=0.1)
     assert len(K.zeros) == 5 and len(K.poles) == 6
     K2 = remove_low_frequency_pairs(Zpk(1.0, [-1.0e-3], [-1.05e-3, -10.0]), 1e-2, rtol=0.1)
-    assert K2.zeros == () and K2.poles == (complex(-10.0),)
+    assert tuple(K2.zeros) == () and tuple(K2.poles) == (complex(-10.0),)
 
 
 # --------------------------------------------------------------------- chapter 3
@@ -218,8 +217,8 @@ def test_simplify_detects_destabilising_step():
 def test_zpk_realisations_agree():
     K = integrator_from_lowest_pole(k_4_10())
     w = np.array([0.01, 1.0, 100.0, 1e4])
-    tfv = np.asarray(K.tf()(1j * w)).reshape(-1)
-    ssv = np.asarray(K.ss()(1j * w)).reshape(-1)
+    tfv = np.asarray(K.to_tf()(1j * w)).reshape(-1)
+    ssv = np.asarray(K.to_ss()(1j * w)).reshape(-1)
     direct = np.array([K(1j * x) for x in w])
     assert_allclose(ssv, direct, rtol=1e-9)
     assert_allclose(tfv, direct, rtol=1e-6)
@@ -242,7 +241,7 @@ def test_integrator_from_lowest_pole_edge_cases():
         (lambda: replace_fast_pole(k_4_10(), 9474, 0), "new: must be > 0"),
         (lambda: scale(k_4_10(), -1.0), "Kc: must be > 0"),
         (lambda: remove_low_frequency_pairs(k_4_10(), 0.0), "omega_max"),
-        (lambda: Zpk(1.0, [-1.0, -2.0], [-3.0]), "improper"),
+        (lambda: scale(Zpk(1.0, [-1.0, -2.0], [-3.0]), 1.0), "improper"),
         (lambda: simplify_controller(k_4_10(), g_4_3(), ["bogus"]), "unknown step"),
         (lambda: simplify_controller(k_4_10(), g_4_3(), on_unstable="x"), "on_unstable"),
     ],

@@ -286,7 +286,7 @@ class Zpk:
         Examples
         --------
         >>> K = Zpk(2.0, [-1.0 + 2.0j, -1.0 - 2.0j], [0.0, -3.0, -4.0])
-        >>> Zpk.from_dict(K.to_dict()) == K.canonical()
+        >>> Zpk.from_dict(K.to_dict()).canonical() == K.canonical()
         True
         """
         try:
