@@ -270,7 +270,8 @@ def test_factored_zpk_round_trip():
     g = factored_from_zpk(K)
     assert [x.kind for x in g.den] == [x.kind for x in f.den]
     assert_allclose(g.num[0].coeffs, f.num[0].coeffs, rtol=ROOT_RTOL)
-    assert f.tf().num == K.to_tf().num and f.tf().den == K.to_tf().den
+    G, H = f.tf(), K.to_tf()
+    assert np.array_equal(G.num[0][0], H.num[0][0]) and np.array_equal(G.den[0][0], H.den[0][0])
     # improper notation converts too (the study's verification weights)
     w2 = parse_factored("(s+32)^2/1.0487").zpk
     assert w2.relative_degree == -2 and w2.zeros.tolist() == [-32.0, -32.0]
