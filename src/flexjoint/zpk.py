@@ -78,23 +78,27 @@ def _roots(name: str, values: Any) -> np.ndarray:
 
 
 def _check_conjugates(name: str, arr: np.ndarray) -> None:
-    mag = np.abs(arr)
-    cplx = np.abs(arr.imag) > CONJUGATE_RTOL * mag
-    upper = list(arr[cplx & (arr.imag > 0)])
-    lower = [np.conj(r) for r in arr[cplx & (arr.imag < 0)]]
-    if len(upper) == len(lower):
-        for r in upper:
-            d = np.abs(np.array(lower) - r)
+    cplx = np.abs(arr.imag) > CONJUGATE_RTOL * np.abs(arr)
+    if not cplx.any():
+        return
+    upper = arr[cplx & (arr.imag > 0)]
+    lower = np.conj(arr[cplx & (arr.imag < 0)])
+    if upper.size == lower.size:
+        # exact conjugates (LAPACK, closed-form roots) line up once both are sorted
+        u = upper[np.lexsort((upper.imag, upper.real))]
+        v = lower[np.lexsort((lower.imag, lower.real))]
+        if np.all(np.abs(u - v) <= CONJUGATE_RTOL * np.abs(u)):
+            return
+        rest = list(v)  # otherwise: nearest-partner matching
+        for r in u:
+            d = np.abs(np.array(rest) - r)
             i = int(np.argmin(d))
             if d[i] > CONJUGATE_RTOL * abs(r):
                 break
-            lower.pop(i)
+            rest.pop(i)
         else:
             return
-    raise InputError(
-        name,
-        f"complex roots must come in conjugate pairs, got {arr.tolist()}",
-    )
+    raise InputError(name, f"complex roots must come in conjugate pairs, got {arr.tolist()}")
 
 
 def _fmt_roots(roots: np.ndarray) -> str:

@@ -120,7 +120,7 @@ def default_omega_range(values: Mapping[str, Any], Gc_v: Any, Gc_p: Any) -> tupl
     """
     v = {k: np.asarray(values[k], dtype=float) for k in ("K", "Jl", "d")}
     Kv, Kp = _zpk("Gc_v", Gc_v), _zpk("Gc_p", Gc_p)
-    roots = np.abs(np.array(Kv.zeros + Kv.poles + Kp.zeros + Kp.poles, dtype=complex))
+    roots = np.abs(np.concatenate([Kv.zeros, Kv.poles, Kp.zeros, Kp.poles]))
     wn = math.sqrt(float(np.median(v["K"] / v["Jl"])))
     roots = np.concatenate([roots[roots > 0], [wn, float(np.median(v["d"] / v["Jl"]))]])
     return 1e-3 * float(roots.min()), 1e3 * float(roots.max())
