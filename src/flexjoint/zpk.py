@@ -337,7 +337,23 @@ class Zpk:
         return int(self.poles.size - self.zeros.size)
 
     def __call__(self, s: complex | np.ndarray) -> complex | np.ndarray:
-        """Evaluate at the complex frequency ``s`` (scalar or array), factor by factor."""
+        """Evaluate at the complex frequency ``s`` (scalar or array), factor by factor.
+
+        Parameters
+        ----------
+        s : complex or array of complex
+
+        Returns
+        -------
+        complex or numpy.ndarray
+            ``gain · Π(s − z) / Π(s − p)``, of the shape of ``s``.
+
+        Examples
+        --------
+        >>> K = Zpk(2.0, [], [-1.0])
+        >>> K(0.0), K(np.array([1j, 1.0])).round(3).tolist()
+        ((2+0j), [(1-1j), (1+0j)])
+        """
         x = np.asarray(s, dtype=complex)
         d = x[..., None]
         out = self.gain * np.prod(d - self.zeros, axis=-1) / np.prod(d - self.poles, axis=-1)
@@ -348,6 +364,15 @@ class Zpk:
 
         For the study's notation with printed digits use
         :func:`flexjoint.factored.factored_from_zpk`.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> Zpk(134.22, [-0.8279], [0.0, -800.0]).describe()
+        '134.22 (s+0.8279) / (s (s+800))'
         """
 
         def factors(roots: np.ndarray) -> str:
