@@ -1,4 +1,5 @@
-"""Batched loop margins (flexjoint.robustness.margins) vs flexjoint.analysis.metrics.loop_margins."""
+"""Batched loop margins (flexjoint.robustness.margins) vs
+flexjoint.analysis.metrics.loop_margins."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,5 @@
-"""Tests of flexjoint.shaping.weights (SPEC §4, (1.12)-(1.28), (2.29)-(2.33), (3.12), (4.6)-(4.9))."""
+"""Tests of flexjoint.shaping.weights (SPEC §4, (1.12)-(1.28), (2.29)-(2.33), (3.12),
+(4.6)-(4.9))."""
 
 from __future__ import annotations
 

@@ -5,7 +5,8 @@
 * :func:`wt_weight` — complementary weight (1.17) or the second-order form (1.16);
 * :func:`wu_weight` — first-order multiplicative-uncertainty weight;
 * :func:`w1mod`, :func:`w2mod` — the synthesis copies (1.27), (1.28);
-* :func:`weights_from_constraints` — all of the above from :class:`~flexjoint.shaping.specs.Constraints`;
+* :func:`weights_from_constraints` — all of the above from
+  :class:`~flexjoint.shaping.specs.Constraints`;
 * :func:`check_weight_peaks` (1.18), :func:`check_ws_disturbance` (1.20),
   :func:`check_wt_noise` (1.22) and :func:`np_rs_rp` (1.23)–(1.25).
 
