@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, check_positive
-from ..synthesis.simplify import Zpk
+from ..lti import Zpk
 from .batch import _values
 
 __all__ = ["batch_loop_margins", "default_omega_range", "position_open_loop_response"]
@@ -52,7 +52,7 @@ def _zpk(name: str, K: Any) -> Zpk:
     if isinstance(K, (int, float, np.floating)) and not isinstance(K, bool):
         return Zpk(float(K), (), ())
     try:
-        return Zpk.from_lti(K)
+        return Zpk.from_lti(K).canonical()
     except InputError:
         raise InputError(
             name, f"must be a Zpk, a python-control LTI or a number, got {K!r}"
@@ -120,7 +120,7 @@ def default_omega_range(values: Mapping[str, Any], Gc_v: Any, Gc_p: Any) -> tupl
     """
     v = {k: np.asarray(values[k], dtype=float) for k in ("K", "Jl", "d")}
     Kv, Kp = _zpk("Gc_v", Gc_v), _zpk("Gc_p", Gc_p)
-    roots = np.abs(np.array(Kv.zeros + Kv.poles + Kp.zeros + Kp.poles, dtype=complex))
+    roots = np.abs(np.concatenate([Kv.zeros, Kv.poles, Kp.zeros, Kp.poles]))
     wn = math.sqrt(float(np.median(v["K"] / v["Jl"])))
     roots = np.concatenate([roots[roots > 0], [wn, float(np.median(v["d"] / v["Jl"]))]])
     return 1e-3 * float(roots.min()), 1e3 * float(roots.max())
