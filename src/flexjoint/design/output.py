@@ -15,6 +15,7 @@ from typing import Any
 import control
 
 from ..analysis.loops import integrator
+from ..controller_file import LoopController
 from ..fileio import atomic_write_files, json_ready, lti_to_dict
 from ..lti import minreal_ss
 from ..models import motor_to_link_ss, motorlink_ss
@@ -24,64 +25,60 @@ from .job import LoopDesign, NestedDesign
 __all__ = ["controller_record", "design_figures", "metrics_record", "write_design"]
 
 
-def _loop_controller(ld: LoopDesign) -> dict[str, Any]:
+def _loop_controller(ld: LoopDesign) -> LoopController:
+    from ..controller_file import PostStep, SsRecord, SynthesisRecord, ZpkRecord
+
     K = ld.controller
-    rec = lti_to_dict(K.ss())
-    rec["zpk"] = {
-        "gain": K.gain,
-        "zeros": [[z.real, z.imag] for z in K.zeros],
-        "poles": [[p.real, p.imag] for p in K.poles],
-    }
-    rec["kc"] = ld.kc
-    rec["synthesis"] = {
-        "solver": ld.synthesis.solver,
-        "gamma_opt": ld.synthesis.gamma_opt,
-        "gamma_achieved": ld.synthesis.gamma,
-        "order": ld.synthesis.controller.nstates,
-        "notes": list(ld.synthesis.notes),
-    }
-    rec["post_processing"] = [{"step": s.name, "note": s.note} for s in ld.simplify.steps]
-    return rec
+    ss = lti_to_dict(K.ss())["ss"]
+    return LoopController(
+        loop=ld.name,
+        zpk=ZpkRecord(K.gain, K.zeros, K.poles),
+        ss=SsRecord(ss["A"], ss["B"], ss["C"], ss["D"]),
+        kc=ld.kc,
+        synthesis=SynthesisRecord(
+            solver=ld.synthesis.solver,
+            gamma_opt=ld.synthesis.gamma_opt,
+            gamma_achieved=ld.synthesis.gamma,
+            order=ld.synthesis.controller.nstates,
+            notes=tuple(ld.synthesis.notes),
+        ),
+        post_processing=tuple(PostStep(s.name, s.note) for s in ld.simplify.steps),
+    )
 
 
 def controller_record(d: NestedDesign) -> dict[str, Any]:
-    """The content of ``controller.json``.
+    """The content of ``controller.json`` (:mod:`flexjoint.controller_file`, version 1).
 
     ``zpk`` holds the gain and the roots as ``[re, im]`` pairs, ``ss`` a
     minimal, diagonally scaled realisation; ``blocks`` the fixed loop blocks used.
     """
+    from ..controller_file import (
+        CONVENTIONS,
+        BlocksRecord,
+        ControllerFile,
+        PlantRecord,
+        controller_file_record,
+    )
+
     b = d.config.blocks
     p = d.config.params
-    return {
-        "name": d.config.name,
-        "conventions": {
-            "zpk": "K(s) = gain * prod(s - zero) / prod(s - pole); roots as [re, im]",
-            "ss": "dx/dt = A x + B e, u = C x + D e (e: loop error)",
-            "velocity": "u_m = Kt * Gc_v(s) * (Gr r_v - Gs Gf qm'), motor speed qm' in rad/s",
-            "position": "r_v = Gc_p(s) * (r - qm), motor angle qm in rad",
-            "kc": "already included in zpk.gain and in ss; do not apply it again",
-        },
-        "velocity": _loop_controller(d.velocity),
-        "position": _loop_controller(d.position),
-        "blocks": {
-            "Kt": b.Kt,
-            "Kt_note": b.Kt_note,
-            "Gs": b.Gs,
-            "Gf": b.Gf,
-            "Gr": b.Gr,
-            "Kd": b.Kd,
-        },
-        "plant": {
-            "model": (
+    cf = ControllerFile(
+        name=d.config.name,
+        conventions=CONVENTIONS,
+        loops={"velocity": _loop_controller(d.velocity), "position": _loop_controller(d.position)},
+        blocks=BlocksRecord(Kt=b.Kt, Kt_note=b.Kt_note, Gs=b.Gs, Gf=b.Gf, Gr=b.Gr, Kd=b.Kd),
+        plant=PlantRecord(
+            model=(
                 "motor-link model (4.1-4.2): Jm qm'' = um - fm qm' - Tl/Kr, Jl q'' = -f q' + Tl, "
                 "Tl = K (qm/Kr - q) + d (qm'/Kr - q'); K, d, f act on the link side; SI units "
                 "(kg m^2, N m/rad, N m s/rad); input um [N m], velocity loop output qm' [rad/s], "
                 "position loop output qm [rad], link angle q [rad]"
             ),
-            "parameter_set": d.config.parameter_set,
-            "parameters": {k: getattr(p, k) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")},
-        },
-    }
+            parameter_set=d.config.parameter_set,
+            parameters={k: getattr(p, k) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")},
+        ),
+    )
+    return controller_file_record(cf)
 
 
 def _loop_metrics(ld: LoopDesign, T: control.LTI | None = None) -> dict[str, Any]:

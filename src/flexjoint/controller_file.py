@@ -1,0 +1,818 @@
+"""The controller files flexjoint writes and reads: one writer and one reader per format.
+
+Formats (each a JSON object whose first two keys are ``format`` and ``version``;
+the schemas are documented in ``docs/controller-file.md``):
+
+* ``"flexjoint.controller"`` — the nested loop controllers of ``flexjoint design``
+  (``controller.json``): per loop the ``zpk`` (Kc included), a balanced ``ss``,
+  ``kc``, the ``synthesis`` record and the ``post_processing`` steps; the fixed
+  loop ``blocks`` and the ``plant``. Written by :func:`write_controller_file` /
+  :func:`controller_file_record`, read by :func:`read_controller_file` into a
+  :class:`ControllerFile`. Files without ``format`` and ``version`` (written
+  before version 1, or by hand) are read as the *legacy* layout, which has the
+  same fields (:data:`LEGACY_VERSION`).
+* ``"flexjoint-sos"`` — one exported discrete loop controller as cascaded
+  second-order sections (``flexjoint export --format json``): written by
+  :func:`write_sos_file` / :func:`sos_record`, read by :func:`read_sos_file`
+  into a :class:`SosFile`.
+
+Every reader checks the header first (:func:`_check_header`): a wrong format
+name and an unsupported (future) version are refused with an
+:class:`~flexjoint.errors.InputError` naming ``format`` or ``version``; then
+every field is validated and an error names its path (e.g.
+``velocity.zpk.poles[3]``). A later format (a scheduled controller,
+``schedule.json``) adds its name to :data:`FORMATS` and a reader/writer pair
+built on the same helpers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import control
+import numpy as np
+
+from .errors import InputError
+from .fileio import atomic_write_bytes, json_ready
+from .lti import frequency_response, zpk_ss
+
+__all__ = [
+    "BlocksRecord",
+    "CONTROLLER_FORMAT",
+    "CONTROLLER_VERSION",
+    "CONVENTIONS",
+    "ControllerFile",
+    "FORMATS",
+    "LEGACY_VERSION",
+    "LOOPS",
+    "LoopController",
+    "PLANT_PARAMETERS",
+    "PlantRecord",
+    "PostStep",
+    "SOS_COLUMNS",
+    "SOS_DIFFERENCE_EQUATION",
+    "SOS_FORMAT",
+    "SOS_VERSION",
+    "SectionsLike",
+    "SosFile",
+    "SsRecord",
+    "SynthesisRecord",
+    "ZPK_SS_RTOL",
+    "ZpkRecord",
+    "controller_file_bytes",
+    "controller_file_record",
+    "read_controller_file",
+    "read_sos_file",
+    "sos_record",
+    "write_controller_file",
+    "write_sos_file",
+]
+
+#: ``format`` of a ``controller.json``.
+CONTROLLER_FORMAT = "flexjoint.controller"
+#: Current ``version`` of a ``controller.json`` (the one the writer writes).
+CONTROLLER_VERSION = 1
+#: ``version`` reported for a ``controller.json`` without ``format``/``version``.
+LEGACY_VERSION = 0
+#: ``format`` of an exported second-order-sections file.
+SOS_FORMAT = "flexjoint-sos"
+#: Current ``version`` of an exported second-order-sections file.
+SOS_VERSION = 1
+#: Every format of this module and the versions its reader understands.
+FORMATS: dict[str, tuple[int, ...]] = {
+    CONTROLLER_FORMAT: (CONTROLLER_VERSION,),
+    SOS_FORMAT: (SOS_VERSION,),
+}
+#: Loops of a ``controller.json``.
+LOOPS = ("velocity", "position")
+#: Relative tolerance of the zpk-vs-ss consistency check of a loop.
+ZPK_SS_RTOL = 1e-6
+#: ``conventions`` of a ``controller.json`` written by ``flexjoint design``.
+CONVENTIONS = {
+    "zpk": "K(s) = gain * prod(s - zero) / prod(s - pole); roots as [re, im]",
+    "ss": "dx/dt = A x + B e, u = C x + D e (e: loop error)",
+    "velocity": "u_m = Kt * Gc_v(s) * (Gr r_v - Gs Gf qm'), motor speed qm' in rad/s",
+    "position": "r_v = Gc_p(s) * (r - qm), motor angle qm in rad",
+    "kc": "already included in zpk.gain and in ss; do not apply it again",
+}
+#: Names of ``plant.parameters`` (motor-link model (4.1)-(4.2)).
+PLANT_PARAMETERS = ("Jm", "Jl", "fm", "f", "K", "Kr", "d")
+_BLOCK_NUMBERS = ("Kt", "Gs", "Gf", "Gr", "Kd")
+
+
+# --------------------------------------------------------------------------- field checks
+def _read_json(path: str | Path, field_name: str = "path") -> dict[str, Any]:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(field_name, f"cannot read {p}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(field_name, f"{p} is not UTF-8 text") from None
+    try:
+        rec = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(field_name, f"{p} is not valid JSON: {exc}") from None
+    if not isinstance(rec, dict):
+        raise InputError(field_name, f"{p} must hold a JSON object, got {type(rec).__name__}")
+    return rec
+
+
+def _check_header(rec: Mapping[str, Any], fmt: str, *, legacy: bool) -> int:
+    """The ``version`` of a record of format ``fmt``; ``LEGACY_VERSION`` for a
+    record without ``format`` and ``version`` when ``legacy`` is allowed."""
+    supported = FORMATS[fmt]
+    if "format" not in rec and "version" not in rec and legacy:
+        return LEGACY_VERSION
+    if "format" not in rec:
+        raise InputError("format", f"missing (must be {fmt!r})")
+    if rec["format"] != fmt:
+        other = f" (a {rec['format']} file)" if rec["format"] in FORMATS else ""
+        raise InputError("format", f"must be {fmt!r}, got {rec['format']!r}{other}")
+    if "version" not in rec:
+        raise InputError("version", f"missing (this flexjoint reads {fmt} versions {supported})")
+    v = rec["version"]
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise InputError("version", f"must be an integer >= 1, got {v!r}")
+    if v not in supported:
+        raise InputError(
+            "version",
+            f"unsupported {fmt} version {v}: this flexjoint reads versions "
+            f"{', '.join(map(str, supported))}; a newer flexjoint wrote this file",
+        )
+    return v
+
+
+def _object(field_name: str, v: Any, what: str) -> dict[str, Any]:
+    if not isinstance(v, dict):
+        raise InputError(field_name, f"missing ({what})" if v is None else f"must be {what}")
+    return v
+
+
+def _number(field_name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(field_name, f"must be a finite number, got {v!r}")
+    x = float(v)
+    if not math.isfinite(x):
+        raise InputError(field_name, f"must be a finite number, got {v!r}")
+    return x
+
+
+def _optional_number(field_name: str, v: Any) -> float | None:
+    return None if v is None else _number(field_name, v)
+
+
+def _string(field_name: str, v: Any) -> str:
+    if not isinstance(v, str):
+        raise InputError(field_name, f"must be a string, got {v!r}")
+    return v
+
+
+def _roots(field_name: str, v: Any) -> np.ndarray:
+    if not isinstance(v, list):
+        raise InputError(field_name, f"must be a list of [re, im] pairs, got {v!r}")
+    out = []
+    for i, r in enumerate(v):
+        if not (isinstance(r, list) and len(r) == 2):
+            raise InputError(f"{field_name}[{i}]", f"must be an [re, im] pair, got {r!r}")
+        out.append(
+            complex(_number(f"{field_name}[{i}]", r[0]), _number(f"{field_name}[{i}]", r[1]))
+        )
+    arr = np.array(out, dtype=complex)
+    pos = np.sort_complex(arr[arr.imag > 0])
+    neg = np.sort_complex(np.conj(arr[arr.imag < 0]))
+    if pos.size != neg.size or np.any(np.abs(pos - neg) > 1e-9 * (1 + np.abs(pos))):
+        raise InputError(field_name, "complex roots must come in conjugate pairs")
+    arr.setflags(write=False)
+    return arr
+
+
+def _frozen(a: Any, dtype: type) -> np.ndarray:
+    arr = np.array(a, dtype=dtype, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+# --------------------------------------------------------------------------- records
+@dataclass(frozen=True, eq=False)
+class ZpkRecord:
+    """``K(s) = gain prod(s - zeros) / prod(s - poles)`` (continuous time, Kc included).
+
+    Examples
+    --------
+    >>> ZpkRecord(2.0, [], [0.0]).lti().nstates
+    1
+    """
+
+    gain: float
+    zeros: np.ndarray
+    poles: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gain", float(self.gain))
+        object.__setattr__(self, "zeros", _frozen(self.zeros, complex).reshape(-1))
+        object.__setattr__(self, "poles", _frozen(self.poles, complex).reshape(-1))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ZpkRecord):
+            return NotImplemented
+        return (
+            self.gain == other.gain
+            and np.array_equal(self.zeros, other.zeros)
+            and np.array_equal(self.poles, other.poles)
+        )
+
+    def lti(self) -> control.StateSpace:
+        """Balanced cascade realisation (:func:`flexjoint.lti.zpk_ss`)."""
+        if self.poles.size == 0:
+            return control.ss([], [], [], [[self.gain]])
+        return zpk_ss(self.gain, self.zeros, self.poles)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``zpk`` object of the file (roots as ``[re, im]`` pairs, in order)."""
+        return {
+            "gain": self.gain,
+            "zeros": [[float(r.real), float(r.imag)] for r in self.zeros],
+            "poles": [[float(r.real), float(r.imag)] for r in self.poles],
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class SsRecord:
+    """``dx/dt = A x + B e, u = C x + D e`` as stored (no re-realisation).
+
+    Examples
+    --------
+    >>> SsRecord([[-1.0]], [[1.0]], [[2.0]], [[0.0]]).lti().nstates
+    1
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    def __post_init__(self) -> None:
+        for k in "ABCD":
+            object.__setattr__(self, k, _frozen(getattr(self, k), float))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SsRecord):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in "ABCD")
+
+    def lti(self) -> control.StateSpace:
+        """The python-control model."""
+        return control.ss(self.A, self.B, self.C, self.D)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``ss`` object of the file."""
+        return {k: getattr(self, k).tolist() for k in "ABCD"}
+
+
+@dataclass(frozen=True)
+class SynthesisRecord:
+    """How a loop controller was synthesised (informative; not used to rebuild it)."""
+
+    solver: str
+    gamma_opt: float | None
+    gamma_achieved: float | None
+    order: int | None
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``synthesis`` object of the file."""
+        return {
+            "solver": self.solver,
+            "gamma_opt": self.gamma_opt,
+            "gamma_achieved": self.gamma_achieved,
+            "order": self.order,
+            "notes": list(self.notes),
+        }
+
+
+@dataclass(frozen=True)
+class PostStep:
+    """One post-processing step of a synthesised controller (name and what it did)."""
+
+    step: str
+    note: str
+
+
+@dataclass(frozen=True)
+class LoopController:
+    """One loop of a ``controller.json``.
+
+    ``K`` is the controller used downstream: the balanced cascade realisation
+    of ``zpk`` (whose gain already includes ``kc``); ``ss`` the stored
+    realisation, checked against ``zpk`` on read.
+    """
+
+    loop: str
+    zpk: ZpkRecord
+    ss: SsRecord | None = None
+    kc: float | None = None
+    synthesis: SynthesisRecord | None = None
+    post_processing: tuple[PostStep, ...] = ()
+    K: control.StateSpace = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.loop not in LOOPS:
+            raise InputError("loop", f"must be one of {', '.join(LOOPS)}, got {self.loop!r}")
+        if self.K is None:
+            object.__setattr__(self, "K", self.zpk.lti())
+
+    @property
+    def gain(self) -> float:
+        """``zpk.gain`` (Kc included)."""
+        return self.zpk.gain
+
+    @property
+    def zeros(self) -> np.ndarray:
+        """``zpk.zeros``."""
+        return self.zpk.zeros
+
+    @property
+    def poles(self) -> np.ndarray:
+        """``zpk.poles``."""
+        return self.zpk.poles
+
+    def to_dict(self) -> dict[str, Any]:
+        """The loop object of the file (keys in the writer's order)."""
+        rec: dict[str, Any] = {"zpk": self.zpk.to_dict()}
+        if self.ss is not None:
+            rec["ss"] = self.ss.to_dict()
+        rec["kc"] = self.kc
+        if self.synthesis is not None:
+            rec["synthesis"] = self.synthesis.to_dict()
+        rec["post_processing"] = [{"step": s.step, "note": s.note} for s in self.post_processing]
+        return rec
+
+
+@dataclass(frozen=True)
+class BlocksRecord:
+    """The fixed blocks of the nested loop (:class:`flexjoint.analysis.loops.LoopBlocks`).
+
+    A number is ``None`` when the file does not give it.
+    """
+
+    Kt: float | None = None
+    Kt_note: str = ""
+    Gs: float | None = None
+    Gf: float | None = None
+    Gr: float | None = None
+    Kd: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``blocks`` object of the file."""
+        return {
+            "Kt": self.Kt,
+            "Kt_note": self.Kt_note,
+            "Gs": self.Gs,
+            "Gf": self.Gf,
+            "Gr": self.Gr,
+            "Kd": self.Kd,
+        }
+
+
+@dataclass(frozen=True)
+class PlantRecord:
+    """The plant a controller was designed for: model text, parameter set name and values."""
+
+    model: str = ""
+    parameter_set: str = ""
+    parameters: Mapping[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``plant`` object of the file."""
+        return {
+            "model": self.model,
+            "parameter_set": self.parameter_set,
+            "parameters": dict(self.parameters),
+        }
+
+
+@dataclass(frozen=True)
+class ControllerFile:
+    """The content of a ``controller.json``.
+
+    ``version`` is :data:`LEGACY_VERSION` for a file without ``format`` and
+    ``version``. ``loops`` holds the loops that were asked for (and found);
+    ``blocks`` and ``plant`` are ``None`` when the file has none.
+
+    Examples
+    --------
+    >>> cf = ControllerFile(name="x", loops={"velocity": LoopController("velocity",
+    ...                     ZpkRecord(2.0, [], [0.0]))})
+    >>> cf.loop("velocity").gain, cf.version
+    (2.0, 1)
+    """
+
+    name: str = ""
+    conventions: Mapping[str, str] = field(default_factory=dict)
+    loops: Mapping[str, LoopController] = field(default_factory=dict)
+    blocks: BlocksRecord | None = None
+    plant: PlantRecord | None = None
+    version: int = CONTROLLER_VERSION
+    path: Path | None = field(default=None, compare=False)
+
+    @property
+    def velocity(self) -> LoopController:
+        """The velocity loop (:meth:`loop`)."""
+        return self.loop("velocity")
+
+    @property
+    def position(self) -> LoopController:
+        """The position loop (:meth:`loop`)."""
+        return self.loop("position")
+
+    def loop(self, name: str) -> LoopController:
+        """The loop ``name``; :class:`InputError` naming it when it was not read."""
+        if name not in LOOPS:
+            raise InputError("loop", f"must be one of {', '.join(LOOPS)}, got {name!r}")
+        if name not in self.loops:
+            where = f" in {self.path}" if self.path is not None else ""
+            raise InputError(name, f"missing{where}")
+        return self.loops[name]
+
+
+# --------------------------------------------------------------------------- controller: write
+def controller_file_record(cf: ControllerFile) -> dict[str, Any]:
+    """The JSON object of a ``controller.json`` (version :data:`CONTROLLER_VERSION`).
+
+    Keys in order: ``format``, ``version``, ``name``, ``conventions``, the
+    loops (``velocity``, ``position``), ``blocks``, ``plant`` (the last two
+    only when present). Non-finite numbers become ``null``.
+
+    Examples
+    --------
+    >>> cf = ControllerFile(name="x", loops={"velocity": LoopController("velocity",
+    ...                     ZpkRecord(2.0, [], [0.0]))})
+    >>> list(controller_file_record(cf))
+    ['format', 'version', 'name', 'conventions', 'velocity']
+    """
+    rec: dict[str, Any] = {
+        "format": CONTROLLER_FORMAT,
+        "version": CONTROLLER_VERSION,
+        "name": cf.name,
+        "conventions": dict(cf.conventions),
+    }
+    for loop in LOOPS:
+        if loop in cf.loops:
+            rec[loop] = cf.loops[loop].to_dict()
+    if cf.blocks is not None:
+        rec["blocks"] = cf.blocks.to_dict()
+    if cf.plant is not None:
+        rec["plant"] = cf.plant.to_dict()
+    return json_ready(rec)
+
+
+def controller_file_bytes(cf: ControllerFile) -> bytes:
+    """The bytes of a ``controller.json``: indented strict JSON and a final newline."""
+    return _json_bytes(controller_file_record(cf))
+
+
+def write_controller_file(cf: ControllerFile, path: str | Path) -> Path:
+    """Write a ``controller.json`` atomically (temporary file + rename).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> cf = ControllerFile(name="x", loops={"velocity": LoopController("velocity",
+    ...                     ZpkRecord(2.0, [-1.0], [0.0]))})
+    >>> p = write_controller_file(cf, pathlib.Path(tempfile.mkdtemp()) / "controller.json")
+    >>> read_controller_file(p, loops=("velocity",)) == cf
+    True
+    """
+    return atomic_write_bytes(path, controller_file_bytes(cf))
+
+
+def _json_bytes(obj: Any) -> bytes:
+    return (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode("utf-8")
+
+
+# --------------------------------------------------------------------------- controller: read
+def _zpk(where: str, v: Any) -> ZpkRecord:
+    z_rec = _object(where, v, "an object with gain, zeros, poles")
+    for key in ("gain", "zeros", "poles"):
+        if key not in z_rec:
+            raise InputError(f"{where}.{key}", "missing")
+    k = _number(f"{where}.gain", z_rec["gain"])
+    z = _roots(f"{where}.zeros", z_rec["zeros"])
+    p = _roots(f"{where}.poles", z_rec["poles"])
+    if z.size > p.size:
+        raise InputError(where, f"improper controller: {z.size} zeros > {p.size} poles")
+    return ZpkRecord(k, z, p)
+
+
+def _ss(where: str, v: Any) -> SsRecord | None:
+    if v is None:
+        return None
+    if not isinstance(v, dict) or not all(k in v for k in "ABCD"):
+        raise InputError(where, "must be an object with A, B, C, D")
+    try:
+        mats = [np.array(v[k], dtype=float) for k in "ABCD"]
+    except (TypeError, ValueError):
+        raise InputError(where, "A, B, C, D must be numeric matrices") from None
+    if not all(np.all(np.isfinite(m)) for m in mats):
+        raise InputError(where, "A, B, C, D must be finite")
+    try:
+        sys = control.ss(*mats)
+    except (ValueError, TypeError) as exc:
+        raise InputError(where, f"inconsistent matrix sizes ({exc})") from None
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise InputError(where, "must be SISO")
+    return SsRecord(*mats)
+
+
+def _check_zpk_ss(loop: str, zpk: ZpkRecord, K: control.StateSpace, ss: SsRecord) -> None:
+    mags = np.abs(np.concatenate([zpk.zeros, zpk.poles]))
+    w0 = float(np.exp(np.mean(np.log(mags[mags > 0])))) if np.any(mags > 0) else 1.0
+    w = w0 * np.array([0.0137, 0.137, 1.37, 13.7])
+    a, b = frequency_response(K, w), frequency_response(ss.lti(), w)
+    if np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-300)) > ZPK_SS_RTOL:
+        raise InputError(f"{loop}.ss", f"disagrees with {loop}.zpk (two different controllers)")
+
+
+def _synthesis(where: str, v: Any) -> SynthesisRecord | None:
+    if v is None:
+        return None
+    s = _object(where, v, "an object")
+    order = s.get("order")
+    if order is not None and (isinstance(order, bool) or not isinstance(order, int) or order < 0):
+        raise InputError(f"{where}.order", f"must be an integer >= 0, got {order!r}")
+    notes = s.get("notes", [])
+    if not isinstance(notes, list):
+        raise InputError(f"{where}.notes", f"must be a list of strings, got {notes!r}")
+    return SynthesisRecord(
+        solver=_string(f"{where}.solver", s.get("solver", "")),
+        gamma_opt=_optional_number(f"{where}.gamma_opt", s.get("gamma_opt")),
+        gamma_achieved=_optional_number(f"{where}.gamma_achieved", s.get("gamma_achieved")),
+        order=order,
+        notes=tuple(_string(f"{where}.notes[{i}]", n) for i, n in enumerate(notes)),
+    )
+
+
+def _post(where: str, v: Any) -> tuple[PostStep, ...]:
+    if v is None:
+        return ()
+    if not isinstance(v, list):
+        raise InputError(where, f"must be a list of {{step, note}} objects, got {v!r}")
+    out = []
+    for i, s in enumerate(v):
+        s = _object(f"{where}[{i}]", s, "an object with step, note")
+        out.append(
+            PostStep(
+                _string(f"{where}[{i}].step", s.get("step", "")),
+                _string(f"{where}[{i}].note", s.get("note", "")),
+            )
+        )
+    return tuple(out)
+
+
+def _loop(loop: str, lr: Any) -> LoopController:
+    if not isinstance(lr, dict) or not isinstance(lr.get("zpk"), dict):
+        raise InputError(f"{loop}.zpk", "missing (an object with gain, zeros, poles)")
+    zpk = _zpk(f"{loop}.zpk", lr["zpk"])
+    K = zpk.lti()
+    ss = _ss(f"{loop}.ss", lr.get("ss"))
+    if ss is not None:
+        _check_zpk_ss(loop, zpk, K, ss)
+    return LoopController(
+        loop=loop,
+        zpk=zpk,
+        ss=ss,
+        kc=_optional_number(f"{loop}.kc", lr.get("kc")),
+        synthesis=_synthesis(f"{loop}.synthesis", lr.get("synthesis")),
+        post_processing=_post(f"{loop}.post_processing", lr.get("post_processing")),
+        K=K,
+    )
+
+
+def _blocks(v: Any) -> BlocksRecord | None:
+    if v is None:
+        return None
+    b = _object("blocks", v, "an object")
+    nums = {k: _optional_number(f"blocks.{k}", b.get(k)) for k in _BLOCK_NUMBERS}
+    return BlocksRecord(Kt_note=_string("blocks.Kt_note", b.get("Kt_note", "")), **nums)
+
+
+def _plant(v: Any) -> PlantRecord | None:
+    if v is None:
+        return None
+    p = _object("plant", v, "an object")
+    pars = _object("plant.parameters", p.get("parameters", {}), "an object of numbers")
+    unknown = sorted(set(pars) - set(PLANT_PARAMETERS))
+    if unknown:
+        raise InputError(
+            f"plant.parameters.{unknown[0]}", f"unknown; allowed: {', '.join(PLANT_PARAMETERS)}"
+        )
+    values = {n: _number(f"plant.parameters.{n}", pars[n]) for n in PLANT_PARAMETERS if n in pars}
+    return PlantRecord(
+        model=_string("plant.model", p.get("model", "")),
+        parameter_set=_string("plant.parameter_set", p.get("parameter_set", "")),
+        parameters=values,
+    )
+
+
+def read_controller_file(
+    path: str | Path, *, loops: tuple[str, ...] = LOOPS, field: str = "path"
+) -> ControllerFile:
+    """Read and validate a ``controller.json`` (version 1 or the legacy layout).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    loops : tuple of str, optional
+        Loops that must be present and are read (``velocity``, ``position``);
+        other loops in the file are ignored, so a file with one loop serves a
+        one-loop job.
+    field : str, optional
+        Field named by the errors of reading the file itself (e.g. the CLI
+        option that gave the path).
+
+    Returns
+    -------
+    ControllerFile
+        Typed content; per loop the ``zpk`` (Kc included), its balanced
+        realisation ``K``, the stored ``ss`` (checked against ``zpk``: equal
+        frequency responses to :data:`ZPK_SS_RTOL`, so an edited file cannot
+        carry two different controllers), ``kc``, ``synthesis`` and
+        ``post_processing``; ``blocks`` and ``plant`` when present.
+
+    Raises
+    ------
+    InputError
+        Unreadable or non-JSON file (``field``), a wrong ``format``, an
+        unsupported ``version``, an unknown loop, or any malformed field, named
+        by its path (``velocity.zpk.gain``, ``position.zpk.poles[3]``,
+        ``blocks.Kt``, ``plant.parameters.Jm``).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "c.json"
+    >>> _ = p.write_text('{"velocity": {"zpk": {"gain": 2.0, "zeros": [], "poles": [[0, 0]]}}}')
+    >>> cf = read_controller_file(p, loops=("velocity",))
+    >>> cf.version, cf.velocity.gain, cf.velocity.poles.tolist(), cf.velocity.K.nstates
+    (0, 2.0, [0j], 1)
+    """
+    if isinstance(loops, str) or not loops or any(lp not in LOOPS for lp in loops):
+        raise InputError("loop", f"must be one of {', '.join(LOOPS)}, got {loops!r}")
+    rec = _read_json(path, field)
+    version = _check_header(rec, CONTROLLER_FORMAT, legacy=True)
+    read: dict[str, LoopController] = {}
+    for loop in loops:
+        if loop not in rec:
+            raise InputError(loop, f"missing in {path} (the file has: {', '.join(map(str, rec))})")
+        read[loop] = _loop(loop, rec[loop])
+    conv = rec.get("conventions", {})
+    conventions = (
+        {str(k): str(v) for k, v in conv.items() if isinstance(v, str)}
+        if isinstance(conv, dict)
+        else {}
+    )
+    name = rec.get("name", "")
+    return ControllerFile(
+        name=name if isinstance(name, str) else str(name),
+        conventions=conventions,
+        loops=read,
+        blocks=_blocks(rec.get("blocks")),
+        plant=_plant(rec.get("plant")),
+        version=version,
+        path=Path(path),
+    )
+
+
+# --------------------------------------------------------------------------- second-order sections
+class SectionsLike(Protocol):
+    """What :func:`sos_record` needs of a cascade (e.g. :class:`flexjoint.discrete.sections.SOS`)."""
+
+    sections: np.ndarray
+    dt: float
+    pairing: str
+
+
+_SOS_FORM = "cascade of second-order sections, direct form II transposed"
+_SOS_TF = "H(z) = prod_i (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)"
+#: Difference equation of one section (the exported C header implements it).
+SOS_DIFFERENCE_EQUATION = (
+    "y = b0*x + w1; w1 = b1*x - a1*y + w2; w2 = b2*x - a2*y (per section, in order)"
+)
+SOS_COLUMNS = ("b0", "b1", "b2", "a0", "a1", "a2")
+
+
+@dataclass(frozen=True)
+class SosFile:
+    """The content of a ``flexjoint-sos`` file: rows ``[b0, b1, b2, 1, a1, a2]``,
+    ``dt`` (s), the pairing text and the metadata."""
+
+    sections: np.ndarray
+    dt: float
+    pairing: str = "given"
+    meta: Mapping[str, Any] = field(default_factory=dict)
+    version: int = SOS_VERSION
+
+    @property
+    def fs(self) -> float:
+        """Sample rate (Hz)."""
+        return 1.0 / self.dt
+
+
+def sos_record(sos: SectionsLike, meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The JSON object of a ``flexjoint-sos`` file (version :data:`SOS_VERSION`).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> s = SimpleNamespace(sections=np.array([[1.0, 0, 0, 1, -0.5, 0]]), dt=0.01, pairing="")
+    >>> list(sos_record(s, {}))[:3], sos_record(s, {})["fs"]
+    (['format', 'version', 'form'], 100.0)
+    """
+    if not isinstance(meta, Mapping):
+        raise InputError("meta", f"must be a dict, got {type(meta).__name__}")
+    sections = np.asarray(sos.sections, dtype=float)
+    return json_ready(
+        {
+            "format": SOS_FORMAT,
+            "version": SOS_VERSION,
+            "form": _SOS_FORM,
+            "transfer_function": _SOS_TF,
+            "difference_equation": SOS_DIFFERENCE_EQUATION,
+            "dt": float(sos.dt),
+            "fs": 1.0 / float(sos.dt),
+            "n_sections": int(sections.shape[0]),
+            "sos_columns": list(SOS_COLUMNS),
+            "sos": sections.tolist(),
+            "pairing": sos.pairing,
+            "meta": json_ready(dict(meta)),
+        }
+    )
+
+
+def write_sos_file(sos: SectionsLike, meta: Mapping[str, Any], path: str | Path) -> Path:
+    """Write a ``flexjoint-sos`` file atomically (floats with round-trip precision).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from types import SimpleNamespace
+    >>> s = SimpleNamespace(sections=np.array([[1.0, 0, 0, 1, -0.5, 0]]), dt=0.01, pairing="")
+    >>> p = write_sos_file(s, {"loop": "velocity"}, pathlib.Path(tempfile.mkdtemp()) / "k.json")
+    >>> read_sos_file(p).sections.tolist()
+    [[1.0, 0.0, 0.0, 1.0, -0.5, 0.0]]
+    """
+    return atomic_write_bytes(path, _json_bytes(sos_record(sos, meta)))
+
+
+def read_sos_file(path: str | Path) -> SosFile:
+    """Read and validate a ``flexjoint-sos`` file.
+
+    Raises
+    ------
+    InputError
+        Unreadable or non-JSON file, wrong ``format``, unsupported
+        ``version``, or a malformed field named by its path (``dt``,
+        ``sos[1]``, ``sos[1][3]``).
+
+    Examples
+    --------
+    >>> read_sos_file("/nonexistent.json")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: path: cannot read /nonexistent.json: No such file or directory
+    """
+    rec = _read_json(path)
+    version = _check_header(rec, SOS_FORMAT, legacy=False)
+    for key in ("sos", "dt"):
+        if key not in rec:
+            raise InputError(key, "missing")
+    dt = _number("dt", rec["dt"])
+    if dt <= 0:
+        raise InputError("dt", f"must be finite and > 0, got {rec['dt']!r}")
+    rows = rec["sos"]
+    if not isinstance(rows, list) or not rows:
+        raise InputError("sos", "must be a non-empty list of 6-number rows")
+    arr = np.empty((len(rows), 6))
+    for i, row in enumerate(rows):
+        if not (isinstance(row, list) and len(row) == 6):
+            raise InputError(f"sos[{i}]", f"must be a row of 6 numbers, got {row!r}")
+        for j, c in enumerate(row):
+            arr[i, j] = _number(f"sos[{i}][{j}]", c)
+        if arr[i, 3] != 1.0:
+            raise InputError(f"sos[{i}][3]", f"a0 must be exactly 1, got {row[3]!r}")
+    arr.setflags(write=False)
+    meta = rec.get("meta", {})
+    return SosFile(
+        sections=arr,
+        dt=dt,
+        pairing=_string("pairing", rec.get("pairing", "given")),
+        meta=_object("meta", meta, "an object"),
+        version=version,
+    )
