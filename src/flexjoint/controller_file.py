@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -218,6 +218,8 @@ class ZpkRecord:
         object.__setattr__(self, "zeros", _frozen(self.zeros, complex).reshape(-1))
         object.__setattr__(self, "poles", _frozen(self.poles, complex).reshape(-1))
 
+    __hash__ = None  # type: ignore[assignment]  # arrays: equal by value, not hashable
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, ZpkRecord):
             return NotImplemented
@@ -261,6 +263,8 @@ class SsRecord:
         for k in "ABCD":
             object.__setattr__(self, k, _frozen(getattr(self, k), float))
 
+    __hash__ = None  # type: ignore[assignment]  # arrays: equal by value, not hashable
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SsRecord):
             return NotImplemented
@@ -284,16 +288,6 @@ class SynthesisRecord:
     gamma_achieved: float | None
     order: int | None
     notes: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ``synthesis`` object of the file."""
-        return {
-            "solver": self.solver,
-            "gamma_opt": self.gamma_opt,
-            "gamma_achieved": self.gamma_achieved,
-            "order": self.order,
-            "notes": list(self.notes),
-        }
 
 
 @dataclass(frozen=True)
@@ -327,21 +321,6 @@ class LoopController:
         if self.K is None:
             object.__setattr__(self, "K", self.zpk.lti())
 
-    @property
-    def gain(self) -> float:
-        """``zpk.gain`` (Kc included)."""
-        return self.zpk.gain
-
-    @property
-    def zeros(self) -> np.ndarray:
-        """``zpk.zeros``."""
-        return self.zpk.zeros
-
-    @property
-    def poles(self) -> np.ndarray:
-        """``zpk.poles``."""
-        return self.zpk.poles
-
     def to_dict(self) -> dict[str, Any]:
         """The loop object of the file (keys in the writer's order)."""
         rec: dict[str, Any] = {"zpk": self.zpk.to_dict()}
@@ -349,8 +328,8 @@ class LoopController:
             rec["ss"] = self.ss.to_dict()
         rec["kc"] = self.kc
         if self.synthesis is not None:
-            rec["synthesis"] = self.synthesis.to_dict()
-        rec["post_processing"] = [{"step": s.step, "note": s.note} for s in self.post_processing]
+            rec["synthesis"] = asdict(self.synthesis)
+        rec["post_processing"] = [asdict(s) for s in self.post_processing]
         return rec
 
 
@@ -368,17 +347,6 @@ class BlocksRecord:
     Gr: float | None = None
     Kd: float | None = None
 
-    def to_dict(self) -> dict[str, Any]:
-        """The ``blocks`` object of the file."""
-        return {
-            "Kt": self.Kt,
-            "Kt_note": self.Kt_note,
-            "Gs": self.Gs,
-            "Gf": self.Gf,
-            "Gr": self.Gr,
-            "Kd": self.Kd,
-        }
-
 
 @dataclass(frozen=True)
 class PlantRecord:
@@ -387,14 +355,6 @@ class PlantRecord:
     model: str = ""
     parameter_set: str = ""
     parameters: Mapping[str, float] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ``plant`` object of the file."""
-        return {
-            "model": self.model,
-            "parameter_set": self.parameter_set,
-            "parameters": dict(self.parameters),
-        }
 
 
 @dataclass(frozen=True)
@@ -409,7 +369,7 @@ class ControllerFile:
     --------
     >>> cf = ControllerFile(name="x", loops={"velocity": LoopController("velocity",
     ...                     ZpkRecord(2.0, [], [0.0]))})
-    >>> cf.loop("velocity").gain, cf.version
+    >>> cf.loop("velocity").zpk.gain, cf.version
     (2.0, 1)
     """
 
@@ -466,9 +426,9 @@ def controller_file_record(cf: ControllerFile) -> dict[str, Any]:
         if loop in cf.loops:
             rec[loop] = cf.loops[loop].to_dict()
     if cf.blocks is not None:
-        rec["blocks"] = cf.blocks.to_dict()
+        rec["blocks"] = asdict(cf.blocks)
     if cf.plant is not None:
-        rec["plant"] = cf.plant.to_dict()
+        rec["plant"] = asdict(cf.plant)
     return json_ready(rec)
 
 
@@ -564,14 +524,10 @@ def _post(where: str, v: Any) -> tuple[PostStep, ...]:
     if not isinstance(v, list):
         raise InputError(where, f"must be a list of {{step, note}} objects, got {v!r}")
     out = []
-    for i, s in enumerate(v):
-        s = _object(f"{where}[{i}]", s, "an object with step, note")
-        out.append(
-            PostStep(
-                _string(f"{where}[{i}].step", s.get("step", "")),
-                _string(f"{where}[{i}].note", s.get("note", "")),
-            )
-        )
+    for i, item in enumerate(v):
+        s = _object(f"{where}[{i}]", item, "an object with step, note")
+        step = _string(f"{where}[{i}].step", s.get("step", ""))
+        out.append(PostStep(step, _string(f"{where}[{i}].note", s.get("note", ""))))
     return tuple(out)
 
 
@@ -607,11 +563,6 @@ def _plant(v: Any) -> PlantRecord | None:
         return None
     p = _object("plant", v, "an object")
     pars = _object("plant.parameters", p.get("parameters", {}), "an object of numbers")
-    unknown = sorted(set(pars) - set(PLANT_PARAMETERS))
-    if unknown:
-        raise InputError(
-            f"plant.parameters.{unknown[0]}", f"unknown; allowed: {', '.join(PLANT_PARAMETERS)}"
-        )
     values = {n: _number(f"plant.parameters.{n}", pars[n]) for n in PLANT_PARAMETERS if n in pars}
     return PlantRecord(
         model=_string("plant.model", p.get("model", "")),
@@ -660,7 +611,7 @@ def read_controller_file(
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "c.json"
     >>> _ = p.write_text('{"velocity": {"zpk": {"gain": 2.0, "zeros": [], "poles": [[0, 0]]}}}')
     >>> cf = read_controller_file(p, loops=("velocity",))
-    >>> cf.version, cf.velocity.gain, cf.velocity.poles.tolist(), cf.velocity.K.nstates
+    >>> cf.version, cf.velocity.zpk.gain, cf.velocity.zpk.poles.tolist(), cf.velocity.K.nstates
     (0, 2.0, [0j], 1)
     """
     if isinstance(loops, str) or not loops or any(lp not in LOOPS for lp in loops):
@@ -692,7 +643,7 @@ def read_controller_file(
 
 # --------------------------------------------------------------------------- second-order sections
 class SectionsLike(Protocol):
-    """What :func:`sos_record` needs of a cascade (e.g. :class:`flexjoint.discrete.sections.SOS`)."""
+    """What :func:`sos_record` needs of a cascade (:class:`flexjoint.discrete.sections.SOS`)."""
 
     sections: np.ndarray
     dt: float

@@ -1,8 +1,8 @@
 """Files of a simulation run, and the controllers of a ``controller.json``.
 
 * :func:`load_controllers` reads the ``controller.json`` of ``flexjoint design``
-  (both loop controllers through :func:`flexjoint.discrete.export.load_controller_json`,
-  the blocks and the plant parameters) into a
+  (through :func:`flexjoint.controller_file.read_controller_file`: both loop
+  controllers, the blocks and the plant parameters) into a
   :class:`flexjoint.simulate.loop.NestedControllers`;
 * :func:`write_simulation` writes ``simulation.json`` (settings, metrics,
   conventions), ``simulation.csv`` (the signals) and ``simulation.svg`` as one
@@ -46,7 +46,8 @@ CSV_COLUMNS = (
 )
 
 CONVENTIONS = {
-    "loop": "the nested loop of flexjoint.analysis.loops.nested_loop: e_p = r - qm, r_v = Gc_p e_p, "
+    "loop": "the nested loop of flexjoint.analysis.loops.nested_loop: "
+    "e_p = r - qm, r_v = Gc_p e_p, "
     "e_v = Gr r_v - Gs Gf qm', u_c = Gc_v e_v, torque_command = Kt u_c, "
     "torque um = sat(torque_command) at +-torque_limit; no anti-windup",
     "saturation": "on the motor torque um (N m), after the actuator gain Kt",
@@ -57,7 +58,8 @@ CONVENTIONS = {
     "link in the positive direction",
     "continuous": "controllers in continuous time; exact piecewise-LTI integration (matrix "
     "exponentials), saturation switchings located to round-off by Brent's method",
-    "discrete": "controllers discretised at fs (flexjoint.discrete.discretise.discretize, Tustin or ZOH); "
+    "discrete": "controllers discretised at fs "
+    "(flexjoint.discrete.discretise.discretize, Tustin or ZOH); "
     "qm, qm' sampled at t_k = k/fs, torque computed and applied at t_k (no computation "
     "delay) and held to t_{k+1}; plant integrated exactly between samples (expm)",
     "csv": "one row per output time; torque columns are the values applied from that time on",
@@ -66,29 +68,21 @@ CONVENTIONS = {
 }
 
 
-def _read(path: str | Path) -> dict[str, Any]:
-    p = Path(path)
-    try:
-        rec = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError("--controller", f"cannot read {p}: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError("--controller", f"{p} is not valid JSON: {exc}") from None
-    if not isinstance(rec, dict):
-        raise InputError("--controller", f"{p} must hold a JSON object")
-    return rec
-
-
-def _section(rec: dict[str, Any], key: str) -> dict[str, Any]:
-    v = rec.get(key)
-    if not isinstance(v, dict):
-        raise InputError(key, "missing (an object; written by `flexjoint design`)")
-    return v
-
-
 def load_controllers(path: str | Path) -> NestedControllers:
     """The nested loop of a ``controller.json``: both controllers (``zpk``,
     Kc included, checked against ``ss``), ``blocks`` and ``plant.parameters``.
+
+    Read through :func:`flexjoint.controller_file.read_controller_file` (errors
+    reading the file name ``--controller``, malformed fields their path).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``controller.json`` (version 1 or the legacy layout).
+
+    Returns
+    -------
+    NestedControllers
 
     Examples
     --------
@@ -103,38 +97,38 @@ def load_controllers(path: str | Path) -> NestedControllers:
     >>> c.velocity.nstates, c.blocks.Kt, c.params.Kr
     (1, 1.0, 191.35)
     """
-    from ..discrete.export import load_controller_json
+    from ..controller_file import PLANT_PARAMETERS, read_controller_file
 
-    rec = _read(path)
-    vel = load_controller_json(path, "velocity")
-    pos = load_controller_json(path, "position")
-    b = _section(rec, "blocks")
-    if "Kt" not in b:
+    cf = read_controller_file(path, field="--controller")
+    b = cf.blocks
+    if b is None:
+        raise InputError("blocks", "missing (an object; written by `flexjoint design`)")
+    if b.Kt is None:
         raise InputError("blocks.Kt", "missing")
-    bkw: dict[str, Any] = {}
-    for key in ("Kt", "Gs", "Kd", "Gr"):
-        if key in b:
-            v = b[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise InputError(f"blocks.{key}", f"must be a number, got {v!r}")
-            bkw[key] = float(v)
+    bkw = {k: getattr(b, k) for k in ("Kt", "Gs", "Kd", "Gr") if getattr(b, k) is not None}
     try:
-        blocks = LoopBlocks(Kt_note=str(b.get("Kt_note", "")), **bkw)
+        blocks = LoopBlocks(Kt_note=b.Kt_note, **bkw)
     except InputError as exc:
         raise InputError(exc.field, str(exc).split(": ", 1)[1]) from None
-    pars = _section(_section(rec, "plant"), "parameters")
-    names = ("Jm", "Jl", "fm", "f", "K", "Kr", "d")
-    missing = [n for n in names if n not in pars]
+    if cf.plant is None or not cf.plant.parameters:
+        what = "plant" if cf.plant is None else "plant.parameters"
+        raise InputError(what, "missing (an object; written by `flexjoint design`)")
+    pars = cf.plant.parameters
+    missing = [n for n in PLANT_PARAMETERS if n not in pars]
     if missing:
         raise InputError(f"plant.parameters.{missing[0]}", "missing")
     try:
-        params = MotorLinkParams(**{n: pars[n] for n in names})
+        params = MotorLinkParams(**{n: pars[n] for n in PLANT_PARAMETERS})
     except InputError as exc:
         raise InputError(
             "plant.parameters." + exc.field.split(".")[-1], str(exc).split(": ", 1)[1]
         ) from None
     return NestedControllers(
-        params=params, blocks=blocks, velocity=vel.K, position=pos.K, name=vel.name
+        params=params,
+        blocks=blocks,
+        velocity=cf.velocity.K,
+        position=cf.position.K,
+        name=cf.name,
     )
 
 
