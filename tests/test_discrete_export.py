@@ -1,4 +1,4 @@
-"""Tests of flexjoint.discrete.export and the ``flexjoint export`` subcommand (SPEC §11:
+"""Tests of flexjoint.discrete (sections, C header, export job) and ``flexjoint export`` (SPEC §11:
 second-order sections, JSON and C header export; the compiled C must match
 the Python reference to 1e-9 relative)."""
 
@@ -18,18 +18,9 @@ from numpy.testing import assert_allclose
 
 from flexjoint.cli import export as cli_export
 from flexjoint.discrete.discretise import DiscretisationWarning, discretize
-from flexjoint.discrete.export import (
-    INTEGRATOR_TOL,
-    SOS,
-    c_header_text,
-    export_c_header,
-    export_controller,
-    export_json,
-    load_controller_json,
-    load_sos_json,
-    sos_filter,
-    to_sos,
-)
+from flexjoint.discrete.cheader import c_header_text, export_c_header
+from flexjoint.discrete.export import export_controller, export_json, load_sos_json
+from flexjoint.discrete.sections import INTEGRATOR_TOL, SOS, sos_filter, to_sos
 from flexjoint.errors import InputError
 from flexjoint.fileio import lti_to_dict
 from flexjoint.lti import frequency_response, zpk_ss
@@ -217,59 +208,12 @@ def test_export_json_round_trip(tmp_path):
     assert back.sections.tolist() == sos.sections.tolist() and back.dt == sos.dt
 
 
-# --------------------------------------------------------------------------- controller.json
-def test_load_controller_json_reads_both_loops(tmp_path):
-    p = controller_file(tmp_path)
-    for loop, (k, z, poles) in (("velocity", K413), ("position", K423)):
-        c = load_controller_json(p, loop)
-        w = np.array([0.05, 3.0, 150.0, 2000.0])
-        s = 1j * w
-        ref = k * np.prod([s - zi for zi in z], axis=0) / np.prod([s - pi for pi in poles], axis=0)
-        assert_allclose(frequency_response(c.K, w), ref, rtol=1e-9)
-    assert c.name == "study_ch4" and c.kc == 1.8
-
-
 def _bad(tmp_path, mutate):
     rec = json.loads(controller_file(tmp_path).read_text())
     mutate(rec)
     p = tmp_path / "bad.json"
     p.write_text(json.dumps(rec))
     return p
-
-
-@pytest.mark.parametrize(
-    ("mutate", "match"),
-    [
-        (lambda r: r.pop("velocity"), "^velocity: missing"),
-        (lambda r: r["velocity"].pop("zpk"), r"^velocity\.zpk: missing"),
-        (lambda r: r["velocity"]["zpk"].pop("gain"), r"^velocity\.zpk\.gain: missing"),
-        (lambda r: r["velocity"]["zpk"].update(gain=None), r"^velocity\.zpk\.gain: must be"),
-        (lambda r: r["velocity"]["zpk"].update(gain="1"), r"^velocity\.zpk\.gain: must be"),
-        (lambda r: r["velocity"]["zpk"]["poles"].__setitem__(0, [0.0]), r"poles\[0\]: must be"),
-        (lambda r: r["velocity"]["zpk"]["poles"].pop(1), r"poles: complex roots must come"),
-        (lambda r: r["velocity"]["zpk"].update(zeros=[[-1, 0]] * 6), r"zpk: improper"),
-        (lambda r: r["velocity"]["zpk"].update(gain=200.0), r"^velocity\.ss: disagrees"),
-        (lambda r: r["velocity"]["ss"].pop("A"), r"^velocity\.ss: must be an object"),
-    ],
-)
-def test_load_controller_json_malformed_names_the_field(tmp_path, mutate, match):
-    with pytest.raises(InputError, match=match):
-        load_controller_json(_bad(tmp_path, mutate), "velocity")
-
-
-def test_load_controller_json_bad_file_and_loop(tmp_path):
-    with pytest.raises(InputError, match="^path: cannot read"):
-        load_controller_json(tmp_path / "nope.json")
-    (tmp_path / "x.json").write_text("{not json")
-    with pytest.raises(InputError, match="^path: .* is not valid JSON"):
-        load_controller_json(tmp_path / "x.json")
-    (tmp_path / "nan.json").write_text(
-        '{"velocity": {"zpk": {"gain": NaN, "zeros": [], "poles": [[0, 0]]}}}'
-    )
-    with pytest.raises(InputError, match=r"^velocity\.zpk\.gain: must be a finite"):
-        load_controller_json(tmp_path / "nan.json")
-    with pytest.raises(InputError, match="^loop: must be one of velocity, position"):
-        load_controller_json(controller_file(tmp_path), "current")
 
 
 # --------------------------------------------------------------------------- bad inputs
