@@ -17,8 +17,8 @@ import scipy.signal as sg
 from numpy.testing import assert_allclose
 
 from flexjoint.cli import export as cli_export
-from flexjoint.discrete.discretise import DiscretisationWarning, discretize
 from flexjoint.discrete.cheader import c_header_text, export_c_header
+from flexjoint.discrete.discretise import DiscretisationWarning, discretize
 from flexjoint.discrete.export import export_controller, export_json, load_sos_json
 from flexjoint.discrete.sections import INTEGRATOR_TOL, SOS, sos_filter, to_sos
 from flexjoint.errors import InputError

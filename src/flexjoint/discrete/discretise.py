@@ -30,7 +30,7 @@ import control
 import numpy as np
 import scipy.linalg as la
 
-from ..analysis.metrics import step_metrics
+from ..analysis.metrics import refine_on_grid, step_metrics
 from ..errors import InputError, check_positive, check_range
 from ..lti import continuous_siso_ss, frequency_response, is_stable, ssbal, to_zpk
 
@@ -49,6 +49,7 @@ __all__ = [
     "discrete_step",
     "discretize",
     "nyquist_ratio",
+    "sampled_step_metrics",
 ]
 
 #: Discretisation methods understood by :func:`discretize`.
@@ -344,14 +345,43 @@ def discrete_step(T_d: control.LTI, n_samples: int) -> np.ndarray:
     return y
 
 
-def _crossing(t: np.ndarray, r: np.ndarray, level: float) -> float:
-    idx = np.nonzero(r >= level)[0]
-    if idx.size == 0:
-        return math.nan
-    k = int(idx[0])
-    if k == 0:
-        return float(t[0])
-    return float(t[k - 1] + (level - r[k - 1]) / (r[k] - r[k - 1]) * (t[k] - t[k - 1]))
+def sampled_step_metrics(t: np.ndarray, r: np.ndarray) -> tuple[float, float]:
+    """Rise time and overshoot of a normalised sampled step response (final value 1).
+
+    The same definitions and the same engine as the continuous metrics
+    (:func:`flexjoint.analysis.metrics.refine_on_grid`): rise time from the
+    first 10 % crossing to the first 90 % crossing, overshoot ``max r - 1``
+    (0 if never above). A discrete response exists only at the samples, so the
+    response between two samples is their linear interpolant: crossings are
+    interpolated linearly, the peak is the largest sample.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times (s), increasing.
+    r : numpy.ndarray
+        Response divided by its final value, at ``t``.
+
+    Returns
+    -------
+    rise_time, overshoot : float
+        ``rise_time`` is NaN when a level is never reached.
+
+    Examples
+    --------
+    >>> t = np.arange(6.0)
+    >>> rise, overshoot = sampled_step_metrics(t, np.array([0.0, 0.2, 0.6, 1.0, 1.1, 1.0]))
+    >>> rise, round(overshoot, 12)  # 10 % at t = 0.5, 90 % at t = 2.75
+    (2.25, 0.1)
+    """
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(r, dtype=float)
+
+    def f(x: float) -> float:
+        return float(np.interp(x, t, r))
+
+    rise, overshoot, _rmax, _tpk, _settling = refine_on_grid(f, t, r, ())
+    return rise, overshoot
 
 
 @dataclass(frozen=True)
@@ -403,8 +433,9 @@ _LOOP_DEFS = {
     "interconnection; its samples equal the hybrid loop's output at t = k dt",
     "final_value_d": "discrete DC gain C (I - A)^-1 B + D of T_d",
     "overshoot_d": "(max_k y[k] - y_final) / |y_final| over the samples, 0 if never above",
-    "rise_time_d": "10 % to 90 % of the final value, first crossings, linear interpolation "
-    "between samples",
+    "rise_time_d": "10 % to 90 % of the final value, first crossings (the definition and engine "
+    "of the continuous rise time, flexjoint.analysis.metrics.refine_on_grid), on the linear "
+    "interpolant of the samples",
     "horizon": "the continuous step-metrics horizon (10x the slowest closed-loop time constant)",
     "freq_max_diff": "max over a log grid up to freq_omega_max of |T_d(e^{jw dt}) - T_c(jw)| "
     "divided by max |T_c(jw)| on the grid",
@@ -484,9 +515,7 @@ def discrete_loop_check(
         n = min(int(math.ceil(mc.horizon * fs)) + 1, MAX_STEP_SAMPLES)
         y = discrete_step(T_d, n)
         t = np.arange(n) * dt
-        r = y / yf_d
-        ov_d = max(0.0, float(np.max(r)) - 1.0)
-        tr_d = _crossing(t, r, 0.9) - _crossing(t, r, 0.1)
+        tr_d, ov_d = sampled_step_metrics(t, y / yf_d)
     w_hi = max_fraction * math.pi * fs
     w = _grid([T_c], w_hi, n_points)
     tc = frequency_response(T_c, w)
