@@ -54,6 +54,7 @@ def c_header_text(sos: SOS, meta: dict[str, Any], name: str = "flexjoint_ctrl") 
 
     Examples
     --------
+    >>> import numpy as np
     >>> s = SOS(np.array([[0.5, 0.5, 0.0, 1.0, -0.5, 0.0]]), dt=0.01)
     >>> "double k_step(k_state *s, double e)" in c_header_text(s, {}, name="k")
     True
@@ -154,6 +155,7 @@ def export_c_header(
     Examples
     --------
     >>> import tempfile, pathlib
+    >>> import numpy as np
     >>> s = SOS(np.array([[0.5, 0.5, 0.0, 1.0, -0.5, 0.0]]), dt=0.01)
     >>> p = export_c_header(s, {}, pathlib.Path(tempfile.mkdtemp()) / "k.h", name="k")
     >>> "static const double k_sos[K_N_SECTIONS][6]" in p.read_text()
