@@ -12,8 +12,12 @@ pool of ``--processes P`` worker processes, a Dask ``LocalCluster`` of
 cluster ``--scheduler tcp://host:port`` (its workers need the same flexjoint,
 numpy, scipy and python-control). Dask is optional: ``pip install "flexjoint[dask]"``.
 
+The job itself is :func:`flexjoint.robustness.analyze.analyze`; this module is
+the command line (options, progress, printing, exit status).
+
 ``CONFIG.toml`` is a design config (:func:`flexjoint.design.config.parse_config`, see
-``flexjoint config``) plus an ``[uncertainty]`` table::
+``flexjoint config``) plus an ``[uncertainty]`` table
+(:mod:`flexjoint.robustness.config`)::
 
     [uncertainty]
     method = "lhs"        # "lhs" (default), "random", "corners" or "grid"
@@ -56,21 +60,13 @@ every sample is stable and meets the requirements, 1 otherwise, 2 on bad input.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
-import numpy as np
+from ..robustness.config import METHODS
 
-from ..errors import InputError
-
-__all__ = ["add_parser", "load_analyze_config", "run"]
-
-_UNC = {"method", "samples", "seed", "points", "chunk", "threads", "worst_case"}
-_UNC_ALL = _UNC | {"parameters", "controllers"}
-METHODS = ("lhs", "random", "corners", "grid")
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -124,157 +120,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return a
 
 
-def _int(where: str, v: Any, lo: int = 1) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise InputError(where, f"must be an integer >= {lo}, got {v!r}")
-    return v
-
-
-def load_analyze_config(path: str | Path) -> tuple[Any, dict[str, Any]]:
-    """Read ``CONFIG.toml``: the design config and the validated ``[uncertainty]`` table.
-
-    Examples
-    --------
-    >>> load_analyze_config("missing.toml")
-    Traceback (most recent call last):
-    ...
-    flexjoint.errors.InputError: config: file not found: missing.toml
-    """
-    from ..design.config import parse_config, read_toml
-
-    p = Path(path)
-    data = read_toml(p)
-    unc = data.pop("uncertainty", None)
-    if unc is None:
-        raise InputError("uncertainty", "missing table (see `flexjoint analyze --help`)")
-    if not isinstance(unc, dict):
-        raise InputError("uncertainty", "must be a table")
-    unknown = sorted(set(unc) - _UNC_ALL)
-    if unknown:
-        raise InputError(f"uncertainty.{unknown[0]}", f"unknown key; allowed: {sorted(_UNC_ALL)}")
-    if "parameters" not in unc:
-        raise InputError("uncertainty.parameters", "missing: declare at least one parameter")
-    cfg = parse_config(data, base_dir=p.parent)
-    u = dict(unc)
-    u.setdefault("method", "lhs")
-    if u["method"] not in METHODS:
-        raise InputError(
-            "uncertainty.method", f"must be one of {list(METHODS)}, got {u['method']!r}"
-        )
-    for key, default in (("samples", 1000), ("points", 11), ("chunk", 2000), ("threads", 1)):
-        u[key] = _int(f"uncertainty.{key}", u.get(key, default))
-    u["seed"] = _int("uncertainty.seed", u.get("seed", 0), 0)
-    if not isinstance(u.get("worst_case", True), bool):
-        raise InputError("uncertainty.worst_case", "must be true or false")
-    u.setdefault("worst_case", True)
-    u["base_dir"] = p.parent
-    return cfg, u
-
-
-def _controller(where: str, v: Any) -> Any:
-    from ..factored import parse_factored
-    from ..study.printed import printed_tf
-
-    if not isinstance(v, str):
-        raise InputError(where, f"must be a printed equation or a factored TF, got {v!r}")
-    if "s" in v:
-        return parse_factored(v, where).tf()
-    return printed_tf(v)
-
-
-def _from_json(where: str, path: Path) -> tuple[Any, Any]:
-    from ..synthesis.simplify import Zpk
-
-    try:
-        rec = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise InputError(where, f"cannot read controller JSON {path}: {exc}") from None
-    out = []
-    for loop in ("velocity", "position"):
-        try:
-            z = rec[loop]["zpk"]
-            out.append(
-                Zpk(
-                    z["gain"],
-                    tuple(complex(a, b) for a, b in z["zeros"]),
-                    tuple(complex(a, b) for a, b in z["poles"]),
-                )
-            )
-        except (KeyError, TypeError, ValueError):
-            raise InputError(where, f"{path} has no {loop}.zpk record") from None
-    return out[0], out[1]
-
-
-def _controllers(cfg: Any, u: dict[str, Any], say) -> tuple[Any, Any, str]:
-    c = u.get("controllers")
-    if c is None:
-        from ..design.job import design_nested
-
-        say("designing the nested controllers (flexjoint.design.job.design_nested)")
-        d = design_nested(cfg, progress=say)
-        return d.velocity.controller, d.position.controller, "designed from the config"
-    if not isinstance(c, dict):
-        raise InputError("uncertainty.controllers", "must be a table")
-    unknown = sorted(set(c) - {"velocity", "position", "json"})
-    if unknown:
-        raise InputError(
-            f"uncertainty.controllers.{unknown[0]}",
-            "unknown key; allowed: velocity, position, json",
-        )
-    if "json" in c:
-        path = Path(c["json"])
-        if not path.is_absolute():
-            path = u["base_dir"] / path
-        Kv, Kp = _from_json("uncertainty.controllers.json", path)
-        return Kv, Kp, f"loaded from {path}"
-    for k in ("velocity", "position"):
-        if k not in c:
-            raise InputError(f"uncertainty.controllers.{k}", "missing")
-    Kv = _controller("uncertainty.controllers.velocity", c["velocity"])
-    Kp = _controller("uncertainty.controllers.position", c["position"])
-    return Kv, Kp, f"given: velocity {c['velocity']!r}, position {c['position']!r}"
-
-
-def _samples(box: Any, u: dict[str, Any]) -> list[Any]:
-    from ..robustness import corners, latin_hypercube, random_samples, table_rows
-
-    m = u["method"]
-    if m == "lhs":
-        return [latin_hypercube(box, u["samples"], u["seed"])]
-    if m == "random":
-        return [random_samples(box, u["samples"], u["seed"])]
-    if m == "corners":
-        return [corners(box)]
-    return table_rows(box, u["points"])
-
-
-def _requirements(req: Any, res: Any) -> dict[str, Any]:
-    ok = res.stable & res.velocity_stable
-    out: dict[str, Any] = {"stable": int(ok.sum())}
-    passed = ok.copy()
-    for name, arr in (
-        ("overshoot_max", res.overshoot),
-        ("rise_time_max", res.rise_time),
-        ("settling_time_max", res.settling_time),
-    ):
-        lim = getattr(req, name)
-        if lim is None:
-            continue
-        good = ok & (arr <= lim)
-        out[name] = {"limit": lim, "passed": int(good.sum())}
-        passed &= good
-    out["all_passed"] = int(passed.sum())
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
-    """Run ``flexjoint analyze``; returns the exit status (0 / 1; bad input raises)."""
-    from ..lti import to_zpk
-    from ..robustness import UncertainBox, worst_case
-    from ..robustness.analysis_output import write_analysis
-    from ..robustness.batch import evaluate
-    from ..robustness.distributed import check_executor_options, map_margins, open_executor
-    from ..robustness.tables import DEFINITIONS, format_table, summary_row
+    """Run ``flexjoint analyze``; returns the exit status (0 / 1; bad input raises).
+
+    The job is :func:`flexjoint.robustness.analyze.analyze`; this layer maps the
+    options, prints progress (unless ``-q``), the table and the verdict line.
+    """
+    from ..robustness.analyze import analyze
 
     t0 = time.perf_counter()
 
@@ -282,95 +134,25 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
-    cfg, u = load_analyze_config(args.config)
-    for key in ("samples", "seed", "threads", "chunk"):
-        v = getattr(args, key)
-        if v is not None:
-            u[key] = _int(f"--{key}", v, 0 if key == "seed" else 1)
-    processes = getattr(args, "processes", None)
-    where = {
-        "workers": getattr(args, "workers", None),
-        "scheduler": getattr(args, "scheduler", None),
-        "processes": 1 if processes is None else processes,
-        "threads": u["threads"],
-    }
-    check_executor_options(**where, field_prefix="--")  # fail before a long design
-    if args.method is not None:
-        u["method"] = args.method
-    b = cfg.blocks
-    box = UncertainBox.from_spec(cfg.params, b.Kt, u["parameters"])
-    for line in box.describe():
-        say(f"uncertain: {line}")
-    Kv, Kp, origin = _controllers(cfg, u, say)
-    sets = _samples(box, u)
-    total = sum(s.n for s in sets)
-    done = [0]
-
-    def progress(k: int, n: int, base: int = 0) -> None:
-        say(f"evaluated {base + k}/{total} samples")
-
-    rows, results = [], []
-    wc = None
-    with open_executor(**where, field_prefix="--") as ex:
-        say(f"{total} samples ({u['method']}), chunks of {u['chunk']}, running {ex.description}")
-        kw = dict(Gs=b.Gs, Kd=b.Kd, Gr=b.Gr, chunk=u["chunk"], executor=ex.executor)
-        for s in sets:
-            r = evaluate(
-                s.values, Kv, Kp, progress=lambda k, n, b0=done[0]: progress(k, n, b0), **kw
-            )
-            done[0] += s.n
-            marg = map_margins(
-                s.values, Kv, Kp, Kd=b.Kd, Gr=b.Gr, chunk=u["chunk"], executor=ex.executor
-            )
-            rows.append(summary_row(s, r, margins=marg))
-            results.append((s, r))
-        if u["worst_case"]:
-            say("worst-case overshoot search over the box (corners + compass search)")
-
-            def ov(values):
-                rr = evaluate(values, Kv, Kp, **kw)
-                return np.where(rr.stable & rr.velocity_stable, rr.overshoot, np.nan)
-
-            wc = worst_case(box, ov, maximize=True)
-            say(
-                f"worst overshoot {100 * wc.value:.4g} % at "
-                + ", ".join(f"{k} = {v:.6g}" for k, v in wc.point.items())
-                if not wc.unstable
-                else "an unstable point exists in the box: " + str(wc.point)
-            )
-    ran = ex.description
-    req = cfg.position.requirements
-    checks = [_requirements(req, r) for _, r in results]
-
-    def zpk_rec(K: Any) -> dict[str, Any]:
-        import control
-
-        sysK = K.tf() if hasattr(K, "tf") and not isinstance(K, control.LTI) else K
-        k, z, p = to_zpk(sysK)
-        return {"gain": k, "zeros": z, "poles": p}
-
-    table = format_table(rows)
-    summary = {
-        "config": str(args.config),
-        "box": box.to_dict(),
-        "method": u["method"],
-        "controllers": {"origin": origin, "velocity": zpk_rec(Kv), "position": zpk_rec(Kp)},
-        "blocks": {"Kt": b.Kt, "Kt_note": b.Kt_note, "Gs": b.Gs, "Kd": b.Kd},
-        "rows": rows,
-        "requirements": {"position": req.describe(), "checks": checks},
-        "worst_case_overshoot": wc.to_dict() if wc is not None else None,
-        "definitions": DEFINITIONS,
-    }
-    if not args.no_figures:
-        say("figures (Nichols chart, histograms, scatter) and report.html")
-    write_analysis(
-        args.out, results, summary, table, figures=not args.no_figures, Gc_v=Kv, Gc_p=Kp, blocks=b
+    r = analyze(
+        args.config,
+        samples=args.samples,
+        method=args.method,
+        seed=args.seed,
+        chunk=args.chunk,
+        threads=args.threads,
+        processes=getattr(args, "processes", None),
+        workers=getattr(args, "workers", None),
+        scheduler=getattr(args, "scheduler", None),
+        out_dir=args.out,
+        figures=not args.no_figures,
+        progress=say,
+        field_prefix="--",
     )
-    print(table)
-    n_ok = sum(c["all_passed"] for c in checks)
-    n_st = sum(c["stable"] for c in checks)
+    print(r.table)
+    total = r.n_samples
     print(
-        f"{n_st}/{total} samples stable, {n_ok}/{total} meet the position requirements "
-        f"({req.describe()}); evaluated {ran}; wrote {args.out}/"
+        f"{r.n_stable}/{total} samples stable, {r.n_passed}/{total} meet the position "
+        f"requirements ({r.requirements}); evaluated {r.executor}; wrote {args.out}/"
     )
-    return 0 if n_ok == total else 1
+    return 0 if r.passed else 1
