@@ -1,34 +1,26 @@
 """The controller files flexjoint writes and reads: one writer and one reader per format.
 
-Formats (each a JSON object whose first two keys are ``format`` and ``version``;
-the schemas are documented in ``docs/controller-file.md``):
+Each file is a JSON object whose first keys are ``format`` and ``version``
+(schemas, units and versions: ``docs/controller-file.md``):
 
-* ``"flexjoint.controller"`` — the nested loop controllers of ``flexjoint design``
-  (``controller.json``): per loop the ``zpk`` (Kc included), a balanced ``ss``,
-  ``kc``, the ``synthesis`` record and the ``post_processing`` steps; the fixed
-  loop ``blocks`` and the ``plant``. Written by :func:`write_controller_file` /
-  :func:`controller_file_record`, read by :func:`read_controller_file` into a
-  :class:`ControllerFile`. Files without ``format`` and ``version`` (written
-  before version 1, or by hand) are read as the *legacy* layout, which has the
-  same fields (:data:`LEGACY_VERSION`).
-* ``"flexjoint-sos"`` — one exported discrete loop controller as cascaded
-  second-order sections (``flexjoint export --format json``): written by
-  :func:`write_sos_file` / :func:`sos_record`, read by :func:`read_sos_file`
-  into a :class:`SosFile`.
+* ``"flexjoint.controller"`` — ``controller.json`` of ``flexjoint design``: per
+  loop ``zpk`` (Kc included), ``ss``, ``kc``, ``synthesis``, ``post_processing``;
+  ``blocks``; ``plant``. :func:`write_controller_file` / :func:`read_controller_file`
+  (-> :class:`ControllerFile`). A file without ``format`` and ``version`` is read
+  as the legacy layout (same fields, :data:`LEGACY_VERSION`).
+* ``"flexjoint-sos"`` — one exported discrete controller as second-order sections:
+  :func:`write_sos_file` / :func:`read_sos_file` (-> :class:`SosFile`).
 
-Every reader checks the header first (:func:`_check_header`): a wrong format
-name and an unsupported (future) version are refused with an
-:class:`~flexjoint.errors.InputError` naming ``format`` or ``version``; then
-every field is validated and an error names its path (e.g.
-``velocity.zpk.poles[3]``). A later format (a scheduled controller,
-``schedule.json``) adds its name to :data:`FORMATS` and a reader/writer pair
-built on the same helpers.
+A reader checks the header first (a wrong format or an unsupported, future
+version is an :class:`~flexjoint.errors.InputError` on ``format`` / ``version``),
+then every field, naming its path (``velocity.zpk.poles[3]``). A later format
+(e.g. a scheduled controller, ``schedule.json``) adds its name to :data:`FORMATS`
+and a reader/writer pair on the same helpers.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -37,6 +29,7 @@ from typing import Any, Protocol
 import control
 import numpy as np
 
+from . import _jsonfields as jf
 from .errors import InputError
 from .fileio import atomic_write_bytes, json_ready
 from .lti import frequency_response, zpk_ss
@@ -105,97 +98,8 @@ PLANT_PARAMETERS = ("Jm", "Jl", "fm", "f", "K", "Kr", "d")
 _BLOCK_NUMBERS = ("Kt", "Gs", "Gf", "Gr", "Kd")
 
 
-# --------------------------------------------------------------------------- field checks
-def _read_json(path: str | Path, field_name: str = "path") -> dict[str, Any]:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(field_name, f"cannot read {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(field_name, f"{p} is not UTF-8 text") from None
-    try:
-        rec = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(field_name, f"{p} is not valid JSON: {exc}") from None
-    if not isinstance(rec, dict):
-        raise InputError(field_name, f"{p} must hold a JSON object, got {type(rec).__name__}")
-    return rec
-
-
 def _check_header(rec: Mapping[str, Any], fmt: str, *, legacy: bool) -> int:
-    """The ``version`` of a record of format ``fmt``; ``LEGACY_VERSION`` for a
-    record without ``format`` and ``version`` when ``legacy`` is allowed."""
-    supported = FORMATS[fmt]
-    if "format" not in rec and "version" not in rec and legacy:
-        return LEGACY_VERSION
-    if "format" not in rec:
-        raise InputError("format", f"missing (must be {fmt!r})")
-    if rec["format"] != fmt:
-        other = f" (a {rec['format']} file)" if rec["format"] in FORMATS else ""
-        raise InputError("format", f"must be {fmt!r}, got {rec['format']!r}{other}")
-    if "version" not in rec:
-        raise InputError("version", f"missing (this flexjoint reads {fmt} versions {supported})")
-    v = rec["version"]
-    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-        raise InputError("version", f"must be an integer >= 1, got {v!r}")
-    if v not in supported:
-        raise InputError(
-            "version",
-            f"unsupported {fmt} version {v}: this flexjoint reads versions "
-            f"{', '.join(map(str, supported))}; a newer flexjoint wrote this file",
-        )
-    return v
-
-
-def _object(field_name: str, v: Any, what: str) -> dict[str, Any]:
-    if not isinstance(v, dict):
-        raise InputError(field_name, f"missing ({what})" if v is None else f"must be {what}")
-    return v
-
-
-def _number(field_name: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise InputError(field_name, f"must be a finite number, got {v!r}")
-    x = float(v)
-    if not math.isfinite(x):
-        raise InputError(field_name, f"must be a finite number, got {v!r}")
-    return x
-
-
-def _optional_number(field_name: str, v: Any) -> float | None:
-    return None if v is None else _number(field_name, v)
-
-
-def _string(field_name: str, v: Any) -> str:
-    if not isinstance(v, str):
-        raise InputError(field_name, f"must be a string, got {v!r}")
-    return v
-
-
-def _roots(field_name: str, v: Any) -> np.ndarray:
-    if not isinstance(v, list):
-        raise InputError(field_name, f"must be a list of [re, im] pairs, got {v!r}")
-    out = []
-    for i, r in enumerate(v):
-        if not (isinstance(r, list) and len(r) == 2):
-            raise InputError(f"{field_name}[{i}]", f"must be an [re, im] pair, got {r!r}")
-        out.append(
-            complex(_number(f"{field_name}[{i}]", r[0]), _number(f"{field_name}[{i}]", r[1]))
-        )
-    arr = np.array(out, dtype=complex)
-    pos = np.sort_complex(arr[arr.imag > 0])
-    neg = np.sort_complex(np.conj(arr[arr.imag < 0]))
-    if pos.size != neg.size or np.any(np.abs(pos - neg) > 1e-9 * (1 + np.abs(pos))):
-        raise InputError(field_name, "complex roots must come in conjugate pairs")
-    arr.setflags(write=False)
-    return arr
-
-
-def _frozen(a: Any, dtype: type) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.setflags(write=False)
-    return arr
+    return jf.check_header(rec, fmt, FORMATS, legacy=legacy, legacy_version=LEGACY_VERSION)
 
 
 # --------------------------------------------------------------------------- records
@@ -215,8 +119,8 @@ class ZpkRecord:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", float(self.gain))
-        object.__setattr__(self, "zeros", _frozen(self.zeros, complex).reshape(-1))
-        object.__setattr__(self, "poles", _frozen(self.poles, complex).reshape(-1))
+        object.__setattr__(self, "zeros", jf.frozen_array(self.zeros, complex).reshape(-1))
+        object.__setattr__(self, "poles", jf.frozen_array(self.poles, complex).reshape(-1))
 
     __hash__ = None  # type: ignore[assignment]  # arrays: equal by value, not hashable
 
@@ -261,7 +165,7 @@ class SsRecord:
 
     def __post_init__(self) -> None:
         for k in "ABCD":
-            object.__setattr__(self, k, _frozen(getattr(self, k), float))
+            object.__setattr__(self, k, jf.frozen_array(getattr(self, k), float))
 
     __hash__ = None  # type: ignore[assignment]  # arrays: equal by value, not hashable
 
@@ -409,6 +313,16 @@ def controller_file_record(cf: ControllerFile) -> dict[str, Any]:
     loops (``velocity``, ``position``), ``blocks``, ``plant`` (the last two
     only when present). Non-finite numbers become ``null``.
 
+    Parameters
+    ----------
+    cf : ControllerFile
+        The content; its ``version`` and ``path`` are not written.
+
+    Returns
+    -------
+    dict
+        JSON-ready object.
+
     Examples
     --------
     >>> cf = ControllerFile(name="x", loops={"velocity": LoopController("velocity",
@@ -433,12 +347,40 @@ def controller_file_record(cf: ControllerFile) -> dict[str, Any]:
 
 
 def controller_file_bytes(cf: ControllerFile) -> bytes:
-    """The bytes of a ``controller.json``: indented strict JSON and a final newline."""
+    """The bytes of a ``controller.json``: indented strict JSON and a final newline.
+
+    Parameters
+    ----------
+    cf : ControllerFile
+        The content.
+
+    Returns
+    -------
+    bytes
+        UTF-8 text of :func:`controller_file_record`.
+
+    Examples
+    --------
+    >>> controller_file_bytes(ControllerFile()).splitlines()[1]
+    b'  "format": "flexjoint.controller",'
+    """
     return _json_bytes(controller_file_record(cf))
 
 
 def write_controller_file(cf: ControllerFile, path: str | Path) -> Path:
     """Write a ``controller.json`` atomically (temporary file + rename).
+
+    Parameters
+    ----------
+    cf : ControllerFile
+        The content.
+    path : str or pathlib.Path
+        Target file (its directory is created if needed).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
 
     Examples
     --------
@@ -458,13 +400,13 @@ def _json_bytes(obj: Any) -> bytes:
 
 # --------------------------------------------------------------------------- controller: read
 def _zpk(where: str, v: Any) -> ZpkRecord:
-    z_rec = _object(where, v, "an object with gain, zeros, poles")
+    z_rec = jf.json_object(where, v, "an object with gain, zeros, poles")
     for key in ("gain", "zeros", "poles"):
         if key not in z_rec:
             raise InputError(f"{where}.{key}", "missing")
-    k = _number(f"{where}.gain", z_rec["gain"])
-    z = _roots(f"{where}.zeros", z_rec["zeros"])
-    p = _roots(f"{where}.poles", z_rec["poles"])
+    k = jf.number(f"{where}.gain", z_rec["gain"])
+    z = jf.roots(f"{where}.zeros", z_rec["zeros"])
+    p = jf.roots(f"{where}.poles", z_rec["poles"])
     if z.size > p.size:
         raise InputError(where, f"improper controller: {z.size} zeros > {p.size} poles")
     return ZpkRecord(k, z, p)
@@ -502,7 +444,7 @@ def _check_zpk_ss(loop: str, zpk: ZpkRecord, K: control.StateSpace, ss: SsRecord
 def _synthesis(where: str, v: Any) -> SynthesisRecord | None:
     if v is None:
         return None
-    s = _object(where, v, "an object")
+    s = jf.json_object(where, v, "an object")
     order = s.get("order")
     if order is not None and (isinstance(order, bool) or not isinstance(order, int) or order < 0):
         raise InputError(f"{where}.order", f"must be an integer >= 0, got {order!r}")
@@ -510,11 +452,11 @@ def _synthesis(where: str, v: Any) -> SynthesisRecord | None:
     if not isinstance(notes, list):
         raise InputError(f"{where}.notes", f"must be a list of strings, got {notes!r}")
     return SynthesisRecord(
-        solver=_string(f"{where}.solver", s.get("solver", "")),
-        gamma_opt=_optional_number(f"{where}.gamma_opt", s.get("gamma_opt")),
-        gamma_achieved=_optional_number(f"{where}.gamma_achieved", s.get("gamma_achieved")),
+        solver=jf.string(f"{where}.solver", s.get("solver", "")),
+        gamma_opt=jf.optional_number(f"{where}.gamma_opt", s.get("gamma_opt")),
+        gamma_achieved=jf.optional_number(f"{where}.gamma_achieved", s.get("gamma_achieved")),
         order=order,
-        notes=tuple(_string(f"{where}.notes[{i}]", n) for i, n in enumerate(notes)),
+        notes=tuple(jf.string(f"{where}.notes[{i}]", n) for i, n in enumerate(notes)),
     )
 
 
@@ -525,9 +467,9 @@ def _post(where: str, v: Any) -> tuple[PostStep, ...]:
         raise InputError(where, f"must be a list of {{step, note}} objects, got {v!r}")
     out = []
     for i, item in enumerate(v):
-        s = _object(f"{where}[{i}]", item, "an object with step, note")
-        step = _string(f"{where}[{i}].step", s.get("step", ""))
-        out.append(PostStep(step, _string(f"{where}[{i}].note", s.get("note", ""))))
+        s = jf.json_object(f"{where}[{i}]", item, "an object with step, note")
+        step = jf.string(f"{where}[{i}].step", s.get("step", ""))
+        out.append(PostStep(step, jf.string(f"{where}[{i}].note", s.get("note", ""))))
     return tuple(out)
 
 
@@ -543,7 +485,7 @@ def _loop(loop: str, lr: Any) -> LoopController:
         loop=loop,
         zpk=zpk,
         ss=ss,
-        kc=_optional_number(f"{loop}.kc", lr.get("kc")),
+        kc=jf.optional_number(f"{loop}.kc", lr.get("kc")),
         synthesis=_synthesis(f"{loop}.synthesis", lr.get("synthesis")),
         post_processing=_post(f"{loop}.post_processing", lr.get("post_processing")),
         K=K,
@@ -553,20 +495,20 @@ def _loop(loop: str, lr: Any) -> LoopController:
 def _blocks(v: Any) -> BlocksRecord | None:
     if v is None:
         return None
-    b = _object("blocks", v, "an object")
-    nums = {k: _optional_number(f"blocks.{k}", b.get(k)) for k in _BLOCK_NUMBERS}
-    return BlocksRecord(Kt_note=_string("blocks.Kt_note", b.get("Kt_note", "")), **nums)
+    b = jf.json_object("blocks", v, "an object")
+    nums = {k: jf.optional_number(f"blocks.{k}", b.get(k)) for k in _BLOCK_NUMBERS}
+    return BlocksRecord(Kt_note=jf.string("blocks.Kt_note", b.get("Kt_note", "")), **nums)
 
 
 def _plant(v: Any) -> PlantRecord | None:
     if v is None:
         return None
-    p = _object("plant", v, "an object")
-    pars = _object("plant.parameters", p.get("parameters", {}), "an object of numbers")
-    values = {n: _number(f"plant.parameters.{n}", pars[n]) for n in PLANT_PARAMETERS if n in pars}
+    p = jf.json_object("plant", v, "an object")
+    pars = jf.json_object("plant.parameters", p.get("parameters", {}), "an object of numbers")
+    values = {n: jf.number(f"plant.parameters.{n}", pars[n]) for n in PLANT_PARAMETERS if n in pars}
     return PlantRecord(
-        model=_string("plant.model", p.get("model", "")),
-        parameter_set=_string("plant.parameter_set", p.get("parameter_set", "")),
+        model=jf.string("plant.model", p.get("model", "")),
+        parameter_set=jf.string("plant.parameter_set", p.get("parameter_set", "")),
         parameters=values,
     )
 
@@ -616,7 +558,7 @@ def read_controller_file(
     """
     if isinstance(loops, str) or not loops or any(lp not in LOOPS for lp in loops):
         raise InputError("loop", f"must be one of {', '.join(LOOPS)}, got {loops!r}")
-    rec = _read_json(path, field)
+    rec = jf.read_json_object(path, field)
     version = _check_header(rec, CONTROLLER_FORMAT, legacy=True)
     read: dict[str, LoopController] = {}
     for loop in loops:
@@ -679,6 +621,18 @@ class SosFile:
 def sos_record(sos: SectionsLike, meta: Mapping[str, Any]) -> dict[str, Any]:
     """The JSON object of a ``flexjoint-sos`` file (version :data:`SOS_VERSION`).
 
+    Parameters
+    ----------
+    sos : SectionsLike
+        ``sections`` (rows ``[b0, b1, b2, 1, a1, a2]``), ``dt`` (s), ``pairing``.
+    meta : dict
+        Free metadata.
+
+    Returns
+    -------
+    dict
+        JSON-ready object (non-finite numbers as ``None``).
+
     Examples
     --------
     >>> from types import SimpleNamespace
@@ -710,6 +664,20 @@ def sos_record(sos: SectionsLike, meta: Mapping[str, Any]) -> dict[str, Any]:
 def write_sos_file(sos: SectionsLike, meta: Mapping[str, Any], path: str | Path) -> Path:
     """Write a ``flexjoint-sos`` file atomically (floats with round-trip precision).
 
+    Parameters
+    ----------
+    sos : SectionsLike
+        The sections (see :func:`sos_record`).
+    meta : dict
+        Free metadata.
+    path : str or pathlib.Path
+        Target file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -725,6 +693,16 @@ def write_sos_file(sos: SectionsLike, meta: Mapping[str, Any], path: str | Path)
 def read_sos_file(path: str | Path) -> SosFile:
     """Read and validate a ``flexjoint-sos`` file.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    SosFile
+        Sections (read-only array), ``dt``, ``pairing``, ``meta``, ``version``.
+
     Raises
     ------
     InputError
@@ -739,12 +717,12 @@ def read_sos_file(path: str | Path) -> SosFile:
     ...
     flexjoint.errors.InputError: path: cannot read /nonexistent.json: No such file or directory
     """
-    rec = _read_json(path)
+    rec = jf.read_json_object(path)
     version = _check_header(rec, SOS_FORMAT, legacy=False)
     for key in ("sos", "dt"):
         if key not in rec:
             raise InputError(key, "missing")
-    dt = _number("dt", rec["dt"])
+    dt = jf.number("dt", rec["dt"])
     if dt <= 0:
         raise InputError("dt", f"must be finite and > 0, got {rec['dt']!r}")
     rows = rec["sos"]
@@ -755,7 +733,7 @@ def read_sos_file(path: str | Path) -> SosFile:
         if not (isinstance(row, list) and len(row) == 6):
             raise InputError(f"sos[{i}]", f"must be a row of 6 numbers, got {row!r}")
         for j, c in enumerate(row):
-            arr[i, j] = _number(f"sos[{i}][{j}]", c)
+            arr[i, j] = jf.number(f"sos[{i}][{j}]", c)
         if arr[i, 3] != 1.0:
             raise InputError(f"sos[{i}][3]", f"a0 must be exactly 1, got {row[3]!r}")
     arr.setflags(write=False)
@@ -763,7 +741,7 @@ def read_sos_file(path: str | Path) -> SosFile:
     return SosFile(
         sections=arr,
         dt=dt,
-        pairing=_string("pairing", rec.get("pairing", "given")),
-        meta=_object("meta", meta, "an object"),
+        pairing=jf.string("pairing", rec.get("pairing", "given")),
+        meta=jf.json_object("meta", meta, "an object"),
         version=version,
     )

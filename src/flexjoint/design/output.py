@@ -51,6 +51,18 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
 
     ``zpk`` holds the gain and the roots as ``[re, im]`` pairs, ``ss`` a
     minimal, diagonally scaled realisation; ``blocks`` the fixed loop blocks used.
+    Schema: ``docs/controller-file.md``.
+
+    Parameters
+    ----------
+    d : NestedDesign
+        A design (:func:`flexjoint.design.job.design_nested`).
+
+    Returns
+    -------
+    dict
+        JSON-ready object, ``format`` and ``version`` first
+        (:func:`flexjoint.controller_file.controller_file_record`).
     """
     from ..controller_file import (
         CONVENTIONS,
