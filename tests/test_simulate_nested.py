@@ -109,7 +109,7 @@ def test_continuous_small_step_equals_linear_nested_loop(ctrl, nested):
 
 @pytest.mark.slow
 def test_continuous_small_step_metrics_equal_design_metrics(design):
-    # reference: flexjoint.analysis.metrics.step_metrics on the design's nested loop (exact response)
+    # reference: flexjoint.analysis.metrics.step_metrics on the nested loop (exact response)
     res = simulate_nested(controllers_from_design(design), SimulationSettings(amplitude=0.01))
     for sim, lin in (
         (res.motor_metrics, design.position.metrics),
