@@ -139,7 +139,7 @@ def weights_plot(
     omega : array_like, optional
         Frequencies in rad/s; default from the poles/zeros of all systems.
     Sp0, Tp0 : float, optional
-        Peak limits (linear, SPEC (1.11)) drawn as dotted horizontal lines.
+        Peak limits (linear, e.g. ``Tp0``, ``Sp0`` of (1.11)) drawn as dotted horizontal lines.
     axes : pair of Axes, optional
     title : str, optional
 

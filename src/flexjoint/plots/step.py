@@ -102,12 +102,12 @@ def step_plot(
         response must have reached.
     spec_settling_time : float, optional
         Allowed settling time in seconds; drawn with the ``settling_band``
-        (default 5 %, SPEC §8) around the final value.
+        (default 5 %, docs/method.md#metrics) around the final value.
     settling_band : float
         Relative half-width of the settling band, in (0, 1).
     final_value : float, optional
         Reference for the markers. Default: the DC gain for a stable system,
-        the last sample for a ``(t, y)`` pair (see SPEC §8 on why the DC gain
+        the last sample for a ``(t, y)`` pair (see docs/method.md#metrics on why the DC gain
         is the better reference).
     t_final : float, optional
         Simulation horizon (s) for systems; default: python-control's choice
