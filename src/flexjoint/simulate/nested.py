@@ -9,7 +9,7 @@ saturation inserted after the actuator gain::
 * the position loop compares the reference ``r`` with the **motor angle**
   ``qm`` (rad, motor side; unity feedback), as in ``nested_loop``;
 * the saturation limits the **motor torque** ``um = sat(Kt u_c)`` (N m) to
-  ``+-torque_limit`` (default 25 N m, SPEC §2.1), ``u_c`` being the velocity
+  ``+-torque_limit`` (default 25 N m, docs/method.md#operating-range), ``u_c`` being the velocity
   controller's output; there is no anti-windup (the controllers keep
   integrating their error while the torque is saturated);
 * the plant is the 4-state physics model (4.1)-(4.2), inputs ``um`` and an
@@ -86,7 +86,7 @@ __all__ = [
     "simulate_nested",
 ]
 
-#: Torque limit of the study (SPEC §2.1: ``um = 25`` N m).
+#: Torque limit of the study (``um = 25`` N m, Table 2.1; docs/method.md#operating-range).
 DEFAULT_TORQUE_LIMIT = 25.0
 #: Controller modes of :func:`simulate_nested`.
 MODES = ("continuous", "discrete")
