@@ -6,7 +6,7 @@
 2. the mixed-sensitivity synthesis with ``W1mod = W1 s^k/(s+lambda)^k`` (1.27)
    and ``W2`` (1.28), verified by :mod:`flexjoint.synthesis` (re-measured
    ``||Tzw||inf`` and internal stability),
-3. the study's post-processing steps (SPEC §5), each re-verified,
+3. the study's post-processing steps (docs/method.md#post-processing), each re-verified,
 4. the gain ``Kc``: given, or searched as the largest gain that meets the loop's
    requirements (overshoot, rise time, stability margins),
 5. the loop's metrics from the state-space closed loop with the physical blocks.
@@ -136,7 +136,7 @@ class KcSearch:
 
 @dataclass(frozen=True)
 class PostProcessing:
-    """The study's controller post-processing (SPEC §5), in its order.
+    """The study's controller post-processing (docs/method.md#post-processing), in its order.
 
     Parameters
     ----------
