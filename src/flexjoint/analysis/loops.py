@@ -1,4 +1,4 @@
-"""Nested velocity / position loops, formed in state space (SPEC §7).
+"""Nested velocity / position loops, formed in state space (docs/method.md#loops).
 
 Velocity loop (Fig. 4.4 of the study)::
 
@@ -214,7 +214,7 @@ def nested_loop(
     Gpl: control.LTI | None = None,
     link_scale: float = 1.0,
 ) -> NestedLoop:
-    """Both loops of SPEC §7, formed in state space from the blocks.
+    """Both loops of docs/method.md#loops, formed in state space from the blocks.
 
     Parameters
     ----------

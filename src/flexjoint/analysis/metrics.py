@@ -1,4 +1,4 @@
-"""Time-domain and loop metrics with stated definitions (SPEC §8).
+"""Time-domain and loop metrics with stated definitions (docs/method.md#metrics).
 
 * :func:`step_metrics` — overshoot, rise time, settling times, peak of the
   *exact* step response of a stable SISO closed loop;
@@ -448,7 +448,7 @@ def ramp_error(
         Open loop ``L`` (default) or, with ``closed_loop=True``, the closed
         loop ``T = L/(1+L)``.
     R0, Kd : float, optional
-        Ramp slope and feedback gain (SPEC §3: ``|e_r∞| = Kd |S*(0)| R0``).
+        Ramp slope and feedback gain (``|e_r∞| = Kd |S*(0)| R0``, docs/method.md#specs).
     tol : float, optional
         Poles / zeros with ``|p| <= tol (1 + max|p|)`` count as at the origin
         (open loop); for a closed loop, ``|S(0)| <= tol`` counts as zero.

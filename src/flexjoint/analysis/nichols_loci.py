@@ -203,7 +203,7 @@ def t_locus_curve(M: float, n: int = DEFAULT_POINTS) -> tuple[np.ndarray, np.nda
 
     Examples
     --------
-    >>> ph, g = t_locus_curve(1.0487)  # Tp0 of SPEC (1.11)
+    >>> ph, g = t_locus_curve(1.0487)  # Tp0 of (1.11)
     >>> bool(abs(ph[0] - ph[-1]) < 1e-9 and abs(g[0] - g[-1]) < 1e-9)
     True
     """
@@ -226,7 +226,7 @@ def s_locus_curve(M: float, n: int = DEFAULT_POINTS) -> tuple[np.ndarray, np.nda
 
     Examples
     --------
-    >>> ph, g = s_locus_curve(1.3611)  # Sp0 of SPEC (1.11)
+    >>> ph, g = s_locus_curve(1.3611)  # Sp0 of (1.11)
     >>> bool(ph.min() > -270 and ph.max() < -90)
     True
     """
