@@ -1,4 +1,4 @@
-"""Discretisation of controllers and checks of the discrete loop (SPEC §11).
+"""Discretisation of controllers and checks of the discrete loop (docs/method.md#discretisation).
 
 * :func:`discretize` — Tustin (optionally prewarped) or zero-order-hold
   discretisation of a continuous SISO controller at the drive's sample rate,

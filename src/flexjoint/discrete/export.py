@@ -1,4 +1,4 @@
-"""Second-order sections and export of discrete controllers (SPEC §11).
+"""Second-order sections and export of discrete controllers (docs/method.md#discretisation).
 
 * :func:`to_sos` — real second-order sections of a discrete SISO controller,
   from its poles, zeros and gain, with a stated pairing and ordering;
