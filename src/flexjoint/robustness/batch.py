@@ -1,4 +1,4 @@
-"""Batch engine: nested closed loops of many parameter samples at once (SPEC §7–§9).
+"""Batch engine: nested closed loops of many parameter samples at once (docs/method.md#robustness).
 
 For ``N`` samples of the motor-link parameters (and ``Kt``) with *fixed*
 controllers ``Gc_v`` and ``Gc_p``, the state matrices of the nested closed

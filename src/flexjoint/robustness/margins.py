@@ -1,6 +1,6 @@
 """Batched loop margins of the position open loop over parameter samples.
 
-The position open loop of the nested structure (SPEC §7),
+The position open loop of the nested structure (docs/method.md#loops),
 ``L_p = Gc_p T_v / s`` with ``T_v = Gr Kt Gc_v Gp / (1 + Kt Gc_v Gp Gs Gf)``,
 is evaluated on the imaginary axis for every sample at once: the motor-speed
 plant has the closed form (from 4.1–4.2)

@@ -1,4 +1,4 @@
-"""Exact step metrics of many stable SISO systems from their modal form (SPEC §8).
+"""Exact step metrics of many stable SISO systems from their modal form (docs/method.md#metrics).
 
 Used by :mod:`flexjoint.robustness.batch`. For ``(A[i], B[i], C, D)`` with
 poles ``λ_i`` and residues ``ρ_i`` (from the eigenvectors, ``ρ_i = (C V)_i

@@ -1,4 +1,4 @@
-"""Parameter sample sets over an uncertainty box, and a worst-case search (SPEC §9).
+"""Parameter sample sets over an uncertainty box; worst-case search (docs/method.md#robustness).
 
 * :func:`grid` — one parameter over its range, the others nominal (a row of
   the study's Table 5.1); :func:`table_rows` gives one grid per parameter;

@@ -1,4 +1,4 @@
-"""Robustness tables in the study's form, CSV and JSON outputs (SPEC §9).
+"""Robustness tables in the study's form, CSV and JSON outputs (docs/method.md#robustness).
 
 A table row summarises one sample set (a Table 5.1 row, a corner set, a random
 set): the parameter ranges, how many samples are internally stable, and the

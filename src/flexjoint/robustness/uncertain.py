@@ -1,4 +1,4 @@
-"""Uncertain parameters of the motor-link plant and the loop gain ``Kt`` (SPEC §9).
+"""Uncertain parameters of the motor-link plant and ``Kt`` (docs/method.md#robustness).
 
 An :class:`UncertainParameter` is one of the physical parameters of
 :class:`~flexjoint.models.MotorLinkParams` (``Jm, Jl, fm, f, K, Kr, d``) or
