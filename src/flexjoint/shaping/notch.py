@@ -1,4 +1,4 @@
-"""Notch filter that cancels a lightly damped resonant pole pair (SPEC §2.3).
+"""Notch filter that cancels a lightly damped resonant pole pair (docs/method.md#notch).
 
 The notch of (2.25)
 

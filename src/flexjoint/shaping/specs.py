@@ -1,7 +1,7 @@
 """Time-domain specifications and the frequency-domain constraints they imply.
 
-SPEC §3: the step specs (overshoot, rise time, settling time) and the ramp
-error are translated, through the second-order prototype
+The step specs (overshoot, rise time, settling time) and the ramp error are
+translated (docs/method.md#specs), through the second-order prototype
 ``ωn² / (s² + 2ζωn s + ωn²)``, into a damping ratio ζ, the peaks ``Tp0`` and
 ``Sp0`` of the complementary sensitivity and sensitivity, natural frequencies
 ``ωn,1`` (rise time) and ``ωn,2`` (settling time), crossover frequencies
@@ -28,7 +28,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Specs:
-    """Time-domain specifications of a closed loop (SPEC §3).
+    """Time-domain specifications of a closed loop (docs/method.md#specs).
 
     Parameters
     ----------
@@ -118,7 +118,7 @@ class Specs:
 
 @dataclass(frozen=True)
 class Constraints:
-    """Frequency-domain constraints derived from :class:`Specs` (SPEC §3).
+    """Frequency-domain constraints derived from :class:`Specs` (docs/method.md#specs).
 
     Attributes
     ----------
@@ -159,7 +159,8 @@ class Constraints:
 def damping_from_overshoot(overshoot: float) -> float:
     """Damping ratio ``ζ = |ln ŝ| / sqrt(π² + ln² ŝ)`` of the prototype.
 
-    (The study prints this formula with a stray factor, SPEC §12.)
+    (The study prints this formula with a stray factor,
+    docs/inconsistencies.md#zeta-formula-factor.)
 
     Examples
     --------
@@ -207,7 +208,8 @@ def crossover_from_natural(omega_n: float, zeta: float) -> float:
 
     The open loop of the prototype is ``ωn² / (s (s + 2ζωn))``; solving
     ``|L(jωc)| = 1`` gives this formula. The study prints ``sqrt(1 − 4ζ⁴)``,
-    a typo: only ``1 + 4ζ⁴`` reproduces its own ``ωc,1 = 1.79`` rad/s (SPEC §3, §12).
+    a typo: only ``1 + 4ζ⁴`` reproduces its own ``ωc,1 = 1.79`` rad/s
+    (docs/inconsistencies.md#wc-formula-typo).
 
     Examples
     --------
@@ -224,7 +226,7 @@ def _db(x: float) -> float:
 
 
 def constraints(specs: Specs) -> Constraints:
-    """Frequency-domain constraints implied by ``specs`` (SPEC §3).
+    """Frequency-domain constraints implied by ``specs`` (docs/method.md#specs).
 
     * ``ζ`` from the overshoot, ``Tp0`` and ``Sp0`` (1.11) from ζ;
     * ``ωn,1 = 1 / (tr sqrt(1 − ζ²))`` (rise time),

@@ -1,4 +1,4 @@
-"""Weighting functions and the checks built on them (SPEC §4).
+"""Weighting functions and the checks built on them (docs/method.md#weights).
 
 * :func:`ws_weight` — Butterworth-shaped sensitivity weight (1.12) with
   ``ω2 = sqrt(ω1 Sp0 / a)`` (1.15), see :func:`ws_omega2`;
@@ -107,7 +107,7 @@ def wt_weight(omega3: float, Tp0: float, form: str = "1.17") -> control.Transfer
 
     * ``form="1.17"`` (preferred by the study): ``WT = (1 + s/ω3)² / Tp0``;
     * ``form="1.16"``: the second-order Butterworth form
-      ``WT = (1 + √2 s/ω3 + s²/ω3²) / Tp0``. SPEC.md does not print (1.16);
+      ``WT = (1 + √2 s/ω3 + s²/ω3²) / Tp0``. (1.16) is not transcribed here;
       this is our reading of "second-order form", with the same corner and
       DC value as (1.17).
 
@@ -239,7 +239,8 @@ def weights_from_constraints(
     """Build ``WS``, ``WT``, ``W1mod = WS·s^k/(s+λ)^k`` and ``W2mod = 1/Tp0``.
 
     ``a`` defaults to the constraint's ``|S*(0)|`` bound, ``k`` is the system
-    type and ``λ = lam_factor · ωc`` (0.1 in chapters 2–3, 0.01 in chapter 4).
+    type and ``λ = lam_factor · ωc`` (the study's prints: 0.01 in chapters 2–3, 0.1 in
+    chapters 4–5, docs/inconsistencies.md#lambda-fraction).
 
     Examples
     --------
