@@ -1,4 +1,4 @@
-"""Four-mass benchmark model of a robot axis (SPEC §2.1, equations 2.1-2.4).
+"""Four-mass benchmark model of a robot axis (equations 2.1-2.4, docs/robot-benchmark.md#model).
 
 The gear spring is piecewise linear (:func:`gear_torque`); the linear model used
 for design takes the high stiffness ``k1`` (the benchmark's reference model).
@@ -17,7 +17,7 @@ from .params import FourMassParams
 
 __all__ = ["TOOL_WEIGHTS_MM", "fourmass_linear", "gear_breakpoints", "gear_torque"]
 
-#: tool position z [mm] = (20 q1 + 600 q2 + 1530 q3) / 220  (BENCHMARK.md)
+#: tool position z [mm] = (20 q1 + 600 q2 + 1530 q3) / 220  (docs/robot-benchmark.md#model)
 TOOL_WEIGHTS_MM = np.array([20.0, 600.0, 1530.0]) / 220.0
 
 
@@ -26,9 +26,10 @@ def gear_breakpoints(p: FourMassParams) -> tuple[np.ndarray, np.ndarray]:
 
     ``segments`` segments of equal width ``break_point / (segments - 1)``; their
     slopes step linearly from ``k1/6`` to ``k1``, the last (slope ``k1``) starting
-    at the break point, and ``k1`` continues beyond (BENCHMARK.md). The benchmark's own table
-    (0.2666, 0.8666, 1.7999, 3.0664, 4.6663 N m) used slopes rounded down to
-    four digits; exact slopes give the values below (difference < 1e-4 rel.).
+    at the break point, and ``k1`` continues beyond (docs/robot-benchmark.md#gear-spring).
+    The benchmark's own table (0.2666, 0.8666, 1.7999, 3.0664, 4.6663 N m) used
+    slopes rounded down to four digits; exact slopes give the values below
+    (difference < 1e-4 rel.).
 
     Examples
     --------

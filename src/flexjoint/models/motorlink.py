@@ -1,4 +1,4 @@
-"""Industrial motor-link model with gear ratio (SPEC §2.4, equations 4.1-4.2).
+"""Industrial motor-link model with gear ratio (equations 4.1-4.2, docs/method.md#motor-link).
 
     Jm qm'' = um - fm qm' - Tl / Kr,    Jl q'' = -f q' + Tl,
     Tl = K (qm/Kr - q) + d (qm'/Kr - q')
@@ -6,7 +6,7 @@
 Outputs are the motor angle ``qm``, the motor speed ``qm'`` and the link angle
 ``q``. The speed plant uses the minimal 3-state realisation (link-side
 deflection, motor speed, link speed): the rigid-body position mode is not
-observable from a speed (SPEC §5 notes). The model spans ten decades
+observable from a speed (docs/method.md#motor-link). The model spans ten decades
 (K ~ 7e6 next to Jm ~ 1e-2), so every realisation is balanced.
 """
 

@@ -121,7 +121,7 @@ class FourMassParams:
         return dataclasses.replace(self, **changes)
 
     def reduced(self) -> TwoMassParams:
-        """The two-mass reduction of SPEC §2.2: masses 2 and 3 decoupled,
+        """The two-mass reduction (2.15)–(2.18): masses 2 and 3 decoupled,
         the linear gear spring ``k1``, ``J = J1``, ``d = d1``, ``f = f1``."""
         return TwoMassParams(Jm=self.Jm, J=self.J1, k=self.k1, d=self.d1, fm=self.fm, f=self.f1)
 

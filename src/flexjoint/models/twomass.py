@@ -1,4 +1,4 @@
-"""Reduced two-mass joint model (SPEC §2.2, equations 2.15-2.18).
+"""Reduced two-mass joint model (equations 2.15-2.18, docs/method.md#two-mass).
 
 States ``x = [qm, qm', q, q']``; input the motor torque ``um``. The motor-angle
 plant (2.19) follows; the motor-speed plant (3.1) uses the minimal three-state
