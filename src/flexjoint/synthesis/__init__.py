@@ -266,7 +266,7 @@ def _solve_central(
 def mixsyn(
     G: Any, W1: Any, W2: Any = None, W3: Any = None, solver: str = "lmi", **kw: Any
 ) -> HinfResult:
-    """Mixed-sensitivity design ``min ‖[W1 S; W2 T; W3 K S]‖∞`` (SPEC §5).
+    """Mixed-sensitivity design ``min ‖[W1 S; W2 T; W3 K S]‖∞`` (docs/method.md#synthesis).
 
     Builds :func:`mixsyn_plant` and calls :func:`hinfsyn` (keywords pass through).
 

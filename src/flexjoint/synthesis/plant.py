@@ -1,4 +1,4 @@
-"""Generalised plants for H-infinity synthesis (mixed-sensitivity, SPEC §4–§5).
+"""Generalised plants for H-infinity synthesis (mixed-sensitivity, docs/method.md#synthesis).
 
 The mixed-sensitivity problem minimises ``‖[W1 S; W2 T; W3 K S]‖∞`` (1.8–1.9).
 :func:`mixsyn_plant` builds the generalised plant ``M`` of (1.26) in state space
@@ -152,7 +152,7 @@ def _weight_ss(name: str, W: Any) -> control.StateSpace:
             raise InputError(
                 name,
                 f"improper weight (numerator degree {nd} > denominator degree {dd}); "
-                "make it proper, e.g. with pd_weight(..., fast_pole=...) as in SPEC §5",
+                "make it proper, e.g. with pd_weight(..., fast_pole=...) (docs/method.md#w1mod)",
             )
     ss = as_ss(W)
     if ss.nstates and not is_stable(ss):
@@ -161,7 +161,7 @@ def _weight_ss(name: str, W: Any) -> control.StateSpace:
         raise InputError(
             name,
             f"weight pole at {worst:.4g} is not in the open left half-plane; no controller can "
-            "stabilise a weight mode (use W1mod = W1·s/(s+λ), SPEC (1.27))",
+            "stabilise a weight mode (use W1mod = W1·s/(s+λ) of (1.27))",
         )
     return ss
 
@@ -273,7 +273,7 @@ def pd_weight(w2mod: Any, pd_zeros: Any, fast_pole: float) -> control.TransferFu
     per PD factor (``m = len(pd_zeros)``).  The PD factors alone would make the
     weighted channel ``W2 T`` improper on a relative-degree-1 plant; the fast
     poles, far above the bandwidth, keep it proper without changing the weight
-    where it matters (SPEC §5 notes).  Solver outputs then contain a
+    where it matters (docs/method.md#w1mod).  Solver outputs then contain a
     correspondingly fast pole, e.g. ``s + 9474`` in (4.10).
 
     Parameters

@@ -1,4 +1,4 @@
-"""Post-processing of H∞ controllers (SPEC §5, "Post-processing", steps 1–4).
+"""Post-processing of H∞ controllers (docs/method.md#post-processing, steps 1–4).
 
 The study edits every solver output by hand:
 
