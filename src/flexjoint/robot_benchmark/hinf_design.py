@@ -76,7 +76,7 @@ DEFAULTS: dict[str, float] = {
     "integrator_pole": 1e-3,  # W1's integrator at -eps [rad/s]
     "relax": 1.05,  # central controller built at relax * gamma_opt
 }
-#: The example PID's gains (BENCHMARK.md) and its derivative filter time
+#: The example PID's gains (docs/robot-benchmark.md#pid-reference) and its derivative filter time
 #: constant -1/(ln(FF)/Ts) with FF = 0.5, Ts = 0.5 ms.
 PID_GAINS = {"KP": 12.0, "KI": 30.0, "KD": 1.2, "tau": -SAMPLE_TIME / np.log(0.5)}
 

@@ -1,5 +1,5 @@
 """The 55 s disturbance scenario and the measurement noise of the four-mass
-robot-axis benchmark (BENCHMARK.md, "Disturbance sequence" and "Control loop").
+robot-axis benchmark (docs/robot-benchmark.md#disturbances, docs/robot-benchmark.md#noise).
 
 All signals live on the controller grid ``t_k = k Ts`` (``Ts = 0.5 ms``). Every
 pulse and step switches on a grid instant, so for the simulator a disturbance

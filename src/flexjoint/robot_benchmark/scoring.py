@@ -1,4 +1,4 @@
-"""Scoring of the four-mass benchmark (BENCHMARK.md, "Scoring"), following the
+"""Scoring of the four-mass benchmark (docs/robot-benchmark.md#scoring), following the
 package's ``CheckPerformance.m`` index for index, and the whole benchmark run.
 
 Measures of one run (tool position ``z`` in mm, torque ``u`` in N m):

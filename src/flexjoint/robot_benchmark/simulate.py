@@ -1,6 +1,6 @@
 """Closed-loop simulation of the nonlinear four-mass benchmark axis.
 
-The loop (BENCHMARK.md, "Control loop"): the measured motor angle
+The loop (docs/robot-benchmark.md#loop): the measured motor angle
 ``qm(t - tau) + noise(t - tau)`` (loop delay ``tau``, a continuous transport
 delay as in the benchmark's Simulink model) is sampled at ``t_k = k Ts``; the
 discrete controller acts on ``e_k = r - y_k`` with ``r = 0``; its output is
@@ -85,7 +85,7 @@ __all__ = [
 TORQUE_LIMIT = 20.0
 #: nominal loop delay [s]
 NOMINAL_DELAY = 0.5e-3
-#: multiplier columns of a model-set row (BENCHMARK.md, "Model sets")
+#: multiplier columns of a model-set row (docs/robot-benchmark.md#model-sets)
 MULTIPLIER_NAMES = (
     "Jm", "Ja1", "Ja2", "Ja3", "k1", "k2", "k3", "d1", "d2", "d3",
     "fm", "fa1", "fa2", "fa3", "Gain", "Delay", "k1_low", "k1_pos",
