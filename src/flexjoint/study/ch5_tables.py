@@ -1,6 +1,6 @@
 """The study's chapter 5, recomputed: robustness of three printed controller pairs.
 
-Pairs (printed controllers, SPEC §6 "Chapter 5"):
+Pairs (printed controllers of chapters 4 and 5):
 
 * ``"chapter 4"`` — (4.13) / (4.23);
 * ``"solution I"`` — (5.2) / (5.3), robust in overshoot;
@@ -10,8 +10,8 @@ Each pair is first checked on the nominal COMAU plant (physics parameters,
 ``Kt = 1.0536`` implied by (4.15)): if the nested loop (or the velocity loop
 alone) is not internally stable, the report says so plainly and lists the
 unstable closed-loop poles. The same check is repeated with the motor
-friction ``fm = 0.00996`` that SPEC §12 finds consistent with the printed
-plant (4.3) (``"4.3-real-pole"``), because the printed controllers were
+friction ``fm = 0.00996`` that is consistent with the printed
+plant (4.3) (docs/inconsistencies.md#4.3-real-pole), because the printed controllers were
 designed on the printed plant.
 
 Then, for every Table 5.1 row (one parameter over its range, the others
@@ -20,11 +20,11 @@ nominal; ``points`` grid points, ends included) and for every corner of
 Kt ± 30 %, the two Kt rows of Table 5.1), the batch engine gives stability,
 overshoot, rise-time and settling-time ranges.
 
-SPEC prints only the *ranges* of chapter 5, not the table's metric values,
+The transcribed data hold only the *ranges* of chapter 5, not Table 5.1's metric values,
 so the metric tables are computed results. The
 :class:`~flexjoint.study.claims.Claim` objects are (:func:`chapter5_claims`):
 
-* the range bounds SPEC prints as numbers (``Kr`` from ± 10 %: 172.215 … 210.485);
+* the range bounds printed as numbers (``Kr`` from ± 10 %: 172.215 … 210.485);
 * per pair, the nominal internal stability of the velocity loop and of the
   nested loop, on the physics plant and on the printed plant (4.3) (the study
   presents every pair as a working design: thesis 1 = stable, computed 1/0;
@@ -78,10 +78,10 @@ PAIRS = {
 }
 #: Kt implied by the printed loop (4.15) (the study never prints Kt).
 KT_IMPLIED = 1.0536
-#: Motor friction consistent with the printed plant (4.3) (SPEC §12).
+#: Motor friction consistent with the printed plant (4.3) (docs/inconsistencies.md#4.3-real-pole).
 FM_PRINTED = 0.00996
-#: Spec overshoot bound ŝ ≤ 0.1 (SPEC §3) and the position-loop rise-time aim
-#: tr ≤ 0.2 s of chapters 4–6 (SPEC §3): the thresholds of the robustness criteria.
+#: Spec overshoot bound ŝ ≤ 0.1 and the position-loop rise-time aim tr ≤ 0.2 s of
+#: chapters 4–6 (docs/method.md#specs): the thresholds of the robustness criteria.
 OVERSHOOT_SPEC = 0.1
 RISE_TIME_AIM = 0.2
 #: The study's qualitative claims and the measurable criteria they are checked by.
@@ -89,15 +89,15 @@ CRITERIA = {
     "robust_stability": "every Table 5.1 row and corner (physics plant) gives an internally "
     "stable velocity loop and nested loop",
     "robust_in_overshoot": f"every row and corner stable and the worst-case overshoot <= "
-    f"{100 * OVERSHOOT_SPEC:g} % (the spec ŝ <= {OVERSHOOT_SPEC:g} of SPEC §3, i.e. the "
-    "requirement holds over the whole box as SPEC §10 asks of a robust design; the "
+    f"{100 * OVERSHOOT_SPEC:g} % (the spec ŝ <= {OVERSHOOT_SPEC:g} of docs/method.md#specs, "
+    "i.e. the requirement holds over the whole box, as a robust design must; the "
     "chapter-4 aim ŝ ≈ 0 is a nominal aim and no pair meets it over the box, so the "
     "worst case is reported for it)",
     "overshoot_range_below_chapter4": "worst-case overshoot over every row and corner below "
     "that of the chapter-4 pair (4.13)/(4.23) on the same cases (what the new pair improves)",
     "robust_in_rise_time": f"every row and corner stable and the worst-case rise time <= "
     f"{RISE_TIME_AIM:g} s (the position-loop aim tr <= {RISE_TIME_AIM:g} s of chapters 4–6, "
-    "SPEC §3)",
+    "docs/method.md#specs)",
     "rise_time_spread_below_chapter4": "spread (max - min) of the rise time over every row and "
     "corner below that of the chapter-4 pair (4.13)/(4.23) on the same cases",
 }
@@ -222,7 +222,7 @@ def table51_rows(params: MotorLinkParams, Kt: float) -> list[tuple[str, Uncertai
 
 
 def _range_claims(params: MotorLinkParams, Kt: float) -> list[Claim]:
-    """Range bounds SPEC prints as numbers (a relative range with absolute bounds)."""
+    """Range bounds printed as numbers (a relative range with absolute bounds)."""
     claims = []
     for r in _ranges():
         if not ("rel" in r and "low" in r and "high" in r):
@@ -400,7 +400,7 @@ def reproduce_chapter5(points: int = 11, *, Kt: float = KT_IMPLIED) -> Chapter5R
         every pair (physics and printed plant) and the qualitative robustness
         claims of solutions I and II; ``pairs``: per pair the stability
         verdicts (with the unstable poles if any) and the table rows
-        (computed results; SPEC prints no metric values for them).
+        (computed results; no printed metric values are transcribed for them).
 
     Examples
     --------
@@ -418,7 +418,8 @@ def reproduce_chapter5(points: int = 11, *, Kt: float = KT_IMPLIED) -> Chapter5R
     plants = {
         "physics": ("physics plant (comau_axis1)", motorlink_ss(params)),
         "fm_printed": (
-            f"physics plant with fm = {FM_PRINTED} (SPEC §12, print-consistent)",
+            f"physics plant with fm = {FM_PRINTED} (docs/inconsistencies.md#4.3-real-pole, "
+            "print-consistent)",
             motorlink_ss(params.replace(fm=FM_PRINTED)),
         ),
         "printed_plant": ("printed plant (4.3)", printed_tf("4.3")),
@@ -437,8 +438,8 @@ def reproduce_chapter5(points: int = 11, *, Kt: float = KT_IMPLIED) -> Chapter5R
             eqs=(ev, ep),
             nominal_stable=verdicts["physics"].stable,
             nominal_note=verdicts["physics"].note,
-            printed_plant_note=f"with fm = {FM_PRINTED} (SPEC §12, print-consistent): "
-            + verdicts["fm_printed"].note,
+            printed_plant_note=f"with fm = {FM_PRINTED} (docs/inconsistencies.md#4.3-real-pole, "
+            "print-consistent): " + verdicts["fm_printed"].note,
             rows=rows,
             verdicts=verdicts,
         )
@@ -448,7 +449,7 @@ def reproduce_chapter5(points: int = 11, *, Kt: float = KT_IMPLIED) -> Chapter5R
     claims += _qualitative_claims(pairs)
     note = (
         f"Kt = {Kt} (implied by (4.15); never printed). Plants from the physics parameters "
-        "(comau_axis1). Metric ranges are computed results: SPEC prints no chapter-5 metric "
-        "values, so they carry no thesis comparison."
+        "(comau_axis1). Metric ranges are computed results: no chapter-5 metric values of the "
+        "study are transcribed, so they carry no thesis comparison."
     )
     return Chapter5Result(claims=claims, pairs=pairs, Kt=Kt, note=note)

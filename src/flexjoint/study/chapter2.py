@@ -49,7 +49,7 @@ PARAMETER_SET = "benchmark_nominal"
 #: λ of W1mod (1.27) as a fraction of ωc: the printed (2.34) has its pole at 0.01 ωc.
 LAMBDA_FACTOR = 0.01
 #: PD factors put back on W2 (``sderiv``) are kept proper with fast poles this
-#: many times above the PD corner (SPEC §5 notes).
+#: many times above the PD corner (docs/method.md#w1mod).
 PD_FAST_RATIO = 20.0
 #: Free design choices of the study used as inputs (not results): ω1 of the
 #: example weight (2.29–2.30) and of W1 (2.33), ω3 of (2.31), the PD corner of W2 (2.33).

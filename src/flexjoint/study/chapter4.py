@@ -89,7 +89,7 @@ def implied_kt() -> float:
 
 def _fitted_fm() -> tuple[float, float]:
     """Motor friction giving the printed real pole −0.3794, and the s-coefficient
-    of the denominator quadratic it implies (SPEC §12 diagnosis)."""
+    of the denominator quadratic it implies (docs/inconsistencies.md#4.3-real-pole)."""
     ph = physics()
     target = float(
         printed_factored("4.3").poles().real[np.argmin(np.abs(printed_factored("4.3").poles()))]
@@ -158,7 +158,7 @@ def weight_claims() -> list[Claim]:
 
 def short_horizon_metrics(T: control.LTI, overshoot: float) -> tuple[float, float]:
     """Horizon at which measuring against the *last sample* gives ``overshoot``
-    (a fraction), and the 10–90 % rise time measured the same way (SPEC §8).
+    (a fraction), and the 10–90 % rise time measured the same way (docs/method.md#metrics).
 
     Returns ``(nan, nan)`` if no horizon gives that overshoot.
     """
@@ -192,8 +192,8 @@ def _rounding(claims: list[Claim]) -> list[Claim]:
 
 
 def _gamma_claims(rec: SynthesisRecord, suffix: str, label: str) -> list[Claim]:
-    """γ_opt of the LMI run and of its Riccati cross-check against SPEC §5's reference."""
-    ref = "reference: SPEC §5 notes (the study prints no γ)"
+    """γ_opt of the LMI run and of its Riccati cross-check against the reference γ."""
+    ref = "reference: the solver cross-check of docs/method.md#synthesis (the study prints no γ)"
     out = with_note(
         [
             compare(
@@ -259,8 +259,9 @@ def chapter4() -> ChapterOutput:
     kc = dataclasses.replace(
         kc,
         status="explained",
-        note=f"{kc.note}; explained: kt-unknown (SPEC §12): Kt is never printed; computed from the "
-        "printed gains as gain(4.15)/(gain(4.13)·gain(4.3)), not from physics",
+        note=f"{kc.note}; explained: kt-unknown (docs/inconsistencies.md#kt-unknown): Kt is "
+        "never printed; computed from the printed gains as gain(4.15)/(gain(4.13)·gain(4.3)), "
+        "not from physics",
     )
     out.claims.append(kc)
     blocks = LoopBlocks(Kt=kt / (LoopBlocks(Kt=1.0).loop_gain), Kt_note="implied by (4.15)")

@@ -19,7 +19,7 @@ Claims:
   (thesis) with the root the weights / loop imply (computed) at
   :data:`~flexjoint.study.reproduce.STRUCTURE_RTOL`;
 * the solution-I velocity synthesis re-run with the weights (5.4) and
-  post-processed as SPEC §5 against (5.2), and the ``Kc`` = 1.2 that (5.2)
+  post-processed as in docs/method.md#post-processing against (5.2), and the ``Kc`` = 1.2 that (5.2)
   implies for that controller (:func:`resynthesis_claims`);
 * (5.6) as (4.13) with its fast pole moved from 800 to 900 at equal
   high-frequency gain (the same ``Kc``), :func:`derivation_claims`.
@@ -179,8 +179,8 @@ def _velocity_structure(eq: str, K: Factored, Gp: control.LTI, suffix: str, labe
             dataclasses.replace(
                 cl,
                 note=f"{cl.note}; structure: thesis = poles at 0 of the printed controller, "
-                f"computed = type ν+p = {c.system_type} required by the ramp spec (SPEC §3) minus "
-                f"{plant_int} plant pole(s) at 0 (velocity plant)",
+                f"computed = type ν+p = {c.system_type} required by the ramp spec "
+                f"(docs/method.md#specs) minus {plant_int} plant pole(s) at 0 (velocity plant)",
             )
         )
         lam = LAMBDA_FACTOR * c.omega_c
@@ -252,9 +252,9 @@ def _drop_fastest(roots: np.ndarray) -> tuple[float, np.ndarray]:
 def derivation_claims() -> list[Claim]:
     """(5.6) as (4.13) with its fast pole moved from 800 to 900 at equal high-frequency gain.
 
-    SPEC §5, post-processing step 3: replacing a fast pole ``p`` by ``p'`` at
-    equal high-frequency behaviour scales the gain by ``p'/p``. The other
-    roots of (5.6) and (4.13) are compared in the note.
+    Post-processing step 3 (docs/method.md#post-processing): replacing a fast
+    pole ``p`` by ``p'`` at equal high-frequency behaviour scales the gain by
+    ``p'/p``. The other roots of (5.6) and (4.13) are compared in the note.
 
     Examples
     --------
@@ -277,8 +277,9 @@ def derivation_claims() -> list[Claim]:
     c = compare("5.6", "gain_from_4_13", k5.gain, k4.gain * p5 / p4, "", k5.gain_rtol)
     note = (
         f"{c.note}; computed = gain(4.13) × {p5:g}/{p4:g}: (4.13) with its fast pole "
-        f"−{p4:g} replaced by −{p5:g} at equal high-frequency gain (SPEC §5 step 3), i.e. "
-        f"the same Kc = 1.2; all other poles and zeros of (5.6) and (4.13) "
+        f"−{p4:g} replaced by −{p5:g} at equal high-frequency gain "
+        f"(docs/method.md#post-processing, step 3), i.e. the same Kc = 1.2; all other poles and "
+        f"zeros of (5.6) and (4.13) "
         + (f"agree within {diff:.2g} (relative)" if same else "differ in number")
     )
     return [dataclasses.replace(c, note=note)]
@@ -334,7 +335,7 @@ def structure_claims() -> list[Claim]:
     return out
 
 
-#: Fast pole of (5.2) after post-processing (SPEC §5 step 3), read from the print.
+#: Fast pole of (5.2) after post-processing (step 3), read from the print.
 FAST_POLE_52 = 500.0
 
 
@@ -344,9 +345,9 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
     Plant (4.3) × Kt·Gs·Gf, ``W1mod = W1(5.4)·s/(s+λ)``, ``W2mod = 1/Tp0``
     (as (4.9)); LMI γ with the central controller (the LMI controller
     reconstruction is not used: H∞ controllers are not unique and the study's
-    solver output of chapter 5 is not printed). Post-processing as SPEC §5:
-    the lowest pole moved to the origin, the fastest pole replaced by
-    ``−500`` (the print's) at equal high-frequency gain, then ``Kc`` = 1.2
+    solver output of chapter 5 is not printed). Post-processing as in
+    docs/method.md#post-processing: the lowest pole moved to the origin, the fastest
+    pole replaced by ``−500`` (the print's) at equal high-frequency gain, then ``Kc`` = 1.2
     (printed). Claims: every root and the gain against (5.2) (suffix
     ``_resynthesis``), and the ``Kc`` the print implies for this controller.
     """
@@ -381,8 +382,9 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
     post = factored_from_roots(kc * k_post, K.zeros(), poles)
     how = (
         f"re-synthesis on the {label}: central controller, γ_opt = {res.gamma_opt:.6g}; "
-        f"post-processed (SPEC §5): pole {p_slow.real:.3g} -> 0, fast pole −{p_fast:.6g} -> "
-        f"−{FAST_POLE_52:g} at equal high-frequency gain, × Kc = {kc:g} (printed); H∞ "
+        f"post-processed (docs/method.md#post-processing): pole {p_slow.real:.3g} -> 0, "
+        f"fast pole −{p_fast:.6g} -> −{FAST_POLE_52:g} at equal high-frequency gain, "
+        f"× Kc = {kc:g} (printed); H∞ "
         "controllers are not unique (the study's LMI solver returns another sub-optimal one), "
         "so a difference in the free zero or the gain stays 'differs'"
     )

@@ -6,7 +6,7 @@ project computed, their difference and a status:
 * ``"reproduced"`` — the difference is within the stated tolerance;
 * ``"differs"`` — it is not, and no cause is known;
 * ``"explained"`` — it is not, but the cause is known and named in ``note``
-  (typically an inconsistency id of SPEC §12, e.g. ``"4.3-real-pole"``).
+  (typically an inconsistency id of docs/inconsistencies.md, e.g. ``"4.3-real-pole"``).
 
 The difference is relative, ``|computed − thesis| / |thesis|``, except when the
 printed value is 0, where it is absolute; the ``note`` says which, and
@@ -72,7 +72,7 @@ class Claim:
     Attributes
     ----------
     eq : str
-        Equation number as SPEC writes it (``"2.38"``).
+        Equation number as the study writes it (``"2.38"``).
     quantity : str
         snake_case name (``"rise_time"``, ``"pole_real_1"``).
     thesis, computed : float

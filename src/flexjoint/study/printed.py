@@ -1,14 +1,14 @@
 """The source study's printed transfer functions and numbers, loaded from TOML.
 
 The data files ``study/data/chapter{2..6}.toml`` and ``study/data/common.toml``
-transcribe what SPEC.md restates of the study: plants, weights, solver outputs,
+transcribe the printed numbers of the study: plants, weights, solver outputs,
 controllers, closed loops, gains ``Kc`` and scalar claims, each under its
 equation number, plus the specification set and the known inconsistencies.
 They are *claims to check*, never results. Every entry is validated on load:
 unknown keys, malformed equation numbers, numbers or transfer-function texts
 raise :class:`~flexjoint.errors.InputError` naming the file and entry.
 
-Equation numbers are looked up as SPEC writes them (``"4.10"``, ``"2.20–2.24"``;
+Equation numbers are looked up as the study writes them (``"4.10"``, ``"2.20–2.24"``;
 an ASCII hyphen is accepted for the en dash). When one equation prints several
 transfer functions (``(3.3)`` has ``W1`` and ``W2``) pass the ``name`` too.
 

@@ -163,7 +163,7 @@ def build_figures(outputs: Mapping[int, ChapterOutput]) -> list[tuple[Any, str]]
             (
                 nichols_plot(loops, Tp0=c.Tp0, Sp0=c.Sp0, title="Open loops with Tp0 and Sp0 loci"),
                 "Nichols chart of the reproduced open loops with the constant-|T| = Tp0 and "
-                "constant-|S| = Sp0 loci (SPEC §3).",
+                "constant-|S| = Sp0 loci (1.11).",
             )
         )
     vel: dict[str, Any] = {}
@@ -243,7 +243,7 @@ def build_report(
         "Every number below is recomputed from the physical parameters and the study's method "
         "and compared with the printed value. Status: reproduced (within the stated tolerance), "
         "differs (no known cause; the note says what agrees), explained (known cause, cited by "
-        "its SPEC §12 inconsistency id)."
+        "its inconsistency id in docs/inconsistencies.md)."
     )
     rep.add_heading("Summary")
     rep.add_table([{"status": k, "claims": v} for k, v in s.items()], caption="Claims per status")

@@ -11,7 +11,7 @@ are checked, the note says so).
 
 Every claim gets one of three statuses: ``reproduced`` (within the tolerance of
 :data:`TOLERANCES`), ``differs`` (with a note on what does agree), or
-``explained`` (a known cause, cited by its SPEC §12 inconsistency id).
+``explained`` (a known cause, cited by its id in docs/inconsistencies.md).
 
 The chapter work lives in :mod:`.chapter2`, :mod:`.chapter3`,
 :mod:`.chapter4`, :mod:`.chapter5`; the HTML report and figures in
@@ -69,7 +69,7 @@ __all__ = [
 #: 4 significant digits: half a unit of the 4th digit relative to a mantissa of 1.
 FOUR_DIGITS_RTOL = 5e-4
 #: Step metrics (overshoot, rise time) of loops rebuilt from printed, rounded
-#: controllers: 1 % (SPEC §12 "printed-rounding"; the brief asks 1 % for (2.38)).
+#: controllers: 1 % (docs/inconsistencies.md#printed-rounding; 1 % also for (2.38)).
 METRIC_RTOL = 0.01
 #: A printed overshoot of 0 %: reproduced if the computed one is below 0.05 %
 #: (absolute, in %), i.e. it would print as 0.0 % at the study's precision.
@@ -82,7 +82,7 @@ ROUNDING_EXPLAINED_RTOL = 2e-2
 #: Near pole-zero pairs cancelled before comparing computed loops/controllers
 #: with the study's factored forms (which cancel them by hand).
 CANCEL_RTOL = 2e-3
-#: Synthesis γ against the reference value of SPEC §5 notes.
+#: Synthesis γ against the reference value (docs/method.md#synthesis).
 GAMMA_RTOL = 0.01
 #: Values read off a figure by the study ("settles in about 0.06 s").
 FIGURE_RTOL = 0.25
@@ -105,8 +105,8 @@ TOLERANCES = {
     "integrator_shift": INTEGRATOR_SHIFT,
 }
 
-#: γ_opt of the chapter-4 velocity problem quoted in SPEC §5 (implementation
-#: notes, from prototyping — the study itself prints no γ). A reference, not a result.
+#: γ_opt of the chapter-4 velocity problem (docs/method.md#synthesis, the solvers'
+#: cross-check, from prototyping — the study itself prints no γ). A reference, not a result.
 REFERENCE_GAMMA_CH4 = 0.95356
 REFERENCE_GAMMA_EQ = "4.10"
 #: Chapters :func:`reproduce` can recompute.
@@ -193,7 +193,7 @@ def explain(
     only: Callable[[Claim], bool] | None = None,
     max_rel_diff: float | None = None,
 ) -> list[Claim]:
-    """Turn ``differs`` into ``explained`` citing inconsistency ``iid`` (SPEC §12).
+    """Turn ``differs`` into ``explained`` citing inconsistency ``iid`` (docs/inconsistencies.md).
 
     Only claims for which ``only(claim)`` is true (default: all) and, if
     ``max_rel_diff`` is given, whose difference is at most that, are touched.
@@ -212,7 +212,9 @@ def explain(
         if hit and max_rel_diff is not None:
             hit = math.isfinite(c.rel_diff) and c.rel_diff <= max_rel_diff
         if hit:
-            why = f"explained: {iid} (SPEC §12)" + (f": {detail}" if detail else "")
+            why = f"explained: {iid} (docs/inconsistencies.md#{iid})" + (
+                f": {detail}" if detail else ""
+            )
             out.append(dataclasses.replace(c, status="explained", note=f"{c.note}; {why}"))
         else:
             out.append(c)
@@ -362,7 +364,7 @@ def metric_claims(
 
     ``suffix`` tells apart evaluations on different plants (``""`` or
     ``"_on_printed_plant"``). Overshoot against the DC gain, on the exact
-    response over 10× the slowest time constant (SPEC §8). ``explanation`` is
+    response over 10× the slowest time constant (docs/method.md#metrics). ``explanation`` is
     an ``(iid, detail)`` pair applied to differing claims.
 
     Examples
@@ -382,7 +384,7 @@ def metric_claims(
         out.append(c)
     note = (
         f"{plant_note}; overshoot vs the DC gain, rise time 10–90 %, exact response "
-        f"over {m.horizon:.3g} s (SPEC §8)"
+        f"over {m.horizon:.3g} s (docs/method.md#metrics)"
     )
     if m.overshoot > 0 and m.peak_time > 10.0 * m.rise_time:
         note += (
@@ -407,7 +409,7 @@ def metric_claims(
 
 
 def study_constraints():
-    """Constraints (SPEC §3) from the study's specs as loaded from ``common.toml``.
+    """Constraints (docs/method.md#specs) from the study's specs as loaded from ``common.toml``.
 
     Examples
     --------
@@ -428,7 +430,7 @@ def study_constraints():
 
 
 def spec_claims() -> list[Claim]:
-    """ζ, Tp0, Sp0 (and dB), ωn1, ωc1, ωn2, ωc2 of SPEC §3 to the printed digits.
+    """ζ, Tp0, Sp0 (and dB), ωn1, ωc1, ωn2, ωc2 (docs/method.md#specs) to the printed digits.
 
     Also the ωc1 the study's printed (typo) formula ``sqrt(1 − 4ζ⁴)`` would
     give, as an ``explained`` claim (``wc-formula-typo``).
@@ -533,7 +535,7 @@ def reproduce(
     }
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    say("spec-derived numbers (SPEC §3)")
+    say("spec-derived numbers (docs/method.md#specs)")
     claims = spec_claims()
     timings["specs"] = time.perf_counter() - t0
     outputs: dict[int, ChapterOutput] = {}
