@@ -1,6 +1,6 @@
 """Closed-loop simulation of the nonlinear four-mass benchmark axis.
 
-The loop (BENCHMARK.md, "Control loop"): the measured motor angle
+The loop (docs/robot-benchmark.md#loop): the measured motor angle
 ``qm(t - tau) + noise(t - tau)`` (loop delay ``tau``, a continuous transport
 delay as in the benchmark's Simulink model) is sampled at ``t_k = k Ts``; the
 discrete controller acts on ``e_k = r - y_k`` with ``r = 0``; its output is
