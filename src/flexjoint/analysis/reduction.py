@@ -43,6 +43,7 @@ __all__ = [
     "RELATIVE_COND_MAX",
     "ROUNDING_RTOL",
     "UNSTABLE_MATCH_RTOL",
+    "ZERO_FINITE_MAX",
     "Reduction",
     "balanced_truncation",
     "real_root_replacement",
@@ -59,6 +60,10 @@ UNSTABLE_MATCH_RTOL = 1e-8
 #: ``G(jw)`` with a condition number above this counts as singular: the
 #: relative error is then undefined (a zero on or near the imaginary axis).
 RELATIVE_COND_MAX = 1e12
+#: A generalised eigenvalue of the system pencil is a finite zero when
+#: ``|z| < ZERO_FINITE_MAX * max(1, ||[[A, B], [C, D]]||_1)``; the infinite
+#: ones come out near ``1/eps`` times that norm.
+ZERO_FINITE_MAX = 1e8
 #: A measured error below this times the peak gain of ``G`` is rounding.
 ROUNDING_RTOL = 1e-13
 #: Points per decade of the grid on which the relative error is evaluated.
@@ -150,7 +155,9 @@ def _as_state_space(name: str, sys: Any) -> control.StateSpace:
     elif isinstance(sys, control.StateSpace):
         ss = control.ss(sys.A, sys.B, sys.C, sys.D)
     else:
-        raise InputError(name, f"must be a StateSpace or TransferFunction, got {type(sys).__name__}")
+        raise InputError(
+            name, f"must be a StateSpace or TransferFunction, got {type(sys).__name__}"
+        )
     mats = [np.asarray(m, dtype=float).ravel() for m in (ss.A, ss.B, ss.C, ss.D)]
     if not np.all(np.isfinite(np.concatenate(mats))):
         raise InputError(name, "has non-finite matrix entries")
@@ -298,11 +305,22 @@ def _measure(
 # ------------------------------------------------------ real-root replacement
 
 
+def _invariant_zeros(ss: control.StateSpace) -> np.ndarray:
+    """Finite generalised eigenvalues of the pencil ``([[A, B], [C, D]], diag(I, 0))``;
+    the infinite ones come out as ``|alpha/beta| ~ 1/eps`` and are dropped."""
+    n = ss.nstates
+    M = np.block([[ss.A, ss.B], [ss.C, ss.D]])
+    N = la.block_diag(np.eye(n), np.zeros_like(ss.D))
+    alpha, beta = la.eig(M, N, right=False, homogeneous_eigvals=True)
+    finite = np.abs(alpha) < ZERO_FINITE_MAX * max(1.0, la.norm(M, 1)) * np.abs(beta)
+    return (alpha[finite] / beta[finite]).astype(complex)
+
+
 def _siso_zpk(ss: control.StateSpace) -> tuple[float, np.ndarray, np.ndarray]:
     """Root-locus gain, zeros and poles of a minimal SISO realisation (gain
     from the response at a point away from every root)."""
     p = la.eigvals(ss.A) if ss.nstates else np.array([], dtype=complex)
-    z = np.asarray(control.zeros(ss), dtype=complex) if ss.nstates else np.array([])
+    z = _invariant_zeros(ss) if ss.nstates else np.array([], dtype=complex)
     if p.size == 0:
         return float(ss.D[0, 0]), z, p
     roots = np.concatenate([z, p])
@@ -546,7 +564,9 @@ def balanced_truncation(
     if rs == ns:
         Gsr = Gs
     elif rs == 0:
-        Gsr = control.ss(np.zeros((0, 0)), np.zeros((0, G.ninputs)), np.zeros((G.noutputs, 0)), Gs.D)
+        Gsr = control.ss(
+            np.zeros((0, 0)), np.zeros((0, G.ninputs)), np.zeros((G.noutputs, 0)), Gs.D
+        )
     else:
         h = 1.0 / np.sqrt(s[:rs])
         Tr = (Lc @ Vt[:rs].T) * h[None, :]
