@@ -38,6 +38,7 @@ from ..errors import InputError, check_positive
 from ..lti import STABILITY_MARGIN, continuous_siso_ss, hinf_norm, minreal_ss, ssbal, zpk_ss
 
 __all__ = [
+    "GRID_PER_DECADE",
     "HSV_RANK_RTOL",
     "PAIR_IMAG_RTOL",
     "RELATIVE_COND_MAX",
@@ -115,8 +116,8 @@ class Reduction:
         --------
         >>> from flexjoint.lti import zpk
         >>> r = balanced_truncation(zpk(1.0, [-2.0], [-1.0, -3.0]), order=1)
-        >>> r.summary()[:32]
-        'balanced truncation 2 -> 1 state'
+        >>> r.summary()
+        'balanced truncation 2 -> 1 states: ||G - Gr||inf = 0.033 (bound 0.033), relative 0.084'
         """
         bound = "" if self.bound is None else f" (bound {self.bound:.2g})"
         rel = "" if self.relative_error is None else f", relative {self.relative_error:.2g}"
@@ -370,7 +371,9 @@ def real_root_replacement(
     * ``form="single"``: one real root ``(s + wn)`` — the order drops by one a
       pair; ``keep="low"`` multiplies the gain by ``wn`` (zeros) or divides it
       by ``wn`` (poles) so the low-frequency gain (of ``s^k G`` at 0 when ``G``
-      has ``k`` poles at the origin) stays; ``keep="high"`` keeps the gain.
+      has ``k`` poles at the origin) stays; ``keep="high"`` keeps the
+      root-locus gain (the high-frequency asymptote when as many zero as pole
+      pairs are replaced).
 
     The chapter-6 print is reproduced by ``form="single", keep="low"``: from
     Gp(1) = 36832 (s+272.2)(s+0.4)(s²+220.8s+5.519·10⁴) / (s (s+750.6)(s+234.7)
@@ -493,7 +496,9 @@ def balanced_truncation(
     is only semidefinite), the Hankel singular values ``sigma_i`` from the
     SVD of ``Lo^T Lc``, and the projection keeps the ``r`` largest. The error
     satisfies ``sigma_(r+1) <= ||G - Gr||inf <= 2 sum_(i>r) sigma_i``; both
-    the bound and the measured error are returned.
+    the bound and the measured error are returned. (Truncation does not keep
+    the relative degree, so the relative error of a fast-rolling-off plant
+    grows at high frequency although the absolute error is small.)
 
     Parameters
     ----------
