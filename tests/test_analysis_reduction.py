@@ -353,3 +353,44 @@ def test_real_root_replacement_rejects_bad_input(sys, kwargs, field):
     with pytest.raises(InputError) as info:
         real_root_replacement(sys, **kwargs)
     assert info.value.field == field
+
+
+def test_right_half_plane_pole_is_kept_exactly_and_mimo_integrator_too():
+    G = zpk(10.0, [-3.0], [2.0, -1.0, -10.0, -30.0])
+    r = balanced_truncation(G, order=2)
+    assert np.sum(r.reduced.poles().real > 0) == 1
+    assert_allclose(np.max(r.reduced.poles().real), 2.0, rtol=1e-10)  # the pole itself
+    _check_bounds(r)
+    # 2x2 with an integrator on one channel, a random stable rest
+    S = _random_stable(8, 4, 2, 2)
+    A = la.block_diag(S.A, [[0.0]])
+    B = np.vstack([S.B, [[1.0, 0.5]]])
+    C = np.hstack([S.C, [[2.0], [0.0]]])
+    M = control.ss(A, B, C, S.D)
+    for order in (1, 2, 3, 4):
+        rm = balanced_truncation(M, order=order)
+        _check_bounds(rm)
+        assert any("unstable parts (1 and 1 states) are equal" in note for note in rm.notes)
+        assert_allclose(  # s Gr(s) -> the residue [[2, 1], [0, 0]] at s -> 0
+            1e-7j * control.evalfr(rm.reduced, 1e-7j),
+            [[2.0, 1.0], [0.0, 0.0]],
+            atol=RESIDUE_RTOL * 2.0,
+        )
+
+
+def test_relative_error_is_undefined_with_a_zero_on_the_imaginary_axis():
+    for zeros in ([0.0, -3.0], [1j, -1j]):
+        r = balanced_truncation(zpk(10.0, zeros, [-1.0, -10.0, -30.0]), order=2)
+        assert r.relative_error is None
+        assert any("zeros on the imaginary axis" in note for note in r.notes)
+    nonsquare = balanced_truncation(_random_stable(9, 4, 2, 3), order=2)
+    assert nonsquare.relative_error is None
+
+
+def test_relative_error_of_the_chapter6_replacement_on_a_grid():
+    r = real_root_replacement(GP1)
+    w = np.logspace(-3, 5, 4000)
+    G, Gr = frequency_response(GP1, w), frequency_response(r.reduced, w)
+    # an independent grid: the stated maximum is at least what it sees (to grid resolution)
+    assert r.relative_error >= np.max(np.abs((G - Gr) / G)) * (1.0 - 1e-3)
+    assert r.relative_error <= np.max(np.abs((G - Gr) / G)) * (1.0 + 1e-2)

@@ -44,6 +44,7 @@ __all__ = [
     "RELATIVE_COND_MAX",
     "ROUNDING_RTOL",
     "UNSTABLE_MATCH_RTOL",
+    "ZERO_AXIS_RTOL",
     "ZERO_FINITE_MAX",
     "Reduction",
     "balanced_truncation",
@@ -65,6 +66,9 @@ RELATIVE_COND_MAX = 1e12
 #: ``|z| < ZERO_FINITE_MAX * max(1, ||[[A, B], [C, D]]||_1)``; the infinite
 #: ones come out near ``1/eps`` times that norm.
 ZERO_FINITE_MAX = 1e8
+#: A zero with ``|Re z| <= ZERO_AXIS_RTOL (1 + |z|)`` lies on the imaginary
+#: axis, where ``G^-1 (G - Gr)`` is unbounded.
+ZERO_AXIS_RTOL = 1e-9
 #: A measured error below this times the peak gain of ``G`` is rounding.
 ROUNDING_RTOL = 1e-13
 #: Points per decade of the grid on which the relative error is evaluated.
@@ -165,10 +169,6 @@ def _as_state_space(name: str, sys: Any) -> control.StateSpace:
     return ss
 
 
-def _stable_root(x: float, y: float) -> bool:
-    return x < -STABILITY_MARGIN * (1.0 + math.hypot(x, y))
-
-
 def _split(ss: control.StateSpace) -> tuple[control.StateSpace, control.StateSpace, float]:
     """``G = Gs + Gu``: stable part (with ``D``), unstable part, and ``||X||``
     of the Sylvester solution that decouples them (large = ill-conditioned)."""
@@ -176,7 +176,8 @@ def _split(ss: control.StateSpace) -> tuple[control.StateSpace, control.StateSpa
     if n == 0:
         empty = control.ss(np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), np.zeros((p, m)))
         return ss, empty, 0.0
-    T, Z, ns = la.schur(ss.A, output="real", sort=_stable_root)
+    stable = lambda x, y: x < -STABILITY_MARGIN * (1.0 + math.hypot(x, y))  # noqa: E731
+    T, Z, ns = la.schur(ss.A, output="real", sort=stable)
     Bt, Ct = Z.T @ ss.B, ss.C @ Z
     A11, A12, A22 = T[:ns, :ns], T[:ns, ns:], T[ns:, ns:]
     # T^-1 [[A11, A12], [0, A22]] T = diag(A11, A22) with T = [[I, X], [0, I]]
@@ -217,7 +218,7 @@ def _same_unstable(Gu: control.StateSpace, Gru: control.StateSpace) -> bool:
 
 def _grid(G: control.StateSpace, Gr: control.StateSpace) -> np.ndarray:
     ev = np.concatenate([la.eigvals(S.A) for S in (G, Gr) if S.nstates])
-    mags = np.abs(ev[np.abs(ev) > 0]) if ev.size else np.array([1.0])
+    mags = np.abs(ev[np.abs(ev) > 0]) if ev.size else np.zeros(0)
     mags = mags if mags.size else np.array([1.0])
     lo, hi = 0.01 * float(mags.min()), 100.0 * float(mags.max())
     num = int(GRID_PER_DECADE * max(np.log10(hi / lo), 1.0))
@@ -227,6 +228,10 @@ def _grid(G: control.StateSpace, Gr: control.StateSpace) -> np.ndarray:
 def _relative(G: control.StateSpace, Gr: control.StateSpace) -> tuple[float | None, str]:
     if G.ninputs != G.noutputs:
         return None, "relative error undefined: G is not square"
+    z = _invariant_zeros(ssbal(G)) if G.nstates else np.array([])
+    on_axis = z[np.abs(z.real) <= ZERO_AXIS_RTOL * (1.0 + np.abs(z))]
+    if on_axis.size:
+        return None, f"relative error undefined: G has zeros on the imaginary axis {on_axis}"
     w = _grid(G, Gr)
     Gw, Grw = _response(G, 1j * w), _response(Gr, 1j * w)
     finite = np.all(np.isfinite(Gw), axis=(1, 2)) & np.all(np.isfinite(Grw), axis=(1, 2))
@@ -241,9 +246,13 @@ def _relative(G: control.StateSpace, Gr: control.StateSpace) -> tuple[float | No
     )
 
 
-def _peak(S: control.StateSpace, w: np.ndarray) -> float:
+def _sv(S: control.StateSpace, w: np.ndarray) -> np.ndarray:
     sv = np.linalg.svd(_response(S, 1j * w), compute_uv=False)[:, 0]
-    return max(float(np.max(sv[np.isfinite(sv)], initial=0.0)), float(la.norm(S.D, 2)))
+    return np.where(np.isfinite(sv), sv, 0.0)
+
+
+def _peak(S: control.StateSpace, w: np.ndarray) -> float:
+    return max(float(np.max(_sv(S, w), initial=0.0)), float(la.norm(S.D, 2)))
 
 
 def _stable_norm(E: control.StateSpace, ref: float) -> tuple[float, list[str]]:
@@ -263,7 +272,7 @@ def _stable_norm(E: control.StateSpace, ref: float) -> tuple[float, list[str]]:
         with np.errstate(all="ignore"):  # the bisection may probe gamma ~ 0
             return peak * _hinf(Es), []
     except (np.linalg.LinAlgError, ValueError) as exc:
-        k = int(np.argmax([_peak(E, w[i : i + 1]) for i in range(w.size)]))
+        k = int(np.argmax(_sv(E, w)))
         res = opt.minimize_scalar(
             lambda lw: -_peak(E, np.array([math.exp(lw)])),
             bounds=(math.log(w[max(k - 1, 0)]), math.log(w[min(k + 1, w.size - 1)])),
@@ -533,8 +542,7 @@ def balanced_truncation(
     n = G.nstates
     if (order is None) == (tol is None):
         raise InputError("order", "give exactly one of order and tol")
-    Gb = ssbal(G) if n else G
-    Gs, Gu, xnorm = _split(Gb)
+    Gs, Gu, xnorm = _split(ssbal(G) if n else G)
     ns, nu = Gs.nstates, Gu.nstates
     if order is not None:
         if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
@@ -548,11 +556,8 @@ def balanced_truncation(
         notes.append(
             f"{nu} unstable state(s) kept exactly (stable/unstable split, ||X|| = {xnorm:.3g})"
         )
-    if ns:
-        Gs = ssbal(Gs)
-        s, U, Vt, (Lc, Lo) = _hankel(Gs)
-    else:
-        s = np.zeros(0)
+    Gs = ssbal(Gs) if ns else Gs
+    s, U, Vt, (Lc, Lo) = _hankel(Gs) if ns else (np.zeros(0), None, None, (None, None))
     tail = np.concatenate([np.cumsum(s[::-1])[::-1], [0.0]])  # tail[r] = sum(s[r:])
     if order is None:
         tol = check_positive("tol", tol, allow_zero=True)
@@ -567,20 +572,13 @@ def balanced_truncation(
         )
         rs = rank
     if rs == ns:
-        Gsr = Gs
-    elif rs == 0:
-        Gsr = control.ss(
-            np.zeros((0, 0)), np.zeros((0, G.ninputs)), np.zeros((G.noutputs, 0)), Gs.D
-        )
-    else:
+        Ar, Br, Cr = Gs.A, Gs.B, Gs.C
+    else:  # rs = 0 leaves empty blocks, i.e. Gr = D on the stable side
         h = 1.0 / np.sqrt(s[:rs])
         Tr = (Lc @ Vt[:rs].T) * h[None, :]
         Tl = (U[:, :rs] * h[None, :]).T @ Lo.T
-        Gsr = control.ss(Tl @ Gs.A @ Tr, Tl @ Gs.B, Gs.C @ Tr, Gs.D)
-    if nu:
-        Gr = control.parallel(Gsr, Gu) if Gsr.nstates else control.ss(Gu.A, Gu.B, Gu.C, Gs.D)
-    else:
-        Gr = Gsr
+        Ar, Br, Cr = Tl @ Gs.A @ Tr, Tl @ Gs.B, Gs.C @ Tr
+    Gr = control.ss(la.block_diag(Ar, Gu.A), np.vstack([Br, Gu.B]), np.hstack([Cr, Gu.C]), Gs.D)
     Gr = ssbal(Gr) if Gr.nstates else Gr
     err, rel, more = _measure(G, Gr)
     bound = 2.0 * float(tail[rs])
