@@ -38,6 +38,10 @@ HSV_RTOL = 1e-7
 HSV_ATOL_REL = 1e-10
 # A full-order "reduction" reproduces G to rounding: relative to its peak gain.
 FULL_ORDER_RTOL = 1e-11
+# The measured error of a reduction of G and of the same G given in coordinates
+# rescaled over ten decades (without the ssbal step they differ by 8e-5 on the
+# 7-state position plant; the 3-state plant is well enough conditioned either way).
+RESCALED_ERROR_RTOL = 1e-6
 # lim s->0 of s G(s) estimated at s = 1e-7 j: the error is O(1e-7 / slowest pole).
 RESIDUE_RTOL = 1e-5
 
@@ -245,8 +249,10 @@ def test_ten_decade_comau_plants_do_not_lose_accuracy(which):
         r, rb = balanced_truncation(G, order=order), balanced_truncation(bad, order=order)
         # the result does not depend on the coordinates it is given in
         assert_allclose(rb.hankel_singular_values, r.hankel_singular_values, rtol=HSV_RTOL)
-        assert_allclose(rb.hinf_error, r.hinf_error, rtol=1e-5, atol=1e-12 * r.bound + 1e-14)
         if order < n:
+            # same measured error: the H-inf measurement agrees to ~1e-8, the two
+            # reduced models to the rounding of a ten-decade realisation
+            assert_allclose(rb.hinf_error, r.hinf_error, rtol=RESCALED_ERROR_RTOL)
             _check_bounds(r)
             _check_bounds(rb)
         else:
@@ -394,3 +400,12 @@ def test_relative_error_of_the_chapter6_replacement_on_a_grid():
     # an independent grid: the stated maximum is at least what it sees (to grid resolution)
     assert r.relative_error >= np.max(np.abs((G - Gr) / G)) * (1.0 - 1e-3)
     assert r.relative_error <= np.max(np.abs((G - Gr) / G)) * (1.0 + 1e-2)
+
+
+def test_chapter6_replacement_matches_the_printed_reduced_plant_on_the_jw_axis():
+    r = real_root_replacement(GP1)
+    w = np.logspace(-3, 5, 2000)
+    ratio = frequency_response(r.reduced, w) / frequency_response(printed_tf("§6", "Gp_app1"), w)
+    # the printed Gp,app(1) rounds gain and roots to 4-5 digits: half a unit of the
+    # last digit of 234.9 and 264.5 is ~2e-4 each, of 32709 ~1.5e-5
+    assert np.max(np.abs(ratio - 1.0)) < 5e-4
