@@ -36,7 +36,9 @@ HSV_RTOL = 1e-7
 # ~ eps sigma_1^2 / sigma_i on a small sigma_i: an absolute floor of the
 # comparison relative to the largest value.
 HSV_ATOL_REL = 1e-10
-# A full-order "reduction" reproduces G to rounding: relative to its peak gain.
+# A full-order "reduction" reproduces G to rounding: relative to its peak gain
+# (or to sigma_1, a lower bound of the stable part's norm); also the absolute
+# slack of the upper bound when the bound is 0.
 FULL_ORDER_RTOL = 1e-11
 # The measured error of a reduction of G and of the same G given in coordinates
 # rescaled over ten decades (without the ssbal step they differ by 8e-5 on the
@@ -79,7 +81,7 @@ def _independent_hsv(G: control.StateSpace) -> np.ndarray:
 def _check_bounds(r: Reduction) -> None:
     hsv = r.hankel_singular_values
     kept = r.order_after - (r.order_before - len(hsv))  # stable states kept
-    assert r.hinf_error <= r.bound * (1.0 + BOUND_RTOL) + 1e-14
+    assert r.hinf_error <= r.bound * (1.0 + BOUND_RTOL) + FULL_ORDER_RTOL * hsv[0]
     if kept < len(hsv):
         assert r.hinf_error >= hsv[kept] * (1.0 - BOUND_RTOL)
 
@@ -159,7 +161,8 @@ def test_full_order_and_order_zero_edge_cases():
     assert only_unstable.order_after == 1
     assert_allclose(_residue(only_unstable.reduced), _residue(GP1), rtol=RESIDUE_RTOL)
     _check_bounds(only_unstable)
-    assert balanced_truncation(GP1, order=7).hinf_error <= FULL_ORDER_RTOL * 1e3
+    full = balanced_truncation(GP1, order=7)  # sigma_1 <= ||stable part||inf sets the scale
+    assert full.hinf_error <= FULL_ORDER_RTOL * full.hankel_singular_values[0]
 
 
 def test_tol_picks_the_smallest_order_whose_bound_meets_it():
@@ -179,7 +182,7 @@ def test_non_minimal_states_are_removed_and_said_so():
     r = balanced_truncation(padded, order=4)
     assert r.order_after == 3
     assert any("non-minimal" in note for note in r.notes)
-    assert r.hinf_error <= FULL_ORDER_RTOL * 1e3
+    assert r.hinf_error <= FULL_ORDER_RTOL * r.hankel_singular_values[0]
 
 
 def test_summary_and_frozen_result():
