@@ -15,6 +15,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "flexjoint"
 #: Modules allowed directly under ``src/flexjoint/`` (docs/ARCHITECTURE.md says why).
 FOUNDATIONS = {
     "__init__.py",
+    "_jsonfields.py",
     "backends.py",
     "controller_file.py",
     "errors.py",

@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import json
 
+import control
 import numpy as np
 import pytest
 import scipy.linalg as la
 import scipy.signal as sig
+from numpy.testing import assert_allclose
 
 from flexjoint.cli import main
+from flexjoint.errors import InputError
 
 pytestmark = pytest.mark.slow
 
@@ -189,3 +192,41 @@ def test_default_design_link_output_settles_without_overshoot(default_run):
     yf, overshoot, tr = _step_metrics(A, B, C_q)
     np.testing.assert_allclose(yf, 1.0, rtol=1e-6)  # q = qm / Kr at rest
     assert overshoot <= 0.01
+
+
+def test_design_nested_from_a_plant_equals_the_config_design():
+    # the same problem given as a python-control plant and loop specs (no TOML,
+    # no parameters) gives the same controllers as the config-driven design
+    from flexjoint.design.config import default_config
+    from flexjoint.design.job import design_nested
+
+    cfg = default_config()
+    a = design_nested(cfg)
+    b = design_nested(
+        plant=control.tf(cfg.velocity_plant()),
+        velocity=cfg.velocity,
+        position=cfg.position,
+        blocks=cfg.blocks,
+        link=cfg.link_plant(),
+    )
+    # link_scale defaults to 1 with a plant: give Gpl in motor units (x Kr)
+    assert b.config.params is None and b.config.link_gain() == 1.0
+    # same Kc to the bisection's resolution; same step metrics (rtol: the plant
+    # passes through a transfer function and back, round-off level)
+    assert_allclose(b.velocity.kc, a.velocity.kc, rtol=1e-9)
+    assert_allclose(b.position.kc, a.position.kc, rtol=1e-6)
+    assert_allclose(b.position.metrics.rise_time, a.position.metrics.rise_time, rtol=1e-5)
+    assert_allclose(b.position.metrics.overshoot, a.position.metrics.overshoot, rtol=1e-4)
+
+
+def test_design_nested_argument_errors():
+    from flexjoint.design.config import default_config
+    from flexjoint.design.job import design_nested
+
+    cfg = default_config()
+    with pytest.raises(InputError, match="plant"):
+        design_nested()
+    with pytest.raises(InputError, match="not both"):
+        design_nested(cfg, plant=cfg.velocity_plant())
+    with pytest.raises(InputError, match="plant: must be a python-control"):
+        design_nested(plant="G", velocity=cfg.velocity, position=cfg.position)

@@ -15,6 +15,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
+#: the package itself (build metadata such as flexjoint.egg-info is generated, not source)
+PKG = SRC / "flexjoint"
 DOCS = ROOT / "docs"
 
 #: References to material that does not ship: the team's working documents and
@@ -30,7 +32,7 @@ HEADING = re.compile(r"^#{1,6}\s+(.*?)\s*#*\s*$", re.MULTILINE)
 
 
 def _source_files() -> list[Path]:
-    return sorted(p for p in SRC.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    return sorted(p for p in PKG.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
 
 
 def _slug(heading: str) -> str:

@@ -28,14 +28,14 @@ def _config(tmp_path, controllers=PRINTED):
 
 
 def test_analyze_returns_the_result_and_writes_only_with_out_dir(tmp_path):
-    r = analyze(_config(tmp_path))
+    r = analyze(_config(tmp_path), lookup=printed_tf)
     assert isinstance(r, AnalysisResult) and r.paths == {}
     assert sorted(f.name for f in tmp_path.iterdir()) == ["c.toml"]
     assert r.n_samples == 2 and r.settings.method == "corners"
     assert r.n_stable == r.summary["requirements"]["checks"][0]["stable"] == 2
     assert r.passed == (r.n_passed == 2)
     assert r.summary["controllers"]["origin"].startswith("given: velocity '4.13'")
-    out = analyze(_config(tmp_path), out_dir=tmp_path / "o", figures=False)
+    out = analyze(_config(tmp_path), lookup=printed_tf, out_dir=tmp_path / "o", figures=False)
     assert sorted(out.paths) == ["samples.csv", "summary.json", "table.txt"]
     assert (tmp_path / "o" / "table.txt").read_text().rstrip("\n") == out.table.rstrip("\n")
     summ = json.loads((tmp_path / "o" / "summary.json").read_text())
@@ -45,12 +45,12 @@ def test_analyze_returns_the_result_and_writes_only_with_out_dir(tmp_path):
 
 def test_overrides_name_the_field(tmp_path):
     with pytest.raises(InputError, match=r"^samples: must be an integer >= 1"):
-        analyze(_config(tmp_path), samples=0)
+        analyze(_config(tmp_path), lookup=printed_tf, samples=0)
     with pytest.raises(InputError, match=r"^--samples: must be an integer >= 1"):
-        analyze(_config(tmp_path), samples=0, field_prefix="--")
+        analyze(_config(tmp_path), lookup=printed_tf, samples=0, field_prefix="--")
     with pytest.raises(InputError, match=r"^method: must be one of"):
-        analyze(_config(tmp_path), method="sobol")
-    r = analyze(_config(tmp_path), method="lhs", samples=4, seed=1)
+        analyze(_config(tmp_path), lookup=printed_tf, method="sobol")
+    r = analyze(_config(tmp_path), lookup=printed_tf, method="lhs", samples=4, seed=1)
     assert r.n_samples == 4 and r.settings.seed == 1
 
 
@@ -86,3 +86,9 @@ def test_malformed_controller_json_names_the_config_key_and_the_field(tmp_path):
         InputError, match=r"^uncertainty\.controllers\.json: .*position\.zpk\.poles\[2\]: must"
     ):
         analyze(_config(tmp_path, text))
+
+
+def test_analyze_controller_name_needs_a_lookup(tmp_path):
+    # robustness does not import the study: printed names come through lookup=
+    with pytest.raises(InputError, match=r"uncertainty.controllers.velocity: '4.13' names"):
+        analyze(_config(tmp_path))

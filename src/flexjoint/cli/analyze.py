@@ -60,11 +60,10 @@ every sample is stable and meets the requirements, 1 otherwise, 2 on bad input.
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from pathlib import Path
 
 from ..robustness.config import METHODS
+from .progress import Progress
 
 __all__ = ["add_parser", "run"]
 
@@ -127,13 +126,9 @@ def run(args: argparse.Namespace) -> int:
     options, prints progress (unless ``-q``), the table and the verdict line.
     """
     from ..robustness.analyze import analyze
+    from ..study.printed import printed_tf
 
-    t0 = time.perf_counter()
-
-    def say(msg: str) -> None:
-        if not args.quiet:
-            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
-
+    say = Progress(args.quiet)
     r = analyze(
         args.config,
         samples=args.samples,
@@ -148,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         progress=say,
         field_prefix="--",
+        lookup=printed_tf,
     )
     print(r.table)
     total = r.n_samples

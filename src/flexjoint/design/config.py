@@ -38,7 +38,7 @@ from ..factored import parse_factored
 from ..models import MotorLinkParams, load_parameter_set
 from ..shaping.specs import Specs, constraints
 from ..shaping.weights import weights_from_constraints
-from .job import DesignConfig, KcSearch, LoopSpec, PostProcessing, Requirements
+from .schema import DesignConfig, KcSearch, LoopSpec, PostProcessing, Requirements
 
 __all__ = [
     "DEFAULT_CONFIG",

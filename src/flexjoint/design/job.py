@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -27,197 +27,17 @@ import numpy as np
 
 from ..analysis.loops import Loop, LoopBlocks, NestedLoop, integrator, nested_loop, velocity_loop
 from ..analysis.metrics import LoopMargins, StepMetrics, loop_margins, step_metrics
-from ..errors import FlexjointError, InputError, check_positive, check_range
-from ..lti import Zpk, minreal_ss, to_zpk
-from ..models import MotorLinkParams, motor_to_link_ss, motorlink_ss
-from ..shaping.weights import w1mod
+from ..errors import FlexjointError, InputError
+from ..lti import Zpk, minreal_ss
 from ..synthesis import HinfResult, mixsyn
 from ..synthesis.simplify import SimplifyResult, simplify_controller
+from .schema import DesignConfig, LoopSpec, PostProcessing
 
-__all__ = [
-    "DesignConfig",
-    "KcSearch",
-    "LoopDesign",
-    "LoopSpec",
-    "NestedDesign",
-    "PostProcessing",
-    "Requirements",
-    "design_nested",
-]
+__all__ = ["LoopDesign", "NestedDesign", "design_nested"]
 
 Progress = Callable[[str], None]
 #: Bisection steps refining Kc between two grid points (ratio^(1/2^8) precision).
 KC_BISECT_STEPS = 8
-
-
-@dataclass(frozen=True)
-class Requirements:
-    """Time-domain requirements a loop is checked against (``None``: not checked).
-
-    Examples
-    --------
-    >>> Requirements(overshoot_max=0.01, rise_time_max=0.2).rise_time_max
-    0.2
-    """
-
-    overshoot_max: float | None = None
-    rise_time_max: float | None = None
-    settling_time_max: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.overshoot_max is not None:
-            # a fraction (0.01 = 1 %); 10 meaning "10 %" would silently allow 1000 %
-            check_range("requirements.overshoot_max", self.overshoot_max, 0.0, 1.0, hi_open=True)
-        for name in ("rise_time_max", "settling_time_max"):
-            v = getattr(self, name)
-            if v is not None:
-                check_positive(f"requirements.{name}", v)
-
-    def describe(self, scale: float = 1.0) -> str:
-        """The requirements as text, e.g. ``overshoot <= 0.8 %, rise time <= 0.16 s``."""
-        parts = []
-        if self.overshoot_max is not None:
-            parts.append(f"overshoot <= {100 * scale * self.overshoot_max:.3g} %")
-        if self.rise_time_max is not None:
-            parts.append(f"rise time <= {scale * self.rise_time_max:.3g} s")
-        if self.settling_time_max is not None:
-            parts.append(f"settling time <= {scale * self.settling_time_max:.3g} s")
-        return ", ".join(parts) or "no requirements"
-
-    def check(self, m: StepMetrics, scale: float = 1.0) -> dict[str, dict[str, Any]]:
-        """Each requirement with the measured value and a pass flag against
-        ``scale`` times the limit (``scale < 1``: with a safety margin)."""
-        out: dict[str, dict[str, Any]] = {}
-        pairs = (
-            ("overshoot", self.overshoot_max, m.overshoot),
-            ("rise_time", self.rise_time_max, m.rise_time),
-            ("settling_time", self.settling_time_max, m.settling_time),
-        )
-        for name, limit, value in pairs:
-            if limit is not None:
-                out[name] = {"limit": limit, "value": value, "passed": bool(value <= scale * limit)}
-        return out
-
-
-@dataclass(frozen=True)
-class KcSearch:
-    """Search for the largest loop gain ``Kc`` in ``[lo, hi]`` that keeps the loop
-    stable, meets :attr:`LoopSpec.requirements` (and the link requirements) with
-    the safety factor applied to every limit (``safety = 0.8``: aim at 80 % of
-    each limit, so the final design meets its requirements with a margin), and
-    the margin floors.
-
-    Examples
-    --------
-    >>> KcSearch(lo=0.1, hi=10.0).points
-    25
-    """
-
-    lo: float = 0.1
-    hi: float = 10.0
-    points: int = 25
-    phase_margin_min: float = 45.0
-    gain_margin_min_db: float = 6.0
-    safety: float = 0.8
-
-    def __post_init__(self) -> None:
-        check_range("kc_search.safety", self.safety, 0.0, 1.0, lo_open=True)
-        check_positive("kc_search.lo", self.lo)
-        check_positive("kc_search.hi", self.hi)
-        if self.hi <= self.lo:
-            raise InputError("kc_search.hi", f"must be > lo = {self.lo:g}, got {self.hi:g}")
-        if not isinstance(self.points, int) or not 3 <= self.points <= 400:
-            raise InputError(
-                "kc_search.points", f"must be an integer in [3, 400], got {self.points!r}"
-            )
-        check_positive("kc_search.phase_margin_min", self.phase_margin_min, allow_zero=True)
-        check_positive("kc_search.gain_margin_min_db", self.gain_margin_min_db, allow_zero=True)
-
-
-@dataclass(frozen=True)
-class PostProcessing:
-    """The study's controller post-processing (docs/method.md#post-processing), in its order.
-
-    Parameters
-    ----------
-    remove_pairs_below : float, optional
-        Step 1: drop real pole-zero pairs below this frequency (rad/s).
-    cancel_rtol : float, optional
-        Cancel pole-zero pairs that coincide to this relative tolerance.
-    integrator : bool
-        Step 2: move the lowest pole to the origin.
-    fast_pole : float, optional
-        Step 3: replace the fastest real pole, if faster than this, by ``-fast_pole``.
-    kc : float, optional
-        Step 4: fixed gain; ignored when ``kc_search`` is given.
-    kc_search : KcSearch, optional
-    """
-
-    remove_pairs_below: float | None = None
-    cancel_rtol: float | None = 1e-4
-    integrator: bool = False
-    fast_pole: float | None = None
-    kc: float = 1.0
-    kc_search: KcSearch | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("remove_pairs_below", "cancel_rtol", "fast_pole"):
-            v = getattr(self, name)
-            if v is not None:
-                check_positive(f"post.{name}", v)
-        check_positive("post.kc", self.kc)
-
-
-@dataclass(frozen=True)
-class LoopSpec:
-    """Weights, post-processing and requirements of one loop.
-
-    ``W1`` is the sensitivity weight as designed (poles at the origin allowed);
-    the synthesis uses ``W1mod = W1 s^k/(s+lam)^k`` (1.27) with ``k`` its number of
-    poles at the origin. ``W2`` is the synthesis weight on ``T`` (``W2mod``,
-    1.28); ``W3`` an optional weight on ``K S``. ``WS``/``WT`` are verification
-    weights reported with the result.
-    """
-
-    W1: control.LTI
-    lam: float
-    W2: control.LTI | float
-    W3: control.LTI | float | None = None
-    post: PostProcessing = field(default_factory=PostProcessing)
-    requirements: Requirements = field(default_factory=Requirements)
-    WS: control.LTI | None = None
-    WT: control.LTI | None = None
-    link_requirements: Requirements | None = None
-
-    def __post_init__(self) -> None:
-        check_positive("lam", self.lam)
-
-    def w1mod(self) -> control.TransferFunction:
-        """The synthesis-ready ``W1mod`` (1.27)."""
-        p = to_zpk(control.tf(self.W1), cancel_rtol=0.0).poles
-        k = int(np.sum(np.abs(p) < 1e-12))
-        return control.tf(self.W1) if k == 0 else w1mod(control.tf(self.W1), k, self.lam)
-
-
-@dataclass(frozen=True)
-class DesignConfig:
-    """Everything the nested design needs (see :mod:`flexjoint.design.config` for TOML).
-
-    Examples
-    --------
-    >>> from flexjoint.design.config import default_config
-    >>> default_config().solver
-    'central'
-    """
-
-    params: MotorLinkParams
-    blocks: LoopBlocks
-    velocity: LoopSpec
-    position: LoopSpec
-    solver: str = "central"
-    relax: float = 1.02
-    name: str = "design"
-    parameter_set: str = ""
 
 
 @dataclass(frozen=True)
@@ -425,14 +245,43 @@ def _design_loop(
     )
 
 
-def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> NestedDesign:
+def design_nested(
+    cfg: DesignConfig | None = None,
+    progress: Progress | None = None,
+    *,
+    plant: control.LTI | None = None,
+    velocity: LoopSpec | None = None,
+    position: LoopSpec | None = None,
+    blocks: LoopBlocks | None = None,
+    link: control.LTI | None = None,
+    solver: str = "central",
+    relax: float = 1.02,
+) -> NestedDesign:
     """Design the velocity loop, then the position loop around it.
+
+    Either from a config (:func:`flexjoint.design.config.load_config` or
+    :func:`~flexjoint.design.config.default_config`), or directly from a
+    python-control ``plant`` (torque -> motor speed) and the two loops'
+    :class:`~flexjoint.design.schema.LoopSpec`, without a TOML file.
 
     Parameters
     ----------
-    cfg : DesignConfig
+    cfg : DesignConfig, optional
+        The whole design problem; give it, or ``plant``, ``velocity`` and ``position``.
     progress : callable, optional
         Called with a short message before each stage.
+    plant : control.LTI, optional
+        Torque [N m] -> motor speed [rad/s] plant (instead of ``cfg``).
+    velocity, position : LoopSpec, optional
+        The loops' weights, post-processing and requirements (with ``plant``).
+    blocks : LoopBlocks, optional
+        Loop blocks (with ``plant``; default ``LoopBlocks(Kt=1.0)``).
+    link : control.LTI, optional
+        Motor angle -> link angle (with ``plant``), for the link metrics.
+    solver : str
+        Synthesis solver (with ``plant``).
+    relax : float
+        The controller is built at ``relax`` times γ_opt (with ``plant``).
 
     Returns
     -------
@@ -444,9 +293,39 @@ def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> Nested
     >>> d = design_nested(default_config())  # doctest: +SKIP
     >>> d.passed  # doctest: +SKIP
     True
+
+    From a plant and loop specs (here the default's, on its own physics plant):
+
+    >>> cfg = default_config()
+    >>> d = design_nested(plant=cfg.velocity_plant(), velocity=cfg.velocity,
+    ...                   position=cfg.position, blocks=cfg.blocks)  # doctest: +SKIP
+    >>> round(d.position.kc, 3)  # doctest: +SKIP
+    3.315
     """
+    direct = (plant, velocity, position, blocks, link)
+    if cfg is None:
+        if plant is None or velocity is None or position is None:
+            raise InputError("plant", "give a DesignConfig, or plant, velocity and position")
+        cfg = DesignConfig(
+            params=None,
+            blocks=blocks if blocks is not None else LoopBlocks(Kt=1.0),
+            velocity=velocity,
+            position=position,
+            solver=solver,
+            relax=relax,
+            plant=plant,
+            link=link,
+        )
+    elif any(x is not None for x in direct):
+        raise InputError("cfg", "give either a DesignConfig or plant/velocity/position, not both")
+    elif not isinstance(cfg, DesignConfig):
+        raise InputError("cfg", f"must be a DesignConfig, got {type(cfg).__name__}")
+    return _design(cfg, progress)
+
+
+def _design(cfg: DesignConfig, progress: Progress | None) -> NestedDesign:
     say = progress or (lambda _msg: None)
-    Gp = motorlink_ss(cfg.params, "qm_dot")
+    Gp = cfg.velocity_plant()
     b = cfg.blocks
     Gv = minreal_ss(control.ss(Gp) * b.loop_gain)
     vel = _design_loop(
@@ -459,16 +338,17 @@ def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> Nested
     )
     Tv = minreal_ss(vel.loop.T)
     Gpos = control.series(Tv, integrator())
-    Gpl = motor_to_link_ss(cfg.params)
+    Gpl = cfg.link_plant()
+    scale = cfg.link_gain()
     Kv = vel.controller.to_ss()
 
     def full_loop(K: Zpk) -> tuple[Loop, control.StateSpace | None]:
         # position metrics from the full nested loop on the physics plant
-        nl = nested_loop(Gp, Kv, K.to_ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
+        nl = nested_loop(Gp, Kv, K.to_ss(), b, Gpl=Gpl, link_scale=scale)
         return nl.position, nl.link if nl.stable else None
 
     pos = _design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
     say("nested loop: full state-space closed loop and link output")
-    nl = nested_loop(Gp, Kv, pos.controller.to_ss(), b, Gpl=Gpl, link_scale=cfg.params.Kr)
+    nl = nested_loop(Gp, Kv, pos.controller.to_ss(), b, Gpl=Gpl, link_scale=scale)
     link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None
     return NestedDesign(config=cfg, velocity=vel, position=pos, nested=nl, link_metrics=link_m)

@@ -18,7 +18,6 @@ from ..analysis.loops import integrator
 from ..controller_file import LoopController
 from ..fileio import atomic_write_files, json_ready, lti_to_dict
 from ..lti import minreal_ss
-from ..models import motor_to_link_ss, motorlink_ss
 from ..shaping.specs import complementary_peak, damping_from_overshoot, sensitivity_peak
 from .job import LoopDesign, NestedDesign
 
@@ -79,7 +78,9 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
         conventions=CONVENTIONS,
         loops={"velocity": _loop_controller(d.velocity), "position": _loop_controller(d.position)},
         blocks=BlocksRecord(Kt=b.Kt, Kt_note=b.Kt_note, Gs=b.Gs, Gf=b.Gf, Gr=b.Gr, Kd=b.Kd),
-        plant=PlantRecord(
+        plant=None
+        if p is None
+        else PlantRecord(
             model=(
                 "motor-link model (4.1-4.2): Jm qm'' = um - fm qm' - Tl/Kr, Jl q'' = -f q' + Tl, "
                 "Tl = K (qm/Kr - q) + d (qm'/Kr - q'); K, d, f act on the link side; SI units "
@@ -192,16 +193,17 @@ def design_figures(d: NestedDesign) -> dict[str, Any]:
     if d.nested.link is not None:
         steps["link (x Kr)"] = d.nested.link
     figs["step"] = plots.step_plot(steps, title="Unit step responses (state-space closed loops)")
-    p = d.config.params
+    plants = {
+        "Gp: torque -> motor speed": d.config.velocity_plant(),
+        "T_v/s: speed reference -> motor angle": control.series(
+            minreal_ss(d.nested.velocity.T), integrator()
+        ),
+    }
+    if d.config.link_plant() is not None:
+        plants["Gpl: motor angle -> link angle"] = d.config.link_plant()
     figs["bode_plants"] = plots.bode_plot(
-        {
-            "Gp: torque -> motor speed": motorlink_ss(p, "qm_dot"),
-            "T_v/s: speed reference -> motor angle": control.series(
-                minreal_ss(d.nested.velocity.T), integrator()
-            ),
-            "Gpl: motor angle -> link angle": motor_to_link_ss(p),
-        },
-        title="Plants (from the physical parameters)",
+        plants,
+        title="Plants (from the physical parameters)" if d.config.params is not None else "Plants",
     )
     figs["bode_controllers"] = plots.bode_plot(
         {"Gc_v": d.velocity.controller.to_tf(), "Gc_p": d.position.controller.to_tf()},

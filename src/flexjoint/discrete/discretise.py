@@ -380,8 +380,8 @@ def sampled_step_metrics(t: np.ndarray, r: np.ndarray) -> tuple[float, float]:
     def f(x: float) -> float:
         return float(np.interp(x, t, r))
 
-    rise, overshoot, _rmax, _tpk, _settling = refine_on_grid(f, t, r, ())
-    return rise, overshoot
+    ref = refine_on_grid(f, t, r, ())
+    return ref.rise_time, ref.overshoot
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,8 @@ __all__ = [
 ]
 
 Progress = Callable[[str], None]
+#: Maps a controller name (e.g. a printed equation ``"4.13"``) to an LTI object.
+Lookup = Callable[[str], Any]
 
 
 def _quiet(msg: str) -> None:
@@ -103,15 +105,21 @@ class AnalysisResult:
 
 
 # --------------------------------------------------------------------------- controllers
-def _controller(where: str, v: Any) -> Any:
+def _controller(where: str, v: Any, lookup: Lookup | None) -> Any:
     from ..factored import parse_factored
-    from ..study.printed import printed_tf
 
     if not isinstance(v, str):
         raise InputError(where, f"must be a printed equation or a factored TF, got {v!r}")
     if "s" in v:
         return parse_factored(v, where).tf()
-    return printed_tf(v)
+    if lookup is None:
+        raise InputError(
+            where,
+            f"{v!r} names a controller: pass lookup= (e.g. the study's printed controllers, "
+            "flexjoint.study.printed.printed_tf, as the command line does) or give a factored "
+            "transfer function",
+        )
+    return lookup(v)
 
 
 def _from_json(where: str, path: Path) -> tuple[Any, Any]:
@@ -130,7 +138,10 @@ def _from_json(where: str, path: Path) -> tuple[Any, Any]:
 
 
 def resolve_controllers(
-    cfg: Any, settings: UncertaintySettings, progress: Progress | None = None
+    cfg: Any,
+    settings: UncertaintySettings,
+    progress: Progress | None = None,
+    lookup: Lookup | None = None,
 ) -> tuple[Any, Any, str]:
     """The velocity and position controllers of the analysis and where they come from.
 
@@ -144,6 +155,11 @@ def resolve_controllers(
         ``controller.json``, relative to ``settings.base_dir``).
     progress : callable, optional
         Receives progress messages.
+    lookup : callable, optional
+        Maps a controller name such as ``"4.13"`` to an LTI object (the command
+        line passes the study's printed controllers,
+        :func:`flexjoint.study.printed.printed_tf`); without it only factored
+        transfer functions and ``json`` are accepted.
 
     Returns
     -------
@@ -156,7 +172,8 @@ def resolve_controllers(
     >>> from flexjoint.robustness.config import parse_uncertainty
     >>> s = parse_uncertainty({"parameters": {}, "controllers": {"velocity": "4.13",
     ...                        "position": "2 (s+1) / (s+10)"}})
-    >>> resolve_controllers(None, s)[2]
+    >>> from flexjoint.study.printed import printed_tf
+    >>> resolve_controllers(None, s, lookup=printed_tf)[2]
     "given: velocity '4.13', position '2 (s+1) / (s+10)'"
     """
     say = progress or _quiet
@@ -184,8 +201,8 @@ def resolve_controllers(
     for k in ("velocity", "position"):
         if k not in c:
             raise InputError(f"uncertainty.controllers.{k}", "missing")
-    Kv = _controller("uncertainty.controllers.velocity", c["velocity"])
-    Kp = _controller("uncertainty.controllers.position", c["position"])
+    Kv = _controller("uncertainty.controllers.velocity", c["velocity"], lookup)
+    Kp = _controller("uncertainty.controllers.position", c["position"], lookup)
     return Kv, Kp, f"given: velocity {c['velocity']!r}, position {c['position']!r}"
 
 
@@ -363,6 +380,7 @@ def analyze(
     figures: bool = True,
     progress: Progress | None = None,
     field_prefix: str = "",
+    lookup: Lookup | None = None,
 ) -> AnalysisResult:
     """Robustness of a nested design over the uncertainty box of an analyze config.
 
@@ -386,6 +404,10 @@ def analyze(
         Receives one-line progress messages.
     field_prefix : str, optional
         Prefix of the field named by errors in the overrides (``"--"`` in the CLI).
+    lookup : callable, optional
+        Maps controller names in ``[uncertainty.controllers]`` (e.g. ``"4.13"``)
+        to LTI objects (the command line passes
+        :func:`flexjoint.study.printed.printed_tf`).
 
     Returns
     -------
@@ -411,7 +433,8 @@ def analyze(
     ... velocity = "4.13"
     ... position = "4.23"
     ... ''')
-    >>> r = analyze(p)
+    >>> from flexjoint.study.printed import printed_tf
+    >>> r = analyze(p, lookup=printed_tf)
     >>> r.n_samples, r.n_stable, r.executor
     (2, 2, 'in-process, serial')
     """
@@ -436,7 +459,7 @@ def analyze(
     box = UncertainBox.from_spec(cfg.params, b.Kt, settings.parameters)
     for line in box.describe():
         say(f"uncertain: {line}")
-    controllers = resolve_controllers(cfg, settings, say)
+    controllers = resolve_controllers(cfg, settings, say, lookup)
     Kv, Kp, origin = controllers
     sets = sample_sets(box, settings)
     total = sum(s.n for s in sets)

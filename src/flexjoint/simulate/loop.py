@@ -93,6 +93,10 @@ class NestedControllers:
 
 def controllers_from_design(d: Any) -> NestedControllers:
     """The controllers of a :class:`flexjoint.design.job.NestedDesign` (Kc included)."""
+    if d.config.params is None:
+        raise InputError(
+            "design.config.params", "the simulation needs the physical joint parameters"
+        )
     return NestedControllers(
         params=d.config.params,
         blocks=d.config.blocks,
