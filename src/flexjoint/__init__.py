@@ -14,7 +14,8 @@ Synthesis (``docs/method.md#synthesis``)
     ``mixsyn(G, w1, w2=None, w3=None)`` weights ``[w1 S; w2 K S; w3 T]`` as
     python-control and MATLAB do; ``hinfsyn(P, nmeas, ncon)``
 LTI helpers
-    ``zpk(k, z, p)``, ``to_zpk(sys)``, ``hinf_norm(sys)``
+    ``Zpk(gain, zeros, poles)`` (the one zero-pole-gain type), ``to_zpk(sys)``,
+    ``hinf_norm(sys)``
 Loops and analysis (``docs/method.md#loops``, ``#metrics``)
     ``LoopBlocks``, ``velocity_loop``, ``position_loop``, ``nested_loop``,
     ``step_metrics``, ``loop_margins``
@@ -28,7 +29,7 @@ Examples
 >>> fj.motorlink_ss(fj.load_parameter_set("comau_axis1")).nstates
 3
 >>> sorted(fj.__all__)[:3]
-['LoopBlocks', 'Specs', 'analyze']
+['LoopBlocks', 'Specs', 'Zpk']
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ _API: dict[str, str] = {
     "weights_from_constraints": "flexjoint.shaping.weights",
     "mixsyn": "flexjoint.synthesis",
     "hinfsyn": "flexjoint.synthesis",
-    "zpk": "flexjoint.lti",
+    "Zpk": "flexjoint.zpk",
     "to_zpk": "flexjoint.lti",
     "hinf_norm": "flexjoint.lti",
     "LoopBlocks": "flexjoint.analysis.loops",
