@@ -19,7 +19,10 @@ Nothing requires ``D12`` or ``D21`` to have full rank, so *singular* problems
 uses LMIs.  The steps, each a named function below:
 
 1. :func:`_scale` — balance states, rescale frequency, ``u`` and ``y``;
-2. :func:`_gamma_lmi` — minimise γ over ``(R, S, γ)`` → ``γ_opt``; then refine:
+2. :func:`_gamma_lmi` — minimise γ over ``(R, S, γ)`` → ``γ_opt``; :func:`_balance`
+   the states on that minimiser (without it the first conditioning step solves
+   for ``R, S`` spanning ~11 decades, ``t ≈ 1e6``, and Clarabel 0.11 stops with
+   a zero step length, "NumericalError"); then refine:
    take a well-conditioned interior solution at ``REFINE_RELAX·γ_opt`` (step 3),
    :func:`_balance` the states on it (``R, S`` span many decades in the plant's
    coordinates when a weight pole sits at 1e-6 rad/s) and minimise again, until
@@ -443,7 +446,10 @@ def solve_lmi(
     sc = _scale(P)
     t0 = time.perf_counter()
     if gamma is None:
-        g_opt, _, _ = _gamma_lmi(sc, None)
+        g_opt, R0, S0 = _gamma_lmi(sc, None)
+        # a first balancing on the minimiser itself, so the conditioning step
+        # below starts in coordinates where R, S are of comparable size
+        sc = _balance(sc, R0, S0)
         # re-balance on a well-conditioned interior solution and minimise again
         # until γ stops improving (weight poles at 1e-6 rad/s need this)
         for _ in range(REFINE_ITERS):
@@ -459,7 +465,8 @@ def solve_lmi(
         g2 = g_opt * float(relax)
     else:
         g_opt = float(gamma)
-        _gamma_lmi(sc, g_opt)
+        _, R0, S0 = _gamma_lmi(sc, g_opt)
+        sc = _balance(sc, R0, S0)
         g1 = g2 = g_opt
         notes.append(f"LMI: feasibility at the user bound γ = {g_opt:.6g} (no minimisation)")
     Rc, Sc = _conditioned_rs(sc, g1)
