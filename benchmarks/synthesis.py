@@ -32,7 +32,7 @@ def ch4_plant():
         73.529 * np.array([1.0, 58.18, 1.455e4]), np.polymul([1.0, 0.3794], [1.0, 112.7, 2.808e4])
     )
     W1 = 0.73472 * control.tf([1.0, 2.857, 4.083], np.polymul([1.0, 0.0003], [1.0, 0.2439]))
-    return mixsyn_plant(1.0536 * Gp, W1, 1 / 1.0487)
+    return mixsyn_plant(1.0536 * Gp, W1, None, 1 / 1.0487)
 
 
 def _time(fn, repeat: int):
@@ -57,14 +57,14 @@ def main() -> None:
 
     t, g = _time(gamma_only, args.repeat)
     rows.append(("flexjoint LMI, gamma step only", t, g, float("nan")))
-    t, r = _time(lambda: hinfsyn(P, "lmi"), args.repeat)
+    t, r = _time(lambda: hinfsyn(P, solver="lmi"), args.repeat)
     rows.append(("flexjoint LMI (verified)", t, r.gamma_opt, r.gamma))
-    t, r = _time(lambda: hinfsyn(P, "central"), args.repeat)
+    t, r = _time(lambda: hinfsyn(P, solver="central"), args.repeat)
     rows.append(("flexjoint central, SciPy (verified)", t, r.gamma_opt, r.gamma))
     if importlib.util.find_spec("slycot") is None:
         print("Slycot not installed: skipping the Riccati solver and python-control hinfsyn")
     else:
-        t, r = _time(lambda: hinfsyn(P, "riccati"), args.repeat)
+        t, r = _time(lambda: hinfsyn(P, solver="riccati"), args.repeat)
         rows.append(("flexjoint Riccati (verified)", t, r.gamma_opt, r.gamma))
         Pr, _ = regularize(P, DEFAULT_EPSILON)
         t, (_, cl, gam, _) = _time(lambda: control.hinfsyn(Pr.P, 1, 1), args.repeat)

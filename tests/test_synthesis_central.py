@@ -103,11 +103,11 @@ def _max_rel_response_error(K1, K2, w) -> float:
 def test_central_ch4_matches_lmi_and_has_the_study_structure(kind):
     Gp = ch4_plant(kind)
     W1, W2 = ch4_weights()
-    P = mixsyn_plant(1.0536 * Gp, W1, W2)
-    r_c = hinfsyn(P, "central")
+    P = mixsyn_plant(1.0536 * Gp, W1, None, W2)
+    r_c = hinfsyn(P, solver="central")
     # "lmi-central": γ_opt from the LMI solver (independent method), then the
     # central controller at relax·γ_opt(LMI)
-    r_l = hinfsyn(P, "lmi-central")
+    r_l = hinfsyn(P, solver="lmi-central")
     K = r_c.controller
     print(
         f"\nch4 ({kind}): central gamma_opt = {r_c.gamma_opt:.8f} (achieved {r_c.gamma:.6f}, "
@@ -141,7 +141,7 @@ def test_central_ch4_matches_sb10ad_gamma_and_controller():
     from flexjoint.synthesis.riccati import solve_riccati
 
     W1, W2 = ch4_weights()
-    P = mixsyn_plant(1.0536 * ch4_plant("physics"), W1, W2)
+    P = mixsyn_plant(1.0536 * ch4_plant("physics"), W1, None, W2)
     s_c = solve_central(P)
     s_r = solve_riccati(P, gamma=s_c.gamma_design)  # same γ, same ε
     g_r = solve_riccati(P).gamma_opt
@@ -164,7 +164,7 @@ def test_central_runs_without_slycot():
         "G = 1.0536 * control.tf(73.529 * np.array([1.0, 58.18, 1.455e4]),\n"
         "    np.polymul([1.0, 0.3794], [1.0, 112.7, 2.808e4]))\n"
         "W1 = 0.73472 * control.tf([1.0, 2.857, 4.083], np.polymul([1.0, 3e-4], [1.0, 0.2439]))\n"
-        "r = mixsyn(G, W1, 1 / 1.0487, solver='central')\n"
+        "r = mixsyn(G, W1, None, 1 / 1.0487, solver='central')\n"
         "assert r.verification.passed and is_stable(r.controller)\n"
         "print(f'ok {r.gamma_opt:.8f}')\n"
     )
@@ -180,8 +180,8 @@ def test_central_runs_without_slycot():
 # ------------------------------------------------------------ regular problems
 def test_central_textbook_regular_matches_lmi():
     G, W1, W3 = textbook_problem()
-    r_c = mixsyn(G, W1, None, W3, solver="central")
-    r_l = mixsyn(G, W1, None, W3, solver="lmi")
+    r_c = mixsyn(G, W1, W3, solver="central")
+    r_l = mixsyn(G, W1, W3, solver="lmi")
     print(f"\ntextbook: central {r_c.gamma_opt:.6f}, LMI {r_l.gamma_opt:.6f}")
     assert_allclose(r_c.gamma_opt, r_l.gamma_opt, rtol=LMI_RTOL)
     assert not any("rank deficient" in n for n in r_c.notes)  # no ε needed
@@ -193,7 +193,7 @@ def test_central_textbook_regular_matches_python_control():
     from slycot import sb10ad
 
     G, W1, W3 = textbook_problem()
-    P = mixsyn_plant(G, W1, None, W3)
+    P = mixsyn_plant(G, W1, W3)
     _, _, gam_pc, _ = control.hinfsyn(P.P, 1, 1)  # python-control + SB10AD
     s_c = solve_central(P)
     A, B, C, D = (np.asarray(M, dtype=float) for M in (P.P.A, P.P.B, P.P.C, P.P.D))
@@ -208,8 +208,8 @@ def test_central_textbook_regular_matches_python_control():
 
 def test_central_general_d11_plant_matches_lmi():
     P = random_regular_plant()
-    r_c = hinfsyn(P, "central")
-    r_l = hinfsyn(P, "lmi")
+    r_c = hinfsyn(P, solver="central")
+    r_l = hinfsyn(P, solver="lmi")
     print(f"\nrandom plant (D11 full): central {r_c.gamma_opt:.6f}, LMI {r_l.gamma_opt:.6f}")
     assert_allclose(r_c.gamma_opt, r_l.gamma_opt, rtol=LMI_RTOL)
     assert r_c.verification.passed
@@ -237,7 +237,7 @@ def position_plant():
 
     Gp = ch4_plant("physics")
     W1, W2 = ch4_weights()
-    Kc = Zpk.from_lti(hinfsyn(mixsyn_plant(1.0536 * Gp, W1, W2), "central").controller)
+    Kc = Zpk.from_lti(hinfsyn(mixsyn_plant(1.0536 * Gp, W1, None, W2), solver="central").controller)
     fast = max(abs(p) for p in Kc.poles)
     Kv = scale(replace_fast_pole(integrator_from_lowest_pole(Kc), fast, 800.0), 1.2)
     loop = velocity_loop(Gp, Kv.ss(), LoopBlocks(Kt=1.0536))
@@ -253,10 +253,10 @@ def position_weights():
 def test_central_position_problem_via_delta_shift(position_plant):
     Gpos, Kv = position_plant
     W1, W2 = position_weights()
-    P = mixsyn_plant(Gpos, W1, W2)
+    P = mixsyn_plant(Gpos, W1, None, W2)
     assert np.min(np.abs(np.linalg.eigvals(P.P.A))) < 1e-9  # the integrator is there
-    r = hinfsyn(P, "central")
-    r_fine = hinfsyn(P, "central", delta=DEFAULT_DELTA / 10)
+    r = hinfsyn(P, solver="central")
+    r_fine = hinfsyn(P, solver="central", delta=DEFAULT_DELTA / 10)
     print(
         f"\nposition: Kv = {Kv.describe()}\n"
         f"  gamma_opt = {r.gamma_opt:.8f} (δ = {DEFAULT_DELTA:g}), "
@@ -277,14 +277,14 @@ def test_central_position_large_delta_fails_verification_on_original_plant(posit
     Gpos, _ = position_plant
     W1, W2 = position_weights()
     with pytest.raises(VerificationError, match="central controller failed its own verification"):
-        hinfsyn(mixsyn_plant(Gpos, W1, W2), "central", delta=1e-2)
+        hinfsyn(mixsyn_plant(Gpos, W1, None, W2), solver="central", delta=1e-2)
 
 
 def test_shift_marginal_modes_moves_the_integrator_in_a_and_in_a_minus_b1c2():
     # the Y-Riccati assumption concerns A − B1 D21⁻¹ C2 too (D21 = 1 here)
     from flexjoint.lti import zpk
 
-    P = mixsyn_plant(zpk(5.0, [-2.0], [0.0, -1.0, -10.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    P = mixsyn_plant(zpk(5.0, [-2.0], [0.0, -1.0, -10.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     d = 1e-4
     Ps, notes = shift_marginal_modes(P, d)
     assert len(notes) == 1
@@ -300,22 +300,22 @@ def test_shift_marginal_modes_moves_the_integrator_in_a_and_in_a_minus_b1c2():
 def test_central_gamma_below_optimum_raises():
     W1, W2 = ch4_weights()
     with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
-        mixsyn(1.0536 * ch4_plant("printed"), W1, W2, solver="central", gamma=0.9)
+        mixsyn(1.0536 * ch4_plant("printed"), W1, None, W2, solver="central", gamma=0.9)
 
 
 def test_central_delta_out_of_range_raises():
     W1, W2 = ch4_weights()
-    P = mixsyn_plant(1.0536 * ch4_plant("printed"), W1, W2)
+    P = mixsyn_plant(1.0536 * ch4_plant("printed"), W1, None, W2)
     with pytest.raises(InputError, match=r"delta: must lie in \[1e-08, 0.01\]"):
-        hinfsyn(P, "central", delta=0.5)
+        hinfsyn(P, solver="central", delta=0.5)
     with pytest.raises(InputError, match=r"delta: must lie in"):
         shift_marginal_modes(P, delta=0.0)
 
 
 def test_hinfsyn_unknown_solver_raises():
     W1, W2 = ch4_weights()
-    P = mixsyn_plant(1.0536 * ch4_plant("printed"), W1, W2)
+    P = mixsyn_plant(1.0536 * ch4_plant("printed"), W1, None, W2)
     with pytest.raises(
         InputError, match=r"solver: must be 'lmi' or 'riccati' \(or 'central', 'lmi-central'\)"
     ):
-        hinfsyn(P, "glover")
+        hinfsyn(P, solver="glover")

@@ -21,7 +21,7 @@ GAMMA_RTOL = 1e-4
 
 def test_lmi_ch4_singular_gamma_and_verification(ch4_problem):
     G, W1, W2 = ch4_problem
-    r = mixsyn(G, W1, W2, solver="lmi", relax=1.02)
+    r = mixsyn(G, W1, None, W2, solver="lmi", relax=1.02)
     print(
         f"\nLMI ch4: gamma_opt = {r.gamma_opt:.7f}, achieved = {r.gamma:.7f}, "
         f"solve {r.solve_time:.3f} s"
@@ -37,7 +37,7 @@ def test_lmi_ch4_singular_gamma_and_verification(ch4_problem):
 @pytest.mark.parametrize("relax", [1.01, 1.05])
 def test_lmi_ch4_relax_bounds_the_achieved_norm(relax, ch4_problem):
     G, W1, W2 = ch4_problem
-    r = mixsyn(G, W1, W2, relax=relax)
+    r = mixsyn(G, W1, None, W2, relax=relax)
     assert r.gamma <= relax * r.gamma_opt * (1 + NORM_RTOL)
     assert r.verification.gamma_bound == pytest.approx(relax * r.gamma_opt, rel=1e-12)
 
@@ -45,12 +45,12 @@ def test_lmi_ch4_relax_bounds_the_achieved_norm(relax, ch4_problem):
 def test_lmi_user_gamma_below_optimum_raises(ch4_problem):
     G, W1, W2 = ch4_problem
     with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
-        mixsyn(G, W1, W2, gamma=0.9)
+        mixsyn(G, W1, None, W2, gamma=0.9)
 
 
 def test_lmi_user_gamma_above_optimum_meets_it(ch4_problem):
     G, W1, W2 = ch4_problem
-    r = mixsyn(G, W1, W2, gamma=1.1)
+    r = mixsyn(G, W1, None, W2, gamma=1.1)
     assert r.gamma <= 1.1 * (1 + NORM_RTOL)
     assert r.verification.passed
 
@@ -68,7 +68,7 @@ def test_hinfsyn_unstabilisable_plant_raises():
 
 def test_hinfsyn_bad_arguments_raise(ch4_problem):
     G, W1, W2 = ch4_problem
-    P = mixsyn_plant(G, W1, W2)
+    P = mixsyn_plant(G, W1, None, W2)
     with pytest.raises(InputError, match=r"relax: must lie in \[1.0005, 2\]"):
         hinfsyn(P, relax=1.0)
     with pytest.raises(InputError, match="solver: must be 'lmi' or 'riccati'"):
@@ -81,7 +81,7 @@ def test_lmi_biproper_plant_d22_nonzero():
     # G = (s + 2)/(s + 1) has D = 1, so D22 = -1; the solver absorbs it exactly
     G = zpk(1.0, [-2.0], [-1.0])
     W1 = zpk(0.5, [-1.0], [-1e-2])
-    P = mixsyn_plant(G, W1, 0.5)
+    P = mixsyn_plant(G, W1, None, 0.5)
     assert P.partition()["D22"][0, 0] == -1.0
     r = hinfsyn(P)
     assert r.verification.passed
@@ -91,7 +91,7 @@ def test_lmi_biproper_plant_d22_nonzero():
 def test_hinfsyn_failed_verification_is_raised(monkeypatch, ch4_problem):
     # a solver that returns a destabilising controller must never get through
     G, W1, W2 = ch4_problem
-    P = mixsyn_plant(G, W1, W2)
+    P = mixsyn_plant(G, W1, None, W2)
     bad = lmi_mod.LmiSolution(
         controller=control.ss([], [], [], [[-100.0]]),
         gamma_opt=0.95,
@@ -106,7 +106,7 @@ def test_hinfsyn_failed_verification_is_raised(monkeypatch, ch4_problem):
 
 def test_lmi_result_summary_mentions_gammas(ch4_problem):
     G, W1, W2 = ch4_problem
-    text = mixsyn(G, W1, W2).summary()
+    text = mixsyn(G, W1, None, W2).summary()
     assert "gamma_opt = 0.9535" in text and "verification: stable" in text
 
 
@@ -122,7 +122,7 @@ def test_lmi_ch2_plant_with_integrator():
     # plant (2.28), W1 of (2.33) made W1mod with λ = 0.01·ωc = 0.0179, W2mod = 1/1.0487
     G = zpk(200.0, np.roots([1.0, 40.5, 5e4]), [0.0, -1.0, -260.9, -268.3])
     W1 = 0.73472 * control.tf([1.0, 0.165, 0.01361], np.polymul([1.0, 0.0179], [1.0, 1e-6]))
-    r = mixsyn(G, W1, 1 / 1.0487)
+    r = mixsyn(G, W1, None, 1 / 1.0487)
     print(f"\nLMI ch2: gamma_opt = {r.gamma_opt:.7f}, achieved = {r.gamma:.7f}")
     assert r.verification.stable and r.verification.passed
     assert_allclose(r.gamma_opt, CH2_GAMMA_PERTURBED, rtol=CH2_RTOL)
@@ -139,10 +139,10 @@ def test_lmi_path_needs_no_slycot():
         "from flexjoint.lti import zpk\n"
         "from flexjoint.errors import FlexjointError\n"
         "from flexjoint.synthesis import mixsyn\n"
-        "r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)\n"
+        "r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)\n"
         "assert r.verification.passed\n"
         "try:\n"
-        "    mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5, solver='riccati')\n"
+        "    mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5, solver='riccati')\n"
         "except FlexjointError as e:\n"
         "    assert 'flexjoint[slicot]' in str(e)\n"
         "else:\n"

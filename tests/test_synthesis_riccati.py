@@ -45,8 +45,8 @@ def textbook_problem():
 @pytest.mark.slycot
 def test_riccati_matches_lmi_on_ch4_singular(ch4_problem):
     G, W1, W2 = ch4_problem
-    r_lmi = mixsyn(G, W1, W2, solver="lmi")
-    r_ric = mixsyn(G, W1, W2, solver="riccati")
+    r_lmi = mixsyn(G, W1, None, W2, solver="lmi")
+    r_ric = mixsyn(G, W1, None, W2, solver="riccati")
     print(
         f"\nch4: LMI gamma_opt = {r_lmi.gamma_opt:.8f} (achieved {r_lmi.gamma:.6f}), "
         f"Riccati gamma_opt = {r_ric.gamma_opt:.8f} (achieved {r_ric.gamma:.6f}), "
@@ -63,7 +63,7 @@ def test_riccati_matches_lmi_on_ch4_singular(ch4_problem):
 @pytest.mark.slycot
 def test_riccati_epsilon_range_gives_same_gamma(ch4_problem):
     G, W1, W2 = ch4_problem
-    P = mixsyn_plant(G, W1, W2)
+    P = mixsyn_plant(G, W1, None, W2)
     gams = [solve_riccati(P, epsilon=e).gamma_opt for e in (1e-4, 1e-3, 1e-2)]
     print(f"\nch4 Riccati gamma_opt for eps 1e-4, 1e-3, 1e-2: {gams}")
     assert_allclose(gams, gams[1], rtol=EPS_RTOL)  # SPEC §5 notes
@@ -72,11 +72,11 @@ def test_riccati_epsilon_range_gives_same_gamma(ch4_problem):
 @pytest.mark.slycot
 def test_regular_textbook_problem_against_python_control():
     G, W1, W3 = textbook_problem()
-    P = mixsyn_plant(G, W1, None, W3)
+    P = mixsyn_plant(G, W1, W3)
     assert np.linalg.matrix_rank(P.partition()["D12"]) == 1  # regular: no ε needed
     _, _, gam_pc, _ = control.hinfsyn(P.P, 1, 1)  # independent: python-control + SB10AD
-    r_lmi = mixsyn(G, W1, None, W3, solver="lmi")
-    r_ric = mixsyn(G, W1, None, W3, solver="riccati")
+    r_lmi = mixsyn(G, W1, W3, solver="lmi")
+    r_ric = mixsyn(G, W1, W3, solver="riccati")
     print(
         f"\ntextbook: python-control {gam_pc:.6f}, LMI {r_lmi.gamma_opt:.6f}, "
         f"Riccati {r_ric.gamma_opt:.6f}"
@@ -90,7 +90,7 @@ def test_regular_textbook_problem_against_python_control():
 
 def test_riccati_without_slycot_raises_clear_error(monkeypatch, ch4_problem):
     G, W1, W2 = ch4_problem
-    P = mixsyn_plant(G, W1, W2)
+    P = mixsyn_plant(G, W1, None, W2)
     monkeypatch.setitem(sys.modules, "slycot", None)  # makes `import slycot` fail
     with pytest.raises(FlexjointError, match=r"pip install flexjoint\[slicot\]"):
         solve_riccati(P)
@@ -99,20 +99,20 @@ def test_riccati_without_slycot_raises_clear_error(monkeypatch, ch4_problem):
 def test_regularize_epsilon_out_of_range_raises(ch4_problem):
     G, W1, W2 = ch4_problem
     with pytest.raises(InputError, match=r"epsilon: must lie in \[1e-08, 0.1\]"):
-        regularize(mixsyn_plant(G, W1, W2), epsilon=0.5)
+        regularize(mixsyn_plant(G, W1, None, W2), epsilon=0.5)
 
 
 def test_regularize_adds_eps_u_only_when_needed(ch4_problem):
     G, W1, W2 = ch4_problem
-    Pr, notes = regularize(mixsyn_plant(G, W1, W2), epsilon=1e-3)
+    Pr, notes = regularize(mixsyn_plant(G, W1, None, W2), epsilon=1e-3)
     assert Pr.z_names[-1] == "eps u" and len(notes) == 1
     assert_allclose(Pr.partition()["D12"][-1], [1e-3])
-    Pt = mixsyn_plant(*textbook_problem()[:2], None, 1.0)
+    Pt = mixsyn_plant(*textbook_problem()[:2], 1.0)
     assert regularize(Pt)[0] is Pt
     # a plant whose D21 is zero gets measurement noise ε v as well
     Gs = zpk(1.0, [], [-1.0])
     Pn, notes2 = regularize(
-        mixsyn_plant(Gs, 1.0, 1.0).__class__.from_ss(
+        mixsyn_plant(Gs, 1.0, None, 1.0).__class__.from_ss(
             control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]], [[0.0, 0.0], [0.0, 0.0]]), 1, 1
         )
     )
@@ -125,7 +125,7 @@ def test_riccati_user_gamma_below_optimum_raises(ch4_problem):
 
     G, W1, W2 = ch4_problem
     with pytest.raises(SynthesisError, match=r"no controller achieves ‖Tzw‖∞ < γ = 0.9"):
-        mixsyn(G, W1, W2, solver="riccati", gamma=0.9)
+        mixsyn(G, W1, None, W2, solver="riccati", gamma=0.9)
 
 
 @pytest.mark.slycot
@@ -138,4 +138,4 @@ def test_riccati_ch2_integrator_is_rejected_clearly():
     G = zpk(200.0, np.roots([1.0, 40.5, 5e4]), [0.0, -1.0, -260.9, -268.3])
     W1 = 0.73472 * control.tf([1.0, 0.165, 0.01361], np.polymul([1.0, 0.0179], [1.0, 1e-6]))
     with pytest.raises(SynthesisError, match="SB10AD.*full row rank"):
-        mixsyn(G, W1, 1 / 1.0487, solver="riccati")
+        mixsyn(G, W1, None, 1 / 1.0487, solver="riccati")

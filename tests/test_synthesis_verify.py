@@ -65,7 +65,7 @@ def test_verify_hidden_unstable_mode_detected():
     # controller with an unstable pole cancelled by a zero: invisible in Tzw's
     # transfer function, visible in the closed-loop A-matrix
     G = zpk(1.0, [], [-1.0])
-    P = mixsyn_plant(G, zpk(0.5, [-1.0], [-1e-2]), 0.5)
+    P = mixsyn_plant(G, zpk(0.5, [-1.0], [-1e-2]), None, 0.5)
     K = control.ss([[1.0]], [[1.0]], [[0.0]], [[1.0]])  # pole at +1, unobservable
     v = verify(P, K, 100.0)
     assert not v.stable and np.max(v.closed_loop_poles.real) > 0.5

@@ -383,7 +383,7 @@ def _design_loop(
     progress(f"{name} loop: H-infinity synthesis ({cfg.solver})")
     W1m = spec.w1mod()
     try:
-        res = mixsyn(Gsyn, W1m, spec.W2, spec.W3, solver=cfg.solver, relax=cfg.relax)
+        res = mixsyn(Gsyn, W1m, spec.W3, spec.W2, solver=cfg.solver, relax=cfg.relax)
     except FlexjointError as exc:
         raise FlexjointError(f"{name} loop synthesis ({cfg.solver}): {exc}") from exc
     log.append(

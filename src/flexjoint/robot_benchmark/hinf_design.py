@@ -190,7 +190,7 @@ def design_benchmark_controller(
         num, den = control.pade(delay, pade_order)
         G = control.series(G, control.ss(control.tf(num, den)))
     Gs = control.ss(control.series(W1, G))
-    res = hinfsyn(loop_shaping_plant(Gs), "central", relax=relax)
+    res = hinfsyn(loop_shaping_plant(Gs), solver="central", relax=relax)
     K_ct = -control.ss(control.series(res.controller, W1))
     notes = list(res.notes)
     with warnings.catch_warnings(record=True) as caught:

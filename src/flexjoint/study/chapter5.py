@@ -363,7 +363,7 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
     W1m = w1mod(ws_weight(c.S0_bound, OMEGA1_V5, c.Sp0), 1, LAMBDA_FACTOR * c.omega_c)
     label = f"{PRINTED} × Kt·Gs·Gf = {kt:.5g}; W1mod = W1(5.4)·s/(s+λ), W2mod = 1/Tp0"
     try:
-        res = mixsyn(G, W1m, 1.0 / c.Tp0, solver="central")
+        res = mixsyn(G, W1m, None, 1.0 / c.Tp0, solver="central")
     except (SynthesisError, VerificationError) as exc:
         rec = SynthesisRecord("5.2", label, "1/Tp0", "central", False, attempts=(str(exc),))
         pc = printed_claim("5.4", "kc")

@@ -588,7 +588,7 @@ def _shift_integrators(G: control.LTI, eps: float) -> control.StateSpace | None:
 def _solve(G, W1, W2, solver):
     from ..synthesis import mixsyn
 
-    return mixsyn(G, W1, W2, solver=solver)
+    return mixsyn(G, W1, None, W2, solver=solver)
 
 
 def run_synthesis(

@@ -1,5 +1,10 @@
 """H-infinity synthesis: generalised plants, LMI and Riccati solvers, verification.
 
+Conventions follow python-control and MATLAB: ``hinfsyn(P, nmeas, ncon)`` on a
+generalised plant, ``mixsyn(G, w1, w2, w3)`` with ``w1`` on ``S``, ``w2`` on
+``K S`` and ``w3`` on ``T`` (the study's ``W2`` on ``T`` is the ``w3`` slot; see
+``docs/method.md``, section "Weight naming").
+
 Solvers (``hinfsyn(P, solver=...)``): ``"lmi"`` (cvxpy + Clarabel), ``"riccati"``
 (SLICOT SB10AD via the optional Slycot), ``"central"`` (the same Glover–Doyle
 central controller on SciPy only, :mod:`.central`) and ``"lmi-central"`` (γ_opt
@@ -15,6 +20,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import control
 import numpy as np
 import scipy.linalg as la
 
@@ -46,6 +52,26 @@ RELAX_RANGE = (1.0005, 2.0)
 PBH_RTOL = 1e-9
 
 
+def _as_generalized_plant(P: Any, nmeas: int | None, ncon: int | None) -> GeneralizedPlant:
+    """``P`` as a :class:`GeneralizedPlant` (python-control's ``(P, nmeas, ncon)``)."""
+    for name, v in (("nmeas", nmeas), ("ncon", ncon)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer))):
+            raise InputError(name, f"must be a positive integer, got {v!r}")
+    if isinstance(P, GeneralizedPlant):
+        for name, v, have in (("nmeas", nmeas, P.nmeas), ("ncon", ncon, P.ncon)):
+            if v is not None and int(v) != have:
+                raise InputError(name, f"must match the GeneralizedPlant ({have}), got {v}")
+        return P
+    if isinstance(P, control.StateSpace) and nmeas is not None and ncon is not None:
+        return GeneralizedPlant.from_ss(P, nmeas=int(nmeas), ncon=int(ncon))
+    got = type(P).__name__
+    if isinstance(P, control.StateSpace):
+        got = "a StateSpace without nmeas and ncon"
+    raise InputError(
+        "P", f"must be a GeneralizedPlant, or a control.StateSpace with nmeas and ncon; got {got}"
+    )
+
+
 def check_stabilizable(P: GeneralizedPlant) -> None:
     """Raise :class:`SynthesisError` unless ``(A, B2)`` is stabilisable and
     ``(C2, A)`` detectable.
@@ -59,7 +85,7 @@ def check_stabilizable(P: GeneralizedPlant) -> None:
     Examples
     --------
     >>> from flexjoint.lti import zpk
-    >>> check_stabilizable(mixsyn_plant(zpk(1.0, [], [0.0]), zpk(1.0, [-1.0], [-1e-3]), 1.0))
+    >>> check_stabilizable(mixsyn_plant(zpk(1.0, [], [0.0]), zpk(1.0, [-1.0], [-1e-3]), None, 1.0))
     """
     b = P.partition()
     A, B2, C2 = b["A"], b["B2"], b["C2"]
@@ -82,9 +108,11 @@ def check_stabilizable(P: GeneralizedPlant) -> None:
 
 
 def hinfsyn(
-    P: GeneralizedPlant,
-    solver: str = "lmi",
+    P: GeneralizedPlant | control.StateSpace,
+    nmeas: int | None = None,
+    ncon: int | None = None,
     *,
+    solver: str = "lmi",
     relax: float = 1.02,
     epsilon: float | None = None,
     gamma: float | None = None,
@@ -92,9 +120,19 @@ def hinfsyn(
 ) -> HinfResult:
     """Full-order H-infinity controller for a generalised plant, verified.
 
+    Called as python-control's ``control.hinfsyn(P, nmeas, ncon)``: ``P`` has
+    inputs ``[w; u]`` and outputs ``[z; y]``, the last ``ncon`` inputs being
+    controls and the last ``nmeas`` outputs measurements; the controller is
+    ``u = K y``.  Unlike python-control the result is a verified
+    :class:`HinfResult`, not a tuple.
+
     Parameters
     ----------
-    P : GeneralizedPlant
+    P : GeneralizedPlant or control.StateSpace
+        The generalised plant.  A ``StateSpace`` needs ``nmeas`` and ``ncon``.
+    nmeas, ncon : int, optional
+        Numbers of measurements and controls (python-control's order); for a
+        :class:`GeneralizedPlant` they may be omitted and must match it if given.
     solver : {"lmi", "riccati", "central", "lmi-central"}
         ``"lmi"`` (cvxpy + Clarabel, handles singular problems), ``"riccati"``
         (SLICOT SB10AD via Slycot; singular problems get an ε regularisation),
@@ -135,12 +173,18 @@ def hinfsyn(
     Examples
     --------
     >>> from flexjoint.lti import zpk
-    >>> r = hinfsyn(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
+    >>> r = hinfsyn(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5))
     >>> r.verification.stable, r.controller.nstates
     (True, 2)
+
+    python-control's calling convention on a raw state-space plant:
+
+    >>> p = control.ss(-1, [[1, 1]], [[1], [1]], [[0, 1], [1, 0]])
+    >>> K = hinfsyn(p, 1, 1).controller
+    >>> round(float(np.real(control.dcgain(K))), 3)
+    -0.333
     """
-    if not isinstance(P, GeneralizedPlant):
-        raise InputError("P", f"must be a GeneralizedPlant, got {type(P).__name__}")
+    P = _as_generalized_plant(P, nmeas, ncon)
     if solver not in SOLVERS:
         raise InputError(
             "solver", f"must be 'lmi' or 'riccati' (or 'central', 'lmi-central'), got {solver!r}"
@@ -264,17 +308,43 @@ def _solve_central(
 
 
 def mixsyn(
-    G: Any, W1: Any, W2: Any = None, W3: Any = None, solver: str = "lmi", **kw: Any
+    G: Any, w1: Any, w2: Any = None, w3: Any = None, *, solver: str = "lmi", **kw: Any
 ) -> HinfResult:
-    """Mixed-sensitivity design ``min ‖[W1 S; W2 T; W3 K S]‖∞`` (SPEC §5).
+    """Mixed-sensitivity design ``min ‖[w1 S; w2 K S; w3 T]‖∞``, verified.
 
-    Builds :func:`mixsyn_plant` and calls :func:`hinfsyn` (keywords pass through).
+    The weights are positional exactly as in python-control's
+    ``control.mixsyn(g, w1, w2, w3)`` (and MATLAB's ``mixsyn``): ``w1`` on the
+    sensitivity ``S``, ``w2`` on the control effort ``K S``, ``w3`` on the
+    complementary sensitivity ``T``.  The study's ``W2`` (on ``T``) is
+    therefore passed as ``w3``: the chapter-4 design is
+    ``mixsyn(G, W1mod, None, W2mod)``; ``docs/method.md`` (section
+    "Weight naming") maps the study's names to these slots.
+
+    Builds :func:`mixsyn_plant` and calls :func:`hinfsyn` (``solver`` and the
+    other keywords pass through).
+
+    Parameters
+    ----------
+    G : control.TransferFunction or control.StateSpace
+        SISO plant.
+    w1 : LTI or float
+        Weight on ``S``.
+    w2, w3 : LTI or float, optional
+        Weights on ``K S`` and on ``T``.
+    solver : str
+        See :func:`hinfsyn`.
+    **kw
+        ``relax``, ``epsilon``, ``gamma``, ``delta`` of :func:`hinfsyn`.
+
+    Returns
+    -------
+    HinfResult
 
     Examples
     --------
     >>> from flexjoint.lti import zpk
-    >>> r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     >>> r.plant.z_names
-    ('W1 S', 'W2 T')
+    ('w1 S', 'w3 T')
     """
-    return hinfsyn(mixsyn_plant(G, W1, W2, W3), solver, **kw)
+    return hinfsyn(mixsyn_plant(G, w1, w2, w3), solver=solver, **kw)

@@ -373,7 +373,7 @@ def shift_marginal_modes(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> P = mixsyn_plant(zpk(1.0, [], [0.0, -1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> P = mixsyn_plant(zpk(1.0, [], [0.0, -1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     >>> Ps, notes = shift_marginal_modes(P, 1e-4)
     >>> sorted(np.round(np.linalg.eigvals(Ps.P.A).real, 6).tolist())
     [-1.0, -0.001, -0.0001]
@@ -438,7 +438,7 @@ def central_controller(P: GeneralizedPlant, gamma: float) -> control.StateSpace:
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5, 0.1)
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.1, 0.5)
     >>> central_controller(P, 1.0).nstates
     2
     """
@@ -509,7 +509,8 @@ def solve_central(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> sol = solve_central(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
+    >>> sol = solve_central(P)
     >>> bool(0.4 < sol.gamma_opt < 1.0), sol.controller.nstates
     (True, 2)
     """

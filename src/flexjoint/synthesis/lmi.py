@@ -436,7 +436,7 @@ def solve_lmi(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> sol = solve_lmi(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
+    >>> sol = solve_lmi(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5))
     >>> sol.controller.nstates, bool(0.4 < sol.gamma_opt < 1.0)
     (2, True)
     """

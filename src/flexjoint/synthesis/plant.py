@@ -1,20 +1,25 @@
-"""Generalised plants for H-infinity synthesis (mixed-sensitivity, SPEC §4–§5).
+"""Generalised plants for H-infinity synthesis (mixed sensitivity, (1.26)).
 
-The mixed-sensitivity problem minimises ``‖[W1 S; W2 T; W3 K S]‖∞`` (1.8–1.9).
-:func:`mixsyn_plant` builds the generalised plant ``M`` of (1.26) in state space
-with the standard ``augw`` structure::
+Weights are positional as in python-control's ``control.mixsyn(g, w1, w2, w3)``
+and MATLAB's ``mixsyn(G, W1, W2, W3)``: ``w1`` on ``S``, ``w2`` on ``K S``,
+``w3`` on ``T``.  The study writes the problem as ``‖[W1 S; W2 T; W3 K S]‖∞``
+(1.8–1.9), so its ``W2`` (on ``T``) goes to the ``w3`` slot here and its ``W3``
+(on ``K S``) to the ``w2`` slot; ``docs/method.md`` (section "Weight naming")
+gives the full mapping.  :func:`mixsyn_plant` builds
+the generalised plant ``M`` of (1.26) in state space with the ``augw``
+structure, outputs in python-control's order::
 
-    z1 = W1 (w - G u)        (weighted error  -> W1 S w)
-    z2 = W2 G u              (weighted output -> W2 T w)
-    z3 = W3 u                (weighted effort -> W3 K S w, optional)
+    z1 = w1 (w - G u)        (weighted error  -> w1 S w)
+    z2 = w2 u                (weighted effort -> w2 K S w, optional)
+    z3 = w3 G u              (weighted output -> w3 T w, optional)
     y  = w - G u             (measured error, controller u = K y)
 
 The weights must be proper and stable: an unstable weight mode is driven by the
 loop but never fed back to ``y``, so no controller can stabilise it.  The study
-therefore replaces ``W1`` (pole at 0) by ``W1mod = W1 s/(s+λ)`` and the improper
-``W2 = (s+a)²/Tp0`` by ``W2mod = 1/Tp0`` (1.27–1.28).  :func:`pd_weight` puts
-PD factors back (Matlab's ``sderiv`` step) with one fast pole per factor, which
-is what keeps the weighted channel proper.
+therefore replaces its ``W1`` (pole at 0) by ``W1mod = W1 s/(s+λ)`` and its
+improper ``W2 = (s+a)²/Tp0`` by ``W2mod = 1/Tp0`` (1.27–1.28).  :func:`pd_weight`
+puts PD factors back (Matlab's ``sderiv`` step) with one fast pole per factor,
+which is what keeps the weighted channel proper.
 """
 
 from __future__ import annotations
@@ -47,11 +52,11 @@ class GeneralizedPlant:
     nmeas, ncon : int
         Numbers of measurements and controls.
     z_names : tuple of str
-        Names of the performance outputs, e.g. ``("W1 S", "W2 T")``.
+        Names of the performance outputs, e.g. ``("w1 S", "w3 T")``.
     G : control.LTI or None
         The plant the weights were wrapped around (``None`` for a raw plant).
     weights : dict
-        Weight name -> LTI object actually used (e.g. ``{"W1": ..., "W2": ...}``).
+        Weight name -> LTI object actually used (e.g. ``{"w1": ..., "w3": ...}``).
 
     Examples
     --------
@@ -170,27 +175,37 @@ def _static(D: np.ndarray) -> control.StateSpace:
     return control.ss(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D)
 
 
-def mixsyn_plant(G: Any, W1: Any, W2: Any = None, W3: Any = None) -> GeneralizedPlant:
-    """Mixed-sensitivity generalised plant for ``z = [W1 S; W2 T; W3 K S] w``.
+def mixsyn_plant(G: Any, w1: Any, w2: Any = None, w3: Any = None) -> GeneralizedPlant:
+    """Mixed-sensitivity generalised plant for ``z = [w1 S; w2 K S; w3 T] w``.
+
+    The weights are positional exactly as in python-control's
+    ``control.augw(g, w1, w2, w3)`` / ``control.mixsyn``: ``w1`` weights the
+    sensitivity ``S``, ``w2`` the control effort ``K S`` and ``w3`` the
+    complementary sensitivity ``T``.  The study's ``W2`` (on ``T``, e.g.
+    ``W2mod = 1/Tp0``) is therefore passed as ``w3``:
+    ``mixsyn_plant(G, W1mod, None, W2mod)``; see ``docs/method.md``, section
+    "Weight naming".
 
     Parameters
     ----------
     G : control.TransferFunction or control.StateSpace
         SISO plant (may have poles on or right of the imaginary axis, as long as
         a minimal realisation is used; it is made minimal here).
-    W1 : LTI or float
-        Proper, stable sensitivity weight (e.g. ``W1mod``).
-    W2 : LTI or float, optional
-        Proper, stable complementary weight (e.g. ``W2mod = 1/Tp0``).
-    W3 : LTI or float, optional
-        Proper, stable control weight.  Without it ``D12`` is rank deficient
-        (a *singular* problem), which the LMI solver handles directly.
+    w1 : LTI or float
+        Proper, stable weight on ``S`` (e.g. the study's ``W1mod``).
+    w2 : LTI or float, optional
+        Proper, stable weight on ``K S`` (control effort).  Without it ``D12``
+        is rank deficient (a *singular* problem), which the LMI solver handles
+        directly.
+    w3 : LTI or float, optional
+        Proper, stable weight on ``T`` (e.g. the study's ``W2mod = 1/Tp0``).
 
     Returns
     -------
     GeneralizedPlant
-        Inputs ``[w, u]``, outputs ``[z1, (z2), (z3), y]``, states ordered
-        ``[G, W1, W2, W3]`` and balanced with :func:`flexjoint.lti.ssbal`.
+        Inputs ``[w, u]``, outputs ``[z1, (z2), (z3), y]`` named
+        ``"w1 S"``, ``"w2 KS"``, ``"w3 T"``, states ordered ``[G, w1, w2, w3]``
+        and balanced with :func:`flexjoint.lti.ssbal`.
 
     Raises
     ------
@@ -200,9 +215,9 @@ def mixsyn_plant(G: Any, W1: Any, W2: Any = None, W3: Any = None) -> Generalized
     Examples
     --------
     >>> from flexjoint.lti import zpk
-    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     >>> P.z_names, P.nstates, P.P.ninputs, P.P.noutputs
-    (('W1 S', 'W2 T'), 2, 2, 3)
+    (('w1 S', 'w3 T'), 2, 2, 3)
     """
     if not isinstance(G, (control.TransferFunction, control.StateSpace)):
         raise InputError("G", f"must be a TransferFunction or StateSpace, got {G!r}")
@@ -215,17 +230,15 @@ def mixsyn_plant(G: Any, W1: Any, W2: Any = None, W3: Any = None) -> Generalized
         if nd > dd:
             raise InputError("G", f"improper plant (numerator degree {nd} > denominator {dd})")
     Gs = as_ss(G)
-    weights: dict[str, Any] = {"W1": W1}
-    ws = [("W1", _weight_ss("W1", W1))]
-    names = ["W1 S"]
-    if W2 is not None:
-        weights["W2"] = W2
-        ws.append(("W2", _weight_ss("W2", W2)))
-        names.append("W2 T")
-    if W3 is not None:
-        weights["W3"] = W3
-        ws.append(("W3", _weight_ss("W3", W3)))
-        names.append("W3 KS")
+    weights: dict[str, Any] = {}
+    ws = []
+    names = []
+    for name, W, label in (("w1", w1, "w1 S"), ("w2", w2, "w2 KS"), ("w3", w3, "w3 T")):
+        if W is None and name != "w1":
+            continue
+        weights[name] = W
+        ws.append((name, _weight_ss(name, W)))
+        names.append(label)
 
     ng = Gs.nstates
     Ag, Bg, Cg, Dg = (np.asarray(M, dtype=float) for M in (Gs.A, Gs.B, Gs.C, Gs.D))
@@ -246,7 +259,7 @@ def mixsyn_plant(G: Any, W1: Any, W2: Any = None, W3: Any = None) -> Generalized
     gu_wu = np.array([[0.0, Dg[0, 0]]])
     u_x = np.zeros((1, n))
     u_wu = np.array([[0.0, 1.0]])
-    drive = {"W1": (e_x, e_wu), "W2": (gu_x, gu_wu), "W3": (u_x, u_wu)}
+    drive = {"w1": (e_x, e_wu), "w2": (u_x, u_wu), "w3": (gu_x, gu_wu)}
     off = ng
     for k, ((name, Wk), nk) in enumerate(zip(ws, nws, strict=True)):
         sx, swu = drive[name]
@@ -271,9 +284,10 @@ def pd_weight(w2mod: Any, pd_zeros: Any, fast_pole: float) -> control.TransferFu
 
     Returns ``w2mod · prod(s/z_i + 1) / (s/fast_pole + 1)^m`` with one fast pole
     per PD factor (``m = len(pd_zeros)``).  The PD factors alone would make the
-    weighted channel ``W2 T`` improper on a relative-degree-1 plant; the fast
+    weighted channel ``W2 T`` (the study's naming; the ``w3`` slot of
+    :func:`mixsyn_plant`) improper on a relative-degree-1 plant; the fast
     poles, far above the bandwidth, keep it proper without changing the weight
-    where it matters (SPEC §5 notes).  Solver outputs then contain a
+    where it matters.  Solver outputs then contain a
     correspondingly fast pole, e.g. ``s + 9474`` in (4.10).
 
     Parameters

@@ -42,7 +42,7 @@ class HinfResult:
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis import mixsyn
-    >>> r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     >>> r.solver, r.verification.passed, bool(r.gamma <= 1.02 * r.gamma_opt * (1 + 1e-5))
     ('lmi', True, True)
     """

@@ -93,9 +93,9 @@ def regularize(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> Pr, notes = regularize(mixsyn_plant(zpk(1.0, [], [-1.0]), 2.0, 0.5))
+    >>> Pr, notes = regularize(mixsyn_plant(zpk(1.0, [], [-1.0]), 2.0, None, 0.5))
     >>> Pr.z_names, notes[0][:20]
-    (('W1 S', 'W2 T', 'eps u'), 'D12 rank deficient (')
+    (('w1 S', 'w3 T', 'eps u'), 'D12 rank deficient (')
     """
     eps = DEFAULT_EPSILON if epsilon is None else check_range("epsilon", epsilon, *EPSILON_RANGE)
     b = P.partition()
@@ -172,7 +172,7 @@ def solve_riccati(
 
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     >>> sol = solve_riccati(P)  # doctest: +SKIP
     >>> bool(0.4 < sol.gamma_opt < 1.0)  # doctest: +SKIP
     True
