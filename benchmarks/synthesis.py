@@ -15,13 +15,13 @@ with a message when Slycot is missing.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import statistics
 import time
 
 import control
 import numpy as np
 
+from flexjoint.backends import have_slycot
 from flexjoint.synthesis import hinfsyn, mixsyn_plant
 from flexjoint.synthesis.riccati import DEFAULT_EPSILON, regularize
 
@@ -61,7 +61,7 @@ def main() -> None:
     rows.append(("flexjoint LMI (verified)", t, r.gamma_opt, r.gamma))
     t, r = _time(lambda: hinfsyn(P, solver="central"), args.repeat)
     rows.append(("flexjoint central, SciPy (verified)", t, r.gamma_opt, r.gamma))
-    if importlib.util.find_spec("slycot") is None:
+    if not have_slycot():
         print("Slycot not installed: skipping the Riccati solver and python-control hinfsyn")
     else:
         t, r = _time(lambda: hinfsyn(P, solver="riccati"), args.repeat)

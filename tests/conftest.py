@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import control
 import numpy as np
 import pytest
 
-HAS_SLYCOT = importlib.util.find_spec("slycot") is not None
+from flexjoint.backends import have_slycot
+
+HAS_SLYCOT = have_slycot()
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 
 

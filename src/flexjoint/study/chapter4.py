@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib.util
 
 import control
 import numpy as np
@@ -27,6 +26,7 @@ import scipy.optimize as opt
 
 from ..analysis.loops import LoopBlocks, integrator, nested_loop, velocity_loop
 from ..analysis.metrics import step_metrics, step_response_exact
+from ..backends import have_slycot
 from ..lti import to_zpk, zpk_ss
 from ..models import load_parameter_set, motor_to_link_ss, motorlink_ss
 from ..shaping.weights import w1mod, ws_weight, wt_weight
@@ -207,7 +207,7 @@ def _gamma_claims(rec: SynthesisRecord, suffix: str, label: str) -> list[Claim]:
         ],
         f"LMI γ_opt on the {label}; {ref}",
     )
-    if importlib.util.find_spec("slycot") is not None:
+    if have_slycot():
         rc = compare(
             REFERENCE_GAMMA_EQ,
             f"gamma_opt_riccati{suffix}",

@@ -619,11 +619,10 @@ def run_synthesis(
     what was solved and how the structure compares (:func:`structure_note`).
     H∞ controllers are not unique, so a difference stays ``differs``.
     """
-    import importlib.util
-
+    from ..backends import have_slycot
     from ..errors import SynthesisError, VerificationError
 
-    have_slycot = importlib.util.find_spec("slycot") is not None
+    with_slycot = have_slycot()
     Gs = _shift_integrators(G, INTEGRATOR_SHIFT)
     plants = [("", G)]
     if Gs is not None:
@@ -633,7 +632,7 @@ def run_synthesis(
     used = ""
     solver = "lmi"
     problem = None
-    solvers = ["lmi"] + (["riccati"] if have_slycot else [])
+    solvers = ["lmi"] + (["riccati"] if with_slycot else [])
     for sv in solvers:
         for plabel, Gi in plants:
             for label, W2 in W2_candidates:
@@ -678,7 +677,7 @@ def run_synthesis(
     ric = ""
     ric_gamma = math.nan
     checks = [("lmi-central", "_lmi_central", "LMI γ + central controller (SciPy)")]
-    if have_slycot:
+    if with_slycot:
         checks.append(("riccati", "_riccati", "Riccati (SB10AD)"))
     for sv, qsuffix, what in checks if (riccati and printed is not None) else ():
         if sv == solver:

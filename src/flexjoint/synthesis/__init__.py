@@ -55,6 +55,10 @@ PBH_RTOL = 1e-9
 def _as_generalized_plant(P: Any, nmeas: int | None, ncon: int | None) -> GeneralizedPlant:
     """``P`` as a :class:`GeneralizedPlant` (python-control's ``(P, nmeas, ncon)``)."""
     for name, v in (("nmeas", nmeas), ("ncon", ncon)):
+        if isinstance(v, str):
+            raise InputError(
+                name, f"must be a positive integer, got {v!r} (solver is keyword-only)"
+            )
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer))):
             raise InputError(name, f"must be a positive integer, got {v!r}")
     if isinstance(P, GeneralizedPlant):

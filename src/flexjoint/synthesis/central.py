@@ -87,6 +87,11 @@ __all__ = [
 
 #: Relative tolerance of the γ bisection.
 CENTRAL_GTOL = 1e-8
+#: The bisection also stops when γ falls below this fraction of the first
+#: feasible γ: ``γ_opt = 0`` (a loop that rejects ``w`` perfectly, e.g.
+#: python-control's one-state ``hinfsyn`` test plant) would otherwise halve γ
+#: down to underflow, where ``1/γ²`` overflows to NaN.
+GAMMA_ZERO_RTOL = 1e-8
 #: Default shift δ (rad/s) of imaginary-axis plant poles for synthesis.
 DEFAULT_DELTA = 1e-5
 #: Accepted δ (rad/s): below 1e-8 the shifted pole is numerically still on the
@@ -416,7 +421,11 @@ def shift_marginal_modes(
 
 
 def _build(nm: _Normalized, ric: _Ric, g: float, D22: np.ndarray) -> control.StateSpace:
-    Ah, Bh, Ch, Dh = _central(nm, ric, g)
+    with warnings.catch_warnings():
+        # an ill-conditioned R at a tiny γ (γ_opt = 0 problems) is not an
+        # error here: the controller is verified independently afterwards
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        Ah, Bh, Ch, Dh = _central(nm, ric, g)
     w0 = nm.w0
     K = control.ss(Ah * w0, Bh @ nm.Ty * np.sqrt(w0), nm.Tu @ Ch * np.sqrt(w0), nm.Tu @ Dh @ nm.Ty)
     if np.any(D22):
@@ -452,7 +461,8 @@ def central_controller(P: GeneralizedPlant, gamma: float) -> control.StateSpace:
 
 def _bisect(nm: _Normalized) -> float:
     """Smallest feasible γ to :data:`CENTRAL_GTOL`: doubling from the
-    feed-through bound (i) until feasible, then bisection."""
+    feed-through bound (i) until feasible, then bisection (down to
+    :data:`GAMMA_ZERO_RTOL` times the first feasible γ)."""
     lo = _gamma_floor(nm)
     hi = max(2.0 * lo, 1.0)
     why = ""
@@ -466,7 +476,8 @@ def _bisect(nm: _Normalized) -> float:
             f"central: no feasible γ up to {lo:.3g} (last failure: {why}); check that the "
             "plant is stabilisable/detectable and has no imaginary-axis zeros in P12/P21"
         )
-    while hi - lo > CENTRAL_GTOL * hi:
+    floor = GAMMA_ZERO_RTOL * hi
+    while hi - lo > CENTRAL_GTOL * hi and hi > floor:
         mid = 0.5 * (lo + hi)
         if _riccati(nm, mid)[0] is not None:
             hi = mid

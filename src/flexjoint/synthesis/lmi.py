@@ -19,10 +19,7 @@ Nothing requires ``D12`` or ``D21`` to have full rank, so *singular* problems
 uses LMIs.  The steps, each a named function below:
 
 1. :func:`_scale` — balance states, rescale frequency, ``u`` and ``y``;
-2. :func:`_gamma_lmi` — minimise γ over ``(R, S, γ)`` → ``γ_opt``; :func:`_balance`
-   the states on that minimiser (without it the first conditioning step solves
-   for ``R, S`` spanning ~11 decades, ``t ≈ 1e6``, and Clarabel 0.11 stops with
-   a zero step length, "NumericalError"); then refine:
+2. :func:`_gamma_lmi` — minimise γ over ``(R, S, γ)`` → ``γ_opt``; then refine:
    take a well-conditioned interior solution at ``REFINE_RELAX·γ_opt`` (step 3),
    :func:`_balance` the states on it (``R, S`` span many decades in the plant's
    coordinates when a weight pole sits at 1e-6 rad/s) and minimise again, until
@@ -43,6 +40,10 @@ The controller is not constrained to be stable itself (an H-infinity
 controller need not be); the *closed loop* is verified internally stable.
 
 Strict inequalities are imposed as ``≤ -margin·I`` with the named constants below.
+
+Every step is solved with Clarabel's defaults first; a step that fails (solver
+error or no solution) is solved once more with :data:`CLARABEL_RETRY`, see
+:func:`_solve`.
 """
 
 from __future__ import annotations
@@ -88,6 +89,16 @@ BISECT_SPAN = 5e-3
 BISECT_STEPS = 6
 #: Solver status strings accepted as a solution.
 _OK = ("optimal", "optimal_inaccurate")
+#: Clarabel settings of the one retry of a failed step: chordal decomposition
+#: (on by default) off.  The first conditioning step runs in the plant's own
+#: state coordinates, where ``R, S`` span ~11 decades (``t ≈ 1e6`` with a weight
+#: pole at 3e-4 rad/s); there Clarabel 0.11 stops with a zero step length
+#: (status NumericalError) on the decomposed problem for some realisations and
+#: on the undecomposed one for others (the chapter-4 plant without Slycot, the
+#: chapter-2 plant with it).  The two formulations fail on different
+#: realisations, so the retry is a second, different attempt, and a step that
+#: succeeds first time is solved exactly as before.
+CLARABEL_RETRY: dict[str, object] = {"chordal_decomposition_enable": False}
 
 
 @dataclass(frozen=True)
@@ -215,7 +226,9 @@ def _rs_constraints(sc: _Scaled, R, S, g, margin: float):
     return cons
 
 
-def _solve(prob, what: str) -> None:
+def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
+    """Solve ``prob`` with Clarabel: ``("", "")`` on success, else
+    ``("crash", message)`` or ``("status", status)``."""
     import cvxpy as cp
 
     try:
@@ -223,11 +236,28 @@ def _solve(prob, what: str) -> None:
             # "optimal_inaccurate" is accepted here: every controller is verified
             # independently afterwards, which is the real guard
             warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError as exc:  # pragma: no cover - solver crash
-        raise SynthesisError(f"LMI solver failed in {what}: {exc}") from exc
+            prob.solve(solver=cp.CLARABEL, **settings)
+    except cp.error.SolverError as exc:
+        return "crash", str(exc)
     if prob.status not in _OK:
-        raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {prob.status})")
+        return "status", str(prob.status)
+    return "", ""
+
+
+def _solve(prob, what: str) -> None:
+    """Solve one LMI step: Clarabel defaults, then once with :data:`CLARABEL_RETRY`."""
+    kind, why = _attempt(prob, {})
+    if not kind:
+        return
+    kind2, why2 = _attempt(prob, CLARABEL_RETRY)
+    if not kind2:
+        return
+    if kind == kind2 == "status":
+        raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {why})")
+    raise SynthesisError(
+        f"LMI solver failed in {what}: {why if kind == 'crash' else 'status ' + why}; "
+        f"retried without chordal decomposition: {why2 if kind2 == 'crash' else 'status ' + why2}"
+    )
 
 
 def _gamma_lmi(sc: _Scaled, gamma: float | None) -> tuple[float, np.ndarray, np.ndarray]:
@@ -446,10 +476,7 @@ def solve_lmi(
     sc = _scale(P)
     t0 = time.perf_counter()
     if gamma is None:
-        g_opt, R0, S0 = _gamma_lmi(sc, None)
-        # a first balancing on the minimiser itself, so the conditioning step
-        # below starts in coordinates where R, S are of comparable size
-        sc = _balance(sc, R0, S0)
+        g_opt, _, _ = _gamma_lmi(sc, None)
         # re-balance on a well-conditioned interior solution and minimise again
         # until γ stops improving (weight poles at 1e-6 rad/s need this)
         for _ in range(REFINE_ITERS):
@@ -465,8 +492,7 @@ def solve_lmi(
         g2 = g_opt * float(relax)
     else:
         g_opt = float(gamma)
-        _, R0, S0 = _gamma_lmi(sc, g_opt)
-        sc = _balance(sc, R0, S0)
+        _gamma_lmi(sc, g_opt)
         g1 = g2 = g_opt
         notes.append(f"LMI: feasibility at the user bound γ = {g_opt:.6g} (no minimisation)")
     Rc, Sc = _conditioned_rs(sc, g1)

@@ -28,7 +28,8 @@ import control
 import numpy as np
 import scipy.linalg as la
 
-from ..errors import FlexjointError, SynthesisError, check_range
+from ..backends import require_slycot
+from ..errors import SynthesisError, check_range
 from ..lti import ssbal
 from .plant import GeneralizedPlant
 
@@ -65,14 +66,10 @@ class RiccatiSolution:
 
 
 def _sb10ad():
-    try:
-        from slycot import sb10ad
-    except ImportError as exc:
-        raise FlexjointError(
-            "the Riccati H-infinity solver needs Slycot: install it with "
-            "`pip install flexjoint[slicot]` (or use solver='lmi', which needs no Slycot)"
-        ) from exc
-    return sb10ad
+    slycot = require_slycot(
+        "the Riccati H-infinity solver", "(or use solver='lmi', which needs no Slycot)"
+    )
+    return slycot.sb10ad
 
 
 def _rank(M: np.ndarray) -> int:

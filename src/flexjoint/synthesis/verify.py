@@ -24,6 +24,9 @@ __all__ = ["NORM_RTOL", "Verification", "closed_loop", "verify"]
 #: Relative tolerance of the norm check: passed iff ``‖Tzw‖∞ ≤ (1 + NORM_RTOL)·γ``.
 #: It covers the norm computation's own accuracy (1e-8) and solver round-off.
 NORM_RTOL = 1e-5
+#: ``Tzw`` counts as identically zero when ``D`` and every Markov parameter
+#: ``C Aᵏ B`` (k < n) are below this fraction of ``‖C‖ max(1, ‖A‖)ᵏ ‖B‖``.
+ZERO_RTOL = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,7 +38,7 @@ class Verification:
     hinf_norm : float
         Re-measured ``‖Tzw‖∞`` (``inf`` if the loop is unstable).
     peak_frequency : float
-        Frequency (rad/s) of the peak singular value.
+        Frequency (rad/s) of the peak singular value (0 for ``Tzw ≡ 0``).
     stable : bool
         Closed loop internally stable.
     closed_loop_poles : numpy.ndarray
@@ -120,6 +123,25 @@ def _square(T: control.StateSpace) -> control.StateSpace:
     return control.ss(A, B, C, D)
 
 
+def _is_zero(T: control.StateSpace) -> bool:
+    """``Tzw ≡ 0`` (perfect rejection, ``γ_opt = 0``), from its Markov parameters.
+
+    The Hamiltonian norm computation divides by the norm it is testing and
+    returns NaN for such a loop, so it is recognised before."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (T.A, T.B, T.C, T.D))
+    if np.any(D):
+        return False
+    if A.shape[0] == 0:
+        return True
+    na, nb, nc = (max(float(la.norm(M, 2)), 1e-300) for M in (A, B, C))
+    X = B
+    for k in range(A.shape[0]):
+        if float(la.norm(C @ X, 2)) > ZERO_RTOL * nc * nb * max(1.0, na) ** k:
+            return False
+        X = A @ X
+    return True
+
+
 def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Verification:
     """Check internal stability and ``‖Fl(P, K)‖∞ ≤ gamma_bound`` independently.
 
@@ -149,7 +171,9 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
     T = closed_loop(P, K)
     poles = la.eigvals(T.A) if T.nstates else np.array([], dtype=complex)
     stable = is_stable(T)
-    if stable:
+    if stable and _is_zero(T):
+        nrm, wpk = 0.0, 0.0
+    elif stable:
         nrm, wpk = hinf_norm(_square(T))
     else:
         nrm, wpk = float("inf"), float("nan")
