@@ -11,6 +11,7 @@ from flexjoint.errors import InputError, SynthesisError, VerificationError
 from flexjoint.lti import zpk
 from flexjoint.synthesis import GeneralizedPlant, hinfsyn, mixsyn, mixsyn_plant
 from flexjoint.synthesis import lmi as lmi_mod
+from flexjoint.synthesis.result import SolverSolution
 from flexjoint.synthesis.verify import NORM_RTOL
 
 #: γ_opt of the chapter-4 velocity problem from prototyping (SPEC §5 notes, given
@@ -92,7 +93,7 @@ def test_hinfsyn_failed_verification_is_raised(monkeypatch, ch4_problem):
     # a solver that returns a destabilising controller must never get through
     G, W1, W2 = ch4_problem
     P = mixsyn_plant(G, W1, None, W2)
-    bad = lmi_mod.LmiSolution(
+    bad = SolverSolution(
         controller=control.ss([], [], [], [[-100.0]]),
         gamma_opt=0.95,
         gamma_design=0.97,

@@ -73,13 +73,13 @@ import scipy.linalg as la
 from ..errors import SynthesisError, check_range
 from ..lti import ssbal
 from .plant import GeneralizedPlant
+from .result import SolverSolution
 from .riccati import regularize
 
 __all__ = [
     "CENTRAL_GTOL",
     "DEFAULT_DELTA",
     "DELTA_RANGE",
-    "CentralSolution",
     "central_controller",
     "shift_marginal_modes",
     "solve_central",
@@ -119,23 +119,6 @@ ZERO_Q_RTOL = 1e-12
 GAMMA_DOUBLINGS = 40
 #: Rank threshold of the normalisation SVDs.
 RANK_RTOL = 1e-10
-
-
-@dataclass(frozen=True)
-class CentralSolution:
-    """Raw output of :func:`solve_central`.
-
-    ``synthesis_plant`` is the plant the Riccati equations were solved for
-    (after ε regularisation and δ shift); the controller must still be
-    verified on the original plant (:func:`.hinfsyn` does).
-    """
-
-    controller: control.StateSpace
-    gamma_opt: float
-    gamma_design: float
-    solver_time: float
-    synthesis_plant: GeneralizedPlant
-    notes: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -493,7 +476,7 @@ def solve_central(
     epsilon: float | None = None,
     gamma: float | None = None,
     delta: float | None = None,
-) -> CentralSolution:
+) -> SolverSolution:
     """Central H-infinity controller by γ-bisection on the Glover–Doyle conditions.
 
     Parameters
@@ -508,6 +491,12 @@ def solve_central(
         User bound: no bisection; controller at ``gamma``.
     delta : float, optional
         Shift of imaginary-axis plant poles, see :func:`shift_marginal_modes`.
+
+    Returns
+    -------
+    SolverSolution
+        ``synthesis_plant`` is the plant the Riccati equations were solved for
+        (after ε regularisation and δ shift).
 
     Raises
     ------
@@ -549,7 +538,7 @@ def solve_central(
     else:
         what = f"central: controller at the given bound γ = {g_des:.6g} (no bisection)"
     notes = (*notes, what)
-    return CentralSolution(
+    return SolverSolution(
         controller=K,
         gamma_opt=g_opt,
         gamma_design=g_des,

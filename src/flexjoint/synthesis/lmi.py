@@ -59,11 +59,11 @@ import scipy.linalg as la
 from ..errors import SynthesisError
 from ..lti import ssbal
 from .plant import GeneralizedPlant
+from .result import SolverSolution
 
 __all__ = [
     "COUPLING_MARGIN",
     "LMI_MARGIN",
-    "LmiSolution",
     "solve_lmi",
 ]
 
@@ -99,17 +99,6 @@ _OK = ("optimal", "optimal_inaccurate")
 #: realisations, so the retry is a second, different attempt, and a step that
 #: succeeds first time is solved exactly as before.
 CLARABEL_RETRY: dict[str, object] = {"chordal_decomposition_enable": False}
-
-
-@dataclass(frozen=True)
-class LmiSolution:
-    """Raw output of :func:`solve_lmi` (in the caller's, unscaled coordinates)."""
-
-    controller: control.StateSpace
-    gamma_opt: float
-    gamma_design: float
-    solver_time: float
-    notes: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -440,7 +429,7 @@ def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
 
 def solve_lmi(
     P: GeneralizedPlant, *, relax: float = 1.02, gamma: float | None = None
-) -> LmiSolution:
+) -> SolverSolution:
     """Full-order LMI H-infinity controller for ``P`` (``D22`` handled exactly).
 
     Parameters
@@ -454,7 +443,7 @@ def solve_lmi(
 
     Returns
     -------
-    LmiSolution
+    SolverSolution
         Controller ``u = K y`` in the plant's coordinates.
 
     Raises
@@ -524,7 +513,7 @@ def solve_lmi(
         f"LMI: γ_opt = {g_opt:.6g}, R/S conditioned at {g1:.6g}, controller built at {g2:.6g} "
         f"(frequency scale {w0:.4g} rad/s)"
     )
-    return LmiSolution(
+    return SolverSolution(
         controller=ssbal(K0),
         gamma_opt=g_opt,
         gamma_design=g2,

@@ -1,4 +1,4 @@
-"""The result of an H-infinity synthesis (a named, frozen record)."""
+"""The records of an H-infinity synthesis: a solver's raw output and the verified result."""
 
 from __future__ import annotations
 
@@ -10,7 +10,51 @@ import numpy as np
 from .plant import GeneralizedPlant
 from .verify import Verification
 
-__all__ = ["HinfResult"]
+__all__ = ["HinfResult", "SolverSolution"]
+
+
+@dataclass(frozen=True, eq=False)
+class SolverSolution:
+    """Raw output of one solver (:func:`.lmi.solve_lmi`,
+    :func:`.central.solve_central`, :func:`.riccati.solve_riccati`), not yet
+    verified; :func:`flexjoint.synthesis.hinfsyn` verifies it and returns a
+    :class:`HinfResult`.
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        ``u = K y`` in the caller's plant coordinates.
+    gamma_opt : float
+        The solver's optimal γ (LMI minimum or Riccati bisection).
+    gamma_design : float
+        The γ the controller was built at (``relax·γ_opt`` or a user bound);
+        the bound the verification checks.
+    solver_time : float
+        Wall time of the solver proper (s).
+    notes : tuple of str
+        What the solver did (scalings, regularisation, relaxation).
+    synthesis_plant : GeneralizedPlant or None
+        The plant the Riccati equations were solved for, after ε
+        regularisation (and, for the central solver, the δ shift); ``None``
+        for the LMI solver, which solves the plant as given.  The controller
+        is always verified on the original plant.
+
+    Examples
+    --------
+    >>> from flexjoint.lti import zpk
+    >>> from flexjoint.synthesis.lmi import solve_lmi
+    >>> from flexjoint.synthesis.plant import mixsyn_plant
+    >>> sol = solve_lmi(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5))
+    >>> type(sol).__name__, sol.synthesis_plant is None, bool(sol.gamma_design > sol.gamma_opt)
+    ('SolverSolution', True, True)
+    """
+
+    controller: control.StateSpace
+    gamma_opt: float
+    gamma_design: float
+    solver_time: float
+    notes: tuple[str, ...]
+    synthesis_plant: GeneralizedPlant | None = None
 
 
 @dataclass(frozen=True, eq=False)

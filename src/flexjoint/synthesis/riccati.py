@@ -22,7 +22,6 @@ original plant.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import control
 import numpy as np
@@ -32,12 +31,12 @@ from ..backends import require_slycot
 from ..errors import SynthesisError, check_range
 from ..lti import ssbal
 from .plant import GeneralizedPlant
+from .result import SolverSolution
 
 __all__ = [
     "DEFAULT_EPSILON",
     "EPSILON_RANGE",
     "RICCATI_GTOL",
-    "RiccatiSolution",
     "regularize",
     "solve_riccati",
 ]
@@ -51,18 +50,6 @@ EPSILON_RANGE = (1e-8, 0.1)
 RICCATI_GTOL = 1e-8
 #: Rank threshold relative to the largest singular value for D12 / D21 rank tests.
 RANK_RTOL = 1e-10
-
-
-@dataclass(frozen=True)
-class RiccatiSolution:
-    """Raw output of :func:`solve_riccati`."""
-
-    controller: control.StateSpace
-    gamma_opt: float
-    gamma_design: float
-    solver_time: float
-    regularized: GeneralizedPlant
-    notes: tuple[str, ...]
 
 
 def _sb10ad():
@@ -140,7 +127,7 @@ def solve_riccati(
     relax: float = 1.02,
     epsilon: float | None = None,
     gamma: float | None = None,
-) -> RiccatiSolution:
+) -> SolverSolution:
     """Glover–Doyle H-infinity controller via SLICOT ``SB10AD``.
 
     Parameters
@@ -153,6 +140,11 @@ def solve_riccati(
         (default :data:`DEFAULT_EPSILON`).
     gamma : float, optional
         User bound: skip the minimisation and compute a controller at ``gamma``.
+
+    Returns
+    -------
+    SolverSolution
+        ``synthesis_plant`` is the ε-regularised plant SB10AD solved.
 
     Raises
     ------
@@ -200,11 +192,11 @@ def solve_riccati(
         f"Riccati: γ_opt = {g_opt:.6g} (bisection, rtol {RICCATI_GTOL:g}), controller at "
         f"{g_des:.6g}",
     )
-    return RiccatiSolution(
+    return SolverSolution(
         controller=ssbal(K),
         gamma_opt=g_opt,
         gamma_design=g_des,
         solver_time=solver_time,
-        regularized=Pr,
         notes=notes,
+        synthesis_plant=Pr,
     )
