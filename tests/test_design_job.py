@@ -189,3 +189,30 @@ def test_default_design_link_output_settles_without_overshoot(default_run):
     yf, overshoot, tr = _step_metrics(A, B, C_q)
     np.testing.assert_allclose(yf, 1.0, rtol=1e-6)  # q = qm / Kr at rest
     assert overshoot <= 0.01
+
+
+#: A T-weight of 1e15 needs γ ≥ ~1e15 on the velocity loop, beyond the central
+#: solver's γ search (2⁴⁰ times the feed-through bound): an infeasible design.
+IMPOSSIBLE_W2 = "1e15"
+
+
+def test_design_whose_synthesis_fails_raises_synthesis_error(tmp_path, capsys):
+    import tomllib
+
+    from flexjoint.design.config import default_config_text, parse_config
+    from flexjoint.design.job import design_nested
+    from flexjoint.errors import SynthesisError
+
+    text = default_config_text().replace('W2 = "1/1.0487"', f'W2 = "{IMPOSSIBLE_W2}"', 1)
+    assert IMPOSSIBLE_W2 in text
+    # the type survives the loop context, so callers can catch it
+    with pytest.raises(SynthesisError, match=r"^velocity loop synthesis \(central\): central: "):
+        design_nested(parse_config(tomllib.loads(text)))
+    # the CLI still prints one line and exits 2
+    cfg = tmp_path / "impossible.toml"
+    cfg.write_text(text, encoding="utf-8")
+    rc = main(["design", str(cfg), "--out", str(tmp_path / "out"), "-q", "--no-figures"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.count("\n") == 1
+    assert err.startswith("error: velocity loop synthesis (central): central: no feasible γ")

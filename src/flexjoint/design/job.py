@@ -27,7 +27,14 @@ import numpy as np
 
 from ..analysis.loops import Loop, LoopBlocks, NestedLoop, integrator, nested_loop, velocity_loop
 from ..analysis.metrics import LoopMargins, StepMetrics, loop_margins, step_metrics
-from ..errors import FlexjointError, InputError, check_positive, check_range
+from ..errors import (
+    FlexjointError,
+    InputError,
+    SynthesisError,
+    VerificationError,
+    check_positive,
+    check_range,
+)
 from ..lti import minreal_ss, to_zpk
 from ..models import MotorLinkParams, motor_to_link_ss, motorlink_ss
 from ..shaping.weights import w1mod
@@ -371,6 +378,15 @@ def _search_kc(
     return best
 
 
+def _in_loop(exc: FlexjointError, where: str) -> FlexjointError:
+    """``exc`` with ``where`` prefixed to its message, of the same class where
+    the class takes one message (:class:`SynthesisError`,
+    :class:`VerificationError`), so callers can still catch it by type; any
+    other error becomes a plain :class:`FlexjointError` as before."""
+    cls = type(exc) if type(exc) in (SynthesisError, VerificationError) else FlexjointError
+    return cls(f"{where}: {exc}")
+
+
 def _design_loop(
     name: str,
     Gsyn: control.StateSpace,
@@ -383,9 +399,10 @@ def _design_loop(
     progress(f"{name} loop: H-infinity synthesis ({cfg.solver})")
     W1m = spec.w1mod()
     try:
+        # the study's W2 weights T and its W3 weights KS: python-control's w3, w2 slots
         res = mixsyn(Gsyn, W1m, spec.W3, spec.W2, solver=cfg.solver, relax=cfg.relax)
     except FlexjointError as exc:
-        raise FlexjointError(f"{name} loop synthesis ({cfg.solver}): {exc}") from exc
+        raise _in_loop(exc, f"{name} loop synthesis ({cfg.solver})") from exc
     log.append(
         f"synthesis ({res.solver}): gamma_opt = {res.gamma_opt:.6g}, achieved "
         f"||Tzw||inf = {res.gamma:.6g} (re-measured), closed loop internally stable"
@@ -437,6 +454,17 @@ def design_nested(cfg: DesignConfig, progress: Progress | None = None) -> Nested
     Returns
     -------
     NestedDesign
+
+    Raises
+    ------
+    SynthesisError
+        A loop's H-infinity synthesis failed (e.g. no feasible γ); the message
+        starts with the loop and solver, e.g. ``"velocity loop synthesis
+        (central): ..."``.
+    VerificationError
+        A loop's controller failed its independent verification (same prefix).
+    FlexjointError
+        Any other failure of a stage (post-processing, metrics, bad weights).
 
     Examples
     --------
