@@ -155,3 +155,30 @@ def test_lmi_path_needs_no_slycot():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith("ok")
+
+
+def test_lmi_failed_step_is_retried_without_chordal_decomposition(monkeypatch):
+    # Clarabel's NumericalError on one formulation of a step (seen with Clarabel
+    # 0.11 on the chapter-4 conditioning step) must not end the synthesis
+    import cvxpy as cp
+
+    solve = cp.Problem.solve
+    retried = []
+
+    def flaky(self, *args, **kwargs):
+        if "chordal_decomposition_enable" not in kwargs:
+            raise cp.error.SolverError("Solver 'CLARABEL' failed (simulated)")
+        retried.append(kwargs["chordal_decomposition_enable"])
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(cp.Problem, "solve", flaky)
+    P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
+    r = hinfsyn(P)
+    assert r.verification.passed and retried and not any(retried)
+
+    def broken(self, *args, **kwargs):
+        raise cp.error.SolverError("Solver 'CLARABEL' failed (simulated)")
+
+    monkeypatch.setattr(cp.Problem, "solve", broken)
+    with pytest.raises(SynthesisError, match="retried without chordal decomposition"):
+        hinfsyn(P)
