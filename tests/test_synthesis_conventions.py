@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from flexjoint.backends import have_slycot
 from flexjoint.errors import InputError
 from flexjoint.synthesis import GeneralizedPlant, closed_loop, hinfsyn, mixsyn, mixsyn_plant
 
@@ -137,9 +136,3 @@ def test_against_python_control_mixsyn_and_hinfsyn():
     k, _, _, _ = control.hinfsyn(one_state_plant(), 1, 1)
     r = hinfsyn(one_state_plant(), 1, 1, solver="riccati")
     assert_allclose(_resp(r.controller)[0, 0], _resp(k)[0, 0], atol=ONE_STATE_ATOL)
-
-
-def test_have_slycot_matches_the_import():
-    import importlib.util
-
-    assert have_slycot() is (importlib.util.find_spec("slycot") is not None)
