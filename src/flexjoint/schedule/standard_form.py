@@ -61,7 +61,9 @@ INVERSE_MATCH_RTOL = 1e-4
 STRUCTURE_RTOL = 1e-3
 
 
-def motorlink_affine(params: MotorLinkParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def motorlink_affine(
+    params: MotorLinkParams,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The 3-state velocity plant (4.1)-(4.2) as ``A(p) = A0 + p A1``, ``p = 1/Jl``.
 
     States ``[qm/Kr − q, qm', q']`` (the same as :func:`flexjoint.models.motorlink_ss`
@@ -211,7 +213,8 @@ class StandardForm:
     def __post_init__(self) -> None:
         if self.interpolation not in INTERPOLATIONS:
             raise InputError(
-                "interpolation", f"must be one of {list(INTERPOLATIONS)}, got {self.interpolation!r}"
+                "interpolation",
+                f"must be one of {list(INTERPOLATIONS)}, got {self.interpolation!r}",
             )
         jl = np.asarray(self.jl, dtype=float)
         if jl.ndim != 1 or jl.size < 1 or len(self.gains) != jl.size:
@@ -351,7 +354,9 @@ class StandardForm:
         CB = float((C @ B)[0, 0])
         num = np.real(np.poly(self.zeros)) if self.zeros else np.array([1.0])
         den = np.real(np.poly(self.poles))
-        AF, BF, CF, DF = (np.asarray(m, dtype=float) for m in control.ssdata(control.tf2ss(num, den)))
+        AF, BF, CF, DF = (
+            np.asarray(m, dtype=float) for m in control.ssdata(control.tf2ss(num, den))
+        )
         if abs(float(DF[0, 0])) > 0 or abs(float((CF @ BF)[0, 0])) > 1e-12 * float(
             np.linalg.norm(CF) * np.linalg.norm(BF)
         ):
@@ -374,26 +379,23 @@ class StandardForm:
                         "gains", "linear-inv with more than two points: gains not linear in 1/Jl"
                     )
 
-        def pieces(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            Az = A - B @ (C @ A) / CB  # plant with u = (y' - C A x)/CB
-            Ac = np.block(
-                [
-                    [np.zeros((nF, nF)), np.zeros((nF, 2))],
-                    [N.T @ Az @ Cp @ CF + N.T @ B @ (CF @ AF) / CB, N.T @ Az @ N],
-                ]
-            )
+        def linear(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            # the parts linear in the plant's A (u = (y' - C A x)/CB on ker C)
+            Az = A - B @ (C @ A) / CB
+            Ac = np.zeros((nF + 2, nF + 2))
+            Ac[nF:, :nF] = N.T @ Az @ Cp @ CF
+            Ac[nF:, nF:] = N.T @ Az @ N
             Cc = np.hstack([-(C @ A @ Cp @ CF) / CB, -(C @ A @ N) / CB])
             return Ac, Cc
 
-        Ac0, Cc0 = pieces(A0)
-        Ac1, Cc1 = pieces(A1)
-        Ac1 = Ac1 - np.block([[np.zeros((nF, nF)), np.zeros((nF, 2))], [N.T @ B @ (CF @ AF) / CB * 0.0, np.zeros((2, 2))]])
-        # constant parts that do not multiply A: the prefilter and y' = CF AF xF
-        Ac0[:nF, :nF] = AF
-        Ac0[nF:, :nF] += 0.0
-        Cc0[:, :nF] += (CF @ AF) / CB
-        # the "N.T @ B @ CF AF / CB" term does not depend on A: keep it in Ac0 only
-        Ac1[nF:, :nF] -= N.T @ B @ (CF @ AF) / CB
+        # the parts that do not depend on A: the prefilter, and y' = CF AF xF
+        Ac_const = np.zeros((nF + 2, nF + 2))
+        Ac_const[:nF, :nF] = AF
+        Ac_const[nF:, :nF] = N.T @ B @ (CF @ AF) / CB
+        Cc_const = np.hstack([(CF @ AF) / CB, np.zeros((1, 2))])
+        L0, M0 = linear(A0)
+        Ac1, Cc1 = linear(A1)
+        Ac0, Cc0 = Ac_const + L0, Cc_const + M0
         Bc0 = np.vstack([BF * k0, np.zeros((2, 1))])
         Bc1 = np.vstack([BF * k1, np.zeros((2, 1))])
         return AffineController(Ac0, Ac1, Bc0, Bc1, Cc0, Cc1, 0.0)

@@ -73,13 +73,13 @@ import scipy.linalg as la
 from ..errors import SynthesisError, check_range
 from ..lti import ssbal
 from .plant import GeneralizedPlant
+from .result import SolverSolution
 from .riccati import regularize
 
 __all__ = [
     "CENTRAL_GTOL",
     "DEFAULT_DELTA",
     "DELTA_RANGE",
-    "CentralSolution",
     "central_controller",
     "shift_marginal_modes",
     "solve_central",
@@ -87,6 +87,11 @@ __all__ = [
 
 #: Relative tolerance of the γ bisection.
 CENTRAL_GTOL = 1e-8
+#: The bisection also stops when γ falls below this fraction of the first
+#: feasible γ: ``γ_opt = 0`` (a loop that rejects ``w`` perfectly, e.g.
+#: python-control's one-state ``hinfsyn`` test plant) would otherwise halve γ
+#: down to underflow, where ``1/γ²`` overflows to NaN.
+GAMMA_ZERO_RTOL = 1e-8
 #: Default shift δ (rad/s) of imaginary-axis plant poles for synthesis.
 DEFAULT_DELTA = 1e-5
 #: Accepted δ (rad/s): below 1e-8 the shifted pole is numerically still on the
@@ -114,23 +119,6 @@ ZERO_Q_RTOL = 1e-12
 GAMMA_DOUBLINGS = 40
 #: Rank threshold of the normalisation SVDs.
 RANK_RTOL = 1e-10
-
-
-@dataclass(frozen=True)
-class CentralSolution:
-    """Raw output of :func:`solve_central`.
-
-    ``synthesis_plant`` is the plant the Riccati equations were solved for
-    (after ε regularisation and δ shift); the controller must still be
-    verified on the original plant (:func:`.hinfsyn` does).
-    """
-
-    controller: control.StateSpace
-    gamma_opt: float
-    gamma_design: float
-    solver_time: float
-    synthesis_plant: GeneralizedPlant
-    notes: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -373,7 +361,7 @@ def shift_marginal_modes(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> P = mixsyn_plant(zpk(1.0, [], [0.0, -1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> P = mixsyn_plant(zpk(1.0, [], [0.0, -1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     >>> Ps, notes = shift_marginal_modes(P, 1e-4)
     >>> sorted(np.round(np.linalg.eigvals(Ps.P.A).real, 6).tolist())
     [-1.0, -0.001, -0.0001]
@@ -416,7 +404,11 @@ def shift_marginal_modes(
 
 
 def _build(nm: _Normalized, ric: _Ric, g: float, D22: np.ndarray) -> control.StateSpace:
-    Ah, Bh, Ch, Dh = _central(nm, ric, g)
+    with warnings.catch_warnings():
+        # an ill-conditioned R at a tiny γ (γ_opt = 0 problems) is not an
+        # error here: the controller is verified independently afterwards
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        Ah, Bh, Ch, Dh = _central(nm, ric, g)
     w0 = nm.w0
     K = control.ss(Ah * w0, Bh @ nm.Ty * np.sqrt(w0), nm.Tu @ Ch * np.sqrt(w0), nm.Tu @ Dh @ nm.Ty)
     if np.any(D22):
@@ -438,7 +430,7 @@ def central_controller(P: GeneralizedPlant, gamma: float) -> control.StateSpace:
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5, 0.1)
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.1, 0.5)
     >>> central_controller(P, 1.0).nstates
     2
     """
@@ -452,7 +444,8 @@ def central_controller(P: GeneralizedPlant, gamma: float) -> control.StateSpace:
 
 def _bisect(nm: _Normalized) -> float:
     """Smallest feasible γ to :data:`CENTRAL_GTOL`: doubling from the
-    feed-through bound (i) until feasible, then bisection."""
+    feed-through bound (i) until feasible, then bisection (down to
+    :data:`GAMMA_ZERO_RTOL` times the first feasible γ)."""
     lo = _gamma_floor(nm)
     hi = max(2.0 * lo, 1.0)
     why = ""
@@ -466,7 +459,8 @@ def _bisect(nm: _Normalized) -> float:
             f"central: no feasible γ up to {lo:.3g} (last failure: {why}); check that the "
             "plant is stabilisable/detectable and has no imaginary-axis zeros in P12/P21"
         )
-    while hi - lo > CENTRAL_GTOL * hi:
+    floor = GAMMA_ZERO_RTOL * hi
+    while hi - lo > CENTRAL_GTOL * hi and hi > floor:
         mid = 0.5 * (lo + hi)
         if _riccati(nm, mid)[0] is not None:
             hi = mid
@@ -482,7 +476,7 @@ def solve_central(
     epsilon: float | None = None,
     gamma: float | None = None,
     delta: float | None = None,
-) -> CentralSolution:
+) -> SolverSolution:
     """Central H-infinity controller by γ-bisection on the Glover–Doyle conditions.
 
     Parameters
@@ -498,6 +492,12 @@ def solve_central(
     delta : float, optional
         Shift of imaginary-axis plant poles, see :func:`shift_marginal_modes`.
 
+    Returns
+    -------
+    SolverSolution
+        ``synthesis_plant`` is the plant the Riccati equations were solved for
+        (after ε regularisation and δ shift).
+
     Raises
     ------
     SynthesisError
@@ -509,7 +509,8 @@ def solve_central(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> sol = solve_central(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
+    >>> sol = solve_central(P)
     >>> bool(0.4 < sol.gamma_opt < 1.0), sol.controller.nstates
     (True, 2)
     """
@@ -537,7 +538,7 @@ def solve_central(
     else:
         what = f"central: controller at the given bound γ = {g_des:.6g} (no bisection)"
     notes = (*notes, what)
-    return CentralSolution(
+    return SolverSolution(
         controller=K,
         gamma_opt=g_opt,
         gamma_design=g_des,

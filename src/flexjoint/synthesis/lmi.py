@@ -40,6 +40,10 @@ The controller is not constrained to be stable itself (an H-infinity
 controller need not be); the *closed loop* is verified internally stable.
 
 Strict inequalities are imposed as ``≤ -margin·I`` with the named constants below.
+
+Every step is solved with Clarabel's defaults first; a step that fails (solver
+error or no solution) is solved once more with :data:`CLARABEL_RETRY`, see
+:func:`_solve`.
 """
 
 from __future__ import annotations
@@ -55,11 +59,11 @@ import scipy.linalg as la
 from ..errors import SynthesisError
 from ..lti import ssbal
 from .plant import GeneralizedPlant
+from .result import SolverSolution
 
 __all__ = [
     "COUPLING_MARGIN",
     "LMI_MARGIN",
-    "LmiSolution",
     "solve_lmi",
 ]
 
@@ -85,17 +89,16 @@ BISECT_SPAN = 5e-3
 BISECT_STEPS = 6
 #: Solver status strings accepted as a solution.
 _OK = ("optimal", "optimal_inaccurate")
-
-
-@dataclass(frozen=True)
-class LmiSolution:
-    """Raw output of :func:`solve_lmi` (in the caller's, unscaled coordinates)."""
-
-    controller: control.StateSpace
-    gamma_opt: float
-    gamma_design: float
-    solver_time: float
-    notes: tuple[str, ...]
+#: Clarabel settings of the one retry of a failed step: chordal decomposition
+#: (on by default) off.  The first conditioning step runs in the plant's own
+#: state coordinates, where ``R, S`` span ~11 decades (``t ≈ 1e6`` with a weight
+#: pole at 3e-4 rad/s); there Clarabel 0.11 stops with a zero step length
+#: (status NumericalError) on the decomposed problem for some realisations and
+#: on the undecomposed one for others (the chapter-4 plant without Slycot, the
+#: chapter-2 plant with it).  The two formulations fail on different
+#: realisations, so the retry is a second, different attempt, and a step that
+#: succeeds first time is solved exactly as before.
+CLARABEL_RETRY: dict[str, object] = {"chordal_decomposition_enable": False}
 
 
 @dataclass(frozen=True)
@@ -212,7 +215,9 @@ def _rs_constraints(sc: _Scaled, R, S, g, margin: float):
     return cons
 
 
-def _solve(prob, what: str) -> None:
+def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
+    """Solve ``prob`` with Clarabel: ``("", "")`` on success, else
+    ``("crash", message)`` or ``("status", status)``."""
     import cvxpy as cp
 
     try:
@@ -220,11 +225,28 @@ def _solve(prob, what: str) -> None:
             # "optimal_inaccurate" is accepted here: every controller is verified
             # independently afterwards, which is the real guard
             warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError as exc:  # pragma: no cover - solver crash
-        raise SynthesisError(f"LMI solver failed in {what}: {exc}") from exc
+            prob.solve(solver=cp.CLARABEL, **settings)
+    except cp.error.SolverError as exc:
+        return "crash", str(exc)
     if prob.status not in _OK:
-        raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {prob.status})")
+        return "status", str(prob.status)
+    return "", ""
+
+
+def _solve(prob, what: str) -> None:
+    """Solve one LMI step: Clarabel defaults, then once with :data:`CLARABEL_RETRY`."""
+    kind, why = _attempt(prob, {})
+    if not kind:
+        return
+    kind2, why2 = _attempt(prob, CLARABEL_RETRY)
+    if not kind2:
+        return
+    if kind == kind2 == "status":
+        raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {why})")
+    raise SynthesisError(
+        f"LMI solver failed in {what}: {why if kind == 'crash' else 'status ' + why}; "
+        f"retried without chordal decomposition: {why2 if kind2 == 'crash' else 'status ' + why2}"
+    )
 
 
 def _gamma_lmi(sc: _Scaled, gamma: float | None) -> tuple[float, np.ndarray, np.ndarray]:
@@ -407,7 +429,7 @@ def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
 
 def solve_lmi(
     P: GeneralizedPlant, *, relax: float = 1.02, gamma: float | None = None
-) -> LmiSolution:
+) -> SolverSolution:
     """Full-order LMI H-infinity controller for ``P`` (``D22`` handled exactly).
 
     Parameters
@@ -421,7 +443,7 @@ def solve_lmi(
 
     Returns
     -------
-    LmiSolution
+    SolverSolution
         Controller ``u = K y`` in the plant's coordinates.
 
     Raises
@@ -433,7 +455,7 @@ def solve_lmi(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> sol = solve_lmi(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5))
+    >>> sol = solve_lmi(mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5))
     >>> sol.controller.nstates, bool(0.4 < sol.gamma_opt < 1.0)
     (2, True)
     """
@@ -491,7 +513,7 @@ def solve_lmi(
         f"LMI: γ_opt = {g_opt:.6g}, R/S conditioned at {g1:.6g}, controller built at {g2:.6g} "
         f"(frequency scale {w0:.4g} rad/s)"
     )
-    return LmiSolution(
+    return SolverSolution(
         controller=ssbal(K0),
         gamma_opt=g_opt,
         gamma_design=g2,

@@ -22,21 +22,21 @@ original plant.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import control
 import numpy as np
 import scipy.linalg as la
 
-from ..errors import FlexjointError, SynthesisError, check_range
+from ..backends import require_slycot
+from ..errors import SynthesisError, check_range
 from ..lti import ssbal
 from .plant import GeneralizedPlant
+from .result import SolverSolution
 
 __all__ = [
     "DEFAULT_EPSILON",
     "EPSILON_RANGE",
     "RICCATI_GTOL",
-    "RiccatiSolution",
     "regularize",
     "solve_riccati",
 ]
@@ -52,27 +52,11 @@ RICCATI_GTOL = 1e-8
 RANK_RTOL = 1e-10
 
 
-@dataclass(frozen=True)
-class RiccatiSolution:
-    """Raw output of :func:`solve_riccati`."""
-
-    controller: control.StateSpace
-    gamma_opt: float
-    gamma_design: float
-    solver_time: float
-    regularized: GeneralizedPlant
-    notes: tuple[str, ...]
-
-
 def _sb10ad():
-    try:
-        from slycot import sb10ad
-    except ImportError as exc:
-        raise FlexjointError(
-            "the Riccati H-infinity solver needs Slycot: install it with "
-            "`pip install flexjoint[slicot]` (or use solver='lmi', which needs no Slycot)"
-        ) from exc
-    return sb10ad
+    slycot = require_slycot(
+        "the Riccati H-infinity solver", "(or use solver='lmi', which needs no Slycot)"
+    )
+    return slycot.sb10ad
 
 
 def _rank(M: np.ndarray) -> int:
@@ -93,9 +77,9 @@ def regularize(
     --------
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> Pr, notes = regularize(mixsyn_plant(zpk(1.0, [], [-1.0]), 2.0, 0.5))
+    >>> Pr, notes = regularize(mixsyn_plant(zpk(1.0, [], [-1.0]), 2.0, None, 0.5))
     >>> Pr.z_names, notes[0][:20]
-    (('W1 S', 'W2 T', 'eps u'), 'D12 rank deficient (')
+    (('w1 S', 'w3 T', 'eps u'), 'D12 rank deficient (')
     """
     eps = DEFAULT_EPSILON if epsilon is None else check_range("epsilon", epsilon, *EPSILON_RANGE)
     b = P.partition()
@@ -143,7 +127,7 @@ def solve_riccati(
     relax: float = 1.02,
     epsilon: float | None = None,
     gamma: float | None = None,
-) -> RiccatiSolution:
+) -> SolverSolution:
     """Glover–Doyle H-infinity controller via SLICOT ``SB10AD``.
 
     Parameters
@@ -156,6 +140,11 @@ def solve_riccati(
         (default :data:`DEFAULT_EPSILON`).
     gamma : float, optional
         User bound: skip the minimisation and compute a controller at ``gamma``.
+
+    Returns
+    -------
+    SolverSolution
+        ``synthesis_plant`` is the ε-regularised plant SB10AD solved.
 
     Raises
     ------
@@ -172,7 +161,7 @@ def solve_riccati(
 
     >>> from flexjoint.lti import zpk
     >>> from flexjoint.synthesis.plant import mixsyn_plant
-    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), 0.5)
+    >>> P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
     >>> sol = solve_riccati(P)  # doctest: +SKIP
     >>> bool(0.4 < sol.gamma_opt < 1.0)  # doctest: +SKIP
     True
@@ -203,11 +192,11 @@ def solve_riccati(
         f"Riccati: γ_opt = {g_opt:.6g} (bisection, rtol {RICCATI_GTOL:g}), controller at "
         f"{g_des:.6g}",
     )
-    return RiccatiSolution(
+    return SolverSolution(
         controller=ssbal(K),
         gamma_opt=g_opt,
         gamma_design=g_des,
         solver_time=solver_time,
-        regularized=Pr,
         notes=notes,
+        synthesis_plant=Pr,
     )
