@@ -26,8 +26,7 @@ from ..shaping.notch import notch_from_pole_pair, resonant_pair, zeta_from_real_
 from ..shaping.weights import w1mod, ws_omega2, ws_weight, wt_weight
 from ..synthesis import pd_weight
 from .claims import Claim, compare_printed
-from .printed import load_chapter, printed_claim, printed_factored, printed_tf
-from .reproduce import (
+from .common import (
     CLOSED_LOOP_RTOL,
     ROUNDING_EXPLAINED_RTOL,
     ChapterOutput,
@@ -40,6 +39,7 @@ from .reproduce import (
     tf_claims,
     with_note,
 )
+from .printed import load_chapter, printed_claim, printed_factored, printed_tf
 
 __all__ = ["PD_FAST_RATIO", "chapter2", "plant_claims", "physics_plants", "suffixed"]
 

@@ -21,8 +21,7 @@ from ..shaping.weights import w1mod, ws_weight
 from ..synthesis import pd_weight
 from .chapter2 import LAMBDA_FACTOR, PD_FAST_RATIO, PHYSICS, physics_plants, suffixed
 from .claims import Claim, compare_printed
-from .printed import printed_claim, printed_factored, printed_tf
-from .reproduce import (
+from .common import (
     CLOSED_LOOP_RTOL,
     METRIC_RTOL,
     ROUNDING_EXPLAINED_RTOL,
@@ -35,6 +34,7 @@ from .reproduce import (
     tf_claims,
     with_note,
 )
+from .printed import printed_claim, printed_factored, printed_tf
 
 __all__ = ["chapter3", "velocity_plant_claims"]
 

@@ -33,8 +33,7 @@ from ..shaping.weights import w1mod, ws_weight, wt_weight
 from ..synthesis import pd_weight
 from .chapter2 import PD_FAST_RATIO, suffixed
 from .claims import Claim, compare, compare_printed
-from .printed import load_chapter, printed_claim, printed_factored, printed_tf
-from .reproduce import (
+from .common import (
     CLOSED_LOOP_RTOL,
     FIGURE_RTOL,
     FOUR_DIGITS_RTOL,
@@ -55,6 +54,7 @@ from .reproduce import (
     tf_claims,
     with_note,
 )
+from .printed import load_chapter, printed_claim, printed_factored, printed_tf
 
 __all__ = ["chapter4", "implied_kt", "plant_claims", "short_horizon_metrics"]
 
@@ -248,12 +248,42 @@ def kt_twice_claims(blocks: LoopBlocks) -> list[Claim]:
 
 
 def chapter4() -> ChapterOutput:
-    """All chapter-4 claims, figures' systems and synthesis records."""
+    """All chapter-4 claims, figures' systems and synthesis records.
+
+    The named steps, in the study's order: plants and weights, the implied
+    ``Kt`` (4.15), the velocity synthesis (4.10), the velocity loops
+    (4.12)-(4.16), the position plant and synthesis (4.17)-(4.20), the position
+    loops and the link output (4.21)-(4.25), Fig. 4.20.
+    """
     out = ChapterOutput()
     c = study_constraints()
     ph = physics()
     out.claims += plant_claims()
     out.claims += weight_claims()
+    kt, kc = _kt_claim()
+    out.claims.append(kc)
+    blocks = LoopBlocks(Kt=kt / (LoopBlocks(Kt=1.0).loop_gain), Kt_note="implied by (4.15)")
+    lam = LAMBDA_FACTOR * c.omega_c
+    W1m = w1mod(ws_weight(c.S0_bound, OMEGA1_V, c.Sp0), 1, lam)
+    plants = {"": (printed_tf("4.3"), PRINTED), "_physics_plant": (ph["Gv"], PHYSICS)}
+    _velocity_syntheses(out, plants, blocks, W1m, c)
+    Tv = _velocity_loops(out, plants, blocks, ph)
+    _position_synthesis(out, Tv, c, lam)
+    _position_loops(out, plants, blocks, ph)
+    out.systems.update(
+        {
+            "Gv": ph["Gv"],
+            "Gv_printed": printed_tf("4.3"),
+            "W1mod": W1m,
+            "Gpl": ph["Gpl"],
+            "Gpl_printed": printed_tf("4.26"),
+        }
+    )
+    return out
+
+
+def _kt_claim() -> tuple[float, Claim]:
+    """``Kt·Gs·Gf`` implied by the printed gains of (4.15), (4.13) and (4.3)."""
     kt = implied_kt()
     kc = compare_printed(printed_claim("4.15", "kt_gs_gf"), kt)
     kc = dataclasses.replace(
@@ -263,13 +293,11 @@ def chapter4() -> ChapterOutput:
         "never printed; computed from the printed gains as gain(4.15)/(gain(4.13)·gain(4.3)), "
         "not from physics",
     )
-    out.claims.append(kc)
-    blocks = LoopBlocks(Kt=kt / (LoopBlocks(Kt=1.0).loop_gain), Kt_note="implied by (4.15)")
-    lam = LAMBDA_FACTOR * c.omega_c
-    W1m = w1mod(ws_weight(c.S0_bound, OMEGA1_V, c.Sp0), 1, lam)
-    plants = {"": (printed_tf("4.3"), PRINTED), "_physics_plant": (ph["Gv"], PHYSICS)}
+    return kt, kc
 
-    # velocity synthesis (4.10)
+
+def _velocity_syntheses(out: ChapterOutput, plants: dict, blocks: LoopBlocks, W1m, c) -> None:
+    """The velocity synthesis (4.10) re-run on the printed and the physics plant."""
     for suffix, (G, label) in plants.items():
         Gk = control.series(control.ss(G), control.ss([], [], [], [[blocks.loop_gain]]))
         Gf = reduced_factored(Gk)
@@ -288,7 +316,9 @@ def chapter4() -> ChapterOutput:
         if rec.ok:
             out.claims += _gamma_claims(rec, suffix, label)
 
-    # velocity loops (4.12)-(4.16)
+
+def _velocity_loops(out: ChapterOutput, plants: dict, blocks: LoopBlocks, ph: dict) -> dict:
+    """The printed (4.13) around both plants: (4.12), (4.14)-(4.16); returns the ``T_v``."""
     pph = to_zpk(ph["Gv"]).poles
     kz = printed_factored("4.13").zpk.zeros
     pz = min(pph, key=abs).real
@@ -334,7 +364,11 @@ def chapter4() -> ChapterOutput:
         Tv[suffix] = v.T
         out.systems[f"velocity_loop{suffix or '_printed'}"] = v
 
-    # position plant (4.17-4.18) and synthesis (4.20)
+    return Tv
+
+
+def _position_synthesis(out: ChapterOutput, Tv: dict, c, lam: float) -> None:
+    """The position plant (4.17)-(4.18), its weight (4.19) and the synthesis (4.20)."""
     Gpos = control.series(Tv[""], integrator())
     out.claims += _rounding(
         tf_claims(
@@ -372,7 +406,9 @@ def chapter4() -> ChapterOutput:
     out.claims += cl
     out.syntheses.append(rec)
 
-    # position loops (4.21)-(4.25) and the link output (Fig. 4.20)
+
+def _position_loops(out: ChapterOutput, plants: dict, blocks: LoopBlocks, ph: dict) -> None:
+    """The printed position loops (4.21)-(4.25) and the link output of Fig. 4.20."""
     out.claims += kt_twice_claims(blocks)
     links = {"": printed_tf("4.26"), "_physics_plant": ph["Gpl"]}
     for suffix, (G, label) in plants.items():
@@ -448,13 +484,3 @@ def chapter4() -> ChapterOutput:
             lc = explain(lc, *expl)
         out.claims += lc
         out.systems[f"nested_loop{suffix or '_printed'}"] = n
-    out.systems.update(
-        {
-            "Gv": ph["Gv"],
-            "Gv_printed": printed_tf("4.3"),
-            "W1mod": W1m,
-            "Gpl": ph["Gpl"],
-            "Gpl_printed": printed_tf("4.26"),
-        }
-    )
-    return out

@@ -64,8 +64,7 @@ from .ch5_tables import (
 )
 from .chapter2 import suffixed
 from .claims import Claim, compare, compare_printed, compare_tf
-from .printed import load_chapter, printed_claim, printed_factored, printed_tf
-from .reproduce import (
+from .common import (
     STRUCTURE_RTOL,
     ChapterOutput,
     SynthesisRecord,
@@ -76,6 +75,7 @@ from .reproduce import (
     tf_claims,
     with_note,
 )
+from .printed import load_chapter, printed_claim, printed_factored, printed_tf
 
 __all__ = [
     "POINTS",

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..shaping.weights import ws_weight, wt_weight
 from .claims import Claim, claims_summary, write_claims_json
-from .reproduce import TOLERANCES, ChapterOutput, SynthesisRecord, study_constraints
+from .common import TOLERANCES, ChapterOutput, SynthesisRecord, study_constraints
 
 __all__ = ["HEADLINE", "build_figures", "build_report", "write_outputs"]
 
