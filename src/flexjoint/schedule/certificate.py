@@ -1,0 +1,644 @@
+"""Lyapunov certificates for an affine LPV loop: stability and L2 gain under a rate bound.
+
+With ``A(p) = A0 + p A1`` on ``[p_lo, p_hi]`` and ``|p'| <= rate``:
+
+* :func:`quadratic_stability` — one ``P`` for all ``p`` (any rate of variation);
+* :func:`rate_certificate` — ``P(p) = P0 + p P1`` with
+  ``A(p)^T P(p) + P(p) A(p) +- rate P1 < 0``. The ``p^2`` term ``p^2 (A1^T P1 +
+  P1 A1)`` makes the condition quadratic in ``p``; requiring that term to be
+  positive semidefinite (multi-convexity) makes ``x^T (...) x`` convex in ``p``
+  for every ``x``, so negativity at the two vertices implies it on the whole
+  interval (Gahinet, Apkarian & Chilali, "Affine parameter-dependent Lyapunov
+  functions and real parametric uncertainty", IEEE TAC 41(3), 1996). ``P'`` is
+  affine in ``p'``, so the two signs of the rate are its vertices;
+* :func:`max_certified_rate` — the largest rate certified (bisection);
+* :func:`l2_gain` / :func:`l2_gain_curve` — the bounded-real lemma with the same
+  ``P(p)``: an upper bound on the L2 gain of ``w -> z`` for every ``p(t)`` with
+  ``|p'| <= rate``; the frozen H-infinity norms are a lower bound.
+
+The LMIs are solved (cvxpy + Clarabel) on the balanced system with the parameter
+centred (``p = pc + ps th``, ``th`` in ``[-1, 1]``) and time normalised by the
+largest vertex ``||A||``. Every certificate is then RE-CHECKED with numpy in the
+original coordinates on a dense ``p`` grid (both signs of the rate); a certificate
+whose re-check fails is reported as not certified.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lpv import AffineLPV
+
+__all__ = [
+    "MONOTONE_RTOL",
+    "GAIN_P_BOUND",
+    "RATE_RTOL",
+    "RECHECK_MARGIN",
+    "RECHECK_POINTS",
+    "STRICT_MARGIN",
+    "GainCertificate",
+    "GainCurve",
+    "RateResult",
+    "Recheck",
+    "StabilityCertificate",
+    "l2_gain",
+    "l2_gain_curve",
+    "max_certified_rate",
+    "quadratic_stability",
+    "rate_certificate",
+    "recheck",
+]
+
+#: Strictness of every LMI in the normalised problem (balanced states, unit time
+#: scale, ``P >= I``): ``L <= -STRICT_MARGIN I``. Clarabel's feasibility
+#: tolerance is ~1e-8, so a margin 100x above it keeps an "optimal" answer
+#: strictly feasible, while staying negligible next to O(1) entries.
+STRICT_MARGIN = 1e-6
+#: The re-check passes when every LMI block, normalised by ONE fixed diagonal
+#: congruence ``D M D`` (``D = |diag M(p_mid)|^-1/2``, computed from the block
+#: itself in the original states), has its largest eigenvalue below
+#: ``-RECHECK_MARGIN``, and ``D_P P(p) D_P`` its smallest above it. ``eigvalsh``
+#: errs by ~n eps ~1e-14 on such a unit-diagonal matrix; 1e-10 is far above that
+#: and far below the margins a solver leaves (~STRICT_MARGIN).
+RECHECK_MARGIN = 1e-10
+#: Upper bound on the normalised ``P`` of the bounded-real LMI (the lower bound
+#: is ``STRICT_MARGIN``): keeps the problem bounded so that Clarabel reports an
+#: infeasible gain problem as infeasible instead of diverging (NumericalError);
+#: it only binds if the balanced certificate needs ``cond(P) > 1e12``.
+GAIN_P_BOUND = 1e6
+#: Number of ``p`` values of the re-check grid (both ends included).
+RECHECK_POINTS = 64
+#: Relative slack of the monotonicity check of :func:`l2_gain_curve`: separate
+#: solves may each stop ~STRICT_MARGIN above their optimum, so a decrease below
+#: 1e-4 relative is solver accuracy, not a contradiction.
+MONOTONE_RTOL = 1e-4
+#: Default relative width of the final bracket in :func:`max_certified_rate`.
+RATE_RTOL = 0.05
+
+_OK = ("optimal", "optimal_inaccurate")
+
+
+def _jacobi(M: np.ndarray) -> np.ndarray | None:
+    """``|diag M|^-1/2`` for a block that should be negative definite (None if not)."""
+    d = -np.diag(M)
+    return None if np.any(d <= 0) else 1.0 / np.sqrt(d)
+
+
+def _eig_scaled(M: np.ndarray, s: np.ndarray) -> np.ndarray:
+    return np.linalg.eigvalsh(s[:, None] * M * s[None, :])
+
+
+@dataclass(frozen=True)
+class Recheck:
+    """The numpy re-check of a certificate in the original states.
+
+    Attributes
+    ----------
+    passed : bool
+    lmi_max : float
+        Largest eigenvalue of any LMI block on the grid (raw, original units).
+    lmi_max_rel : float
+        The same, each block Jacobi-normalised (scale-free); must be < 0.
+    p_min, p_min_rel : float
+        Smallest eigenvalue of ``P(p)`` on the grid, raw and normalised.
+    multiconvex_rel : float
+        Smallest eigenvalue of the (normalised) ``p^2`` coefficient: ``>= 0`` up
+        to solver accuracy.
+    bound : float
+        A bound on the normalised largest eigenvalue over the WHOLE interval:
+        ``lmi_max_rel + max(0, -multiconvex_rel) (p_hi - p_lo)^2 / 4`` (a
+        quadratic ``x^T M(p) x`` with curvature ``>= -c`` exceeds its chord by
+        at most ``c (p - p_lo)(p_hi - p)``). ``passed`` requires it ``< 0``.
+    worst_p : float
+        Where ``lmi_max_rel`` is attained.
+    npoints : int
+    """
+
+    passed: bool
+    lmi_max: float
+    lmi_max_rel: float
+    p_min: float
+    p_min_rel: float
+    multiconvex_rel: float
+    bound: float
+    worst_p: float
+    npoints: int
+
+    def summary(self) -> str:
+        """One line."""
+        return (
+            f"re-check {'passed' if self.passed else 'FAILED'} on {self.npoints} p values: "
+            f"max eig {self.lmi_max:.3g} (normalised {self.lmi_max_rel:.3g} at p={self.worst_p:.4g}),"
+            f" min eig P {self.p_min:.3g} (normalised {self.p_min_rel:.3g}),"
+            f" multi-convexity {self.multiconvex_rel:.3g}, bound {self.bound:.3g}"
+        )
+
+
+@dataclass(frozen=True)
+class StabilityCertificate:
+    """A (parameter-dependent) Lyapunov function ``V = x^T (P0 + p P1) x``.
+
+    ``certified`` is True only if the solver found it AND the re-check passed.
+    ``decay`` is the guaranteed exponential decay rate of ``V`` (1/s) on the grid.
+    """
+
+    kind: str
+    rate: float
+    certified: bool
+    status: str
+    P0: np.ndarray | None
+    P1: np.ndarray | None
+    decay: float
+    cond_P: float
+    recheck: Recheck | None
+    seconds: float
+
+    def summary(self) -> str:
+        """One line."""
+        what = "any rate" if self.kind == "common" else f"|p'| <= {self.rate:.4g}"
+        if not self.certified:
+            why = self.recheck.summary() if self.recheck else f"solver: {self.status}"
+            return f"{self.kind} Lyapunov function for {what}: NOT certified ({why})"
+        return (
+            f"{self.kind} Lyapunov function for {what}: certified, decay {self.decay:.3g} 1/s,"
+            f" cond(P) {self.cond_P:.3g}, {self.seconds:.2f} s"
+        )
+
+
+@dataclass(frozen=True)
+class RateResult:
+    """The largest certified parameter rate (``inf``: any rate, common ``P``).
+
+    ``inertia_rate`` is the corresponding bound on ``|dJ/dt|`` for ``J = 1/p``:
+    ``|dJ/dt| = |p'| J^2``, so ``|dJ/dt| <= rate * J_min^2 = rate / p_hi^2``
+    guarantees ``|p'| <= rate`` everywhere (None unless ``p_lo > 0``).
+    """
+
+    rate: float
+    any_rate: bool
+    inertia_rate: float | None
+    bracket: tuple[float, float]
+    certificate: StabilityCertificate
+    solves: int
+    seconds: float
+
+    def summary(self) -> str:
+        """One line."""
+        if self.any_rate:
+            head = "stable for any rate of variation (common P)"
+        elif self.rate == 0:
+            head = f"no rate certified (tested down to {self.bracket[1]:.3g})"
+        else:
+            head = f"certified |p'| <= {self.rate:.4g} (bracket {self.bracket[0]:.4g}..{self.bracket[1]:.4g})"
+        inertia = f", |dJ/dt| <= {self.inertia_rate:.4g}" if self.inertia_rate is not None else ""
+        return f"{head}{inertia}; {self.solves} LMI solves, {self.seconds:.2f} s"
+
+
+@dataclass(frozen=True)
+class GainCertificate:
+    """An upper bound ``gamma`` on the L2 gain ``w -> z`` for ``|p'| <= rate``."""
+
+    gamma: float
+    rate: float
+    certified: bool
+    status: str
+    P0: np.ndarray | None
+    P1: np.ndarray | None
+    recheck: Recheck | None
+    seconds: float
+
+    def summary(self) -> str:
+        """One line."""
+        if not self.certified:
+            why = self.recheck.summary() if self.recheck else f"solver: {self.status}"
+            return f"L2 gain for |p'| <= {self.rate:.4g}: NOT certified ({why})"
+        return f"L2 gain for |p'| <= {self.rate:.4g}: <= {self.gamma:.6g} ({self.seconds:.2f} s)"
+
+
+@dataclass(frozen=True)
+class GainCurve:
+    """L2-gain bounds over a rate sweep, with the frozen H-infinity norms."""
+
+    rates: np.ndarray
+    gammas: np.ndarray
+    certificates: tuple[GainCertificate, ...]
+    frozen_p: np.ndarray
+    frozen_hinf: np.ndarray
+    monotone: bool
+    seconds: float
+
+    @property
+    def frozen_max(self) -> float:
+        """The largest frozen norm: a lower bound of every ``gamma``."""
+        return float(np.max(self.frozen_hinf))
+
+    def summary(self) -> str:
+        """One line."""
+        g = ", ".join(f"{r:.3g}: {v:.4g}" for r, v in zip(self.rates, self.gammas, strict=True))
+        return (
+            f"gamma(rate) = {{{g}}}; frozen max {self.frozen_max:.4g} "
+            f"({'non-decreasing' if self.monotone else 'NOT monotone'}), {self.seconds:.2f} s"
+        )
+
+
+class _Normalised:
+    """The balanced, centred, time-normalised problem the LMIs are solved on."""
+
+    def __init__(self, lpv: AffineLPV) -> None:
+        self.lpv = lpv
+        scaled, self.t = lpv.balanced()
+        self.pc, self.ps = 0.5 * (lpv.p_lo + lpv.p_hi), 0.5 * (lpv.p_hi - lpv.p_lo)
+        Av = [scaled.A0 + p * scaled.A1 for p in (lpv.p_lo, lpv.p_hi)]
+        self.w = max(max(np.linalg.norm(A, 2) for A in Av), 1e-300)
+        s, w = scaled, self.w
+        self.Ac, self.Ad = (s.A0 + self.pc * s.A1) / w, self.ps * s.A1 / w
+        self.Bc, self.Bd = (s.B0 + self.pc * s.B1) / w, self.ps * s.B1 / w
+        self.Cc, self.Cd = s.C0 + self.pc * s.C1, self.ps * s.C1
+        self.Dc, self.Dd = s.D0 + self.pc * s.D1, self.ps * s.D1
+
+    def theta_rate(self, rate: float) -> float:
+        return rate / (self.ps * self.w)
+
+    def original(self, Q0: np.ndarray, Q1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``P0, P1`` in the original states and ``p`` (V = x^T P x keeps its units)."""
+        ti = 1.0 / self.t
+        P1 = ti[:, None] * Q1 * ti[None, :] / (self.ps * self.w)
+        P0 = ti[:, None] * Q0 * ti[None, :] / self.w - self.pc * P1
+        return 0.5 * (P0 + P0.T), 0.5 * (P1 + P1.T)
+
+
+def _solve(nz: _Normalised, rate: float, *, common: bool, gain: bool):
+    """Solve the LMIs; returns (status, Q0, Q1, objective)."""
+    import cvxpy as cp
+
+    n, m, q = nz.lpv.nstates, nz.lpv.ninputs, nz.lpv.noutputs
+    r = nz.theta_rate(rate)
+    I = np.eye(n)
+    Q0 = cp.Variable((n, n), symmetric=True)
+    Q1 = np.zeros((n, n)) if common else cp.Variable((n, n), symmetric=True)
+    obj = cp.Variable()
+    cons = []
+    sym = lambda M: 0.5 * (M + M.T)  # noqa: E731
+    for th in (-1.0, 1.0):
+        A = nz.Ac + th * nz.Ad
+        Q = Q0 + th * Q1
+        signs = (0.0,) if common else (-1.0, 1.0)
+        for sg in signs:
+            L = A.T @ Q + Q @ A + sg * r * Q1
+            if not gain:
+                cons.append(sym(L) << -I)
+                continue
+            B, C, D = nz.Bc + th * nz.Bd, nz.Cc + th * nz.Cd, nz.Dc + th * nz.Dd
+            M = cp.bmat(
+                [
+                    [L, Q @ B, C.T],
+                    [B.T @ Q, -obj * np.eye(m), D.T],
+                    [C, D, -obj * np.eye(q)],
+                ]
+            )
+            cons.append(sym(M) << -STRICT_MARGIN * np.eye(n + m + q))
+        if gain:
+            cons += [Q >> STRICT_MARGIN * I, Q << GAIN_P_BOUND * I]
+        else:
+            cons += [Q >> I, Q << obj * I]
+    if not common:
+        M2 = nz.Ad.T @ Q1 + Q1 @ nz.Ad
+        if gain and m and np.any(nz.Bd):
+            M2 = cp.bmat([[M2, Q1 @ nz.Bd], [nz.Bd.T @ Q1, np.zeros((m, m))]])
+        cons.append(sym(M2) >> 0)
+    prob = cp.Problem(cp.Minimize(obj), cons)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        return f"solver error: {exc}", None, None, float("inf")
+    if prob.status not in _OK:
+        return prob.status, None, None, float("inf")
+    Q1v = np.zeros((n, n)) if common else Q1.value
+    return prob.status, Q0.value, Q1v, float(obj.value)
+
+
+def _blocks(lpv: AffineLPV, P0, P1, p: float, sg: float, rate: float, gamma: float | None):
+    A, B, C, D = lpv.at(p)
+    P = P0 + p * P1
+    L = A.T @ P + P @ A + sg * rate * P1
+    if gamma is None:
+        return 0.5 * (L + L.T), P
+    m, q = lpv.ninputs, lpv.noutputs
+    M = np.block([[L, P @ B, C.T], [B.T @ P, -gamma * np.eye(m), D.T], [C, D, -gamma * np.eye(q)]])
+    return 0.5 * (M + M.T), P
+
+
+def recheck(
+    lpv: AffineLPV,
+    P0: np.ndarray,
+    P1: np.ndarray,
+    rate: float,
+    gamma: float | None = None,
+    npoints: int = RECHECK_POINTS,
+) -> Recheck:
+    """Re-check ``P(p) = P0 + p P1`` with numpy on a ``p`` grid, original states.
+
+    Parameters
+    ----------
+    lpv : AffineLPV
+    P0, P1 : ndarray
+        The Lyapunov matrices in the original states.
+    rate : float
+        The rate bound ``|p'| <= rate`` (both signs are checked).
+    gamma : float, optional
+        Check the bounded-real inequality at this gain instead of stability.
+    npoints : int
+        Grid size (both vertices included).
+
+    Returns
+    -------
+    Recheck
+
+    Examples
+    --------
+    >>> lpv = AffineLPV.autonomous([[-1.0]], [[0.0]], 0.0, 1.0)
+    >>> recheck(lpv, np.eye(1), np.zeros((1, 1)), 0.0).passed
+    True
+    """
+    pm = 0.5 * (lpv.p_lo + lpv.p_hi)
+    Mm, Pm = _blocks(lpv, P0, P1, pm, 1.0, rate, gamma)
+    sM, sP = _jacobi(Mm), _jacobi(-Pm)
+    grid = lpv.grid(npoints)
+    nan = float("nan")
+    if sM is None or sP is None:  # a non-negative diagonal: not definite
+        return Recheck(False, nan, float("inf"), nan, -float("inf"), nan, float("inf"), pm, 0)
+    lmi_max = lmi_rel = -np.inf
+    p_min = p_rel = np.inf
+    worst = lpv.p_lo
+    for p in grid:
+        for sg in (-1.0, 1.0):
+            M, P = _blocks(lpv, P0, P1, p, sg, rate, gamma)
+            lmi_max = max(lmi_max, float(np.linalg.eigvalsh(M)[-1]))
+            rel = float(_eig_scaled(M, sM)[-1])
+            if rel > lmi_rel:
+                lmi_rel, worst = rel, float(p)
+        p_min = min(p_min, float(np.linalg.eigvalsh(P)[0]))
+        p_rel = min(p_rel, float(_eig_scaled(P, sP)[0]))
+    # the p^2 coefficient of the block: A1^T P1 + P1 A1 (and P1 B1 for a gain)
+    n = lpv.nstates
+    M2 = np.zeros_like(Mm)
+    M2[:n, :n] = lpv.A1.T @ P1 + P1 @ lpv.A1
+    if gamma is not None:
+        m = lpv.ninputs
+        M2[:n, n : n + m] = P1 @ lpv.B1
+        M2[n : n + m, :n] = (P1 @ lpv.B1).T
+    mc = float(_eig_scaled(0.5 * (M2 + M2.T), sM)[0])
+    bound = lmi_rel + max(0.0, -mc) * (lpv.p_hi - lpv.p_lo) ** 2 / 4.0
+    passed = bound < -RECHECK_MARGIN and p_rel > RECHECK_MARGIN
+    return Recheck(bool(passed), lmi_max, lmi_rel, p_min, p_rel, mc, bound, worst, len(grid))
+
+
+def _decay_and_cond(lpv: AffineLPV, P0, P1, rate: float) -> tuple[float, float]:
+    """Guaranteed decay of V (``V' <= -2 a V``: returns ``a``) and max cond(P(p))."""
+    import scipy.linalg as la
+
+    worst, cond = -np.inf, 1.0
+    for p in lpv.grid(RECHECK_POINTS):
+        for sg in (-1.0, 1.0):
+            L, P = _blocks(lpv, P0, P1, p, sg, rate, None)
+            worst = max(worst, float(la.eigh(L, P, eigvals_only=True)[-1]))
+        cond = max(cond, float(np.linalg.cond(P)))
+    return -0.5 * worst, cond
+
+
+def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertificate:
+    t0 = time.perf_counter()
+    nz = _Normalised(lpv)
+    status, Q0, Q1, _ = _solve(nz, rate, common=common, gain=False)
+    kind = "common" if common else "rate"
+    rate = float("inf") if common else float(rate)
+    if Q0 is None:
+        return StabilityCertificate(
+            kind, rate, False, status, None, None, float("nan"), float("nan"), None,
+            time.perf_counter() - t0,
+        )  # fmt: skip
+    P0, P1 = nz.original(Q0, Q1)
+    chk = recheck(lpv, P0, P1, 0.0 if common else rate)
+    decay, cond = _decay_and_cond(lpv, P0, P1, 0.0 if common else rate)
+    return StabilityCertificate(
+        kind, rate, chk.passed, status, P0, P1, decay, cond, chk, time.perf_counter() - t0
+    )
+
+
+def quadratic_stability(lpv: AffineLPV) -> StabilityCertificate:
+    """A common quadratic Lyapunov function: stability for ANY variation of ``p``.
+
+    Finds ``P`` with ``A(p_i)^T P + P A(p_i) < 0`` at both vertices (hence at every
+    ``p``: the condition is affine in ``p``), minimising ``cond(P)`` in the
+    balanced states. Infeasibility is an answer (``certified=False``), not an error.
+
+    Parameters
+    ----------
+    lpv : AffineLPV
+
+    Returns
+    -------
+    StabilityCertificate
+
+    Examples
+    --------
+    >>> lpv = AffineLPV.autonomous([[0, 1], [0, -1]], [[0, 0], [-1, 0]], 1.0, 4.0)
+    >>> quadratic_stability(lpv).certified
+    True
+    """
+    return _certificate(lpv, 0.0, True)
+
+
+def rate_certificate(lpv: AffineLPV, rate: float) -> StabilityCertificate:
+    """An affine Lyapunov function ``P(p) = P0 + p P1`` for ``|p'| <= rate``.
+
+    Conditions (see the module docstring): ``P(p_i) > 0``,
+    ``A(p_i)^T P(p_i) + P(p_i) A(p_i) +- rate P1 < 0`` at both vertices and both
+    signs, and ``A1^T P1 + P1 A1 >= 0`` (multi-convexity).
+
+    Parameters
+    ----------
+    lpv : AffineLPV
+    rate : float
+        Bound on ``|dp/dt|`` (units of ``p`` per second), ``>= 0``.
+
+    Returns
+    -------
+    StabilityCertificate
+
+    Examples
+    --------
+    >>> lpv = AffineLPV.autonomous([[0, 1], [0, -0.2]], [[0, 0], [-1, 0]], 1.0, 9.0)
+    >>> rate_certificate(lpv, 0.1).certified
+    True
+    """
+    from ..errors import check_positive
+
+    return _certificate(lpv, check_positive("rate", rate, allow_zero=True), False)
+
+
+def max_certified_rate(
+    lpv: AffineLPV,
+    rate_max: float | None = None,
+    rtol: float = RATE_RTOL,
+    rate_min: float | None = None,
+) -> RateResult:
+    """The largest ``|p'|`` for which :func:`rate_certificate` certifies stability.
+
+    First the common-``P`` test (feasible: any rate). Otherwise bisection in
+    ``log(rate)`` on ``[rate_min, rate_max]`` until ``hi / lo <= 1 + rtol``; the
+    result is the lower end (certified, re-checked). Certification at a rate
+    implies it at every smaller one, so the bisection is sound.
+
+    Parameters
+    ----------
+    lpv : AffineLPV
+    rate_max, rate_min : float, optional
+        Bracket; default ``1e3`` and ``1e-6`` times ``(p_hi - p_lo) ||A||``
+        (the range crossed in one characteristic time of the fastest mode).
+    rtol : float
+        Relative width of the final bracket, ``> 0``.
+
+    Returns
+    -------
+    RateResult
+        ``rate = inf`` (any rate), the certified rate, or 0 if even ``rate_min``
+        fails; ``inertia_rate`` converts to ``|dJ/dt|`` for ``J = 1/p``.
+
+    Examples
+    --------
+    >>> lpv = AffineLPV.autonomous([[0, 1], [0, -0.2]], [[0, 0], [-1, 0]], 1.0, 9.0)
+    >>> res = max_certified_rate(lpv, rtol=0.2)
+    >>> res.any_rate, 0 < res.rate < float("inf")
+    (False, True)
+    """
+    from ..errors import InputError, check_positive
+
+    t0 = time.perf_counter()
+    rtol = check_positive("rtol", rtol)
+    nz = _Normalised(lpv)
+    scale = (lpv.p_hi - lpv.p_lo) * nz.w
+    hi = check_positive("rate_max", rate_max) if rate_max is not None else 1e3 * scale
+    lo = check_positive("rate_min", rate_min) if rate_min is not None else 1e-6 * scale
+    if not lo < hi:
+        raise InputError("rate_min", f"must be below rate_max = {hi:g}, got {lo:g}")
+
+    def inertia(r: float) -> float | None:
+        return r / lpv.p_hi**2 if lpv.p_lo > 0 else None
+
+    def done(r: float, cert, bracket, solves) -> RateResult:
+        return RateResult(
+            r, r == np.inf, inertia(r), bracket, cert, solves, time.perf_counter() - t0
+        )
+
+    common = quadratic_stability(lpv)
+    if common.certified:
+        return done(float("inf"), common, (float("inf"), float("inf")), 1)
+    c_hi = rate_certificate(lpv, hi)
+    if c_hi.certified:
+        return done(hi, c_hi, (hi, float("inf")), 2)
+    c_lo = rate_certificate(lpv, lo)
+    if not c_lo.certified:
+        return done(0.0, c_lo, (0.0, lo), 3)
+    solves = 3
+    while hi / lo > 1.0 + rtol:
+        mid = float(np.sqrt(lo * hi))
+        c = rate_certificate(lpv, mid)
+        solves += 1
+        if c.certified:
+            lo, c_lo = mid, c
+        else:
+            hi = mid
+    return done(lo, c_lo, (lo, hi), solves)
+
+
+def l2_gain(lpv: AffineLPV, rate: float) -> GainCertificate:
+    """Bounded-real lemma with ``P(p) = P0 + p P1``: minimal ``gamma`` for ``w -> z``.
+
+    ``[[A^T P + P A +- rate P1, P B, C^T], [B^T P, -g I, D^T], [C, D, -g I]] < 0``
+    at both vertices and both signs, ``P(p_i) > 0``, and the ``p^2`` coefficient
+    ``[[A1^T P1 + P1 A1, P1 B1], [B1^T P1, 0]] >= 0`` (multi-convexity; with
+    ``B1 != 0`` this forces ``P1 B1 = 0``, so prefer channels whose input matrix
+    does not depend on ``p``). ``rate = 0`` gives frozen-``p`` robustness with
+    one affine ``P(p)``.
+
+    Parameters
+    ----------
+    lpv : AffineLPV
+        Needs at least one input and one output.
+    rate : float
+        Bound on ``|dp/dt|``, ``>= 0``; ``inf`` for a common ``P`` (any rate).
+
+    Returns
+    -------
+    GainCertificate
+        ``gamma = inf`` and ``certified=False`` if infeasible.
+
+    Examples
+    --------
+    >>> lpv = AffineLPV([[0.0]], [[-1.0]], [[1.0]], [[0.0]], [[1.0]], [[0.0]],
+    ...                 [[0.0]], [[0.0]], 1.0, 4.0)
+    >>> round(l2_gain(lpv, 0.0).gamma, 3)  # 1/(s + p), worst at p = 1
+    1.0
+    """
+    from ..errors import InputError, check_positive
+
+    t0 = time.perf_counter()
+    if lpv.ninputs == 0 or lpv.noutputs == 0:
+        raise InputError("lpv", "needs at least one input w and one output z for an L2 gain")
+    common = rate == float("inf")
+    rate = float("inf") if common else check_positive("rate", rate, allow_zero=True)
+    nz = _Normalised(lpv)
+    status, Q0, Q1, g = _solve(nz, 0.0 if common else rate, common=common, gain=True)
+    if Q0 is None:
+        return GainCertificate(
+            float("inf"), rate, False, status, None, None, None, time.perf_counter() - t0
+        )
+    P0, P1 = nz.original(Q0, Q1)
+    chk = recheck(lpv, P0, P1, 0.0 if common else rate, gamma=g)
+    return GainCertificate(g, rate, chk.passed, status, P0, P1, chk, time.perf_counter() - t0)
+
+
+def l2_gain_curve(lpv: AffineLPV, rates, npoints: int = 25) -> GainCurve:
+    """:func:`l2_gain` over a rate sweep, with the frozen H-infinity norms.
+
+    Parameters
+    ----------
+    lpv : AffineLPV
+    rates : sequence of float
+        Rates to certify (sorted ascending in the result).
+    npoints : int
+        Size of the ``p`` grid of the frozen norms (:func:`flexjoint.lti.hinf_norm`).
+
+    Returns
+    -------
+    GainCurve
+        ``monotone`` says whether the bounds are non-decreasing in the rate (the
+        exact optimum is; a violation beyond solver accuracy flags a problem).
+
+    Examples
+    --------
+    >>> lpv = AffineLPV([[0.0]], [[-1.0]], [[1.0]], [[0.0]], [[1.0]], [[0.0]],
+    ...                 [[0.0]], [[0.0]], 1.0, 4.0)
+    >>> c = l2_gain_curve(lpv, [0.0, 1.0], npoints=5)
+    >>> c.monotone, round(c.frozen_max, 6)
+    (True, 1.0)
+    """
+    from ..lti import hinf_norm
+
+    t0 = time.perf_counter()
+    rates = np.sort(np.asarray(rates, dtype=float))
+    certs = tuple(l2_gain(lpv, float(r)) for r in rates)
+    gammas = np.array([c.gamma if c.certified else np.inf for c in certs])
+    fp = lpv.grid(npoints)
+    fh = np.array([hinf_norm(lpv.at(p, as_ss=True))[0] for p in fp])
+    ok = all(
+        b >= a * (1.0 - MONOTONE_RTOL) for a, b in zip(gammas[:-1], gammas[1:], strict=True)
+    )
+    return GainCurve(rates, gammas, certs, fp, fh, bool(ok), time.perf_counter() - t0)
