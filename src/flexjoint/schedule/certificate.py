@@ -143,7 +143,8 @@ class StabilityCertificate:
     """A (parameter-dependent) Lyapunov function ``V = x^T (P0 + p P1) x``.
 
     ``certified`` is True only if the solver found it AND the re-check passed.
-    ``decay`` is the guaranteed exponential decay rate of ``V`` (1/s) on the grid.
+    ``decay`` is the guaranteed exponential decay rate of ``V`` (1/s) on the grid;
+    ``cond_P`` the largest condition number of ``P(p)`` in the balanced states.
     """
 
     kind: str
@@ -399,8 +400,10 @@ def recheck(
     return Recheck(bool(passed), lmi_max, lmi_rel, p_min, p_rel, mc, bound, worst, len(grid))
 
 
-def _decay_and_cond(lpv: AffineLPV, P0, P1, rate: float) -> tuple[float, float]:
-    """Guaranteed decay of V (``V' <= -2 a V``: returns ``a``) and max cond(P(p))."""
+def _decay_and_cond(lpv: AffineLPV, P0, P1, rate: float, t) -> tuple[float, float]:
+    """Guaranteed decay of V (``V' <= -2 a V``: returns ``a``) and the largest
+    ``cond(T P(p) T)`` (in the balanced states: the physical states' units alone
+    make the original ``cond(P)`` ~1e10 for the motor-link loop)."""
     import scipy.linalg as la
 
     worst, cond = -np.inf, 1.0
@@ -408,7 +411,7 @@ def _decay_and_cond(lpv: AffineLPV, P0, P1, rate: float) -> tuple[float, float]:
         for sg in (-1.0, 1.0):
             L, P = _blocks(lpv, P0, P1, p, sg, rate, None)
             worst = max(worst, float(la.eigh(L, P, eigvals_only=True)[-1]))
-        cond = max(cond, float(np.linalg.cond(P)))
+        cond = max(cond, float(np.linalg.cond(t[:, None] * P * t[None, :])))
     return -0.5 * worst, cond
 
 
@@ -425,7 +428,7 @@ def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertific
         )  # fmt: skip
     P0, P1 = nz.original(Q0, Q1)
     chk = recheck(lpv, P0, P1, 0.0 if common else rate)
-    decay, cond = _decay_and_cond(lpv, P0, P1, 0.0 if common else rate)
+    decay, cond = _decay_and_cond(lpv, P0, P1, 0.0 if common else rate, nz.t)
     return StabilityCertificate(
         kind, rate, chk.passed, status, P0, P1, decay, cond, chk, time.perf_counter() - t0
     )
