@@ -5,23 +5,23 @@ Lyapunov certificates (any rate, a bounded rate of variation, L2 gain).
   for both vertices, :func:`from_frozen` with an affinity check;
 * :mod:`.certificate` — quadratic stability, parameter-dependent Lyapunov
   functions under ``|p'| <= rate`` (multi-convexity), the largest certified
-  rate, bounded-real L2 gains; every certificate re-checked with numpy.
+  rate, bounded-real L2 gains;
+* :mod:`.recheck` — every certificate re-checked with numpy in the original states.
 """
 
 from .certificate import (
     GainCertificate,
     GainCurve,
     RateResult,
-    Recheck,
     StabilityCertificate,
     l2_gain,
     l2_gain_curve,
     max_certified_rate,
     quadratic_stability,
     rate_certificate,
-    recheck,
 )
 from .lpv import AffineLPV, from_frozen
+from .recheck import Recheck, lmi_blocks, recheck
 
 __all__ = [
     "AffineLPV",
@@ -33,6 +33,7 @@ __all__ = [
     "from_frozen",
     "l2_gain",
     "l2_gain_curve",
+    "lmi_blocks",
     "max_certified_rate",
     "quadratic_stability",
     "rate_certificate",

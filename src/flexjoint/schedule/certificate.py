@@ -32,46 +32,36 @@ from dataclasses import dataclass
 import numpy as np
 
 from .lpv import AffineLPV
+from .recheck import Recheck, decay_and_cond, recheck
 
 __all__ = [
     "MONOTONE_RTOL",
     "GAIN_P_BOUND",
     "RATE_RTOL",
-    "RECHECK_MARGIN",
-    "RECHECK_POINTS",
     "STRICT_MARGIN",
     "GainCertificate",
     "GainCurve",
     "RateResult",
-    "Recheck",
     "StabilityCertificate",
     "l2_gain",
     "l2_gain_curve",
     "max_certified_rate",
     "quadratic_stability",
     "rate_certificate",
-    "recheck",
 ]
 
-#: Strictness of every LMI in the normalised problem (balanced states, unit time
-#: scale, ``P >= I``): ``L <= -STRICT_MARGIN I``. Clarabel's feasibility
-#: tolerance is ~1e-8, so a margin 100x above it keeps an "optimal" answer
-#: strictly feasible, while staying negligible next to O(1) entries.
+#: Stability LMIs are homogeneous in P, so they are normalised without loss:
+#: ``P >= I`` and ``A^T P + P A (+- rate P1) <= -I`` (time scaled so that the
+#: largest vertex ``||A||`` is 1), minimising ``kappa`` with ``P <= kappa I``.
+#: The bounded-real LMI is not homogeneous; there ``STRICT_MARGIN`` is its
+#: strictness (``M <= -STRICT_MARGIN I``, ``P >= STRICT_MARGIN I``): 100x above
+#: Clarabel's ~1e-8 feasibility tolerance, negligible next to O(1) entries.
 STRICT_MARGIN = 1e-6
-#: The re-check passes when every LMI block, normalised by ONE fixed diagonal
-#: congruence ``D M D`` (``D = |diag M(p_mid)|^-1/2``, computed from the block
-#: itself in the original states), has its largest eigenvalue below
-#: ``-RECHECK_MARGIN``, and ``D_P P(p) D_P`` its smallest above it. ``eigvalsh``
-#: errs by ~n eps ~1e-14 on such a unit-diagonal matrix; 1e-10 is far above that
-#: and far below the margins a solver leaves (~STRICT_MARGIN).
-RECHECK_MARGIN = 1e-10
-#: Upper bound on the normalised ``P`` of the bounded-real LMI (the lower bound
-#: is ``STRICT_MARGIN``): keeps the problem bounded so that Clarabel reports an
-#: infeasible gain problem as infeasible instead of diverging (NumericalError);
-#: it only binds if the balanced certificate needs ``cond(P) > 1e12``.
+#: Upper bound on the normalised ``P`` of the bounded-real LMI: keeps the problem
+#: bounded so that Clarabel reports an infeasible gain problem as infeasible
+#: instead of diverging (it returned NumericalError without it); it only binds
+#: if the balanced certificate needs ``cond(P) > 1e12``.
 GAIN_P_BOUND = 1e6
-#: Number of ``p`` values of the re-check grid (both ends included).
-RECHECK_POINTS = 64
 #: Relative slack of the monotonicity check of :func:`l2_gain_curve`: separate
 #: solves may each stop ~STRICT_MARGIN above their optimum, so a decrease below
 #: 1e-4 relative is solver accuracy, not a contradiction.
@@ -80,62 +70,6 @@ MONOTONE_RTOL = 1e-4
 RATE_RTOL = 0.05
 
 _OK = ("optimal", "optimal_inaccurate")
-
-
-def _jacobi(M: np.ndarray) -> np.ndarray | None:
-    """``|diag M|^-1/2`` for a block that should be negative definite (None if not)."""
-    d = -np.diag(M)
-    return None if np.any(d <= 0) else 1.0 / np.sqrt(d)
-
-
-def _eig_scaled(M: np.ndarray, s: np.ndarray) -> np.ndarray:
-    return np.linalg.eigvalsh(s[:, None] * M * s[None, :])
-
-
-@dataclass(frozen=True)
-class Recheck:
-    """The numpy re-check of a certificate in the original states.
-
-    Attributes
-    ----------
-    passed : bool
-    lmi_max : float
-        Largest eigenvalue of any LMI block on the grid (raw, original units).
-    lmi_max_rel : float
-        The same, each block Jacobi-normalised (scale-free); must be < 0.
-    p_min, p_min_rel : float
-        Smallest eigenvalue of ``P(p)`` on the grid, raw and normalised.
-    multiconvex_rel : float
-        Smallest eigenvalue of the (normalised) ``p^2`` coefficient: ``>= 0`` up
-        to solver accuracy.
-    bound : float
-        A bound on the normalised largest eigenvalue over the WHOLE interval:
-        ``lmi_max_rel + max(0, -multiconvex_rel) (p_hi - p_lo)^2 / 4`` (a
-        quadratic ``x^T M(p) x`` with curvature ``>= -c`` exceeds its chord by
-        at most ``c (p - p_lo)(p_hi - p)``). ``passed`` requires it ``< 0``.
-    worst_p : float
-        Where ``lmi_max_rel`` is attained.
-    npoints : int
-    """
-
-    passed: bool
-    lmi_max: float
-    lmi_max_rel: float
-    p_min: float
-    p_min_rel: float
-    multiconvex_rel: float
-    bound: float
-    worst_p: float
-    npoints: int
-
-    def summary(self) -> str:
-        """One line."""
-        return (
-            f"re-check {'passed' if self.passed else 'FAILED'} on {self.npoints} p values: "
-            f"max eig {self.lmi_max:.3g} (normalised {self.lmi_max_rel:.3g} at p={self.worst_p:.4g}),"
-            f" min eig P {self.p_min:.3g} (normalised {self.p_min_rel:.3g}),"
-            f" multi-convexity {self.multiconvex_rel:.3g}, bound {self.bound:.3g}"
-        )
 
 
 @dataclass(frozen=True)
@@ -194,7 +128,8 @@ class RateResult:
         elif self.rate == 0:
             head = f"no rate certified (tested down to {self.bracket[1]:.3g})"
         else:
-            head = f"certified |p'| <= {self.rate:.4g} (bracket {self.bracket[0]:.4g}..{self.bracket[1]:.4g})"
+            lo, hi = self.bracket
+            head = f"certified |p'| <= {self.rate:.4g} (bracket {lo:.4g}..{hi:.4g})"
         inertia = f", |dJ/dt| <= {self.inertia_rate:.4g}" if self.inertia_rate is not None else ""
         return f"{head}{inertia}; {self.solves} LMI solves, {self.seconds:.2f} s"
 
@@ -254,7 +189,7 @@ class _Normalised:
         scaled, self.t = lpv.balanced()
         self.pc, self.ps = 0.5 * (lpv.p_lo + lpv.p_hi), 0.5 * (lpv.p_hi - lpv.p_lo)
         Av = [scaled.A0 + p * scaled.A1 for p in (lpv.p_lo, lpv.p_hi)]
-        self.w = max(max(np.linalg.norm(A, 2) for A in Av), 1e-300)
+        self.w = max(*(np.linalg.norm(A, 2) for A in Av), 1e-300)
         s, w = scaled, self.w
         self.Ac, self.Ad = (s.A0 + self.pc * s.A1) / w, self.ps * s.A1 / w
         self.Bc, self.Bd = (s.B0 + self.pc * s.B1) / w, self.ps * s.B1 / w
@@ -324,97 +259,6 @@ def _solve(nz: _Normalised, rate: float, *, common: bool, gain: bool):
     return prob.status, Q0.value, Q1v, float(obj.value)
 
 
-def _blocks(lpv: AffineLPV, P0, P1, p: float, sg: float, rate: float, gamma: float | None):
-    A, B, C, D = lpv.at(p)
-    P = P0 + p * P1
-    L = A.T @ P + P @ A + sg * rate * P1
-    if gamma is None:
-        return 0.5 * (L + L.T), P
-    m, q = lpv.ninputs, lpv.noutputs
-    M = np.block([[L, P @ B, C.T], [B.T @ P, -gamma * np.eye(m), D.T], [C, D, -gamma * np.eye(q)]])
-    return 0.5 * (M + M.T), P
-
-
-def recheck(
-    lpv: AffineLPV,
-    P0: np.ndarray,
-    P1: np.ndarray,
-    rate: float,
-    gamma: float | None = None,
-    npoints: int = RECHECK_POINTS,
-) -> Recheck:
-    """Re-check ``P(p) = P0 + p P1`` with numpy on a ``p`` grid, original states.
-
-    Parameters
-    ----------
-    lpv : AffineLPV
-    P0, P1 : ndarray
-        The Lyapunov matrices in the original states.
-    rate : float
-        The rate bound ``|p'| <= rate`` (both signs are checked).
-    gamma : float, optional
-        Check the bounded-real inequality at this gain instead of stability.
-    npoints : int
-        Grid size (both vertices included).
-
-    Returns
-    -------
-    Recheck
-
-    Examples
-    --------
-    >>> lpv = AffineLPV.autonomous([[-1.0]], [[0.0]], 0.0, 1.0)
-    >>> recheck(lpv, np.eye(1), np.zeros((1, 1)), 0.0).passed
-    True
-    """
-    pm = 0.5 * (lpv.p_lo + lpv.p_hi)
-    Mm, Pm = _blocks(lpv, P0, P1, pm, 1.0, rate, gamma)
-    sM, sP = _jacobi(Mm), _jacobi(-Pm)
-    grid = lpv.grid(npoints)
-    nan = float("nan")
-    if sM is None or sP is None:  # a non-negative diagonal: not definite
-        return Recheck(False, nan, float("inf"), nan, -float("inf"), nan, float("inf"), pm, 0)
-    lmi_max = lmi_rel = -np.inf
-    p_min = p_rel = np.inf
-    worst = lpv.p_lo
-    for p in grid:
-        for sg in (-1.0, 1.0):
-            M, P = _blocks(lpv, P0, P1, p, sg, rate, gamma)
-            lmi_max = max(lmi_max, float(np.linalg.eigvalsh(M)[-1]))
-            rel = float(_eig_scaled(M, sM)[-1])
-            if rel > lmi_rel:
-                lmi_rel, worst = rel, float(p)
-        p_min = min(p_min, float(np.linalg.eigvalsh(P)[0]))
-        p_rel = min(p_rel, float(_eig_scaled(P, sP)[0]))
-    # the p^2 coefficient of the block: A1^T P1 + P1 A1 (and P1 B1 for a gain)
-    n = lpv.nstates
-    M2 = np.zeros_like(Mm)
-    M2[:n, :n] = lpv.A1.T @ P1 + P1 @ lpv.A1
-    if gamma is not None:
-        m = lpv.ninputs
-        M2[:n, n : n + m] = P1 @ lpv.B1
-        M2[n : n + m, :n] = (P1 @ lpv.B1).T
-    mc = float(_eig_scaled(0.5 * (M2 + M2.T), sM)[0])
-    bound = lmi_rel + max(0.0, -mc) * (lpv.p_hi - lpv.p_lo) ** 2 / 4.0
-    passed = bound < -RECHECK_MARGIN and p_rel > RECHECK_MARGIN
-    return Recheck(bool(passed), lmi_max, lmi_rel, p_min, p_rel, mc, bound, worst, len(grid))
-
-
-def _decay_and_cond(lpv: AffineLPV, P0, P1, rate: float, t) -> tuple[float, float]:
-    """Guaranteed decay of V (``V' <= -2 a V``: returns ``a``) and the largest
-    ``cond(T P(p) T)`` (in the balanced states: the physical states' units alone
-    make the original ``cond(P)`` ~1e10 for the motor-link loop)."""
-    import scipy.linalg as la
-
-    worst, cond = -np.inf, 1.0
-    for p in lpv.grid(RECHECK_POINTS):
-        for sg in (-1.0, 1.0):
-            L, P = _blocks(lpv, P0, P1, p, sg, rate, None)
-            worst = max(worst, float(la.eigh(L, P, eigvals_only=True)[-1]))
-        cond = max(cond, float(np.linalg.cond(t[:, None] * P * t[None, :])))
-    return -0.5 * worst, cond
-
-
 def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertificate:
     t0 = time.perf_counter()
     nz = _Normalised(lpv)
@@ -428,7 +272,7 @@ def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertific
         )  # fmt: skip
     P0, P1 = nz.original(Q0, Q1)
     chk = recheck(lpv, P0, P1, 0.0 if common else rate)
-    decay, cond = _decay_and_cond(lpv, P0, P1, 0.0 if common else rate, nz.t)
+    decay, cond = decay_and_cond(lpv, P0, P1, 0.0 if common else rate, nz.t)
     return StabilityCertificate(
         kind, rate, chk.passed, status, P0, P1, decay, cond, chk, time.perf_counter() - t0
     )
@@ -451,9 +295,13 @@ def quadratic_stability(lpv: AffineLPV) -> StabilityCertificate:
 
     Examples
     --------
-    >>> lpv = AffineLPV.autonomous([[0, 1], [0, -1]], [[0, 0], [-1, 0]], 1.0, 4.0)
+    >>> lpv = AffineLPV.autonomous([[0, 1], [0, -2]], [[0, 0], [-1, 0]], 1.0, 4.0)
     >>> quadratic_stability(lpv).certified
     True
+    >>> quadratic_stability(AffineLPV.autonomous([[0, 1], [0, -0.2]], [[0, 0], [-1, 0]],
+    ...                                          1.0, 9.0)).summary()[:44]
+    'common Lyapunov function for any rate: NOT c'
+
     """
     return _certificate(lpv, 0.0, True)
 
@@ -641,7 +489,5 @@ def l2_gain_curve(lpv: AffineLPV, rates, npoints: int = 25) -> GainCurve:
     gammas = np.array([c.gamma if c.certified else np.inf for c in certs])
     fp = lpv.grid(npoints)
     fh = np.array([hinf_norm(lpv.at(p, as_ss=True))[0] for p in fp])
-    ok = all(
-        b >= a * (1.0 - MONOTONE_RTOL) for a, b in zip(gammas[:-1], gammas[1:], strict=True)
-    )
+    ok = all(b >= a * (1.0 - MONOTONE_RTOL) for a, b in zip(gammas[:-1], gammas[1:], strict=True))
     return GainCurve(rates, gammas, certs, fp, fh, bool(ok), time.perf_counter() - t0)

@@ -33,6 +33,9 @@ AFFINE_RTOL = 1e-9
 #: an irrational point, so no symmetric nonlinearity can pass unseen.
 AFFINE_TEST_POINT = 0.5 * (3.0 - math.sqrt(5.0))
 
+#: Rounding of the two-point interpolation in :func:`from_frozen` (a few ulps):
+#: an entry of M0 or M1 below it (relative to the vertex entries) is set to zero.
+_ROUNDOFF = 16 * np.finfo(float).eps
 _FIELDS = ("A0", "A1", "B0", "B1", "C0", "C1", "D0", "D1")
 
 
@@ -316,6 +319,10 @@ def from_frozen(
             raise InputError("fn", f"{k} changes shape with p: {a.shape}, {b.shape}, {c.shape}")
         M1 = (b - a) / (p_hi - p_lo)
         M0 = a - p_lo * M1
+        # entries that are zero up to the interpolation's rounding are zero
+        noise = _ROUNDOFF * (np.abs(a) + np.abs(b)) * (1.0 + abs(p_lo) / (p_hi - p_lo))
+        M0[np.abs(M0) <= noise] = 0.0
+        M1[np.abs(M1) * (p_hi - p_lo) <= _ROUNDOFF * (np.abs(a) + np.abs(b))] = 0.0
         err = np.max(np.abs(M0 + p3 * M1 - c), initial=0.0)
         scale = max(np.max(np.abs(a), initial=0.0), np.max(np.abs(b), initial=0.0), 1e-300)
         if err > rtol * scale:
