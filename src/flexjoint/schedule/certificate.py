@@ -35,6 +35,7 @@ from .lpv import AffineLPV
 from .recheck import Recheck, decay_and_cond, recheck
 
 __all__ = [
+    "SOLVER_LADDER",
     "MONOTONE_RTOL",
     "GAIN_P_BOUND",
     "RATE_RTOL",
@@ -66,6 +67,16 @@ GAIN_P_BOUND = 1e6
 #: solves may each stop ~STRICT_MARGIN above their optimum, so a decrease below
 #: 1e-4 relative is solver accuracy, not a contradiction.
 MONOTONE_RTOL = 1e-4
+#: Clarabel settings tried in turn when a solve ends in NumericalError: the
+#: interior point stalls near the optimum of kappa (or gamma) on stiff loops, and
+#: a looser duality GAP only costs optimality (conditioning of P, or a slightly
+#: larger gamma); feasibility is left at Clarabel's default and the numpy
+#: re-check is the guard in every case.
+SOLVER_LADDER: tuple[dict[str, float], ...] = (
+    {},
+    {"tol_gap_rel": 1e-5, "tol_gap_abs": 1e-5},
+    {"tol_gap_rel": 1e-3, "tol_gap_abs": 1e-3},
+)
 #: Default relative width of the final bracket in :func:`max_certified_rate`.
 RATE_RTOL = 0.05
 
@@ -184,17 +195,27 @@ class GainCurve:
 class _Normalised:
     """The balanced, centred, time-normalised problem the LMIs are solved on."""
 
-    def __init__(self, lpv: AffineLPV) -> None:
+    def __init__(self, lpv: AffineLPV, method: str = "lyapunov", timescale: str = "geo") -> None:
         self.lpv = lpv
-        scaled, self.t = lpv.balanced()
+        scaled, self.t = lpv.balanced(method)
         self.pc, self.ps = 0.5 * (lpv.p_lo + lpv.p_hi), 0.5 * (lpv.p_hi - lpv.p_lo)
-        Av = [scaled.A0 + p * scaled.A1 for p in (lpv.p_lo, lpv.p_hi)]
-        self.w = max(*(np.linalg.norm(A, 2) for A in Av), 1e-300)
+        # time scale: geometric mean of the slowest and fastest vertex modes, so
+        # that "-I" in the stability LMIs is neither negligible for the fast
+        # modes nor huge for the slow ones (the largest ||A|| made Clarabel stall)
+        ev = np.abs(np.concatenate([np.linalg.eigvals(scaled.at(p)[0]) for p in self.ends]))
+        ev = ev[ev > 1e-12 * max(ev.max(initial=0.0), 1e-300)]
+        self.w = float(np.sqrt(ev.min() * ev.max())) if ev.size else 1.0
+        if timescale == "norm":
+            self.w = max(*(np.linalg.norm(scaled.at(p)[0], 2) for p in self.ends), 1e-300)
         s, w = scaled, self.w
         self.Ac, self.Ad = (s.A0 + self.pc * s.A1) / w, self.ps * s.A1 / w
         self.Bc, self.Bd = (s.B0 + self.pc * s.B1) / w, self.ps * s.B1 / w
         self.Cc, self.Cd = s.C0 + self.pc * s.C1, self.ps * s.C1
         self.Dc, self.Dd = s.D0 + self.pc * s.D1, self.ps * s.D1
+
+    @property
+    def ends(self) -> tuple[float, float]:
+        return self.lpv.p_lo, self.lpv.p_hi
 
     def theta_rate(self, rate: float) -> float:
         return rate / (self.ps * self.w)
@@ -222,7 +243,7 @@ def _solve(nz: _Normalised, rate: float, *, common: bool, gain: bool):
     for th in (-1.0, 1.0):
         A = nz.Ac + th * nz.Ad
         Q = Q0 + th * Q1
-        signs = (0.0,) if common else (-1.0, 1.0)
+        signs = (0.0,) if common or r == 0 else (-1.0, 1.0)  # no duplicate LMIs
         for sg in signs:
             L = A.T @ Q + Q @ A + sg * r * Q1
             if not gain:
@@ -247,16 +268,23 @@ def _solve(nz: _Normalised, rate: float, *, common: bool, gain: bool):
             M2 = cp.bmat([[M2, Q1 @ nz.Bd], [nz.Bd.T @ Q1, np.zeros((m, m))]])
         cons.append(sym(M2) >> 0)
     prob = cp.Problem(cp.Minimize(obj), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError as exc:
-        return f"solver error: {exc}", None, None, float("inf")
-    if prob.status not in _OK:
-        return prob.status, None, None, float("inf")
+    status = "not solved"
+    for rung, opts in enumerate(SOLVER_LADDER):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=cp.CLARABEL, **opts)
+        except cp.error.SolverError:
+            status = f"solver NumericalError (tolerances {rung + 1}/{len(SOLVER_LADDER)})"
+            continue
+        status = (
+            prob.status if rung == 0 else f"{prob.status} (gap tolerance {opts['tol_gap_rel']:g})"
+        )
+        break
+    if prob.status not in _OK or Q0.value is None:
+        return status, None, None, float("inf")
     Q1v = np.zeros((n, n)) if common else Q1.value
-    return prob.status, Q0.value, Q1v, float(obj.value)
+    return status, Q0.value, Q1v, float(obj.value)
 
 
 def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertificate:

@@ -213,15 +213,23 @@ class AffineLPV:
             new[k] = getattr(self, k) * t[None, :]
         return replace(self, **new)
 
-    def balanced(self) -> tuple[AffineLPV, np.ndarray]:
+    def balanced(self, method: str = "gebal") -> tuple[AffineLPV, np.ndarray]:
         """One diagonal state scaling for the whole parameter range.
 
-        LAPACK ``gebal`` (``scipy.linalg.matrix_balance``) is applied to the sum of
-        the absolute vertex system matrices ``|[[A, B], [C, D]]|`` (inputs and
-        outputs folded into the state block as in :func:`flexjoint.lti.ssbal`).
-        The factors are powers of two, so the scaling is exact in floating point,
-        and the same similarity serves both vertices (hence every ``p``: the
-        scaling is fixed, the affine structure is kept).
+        ``"gebal"``: LAPACK ``gebal`` (``scipy.linalg.matrix_balance``) applied to
+        the sum of the absolute vertex matrices, inputs and outputs folded into
+        the state block as in :func:`flexjoint.lti.ssbal`. ``"lyapunov"``: then,
+        if ``A`` at the mid-range ``p`` is stable, also equalise the diagonal of
+        its Lyapunov solution ``A^T X + X A = -I`` -- a proxy of the Lyapunov
+        matrix an LMI solver will look for, so that ``P`` comes out with a
+        diagonal near one (for a 14-state loop with fast filters, gebal alone
+        left ``cond(X) ~ 1e20``; this brings it to ~1e4). Every factor is a
+        power of two, so the scaling is exact in floating point, and the same
+        similarity serves every ``p`` (the affine structure is kept).
+
+        Parameters
+        ----------
+        method : {"gebal", "lyapunov"}
 
         Returns
         -------
@@ -237,7 +245,12 @@ class AffineLPV:
         >>> scaled, t = lpv.balanced()
         >>> float(abs(scaled.A0[0, 1])) < 1e4
         True
+        >>> _, t = lpv.balanced("lyapunov")
+        >>> bool(np.all(np.log2(t) == np.round(np.log2(t))))  # powers of two
+        True
         """
+        if method not in ("gebal", "lyapunov"):
+            raise InputError("method", f"must be 'gebal' or 'lyapunov', got {method!r}")
         n, m, q = self.nstates, self.ninputs, self.noutputs
         S = np.zeros((n, n))
         for A, B, C, _ in self.vertices():
@@ -246,11 +259,18 @@ class AffineLPV:
                 S += np.abs(B) @ np.ones((m, n)) / m
             if q:
                 S += np.ones((n, q)) @ np.abs(C) / q
-        if not np.any(S):
-            t = np.ones(n)
-        else:
+        t = np.ones(n)
+        if np.any(S):
             _, (t, _perm) = la.matrix_balance(S, permute=False, separate=True)
-        return self.transformed(t), np.asarray(t, dtype=float)
+        t = np.asarray(t, dtype=float)
+        if method == "lyapunov":
+            A = self.transformed(t).at(0.5 * (self.p_lo + self.p_hi))[0]
+            if np.all(np.linalg.eigvals(A).real < 0):
+                X = la.solve_continuous_lyapunov(A.T, -np.eye(n))
+                d = np.diag(X)
+                if np.all(np.isfinite(d)) and np.all(d > 0):
+                    t = t * 2.0 ** np.round(-0.5 * np.log2(d))
+        return self.transformed(t), t
 
 
 def from_frozen(
