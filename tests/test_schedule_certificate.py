@@ -92,6 +92,11 @@ def test_max_certified_rate_is_finite_and_consistent(oscillator_rate):
     assert lo == res.rate and hi <= lo * 1.1 + 1e-15
     cert = res.certificate
     assert cert.certified and cert.rate == res.rate and cert.recheck.passed
+    # margins on the dense grid, both signs of the rate, and of P(p)
+    chk = cert.recheck
+    assert chk.lmi_grid.shape == (chk.npoints, 2) and chk.npoints >= 50
+    assert np.all(chk.lmi_grid < 0) and np.all(chk.P_grid > 0)
+    assert chk.p_grid[0] == lpv.p_lo and chk.p_grid[-1] == lpv.p_hi
     # monotone in the rate: certified below, not at twice the bracket's top
     assert rate_certificate(lpv, 0.5 * res.rate).certified
     assert not rate_certificate(lpv, 2.0 * hi).certified
@@ -247,3 +252,46 @@ def test_comau_certificate_pipeline():
     assert curve.monotone and all(c.certified for c in curve.certificates)
     assert np.all(curve.gammas >= curve.frozen_max * (1 - GAIN_RTOL))
     print(res.summary(), curve.summary(), f"rate {t1 - t0:.2f} s, gain curve {t2 - t1:.2f} s")
+
+
+def _comau_loop_14(p: float) -> control.StateSpace:
+    """The loop of :func:`_comau_loop` with a 4th-order speed-sensor filter
+    (12000 rad/s), a 2nd-order torque filter (6000 rad/s) and a 3rd-order
+    reference prefilter (20 rad/s): 14 states, realised by ``control.interconnect``
+    (companion forms: entries over twenty decades before balancing)."""
+    m = load_parameter_set("comau_axis1")
+    Jm, fm, f, K, Kr, d = m.Jm, m.fm, m.f, m.K, m.Kr, m.d
+    A = [
+        [0, 0, 1, 0],
+        [0, 0, 1 / Kr, -1],
+        [0, -K / (Kr * Jm), -(fm + d / Kr**2) / Jm, d / (Kr * Jm)],
+        [0, K * p, d / Kr * p, -(f + d) * p],
+    ]
+    G = control.ss(A, [[0], [0], [1 / Jm], [0]], [[1, 0, 0, 0], [0, 0, 1, 0]], np.zeros((2, 1)))
+    G = control.ss(G, inputs=["u"], outputs=["qm", "w"])
+    wf, wn, tr = 12000.0, 6000.0, 0.05
+    bw4 = [1, 2.6131 * wf, 3.4142 * wf**2, 2.6131 * wf**3, wf**4]
+    blocks = [
+        G,
+        control.ss(control.tf([wf**4], bw4), inputs=["w"], outputs=["wf"]),
+        control.ss(control.tf([wn**2], [1, 1.4 * wn, wn**2]), inputs=["v"], outputs=["u"]),
+        control.ss(control.tf([1.0], [tr**3, 3 * tr**2, 3 * tr, 1]), inputs=["r"], outputs=["rf"]),
+        control.ss(control.tf([30.0, 300.0], [1, 0]), inputs=["ev"], outputs=["v"]),
+        control.ss([], [], [], [[10.0]], inputs=["ep"], outputs=["wr"]),
+        control.summing_junction(inputs=["rf", "-qm"], output="ep"),
+        control.summing_junction(inputs=["wr", "-wf"], output="ev"),
+        control.summing_junction(inputs=["r", "-qm"], output="z"),
+    ]
+    return control.interconnect(blocks, inputs=["r"], outputs=["z"])
+
+
+@pytest.mark.slow
+def test_fourteen_state_loop_stability_certificate():
+    m = load_parameter_set("comau_axis1")
+    lpv = from_frozen(_comau_loop_14, 1.0 / m.Jl_max, 1.0 / m.Jl_min)
+    assert lpv.nstates == 14
+    assert all(is_stable(lpv.at(p, as_ss=True)) for p in lpv.grid(9))
+    t0 = time.perf_counter()
+    cert = rate_certificate(lpv, 1e-3)
+    print(f"14 states, one rate certificate: {time.perf_counter() - t0:.2f} s; {cert.summary()}")
+    assert cert.certified and cert.recheck.passed

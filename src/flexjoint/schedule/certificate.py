@@ -16,9 +16,10 @@ With ``A(p) = A0 + p A1`` on ``[p_lo, p_hi]`` and ``|p'| <= rate``:
   ``P(p)``: an upper bound on the L2 gain of ``w -> z`` for every ``p(t)`` with
   ``|p'| <= rate``; the frozen H-infinity norms are a lower bound.
 
-The LMIs are solved (cvxpy + Clarabel) on the balanced system with the parameter
-centred (``p = pc + ps th``, ``th`` in ``[-1, 1]``) and time normalised by the
-largest vertex ``||A||``. Every certificate is then RE-CHECKED with numpy in the
+The LMIs are solved (cvxpy + Clarabel) on the balanced system
+(``AffineLPV.balanced("lyapunov")``) with the parameter centred (``p = pc + ps
+th``, ``th`` in ``[-1, 1]``) and time normalised by the geometric mean of the
+slowest and fastest vertex modes. Every certificate is then RE-CHECKED with numpy in the
 original coordinates on a dense ``p`` grid (both signs of the rate); a certificate
 whose re-check fails is reported as not certified.
 """
@@ -52,8 +53,8 @@ __all__ = [
 ]
 
 #: Stability LMIs are homogeneous in P, so they are normalised without loss:
-#: ``P >= I`` and ``A^T P + P A (+- rate P1) <= -I`` (time scaled so that the
-#: largest vertex ``||A||`` is 1), minimising ``kappa`` with ``P <= kappa I``.
+#: ``P >= I`` and ``A^T P + P A (+- rate P1) <= -I`` (in the normalised time),
+#: minimising ``kappa`` with ``P <= kappa I``.
 #: The bounded-real LMI is not homogeneous; there ``STRICT_MARGIN`` is its
 #: strictness (``M <= -STRICT_MARGIN I``, ``P >= STRICT_MARGIN I``): 100x above
 #: Clarabel's ~1e-8 feasibility tolerance, negligible next to O(1) entries.
@@ -195,9 +196,9 @@ class GainCurve:
 class _Normalised:
     """The balanced, centred, time-normalised problem the LMIs are solved on."""
 
-    def __init__(self, lpv: AffineLPV, method: str = "lyapunov", timescale: str = "geo") -> None:
+    def __init__(self, lpv: AffineLPV) -> None:
         self.lpv = lpv
-        scaled, self.t = lpv.balanced(method)
+        scaled, self.t = lpv.balanced("lyapunov")
         self.pc, self.ps = 0.5 * (lpv.p_lo + lpv.p_hi), 0.5 * (lpv.p_hi - lpv.p_lo)
         # time scale: geometric mean of the slowest and fastest vertex modes, so
         # that "-I" in the stability LMIs is neither negligible for the fast
@@ -205,8 +206,6 @@ class _Normalised:
         ev = np.abs(np.concatenate([np.linalg.eigvals(scaled.at(p)[0]) for p in self.ends]))
         ev = ev[ev > 1e-12 * max(ev.max(initial=0.0), 1e-300)]
         self.w = float(np.sqrt(ev.min() * ev.max())) if ev.size else 1.0
-        if timescale == "norm":
-            self.w = max(*(np.linalg.norm(scaled.at(p)[0], 2) for p in self.ends), 1e-300)
         s, w = scaled, self.w
         self.Ac, self.Ad = (s.A0 + self.pc * s.A1) / w, self.ps * s.A1 / w
         self.Bc, self.Bd = (s.B0 + self.pc * s.B1) / w, self.ps * s.B1 / w

@@ -8,7 +8,7 @@ what the grid leaves open between its points.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -68,6 +68,17 @@ class Recheck:
     worst_p : float
         Where ``lmi_max_rel`` is attained.
     npoints : int
+    p_grid : ndarray, shape (npoints,)
+    lmi_grid : ndarray, shape (npoints, 2)
+        Normalised largest eigenvalue of the block at each ``p``, for
+        ``p' = -rate`` and ``+rate``.
+    P_grid : ndarray, shape (npoints,)
+        Normalised smallest eigenvalue of ``P(p)``.
+
+    Raw eigenvalues in the original states are reported but not trusted:
+    ``eigvalsh`` errs by ``eps ||M||``, and for a 14-state loop with fast filters
+    it returned a largest eigenvalue of +4e18 and a P eigenvalue of -3e15 for a
+    certificate whose normalised blocks are definite with margin ~1e-4.
     """
 
     passed: bool
@@ -79,6 +90,9 @@ class Recheck:
     bound: float
     worst_p: float
     npoints: int
+    p_grid: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    lmi_grid: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    P_grid: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     def summary(self) -> str:
         """One line."""
@@ -173,18 +187,17 @@ def recheck(
     nan = float("nan")
     if sM is None or sP is None:  # a non-negative diagonal: not definite
         return Recheck(False, nan, float("inf"), nan, -float("inf"), nan, float("inf"), pm, 0)
-    lmi_max = lmi_rel = -np.inf
-    p_min = p_rel = np.inf
-    worst = lpv.p_lo
-    for p in grid:
-        for sg in (-1.0, 1.0):
+    lmi_max, p_min = -np.inf, np.inf
+    lmi_grid, P_grid = np.empty((len(grid), 2)), np.empty(len(grid))
+    for i, p in enumerate(grid):
+        for j, sg in enumerate((-1.0, 1.0)):
             M, P = lmi_blocks(lpv, P0, P1, p, sg, rate, gamma)
             lmi_max = max(lmi_max, float(np.linalg.eigvalsh(M)[-1]))
-            rel = float(_eig_scaled(M, sM)[-1])
-            if rel > lmi_rel:
-                lmi_rel, worst = rel, float(p)
+            lmi_grid[i, j] = _eig_scaled(M, sM)[-1]
         p_min = min(p_min, float(np.linalg.eigvalsh(P)[0]))
-        p_rel = min(p_rel, float(_eig_scaled(P, sP)[0]))
+        P_grid[i] = _eig_scaled(P, sP)[0]
+    k = int(np.argmax(lmi_grid.max(axis=1)))
+    lmi_rel, worst, p_rel = float(lmi_grid[k].max()), float(grid[k]), float(P_grid.min())
     # the p^2 coefficient of the block: A1^T P1 + P1 A1 (and P1 B1 for a gain)
     n = lpv.nstates
     M2 = np.zeros_like(Mm)
@@ -196,7 +209,10 @@ def recheck(
     mc = float(_eig_scaled(0.5 * (M2 + M2.T), sM)[0])
     bound = lmi_rel + max(0.0, -mc) * (lpv.p_hi - lpv.p_lo) ** 2 / 4.0
     passed = bound < -RECHECK_MARGIN and p_rel > RECHECK_MARGIN
-    return Recheck(bool(passed), lmi_max, lmi_rel, p_min, p_rel, mc, bound, worst, len(grid))
+    return Recheck(
+        bool(passed), lmi_max, lmi_rel, p_min, p_rel, mc, bound, worst, len(grid),
+        grid, lmi_grid, P_grid,
+    )  # fmt: skip
 
 
 def decay_and_cond(
