@@ -295,3 +295,10 @@ def test_fourteen_state_loop_stability_certificate():
     cert = rate_certificate(lpv, 1e-3)
     print(f"14 states, one rate certificate: {time.perf_counter() - t0:.2f} s; {cert.summary()}")
     assert cert.certified and cert.recheck.passed
+    t0 = time.perf_counter()
+    g = l2_gain(lpv, 1e-3)
+    frozen = max(hinf_norm(lpv.at(p, as_ss=True))[0] for p in lpv.grid(9))
+    print(
+        f"14 states, L2 gain: {time.perf_counter() - t0:.2f} s; {g.summary()}; frozen {frozen:.4g}"
+    )
+    assert g.certified and g.gamma >= frozen * (1 - GAIN_RTOL)

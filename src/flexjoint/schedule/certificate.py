@@ -31,6 +31,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as la
 
 from .lpv import AffineLPV
 from .recheck import Recheck, decay_and_cond, recheck
@@ -196,7 +197,7 @@ class GainCurve:
 class _Normalised:
     """The balanced, centred, time-normalised problem the LMIs are solved on."""
 
-    def __init__(self, lpv: AffineLPV) -> None:
+    def __init__(self, lpv: AffineLPV, gain: bool = False) -> None:
         self.lpv = lpv
         scaled, self.t = lpv.balanced("lyapunov")
         self.pc, self.ps = 0.5 * (lpv.p_lo + lpv.p_hi), 0.5 * (lpv.p_hi - lpv.p_lo)
@@ -206,6 +207,16 @@ class _Normalised:
         ev = np.abs(np.concatenate([np.linalg.eigvals(scaled.at(p)[0]) for p in self.ends]))
         ev = ev[ev > 1e-12 * max(ev.max(initial=0.0), 1e-300)]
         self.w = float(np.sqrt(ev.min() * ev.max())) if ev.size else 1.0
+        if gain:
+            # the bounded-real P is not homogeneous: its size is set by C (P ~ the
+            # observability Gramian / gamma). One common state factor brings that
+            # Gramian's mean diagonal (normalised time, mid-range) to 1, so that
+            # STRICT_MARGIN and GAIN_P_BOUND mean the same for every loop
+            A, _, C, _ = scaled.at(0.5 * (lpv.p_lo + lpv.p_hi))
+            if np.any(C) and np.all(np.linalg.eigvals(A).real < 0):
+                Wo = la.solve_continuous_lyapunov(A.T / self.w, -C.T @ C)
+                c = 2.0 ** np.round(-0.5 * np.log2(np.mean(np.diag(Wo))))
+                scaled, self.t = scaled.transformed(np.full(lpv.nstates, c)), self.t * c
         s, w = scaled, self.w
         self.Ac, self.Ad = (s.A0 + self.pc * s.A1) / w, self.ps * s.A1 / w
         self.Bc, self.Bd = (s.B0 + self.pc * s.B1) / w, self.ps * s.B1 / w
@@ -472,7 +483,7 @@ def l2_gain(lpv: AffineLPV, rate: float) -> GainCertificate:
         raise InputError("lpv", "needs at least one input w and one output z for an L2 gain")
     common = rate == float("inf")
     rate = float("inf") if common else check_positive("rate", rate, allow_zero=True)
-    nz = _Normalised(lpv)
+    nz = _Normalised(lpv, gain=True)
     status, Q0, Q1, g = _solve(nz, 0.0 if common else rate, common=common, gain=True)
     if Q0 is None:
         return GainCertificate(
