@@ -268,6 +268,8 @@ def _solve(nz: _Normalised, rate: float, *, common: bool, gain: bool):
                 ]
             )
             cons.append(sym(M) << -STRICT_MARGIN * np.eye(n + m + q))
+        if common and th > 0:
+            continue  # P is the same at both vertices: no duplicate constraints
         if gain:
             cons += [Q >> STRICT_MARGIN * I, Q << GAIN_P_BOUND * I]
         else:
