@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import control
@@ -24,7 +25,7 @@ from flexjoint.schedule import (
     rate_certificate,
     recheck,
 )
-from flexjoint.schedule.certificate import STRICT_MARGIN
+from flexjoint.schedule.lmi import STRICT_MARGIN
 
 #: gamma at rate 0 against the frozen H-infinity maximum: the LMIs are strict by
 #: STRICT_MARGIN (1e-6 in normalised units), so the optimum sits a few 1e-6 above
@@ -171,6 +172,23 @@ def test_l2_gain_curve_is_non_decreasing_and_above_the_frozen_norms():
     # a common P covers every rate, so the finite-rate bounds cannot exceed it
     assert np.all(c.gammas[:-1] <= c.gammas[-1] * (1 + GAIN_RTOL))
     assert "non-decreasing" in c.summary()
+
+
+def test_l2_gain_curve_borrows_a_larger_rates_certificate(monkeypatch):
+    # a P(p) certified for |p'| <= 10 holds for |p'| <= 1: a failed solve at 1
+    # takes the bound of 10 (flagged), and monotonicity compares solved values
+    import flexjoint.schedule.certificate as cm
+
+    real = cm.l2_gain
+
+    def flaky(lpv, rate):
+        g = real(lpv, rate)
+        return dataclasses.replace(g, certified=False) if rate == 1.0 else g
+
+    monkeypatch.setattr(cm, "l2_gain", flaky)
+    c = cm.l2_gain_curve(_oscillator(2.0, 1.0, 4.0, channel=True), [0.0, 1.0, 10.0], npoints=5)
+    assert list(c.borrowed) == [False, True, False]
+    assert c.gammas[1] == c.gammas[2] and c.monotone
 
 
 # (e) bad input ----------------------------------------------------------------

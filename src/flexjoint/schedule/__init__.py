@@ -6,6 +6,7 @@ Lyapunov certificates (any rate, a bounded rate of variation, L2 gain).
 * :mod:`.certificate` — quadratic stability, parameter-dependent Lyapunov
   functions under ``|p'| <= rate`` (multi-convexity), the largest certified
   rate, bounded-real L2 gains;
+* :mod:`.lmi` — the normalised problem and its cvxpy + Clarabel LMIs;
 * :mod:`.recheck` — every certificate re-checked with numpy in the original states.
 """
 

@@ -27,21 +27,17 @@ whose re-check fails is reported as not certified.
 from __future__ import annotations
 
 import time
-import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as la
 
+from .lmi import Normalised, solve_lmis
 from .lpv import AffineLPV
 from .recheck import Recheck, decay_and_cond, recheck
 
 __all__ = [
-    "SOLVER_LADDER",
     "MONOTONE_RTOL",
-    "GAIN_P_BOUND",
     "RATE_RTOL",
-    "STRICT_MARGIN",
     "GainCertificate",
     "GainCurve",
     "RateResult",
@@ -53,36 +49,12 @@ __all__ = [
     "rate_certificate",
 ]
 
-#: Stability LMIs are homogeneous in P, so they are normalised without loss:
-#: ``P >= I`` and ``A^T P + P A (+- rate P1) <= -I`` (in the normalised time),
-#: minimising ``kappa`` with ``P <= kappa I``.
-#: The bounded-real LMI is not homogeneous; there ``STRICT_MARGIN`` is its
-#: strictness (``M <= -STRICT_MARGIN I``, ``P >= STRICT_MARGIN I``): 100x above
-#: Clarabel's ~1e-8 feasibility tolerance, negligible next to O(1) entries.
-STRICT_MARGIN = 1e-6
-#: Upper bound on the normalised ``P`` of the bounded-real LMI: keeps the problem
-#: bounded so that Clarabel reports an infeasible gain problem as infeasible
-#: instead of diverging (it returned NumericalError without it); it only binds
-#: if the balanced certificate needs ``cond(P) > 1e12``.
-GAIN_P_BOUND = 1e6
 #: Relative slack of the monotonicity check of :func:`l2_gain_curve`: separate
-#: solves may each stop ~STRICT_MARGIN above their optimum, so a decrease below
+#: solves may each stop ~lmi.STRICT_MARGIN above their optimum, so a decrease below
 #: 1e-4 relative is solver accuracy, not a contradiction.
 MONOTONE_RTOL = 1e-4
-#: Clarabel settings tried in turn when a solve ends in NumericalError: the
-#: interior point stalls near the optimum of kappa (or gamma) on stiff loops, and
-#: a looser duality GAP only costs optimality (conditioning of P, or a slightly
-#: larger gamma); feasibility is left at Clarabel's default and the numpy
-#: re-check is the guard in every case.
-SOLVER_LADDER: tuple[dict[str, float], ...] = (
-    {},
-    {"tol_gap_rel": 1e-5, "tol_gap_abs": 1e-5},
-    {"tol_gap_rel": 1e-3, "tol_gap_abs": 1e-3},
-)
 #: Default relative width of the final bracket in :func:`max_certified_rate`.
 RATE_RTOL = 0.05
-
-_OK = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True)
@@ -170,7 +142,13 @@ class GainCertificate:
 
 @dataclass(frozen=True)
 class GainCurve:
-    """L2-gain bounds over a rate sweep, with the frozen H-infinity norms."""
+    """L2-gain bounds over a rate sweep, with the frozen H-infinity norms.
+
+    ``gammas[i]`` is the certified bound at ``rates[i]``; where that solve failed
+    it is taken from the next larger rate whose certificate passed (a ``P(p)``
+    certified for ``|p'| <= r`` holds for every smaller rate), and ``borrowed[i]``
+    says so. ``monotone`` compares the certified values only.
+    """
 
     rates: np.ndarray
     gammas: np.ndarray
@@ -179,6 +157,7 @@ class GainCurve:
     frozen_hinf: np.ndarray
     monotone: bool
     seconds: float
+    borrowed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @property
     def frozen_max(self) -> float:
@@ -194,115 +173,10 @@ class GainCurve:
         )
 
 
-class _Normalised:
-    """The balanced, centred, time-normalised problem the LMIs are solved on."""
-
-    def __init__(self, lpv: AffineLPV, gain: bool = False) -> None:
-        self.lpv = lpv
-        scaled, self.t = lpv.balanced("lyapunov")
-        self.pc, self.ps = 0.5 * (lpv.p_lo + lpv.p_hi), 0.5 * (lpv.p_hi - lpv.p_lo)
-        # time scale: geometric mean of the slowest and fastest vertex modes, so
-        # that "-I" in the stability LMIs is neither negligible for the fast
-        # modes nor huge for the slow ones (the largest ||A|| made Clarabel stall)
-        ev = np.abs(np.concatenate([np.linalg.eigvals(scaled.at(p)[0]) for p in self.ends]))
-        ev = ev[ev > 1e-12 * max(ev.max(initial=0.0), 1e-300)]
-        self.w = float(np.sqrt(ev.min() * ev.max())) if ev.size else 1.0
-        if gain:
-            # the bounded-real P is not homogeneous: its size is set by C (P ~ the
-            # observability Gramian / gamma). One common state factor brings that
-            # Gramian's mean diagonal (normalised time, mid-range) to 1, so that
-            # STRICT_MARGIN and GAIN_P_BOUND mean the same for every loop
-            A, _, C, _ = scaled.at(0.5 * (lpv.p_lo + lpv.p_hi))
-            if np.any(C) and np.all(np.linalg.eigvals(A).real < 0):
-                Wo = la.solve_continuous_lyapunov(A.T / self.w, -C.T @ C)
-                c = 2.0 ** np.round(-0.5 * np.log2(np.mean(np.diag(Wo))))
-                scaled, self.t = scaled.transformed(np.full(lpv.nstates, c)), self.t * c
-        s, w = scaled, self.w
-        self.Ac, self.Ad = (s.A0 + self.pc * s.A1) / w, self.ps * s.A1 / w
-        self.Bc, self.Bd = (s.B0 + self.pc * s.B1) / w, self.ps * s.B1 / w
-        self.Cc, self.Cd = s.C0 + self.pc * s.C1, self.ps * s.C1
-        self.Dc, self.Dd = s.D0 + self.pc * s.D1, self.ps * s.D1
-
-    @property
-    def ends(self) -> tuple[float, float]:
-        return self.lpv.p_lo, self.lpv.p_hi
-
-    def theta_rate(self, rate: float) -> float:
-        return rate / (self.ps * self.w)
-
-    def original(self, Q0: np.ndarray, Q1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``P0, P1`` in the original states and ``p`` (V = x^T P x keeps its units)."""
-        ti = 1.0 / self.t
-        P1 = ti[:, None] * Q1 * ti[None, :] / (self.ps * self.w)
-        P0 = ti[:, None] * Q0 * ti[None, :] / self.w - self.pc * P1
-        return 0.5 * (P0 + P0.T), 0.5 * (P1 + P1.T)
-
-
-def _solve(nz: _Normalised, rate: float, *, common: bool, gain: bool):
-    """Solve the LMIs; returns (status, Q0, Q1, objective)."""
-    import cvxpy as cp
-
-    n, m, q = nz.lpv.nstates, nz.lpv.ninputs, nz.lpv.noutputs
-    r = nz.theta_rate(rate)
-    I = np.eye(n)
-    Q0 = cp.Variable((n, n), symmetric=True)
-    Q1 = np.zeros((n, n)) if common else cp.Variable((n, n), symmetric=True)
-    obj = cp.Variable()
-    cons = []
-    sym = lambda M: 0.5 * (M + M.T)  # noqa: E731
-    for th in (-1.0, 1.0):
-        A = nz.Ac + th * nz.Ad
-        Q = Q0 + th * Q1
-        signs = (0.0,) if common or r == 0 else (-1.0, 1.0)  # no duplicate LMIs
-        for sg in signs:
-            L = A.T @ Q + Q @ A + sg * r * Q1
-            if not gain:
-                cons.append(sym(L) << -I)
-                continue
-            B, C, D = nz.Bc + th * nz.Bd, nz.Cc + th * nz.Cd, nz.Dc + th * nz.Dd
-            M = cp.bmat(
-                [
-                    [L, Q @ B, C.T],
-                    [B.T @ Q, -obj * np.eye(m), D.T],
-                    [C, D, -obj * np.eye(q)],
-                ]
-            )
-            cons.append(sym(M) << -STRICT_MARGIN * np.eye(n + m + q))
-        if common and th > 0:
-            continue  # P is the same at both vertices: no duplicate constraints
-        if gain:
-            cons += [Q >> STRICT_MARGIN * I, Q << GAIN_P_BOUND * I]
-        else:
-            cons += [Q >> I, Q << obj * I]
-    if not common:
-        M2 = nz.Ad.T @ Q1 + Q1 @ nz.Ad
-        if gain and m and np.any(nz.Bd):
-            M2 = cp.bmat([[M2, Q1 @ nz.Bd], [nz.Bd.T @ Q1, np.zeros((m, m))]])
-        cons.append(sym(M2) >> 0)
-    prob = cp.Problem(cp.Minimize(obj), cons)
-    status = "not solved"
-    for rung, opts in enumerate(SOLVER_LADDER):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                prob.solve(solver=cp.CLARABEL, **opts)
-        except cp.error.SolverError:
-            status = f"solver NumericalError (tolerances {rung + 1}/{len(SOLVER_LADDER)})"
-            continue
-        status = (
-            prob.status if rung == 0 else f"{prob.status} (gap tolerance {opts['tol_gap_rel']:g})"
-        )
-        break
-    if prob.status not in _OK or Q0.value is None:
-        return status, None, None, float("inf")
-    Q1v = np.zeros((n, n)) if common else Q1.value
-    return status, Q0.value, Q1v, float(obj.value)
-
-
 def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertificate:
     t0 = time.perf_counter()
-    nz = _Normalised(lpv)
-    status, Q0, Q1, _ = _solve(nz, rate, common=common, gain=False)
+    nz = Normalised(lpv)
+    status, Q0, Q1, _ = solve_lmis(nz, rate, common=common, gain=False)
     kind = "common" if common else "rate"
     rate = float("inf") if common else float(rate)
     if Q0 is None:
@@ -413,7 +287,7 @@ def max_certified_rate(
 
     t0 = time.perf_counter()
     rtol = check_positive("rtol", rtol)
-    nz = _Normalised(lpv)
+    nz = Normalised(lpv)
     scale = (lpv.p_hi - lpv.p_lo) * nz.w
     hi = check_positive("rate_max", rate_max) if rate_max is not None else 1e3 * scale
     lo = check_positive("rate_min", rate_min) if rate_min is not None else 1e-6 * scale
@@ -485,8 +359,8 @@ def l2_gain(lpv: AffineLPV, rate: float) -> GainCertificate:
         raise InputError("lpv", "needs at least one input w and one output z for an L2 gain")
     common = rate == float("inf")
     rate = float("inf") if common else check_positive("rate", rate, allow_zero=True)
-    nz = _Normalised(lpv, gain=True)
-    status, Q0, Q1, g = _solve(nz, 0.0 if common else rate, common=common, gain=True)
+    nz = Normalised(lpv, gain=True)
+    status, Q0, Q1, g = solve_lmis(nz, 0.0 if common else rate, common=common, gain=True)
     if Q0 is None:
         return GainCertificate(
             float("inf"), rate, False, status, None, None, None, time.perf_counter() - t0
@@ -526,8 +400,12 @@ def l2_gain_curve(lpv: AffineLPV, rates, npoints: int = 25) -> GainCurve:
     t0 = time.perf_counter()
     rates = np.sort(np.asarray(rates, dtype=float))
     certs = tuple(l2_gain(lpv, float(r)) for r in rates)
-    gammas = np.array([c.gamma if c.certified else np.inf for c in certs])
+    own = np.array([c.gamma if c.certified else np.inf for c in certs])
+    fin = own[np.isfinite(own)]
+    ok = all(b >= a * (1.0 - MONOTONE_RTOL) for a, b in zip(fin[:-1], fin[1:], strict=True))
+    gammas = np.minimum.accumulate(own[::-1])[::-1]  # a larger rate's certificate covers
+    borrowed = ~np.isfinite(own) & np.isfinite(gammas)
     fp = lpv.grid(npoints)
     fh = np.array([hinf_norm(lpv.at(p, as_ss=True))[0] for p in fp])
-    ok = all(b >= a * (1.0 - MONOTONE_RTOL) for a, b in zip(gammas[:-1], gammas[1:], strict=True))
-    return GainCurve(rates, gammas, certs, fp, fh, bool(ok), time.perf_counter() - t0)
+    dt = time.perf_counter() - t0
+    return GainCurve(rates, gammas, certs, fp, fh, bool(ok), dt, borrowed)
