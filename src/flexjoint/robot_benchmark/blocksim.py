@@ -172,6 +172,22 @@ def scan(b: np.ndarray, powers: list) -> np.ndarray:
     """In place: ``b[i] <- sum_{j <= i} A^(i-j) b[j]`` (Hillis--Steele), with
     ``powers`` the pairs ``(o, (A^o)^T)`` for ``o = 1, 2, 4, ...``.
 
+    Parameters
+    ----------
+    b : numpy.ndarray
+        ``(w, n)`` rows ``b[j]`` (row vectors, so ``A`` acts as ``b[j] @ A^T``);
+        overwritten with the scanned sums.
+    powers : list of tuple
+        ``(o, (A^o)^T)`` for ``o = 1, 2, 4, ...`` in increasing order; the
+        scan stops at the first ``o >= w``, so the list must reach at least
+        ``w / 2`` for a complete scan.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``b`` itself, now ``b[i] = sum_{j <= i} A^(i-j) b[j]`` (the states of
+        ``s_{i+1} = A s_i + b[i+1]`` from ``s_0 = b[0]``).
+
     Examples
     --------
     >>> A = np.array([[0.5]])
@@ -216,6 +232,36 @@ def block_states(L: _SegLoop, s0: np.ndarray, Zb: np.ndarray) -> np.ndarray:
     with the powers of ``A^R``; each chunk then adds ``A^(i+1)`` times its
     start state (one product with the stacked powers). About ``2 R n_i n +
     2 n^2 (1 + log2(w/R)/R)`` flops per step instead of ``2 n^2 log2 w``.
+
+    Parameters
+    ----------
+    L : _SegLoop
+        Block constants of the gear segment (built per segment by the
+        simulator from ``A`` and ``F``: the Toeplitz map, the stacked powers
+        ``(A^1)^T .. (A^R)^T`` and the chunk powers ``(A^(R o))^T``).
+    s0 : numpy.ndarray
+        ``(ns,)`` block state ``s_k`` at the start of the block.
+    Zb : numpy.ndarray
+        ``(w, 6)`` inputs ``Z_k .. Z_{k+w-1}`` (``[wm0, wa0, dwm/h, dwa/h, 1,
+        noise]``), ``w`` a multiple of :data:`CHUNK`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(w, ns)`` states ``s_{k+1} .. s_{k+w}`` of ``s_{j+1} = A s_j +
+        F^T Z_j``.
+
+    Examples
+    --------
+    A scalar loop ``s_{j+1} = 0.5 s_j + Z_j[4]`` (only the constant input
+    acts) from ``s_0 = 0``; the states approach the fixed point 2:
+
+    >>> from flexjoint.robot_benchmark.blocksim import _chunk_constants, _SegLoop
+    >>> A, F = np.array([[0.5]]), np.eye(6)[:, 4:5]
+    >>> L = _SegLoop(-1.0, 1.0, *_chunk_constants(A, F), np.zeros((1, 3)), np.zeros(6))
+    >>> Zb = np.tile([0.0, 0.0, 0.0, 0.0, 1.0, 0.0], (CHUNK, 1))
+    >>> block_states(L, np.zeros(1), Zb).ravel()[:4].tolist()
+    [1.0, 1.5, 1.75, 1.875]
     """
     R, ns = CHUNK, len(s0)
     m = len(Zb) // R

@@ -39,6 +39,30 @@ def example_pid(
 
     as a discrete state space (``dt = ts``), built with :func:`control.parallel`.
 
+    Parameters
+    ----------
+    KP : float
+        Proportional gain [N m/rad].
+    KI : float
+        Integral gain [N m/(rad s)] (forward-Euler integrator ``Ts z/(z-1)``).
+    KD : float
+        Derivative gain [N m s/rad].
+    FF : float
+        Pole of the derivative filter in the z-plane, in [0, 1) (0.5: a time
+        constant of 0.72 ms at ``Ts = 0.5 ms``).
+    ts : float
+        Sample time [s] (the benchmark's 0.5 ms).
+
+    Returns
+    -------
+    control.StateSpace
+        Two-state discrete controller ``e -> u`` [rad -> N m].
+
+    Raises
+    ------
+    InputError
+        If a gain is not finite or ``FF`` lies outside [0, 1).
+
     Examples
     --------
     >>> K = example_pid()
@@ -94,6 +118,27 @@ def _matrix(field: str, v: Any, shape: tuple[int | None, int | None]) -> np.ndar
 
 def controller_from_dict(data: Any, *, ts: float = SAMPLE_TIME) -> control.StateSpace:
     """Build the discrete controller from the JSON structure of this module.
+
+    Parameters
+    ----------
+    data : dict
+        Parsed JSON: ``{"dt": ..., "ss" | "zpk" | "tf": {...}}`` (format:
+        module docstring), possibly wrapped in a top-level ``"controller"``
+        object.
+    ts : float
+        Required sample time [s]; ``data["dt"]`` must equal it.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete controller ``e -> u`` with ``dt = ts``.
+
+    Raises
+    ------
+    InputError
+        Naming the offending field (``controller.dt``, ``controller.zpk.poles``,
+        ...) if the structure is incomplete, not finite, improper or has a
+        complex root without its conjugate.
 
     Examples
     --------
@@ -163,8 +208,33 @@ def controller_from_dict(data: Any, *, ts: float = SAMPLE_TIME) -> control.State
 def load_controller(path: str | Path, *, ts: float = SAMPLE_TIME) -> control.StateSpace:
     """Read a controller JSON file (format: module docstring).
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The JSON file (UTF-8).
+    ts : float
+        Required sample time [s] (:func:`controller_from_dict`).
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete controller ``e -> u`` with ``dt = ts``.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, not valid JSON or not a valid controller.
+
     Examples
     --------
+    >>> import json, pathlib, tempfile
+    >>> tf = {"num": [2.0, -1.0], "den": [1.0, -0.5]}  # (2z - 1) / (z - 0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     f = pathlib.Path(d) / "controller.json"
+    ...     _ = f.write_text(json.dumps({"dt": 0.0005, "tf": tf}))
+    ...     K = load_controller(f)
+    >>> K.nstates, float(K.D[0, 0])
+    (1, 2.0)
     >>> load_controller("missing.json")
     Traceback (most recent call last):
     ...

@@ -91,6 +91,21 @@ PID_GAINS = {"KP": 12.0, "KI": 30.0, "KD": 1.2, "tau": -SAMPLE_TIME / np.log(0.5
 def shaping_weight(gain: float = 1.0, integrator_pole: float = 1e-3) -> control.StateSpace:
     """The loop-shaping weight ``W1 = c (KP + KI/(s + eps) + KD s/(tau s + 1))``.
 
+    The continuous twin of the example PID (:data:`PID_GAINS`).
+
+    Parameters
+    ----------
+    gain : float
+        Scale ``c`` of the PID shape, > 0 (the design uses 1.35).
+    integrator_pole : float
+        ``eps`` [rad/s], > 0: the integrator moved slightly into the left
+        half plane so that the shaped plant has no pole on the axis.
+
+    Returns
+    -------
+    control.StateSpace
+        Two-state continuous SISO weight [rad -> N m].
+
     Examples
     --------
     >>> W1 = shaping_weight()
@@ -112,6 +127,23 @@ def loop_shaping_plant(Gs: control.StateSpace) -> GeneralizedPlant:
     """Generalised plant of the four-block (normalised coprime factor) problem
     for a SISO shaped plant ``Gs``: inputs ``[w1, w2, u]``, outputs
     ``[u, y, y]``, ``y = Gs (u + w1) + w2``.
+
+    Parameters
+    ----------
+    Gs : control.StateSpace
+        Continuous SISO shaped plant ``Pade G_qm W1`` (:func:`shaping_weight`).
+
+    Returns
+    -------
+    GeneralizedPlant
+        Two exogenous inputs ``[w1, w2]``, two performance outputs
+        ``[u, y]``, one measurement and one control; the same states as
+        ``Gs``.
+
+    Raises
+    ------
+    InputError
+        If ``Gs`` is not a SISO :class:`control.StateSpace`.
 
     Examples
     --------

@@ -39,6 +39,29 @@ def simulate_ivp(
 
     Slow (about a millisecond per step); for tests and the speed benchmark.
 
+    Parameters
+    ----------
+    controller : control.StateSpace
+        Discrete SISO controller ``e -> u`` with ``dt = scenario.ts``.
+    model : BenchmarkModel
+        Plant, loop gain and delay.
+    scenario : Scenario
+        Disturbances and noise (:func:`.scenario.make_scenario`).
+    torque_limit : float
+        Saturation of the controller output [N m].
+    rtol, atol : float
+        Tolerances of :func:`scipy.integrate.solve_ivp` (relative; absolute
+        in the state units rad and rad/s).
+    method : str
+        Integrator of :func:`scipy.integrate.solve_ivp` (default
+        ``"DOP853"``).
+
+    Returns
+    -------
+    SimResult
+        The run on the sample grid; ``info`` holds the integrator settings.
+        The run is never cut (``diverged`` is False).
+
     Examples
     --------
     >>> from flexjoint.robot_benchmark.controllers import example_pid

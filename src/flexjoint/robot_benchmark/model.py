@@ -91,6 +91,27 @@ def model_from_multipliers(mult: Mapping[str, float], name: str = "model") -> Be
     *nominal* low stiffness ``100/6`` (not ``k1/6`` of the varied ``k1``) and
     ``k1_pos`` scales the break point (and with it the segment width).
 
+    Parameters
+    ----------
+    mult : Mapping of str to float
+        Multipliers (>= 0) by name of :data:`MULTIPLIER_NAMES`: inertias
+        ``Jm, Ja1..Ja3``, stiffnesses ``k1..k3``, dampings ``d1..d3``,
+        frictions ``fm, fa1..fa3``, the loop ``Gain``, the ``Delay`` (times
+        0.5 ms), ``k1_low`` and the break point ``k1_pos``.
+    name : str
+        Label of the plant (used in progress messages and reports).
+
+    Returns
+    -------
+    BenchmarkModel
+        The varied plant.
+
+    Raises
+    ------
+    InputError
+        On an unknown name, a negative or non-finite multiplier, or
+        ``k1_low = 0``.
+
     Examples
     --------
     >>> m = model_from_multipliers({"k1": 1.15, "k1_low": 0.8, "k1_pos": 1.5, "Delay": 1.1})

@@ -70,10 +70,28 @@ def chirp(
     The instantaneous frequency sweeps linearly from ``f1`` to ``f2``; outside
     ``[T1, T2)`` the chirp is zero (the benchmark's two switches).
 
+    Parameters
+    ----------
+    t : numpy.ndarray or float
+        Time(s) [s].
+    t1, t2 : float
+        Switch-on and switch-off times ``T1 < T2`` [s].
+    amplitude : float
+        Amplitude ``A`` [N m] (the benchmark's 1.5).
+    f1, f2 : float
+        Start and end frequency [Hz] (the benchmark sweeps 15 Hz -> 2 Hz).
+
+    Returns
+    -------
+    numpy.ndarray
+        The chirp torque [N m], the shape of ``t``.
+
     Examples
     --------
     >>> float(chirp(10.5, 10.5, 15.5)), float(chirp(15.5, 10.5, 15.5))
     (0.0, 0.0)
+    >>> round(float(chirp(10.5 + 1 / 60, 10.5, 15.5)), 3)  # a quarter period at 15 Hz
+    1.5
     """
     t = np.asarray(t, dtype=float)
     return np.where((t >= t1) & (t < t2), _chirp_value(t, t1, t2, amplitude, f1, f2), 0.0)
@@ -94,6 +112,19 @@ def _pulses(t: np.ndarray, pulses) -> np.ndarray:
 def tool_disturbance(t: np.ndarray | float) -> np.ndarray:
     """Tool-side disturbance torque ``w_a(t)`` [N m] (motor-side units).
 
+    Pulses of 5 N m on [0, 0.5) and [27, 27.5) s, a -7 N m step from 25 s
+    and chirps on [10.5, 15.5) and [37, 42) s.
+
+    Parameters
+    ----------
+    t : numpy.ndarray or float
+        Time(s) [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``w_a(t)`` [N m], the shape of ``t``.
+
     Examples
     --------
     >>> tool_disturbance([0.0, 0.5, 26.0, 27.2]).tolist()
@@ -105,6 +136,19 @@ def tool_disturbance(t: np.ndarray | float) -> np.ndarray:
 
 def motor_disturbance(t: np.ndarray | float) -> np.ndarray:
     """Motor-side disturbance torque ``w_m(t)`` [N m].
+
+    3.5 N m on [5, 5.5) and [6, 25) s, a 7 N m step from 25 s, a 4.5 N m
+    pulse on [32, 32.5) s and chirps on [16.5, 21.5) and [43, 48) s.
+
+    Parameters
+    ----------
+    t : numpy.ndarray or float
+        Time(s) [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``w_m(t)`` [N m], the shape of ``t``.
 
     Examples
     --------
@@ -118,6 +162,16 @@ def motor_disturbance(t: np.ndarray | float) -> np.ndarray:
 def rms_adjust(t: np.ndarray | float) -> np.ndarray:
     """The 3.5 N m motor step on ``[6, 25)`` s that the adjusted RMS torque adds
     to the controller torque (the benchmark's "Rms Torque Adjust" signal).
+
+    Parameters
+    ----------
+    t : numpy.ndarray or float
+        Time(s) [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        The adjustment torque [N m] (3.5 or 0), the shape of ``t``.
 
     Examples
     --------

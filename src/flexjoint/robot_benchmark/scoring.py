@@ -172,6 +172,19 @@ def measures(
 def criterion(m: dict[str, float]) -> float:
     """``K = 0.702 sum alpha_i m_i``.
 
+    Parameters
+    ----------
+    m : dict of str to float
+        The 15 measures of :data:`MEASURES` (peak-to-peak errors [mm],
+        settling times [s], torques [N m]), e.g. from :func:`measures` or
+        the worst over a model set.
+
+    Returns
+    -------
+    float
+        The criterion ``K`` (lower is better), weights :data:`ALPHA` and
+        scale :data:`GAMMA`.
+
     Examples
     --------
     >>> round(criterion({k: 1.0 for k in MEASURES}), 4)  # 0.702 * 43
@@ -182,6 +195,27 @@ def criterion(m: dict[str, float]) -> float:
 
 def requirement_misses(m: dict[str, float], group: str) -> list[str]:
     """Requirements of ``group`` (``nominal``, ``set1``, ``set2``) that ``m`` misses.
+
+    The settling times ``Ts1..Ts4`` must be below 3 s (nominal, set 1) or
+    4 s (set 2) and the torque noise below 5 N m (:data:`REQUIREMENTS`).
+
+    Parameters
+    ----------
+    m : dict of str to float
+        The measures of :data:`MEASURES` (at least ``Ts1..Ts4`` [s] and
+        ``torque_noise`` [N m]).
+    group : str
+        ``"nominal"``, ``"set1"`` or ``"set2"``.
+
+    Returns
+    -------
+    list of str
+        One message per missed requirement (empty: all met).
+
+    Raises
+    ------
+    InputError
+        If ``group`` is unknown.
 
     Examples
     --------
@@ -225,6 +259,24 @@ def load_model_sets() -> dict[str, list[dict[str, float]]]:
 
 def stability(controller: control.StateSpace, model: BenchmarkModel, run: SimResult) -> dict:
     """The stated stability criterion (module docstring) for one run.
+
+    Parameters
+    ----------
+    controller : control.StateSpace
+        The discrete controller ``e -> u`` of the run.
+    model : BenchmarkModel
+        The plant of the run (its ``k1`` and ``k1_low`` give the two
+        linearised loops).
+    run : SimResult
+        The simulated run (divergence, finiteness and the motor angle are
+        checked on it).
+
+    Returns
+    -------
+    dict
+        ``stable`` (bool, the verdict), ``diverged``, ``runaway`` (bool) and
+        ``spectral_radius`` (``{"k1": ..., "k1_low": ...}``, the largest pole
+        modulus of each linearised sampled loop).
 
     Examples
     --------
@@ -338,10 +390,53 @@ def run_benchmark(
     processes (default: 2, or 1 on a one-core machine; 1 runs them in this
     process) with exactly the results of a serial run.
 
+    Parameters
+    ----------
+    controller : control.StateSpace
+        Discrete controller ``e -> u`` with ``dt = 0.5 ms`` (any LTI object
+        :func:`control.ss` accepts).
+    seed : int
+        Seed of the measurement noise (:func:`.scenario.make_scenario`).
+    groups : sequence of str
+        Groups to run, of ``"nominal"`` (with the two stability checks),
+        ``"set1"``, ``"set2"``; the total needs all three.
+    progress : callable, optional
+        Called with a short message before each run.
+    keep_runs : bool
+        Keep every :class:`SimResult` in :attr:`BenchmarkResult.runs`.
+    workers : int, optional
+        Worker processes (>= 1); ``None``: 2, or 1 on a one-core machine.
+
+    Returns
+    -------
+    BenchmarkResult
+        Per-group worst measures, criteria and misses, the stability checks,
+        the total (``None`` when a requirement is missed or a group was not
+        run) and the wall time.
+
+    Raises
+    ------
+    InputError
+        On an unknown group or a bad ``workers``.
+
     Examples
     --------
+    Every run simulates the whole 55 s scenario (the nominal group alone,
+    three runs, takes about half a second; the full benchmark 23 runs), too
+    slow for a doctest; the example PID scores 87.12 on the nominal model
+    (docs/robot-benchmark.md):
+
     >>> from flexjoint.robot_benchmark.controllers import example_pid
     >>> r = run_benchmark(example_pid(), groups=("nominal",))  # doctest: +SKIP
+    >>> r.passed, round(r.groups["nominal"].K, 2), r.total  # doctest: +SKIP
+    (True, 87.12, None)
+
+    Bad input is rejected before any simulation:
+
+    >>> run_benchmark(example_pid(), groups=("set3",))
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: groups: unknown 'set3'; allowed: ['nominal', 'set1', 'set2']
     """
     say = progress or (lambda _msg: None)
     t0 = time.perf_counter()

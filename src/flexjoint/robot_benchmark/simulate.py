@@ -99,10 +99,26 @@ def continuous_plant(model: BenchmarkModel, k1: float | None = None) -> control.
     """Linear plant at gear stiffness ``k1`` (default: the high ``k1``), in the
     simulator's own coordinates: inputs ``[u, w_m, w_a]``, outputs ``[qm, z]``.
 
+    Parameters
+    ----------
+    model : BenchmarkModel
+        The plant (only its physical parameters are used: neither the loop
+        gain nor the delay).
+    k1 : float, optional
+        Gear stiffness [N m/rad] of the linearisation; ``None``: the high
+        stiffness ``model.params.k1``.
+
+    Returns
+    -------
+    control.StateSpace
+        Eight states (four angles [rad], four rates [rad/s]); torques [N m]
+        in, motor angle ``qm`` [rad] and tool position ``z`` [mm] out.
+
     Examples
     --------
-    >>> continuous_plant(nominal_model()).nstates
-    8
+    >>> P = continuous_plant(nominal_model())
+    >>> P.nstates, P.ninputs, P.noutputs
+    (8, 3, 2)
     """
     m = fourmass_matrices(model.params, k1)
     return control.ss(m.A, m.B, m.C, np.zeros((2, 3)))
@@ -603,11 +619,32 @@ def closed_loop_discrete(
     slope at zero deflection), without saturation, formed with
     :func:`control.feedback`.
 
+    Parameters
+    ----------
+    controller : control.StateSpace
+        Discrete SISO controller ``e -> u``; its ``dt`` is the sample time.
+    model : BenchmarkModel
+        Plant, loop gain and delay (exact ZOH discretisation, the delay as a
+        delay line plus a fractional-delay output).
+    k1 : float, optional
+        Gear stiffness [N m/rad] of the linearisation, > 0; ``None``:
+        ``model.params.k1``.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete closed loop (negative unity feedback); stable when all its
+        poles lie strictly inside the unit circle.
+
     Examples
     --------
     >>> from flexjoint.robot_benchmark.controllers import example_pid
-    >>> cl = closed_loop_discrete(example_pid(), nominal_model())
+    >>> m = nominal_model()
+    >>> cl = closed_loop_discrete(example_pid(), m)
     >>> bool(np.abs(cl.poles()).max() < 1)
+    True
+    >>> cl_low = closed_loop_discrete(example_pid(), m, m.params.k1_low)  # zero deflection
+    >>> bool(np.abs(cl_low.poles()).max() < 1)
     True
     """
     K = check_controller(controller, float(controller.dt) if controller.dt else SAMPLE_TIME)
