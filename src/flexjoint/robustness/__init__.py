@@ -7,10 +7,14 @@
 * :mod:`.modal` — exact step metrics of many systems from their modal form;
 * :mod:`.margins` — batched crossover / phase / gain / stability margins;
 * :mod:`.tables` — study-form range tables, CSV and JSON;
-* :mod:`.chapter5` — the study's chapter 5 recomputed (Table 5.1, corners);
+* :mod:`.config`, :mod:`.analyze`, :mod:`.analysis_output` — the
+  ``flexjoint analyze`` job: the ``[uncertainty]`` table, the run, its files;
 * :mod:`.distributed` — where a sweep runs: in-process, threads, processes, a
   local Dask cluster or an existing one (optional extra ``flexjoint[dask]``);
 * :mod:`.fingerprint` — code fingerprint that keeps Dask workers honest.
+
+The study's chapter 5 (Table 5.1, corners) is recomputed with these tools in
+:mod:`flexjoint.study.chapter5`.
 
 Examples
 --------

@@ -52,11 +52,30 @@ def nichols_loops(samples: Any, Gc_v: Any, Gc_p: Any, blocks: Any, n: int = NICH
     samples : Samples
         The sample set (``.values``, ``.box.nominal``, ``.n``).
     Gc_v, Gc_p : Zpk or LTI
-        Controllers.
+        Velocity and position controllers.
     blocks : LoopBlocks-like
         ``Gs``, ``Kd``, ``Gr`` (``Kt`` comes from each sample).
     n : int
-        At most this many loops.
+        At most this many loops, evenly spread over the samples (first and
+        last included).
+
+    Returns
+    -------
+    list of control.StateSpace
+        The position open loops ``L_p``, in sample order.
+
+    Examples
+    --------
+    >>> from flexjoint.analysis.loops import LoopBlocks
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox, corners
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> loops = nichols_loops(corners(box), printed_tf("4.13"), printed_tf("4.23"),
+    ...                       LoopBlocks(Kt=1.0536))
+    >>> len(loops), loops[0].ninputs, loops[0].noutputs
+    (2, 1, 1)
     """
     from ..analysis.loops import LoopBlocks, nested_loop
     from ..lti import Zpk
@@ -158,6 +177,42 @@ def write_analysis(
     figures : bool
         Also the three SVG figures and ``report.html`` (needs ``Gc_v``,
         ``Gc_p`` and ``blocks`` for the Nichols chart).
+    Gc_v, Gc_p : Zpk or LTI, optional
+        Velocity and position controllers (figures only).
+    blocks : LoopBlocks-like, optional
+        Loop blocks of the Nichols chart (figures only).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        File name -> path of every file written.
+
+    Raises
+    ------
+    InputError
+        If ``results`` is empty, or ``figures`` is set without the
+        controllers and blocks.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox, corners
+    >>> from flexjoint.robustness.batch import evaluate
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> s = corners(box)
+    >>> r = evaluate(s.values, printed_tf("4.13"), printed_tf("4.23"))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     paths = write_analysis(d, [(s, r)], {"rows": []}, "table", figures=False)
+    ...     lines = paths["samples.csv"].read_text().splitlines()
+    >>> len(lines), paths["table.txt"].name  # header and one row per corner
+    (3, 'table.txt')
+    >>> write_analysis(".", [], {}, "")
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: results: nothing to write: no sample set was evaluated
     """
     if not results:
         raise InputError("results", "nothing to write: no sample set was evaluated")

@@ -194,6 +194,19 @@ def sample_sets(box: Any, settings: UncertaintySettings) -> list[Any]:
     """The sample sets of ``settings.method``: one set (``lhs``, ``random``,
     ``corners``) or one per parameter (``grid``: Table 5.1 rows).
 
+    Parameters
+    ----------
+    box : UncertainBox
+        The uncertainty box.
+    settings : UncertaintySettings
+        ``method`` and its ``samples`` and ``seed`` (``lhs``, ``random``) or
+        ``points`` (``grid``).
+
+    Returns
+    -------
+    list of Samples
+        One set, or one per uncertain parameter for ``grid``.
+
     Examples
     --------
     >>> from flexjoint.models import load_parameter_set
@@ -230,10 +243,47 @@ def evaluate_sets(
 ) -> tuple[list[tuple[Any, Any]], list[dict[str, Any]], Any]:
     """Evaluate every sample set on the open executor ``ex``, then the worst case.
 
-    Returns ``(results, rows, worst)``: ``(samples, BatchResult)`` pairs, the
-    table rows with the batched margins, and the worst-overshoot search
-    (:func:`flexjoint.robustness.worst_case`; ``None`` unless
-    ``settings.worst_case``).
+    Parameters
+    ----------
+    box : UncertainBox
+        The uncertainty box (searched for the worst overshoot).
+    sets : sequence of Samples
+        The sample sets (:func:`sample_sets`).
+    Kv, Kp : Zpk or LTI
+        Velocity and position controllers.
+    blocks : LoopBlocks-like
+        ``Gs``, ``Kd``, ``Gr`` of the loops (``Kt`` comes from each sample).
+    settings : UncertaintySettings
+        ``chunk`` (samples per batch chunk) and ``worst_case``.
+    ex : Execution
+        The open executor (:func:`flexjoint.robustness.distributed.open_executor`).
+    progress : callable, optional
+        Receives progress messages.
+
+    Returns
+    -------
+    (results, rows, worst)
+        ``(samples, BatchResult)`` pairs, the table rows with the batched
+        margins (:func:`flexjoint.robustness.tables.summary_row`), and the
+        worst-overshoot search (:func:`flexjoint.robustness.worst_case`;
+        ``None`` unless ``settings.worst_case``).
+
+    Examples
+    --------
+    >>> from flexjoint.analysis.loops import LoopBlocks
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox
+    >>> from flexjoint.robustness.config import parse_uncertainty
+    >>> from flexjoint.robustness.distributed import open_executor
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> s = parse_uncertainty({"parameters": {}, "method": "corners", "worst_case": False})
+    >>> with open_executor() as ex:
+    ...     results, rows, worst = evaluate_sets(box, sample_sets(box, s), printed_tf("4.13"),
+    ...                                          printed_tf("4.23"), LoopBlocks(Kt=1.0536), s, ex)
+    >>> len(results), rows[0]["stable"], [round(x) for x in rows[0]["phase_margin"]], worst
+    (1, 2, [73, 76], None)
     """
     from . import worst_case
     from .batch import evaluate
@@ -279,9 +329,22 @@ def evaluate_sets(
 def requirement_checks(req: Any, res: Any) -> dict[str, Any]:
     """How many samples of a batch result are stable and meet each requirement.
 
-    ``req`` has ``overshoot_max``, ``rise_time_max``, ``settling_time_max``
-    (``None``: not required); a sample counts only when its nested loop and
-    its velocity loop are stable.
+    A sample counts only when its nested loop and its velocity loop are stable.
+
+    Parameters
+    ----------
+    req : Requirements-like
+        ``overshoot_max`` (fraction), ``rise_time_max`` and
+        ``settling_time_max`` [s]; ``None``: not required.
+    res : BatchResult-like
+        Per-sample ``stable``, ``velocity_stable`` (bool), ``overshoot``,
+        ``rise_time`` and ``settling_time`` arrays.
+
+    Returns
+    -------
+    dict
+        ``stable`` (count), per given requirement ``{"limit", "passed"}``, and
+        ``all_passed`` (stable and meeting every given requirement).
 
     Examples
     --------
@@ -329,7 +392,52 @@ def summary_record(
     wc: Any,
 ) -> dict[str, Any]:
     """The content of ``summary.json``: box, controllers, table rows with
-    definitions, requirement checks and the worst case."""
+    definitions, requirement checks and the worst case.
+
+    Parameters
+    ----------
+    config : str
+        Path of the analyze config (recorded as given).
+    box : UncertainBox
+        The uncertainty box.
+    settings : UncertaintySettings
+        Its ``method`` is recorded.
+    controllers : (Kv, Kp, origin)
+        Velocity and position controllers and where they come from
+        (:func:`resolve_controllers`); recorded as gain, zeros and poles.
+    blocks : LoopBlocks-like
+        ``Kt``, ``Kt_note``, ``Gs``, ``Kd``.
+    req : Requirements
+        The position requirements (``describe()`` is recorded).
+    rows : sequence of dict
+        Table rows (:func:`flexjoint.robustness.tables.summary_row`).
+    checks : sequence of dict
+        Requirement counts per set (:func:`requirement_checks`).
+    wc : WorstCase or None
+        The worst-overshoot search, if run.
+
+    Returns
+    -------
+    dict
+        JSON-ready once passed through :func:`flexjoint.fileio.json_ready`.
+
+    Examples
+    --------
+    >>> from flexjoint.analysis.loops import LoopBlocks
+    >>> from flexjoint.design.job import Requirements
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox
+    >>> from flexjoint.robustness.config import parse_uncertainty
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> s = parse_uncertainty({"parameters": {}, "method": "corners"})
+    >>> Kv, Kp = printed_tf("4.13"), printed_tf("4.23")
+    >>> rec = summary_record("a.toml", box, s, (Kv, Kp, "given"), LoopBlocks(Kt=1.0536),
+    ...                      Requirements(overshoot_max=0.05), [], [], None)
+    >>> rec["method"], sorted(rec["controllers"]["velocity"]), rec["requirements"]["position"]
+    ('corners', ['gain', 'poles', 'zeros'], 'overshoot <= 5 %')
+    """
     from .tables import DEFINITIONS
 
     Kv, Kp, origin = controllers

@@ -133,6 +133,27 @@ def _count(field: str, v: Any) -> int:
 def check_scheduler_address(address: Any, field: str = "scheduler") -> str:
     """Validated Dask scheduler address ``scheme://host:port`` (``tcp://`` if no scheme).
 
+    Only the form is checked (scheme of :data:`SCHEMES`, a host, a port in
+    1..65535 if given, no path or query); nothing is contacted.
+
+    Parameters
+    ----------
+    address : str
+        The address as given, e.g. ``"tcp://10.0.0.5:8786"`` or
+        ``"localhost:8786"``.
+    field : str
+        Field named in the error (the CLI passes ``"--scheduler"``).
+
+    Returns
+    -------
+    str
+        The address with its scheme, without a trailing ``/``.
+
+    Raises
+    ------
+    InputError
+        If the address is empty, malformed or has an unknown scheme.
+
     Examples
     --------
     >>> check_scheduler_address("localhost:8786")
@@ -384,7 +405,31 @@ def check_executor_options(
     Checks the counts, the address, that at most one of ``workers``,
     ``scheduler`` and ``processes > 1`` is given, and that Dask can be
     imported when it is needed (so a CLI can fail before a long design).
-    Returns ``(workers, scheduler, processes, threads)`` normalised.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes of a local Dask cluster, >= 1.
+    scheduler : str, optional
+        Address of a running Dask scheduler (:func:`check_scheduler_address`).
+    processes : int
+        Size of a local process pool, >= 1 (1: none).
+    threads : int
+        Size of a thread pool, >= 1 (1: none).
+    field_prefix : str
+        Prefix of the field names in errors (the CLI passes ``"--"``).
+
+    Returns
+    -------
+    (workers, scheduler, processes, threads)
+        The options normalised (counts as ``int``, the address with its
+        scheme).
+
+    Raises
+    ------
+    InputError
+        A count below 1, a bad address, two exclusive options, or Dask not
+        installed when ``workers`` or ``scheduler`` needs it.
 
     Examples
     --------

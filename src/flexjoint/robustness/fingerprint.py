@@ -110,11 +110,26 @@ def code_fingerprint(modules: Iterable[str] = ()) -> dict[str, str]:
     elsewhere gives the same digest. Module-level containers are taken as
     constants: run-time state must live in objects (hashed by type only).
 
+    Parameters
+    ----------
+    modules : iterable of str
+        Modules to import first (e.g. the modules a Dask task runs), so that
+        they are covered even when nothing has imported them yet.
+
+    Returns
+    -------
+    dict of str to str
+        Module name -> 16 hexadecimal digits of its SHA-256 digest, for every
+        loaded ``flexjoint`` module, plus ``"flexjoint:data"`` for the data
+        files.
+
     Examples
     --------
     >>> fp = code_fingerprint(["flexjoint.robustness.batch"])
-    >>> len(fp["flexjoint.robustness.batch"])
-    16
+    >>> len(fp["flexjoint.robustness.batch"]), "flexjoint:data" in fp
+    (16, True)
+    >>> fp == code_fingerprint()  # deterministic: the same code gives the same digests
+    True
     """
     for m in modules:
         importlib.import_module(m)

@@ -80,6 +80,43 @@ def position_open_loop_response(
     """``L_p(jω)`` elementwise: ``values`` arrays and ``omega`` broadcast together.
 
     ``g = Gs Gf = 1/Kd`` is the measurement-path gain of the velocity loop.
+
+    Parameters
+    ----------
+    values : mapping
+        ``Jm, Jl`` [kg m²], ``fm, f, d`` [N m s/rad], ``K`` [N m/rad], ``Kr``
+        [-] and ``Kt`` -> arrays (or floats) that broadcast with ``omega``.
+    Kv, Kp : Zpk
+        Velocity and position controllers (evaluated from their roots).
+    omega : numpy.ndarray
+        Frequencies [rad/s], > 0 (``L_p`` has an integrator).
+    g : float
+        Measurement-path gain ``Gs Gf`` of the velocity loop.
+    Gr : float
+        Reference filter of the velocity loop.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex ``L_p(jω)``, the broadcast shape of ``values`` and ``omega``.
+
+    Examples
+    --------
+    At the crossover found by :func:`batch_loop_margins` the loop gain is 1
+    and the phase is the phase margin minus 180°:
+
+    >>> from flexjoint.lti import Zpk
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox
+    >>> from flexjoint.study.printed import printed_tf
+    >>> v = UncertainBox.from_spec(load_parameter_set("comau_axis1"), 1.0536,
+    ...                            {"Kt": {"rel": 0.1}}).fill({}, 1)
+    >>> Kv, Kp = (Zpk.from_lti(printed_tf(e)).canonical() for e in ("4.13", "4.23"))
+    >>> m = batch_loop_margins(v, Kv, Kp)
+    >>> L = position_open_loop_response(v, Kv, Kp, m["omega_c"])
+    >>> phase = np.angle(L[0], deg=True) + 180.0
+    >>> bool(abs(abs(L[0]) - 1.0) < 1e-9), bool(abs(phase - m["phase_margin"][0]) < 1e-6)
+    (True, True)
     """
     s = 1j * np.asarray(omega, dtype=float)
     Jm, Jl, fm, f, K, Kr, d, Kt = (values[k] for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d", "Kt"))
@@ -108,6 +145,19 @@ def default_omega_range(values: Mapping[str, Any], Gc_v: Any, Gc_p: Any) -> tupl
     times the slowest to ``1e3`` times the fastest non-zero root of the
     controllers and of the plant's resonance ``sqrt(K/Jl)`` and ``d/Jl``
     (medians over the samples).
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter name -> ``(N,)`` values; ``K`` [N m/rad], ``Jl``
+        [kg m²] and ``d`` [N m s/rad] are used.
+    Gc_v, Gc_p : Zpk, LTI or float
+        Velocity and position controllers.
+
+    Returns
+    -------
+    (float, float)
+        Lowest and highest frequency [rad/s].
 
     Examples
     --------
@@ -142,6 +192,7 @@ def batch_loop_margins(
     values : mapping
         Every parameter name -> ``(N,)`` values.
     Gc_v, Gc_p : Zpk, LTI or float
+        Velocity and position controllers.
     Kd, Gr : float
         Loop blocks (``Gs Gf = 1/Kd``).
     omega_range : (float, float), optional
@@ -151,8 +202,24 @@ def batch_loop_margins(
     Returns
     -------
     dict
-        ``omega_c``, ``phase_margin`` (deg), ``gain_margin`` (absolute),
-        ``omega_pc``, ``stability_margin``, ``omega_sm`` — arrays ``(N,)``.
+        ``omega_c`` (rad/s), ``phase_margin`` (deg), ``gain_margin``
+        (absolute), ``omega_pc`` (rad/s), ``stability_margin``, ``omega_sm``
+        (rad/s) — arrays ``(N,)``.
+
+    Examples
+    --------
+    The corners of ``Kr ± 10 %`` (the study's 4.13 / 4.23 design):
+
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox, corners
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> m = batch_loop_margins(corners(box).values, printed_tf("4.13"), printed_tf("4.23"))
+    >>> m["phase_margin"].shape, bool(np.all(m["gain_margin"] > 1))
+    ((2,), True)
+    >>> np.round(m["phase_margin"]).tolist()
+    [73.0, 76.0]
     """
     v, N = _values(values)
     Kv, Kp = _zpk("Gc_v", Gc_v), _zpk("Gc_p", Gc_p)

@@ -102,6 +102,26 @@ def grid(box: UncertainBox, name: str, points: int = 11) -> Samples:
     """``points`` equally spaced values of one parameter (ends included), the
     others at their nominal values — one row of Table 5.1.
 
+    Parameters
+    ----------
+    box : UncertainBox
+        The uncertainty box.
+    name : str
+        The uncertain parameter to vary (one of ``box.names``).
+    points : int
+        Number of values, >= 2.
+
+    Returns
+    -------
+    Samples
+        ``kind = "grid"``; only the column of ``name`` of ``unit`` is set
+        (the others are NaN).
+
+    Raises
+    ------
+    InputError
+        If ``name`` is not uncertain in ``box`` or ``points < 2``.
+
     Examples
     --------
     >>> from flexjoint.models import load_parameter_set
@@ -122,13 +142,53 @@ def grid(box: UncertainBox, name: str, points: int = 11) -> Samples:
 
 
 def table_rows(box: UncertainBox, points: int = 11) -> list[Samples]:
-    """One :func:`grid` per uncertain parameter (the rows of Table 5.1)."""
+    """One :func:`grid` per uncertain parameter (the rows of Table 5.1).
+
+    Parameters
+    ----------
+    box : UncertainBox
+        The uncertainty box.
+    points : int
+        Values per parameter, >= 2.
+
+    Returns
+    -------
+    list of Samples
+        One grid per parameter, in the order of ``box.names``.
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> box = UncertainBox.from_spec(load_parameter_set("comau_axis1"), 1.0,
+    ...                              {"Kr": {"rel": 0.1}, "Kt": {"rel": 0.3}})
+    >>> [(s.label.split()[0], s.n) for s in table_rows(box, 5)]
+    [('Kr', 5), ('Kt', 5)]
+    """
     return [grid(box, n, points) for n in box.names]
 
 
 def corners(box: UncertainBox, names: tuple[str, ...] | None = None) -> Samples:
     """Every corner of the box (``2^k`` points) over ``names`` (default all);
     the other uncertain parameters stay nominal.
+
+    Parameters
+    ----------
+    box : UncertainBox
+        The uncertainty box.
+    names : tuple of str, optional
+        Uncertain parameters whose corners are taken (at most 20); ``None``:
+        all of ``box.names``.
+
+    Returns
+    -------
+    Samples
+        ``kind = "corners"``, ``2^len(names)`` samples, each parameter at its
+        ``low`` or ``high``.
+
+    Raises
+    ------
+    InputError
+        If a name is not uncertain in ``box`` or there are more than 20.
 
     Examples
     --------
@@ -158,6 +218,21 @@ def corners(box: UncertainBox, names: tuple[str, ...] | None = None) -> Samples:
 def random_samples(box: UncertainBox, n: int, seed: int | None = 0) -> Samples:
     """``n`` independent draws from each parameter's distribution (seeded).
 
+    Parameters
+    ----------
+    box : UncertainBox
+        The uncertainty box.
+    n : int
+        Number of samples, >= 1.
+    seed : int or None
+        Seed of :func:`numpy.random.default_rng` (``None``: not reproducible).
+
+    Returns
+    -------
+    Samples
+        ``kind = "random"``; uniform unit-cube coordinates mapped through
+        each parameter's distribution.
+
     Examples
     --------
     >>> from flexjoint.models import load_parameter_set
@@ -173,6 +248,22 @@ def random_samples(box: UncertainBox, n: int, seed: int | None = 0) -> Samples:
 
 def latin_hypercube(box: UncertainBox, n: int, seed: int | None = 0) -> Samples:
     """A Latin-hypercube design of ``n`` points (``scipy.stats.qmc``, seeded).
+
+    Parameters
+    ----------
+    box : UncertainBox
+        The uncertainty box.
+    n : int
+        Number of samples, >= 1.
+    seed : int or None
+        Seed of :class:`scipy.stats.qmc.LatinHypercube` (``None``: not
+        reproducible).
+
+    Returns
+    -------
+    Samples
+        ``kind = "lhs"``: every parameter's range split into ``n`` equally
+        probable strata, one sample in each.
 
     Examples
     --------

@@ -65,7 +65,44 @@ def summary_row(
 ) -> dict[str, Any]:
     """One table row: ranges of the metrics over ``samples`` evaluated as ``result``
     (and, with ``margins`` from :func:`flexjoint.robustness.margins.batch_loop_margins`,
-    of the crossover frequency, phase and gain margins)."""
+    of the crossover frequency, phase and gain margins).
+
+    The ranges are over the stable samples only (nested and velocity loop);
+    ``[nan, nan]`` when none is stable.
+
+    Parameters
+    ----------
+    samples : Samples
+        The sample set (its varied parameters give the ``parameters`` text).
+    result : BatchResult
+        Its evaluation (:func:`flexjoint.robustness.batch.evaluate`).
+    label : str, optional
+        Row label (default ``samples.label``).
+    margins : mapping, optional
+        Per-sample ``omega_c``, ``phase_margin``, ``gain_margin`` and
+        ``stability_margin`` arrays.
+
+    Returns
+    -------
+    dict
+        ``label``, ``kind``, ``parameters``, ``n``, ``stable``, the
+        ``[min, max]`` ranges ``overshoot`` (fraction), ``rise_time`` and
+        ``settling_time`` [s], ``fallback``, ``max_spectral_abscissa``
+        (1/s) and, with ``margins``, their ranges (:data:`DEFINITIONS`).
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.robustness import UncertainBox, corners
+    >>> from flexjoint.robustness.batch import evaluate
+    >>> from flexjoint.study.printed import printed_tf
+    >>> p = load_parameter_set("comau_axis1")
+    >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
+    >>> s = corners(box)
+    >>> row = summary_row(s, evaluate(s.values, printed_tf("4.13"), printed_tf("4.23")), "Kr")
+    >>> row["label"], row["kind"], row["stable"], row["overshoot"][0] <= row["overshoot"][1]
+    ('Kr', 'corners', 2, True)
+    """
     ok = result.stable & result.velocity_stable
     pars = [
         f"{n} in [{np.min(samples.values[n]):.6g}, {np.max(samples.values[n]):.6g}]"
@@ -101,6 +138,20 @@ def _fmt_range(r: Sequence[float], pct: bool = False) -> str:
 def format_table(rows: Iterable[Mapping[str, Any]]) -> str:
     """Plain-text table: parameter range -> stable, overshoot, rise and settling ranges.
 
+    A phase-margin column is added when every row has ``phase_margin``; a
+    range with NaN prints as ``-``.
+
+    Parameters
+    ----------
+    rows : iterable of mapping
+        Rows of :func:`summary_row` (at least ``parameters``, ``n``,
+        ``stable``, ``overshoot``, ``rise_time``, ``settling_time``).
+
+    Returns
+    -------
+    str
+        The table, one header line and one line per row, no trailing newline.
+
     Examples
     --------
     >>> print(format_table([{"parameters": "Kt in [1, 2]", "n": 2, "stable": 2,
@@ -134,6 +185,18 @@ def format_table(rows: Iterable[Mapping[str, Any]]) -> str:
 def write_csv(path: str | Path, result: BatchResult) -> Path:
     """Every sample as one CSV row (parameters, stability, metrics), atomically.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file (replaced atomically).
+    result : BatchResult
+        The evaluated samples.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -144,8 +207,9 @@ def write_csv(path: str | Path, result: BatchResult) -> Path:
     >>> p = load_parameter_set("comau_axis1")
     >>> box = UncertainBox.from_spec(p, 1.0536, {"Kr": {"rel": 0.1}})
     >>> r = evaluate(corners(box).values, printed_tf("4.13"), printed_tf("4.23"))
-    >>> p = write_csv(pathlib.Path(tempfile.mkdtemp()) / "s.csv", r)
-    >>> p.read_text().splitlines()[0].split(",")[:3]
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     header = write_csv(pathlib.Path(d) / "s.csv", r).read_text().splitlines()[0]
+    >>> header.split(",")[:3]
     ['Jm', 'Jl', 'fm']
     """
     return atomic_write_text(path, csv_text(result))
@@ -153,6 +217,19 @@ def write_csv(path: str | Path, result: BatchResult) -> Path:
 
 def csv_text(result: BatchResult) -> str:
     """The CSV text of :func:`write_csv` (header, then one row per sample).
+
+    Booleans are written as ``1`` / ``0``, numbers with ``repr`` (round-trip
+    exact).
+
+    Parameters
+    ----------
+    result : BatchResult
+        The evaluated samples (its :meth:`~BatchResult.columns`).
+
+    Returns
+    -------
+    str
+        The CSV text with LF line ends.
 
     Examples
     --------
@@ -185,5 +262,26 @@ def csv_text(result: BatchResult) -> str:
 
 
 def write_json(path: str | Path, obj: Any) -> Path:
-    """JSON (NaN/inf as null), atomically — :func:`flexjoint.fileio.atomic_write_json`."""
+    """JSON (NaN/inf as null), atomically — :func:`flexjoint.fileio.atomic_write_json`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The JSON file (replaced atomically).
+    obj : object
+        JSON-ready content (numpy arrays and scalars are converted).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Examples
+    --------
+    >>> import json, pathlib, tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     text = write_json(pathlib.Path(d) / "s.json", {"n": 2, "x": float("nan")}).read_text()
+    >>> json.loads(text)
+    {'n': 2, 'x': None}
+    """
     return atomic_write_json(path, obj)

@@ -366,10 +366,28 @@ class UncertainBox:
 def is_physical(values: Mapping[str, np.ndarray]) -> np.ndarray:
     """Boolean mask of the samples whose every parameter is in its physical domain.
 
+    :data:`POSITIVE` parameters must be ``> 0``, :data:`NONNEGATIVE` ones
+    ``>= 0``, and every value finite (other names: finite only).
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter name -> ``(N,)`` values (``Jm, Jl`` [kg m²], ``fm, f, d``
+        [N m s/rad], ``K`` [N m/rad], ``Kr`` [-], ``Kt``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` booleans, True where every parameter is physical.
+
     Examples
     --------
     >>> bool(is_physical({"Jm": np.array([0.01]), "f": np.array([0.0])})[0])
     True
+    >>> is_physical({"Jm": np.array([0.01, 0.0]), "d": np.array([-1.0, 0.5])}).tolist()
+    [False, False]
+    >>> is_physical({"K": np.array([1e4, np.inf])}).tolist()
+    [True, False]
     """
     n = max((np.size(v) for v in values.values()), default=0)
     ok = np.ones(n, dtype=bool)
