@@ -33,7 +33,14 @@ from ..synthesis import HinfResult, mixsyn
 from ..synthesis.simplify import SimplifyResult, simplify_controller
 from .schema import DesignConfig, LoopSpec, PostProcessing
 
-__all__ = ["LoopDesign", "NestedDesign", "design_nested"]
+__all__ = [
+    "Evaluator",
+    "LoopDesign",
+    "NestedDesign",
+    "design_loop",
+    "design_nested",
+    "design_velocity",
+]
 
 Progress = Callable[[str], None]
 #: Bisection steps refining Kc between two grid points (ratio^(1/2^8) precision).
@@ -93,7 +100,11 @@ def _steps(post: PostProcessing, K: Zpk) -> list[tuple[str, dict[str, Any]]]:
     return steps
 
 
-Evaluator = Callable[[Zpk], tuple[Loop, control.StateSpace | None]]
+#: Builds the loop(s) a candidate controller is judged on: ``K -> (loop, link)``, or a
+#: list of such pairs (several plants at once; the first is the reported one).
+Evaluator = Callable[
+    [Zpk], tuple[Loop, control.StateSpace | None] | list[tuple[Loop, control.StateSpace | None]]
+]
 
 
 @dataclass(frozen=True)
@@ -104,8 +115,18 @@ class _Eval:
     link: StepMetrics | None
 
 
+def _evaluate_all(make_loop: Evaluator, K: Zpk) -> list[_Eval]:
+    """Evaluate one loop, or several (an evaluator may return a list: the first
+    is the reference, e.g. the nominal plant; every one must meet the requirements)."""
+    r = make_loop(K)
+    return [_evaluate_pair(loop, link) for loop, link in (r if isinstance(r, list) else [r])]
+
+
 def _evaluate(make_loop: Evaluator, K: Zpk) -> _Eval:
-    loop, link = make_loop(K)
+    return _evaluate_all(make_loop, K)[0]
+
+
+def _evaluate_pair(loop: Loop, link: control.StateSpace | None) -> _Eval:
     if not loop.stable:
         return _Eval(loop, None, None, None)
     try:
@@ -135,8 +156,7 @@ def _search_kc(
     assert s is not None
     grid = np.geomspace(s.lo, s.hi, s.points)
 
-    def ok(kc: float) -> tuple[bool, str]:
-        ev = _evaluate(make_loop, Zpk(K.gain * kc, K.zeros, K.poles))
+    def ok_one(ev: _Eval) -> tuple[bool, str]:
         if ev.metrics is None or ev.margins is None:
             return False, "unstable"
         m, mg = ev.metrics, ev.margins
@@ -151,6 +171,16 @@ def _search_kc(
         if ev.link is not None:
             why += f", link overshoot {100 * ev.link.overshoot:.3f} %"
         return bool(good), why
+
+    def ok(kc: float) -> tuple[bool, str]:
+        evs = _evaluate_all(make_loop, Zpk(K.gain * kc, K.zeros, K.poles))
+        results = [ok_one(ev) for ev in evs]
+        if len(results) == 1:
+            return results[0]
+        bad = [f"plant {i}: {why}" for i, (good, why) in enumerate(results) if not good]
+        if bad:
+            return False, f"{len(bad)} of {len(results)} plants miss; " + "; ".join(bad[:2])
+        return True, f"all {len(results)} plants; plant 0: {results[0][1]}"
 
     best = None
     for kc in grid:
@@ -200,14 +230,51 @@ def _in_loop(exc: FlexjointError, where: str) -> FlexjointError:
     return cls(f"{where}: {exc}")
 
 
-def _design_loop(
+def design_loop(
     name: str,
     Gsyn: control.StateSpace,
     make_loop: Evaluator,
     spec: LoopSpec,
     cfg: DesignConfig,
-    progress: Progress,
+    progress: Progress | None = None,
 ) -> LoopDesign:
+    """One loop: H∞ synthesis on ``Gsyn``, the study's post-processing, then ``Kc``.
+
+    Parameters
+    ----------
+    name : str
+        ``"velocity"`` or ``"position"`` (names fields in messages).
+    Gsyn : control.StateSpace
+        The synthesis plant (velocity: ``Kt Gs Gf Gp``; position: ``T_v/s``).
+    make_loop : callable
+        :data:`Evaluator`: builds the loop(s) a candidate controller is judged on;
+        a list judges several plants at once (the Kc search then needs every
+        one to meet the requirements; the reported metrics are the first's,
+        the requirement checks the worst's).
+    spec : LoopSpec
+        Weights, post-processing and requirements.
+    cfg : DesignConfig
+        The solver and its ``relax``.
+    progress : callable, optional
+        Called with a short message before each stage.
+
+    Returns
+    -------
+    LoopDesign
+
+    Examples
+    --------
+    >>> from flexjoint.design.config import default_config
+    >>> from flexjoint.analysis.loops import velocity_loop
+    >>> cfg = default_config()
+    >>> Gp = cfg.velocity_plant()
+    >>> Gv = minreal_ss(control.ss(Gp) * cfg.blocks.loop_gain)
+    >>> v = design_loop("velocity", Gv, lambda K: (velocity_loop(Gp, K.to_ss(), cfg.blocks), None),
+    ...                 cfg.velocity, cfg)
+    >>> round(v.synthesis.gamma, 4)
+    0.9724
+    """
+    progress = progress or (lambda _msg: None)
     log: list[str] = []
     progress(f"{name} loop: H-infinity synthesis ({cfg.solver})")
     W1m = spec.w1mod()
@@ -237,10 +304,12 @@ def _design_loop(
         kc = spec.post.kc
         log.append(f"Kc = {kc:g} (given)")
     Kf = Zpk(K.gain * kc, K.zeros, K.poles)
-    ev = _evaluate(make_loop, Kf)
-    if ev.metrics is None or ev.margins is None:
-        ev.loop.require_stable(f"{name} loop")
-        raise FlexjointError(f"{name} loop: metrics could not be computed")
+    evs = _evaluate_all(make_loop, Kf)
+    for ev in evs:
+        if ev.metrics is None or ev.margins is None:
+            ev.loop.require_stable(f"{name} loop")
+            raise FlexjointError(f"{name} loop: metrics could not be computed")
+    ev = evs[0]
     return LoopDesign(
         name=name,
         synthesis=res,
@@ -250,9 +319,19 @@ def _design_loop(
         loop=ev.loop,
         metrics=ev.metrics,
         margins=ev.margins,
-        requirements=_checks(spec, ev),
+        requirements=_worst_checks(spec, evs),
         log=tuple(log),
     )
+
+
+def _worst_checks(spec: LoopSpec, evs: list[_Eval]) -> dict[str, dict[str, Any]]:
+    """The requirement checks of the worst evaluated loop, requirement by requirement."""
+    out = _checks(spec, evs[0])
+    for ev in evs[1:]:
+        for k, v in _checks(spec, ev).items():
+            if v["value"] > out[k]["value"]:
+                out[k] = v
+    return out
 
 
 def design_nested(
@@ -344,12 +423,32 @@ def design_nested(
     return _design(cfg, progress)
 
 
-def _design(cfg: DesignConfig, progress: Progress | None) -> NestedDesign:
+def design_velocity(cfg: DesignConfig, progress: Progress | None = None) -> LoopDesign:
+    """The velocity loop of :func:`design_nested` alone (synthesis, post-processing, Kc).
+
+    Parameters
+    ----------
+    cfg : DesignConfig
+        The design problem (its velocity loop and plant).
+    progress : callable, optional
+        Called with a short message before each stage.
+
+    Returns
+    -------
+    LoopDesign
+
+    Examples
+    --------
+    >>> from flexjoint.design.config import default_config
+    >>> v = design_velocity(default_config())
+    >>> v.kc, v.passed
+    (1.2, True)
+    """
     say = progress or (lambda _msg: None)
     Gp = cfg.velocity_plant()
     b = cfg.blocks
     Gv = minreal_ss(control.ss(Gp) * b.loop_gain)
-    vel = _design_loop(
+    return design_loop(
         "velocity",
         Gv,
         lambda K: (velocity_loop(Gp, K.to_ss(), b), None),
@@ -357,6 +456,13 @@ def _design(cfg: DesignConfig, progress: Progress | None) -> NestedDesign:
         cfg,
         say,
     )
+
+
+def _design(cfg: DesignConfig, progress: Progress | None) -> NestedDesign:
+    say = progress or (lambda _msg: None)
+    Gp = cfg.velocity_plant()
+    b = cfg.blocks
+    vel = design_velocity(cfg, say)
     Tv = minreal_ss(vel.loop.T)
     Gpos = control.series(Tv, integrator())
     Gpl = cfg.link_plant()
@@ -368,7 +474,7 @@ def _design(cfg: DesignConfig, progress: Progress | None) -> NestedDesign:
         nl = nested_loop(Gp, Kv, K.to_ss(), b, Gpl=Gpl, link_scale=scale)
         return nl.position, nl.link if nl.stable else None
 
-    pos = _design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
+    pos = design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
     say("nested loop: full state-space closed loop and link output")
     nl = nested_loop(Gp, Kv, pos.controller.to_ss(), b, Gpl=Gpl, link_scale=scale)
     link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None
