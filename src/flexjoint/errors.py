@@ -75,6 +75,18 @@ def _as_float(field: str, value: Any) -> float:
 def check_finite(field: str, value: Any) -> float:
     """Return ``value`` as a float, or raise :class:`InputError` if not finite.
 
+    Parameters
+    ----------
+    field : str
+        Name of the input, used in the error message (e.g. ``"Jm"``).
+    value : real number
+        The value to check; ``bool``, non-real, NaN and ±inf are refused.
+
+    Returns
+    -------
+    float
+        ``value`` converted to ``float``.
+
     Examples
     --------
     >>> check_finite("Jm", 0.005)
@@ -88,6 +100,20 @@ def check_finite(field: str, value: Any) -> float:
 
 def check_positive(field: str, value: Any, *, allow_zero: bool = False) -> float:
     """Return ``value`` as a float, or raise if it is not (strictly) positive.
+
+    Parameters
+    ----------
+    field : str
+        Name of the input, used in the error message.
+    value : real number
+        The value to check; must be finite.
+    allow_zero : bool
+        Accept ``0`` as well (the bound becomes ``>= 0`` instead of ``> 0``).
+
+    Returns
+    -------
+    float
+        ``value`` converted to ``float``.
 
     Examples
     --------
@@ -113,6 +139,22 @@ def check_range(
     hi_open: bool = False,
 ) -> float:
     """Return ``value`` as a float if it lies in the stated interval.
+
+    Parameters
+    ----------
+    field : str
+        Name of the input, used in the error message.
+    value : real number
+        The value to check; NaN is refused.
+    lo, hi : float
+        Lower and upper bounds of the interval.
+    lo_open, hi_open : bool
+        Exclude the lower (upper) bound itself from the interval.
+
+    Returns
+    -------
+    float
+        ``value`` converted to ``float``.
 
     Examples
     --------

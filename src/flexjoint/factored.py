@@ -75,6 +75,17 @@ def significant_digits(text: str) -> int:
     Leading zeros never count; trailing zeros of an integer without a decimal
     point (``800``) are taken as not significant, the usual convention.
 
+    Parameters
+    ----------
+    text : str
+        A printed number (``"1.455e4"``, ``"1.455·10⁴"``, ``"0.0002906"``); a
+        text that is not a number raises :class:`InputError`.
+
+    Returns
+    -------
+    int
+        The count of significant digits, at least 1.
+
     Examples
     --------
     >>> significant_digits("1.455e4"), significant_digits("0.0002906"), significant_digits("800")
@@ -140,6 +151,21 @@ def format_number(x: float, *, ascii: bool = False, digits: int | None = None) -
     (``2.808·10⁴``, ``1.318·10⁻⁷``; ``2.808e4`` with ``ascii=True``). The
     shortest representation that round-trips is used unless ``digits``
     (significant digits) is given.
+
+    Parameters
+    ----------
+    x : float
+        The coefficient to format; non-finite values come back as ``repr(x)``.
+    ascii : bool
+        Write the power of ten as ``e±NN`` instead of ``·10`` with superscripts.
+    digits : int, optional
+        Significant digits to round to; by default the shortest text that
+        round-trips to ``x``.
+
+    Returns
+    -------
+    str
+        The printed coefficient.
 
     Examples
     --------
@@ -742,6 +768,20 @@ def _group(roots: np.ndarray, digits: int | None, name: str) -> tuple[Factor, ..
 
 def factored_from_lti(sys: control.LTI, *, digits: int | None = None) -> Factored:
     """Factored form of a SISO system (via :func:`flexjoint.lti.to_zpk`).
+
+    Parameters
+    ----------
+    sys : control.LTI
+        A SISO python-control system (transfer function or state space).
+    digits : int, optional
+        Significant digits to round the factor coefficients to (as in
+        :func:`factored_from_zpk`); by default they are kept exact.
+
+    Returns
+    -------
+    Factored
+        The gain and the ``s``, linear and quadratic factors of numerator and
+        denominator.
 
     Examples
     --------

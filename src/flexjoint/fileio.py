@@ -48,6 +48,16 @@ def atomic_open(path: str | Path) -> Iterator[BinaryIO]:
     flushed, synced and moved into place with :func:`os.replace` when the block
     exits normally; on any exception it is removed and ``path`` is untouched.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Destination file; its directory must exist.
+
+    Yields
+    ------
+    BinaryIO
+        A writable binary handle on the temporary file.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -78,6 +88,18 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temp file + ``os.replace``),
     creating the parent directory if needed.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Destination file.
+    data : bytes
+        The complete new content.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path`` as a :class:`~pathlib.Path`.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -95,6 +117,19 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 def prepare_output_dir(path: str | Path, field: str = "--out") -> Path:
     """Create ``path`` if needed and check that files can be written there,
     before any long computation starts.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The output directory; created with its parents if missing.
+    field : str
+        Name of the input reported in the :class:`~flexjoint.errors.InputError`
+        raised when ``path`` is a file or not writable (default ``"--out"``).
+
+    Returns
+    -------
+    pathlib.Path
+        The directory, ready for writing.
 
     Examples
     --------
@@ -123,6 +158,18 @@ def atomic_write_files(out_dir: str | Path, files: dict[str, bytes]) -> dict[str
     and only when all are complete are they renamed into place (renames within
     a directory do not fail for lack of space). A target that is a directory
     is refused before anything is written.
+
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        Directory to write into (created if needed, see :func:`prepare_output_dir`).
+    files : dict of str to bytes
+        File name (relative to ``out_dir``) to its complete content.
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        File name to the path written.
 
     Examples
     --------
@@ -164,6 +211,18 @@ def atomic_write_files(out_dir: str | Path, files: dict[str, bytes]) -> dict[str
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write UTF-8 ``text`` atomically.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Destination file; its parent directory is created if needed.
+    text : str
+        The complete new content, encoded as UTF-8.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path`` as a :class:`~pathlib.Path`.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -176,6 +235,18 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
 def json_ready(obj: Any) -> Any:
     """Convert numpy scalars/arrays, complex numbers and non-finite floats
     into plain JSON values (complex -> ``[re, im]``, NaN/inf -> ``None``).
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists and tuples of numbers, strings, numpy scalars and
+        arrays; dict keys become strings.
+
+    Returns
+    -------
+    object
+        The same structure made of plain Python values that :func:`json.dumps`
+        accepts with ``allow_nan=False``.
 
     Examples
     --------
@@ -203,6 +274,18 @@ def json_ready(obj: Any) -> Any:
 def atomic_write_json(path: str | Path, obj: Any) -> Path:
     """Write ``obj`` as indented, strictly valid JSON, atomically.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        Destination file; its parent directory is created if needed.
+    obj : object
+        Anything :func:`json_ready` accepts.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path`` as a :class:`~pathlib.Path`.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -217,6 +300,16 @@ def atomic_write_json(path: str | Path, obj: Any) -> Path:
 def lti_to_dict(sys: control.LTI) -> dict[str, Any]:
     """JSON-ready description of a SISO model: ``zpk`` (gain, zeros and poles
     as ``[re, im]`` pairs) and a balanced minimal ``ss`` (A, B, C, D).
+
+    Parameters
+    ----------
+    sys : control.LTI
+        A SISO python-control system.
+
+    Returns
+    -------
+    dict
+        ``{"zpk": {...}, "ss": {"A", "B", "C", "D"}}`` with lists of floats.
 
     Examples
     --------

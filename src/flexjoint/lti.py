@@ -137,6 +137,18 @@ def minreal_ss(sys: control.StateSpace, rtol: float = MINREAL_RTOL) -> control.S
 def as_ss(sys: control.LTI | float, *, minimal: bool = True) -> control.StateSpace:
     """Convert to a balanced (and by default minimal) state-space model.
 
+    Parameters
+    ----------
+    sys : control.LTI or float
+        The system; a plain number becomes a static gain (no states).
+    minimal : bool
+        Remove uncontrollable and unobservable states (:func:`minreal_ss`);
+        with ``False`` the realisation is only balanced (:func:`ssbal`).
+
+    Returns
+    -------
+    control.StateSpace
+
     Examples
     --------
     >>> as_ss(zpk(2.0, [], [-1.0])).nstates
@@ -154,6 +166,19 @@ def is_stable(sys: control.LTI, margin: float = STABILITY_MARGIN) -> bool:
 
     The test uses the realisation's own ``A`` matrix, so hidden modes count:
     this is internal stability, not input-output stability.
+
+    Parameters
+    ----------
+    sys : control.LTI
+        The system (continuous or discrete time).
+    margin : float
+        Safety margin: continuous-time eigenvalues need real part below
+        ``-margin * (1 + |λ|)``, discrete-time ones modulus below ``1 - margin``
+        (default :data:`STABILITY_MARGIN`).
+
+    Returns
+    -------
+    bool
 
     Examples
     --------
@@ -332,6 +357,16 @@ def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> HinfNorm:
 def dcgain(sys: control.LTI) -> float:
     """DC gain of a SISO system, from its state space (``-C A^-1 B + D``).
 
+    Parameters
+    ----------
+    sys : control.LTI
+        A SISO continuous-time system without a pole at ``s = 0``.
+
+    Returns
+    -------
+    float
+        The gain ``G(0)``.
+
     Examples
     --------
     >>> round(dcgain(zpk(6.0, [], [-2.0, -3.0])), 12)
@@ -352,6 +387,18 @@ def frequency_response(sys: control.LTI, omega: np.ndarray) -> np.ndarray:
     one batched LAPACK solve over all frequencies, in chunks of bounded memory
     (python-control solves one frequency at a time); larger models go to
     python-control.
+
+    Parameters
+    ----------
+    sys : control.LTI
+        A SISO system, continuous or discrete time.
+    omega : array_like
+        Frequencies in rad/s (any shape; flattened).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex response, one value per frequency.
 
     Examples
     --------
@@ -387,6 +434,17 @@ def continuous_siso_ss(name: str, sys: Any) -> control.StateSpace:
     Transfer functions go through their roots (:func:`zpk_ss`), never a
     companion form; state-space models are balanced (:func:`ssbal`). Not an
     LTI, not SISO, discrete-time, improper or non-finite -> ``InputError(name)``.
+
+    Parameters
+    ----------
+    name : str
+        Name of the input, reported in the :class:`~flexjoint.errors.InputError`.
+    sys : control.LTI
+        The system to convert; must be SISO, continuous-time, proper and finite.
+
+    Returns
+    -------
+    control.StateSpace
 
     Examples
     --------

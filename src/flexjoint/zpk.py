@@ -565,6 +565,19 @@ def zpk_ss(gain: float, zeros: Sequence[complex], poles: Sequence[complex]) -> c
     """Balanced state-space realisation of a proper zpk model, built as a
     series of first- and second-order sections (no polynomial expansion).
 
+    Parameters
+    ----------
+    gain : float
+        The zpk gain ``k`` of ``k * prod(s - z) / prod(s - p)`` (not the DC gain).
+    zeros, poles : sequence of complex
+        Zeros and poles in rad/s; complex ones must come in conjugate pairs, and
+        there must be no more zeros than poles.
+
+    Returns
+    -------
+    control.StateSpace
+        A balanced realisation with ``len(poles)`` states.
+
     Examples
     --------
     >>> G = zpk_ss(2e6, [-1.0], [-3.0, -1e6])
@@ -630,6 +643,16 @@ def ssbal(sys: control.StateSpace) -> control.StateSpace:
 
     This is a similarity transformation: poles, zeros and the frequency
     response are unchanged; only the conditioning of the realisation improves.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        The model to rescale (any number of inputs and outputs).
+
+    Returns
+    -------
+    control.StateSpace
+        The rescaled model; ``sys`` itself when it has no states.
 
     Examples
     --------
