@@ -156,6 +156,23 @@ def _close(
 def velocity_loop(Gp: control.LTI, Gc: control.LTI, blocks: LoopBlocks) -> Loop:
     """Velocity loop around the motor-speed plant ``Gp`` (torque -> speed).
 
+    Parameters
+    ----------
+    Gp : control.LTI
+        Motor-side plant, motor torque [N m] to motor speed [rad/s] (e.g.
+        :func:`flexjoint.models.motorlink_ss`).
+    Gc : control.LTI or float
+        Velocity controller ``Gc_v``.
+    blocks : LoopBlocks
+        The fixed blocks: actuator gain ``Kt``, sensor ``Gs``, filter ``Gf`` and
+        reference filter ``Gr``.
+
+    Returns
+    -------
+    Loop
+        ``L_v``, ``S_v``, ``T_v`` (reference to motor speed) and the internal
+        stability verdict of the whole interconnection.
+
     Examples
     --------
     >>> from flexjoint.models import load_parameter_set, motorlink_ss
@@ -174,6 +191,19 @@ def velocity_loop(Gp: control.LTI, Gc: control.LTI, blocks: LoopBlocks) -> Loop:
 
 def position_loop(T_v: control.LTI, Gc: control.LTI) -> Loop:
     """Position loop: plant ``T_v / s``, controller ``Gc``, unity feedback.
+
+    Parameters
+    ----------
+    T_v : control.LTI
+        Closed velocity loop, reference to motor speed [rad/s] (``Loop.T`` of
+        :func:`velocity_loop`); the position plant is ``T_v / s``.
+    Gc : control.LTI or float
+        Position controller ``Gc_p``.
+
+    Returns
+    -------
+    Loop
+        ``L_p = Gc_p T_v / s``, ``S_p``, ``T_p`` and the stability verdict.
 
     Examples
     --------

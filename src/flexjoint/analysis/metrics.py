@@ -161,6 +161,16 @@ def step_response_exact(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact unit-step response of a stable SISO system on an adaptive grid.
 
+    Parameters
+    ----------
+    T : control.LTI
+        A stable continuous-time SISO system (typically a closed loop).
+    t_final : float, optional
+        Horizon in s; by default ten times the slowest time constant, capped at
+        ``max_horizon``.
+    max_horizon : float
+        Upper bound on the automatic horizon in s (default :data:`MAX_HORIZON`).
+
     Returns
     -------
     t, y : numpy.ndarray
@@ -601,6 +611,17 @@ def loop_margins(L: control.LTI) -> LoopMargins:
     gain: rounding noise around an integrator must not produce a spurious
     phase crossover at ω ≈ 0). The list of all gain crossovers is computed
     independently (grid + root finding).
+
+    Parameters
+    ----------
+    L : control.LTI
+        The SISO open loop (continuous time).
+
+    Returns
+    -------
+    LoopMargins
+        ``omega_c`` [rad/s], ``gain_margin`` (absolute, not dB),
+        ``phase_margin`` [deg], ``stability_margin`` and the crossover lists.
 
     Examples
     --------

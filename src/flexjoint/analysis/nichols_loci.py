@@ -66,6 +66,16 @@ class LocusBranches(NamedTuple):
 def gain_db(x: np.ndarray | float) -> np.ndarray:
     """Magnitude in dB, ``20 log10 |x|`` (``-inf`` for 0).
 
+    Parameters
+    ----------
+    x : array_like or complex
+        Values whose magnitude is taken (real or complex).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``20 log10 |x|`` in dB, same shape as ``x``.
+
     Examples
     --------
     >>> float(gain_db(10.0))
@@ -197,6 +207,14 @@ def t_locus_curve(M: float, n: int = DEFAULT_POINTS) -> tuple[np.ndarray, np.nda
     and last points coincide. For ``M <= 1`` it is the single open branch
     sampled on ``n`` phases from -360° to 0° (NaN where undefined, ``M = 1``).
 
+    Parameters
+    ----------
+    M : float
+        Level of the complementary sensitivity magnitude, ``|T| = M`` (absolute,
+        not dB); must be > 0.
+    n : int
+        Number of points, at least 16 (default :data:`DEFAULT_POINTS`).
+
     Returns
     -------
     phase_deg, gain_db : numpy.ndarray
@@ -219,6 +237,14 @@ def s_locus_curve(M: float, n: int = DEFAULT_POINTS) -> tuple[np.ndarray, np.nda
     """The ``|S| = M`` locus as one drawable curve over phases in [-360°, 0°].
 
     Closed around (-180°, 0 dB) for ``M > 1``; the open branch for ``M <= 1``.
+
+    Parameters
+    ----------
+    M : float
+        Level of the sensitivity magnitude, ``|S| = M`` (absolute, not dB);
+        must be > 0.
+    n : int
+        Number of points, at least 16 (default :data:`DEFAULT_POINTS`).
 
     Returns
     -------
