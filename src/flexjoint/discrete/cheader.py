@@ -52,6 +52,21 @@ def _comment(text: str) -> str:
 def c_header_text(sos: SOS, meta: dict[str, Any], name: str = "flexjoint_ctrl") -> str:
     """The text of the C99 header written by :func:`export_c_header`.
 
+    Parameters
+    ----------
+    sos : SOS
+        The second-order sections and sample time to export.
+    meta : dict
+        Provenance written into the leading comment, one ``key: JSON value`` line
+        per entry.
+    name : str
+        C prefix of every identifier; a C identifier of at most 41 characters
+        that is not a keyword.
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> import numpy as np
@@ -151,6 +166,22 @@ def export_c_header(
     ``double NAME_step(NAME_state *s, double e)``, which implements the same
     DF2T recursion as :func:`sos_filter`, operation for operation; ``meta``
     goes into the leading comment.
+
+    Parameters
+    ----------
+    sos : SOS
+        The second-order sections and sample time to export.
+    meta : dict
+        Provenance written into the leading comment.
+    path : str or pathlib.Path
+        Destination ``.h`` file.
+    name : str
+        C prefix of every identifier (see :func:`c_header_text`).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
 
     Examples
     --------

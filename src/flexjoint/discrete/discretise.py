@@ -90,6 +90,18 @@ def nyquist_ratio(K: control.LTI, fs: float) -> float:
     which is accurate only well below Nyquist; ZOH aliases oscillatory poles
     whose imaginary part exceeds Nyquist.
 
+    Parameters
+    ----------
+    K : control.LTI
+        A continuous-time SISO system.
+    fs : float
+        Sampling frequency in Hz (> 0); Nyquist is ``pi fs`` rad/s.
+
+    Returns
+    -------
+    float
+        ``max |p| / (pi fs)`` (dimensionless).
+
     Examples
     --------
     >>> from flexjoint.lti import zpk
@@ -306,6 +318,18 @@ def discrete_step(T_d: control.LTI, n_samples: int) -> np.ndarray:
     is evaluated in blocks of samples with precomputed ``C A^j`` and
     ``C sum_{i<j} A^i B`` (vectorised, same result as the plain recursion up
     to rounding).
+
+    Parameters
+    ----------
+    T_d : control.LTI
+        A discrete-time SISO system.
+    n_samples : int
+        Number of samples, in ``[1, MAX_STEP_SAMPLES]``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``y[0], ..., y[n_samples-1]`` for a unit step applied at sample 0.
 
     Examples
     --------

@@ -147,6 +147,33 @@ def export_controller(
     ``allow_fast_poles`` is passed to :func:`~flexjoint.discrete.discretise.discretize`.
     Every file is rendered before the first is written.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The ``controller.json`` to read (as written by ``flexjoint design``).
+    fs : float
+        Sampling frequency in Hz.
+    fmt : {"json", "c"}
+        Output format: JSON sections or a C99 header.
+    loops : tuple of str
+        Which loops to export, a non-empty selection of ``("velocity", "position")``.
+    method : {"tustin", "zoh"}
+        Discretisation method.
+    prewarp : float, optional
+        Tustin prewarping frequency in rad/s.
+    out : str or pathlib.Path
+        Output directory.
+    max_fraction : float
+        Compare continuous and discrete responses up to this fraction of Nyquist.
+    allow_fast_poles : bool
+        Accept controller poles at or above Nyquist (with a warning).
+
+    Returns
+    -------
+    list of ExportResult
+        One per loop, in the order of ``loops``: the file path, the sections and
+        the comparison.
+
     Examples
     --------
     >>> import tempfile, pathlib

@@ -209,6 +209,16 @@ def to_sos(Kd: control.LTI) -> SOS:
     The result is verified: its frequency response must match ``Kd``'s to
     :data:`SOS_VERIFY_RTOL` (relative to the peak) on a grid up to Nyquist.
 
+    Parameters
+    ----------
+    Kd : control.LTI
+        A proper discrete-time SISO model (``dt > 0``).
+
+    Returns
+    -------
+    SOS
+        The sections ``[b0, b1, b2, 1, a1, a2]`` per row and the sample time.
+
     Raises
     ------
     InputError
@@ -257,6 +267,19 @@ def sos_filter(sos: SOS | np.ndarray, u: np.ndarray) -> np.ndarray:
     Evaluates, per sample and section in order, ``y = b0 x + w1;
     w1 = b1 x - a1 y + w2; w2 = b2 x - a2 y`` with IEEE double arithmetic
     in exactly this operation order (the order of the exported C code).
+
+    Parameters
+    ----------
+    sos : SOS or numpy.ndarray
+        The sections, an :class:`SOS` or an ``(n, 6)`` array of rows
+        ``[b0, b1, b2, a0, a1, a2]`` with ``a0 = 1``.
+    u : array_like
+        Input samples (finite).
+
+    Returns
+    -------
+    numpy.ndarray
+        Output samples, same length as ``u``.
 
     Examples
     --------
