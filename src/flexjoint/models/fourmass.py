@@ -43,6 +43,18 @@ def gear_breakpoints(p: FourMassParams) -> tuple[np.ndarray, np.ndarray]:
     slopes rounded down to four digits; exact slopes give the values below
     (difference < 1e-4 rel.).
 
+    Parameters
+    ----------
+    p : FourMassParams
+        Four-mass parameters; uses ``k1`` and ``k1_low`` [N m/rad],
+        ``break_point`` [rad] and ``segments``.
+
+    Returns
+    -------
+    x, tau : numpy.ndarray
+        ``segments + 1`` deflections [rad] from 0 and the spring torques [N m] at
+        them.
+
     Examples
     --------
     >>> from flexjoint.models import load_parameter_set
@@ -61,6 +73,18 @@ def gear_breakpoints(p: FourMassParams) -> tuple[np.ndarray, np.ndarray]:
 def gear_torque(deflection: np.ndarray | float, p: FourMassParams) -> np.ndarray:
     """Nonlinear gear spring torque ``tau_s(x)``: odd, piecewise linear, with
     linear extrapolation (slope ``k1``) beyond the last breakpoint.
+
+    Parameters
+    ----------
+    deflection : array_like or float
+        Gear deflection [rad] (either sign).
+    p : FourMassParams
+        Four-mass parameters (gear breakpoints, see :func:`gear_breakpoints`).
+
+    Returns
+    -------
+    numpy.ndarray
+        Spring torque [N m], same shape as ``deflection``.
 
     Examples
     --------
@@ -212,6 +236,19 @@ def fourmass_linear(p: FourMassParams, k1: float | None = None) -> control.State
     """Linear four-mass model with gear stiffness ``k1`` (default: ``p.k1``).
 
     Inputs ``[u, w, v]``, outputs ``[qm, z]``; 8 states; balanced.
+
+    Parameters
+    ----------
+    p : FourMassParams
+        Four-mass parameters (inertias [kg m²], stiffnesses [N m/rad], damping
+        [N m s/rad]).
+    k1 : float, optional
+        Gear stiffness [N m/rad] of the linearisation; ``p.k1`` by default
+        (``p.k1_low`` gives the small-deflection model).
+
+    Returns
+    -------
+    control.StateSpace
 
     Examples
     --------

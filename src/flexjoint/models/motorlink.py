@@ -29,6 +29,19 @@ Output = Literal["qm", "qm_dot", "q", "all"]
 def motorlink_matrices(p: MotorLinkParams) -> tuple[np.ndarray, np.ndarray]:
     """``(A, B)`` of (4.1)-(4.2) with states ``[qm, qm', q, q']`` and input ``um``.
 
+    Parameters
+    ----------
+    p : MotorLinkParams
+        Motor and link inertias ``Jm``, ``Jl`` [kg m²], frictions ``fm``, ``f``
+        [N m s/rad], joint stiffness ``K`` [N m/rad], damping ``d``
+        [N m s/rad] and gear ratio ``Kr``.
+
+    Returns
+    -------
+    A, B : numpy.ndarray
+        The ``(4, 4)`` state matrix and ``(4, 1)`` input matrix (input: motor
+        torque [N m]).
+
     Examples
     --------
     >>> from flexjoint.models import load_parameter_set
@@ -94,6 +107,17 @@ def motorlink_ss(p: MotorLinkParams, output: Output = "qm_dot") -> control.State
 def motor_to_link_ss(p: MotorLinkParams) -> control.StateSpace:
     """Motor angle -> link angle, ``Gpl(s)`` of (4.26), from the link equation
     ``Jl q'' + (f + d) q' + K q = (d s + K) qm / Kr``.
+
+    Parameters
+    ----------
+    p : MotorLinkParams
+        Link inertia ``Jl`` [kg m²], friction ``f`` [N m s/rad], stiffness ``K``
+        [N m/rad], damping ``d`` [N m s/rad] and gear ratio ``Kr``.
+
+    Returns
+    -------
+    control.StateSpace
+        Two states; input motor angle [rad], output link angle [rad].
 
     Examples
     --------

@@ -172,6 +172,19 @@ _MODELS: dict[str, type] = {
 def params_from_dict(model: str, values: dict[str, Any], *, source: str = "parameters") -> Any:
     """Build the parameter dataclass of ``model`` from a mapping.
 
+    Parameters
+    ----------
+    model : {"fourmass", "twomass", "motorlink"}
+        Which parameter dataclass to build.
+    values : dict
+        Parameter name to value, in SI units (kg m², N m/rad, N m s/rad).
+    source : str
+        Prefix of the field named in error messages (e.g. the file name).
+
+    Returns
+    -------
+    FourMassParams or TwoMassParams or MotorLinkParams
+
     Raises
     ------
     InputError
@@ -252,6 +265,13 @@ def load_parameter_set(name_or_path: str | Path) -> Any:
 
     Returns a :class:`FourMassParams`, :class:`TwoMassParams` or
     :class:`MotorLinkParams` depending on the file's ``model`` key.
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+        Name of a shipped set (``"comau_axis1"``, ``"benchmark_nominal"``, ...)
+        or the path of a TOML file with a ``model`` key and a ``[parameters]``
+        table.
 
     Examples
     --------

@@ -23,6 +23,18 @@ __all__ = ["twomass_matrices", "twomass_ss"]
 def twomass_matrices(p: TwoMassParams) -> tuple[np.ndarray, np.ndarray]:
     """``A`` and ``B`` of (2.15-2.16) in the study's state order.
 
+    Parameters
+    ----------
+    p : TwoMassParams
+        Motor and load inertias ``Jm``, ``J`` [kg m²], stiffness ``k`` [N m/rad],
+        damping ``d`` [N m s/rad] and frictions ``fm``, ``f`` [N m s/rad].
+
+    Returns
+    -------
+    A, B : numpy.ndarray
+        The ``(4, 4)`` state matrix and ``(4, 1)`` input matrix (input: motor
+        torque [N m]).
+
     Examples
     --------
     >>> from flexjoint.models import load_parameter_set
