@@ -80,6 +80,17 @@ def notch_from_pole_pair(
 def resonant_pair(G: control.LTI) -> ResonantPair:
     """The complex pole pair of ``G`` with the lowest damping ratio.
 
+    Parameters
+    ----------
+    G : control.LTI
+        A SISO plant.
+
+    Returns
+    -------
+    ResonantPair
+        Natural frequency ``omega_n`` [rad/s], damping ratio ``zeta`` and the
+        upper-half-plane pole.
+
     Raises
     ------
     InputError

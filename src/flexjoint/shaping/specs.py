@@ -162,6 +162,16 @@ def damping_from_overshoot(overshoot: float) -> float:
     (The study prints this formula with a stray factor,
     docs/inconsistencies.md#zeta-formula-factor.)
 
+    Parameters
+    ----------
+    overshoot : float
+        Step overshoot ``ŝ`` as a fraction of the final value, in ``(0, 1)``.
+
+    Returns
+    -------
+    float
+        Damping ratio ζ of the second-order prototype.
+
     Examples
     --------
     >>> round(damping_from_overshoot(0.1), 4)
@@ -176,6 +186,16 @@ def complementary_peak(zeta: float) -> float:
     """Resonance peak ``Tp0 = 1 / (2ζ sqrt(1 − ζ²))`` of the prototype.
 
     For ``ζ >= 1/sqrt(2)`` the prototype has no resonance and the peak is 1.
+
+    Parameters
+    ----------
+    zeta : float
+        Damping ratio of the prototype, ``> 0``.
+
+    Returns
+    -------
+    float
+        ``Tp0`` (absolute, not dB).
 
     Examples
     --------
@@ -192,6 +212,16 @@ def sensitivity_peak(zeta: float) -> float:
     """Peak of ``|S|`` of the prototype, (1.11).
 
     ``Sp0 = 2ζ sqrt(2 + 4ζ² + 2 sqrt(1 + 8ζ²)) / (sqrt(1 + 8ζ²) + 4ζ² − 1)``.
+
+    Parameters
+    ----------
+    zeta : float
+        Damping ratio of the prototype, ``> 0``.
+
+    Returns
+    -------
+    float
+        ``Sp0`` (absolute, not dB).
 
     Examples
     --------
@@ -210,6 +240,18 @@ def crossover_from_natural(omega_n: float, zeta: float) -> float:
     ``|L(jωc)| = 1`` gives this formula. The study prints ``sqrt(1 − 4ζ⁴)``,
     a typo: only ``1 + 4ζ⁴`` reproduces its own ``ωc,1 = 1.79`` rad/s
     (docs/inconsistencies.md#wc-formula-typo).
+
+    Parameters
+    ----------
+    omega_n : float
+        Natural frequency of the prototype [rad/s], ``> 0``.
+    zeta : float
+        Damping ratio of the prototype, ``> 0``.
+
+    Returns
+    -------
+    float
+        Crossover frequency ``ωc`` [rad/s].
 
     Examples
     --------
@@ -233,6 +275,16 @@ def constraints(specs: Specs) -> Constraints:
       ``ωn,2 = −ln α / (ts ζ)`` (settling time, band α);
     * ``ωc,i`` from :func:`crossover_from_natural`; ``ωn``, ``ωc`` the maxima;
     * system type and ``|S*(0)| <= e_r / (Kd R0)`` for a type-1 loop.
+
+    Parameters
+    ----------
+    specs : Specs
+        Time-domain specifications (overshoot, rise and settling time [s],
+        optional ramp error).
+
+    Returns
+    -------
+    Constraints
 
     Examples
     --------

@@ -60,6 +60,20 @@ def ws_omega2(a: float, omega1: float, Sp0: float) -> float:
 
     With this choice the high-frequency gain of ``WS⁻¹`` equals ``Sp0``.
 
+    Parameters
+    ----------
+    a : float
+        Bound on ``|S*(0)|`` (1.13), ``> 0``.
+    omega1 : float
+        Lower corner ``ω1`` [rad/s], ``> 0``.
+    Sp0 : float
+        Sensitivity peak bound, ``> 0``.
+
+    Returns
+    -------
+    float
+        ``ω2`` [rad/s].
+
     Examples
     --------
     >>> round(ws_omega2(1e-4, 3e-4, 1.3611), 4)
@@ -111,6 +125,20 @@ def wt_weight(omega3: float, Tp0: float, form: str = "1.17") -> control.Transfer
       ``WT = (1 + √2 s/ω3 + s²/ω3²) / Tp0``. (1.16) is not transcribed here;
       this is our reading of "second-order form", with the same corner and
       DC value as (1.17).
+
+    Parameters
+    ----------
+    omega3 : float
+        Corner frequency ``ω3`` [rad/s], ``> 0``.
+    Tp0 : float
+        Complementary-sensitivity peak bound, ``> 0``; ``1/WT(0) = Tp0``.
+    form : {"1.17", "1.16"}
+        Which form of the weight (see above).
+
+    Returns
+    -------
+    control.TransferFunction
+        A polynomial of degree 2 (improper); its inverse is the bound on ``|T|``.
 
     Examples
     --------
@@ -175,6 +203,20 @@ def w1mod(W1: control.LTI, order: int, lam: float) -> control.TransferFunction:
     ``1e-12 (1 + max|p|)`` of 0 count as at the origin. If ``W1`` has fewer
     than ``k`` such poles the remaining ``s`` factors are kept as zeros.
 
+    Parameters
+    ----------
+    W1 : control.LTI
+        The sensitivity weight (e.g. :func:`ws_weight`), SISO.
+    order : int
+        ``k``, the number of poles at the origin to move, ``>= 0`` (the system
+        type).
+    lam : float
+        ``λ`` [rad/s], ``> 0``: where the moved poles go.
+
+    Returns
+    -------
+    control.TransferFunction
+
     Examples
     --------
     >>> W1 = ws_weight(1e-4, 3e-4, 1.3611)
@@ -204,6 +246,16 @@ def w1mod(W1: control.LTI, order: int, lam: float) -> control.TransferFunction:
 
 def w2mod(Tp0: float) -> control.TransferFunction:
     """Synthesis copy ``W2mod = 1 / Tp0`` (1.28), a static weight.
+
+    Parameters
+    ----------
+    Tp0 : float
+        Complementary-sensitivity peak bound, ``> 0``.
+
+    Returns
+    -------
+    control.TransferFunction
+        The constant ``1 / Tp0``.
 
     Examples
     --------
@@ -243,6 +295,25 @@ def weights_from_constraints(
     ``a`` defaults to the constraint's ``|S*(0)|`` bound, ``k`` is the system
     type and ``λ = lam_factor · ωc`` (the study's prints: 0.01 in chapters 2–3, 0.1 in
     chapters 4–5, docs/inconsistencies.md#lambda-fraction).
+
+    Parameters
+    ----------
+    constraints : Constraints
+        From :func:`flexjoint.shaping.specs.constraints`.
+    omega1 : float
+        Lower corner of ``WS`` [rad/s] (free design parameter).
+    omega3 : float
+        Corner of ``WT`` [rad/s] (free design parameter).
+    lam_factor : float
+        ``λ / ωc``, ``> 0``.
+    a : float, optional
+        Bound on ``|S*(0)|``; by default ``constraints.S0_bound``.
+    wt_form : {"1.17", "1.16"}
+        Form of ``WT`` (see :func:`wt_weight`).
+
+    Returns
+    -------
+    Weights
 
     Examples
     --------
@@ -370,6 +441,19 @@ def check_weight_peaks(
     (:func:`flexjoint.lti.hinf_norm`). A bound counts as met within ``rtol``
     (the study's weights hit their bounds exactly at ``ω → ∞`` or ``ω = 0``).
 
+    Parameters
+    ----------
+    WS, WT : control.LTI
+        Sensitivity and complementary-sensitivity weights.
+    Sp0, Tp0 : float
+        Peak bounds on ``|S|`` and ``|T|`` (absolute), ``> 0``.
+    rtol : float
+        Relative slack allowed on each bound.
+
+    Returns
+    -------
+    PeakCheck
+
     Raises
     ------
     InputError
@@ -412,6 +496,22 @@ class BoundCheck:
 def check_ws_disturbance(WS: control.LTI, rho_p: float, a_p: float, omega_p: float) -> BoundCheck:
     """Check (1.20): ``|WS⁻¹(jω)| <= ρp / ap`` for all ``0 <= ω <= ωp⁺``.
 
+    Parameters
+    ----------
+    WS : control.LTI
+        Sensitivity weight.
+    rho_p : float
+        Allowed output error due to the disturbance, ``> 0``.
+    a_p : float
+        Amplitude of the disturbance, ``> 0``.
+    omega_p : float
+        Upper end ``ωp⁺`` of the disturbance band [rad/s], ``> 0``.
+
+    Returns
+    -------
+    BoundCheck
+        The peak of ``|WS⁻¹|`` on the band, where it occurs and the verdict.
+
     Examples
     --------
     >>> WS = ws_weight(1e-4, 3e-4, 1.3611)
@@ -435,6 +535,22 @@ def check_ws_disturbance(WS: control.LTI, rho_p: float, a_p: float, omega_p: flo
 
 def check_wt_noise(WT: control.LTI, rho_s: float, a_s: float, omega_s: float) -> BoundCheck:
     """Check (1.22): ``|WT⁻¹(jω)| <= ρs / as`` for all ``ω >= ωs⁻``.
+
+    Parameters
+    ----------
+    WT : control.LTI
+        Complementary-sensitivity weight.
+    rho_s : float
+        Allowed output error due to sensor noise, ``> 0``.
+    a_s : float
+        Amplitude of the noise, ``> 0``.
+    omega_s : float
+        Lower end ``ωs⁻`` of the noise band [rad/s], ``> 0``.
+
+    Returns
+    -------
+    BoundCheck
+        The peak of ``|WT⁻¹|`` on the band, where it occurs and the verdict.
 
     Examples
     --------
@@ -509,6 +625,22 @@ def np_rs_rp(
     refined by a bounded scalar search; the ``ω → ∞`` limit is included.
     Weight poles on the imaginary axis (the integrator of ``WS``) give a
     finite product only where ``S`` has a zero; otherwise the norm is ``inf``.
+
+    Parameters
+    ----------
+    L : control.LTI
+        SISO open loop.
+    WS : control.LTI
+        Sensitivity (performance) weight.
+    WT : control.LTI, optional
+        Complementary-sensitivity weight (nominal ``‖WT T‖∞ < 1``).
+    WU : control.LTI, optional
+        Multiplicative uncertainty weight (robust stability and performance).
+
+    Returns
+    -------
+    NpRsRp
+        The weighted norms and verdicts; entries of weights not given are ``None``.
 
     Raises
     ------
