@@ -50,6 +50,22 @@ def benchmark_plot(runs: Mapping[str, Any], *, title: str | None = None) -> Figu
         ``(t, z, u)``; ``u`` may have one sample less than ``t`` (held values).
     title : str, optional
         Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two axes sharing the time axis [s]; one line per run in each.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> fig = benchmark_plot({"a": (t, 2.0 * t, np.zeros(10)), "b": (t, t, np.ones(11))},
+    ...                      title="demo")
+    >>> [ax.get_ylabel() for ax in fig.axes], [len(ax.get_lines()) for ax in fig.axes]
+    (['tool position z [mm]', 'torque u [N m]'], [2, 2])
+    >>> fig.get_suptitle()
+    'demo'
     """
     if not isinstance(runs, Mapping) or not runs:
         raise InputError("runs", "must be a non-empty mapping {label: run}")

@@ -46,6 +46,18 @@ GAIN_WINDOW_DB = (-80.0, 80.0)
 def nichols_curve(L: control.LTI, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Open-loop Nichols curve: continuous phase (deg) and gain (dB) on ``omega``.
 
+    Parameters
+    ----------
+    L : control.LTI
+        SISO open loop.
+    omega : numpy.ndarray
+        Frequencies in rad/s, increasing.
+
+    Returns
+    -------
+    phase_deg, gain_db : numpy.ndarray
+        Phase unwrapped along ``omega`` [deg] and gain [dB].
+
     Examples
     --------
     >>> L = control.tf([1.0], [1.0, 1.0, 0.0])

@@ -72,6 +72,22 @@ def metric_histograms(
         Histogram bins (>= 1).
     title : str, optional
         Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per metric, titled with the count of finite samples.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cols = {"overshoot": np.array([0.01, 0.02, np.nan]),
+    ...         "rise_time": np.array([0.05, 0.06, 0.07])}
+    >>> fig = metric_histograms(cols, ("overshoot", "rise_time"), bins=5)
+    >>> [ax.get_xlabel() for ax in fig.axes]
+    ['overshoot [%]', 'rise time 10-90 % [s]']
+    >>> [ax.get_title() for ax in fig.axes]
+    ['2 of 3 finite', '3 of 3 finite']
     """
     if not metrics:
         raise InputError("metrics", "give at least one metric column")
@@ -103,6 +119,35 @@ def metric_scatter(
     """Every metric against every uncertain parameter (rows: metrics, columns: parameters).
 
     At most :data:`MAX_SCATTER_POINTS` samples are drawn (evenly strided).
+
+    Parameters
+    ----------
+    columns : mapping
+        Column name -> ``(N,)`` values (``BatchResult.columns()``), all of the
+        same length.
+    parameters : sequence of str
+        Parameter columns, one axes column each (x axes).
+    metrics : sequence of str
+        Metric columns, one axes row each (y axes, scaled as in
+        :data:`METRIC_LABELS`, e.g. overshoot in %).
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``len(metrics) x len(parameters)`` axes; non-finite points are left out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cols = {"Kr": np.linspace(170.0, 210.0, 4), "Jl": np.linspace(1.0, 2.0, 4),
+    ...         "overshoot": np.array([0.01, np.nan, 0.02, 0.03]), "rise_time": np.full(4, 0.06)}
+    >>> fig = metric_scatter(cols, ("Kr", "Jl"), ("overshoot", "rise_time"))
+    >>> len(fig.axes), fig.axes[2].get_xlabel()
+    (4, 'Kr')
+    >>> fig.axes[0].get_lines()[0].get_ydata().tolist()  # overshoot in %, NaN dropped
+    [1.0, 2.0, 3.0]
     """
     if not parameters or not metrics:
         raise InputError("parameters", "give at least one parameter and one metric")
