@@ -69,6 +69,18 @@ def format_value(value: Any, float_format: str = FLOAT_FORMAT) -> str:
     Numbers use ``float_format`` (integers are printed exactly), complex
     numbers as ``a+bj``, sequences comma-separated, ``None`` as an em dash.
 
+    Parameters
+    ----------
+    value : object
+        The cell: ``None``, a bool, an integer, a real or complex number, a
+        string or a sequence of these.
+    float_format : str
+        Format specification for non-integer numbers (default :data:`FLOAT_FORMAT`).
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> format_value(1.0536049), format_value(3), format_value(None)
