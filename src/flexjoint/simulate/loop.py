@@ -48,6 +48,18 @@ Quad = tuple[np.ndarray, np.ndarray, np.ndarray, float]
 def controller_ss(name: str, K: Any) -> control.StateSpace:
     """Balanced continuous SISO realisation of a controller (number, TF or SS).
 
+    Parameters
+    ----------
+    name : str
+        Name of the controller, reported in the
+        :class:`~flexjoint.errors.InputError` for a bad value (``"Gc_v"``, ``"Gc_p"``).
+    K : float or control.LTI
+        A finite static gain or a continuous-time SISO system.
+
+    Returns
+    -------
+    control.StateSpace
+
     Examples
     --------
     >>> controller_ss("Gc_v", control.tf([2.0], [1.0, 0.0])).nstates
@@ -92,7 +104,35 @@ class NestedControllers:
 
 
 def controllers_from_design(d: Any) -> NestedControllers:
-    """The controllers of a :class:`flexjoint.design.job.NestedDesign` (Kc included)."""
+    """The controllers of a :class:`flexjoint.design.job.NestedDesign` (Kc included).
+
+    Only ``d.config.params``, ``d.config.blocks``, ``d.config.name`` and the
+    ``controller`` (a :class:`flexjoint.zpk.Zpk`) of ``d.velocity`` and
+    ``d.position`` are read.
+
+    Parameters
+    ----------
+    d : flexjoint.design.job.NestedDesign
+        The result of :func:`flexjoint.design.job.design_nested`.
+
+    Returns
+    -------
+    NestedControllers
+
+    Examples
+    --------
+    A stand-in with the attributes that are read (a real design takes seconds):
+
+    >>> from types import SimpleNamespace as NS
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.zpk import Zpk
+    >>> cfg = NS(params=load_parameter_set("comau_axis1"), blocks=LoopBlocks(Kt=1.0), name="demo")
+    >>> d = NS(config=cfg, velocity=NS(controller=Zpk(0.5, [-1.0], [0.0])),
+    ...        position=NS(controller=Zpk(20.0, [], [])))
+    >>> c = controllers_from_design(d)
+    >>> c.name, c.velocity.nstates, c.position.nstates
+    ('demo', 1, 0)
+    """
     return NestedControllers(
         params=d.config.params,
         blocks=d.config.blocks,
@@ -105,6 +145,16 @@ def controllers_from_design(d: Any) -> NestedControllers:
 def plant_with_load(p: MotorLinkParams) -> control.StateSpace:
     """(4.1)-(4.2): states ``[qm, qm', q, q']``, inputs ``[um, tau_load]``
     (N m; the load acts on the link), outputs ``[qm, qm', q]``, balanced.
+
+    Parameters
+    ----------
+    p : MotorLinkParams
+        Motor-link parameters (inertias [kg m²], stiffness [N m/rad], damping
+        and friction [N m s/rad], gear ratio).
+
+    Returns
+    -------
+    control.StateSpace
 
     Examples
     --------
@@ -156,7 +206,35 @@ class LoopMatrices:
 def interconnect(P: control.StateSpace, Kp: Quad, Kv: Quad, b: LoopBlocks) -> LoopMatrices:
     """The interconnection of :func:`flexjoint.analysis.loops.nested_loop`:
     ``e_p = r - qm``, ``r_v = Gc_p e_p``, ``e_v = Gr r_v - Gs Gf qm'``,
-    ``um_cmd = Kt Gc_v e_v``; ``Kp``, ``Kv`` are :func:`quad` tuples."""
+    ``um_cmd = Kt Gc_v e_v``; ``Kp``, ``Kv`` are :func:`quad` tuples.
+
+    Parameters
+    ----------
+    P : control.StateSpace
+        The plant of :func:`plant_with_load` (inputs ``[um, tau_load]``,
+        outputs ``[qm, qm', q]``).
+    Kp, Kv : tuple
+        ``(A, b, c, d)`` of the position controller ``Gc_p`` and the velocity
+        controller ``Gc_v`` (:func:`quad`).
+    b : LoopBlocks
+        Fixed blocks ``Kt``, ``Gs``, ``Gf`` and ``Gr``.
+
+    Returns
+    -------
+    LoopMatrices
+        States ordered ``[plant; Gc_p; Gc_v]``.
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> P = plant_with_load(load_parameter_set("comau_axis1"))
+    >>> Kv = quad(controller_ss("Gc_v", control.tf([0.5, 0.5], [1.0, 0.0])))
+    >>> lp = interconnect(P, quad(controller_ss("Gc_p", 20.0)), Kv, LoopBlocks(Kt=1.0))
+    >>> lp.Ax.shape, lp.Bw.shape, lp.n_plant
+    ((5, 5), (5, 2), 4)
+    >>> bool(np.linalg.eigvals(lp.A_closed).real.max() < 0)  # the linear loop is stable
+    True
+    """
     Ap, Bp, Cp = np.asarray(P.A), np.asarray(P.B), np.asarray(P.C)
     Akp, bkp, ckp, dkp = Kp
     Akv, bkv, ckv, dkv = Kv
@@ -184,7 +262,26 @@ def interconnect(P: control.StateSpace, Kp: Quad, Kv: Quad, b: LoopBlocks) -> Lo
 
 
 def loop_matrices(c: NestedControllers) -> LoopMatrices:
-    """:func:`interconnect` of the physics plant and the continuous controllers."""
+    """:func:`interconnect` of the physics plant and the continuous controllers.
+
+    Parameters
+    ----------
+    c : NestedControllers
+        Plant parameters, fixed blocks and both continuous controllers.
+
+    Returns
+    -------
+    LoopMatrices
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> c = NestedControllers(load_parameter_set("comau_axis1"), LoopBlocks(Kt=1.0),
+    ...                       control.tf([0.5, 0.5], [1.0, 0.0]), 20.0)
+    >>> lp = loop_matrices(c)
+    >>> lp.n_plant, lp.Ax.shape  # 4 plant states + 0 (Gc_p static) + 1 (Gc_v)
+    (4, (5, 5))
+    """
     return interconnect(plant_with_load(c.params), quad(c.position), quad(c.velocity), c.blocks)
 
 
@@ -192,6 +289,17 @@ def linear_loop(c: NestedControllers) -> control.StateSpace:
     """The unsaturated closed loop, inputs ``[r, tau_load]``, outputs
     ``[qm, qm', q, um]`` (the loop :func:`flexjoint.simulate.nested.simulate_nested`
     integrates, without the saturation).
+
+    Parameters
+    ----------
+    c : NestedControllers
+        Plant parameters, fixed blocks and both continuous controllers.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs reference [rad] and load torque [N m]; outputs motor angle
+        [rad], motor speed [rad/s], link angle [rad] and motor torque [N m].
 
     Examples
     --------

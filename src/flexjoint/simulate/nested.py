@@ -529,5 +529,32 @@ def simulate_nested(
 
 def simulate_design(d: Any, settings: SimulationSettings | None = None) -> SimulationResult:
     """:func:`simulate_nested` on the controllers of a
-    :class:`flexjoint.design.job.NestedDesign`."""
+    :class:`flexjoint.design.job.NestedDesign`.
+
+    Parameters
+    ----------
+    d : flexjoint.design.job.NestedDesign
+        The design (see :func:`controllers_from_design` for what is read).
+    settings : SimulationSettings, optional
+        Reference, duration, torque limit and mode; the defaults by default.
+
+    Returns
+    -------
+    SimulationResult
+
+    Examples
+    --------
+    A stand-in with the attributes that are read (a real design takes seconds):
+
+    >>> from types import SimpleNamespace as NS
+    >>> from flexjoint.analysis.loops import LoopBlocks
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.zpk import Zpk
+    >>> cfg = NS(params=load_parameter_set("comau_axis1"), blocks=LoopBlocks(Kt=1.0), name="demo")
+    >>> d = NS(config=cfg, velocity=NS(controller=Zpk(0.5, [-1.0], [0.0])),
+    ...        position=NS(controller=Zpk(20.0, [], [])))
+    >>> res = simulate_design(d, SimulationSettings(amplitude=0.01))
+    >>> res.name, res.motor_metrics.final_value  # type-1 loop: qm follows the 0.01 rad step
+    ('demo', 0.01)
+    """
     return simulate_nested(controllers_from_design(d), settings)

@@ -133,7 +133,34 @@ def load_controllers(path: str | Path) -> NestedControllers:
 
 
 def simulation_record(result: SimulationResult, meta: dict[str, Any] | None = None) -> dict:
-    """The content of ``simulation.json`` (JSON-ready)."""
+    """The content of ``simulation.json`` (JSON-ready).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The simulation to describe.
+    meta : dict, optional
+        Run information (command line, version), stored under ``"run"``.
+
+    Returns
+    -------
+    dict
+        Name, settings, gear ratio, metrics, conventions, the CSV column names
+        and units, and the number of samples.
+
+    Examples
+    --------
+    >>> from flexjoint.analysis.loops import LoopBlocks
+    >>> from flexjoint.lti import zpk
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.simulate.nested import NestedControllers, SimulationSettings, simulate_nested
+    >>> c = NestedControllers(load_parameter_set("comau_axis1"), LoopBlocks(Kt=1.0),
+    ...                       zpk(0.5, [-1.0], [0.0]), 20.0)
+    >>> res = simulate_nested(c, SimulationSettings(amplitude=0.01))
+    >>> rec = simulation_record(res, {"version": "x"})
+    >>> rec["samples"] == res.t.size, rec["csv_columns"][0], rec["run"]
+    (True, {'name': 't', 'unit': 's'}, {'version': 'x'})
+    """
     p = result.settings
     rec = {
         "name": result.name,
@@ -151,6 +178,16 @@ def simulation_record(result: SimulationResult, meta: dict[str, Any] | None = No
 
 def simulation_csv(result: SimulationResult) -> str:
     """The signals as CSV text: a header line, then one row per output time.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The simulation to write.
+
+    Returns
+    -------
+    str
+        Columns of :data:`CSV_COLUMNS`, full double precision (``%.17g``).
 
     Examples
     --------
@@ -179,7 +216,40 @@ def write_simulation(
     meta: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write ``simulation.json``, ``simulation.csv`` and (with ``figures``)
-    ``simulation.svg`` into ``out_dir`` as one atomic set; returns the paths."""
+    ``simulation.svg`` into ``out_dir`` as one atomic set; returns the paths.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The simulation to write.
+    out_dir : str or pathlib.Path
+        Output directory (created if needed).
+    figures : bool
+        Also write ``simulation.svg`` (:func:`flexjoint.plots.simulation.simulation_plot`).
+    meta : dict, optional
+        Run information stored in ``simulation.json`` (see :func:`simulation_record`).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        File name to the path written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from flexjoint.analysis.loops import LoopBlocks
+    >>> from flexjoint.lti import zpk
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.simulate.nested import NestedControllers, SimulationSettings, simulate_nested
+    >>> c = NestedControllers(load_parameter_set("comau_axis1"), LoopBlocks(Kt=1.0),
+    ...                       zpk(0.5, [-1.0], [0.0]), 20.0)
+    >>> res = simulate_nested(c, SimulationSettings(amplitude=0.01))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     paths = write_simulation(res, d, figures=False)
+    ...     n_rows = len(paths["simulation.csv"].read_text().splitlines())
+    >>> sorted(paths), n_rows == res.t.size + 1  # a header line, then one row per sample
+    (['simulation.csv', 'simulation.json'], True)
+    """
     files = {
         "simulation.json": (
             json.dumps(simulation_record(result, meta), indent=2, allow_nan=False) + "\n"

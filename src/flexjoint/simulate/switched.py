@@ -60,6 +60,20 @@ def propagate(M: np.ndarray, tau: float, z: np.ndarray) -> np.ndarray:
     """``expm(M tau) z``: by its power series (to round-off) when
     ``||M tau||_1 <= 1``, else with :func:`scipy.linalg.expm`.
 
+    Parameters
+    ----------
+    M : numpy.ndarray
+        Square state matrix of the current mode.
+    tau : float
+        Time step in s (either sign).
+    z : numpy.ndarray
+        State at the start of the step.
+
+    Returns
+    -------
+    numpy.ndarray
+        The state ``tau`` later.
+
     Examples
     --------
     >>> M = np.array([[0.0, 1.0], [0.0, 0.0]])
@@ -301,7 +315,32 @@ STEP_DEFINITIONS = {
 
 def peak_abs(traj: Trajectory, row: int) -> float:
     """``max |y|`` of output ``row``: the largest grid value refined by a
-    bounded scalar search on the exact trajectory around it."""
+    bounded scalar search on the exact trajectory around it.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The exact piecewise-LTI trajectory.
+    row : int
+        Output row (of ``traj.C``).
+
+    Returns
+    -------
+    float
+        The peak of ``|y|`` over the trajectory.
+
+    Examples
+    --------
+    ``y = sin t`` on a grid that misses its peak at ``t = pi/2``:
+
+    >>> import scipy.linalg as la
+    >>> M = np.array([[0.0, 1.0], [-1.0, 0.0]])  # z = [sin t, cos t]
+    >>> t = np.linspace(0.0, 3.0, 8)
+    >>> Z = np.array([la.expm(M * tk) @ [0.0, 1.0] for tk in t])
+    >>> tr = Trajectory(t, Z, np.zeros(t.size - 1, dtype=int), (M,), np.array([[1.0, 0.0]]))
+    >>> round(float(np.abs(tr.outputs()[:, 0]).max()), 4), round(peak_abs(tr, 0), 12)
+    (0.9897, 1.0)
+    """
     y = traj.outputs()[:, row]
     k = int(np.argmax(np.abs(y)))
     best = float(abs(y[k]))
@@ -328,7 +367,41 @@ def trajectory_step_metrics(
     """:class:`flexjoint.analysis.metrics.StepMetrics` of output ``row`` on ``[0, t_hi]``,
     with the definitions of :func:`flexjoint.analysis.metrics.step_metrics` (see
     :data:`STEP_DEFINITIONS`): crossings, the peak and settling instants are
-    refined on the exact trajectory."""
+    refined on the exact trajectory.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The exact piecewise-LTI trajectory of a step response.
+    row : int
+        Output row (of ``traj.C``).
+    final_value : float
+        Steady-state value the response is normalised by (non-zero).
+    t_hi : float
+        End of the evaluated window in s.
+    bands : tuple of float
+        Relative half-widths of the settling bands (default 5 % and 2 %).
+
+    Returns
+    -------
+    StepMetrics
+
+    Examples
+    --------
+    The first-order response ``y = 1 - exp(-t)`` (the unit input as a constant
+    state): rise time ``ln 9`` s, 5 % settling time ``ln 20`` s.
+
+    >>> import scipy.linalg as la
+    >>> M = np.array([[-1.0, 1.0], [0.0, 0.0]])
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> Z = np.array([la.expm(M * tk) @ [0.0, 1.0] for tk in t])
+    >>> tr = Trajectory(t, Z, np.zeros(t.size - 1, dtype=int), (M,), np.array([[1.0, 0.0]]))
+    >>> m = trajectory_step_metrics(tr, 0, 1.0, 10.0)
+    >>> m.overshoot, bool(np.isclose(m.rise_time, np.log(9.0), rtol=1e-9))
+    (0.0, True)
+    >>> bool(np.isclose(m.settling_times[0.05], np.log(20.0), rtol=1e-9))
+    True
+    """
     sel = traj.t <= t_hi * (1 + 1e-12)
     t = traj.t[sel]
     yf = float(final_value)
