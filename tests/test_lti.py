@@ -217,3 +217,22 @@ def test_hinf_norm_result_is_named_and_says_how_it_was_measured():
     assert (u.value, u.method) == (np.inf, "unstable") and np.isnan(u.peak_frequency)
     static = hinf_norm(control.ss([], [], [], [[-3.0]]))
     assert (static.value, static.method) == (3.0, "static")
+
+
+def test_to_zpk_drops_the_spurious_ring_of_a_high_relative_degree():
+    # a 14-state nested loop (reference -> link angle of the scheduled COMAU loop at
+    # Jl = 1478 kg m^2, relative degree 5): the pencil's 5-fold infinite eigenvalue
+    # split into 5 spurious "finite" zeros near 3e5, so to_zpk saw 14 zeros for 14
+    # poles, took the biproper path (gain = D = 0) and minreal_ss returned a zero
+    # system. Reference: the exact frequency response C (jw - A)^-1 B.
+    import pathlib
+
+    d = np.load(pathlib.Path(__file__).parent / "data" / "stiff_link_loop.npz")
+    L = control.ss(d["A"], d["B"], d["C"], d["D"])
+    K = to_zpk(L, cancel_rtol=0.0)
+    assert len(K.zeros) == 14 - 5
+    w = np.array([1e-6, 1.0, 30.0, 100.0])
+    ref = np.array([(L.C @ np.linalg.solve(1j * x * np.eye(14) - L.A, L.B))[0, 0] for x in w])
+    #: the minimal realisation reproduces the response to round-off of a 14-state solve
+    RESPONSE_RTOL = 1e-8
+    assert_allclose(frequency_response(minreal_ss(L), w), ref, rtol=RESPONSE_RTOL)

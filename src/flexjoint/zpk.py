@@ -558,7 +558,38 @@ def _invariant_zeros(ss: control.StateSpace) -> np.ndarray:
     scale = max(la.norm(M, 1), 1.0)
     finite = np.abs(beta) * scale * 1e12 > np.abs(alpha)
     finite &= np.abs(beta) > 1e-14
-    return (alpha[finite] / beta[finite]).astype(complex)
+    z = (alpha[finite] / beta[finite]).astype(complex)
+    # A relative degree r leaves an r-fold infinite eigenvalue of the pencil, which
+    # round-off splits into a ring of spurious large "finite" zeros (radius ~ eps^(-1/r)):
+    # a strictly proper SISO system has at most n - r finite zeros; drop the largest extras.
+    if ss.ninputs == 1 and ss.noutputs == 1 and ss.D[0, 0] == 0.0:
+        r = _relative_degree(ss)
+        if z.size > n - r:
+            z = z[np.argsort(np.abs(z))][: n - r]
+    return z
+
+
+#: A Markov parameter ``C A^k B`` counts as zero below this fraction of ``|C| |A^k B|``
+#: (structural zeros are exactly 0 or at round-off, 1e-16; a stiff loop's first
+#: non-zero one was 2.6e-5 of that product in the case that motivated this bound).
+MARKOV_ZERO_RTOL = 1e-10
+
+
+def _relative_degree(ss: control.StateSpace) -> int:
+    """Relative degree of a strictly proper SISO state space, from Markov parameters."""
+    n = ss.nstates
+    C = np.asarray(ss.C, dtype=float)
+    v = np.asarray(ss.B, dtype=float)
+    for k in range(n):
+        m = float((C @ v)[0, 0])
+        if abs(m) > MARKOV_ZERO_RTOL * la.norm(C) * la.norm(v):
+            return k + 1
+        v = ss.A @ v
+        nv = la.norm(v)
+        if nv == 0.0:
+            break
+        v = v / nv  # keep the direction only (the test is relative)
+    return n
 
 
 def zpk_ss(gain: float, zeros: Sequence[complex], poles: Sequence[complex]) -> control.StateSpace:
