@@ -86,6 +86,23 @@ def check_stabilizable(P: GeneralizedPlant) -> None:
     rank of ``[A − λI, B2]`` so that a nearby *stable* weight mode (``s + 1e-6``)
     is not mistaken for a defect of the marginal one.
 
+    Parameters
+    ----------
+    P : GeneralizedPlant
+        Generalised plant with inputs ``[w; u]`` and outputs ``[z; y]``; its
+        ``A``, ``B2`` and ``C2`` blocks are tested.
+
+    Returns
+    -------
+    None
+        Returns normally when every mode with ``Re ≥ 0`` is controllable from
+        ``u`` and observable from ``y``.
+
+    Raises
+    ------
+    SynthesisError
+        Naming the first unstabilisable or undetectable mode.
+
     Examples
     --------
     >>> from flexjoint.lti import zpk

@@ -421,6 +421,20 @@ def central_controller(P: GeneralizedPlant, gamma: float) -> control.StateSpace:
 
     No regularisation or shift is applied (see :func:`solve_central`).
 
+    Parameters
+    ----------
+    P : GeneralizedPlant
+        Regular generalised plant (``D12`` full column rank, ``D21`` full row
+        rank, no imaginary-axis zeros in ``P12``/``P21``).
+    gamma : float
+        H-infinity bound γ (dimensionless, > 0) at which the Glover–Doyle
+        Riccati conditions must hold.
+
+    Returns
+    -------
+    control.StateSpace
+        The central controller ``u = K y``, balanced, of the plant's order.
+
     Raises
     ------
     SynthesisError

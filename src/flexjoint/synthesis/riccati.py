@@ -73,6 +73,20 @@ def regularize(
 
     Returns the (possibly unchanged) plant and notes describing what was added.
 
+    Parameters
+    ----------
+    P : GeneralizedPlant
+        Generalised plant; ``D12`` and ``D21`` are tested for full rank.
+    epsilon : float, optional
+        Weight ε of the added ``ε u`` outputs and ``ε v`` noise inputs, in
+        :data:`EPSILON_RANGE` (default :data:`DEFAULT_EPSILON`).
+
+    Returns
+    -------
+    tuple of (GeneralizedPlant, tuple of str)
+        The regular plant (``P`` itself when nothing was needed) and one note
+        per addition.
+
     Examples
     --------
     >>> from flexjoint.lti import zpk

@@ -83,6 +83,21 @@ def remove_low_frequency_pairs(
     both far below the bandwidth but not close to each other. The root-locus
     gain is kept (response above ``omega_max`` unchanged, see module notes).
 
+    Parameters
+    ----------
+    K : Zpk or control.LTI
+        Proper SISO controller.
+    omega_max : float
+        Frequency (rad/s, > 0) below which real roots are candidates.
+    rtol : float, optional
+        Relative closeness a pair must have to be removed; ``None`` (default)
+        pairs any two low-frequency roots.
+
+    Returns
+    -------
+    Zpk
+        The controller without the removed pairs, same gain.
+
     Examples
     --------
     >>> K = Zpk(3.0, (-1e-4, -5.0), (-1e-6, -50.0, -100.0))
@@ -119,6 +134,19 @@ def cancel_coincident_pairs(K: Zpk | control.LTI, rtol: float = 1e-5) -> Zpk:
     re-introduced by the next loop). The root-locus gain is kept, so the
     frequency response is unchanged to ``rtol``.
 
+    Parameters
+    ----------
+    K : Zpk or control.LTI
+        Proper SISO controller.
+    rtol : float, default 1e-5
+        Relative distance ``|z − p| / max(|z|, |p|)`` below which a zero and a
+        pole cancel.
+
+    Returns
+    -------
+    Zpk
+        The controller without the cancelled pairs, same gain.
+
     Examples
     --------
     >>> cancel_coincident_pairs(Zpk(2.0, (-3.0, -10.0), (-3.0000001, -1.0))).describe()
@@ -148,6 +176,16 @@ def integrator_from_lowest_pole(K: Zpk | control.LTI) -> Zpk:
 
     The root-locus gain is kept (``1/(s + p) ≈ 1/s`` above ``p``). A controller
     that already has a pole at the origin is returned unchanged.
+
+    Parameters
+    ----------
+    K : Zpk or control.LTI
+        Proper SISO controller whose smallest-modulus pole is real and stable.
+
+    Returns
+    -------
+    Zpk
+        The controller with that pole moved to ``s = 0``.
 
     Raises
     ------
@@ -180,6 +218,27 @@ def replace_fast_pole(K: Zpk | control.LTI, old: float, new: float, *, rtol: flo
     multiplied by ``new / |p_old|`` (``|p_old|`` the matched pole), so the
     controller response for ``ω ≪ new`` is unchanged.
 
+    Parameters
+    ----------
+    K : Zpk or control.LTI
+        Proper SISO controller.
+    old : float
+        Magnitude (rad/s) of the real stable pole to replace (sign ignored).
+    new : float
+        Magnitude (rad/s, > 0) of the replacement pole ``-new``.
+    rtol : float, default 1e-3
+        Relative tolerance for matching ``old`` to a pole of ``K``.
+
+    Returns
+    -------
+    Zpk
+        The controller with the pole moved and the gain rescaled.
+
+    Raises
+    ------
+    InputError
+        No stable real pole within ``rtol`` of ``-old``.
+
     Examples
     --------
     >>> K = replace_fast_pole(Zpk(1324.6, (-0.8279,), (-9474.0, 0.0)), 9474, 800)
@@ -205,6 +264,18 @@ def replace_fast_pole(K: Zpk | control.LTI, old: float, new: float, *, rtol: flo
 
 def scale(K: Zpk | control.LTI, Kc: float) -> Zpk:
     """Multiply the controller by ``Kc > 0`` (step 4).
+
+    Parameters
+    ----------
+    K : Zpk or control.LTI
+        Proper SISO controller.
+    Kc : float
+        Gain factor (dimensionless, > 0).
+
+    Returns
+    -------
+    Zpk
+        ``Kc · K``.
 
     Examples
     --------

@@ -69,6 +69,26 @@ def closed_loop(P: GeneralizedPlant, K: control.StateSpace) -> control.StateSpac
         Bcl = [[B1 + B2 DK E D21], [BK E D21]]
         Ccl = [C1 + D12 DK E C2, D12 F CK],   Dcl = D11 + D12 DK E D21
 
+    Parameters
+    ----------
+    P : GeneralizedPlant
+        Generalised plant with inputs ``[w; u]`` and outputs ``[z; y]``.
+    K : control.StateSpace or control.LTI
+        Controller with ``P.nmeas`` inputs and ``P.ncon`` outputs (any LTI
+        convertible by ``control.ss``).
+
+    Returns
+    -------
+    control.StateSpace
+        The closed loop from ``w`` to ``z``, states ``[x; xK]``.
+
+    Raises
+    ------
+    InputError
+        ``K`` has the wrong number of inputs or outputs.
+    SynthesisError
+        The interconnection is ill-posed (``I − D22 DK`` singular).
+
     Examples
     --------
     >>> P = GeneralizedPlant.from_ss(control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]],
