@@ -245,6 +245,31 @@ def _loop(where: str, t: Any) -> LoopSpec:
 def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> DesignConfig:
     """Validate a config mapping (as read from TOML) into a :class:`DesignConfig`.
 
+    Parameters
+    ----------
+    data : dict
+        The config mapping, as returned by :func:`read_toml`: tables
+        ``[plant]`` (``parameter_set`` name or ``.toml`` path, optional
+        ``[plant.parameters]`` overrides of ``Jm``, ``Jl``, ``fm``, ``f``,
+        ``K``, ``Kr``, ``d``), ``[blocks]`` (``Kt`` required), optional
+        ``[solver]`` and ``[simulation]``, and the ``[velocity]`` and
+        ``[position]`` loop tables; optional top-level ``name``.
+    base_dir : Path, optional
+        Directory against which a relative ``plant.parameter_set`` path ending
+        in ``.toml`` is resolved (the config file's directory); ``None`` leaves
+        it relative to the working directory.
+
+    Returns
+    -------
+    DesignConfig
+        The validated design configuration.
+
+    Raises
+    ------
+    InputError
+        Naming the first missing or invalid field (dotted, e.g.
+        ``plant.parameter_set``) and what is allowed.
+
     Examples
     --------
     >>> parse_config({"plant": {}})
@@ -333,6 +358,24 @@ def parse_simulation(value: Any = None, **overrides: Any) -> Any:
     take the defaults of ``SimulationSettings``. ``overrides`` (e.g. command
     line flags) replace table values; ``None`` means "not given".
 
+    Parameters
+    ----------
+    value : dict, optional
+        The ``[simulation]`` table; ``None`` (default) means an empty table.
+    **overrides
+        Settings (same keys as the table) that replace the table's values;
+        a value of ``None`` is ignored.
+
+    Returns
+    -------
+    flexjoint.simulate.nested.SimulationSettings
+        The validated settings.
+
+    Raises
+    ------
+    InputError
+        An unknown key or an invalid value, named ``simulation.<key>``.
+
     Examples
     --------
     >>> parse_simulation({"amplitude": 0.5, "mode": "discrete"}, fs=4000.0).fs
@@ -375,7 +418,32 @@ def _replace(params: MotorLinkParams, key: str, value: Any) -> MotorLinkParams:
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; unreadable or invalid files are an ``InputError`` on ``config``."""
+    """Read a TOML file; unreadable or invalid files are an ``InputError`` on ``config``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file to read (UTF-8).
+
+    Returns
+    -------
+    dict
+        The parsed TOML document (not validated: see :func:`parse_config`).
+
+    Raises
+    ------
+    InputError
+        On field ``config``: file missing, unreadable or not valid TOML.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = pathlib.Path(d) / "c.toml"
+    ...     _ = p.write_text('name = "demo"\\n[solver]\\nrelax = 1.05\\n')
+    ...     read_toml(p)
+    {'name': 'demo', 'solver': {'relax': 1.05}}
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -391,6 +459,17 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 
 def load_config(path: str | Path) -> DesignConfig:
     """Read and validate a TOML design config.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML design config; a relative ``plant.parameter_set`` path in it is
+        resolved against the file's directory.
+
+    Returns
+    -------
+    DesignConfig
+        The validated configuration (see :func:`parse_config`).
 
     Examples
     --------

@@ -62,6 +62,16 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
     dict
         JSON-ready object, ``format`` and ``version`` first
         (:func:`flexjoint.controller_file.controller_file_record`).
+
+    Examples
+    --------
+    A nested design takes several seconds, too slow for a doctest:
+
+    >>> from flexjoint.design.config import default_config
+    >>> from flexjoint.design.job import design_nested
+    >>> rec = controller_record(design_nested(default_config()))  # doctest: +SKIP
+    >>> rec["format"], "velocity" in rec, "position" in rec  # doctest: +SKIP
+    ('flexjoint.controller', True, True)
     """
     from ..controller_file import (
         CONVENTIONS,
@@ -138,6 +148,29 @@ def metrics_record(d: NestedDesign) -> dict[str, Any]:
 
     The position-loop step metrics are those of the full nested closed loop
     (every block's states, physics plant), not of a reduced model.
+
+    Parameters
+    ----------
+    d : NestedDesign
+        A design (:func:`flexjoint.design.job.design_nested`).
+
+    Returns
+    -------
+    dict
+        ``velocity`` and ``position`` (step metrics, γ, margins, requirement
+        checks, design log), ``nested_stable``, ``passed``, ``definitions`` of
+        every metric and, when the design has a link model, ``link`` (the link
+        angle's step metrics).
+
+    Examples
+    --------
+    A nested design takes several seconds, too slow for a doctest:
+
+    >>> from flexjoint.design.config import default_config
+    >>> from flexjoint.design.job import design_nested
+    >>> rec = metrics_record(design_nested(default_config()))  # doctest: +SKIP
+    >>> rec["passed"], rec["nested_stable"], rec["velocity"]["stable"]  # doctest: +SKIP
+    (True, True, True)
     """
     rec = {
         "velocity": _loop_metrics(d.velocity),
@@ -172,7 +205,30 @@ def _peaks(overshoot: float | None) -> tuple[float | None, float | None]:
 
 
 def design_figures(d: NestedDesign) -> dict[str, Any]:
-    """Figures of a design (matplotlib ``Figure`` objects, by file stem)."""
+    """Figures of a design (matplotlib ``Figure`` objects, by file stem).
+
+    Parameters
+    ----------
+    d : NestedDesign
+        A design (:func:`flexjoint.design.job.design_nested`).
+
+    Returns
+    -------
+    dict
+        matplotlib ``Figure`` by file stem: ``nichols_<loop>``, ``weights_<loop>``
+        (loops with both ``WS`` and ``WT``), ``step``, ``bode_plants`` and
+        ``bode_controllers``.
+
+    Examples
+    --------
+    A nested design takes several seconds, too slow for a doctest:
+
+    >>> from flexjoint.design.config import default_config
+    >>> from flexjoint.design.job import design_nested
+    >>> figs = design_figures(design_nested(default_config()))  # doctest: +SKIP
+    >>> {"nichols_velocity", "nichols_position", "step"} <= set(figs)  # doctest: +SKIP
+    True
+    """
     from .. import plots
 
     figs: dict[str, Any] = {}
@@ -253,6 +309,35 @@ def write_design(d: NestedDesign, out_dir: str | Path, *, figures: bool = True) 
     """Write ``controller.json``, ``metrics.json``, figures (SVG) and ``report.html``.
 
     Returns the paths written, by name.
+
+    Parameters
+    ----------
+    d : NestedDesign
+        A design (:func:`flexjoint.design.job.design_nested`).
+    out_dir : str or Path
+        Output directory (created if missing); files of the same names in it
+        are replaced atomically, all or none.
+    figures : bool, default True
+        Render the figures (``<stem>.svg``, embedded in the report); ``False``
+        writes only the two JSON files and a report without figures.
+
+    Returns
+    -------
+    dict of str to Path
+        The written files by name (``controller.json``, ``metrics.json``,
+        ``report.html``, the SVGs).
+
+    Examples
+    --------
+    A nested design takes several seconds, too slow for a doctest:
+
+    >>> import tempfile
+    >>> from flexjoint.design.config import default_config
+    >>> from flexjoint.design.job import design_nested
+    >>> d = design_nested(default_config())  # doctest: +SKIP
+    >>> with tempfile.TemporaryDirectory() as out:  # doctest: +SKIP
+    ...     sorted(write_design(d, out, figures=False))
+    ['controller.json', 'metrics.json', 'report.html']
     """
     from ..plots._common import figure_svg
 
