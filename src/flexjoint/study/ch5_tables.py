@@ -201,6 +201,19 @@ def _ranges() -> list[dict[str, Any]]:
 def table51_rows(params: MotorLinkParams, Kt: float) -> list[tuple[str, UncertainBox]]:
     """One single-parameter box per Table 5.1 row, from ``study/data/chapter5.toml``.
 
+    Parameters
+    ----------
+    params : MotorLinkParams
+        Nominal motor-link parameters (the ``comau_axis1`` set in the study).
+    Kt : float
+        Nominal motor torque constant (N m per unit command).
+
+    Returns
+    -------
+    list of (str, UncertainBox)
+        A label such as ``"Jm ± 5 %"`` and a box varying that one parameter,
+        in table order.
+
     Examples
     --------
     >>> rows = table51_rows(load_parameter_set("comau_axis1"), 1.0536)

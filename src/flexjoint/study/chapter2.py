@@ -63,6 +63,19 @@ PRINTED = "printed plant (2.28)"
 def suffixed(claims: list[Claim], suffix: str) -> list[Claim]:
     """Append ``suffix`` to every claim's quantity (same equation, another plant).
 
+    Parameters
+    ----------
+    claims : list of Claim
+        The claims to relabel.
+    suffix : str
+        Appended to each ``quantity`` (e.g. ``"_on_printed_plant"``); it must
+        keep the quantity snake_case.
+
+    Returns
+    -------
+    list of Claim
+        New claims, in the same order.
+
     Examples
     --------
     >>> from flexjoint.study.claims import compare
@@ -82,6 +95,23 @@ def physics_plants() -> dict[str, control.LTI]:
 
     The notched plants are given as minimal well-conditioned realisations of
     their pole-zero-cancelled form (the notch cancels the resonant pair exactly).
+
+    Cached: every call returns the same dict.
+
+    Returns
+    -------
+    dict
+        ``"G"`` (motor torque -> motor angle, (2.19)), ``"Gv"`` (-> motor
+        speed), ``"GN"`` (the notch (2.27)), ``"zeta2"`` (its denominator
+        damping), ``"pair"`` (the plant's resonant pole pair), ``"Gp"`` and
+        ``"Gpv"`` (the notched plants, (2.28)) and their ``Factored`` forms
+        ``"Gp_factored"`` and ``"Gpv_factored"``.
+
+    Examples
+    --------
+    >>> ph = physics_plants()
+    >>> round(ph["pair"].omega_n, 2), round(ph["zeta2"], 3)
+    (264.57, 1.0)
     """
     p = load_parameter_set(PARAMETER_SET).reduced()
     G = twomass_ss(p, "angle")
@@ -100,7 +130,22 @@ def physics_plants() -> dict[str, control.LTI]:
 
 
 def plant_claims() -> tuple[list[Claim], dict[str, control.LTI]]:
-    """(2.19)–(2.28) from the four-mass parameters."""
+    """(2.19)–(2.28) from the four-mass parameters.
+
+    Returns
+    -------
+    tuple of (list of Claim, dict)
+        The claims of (2.19)–(2.28), and the systems for the figures: ``"G"``,
+        ``"G_printed"``, ``"GN"``, ``"GN_printed"``.
+
+    Examples
+    --------
+    >>> claims, systems = plant_claims()
+    >>> claims[0].eq, {c.status for c in claims} <= {"reproduced", "explained"}
+    ('2.19', True)
+    >>> sorted(systems)
+    ['G', 'GN', 'GN_printed', 'G_printed']
+    """
     ph = physics_plants()
     G = ph["G"]
     claims = tf_claims("2.19", printed_factored("2.19"), G, PHYSICS)
@@ -300,7 +345,21 @@ def closed_loop_claims() -> tuple[list[Claim], dict]:
 
 
 def chapter2() -> ChapterOutput:
-    """All chapter-2 claims, figures' systems and synthesis records."""
+    """All chapter-2 claims, figures' systems and synthesis records.
+
+    Returns
+    -------
+    ChapterOutput
+
+    Examples
+    --------
+    The chapter re-runs its H∞ syntheses, which takes seconds (too slow for a
+    doctest):
+
+    >>> out = chapter2()  # doctest: +SKIP
+    >>> out.claims[0].eq, "Gp" in out.systems, len(out.syntheses)  # doctest: +SKIP
+    ('2.19', True, 2)
+    """
     out = ChapterOutput()
     cl, sy = plant_claims()
     out.claims += cl

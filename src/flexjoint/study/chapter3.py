@@ -47,7 +47,20 @@ UNITY = LoopBlocks(Kt=1.0, Gs=1.0)
 
 
 def velocity_plant_claims() -> list[Claim]:
-    """(3.1) and (3.2) from the four-mass parameters."""
+    """(3.1) and (3.2) from the four-mass parameters.
+
+    Returns
+    -------
+    list of Claim
+        The gain and roots of the speed plant (3.1) and of the notched speed
+        plant (3.2) against the print.
+
+    Examples
+    --------
+    >>> claims = velocity_plant_claims()
+    >>> sorted({c.eq for c in claims}), {c.status for c in claims}
+    (['3.1', '3.2'], {'reproduced'})
+    """
     ph = physics_plants()
     claims = tf_claims("3.1", printed_factored("3.1"), ph["Gv"], PHYSICS_V + ", without notch")
     claims += tf_claims("3.2", printed_factored("3.2"), ph["Gpv"], PHYSICS_V + ", Gp = Gv·GN")
@@ -79,7 +92,21 @@ def _weights(eq: str, name: str, omega1: float) -> tuple[list[Claim], control.LT
 
 
 def chapter3() -> ChapterOutput:
-    """All chapter-3 claims, figures' systems and synthesis records."""
+    """All chapter-3 claims, figures' systems and synthesis records.
+
+    Returns
+    -------
+    ChapterOutput
+
+    Examples
+    --------
+    The chapter re-runs its H∞ syntheses, which takes seconds (too slow for a
+    doctest):
+
+    >>> out = chapter3()  # doctest: +SKIP
+    >>> out.claims[0].eq, len(out.syntheses)  # doctest: +SKIP
+    ('3.1', 2)
+    """
     out = ChapterOutput()
     c = study_constraints()
     ph = physics_plants()

@@ -106,7 +106,23 @@ def _fitted_fm() -> tuple[float, float]:
 
 
 def plant_claims() -> list[Claim]:
-    """(4.3), (4.5), (4.26) from the COMAU parameters."""
+    """(4.3), (4.5), (4.26) from the COMAU parameters.
+
+    The real pole and the quadratic's damping of (4.3) are ``explained`` by
+    ``4.3-real-pole`` (the print is consistent with another motor friction).
+
+    Returns
+    -------
+    list of Claim
+
+    Examples
+    --------
+    >>> claims = plant_claims()
+    >>> sorted({c.eq for c in claims})
+    ['4.26', '4.3', '4.5']
+    >>> sorted(c.quantity for c in claims if c.status == "explained")
+    ['pole_pair_1_zeta', 'pole_real_1']
+    """
     ph = physics()
     fm, b = _fitted_fm()
     p = to_zpk(ph["Gv"]).poles
@@ -161,6 +177,34 @@ def short_horizon_metrics(T: control.LTI, overshoot: float) -> tuple[float, floa
     (a fraction), and the 10–90 % rise time measured the same way (docs/method.md#metrics).
 
     Returns ``(nan, nan)`` if no horizon gives that overshoot.
+
+    Used to explain the overshoot printed for (4.16) (inconsistency
+    ``4.16-short-horizon-overshoot``).
+
+    Parameters
+    ----------
+    T : control.LTI
+        Stable closed loop (reference -> output) whose unit-step response is
+        measured.
+    overshoot : float
+        The overshoot reading to reproduce, a fraction (0.2 for 20 %).
+
+    Returns
+    -------
+    tuple of (float, float)
+        The horizon (s) and the 10–90 % rise time (s) against the value at that
+        horizon.
+
+    Examples
+    --------
+    A second-order loop with 25 % overshoot reads 20 % at a horizon of 2.6 s:
+
+    >>> import control
+    >>> t, tr = short_horizon_metrics(control.tf([4.0], [1.0, 1.6, 4.0]), 0.2)
+    >>> round(t, 2), round(tr, 2)
+    (2.61, 0.77)
+    >>> short_horizon_metrics(control.tf([1.0], [1.0, 1.0]), 0.1)  # no overshoot
+    (nan, nan)
     """
     m = step_metrics(T)
     if m.overshoot <= 0.0:  # no peak: measuring earlier can only lower the reading
@@ -254,6 +298,19 @@ def chapter4() -> ChapterOutput:
     ``Kt`` (4.15), the velocity synthesis (4.10), the velocity loops
     (4.12)-(4.16), the position plant and synthesis (4.17)-(4.20), the position
     loops and the link output (4.21)-(4.25), Fig. 4.20.
+
+    Returns
+    -------
+    ChapterOutput
+
+    Examples
+    --------
+    The chapter re-runs its H∞ syntheses, which takes seconds (too slow for a
+    doctest):
+
+    >>> out = chapter4()  # doctest: +SKIP
+    >>> out.claims[0].eq, len(out.syntheses) > 0  # doctest: +SKIP
+    ('4.3', True)
     """
     out = ChapterOutput()
     c = study_constraints()

@@ -99,7 +99,20 @@ PRINTED = "printed plant (4.3)"
 
 
 def weight_claims() -> list[Claim]:
-    """(5.4) W1 and the gain of W2 from the specs; (5.5) ω2 from ω1 by (1.15)."""
+    """(5.4) W1 and the gain of W2 from the specs; (5.5) ω2 from ω1 by (1.15).
+
+    Returns
+    -------
+    list of Claim
+        The gain and roots of ``W1`` (suffix ``_w1``), the gain of ``W2`` and
+        ``ω2``.
+
+    Examples
+    --------
+    >>> claims = weight_claims()
+    >>> sorted({c.eq for c in claims}), {c.status for c in claims}
+    (['5.4', '5.5'], {'reproduced'})
+    """
     c = study_constraints()
     W1 = ws_weight(c.S0_bound, OMEGA1_V5, c.Sp0)
     out = suffixed(
@@ -353,6 +366,17 @@ def resynthesis_claims() -> tuple[list[Claim], SynthesisRecord]:
     pole replaced by ``−500`` (the print's) at equal high-frequency gain, then ``Kc`` = 1.2
     (printed). Claims: every root and the gain against (5.2) (suffix
     ``_resynthesis``), and the ``Kc`` the print implies for this controller.
+
+    Returns
+    -------
+    tuple of (list of Claim, SynthesisRecord)
+        The claims (the last one is ``kc``) and the record of the re-run.
+
+    Examples
+    --------
+    >>> claims, rec = resynthesis_claims()
+    >>> rec.ok, claims[-1].quantity
+    (True, 'kc')
     """
     from ..errors import SynthesisError, VerificationError
     from ..synthesis import mixsyn
@@ -438,6 +462,24 @@ def nichols_loops(Kt: float = KT_IMPLIED) -> dict[str, Any]:
 
     Chapter-4 pair and solution I as sample sets; solution II at the nominal
     plant only (its closed loop is unstable there).
+
+    Parameters
+    ----------
+    Kt : float, default :data:`KT_IMPLIED`
+        Motor torque constant (N m per unit command) of the nominal loop; the
+        ``Kt`` row of Table 5.1 varies it.
+
+    Returns
+    -------
+    dict of str to control.StateSpace or list of control.StateSpace
+        By label: the chapter-4 pair and solution I, a list of loops (both ends
+        of each Table 5.1 row), and solution II, one nominal loop.
+
+    Examples
+    --------
+    >>> loops = nichols_loops()
+    >>> [len(v) if isinstance(v, list) else 1 for v in loops.values()]
+    [16, 16, 1]
     """
     p = load_parameter_set("comau_axis1")
     rows = table51_rows(p, Kt)
@@ -467,6 +509,29 @@ def report_section(res: Chapter5Result) -> list[tuple[str, Any]]:
     """Blocks of the chapter-5 report section: ``("heading"|"paragraph"|"table", content)``.
 
     A table's content is ``(rows, caption)``.
+
+    Parameters
+    ----------
+    res : Chapter5Result
+        The chapter-5 robustness tables
+        (:func:`flexjoint.study.ch5_tables.reproduce_chapter5`).
+
+    Returns
+    -------
+    list of (str, object)
+        A heading, an introduction, per controller pair a verdict paragraph and
+        its table, the criteria table and a closing paragraph on what is not
+        checked.
+
+    Examples
+    --------
+    Even with two points per row the robustness tables take about a second
+    (too slow for a doctest):
+
+    >>> from flexjoint.study.ch5_tables import reproduce_chapter5
+    >>> blocks = report_section(reproduce_chapter5(points=2))  # doctest: +SKIP
+    >>> blocks[0]  # doctest: +SKIP
+    ('heading', 'Chapter 5: robustness of the printed controller pairs')
     """
     blocks: list[tuple[str, Any]] = [
         ("heading", "Chapter 5: robustness of the printed controller pairs"),
@@ -535,7 +600,24 @@ def report_section(res: Chapter5Result) -> list[tuple[str, Any]]:
 
 
 def chapter5() -> ChapterOutput:
-    """All chapter-5 claims, the report section and the Nichols figure's systems."""
+    """All chapter-5 claims, the report section and the Nichols figure's systems.
+
+    Returns
+    -------
+    ChapterOutput
+        Its ``systems`` hold ``"chapter5"`` (the :class:`Chapter5Result`),
+        ``"chapter5_section"`` (:func:`report_section`) and
+        ``"chapter5_nichols"`` (:func:`nichols_loops`).
+
+    Examples
+    --------
+    The robustness tables and the re-synthesis take seconds (too slow for a
+    doctest):
+
+    >>> out = chapter5()  # doctest: +SKIP
+    >>> sorted(k for k in out.systems if k.startswith("chapter5"))  # doctest: +SKIP
+    ['chapter5', 'chapter5_nichols', 'chapter5_section']
+    """
     res = reproduce_chapter5(points=POINTS)
     out = ChapterOutput()
     out.claims += res.claims

@@ -193,6 +193,26 @@ def compare_printed(
 ) -> Claim:
     """:func:`compare` against a loaded printed claim (default ``rtol``: its printed digits).
 
+    Parameters
+    ----------
+    printed : PrintedClaim
+        The printed claim (:func:`flexjoint.study.printed.printed_claim`); its
+        equation, quantity, value and unit are used.
+    computed : float
+        The computed value, in the claim's unit; NaN/inf means the computation
+        failed.
+    rtol : float, optional
+        Relative tolerance; ``None`` (default) takes the one implied by the
+        printed digits (:attr:`PrintedClaim.rtol`).
+    explanation : str, optional
+        Known cause of a difference; turns ``differs`` into ``explained``.
+    atol : float, default 0.0
+        Absolute tolerance, in the claim's unit.
+
+    Returns
+    -------
+    Claim
+
     Examples
     --------
     >>> from flexjoint.study.printed import printed_claim
@@ -426,6 +446,21 @@ def compare_tf(
 def claims_to_records(claims: Iterable[Claim]) -> list[dict[str, Any]]:
     """JSON-ready dicts; non-finite floats become ``None`` and the note says so.
 
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The claims to convert.
+
+    Returns
+    -------
+    list of dict
+        One dict per claim with the :class:`Claim` fields as keys.
+
+    Raises
+    ------
+    InputError
+        An element is not a :class:`Claim`.
+
     Examples
     --------
     >>> c = compare("4.16", "overshoot", 2.18, float("nan"), "%", 0.01)
@@ -456,6 +491,23 @@ def write_claims_json(claims: Iterable[Claim], path: str | os.PathLike[str]) -> 
     into place with :func:`os.replace`, so readers never see a partial file.
     NaN/inf are never written (they become ``null``, see :func:`claims_to_records`).
 
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The claims to write.
+    path : str or os.PathLike
+        Target file; its directory must exist.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    InputError
+        The directory does not exist, or an element is not a :class:`Claim`.
+
     Examples
     --------
     >>> import json, pathlib, tempfile
@@ -477,6 +529,16 @@ def write_claims_json(claims: Iterable[Claim], path: str | os.PathLike[str]) -> 
 
 def claims_summary(claims: Iterable[Claim]) -> dict[str, int]:
     """Count the claims per status (plus ``total``).
+
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The claims to count.
+
+    Returns
+    -------
+    dict of str to int
+        One count per status of :data:`STATUSES`, then ``total``.
 
     Examples
     --------

@@ -122,6 +122,18 @@ class ChapterOutput:
 def with_note(claims: Iterable[Claim], text: str) -> list[Claim]:
     """Append ``text`` to the note of every claim.
 
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The claims to annotate.
+    text : str
+        Text appended to each note after ``"; "``.
+
+    Returns
+    -------
+    list of Claim
+        New claims (claims are frozen), in the same order.
+
     Examples
     --------
     >>> c = compare("2.38", "rise_time", 0.132, 0.1321, "s", 0.01)
@@ -144,6 +156,30 @@ def explain(
     Only claims for which ``only(claim)`` is true (default: all) and, if
     ``max_rel_diff`` is given, whose difference is at most that, are touched.
     ``iid`` must be a known id of :func:`~flexjoint.study.printed.inconsistency`.
+
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The claims; only those with status ``differs`` can change.
+    iid : str
+        Known inconsistency id, e.g. ``"4.3-real-pole"``.
+    detail : str, optional
+        Text appended to the note after the citation (what the cause predicts).
+    only : callable, optional
+        Predicate selecting the claims to touch (default: all).
+    max_rel_diff : float, optional
+        Touch only claims whose relative difference is at most this.
+
+    Returns
+    -------
+    list of Claim
+        The claims, the touched ones with status ``explained`` and the citation
+        in their note.
+
+    Raises
+    ------
+    InputError
+        ``iid`` is not a known inconsistency.
 
     Examples
     --------
@@ -202,6 +238,22 @@ def reduced_factored(
     ``(s+0.3756)/(s+0.3758)``) is kept too. Roots come from the state
     space (eigenvalues and invariant zeros), no polynomial is formed.
 
+    Parameters
+    ----------
+    sys : control.LTI
+        SISO system (transfer function or state space).
+    rtol : float, default :data:`CANCEL_RTOL`
+        Relative distance ``|z − p| / |p|`` below which a zero and a pole cancel.
+    like : Factored, optional
+        The printed form to keep its own near pairs.
+
+    Returns
+    -------
+    Factored
+        Gain and factors after cancellation; roots within ``1e-7`` (relative) of
+        the real axis are made real and poles within ``1e-9`` of the origin are
+        put at ``s = 0``.
+
     Examples
     --------
     >>> from flexjoint.lti import zpk
@@ -243,6 +295,25 @@ def structure_note(
 ) -> str:
     """Which plant roots a computed and a printed controller cancel, side by side.
 
+    Parameters
+    ----------
+    computed : Factored
+        The computed controller.
+    printed : Factored
+        The printed controller.
+    plant : Factored
+        The plant the controllers are designed for.
+    rtol : float, default :data:`STRUCTURE_RTOL`
+        Relative distance at which a controller root cancels a plant root.
+
+    Returns
+    -------
+    str
+        ``"; "``-joined sentences: the plant poles cancelled by the controllers'
+        zeros, the plant zeros cancelled by their poles (computed, printed, same
+        or not), and the computed controller's pole count, near-integrators and
+        right-half-plane poles.
+
     Examples
     --------
     >>> from flexjoint.factored import parse_factored
@@ -278,6 +349,19 @@ def printed4(pc: Any, value: float, *, atol: float = 0.0) -> Claim:
     :data:`FOUR_DIGITS_RTOL` (the study's numbers come from 4–5 digit displays;
     e.g. its ωn = 264.5751 is sqrt of the rounded 7·10⁴).
 
+    Parameters
+    ----------
+    pc : PrintedClaim
+        The printed claim (:func:`~flexjoint.study.printed.printed_claim`).
+    value : float
+        The computed value, in the claim's unit.
+    atol : float, default 0.0
+        Absolute tolerance (for printed values at or near 0), in the claim's unit.
+
+    Returns
+    -------
+    Claim
+
     Examples
     --------
     >>> printed4(printed_claim("2.20–2.24", "omega_n"), 264.57494).status
@@ -312,6 +396,31 @@ def metric_claims(
     ``"_on_printed_plant"``). Overshoot against the DC gain, on the exact
     response over 10× the slowest time constant (docs/method.md#metrics). ``explanation`` is
     an ``(iid, detail)`` pair applied to differing claims.
+
+    Parameters
+    ----------
+    eq : str
+        Equation whose printed claims are compared (e.g. ``"2.38"``).
+    T : control.LTI
+        Closed loop (reference to output) whose unit-step response is measured.
+    suffix : str
+        Appended to each claim's quantity.
+    plant_note : str
+        What ``T`` was built from; starts each note.
+    quantities : sequence of str, default ("overshoot", "rise_time")
+        The printed quantities of ``eq`` to compare (overshoot in %, rise time
+        in s).
+    explanation : tuple of (str, str), optional
+        ``(iid, detail)`` passed to :func:`explain`.
+    printed_T : control.LTI, optional
+        The printed closed loop; its own overshoot and rise time are added to
+        the note.
+
+    Returns
+    -------
+    tuple of (list of Claim, StepMetrics)
+        The claims and the step metrics of ``T``
+        (:func:`flexjoint.analysis.metrics.step_metrics`).
 
     Examples
     --------
@@ -382,7 +491,34 @@ def tf_claims(
     note: str,
     rtol: float | None = None,
 ) -> list[Claim]:
-    """:func:`~flexjoint.study.claims.compare_tf` with pairs cancelled and a note."""
+    """:func:`~flexjoint.study.claims.compare_tf` with pairs cancelled and a note.
+
+    Parameters
+    ----------
+    eq : str
+        Equation of the printed transfer function.
+    printed : Factored
+        The printed form (:func:`~flexjoint.study.printed.printed_factored`).
+    computed : control.LTI or Factored
+        The computed system; an LTI is first reduced by
+        :func:`reduced_factored` (keeping the near pairs ``printed`` keeps).
+    note : str
+        What was computed; appended to each claim's note.
+    rtol : float, optional
+        Tolerance for the gain and the roots; default: the printed digits.
+
+    Returns
+    -------
+    list of Claim
+        The gain, the root counts and every root against the print.
+
+    Examples
+    --------
+    >>> from flexjoint.study.printed import printed_factored, printed_tf
+    >>> cl = tf_claims("4.3", printed_factored("4.3"), printed_tf("4.3"), "printed vs itself")
+    >>> cl[0].quantity, {c.status for c in cl}
+    ('gain', {'reproduced'})
+    """
     comp = computed if isinstance(computed, Factored) else reduced_factored(computed, like=printed)
     return with_note(compare_tf(eq, printed, comp, rtol), note)
 
@@ -431,6 +567,44 @@ def run_synthesis(
     :func:`~flexjoint.study.claims.compare_tf`; the note of each claim says
     what was solved and how the structure compares (:func:`structure_note`).
     H∞ controllers are not unique, so a difference stays ``differs``.
+
+    Parameters
+    ----------
+    eq : str
+        Equation of the printed controller (claims carry this label).
+    G : control.LTI
+        The synthesis plant (e.g. the notched motor plant ``Gp`` of (2.28)).
+    W1 : control.LTI
+        Weight on the sensitivity ``S`` (the study's ``W1`` or ``W1mod``).
+    W2_candidates : sequence of (str, object)
+        ``(label, W2)`` pairs tried in order; ``W2`` weights the complementary
+        sensitivity ``T`` (a scalar or an LTI).
+    plant_label : str
+        What ``G`` is, for the notes.
+    printed : Factored or None
+        The printed controller; ``None`` when the study prints none (no claims,
+        only the record).
+    plant : Factored
+        The plant in factored form, for :func:`structure_note`.
+    riccati : bool, default True
+        Run the cross-checks (LMI-central, and Riccati with Slycot).
+
+    Returns
+    -------
+    tuple of (list of Claim, SynthesisRecord)
+        The controller claims and the record of what was solved (``ok`` False
+        and NaN γ when every attempt failed).
+
+    Examples
+    --------
+    A toy problem (an integrator with a lag; no printed controller to compare):
+
+    >>> from flexjoint.lti import zpk
+    >>> G = zpk(2.0, [], [0.0, -4.0])
+    >>> cl, rec = run_synthesis("toy", G, zpk(0.5, [-1.0], [-1e-3]), [("0.1", 0.1)],
+    ...                         "toy plant", None, reduced_factored(G), riccati=False)
+    >>> cl, rec.ok, rec.solver, round(rec.gamma_opt, 1)
+    ([], True, 'lmi', 0.5)
     """
     from ..backends import have_slycot
 

@@ -339,6 +339,22 @@ def _unique(where: str, items: list[Any], key) -> None:
 def load_chapter(n: int) -> Chapter:
     """Load and validate ``study/data/chapter{n}.toml``.
 
+    Parameters
+    ----------
+    n : int
+        Chapter number, one of :data:`CHAPTERS` (2–6).
+
+    Returns
+    -------
+    Chapter
+        The chapter's printed transfer functions, scalar claims, parameters
+        and extra tables (cached: the same object on every call).
+
+    Raises
+    ------
+    InputError
+        Unknown chapter number, or the data file is invalid.
+
     Examples
     --------
     >>> ch = load_chapter(3)
@@ -476,6 +492,24 @@ def _find_claim(claims: tuple[PrintedClaim, ...], eq: str, quantity: str) -> Pri
 def printed_entry(eq: str, name: str | None = None) -> PrintedTF:
     """The printed transfer-function entry of any chapter (``"4.10"``, ``("3.3", "W1")``).
 
+    Parameters
+    ----------
+    eq : str
+        Equation number as printed, e.g. ``"4.10"``.
+    name : str, optional
+        Name of the transfer function when an equation prints several
+        (``"W1"`` and ``"W2"`` of (3.3)); ``None`` when it prints one.
+
+    Returns
+    -------
+    PrintedTF
+        The entry: factored form, role, description and printed ``Kc``.
+
+    Raises
+    ------
+    InputError
+        No such entry; the message lists close matches.
+
     Examples
     --------
     >>> printed_entry("4.23").kc
@@ -490,12 +524,43 @@ def printed_entry(eq: str, name: str | None = None) -> PrintedTF:
 
 
 def printed_factored(eq: str, name: str | None = None) -> Factored:
-    """Factored form of a printed transfer function."""
+    """Factored form of a printed transfer function.
+
+    Parameters
+    ----------
+    eq : str
+        Equation number as printed, e.g. ``"4.13"``.
+    name : str, optional
+        Name of the transfer function when the equation prints several.
+
+    Returns
+    -------
+    Factored
+        The printed gain and factors, exactly as printed (no rounding).
+
+    Examples
+    --------
+    >>> f = printed_factored("4.13")
+    >>> f.gain, len(f.zpk.poles)
+    (134.22, 5)
+    """
     return printed_entry(eq, name).factored
 
 
 def printed_tf(eq: str, name: str | None = None) -> control.TransferFunction:
     """A printed transfer function of any chapter, built from its roots.
+
+    Parameters
+    ----------
+    eq : str
+        Equation number as printed, e.g. ``"4.13"``.
+    name : str, optional
+        Name of the transfer function when the equation prints several.
+
+    Returns
+    -------
+    control.TransferFunction
+        The transfer function of the printed factors.
 
     Examples
     --------
@@ -506,7 +571,21 @@ def printed_tf(eq: str, name: str | None = None) -> control.TransferFunction:
 
 
 def printed_claims() -> list[PrintedClaim]:
-    """Every printed scalar claim: the spec-derived ones, then chapters 2–6."""
+    """Every printed scalar claim: the spec-derived ones, then chapters 2–6.
+
+    Returns
+    -------
+    list of PrintedClaim
+        In that order; each chapter's in file order.
+
+    Examples
+    --------
+    >>> claims = printed_claims()
+    >>> claims[0].eq, claims[0].quantity, claims[0].value
+    ('§3', 'zeta', 0.5912)
+    >>> any(c.eq == "2.38" and c.quantity == "rise_time" for c in claims)
+    True
+    """
     out = list(load_common().claims)
     for n in CHAPTERS:
         out.extend(load_chapter(n).claims)
@@ -515,6 +594,23 @@ def printed_claims() -> list[PrintedClaim]:
 
 def printed_claim(eq: str, quantity: str) -> PrintedClaim:
     """One printed scalar claim of any chapter.
+
+    Parameters
+    ----------
+    eq : str
+        Equation number as printed (``"2.38"``, or a range such as
+        ``"2.20–2.24"``).
+    quantity : str
+        The snake_case quantity name (``"rise_time"``, ``"omega_n"``).
+
+    Returns
+    -------
+    PrintedClaim
+
+    Raises
+    ------
+    InputError
+        No such claim; the message lists close matches.
 
     Examples
     --------
@@ -525,7 +621,28 @@ def printed_claim(eq: str, quantity: str) -> PrintedClaim:
 
 
 def inconsistency(iid: str) -> Inconsistency:
-    """A known inconsistency by id (``"4.3-real-pole"``)."""
+    """A known inconsistency by id (``"4.3-real-pole"``).
+
+    Parameters
+    ----------
+    iid : str
+        The inconsistency id, as in ``docs/inconsistencies.md``.
+
+    Returns
+    -------
+    Inconsistency
+        Its source page, the equations concerned and the explanation.
+
+    Raises
+    ------
+    InputError
+        Unknown id; the message lists the close (or all) known ids.
+
+    Examples
+    --------
+    >>> inconsistency("4.3-real-pole").eqs
+    ('4.3', '4.5', '6.7–6.9')
+    """
     incs = load_common().inconsistencies
     if iid not in incs:
         close = difflib.get_close_matches(str(iid), list(incs), n=5, cutoff=0.4)

@@ -68,7 +68,32 @@ def _get(outputs: Mapping[int, ChapterOutput], n: int, key: str) -> Any:
 
 
 def build_figures(outputs: Mapping[int, ChapterOutput]) -> list[tuple[Any, str]]:
-    """The report's figures as ``(matplotlib Figure, caption)`` pairs."""
+    """The report's figures as ``(matplotlib Figure, caption)`` pairs.
+
+    Figures are made only for the systems present: a chapter missing from
+    ``outputs`` (or a system missing from its ``systems``) drops the figures
+    that need it.
+
+    Parameters
+    ----------
+    outputs : mapping of int to ChapterOutput
+        The chapters' outputs by chapter number (2–5), as returned by
+        :func:`~flexjoint.study.chapter2.chapter2` and the others; their
+        ``systems`` (e.g. ``"Gp"``, ``"Gp_printed"``) are plotted.
+
+    Returns
+    -------
+    list of (matplotlib.figure.Figure, str)
+        Figures with their captions, in report order.
+
+    Examples
+    --------
+    >>> from flexjoint.study.common import ChapterOutput
+    >>> from flexjoint.study.printed import printed_tf
+    >>> figs = build_figures({2: ChapterOutput(systems={"Gp_printed": printed_tf("2.28")})})
+    >>> len(figs), figs[0][1].startswith("Bode diagrams of the plants")
+    (1, True)
+    """
     from ..plots import bode_plot, nichols_plot, step_plot, weights_plot
 
     c = study_constraints()
@@ -234,6 +259,34 @@ def build_report(
     ``sections``: extra chapter sections (lists of ``(kind, content)`` blocks,
     e.g. the chapter-5 tables of :func:`flexjoint.study.chapter5.report_section`),
     placed before the claims table.
+
+    Parameters
+    ----------
+    claims : sequence of Claim
+        All claims, in report order.
+    syntheses : sequence of SynthesisRecord
+        The synthesis re-runs (one table row each).
+    figures : sequence of (matplotlib.figure.Figure, str)
+        Figures and captions (:func:`build_figures`).
+    timings : mapping of str to float
+        Run time (s) per stage, for the closing table.
+    sections : sequence of sequence of (str, object), optional
+        Extra sections, each a list of ``("heading"|"paragraph"|"table",
+        content)`` blocks, a table's content being ``(rows, caption)``.
+
+    Returns
+    -------
+    flexjoint.report.Report
+        The report, not yet rendered or written.
+
+    Examples
+    --------
+    >>> from flexjoint.study.claims import compare
+    >>> c = compare("2.38", "rise_time", 0.132, 0.1318, "s", 0.004)
+    >>> rep = build_report([c], [], [], {"chapter 2": 0.5})
+    >>> html = rep.to_html()
+    >>> "Claims per status" in html, "Claim-by-claim reproduction" in html
+    (True, True)
     """
     from ..report import Report
 
@@ -304,7 +357,38 @@ def write_outputs(
     syntheses: Sequence[SynthesisRecord],
     timings: Mapping[str, float],
 ) -> tuple[dict[str, Path], list[str]]:
-    """Build figures and report, then write ``claims.json`` and ``report.html`` atomically."""
+    """Build figures and report, then write ``claims.json`` and ``report.html`` atomically.
+
+    Parameters
+    ----------
+    out_dir : Path
+        Existing output directory.
+    claims : sequence of Claim
+        All claims (written to ``claims.json`` and tabulated in the report).
+    outputs : mapping of int to ChapterOutput
+        The chapters' outputs by chapter number, for the figures (and, for
+        chapter 5, its ``"chapter5_section"`` report section).
+    syntheses : sequence of SynthesisRecord
+        The synthesis re-runs.
+    timings : mapping of str to float
+        Run time (s) per stage.
+
+    Returns
+    -------
+    tuple of (dict of str to Path, list of str)
+        The files written (``"claims_json"``, ``"report_html"``) and the figure
+        captions.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from flexjoint.study.claims import compare
+    >>> c = compare("2.38", "rise_time", 0.132, 0.1318, "s", 0.004)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     paths, captions = write_outputs(pathlib.Path(d), [c], {}, [], {"chapter 2": 0.5})
+    ...     sorted(p.name for p in paths.values()), captions
+    (['claims.json', 'report.html'], [])
+    """
     figures = build_figures(outputs)
     sections = [o.systems["chapter5_section"] for n, o in sorted(outputs.items()) if n == 5]
     rep = build_report(claims, syntheses, figures, timings, sections)

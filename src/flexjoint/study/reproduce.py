@@ -112,6 +112,18 @@ def spec_claims() -> list[Claim]:
 
     Also the ωc1 the study's printed (typo) formula ``sqrt(1 − 4ζ⁴)`` would
     give, as an ``explained`` claim (``wc-formula-typo``).
+
+    Returns
+    -------
+    list of Claim
+
+    Examples
+    --------
+    >>> claims = spec_claims()
+    >>> claims[0].quantity, claims[0].status
+    ('zeta', 'reproduced')
+    >>> [c.quantity for c in claims if c.status == "explained"]
+    ['omega_c1_printed_formula']
     """
     c = study_constraints()
     values = {
