@@ -135,10 +135,8 @@ class Reduction:
 
 
 def _hinf(sys: control.StateSpace) -> float:
-    """``flexjoint.lti.hinf_norm`` as a float, whether it returns a tuple
-    ``(value, freq)`` or a result object with ``.value``."""
-    out = hinf_norm(sys)
-    return float(out.value if hasattr(out, "value") else out[0])
+    """``flexjoint.lti.hinf_norm`` as a float."""
+    return float(hinf_norm(sys).value)
 
 
 def _as_state_space(name: str, sys: Any) -> control.StateSpace:

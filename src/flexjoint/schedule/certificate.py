@@ -406,6 +406,6 @@ def l2_gain_curve(lpv: AffineLPV, rates, npoints: int = 25) -> GainCurve:
     gammas = np.minimum.accumulate(own[::-1])[::-1]  # a larger rate's certificate covers
     borrowed = ~np.isfinite(own) & np.isfinite(gammas)
     fp = lpv.grid(npoints)
-    fh = np.array([hinf_norm(lpv.at(p, as_ss=True))[0] for p in fp])
+    fh = np.array([hinf_norm(lpv.at(p, as_ss=True)).value for p in fp])
     dt = time.perf_counter() - t0
     return GainCurve(rates, gammas, certs, fp, fh, bool(ok), dt, borrowed)
