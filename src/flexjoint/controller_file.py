@@ -60,6 +60,7 @@ __all__ = [
     "controller_file_bytes",
     "controller_file_record",
     "read_controller_file",
+    "read_loop",
     "read_sos_file",
     "sos_record",
     "write_controller_file",
@@ -80,6 +81,7 @@ SOS_VERSION = 1
 FORMATS: dict[str, tuple[int, ...]] = {
     CONTROLLER_FORMAT: (CONTROLLER_VERSION,),
     SOS_FORMAT: (SOS_VERSION,),
+    "flexjoint.schedule": (1,),  # read and written by flexjoint.schedule.file
 }
 #: Loops of a ``controller.json``.
 LOOPS = ("velocity", "position")
@@ -464,6 +466,41 @@ def _loop(loop: str, lr: Any) -> LoopController:
         post_processing=_post(f"{loop}.post_processing", lr.get("post_processing")),
         K=K,
     )
+
+
+def read_loop(loop: str, record: Any, where: str = "") -> tuple[LoopController, Any, Any]:
+    """One loop object (and optional ``blocks``, ``plant``) of any file that embeds them.
+
+    A scheduled-controller file, for instance, holds loop objects in the
+    ``controller.json`` layout; errors name their path under ``where``.
+
+    Parameters
+    ----------
+    loop : str
+        ``"velocity"`` or ``"position"``.
+    record : mapping
+        ``{"loop": {...}, "blocks": {...}?, "plant": {...}?}``.
+    where : str, optional
+        Prefix of the field paths in errors (e.g. ``"points[2]"``).
+
+    Returns
+    -------
+    (LoopController, BlocksRecord or None, PlantRecord or None)
+
+    Examples
+    --------
+    >>> lc, b, p = read_loop("velocity", {"velocity": {"zpk": {"gain": 2.0, "zeros": [],
+    ...                      "poles": [[0, 0]]}}})
+    >>> lc.zpk.gain, b, p
+    (2.0, None, None)
+    """
+    try:
+        rec = jf.json_object(where or "record", record, "an object")
+        return _loop(loop, rec.get(loop)), _blocks(rec.get("blocks")), _plant(rec.get("plant"))
+    except InputError as exc:
+        if not where:
+            raise
+        raise InputError(f"{where}.{exc.field}", exc.message) from None
 
 
 def _blocks(v: Any) -> BlocksRecord | None:
