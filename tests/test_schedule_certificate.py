@@ -157,7 +157,7 @@ def test_l2_gain_at_rate_zero_matches_the_frozen_worst_case():
     lpv = _oscillator(2.0, 1.0, 4.0, channel=True)
     g = l2_gain(lpv, 0.0)
     assert g.certified and g.recheck.passed
-    frozen = max(hinf_norm(lpv.at(p, as_ss=True))[0] for p in lpv.grid(25))
+    frozen = max(hinf_norm(lpv.at(p, as_ss=True)).value for p in lpv.grid(25))
     assert_allclose(frozen, 1.0, rtol=1e-6)  # analytic: |1/(jw + 1)^2| peaks at w = 0
     assert g.gamma >= frozen * (1 - STRICT_MARGIN)  # an upper bound
     assert_allclose(g.gamma, frozen, rtol=GAIN_RTOL)

@@ -441,7 +441,7 @@ def summary_record(
     Examples
     --------
     >>> from flexjoint.analysis.loops import LoopBlocks
-    >>> from flexjoint.design.job import Requirements
+    >>> from flexjoint.design.schema import Requirements
     >>> from flexjoint.models import load_parameter_set
     >>> from flexjoint.robustness import UncertainBox
     >>> from flexjoint.robustness.config import parse_uncertainty
