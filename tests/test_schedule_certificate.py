@@ -315,7 +315,7 @@ def test_fourteen_state_loop_stability_certificate():
     assert cert.certified and cert.recheck.passed
     t0 = time.perf_counter()
     g = l2_gain(lpv, 1e-3)
-    frozen = max(hinf_norm(lpv.at(p, as_ss=True))[0] for p in lpv.grid(9))
+    frozen = max(hinf_norm(lpv.at(p, as_ss=True)).value for p in lpv.grid(9))
     print(
         f"14 states, L2 gain: {time.perf_counter() - t0:.2f} s; {g.summary()}; frozen {frozen:.4g}"
     )
