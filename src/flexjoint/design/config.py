@@ -53,7 +53,17 @@ __all__ = [
 DEFAULT_CONFIG = "comau_axis1_ch4"
 SOLVERS = ("central", "lmi", "riccati")
 
-_TOP = {"name", "description", "plant", "blocks", "solver", "velocity", "position", "simulation"}
+_TOP = {
+    "name",
+    "description",
+    "plant",
+    "blocks",
+    "solver",
+    "velocity",
+    "position",
+    "simulation",
+    "schedule",
+}
 _LOOP = {
     "link_requirements",
     "W1",
