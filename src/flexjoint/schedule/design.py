@@ -25,6 +25,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import control
 import numpy as np
@@ -36,6 +37,7 @@ from ..errors import FlexjointError, InputError, check_positive, with_context
 from ..lti import minreal_ss
 from ..models import MotorLinkParams, motor_to_link_ss, motorlink_ss
 from ..zpk import Zpk
+from .interpolated import InterpolatedFamily, fit_interpolated
 from .standard_form import INTERPOLATIONS, StandardForm, fit_standard_form
 
 __all__ = [
@@ -49,8 +51,12 @@ __all__ = [
 Progress = Callable[[str], None]
 #: The study's three poses of axis 1 (chapter 6): Jl,min, Jl,med, Jl,max [kg m^2].
 JL_STUDY = (122.082355609927, 463.214956910686, 1647.77302847327)
-#: Scheduled families: the study's standard form (6.6), the default.
-FAMILIES = ("standard",)
+#: Scheduled families: the study's standard form (6.6) (the default: the plant
+#: inverse exact at every inertia, no fit) and the general interpolated family
+#: (point designs' coefficients affine in 1/Jl, :mod:`.interpolated`). On the
+#: default config they agree to 3.4e-5 relative in frequency response; the
+#: interpolated fit leaves a 4.5e-6 coefficient residual at the grid.
+FAMILIES = ("standard", "interpolated")
 
 
 @dataclass(frozen=True)
@@ -171,6 +177,16 @@ class ScheduledDesign:
     form: StandardForm
     position: LoopDesign
     log: tuple[str, ...] = field(default_factory=tuple)
+    interpolated: InterpolatedFamily | None = None
+
+    @property
+    def velocity_family(self) -> StandardForm | InterpolatedFamily:
+        """The scheduled velocity controller of the chosen family (both give
+        ``controller(params)`` and ``affine_controller(params)``)."""
+        if self.settings.family == "interpolated":
+            assert self.interpolated is not None
+            return self.interpolated
+        return self.form
 
     def params_at(self, Jl: float) -> MotorLinkParams:
         """The nominal joint at inertia ``Jl`` [kg m^2] (inside the scheduled range)."""
@@ -182,7 +198,7 @@ class ScheduledDesign:
 
     def velocity_controller(self, Jl: float) -> Zpk:
         """The frozen scheduled velocity controller at ``Jl`` (Kc included)."""
-        return self.form.controller(self.params_at(Jl))
+        return self.velocity_family.controller(self.params_at(Jl))
 
     def nested_at(self, Jl: float, params: MotorLinkParams | None = None) -> NestedLoop:
         """The nested loop with the controllers frozen at ``Jl``.
@@ -202,7 +218,7 @@ class ScheduledDesign:
         )
 
 
-def _position_plant(cfg: DesignConfig, form: StandardForm, Jl: float) -> control.StateSpace:
+def _position_plant(cfg: DesignConfig, form: Any, Jl: float) -> control.StateSpace:
     p = dataclasses.replace(cfg.params, Jl=Jl)
     Gp = motorlink_ss(p, "qm_dot")
     Tv = minreal_ss(velocity_loop(Gp, form.controller(p).to_ss(), cfg.blocks).T)
@@ -272,11 +288,17 @@ def design_schedule(
         for Jl, d in zip(st.grid, points, strict=True)
     ]
     form = fit_standard_form(pairs, interpolation=st.interpolation)
+    interp = fit_interpolated(pairs)
+    family = interp if st.family == "interpolated" else form
     g = np.asarray(form.gains)
     log.append(
         "standard form (6.6) measured on the point designs: zero "
         f"{list(np.round(form.zeros, 6))}, poles {list(np.round(form.poles, 6))}, "
         f"K = {[float(f'{x:.6g}') for x in g]} (spread {(g.max() - g.min()) / g.mean():.2e})"
+    )
+    log.append(
+        f"interpolated family: coefficients affine in 1/Jl, fit residual {interp.residual:.2e} "
+        f"(relative, at the grid); scheduled family: {st.family}"
     )
     spec = cfg.position
     if st.position_remove_pairs_below is not None:
@@ -284,13 +306,13 @@ def design_schedule(
             spec,
             post=dataclasses.replace(spec.post, remove_pairs_below=st.position_remove_pairs_below),
         )
-    Gpos = _position_plant(cfg, form, Jref)
+    Gpos = _position_plant(cfg, family, Jref)
     inertias = [Jref] + [float(x) for x in st.kc_inertias()]
     plants = []
     for Jl in inertias:
         p = dataclasses.replace(cfg.params, Jl=Jl)
         Gp = motorlink_ss(p, "qm_dot")
-        plants.append((p, Gp, form.controller(p).to_ss(), motor_to_link_ss(p)))
+        plants.append((p, Gp, family.controller(p).to_ss(), motor_to_link_ss(p)))
 
     def loops(K: Zpk) -> list:
         out = []
@@ -306,5 +328,11 @@ def design_schedule(
         f"Jl = {[float(f'{x:.6g}') for x in inertias]} (the first is the reference)"
     )
     return ScheduledDesign(
-        config=cfg, settings=st, points=tuple(points), form=form, position=pos, log=tuple(log)
+        config=cfg,
+        settings=st,
+        points=tuple(points),
+        form=form,
+        position=pos,
+        log=tuple(log),
+        interpolated=interp,
     )
