@@ -34,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"flexjoint {_version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    from . import analyze, benchmark, config, design, export, reproduce, simulate
+    from . import analyze, benchmark, config, design, export, reproduce, schedule, simulate
 
     design.add_parser(sub)
     reproduce.add_parser(sub)
@@ -43,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     benchmark.add_parser(sub)
     analyze.add_parser(sub)
     simulate.add_parser(sub)
+    schedule.add_parser(sub)
     return p
 
 
