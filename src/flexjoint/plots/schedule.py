@@ -89,7 +89,7 @@ def schedule_metrics_plot(
             ax.axvline(g, ls=":", lw=0.8, color="0.5")
     for ax in axes:
         ax.set_xscale("log")
-        if ax.lines:
+        if any(not ln.get_label().startswith("_") for ln in ax.lines):
             ax.legend(fontsize="small")
     style_axes(ax_o, ylabel="overshoot [%]")
     style_axes(ax_t, xlabel="link inertia Jl [kg m^2]", ylabel="time [s]")
