@@ -3,6 +3,11 @@
     flexjoint export CONTROLLER.json --fs HZ --format json|c
         [--loop velocity|position|both] [--method tustin|zoh] [--prewarp RAD_S]
         [--allow-fast-poles] [--out DIR]
+    flexjoint export SCHEDULE.json --fs HZ --format json|c [--points N] [...]
+
+The input's ``format`` decides: a ``schedule.json`` (``flexjoint schedule``) is
+exported as one scheduling table with the fixed position controller
+(:func:`flexjoint.discrete.export.export_schedule`), a ``controller.json`` loop by loop.
 
 Wired into :mod:`flexjoint.cli.main` by ``cli_export.add_parser(sub)``; errors are
 reported by ``cli.main`` (exit status 2, one ``error: <field>: ...`` line).
@@ -35,9 +40,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "`flexjoint design`) at the sample rate FS (Tustin, optionally prewarped, or ZOH), "
         "check the discrete frequency response against the continuous one up to 0.2 x "
         "Nyquist, split into real second-order sections (direct form II transposed) and "
-        "write flexjoint_<loop>.json or a self-contained C99 header flexjoint_<loop>.h.",
+        "write flexjoint_<loop>.json or a self-contained C99 header flexjoint_<loop>.h. "
+        "A schedule.json (a controller that follows the link inertia) is written as one "
+        "scheduling table (--points rows, uniform in 1/Jl, interpolated linearly) with the "
+        "fixed position controller: flexjoint_schedule.json or flexjoint_schedule.h.",
     )
-    e.add_argument("controller", type=Path, metavar="CONTROLLER.json", help="design output")
+    e.add_argument(
+        "controller",
+        type=Path,
+        metavar="CONTROLLER.json",
+        help="design output (controller.json, or a schedule.json)",
+    )
     e.add_argument("--fs", type=float, required=True, metavar="HZ", help="sample rate (Hz)")
     e.add_argument("--format", choices=("json", "c"), required=True, help="coefficient file format")
     e.add_argument(
@@ -61,6 +74,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         action="store_true",
         help="discretise (with a warning) even if a controller pole lies beyond Nyquist",
     )
+    e.add_argument(
+        "--points",
+        type=int,
+        default=None,
+        metavar="N",
+        help="schedule.json only: rows of the scheduling table (default 17)",
+    )
     e.add_argument("--out", type=Path, default=Path("flexjoint-export"), help="output directory")
     e.set_defaults(func=run)
     return e
@@ -72,8 +92,13 @@ def run(args: argparse.Namespace) -> int:
     Returns 0 on success; bad input raises :class:`flexjoint.errors.InputError`
     (turned into exit status 2 by ``cli.main``).
     """
-    from ..discrete.export import LOOPS, export_controller
+    from ..discrete.export import LOOPS, export_controller, file_format
+    from ..errors import InputError
 
+    if file_format(args.controller) == "flexjoint.schedule":
+        return _run_schedule(args)
+    if args.points is not None:
+        raise InputError("--points", "only applies to a schedule.json")
     loops = LOOPS if args.loop == "both" else (args.loop,)
     results = export_controller(
         args.controller,
@@ -93,5 +118,38 @@ def run(args: argparse.Namespace) -> int:
             f"max |Kd - K|/|K| = {c.max_rel_diff:.3g} at {c.omega_at_max:.4g} rad/s "
             f"(up to {c.max_fraction:g} x Nyquist); wrote {r.path}"
         )
+    sys.stdout.flush()
+    return 0
+
+
+def _run_schedule(args: argparse.Namespace) -> int:
+    from ..discrete.export import export_schedule
+    from ..errors import InputError
+
+    if args.loop != "both":
+        raise InputError("--loop", "a schedule.json is exported whole (both loops)")
+    r = export_schedule(
+        args.controller,
+        args.fs,
+        args.format,
+        points=17 if args.points is None else args.points,
+        method=args.method,
+        prewarp=args.prewarp,
+        out=args.out,
+        allow_fast_poles=args.allow_fast_poles,
+    )
+    t, c = r.table, r.table.checks
+    print(
+        f"velocity  controller: scheduling table, {t.n_rows} rows x {t.n_states} states at "
+        f"{t.fs:g} Hz ({t.method}), Jl in [{t.jl_range[0]:.6g}, {t.jl_range[1]:.6g}] kg m^2; "
+        f"interpolation error {c.interpolation_error:.3g} (at Jl = "
+        f"{c.interpolation_error_jl:.5g}), max |Kd - K|/|K| = {c.discretisation_error:.3g} "
+        f"at the rows (up to {c.max_fraction:g} x Nyquist)"
+    )
+    print(
+        f"position  controller: {t.position.n_sections} sections, max |Kd - K|/|K| = "
+        f"{c.position_discretisation_error:.3g}; fastest pole {c.nyquist_ratio:.3g} x Nyquist; "
+        f"wrote {r.path}"
+    )
     sys.stdout.flush()
     return 0

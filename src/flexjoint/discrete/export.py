@@ -7,6 +7,10 @@
   (:func:`flexjoint.discrete.sections.to_sos`) and write one file per loop: the
   ``flexjoint-sos`` JSON (:func:`flexjoint.controller_file.sos_record`) or the C99
   header (:func:`flexjoint.discrete.cheader.c_header_text`);
+* :func:`export_schedule` — the same for a ``schedule.json`` (a controller that follows
+  the link inertia): one file with the scheduling table
+  (:mod:`flexjoint.discrete.scheduled`) and the fixed position controller;
+  :func:`file_format` tells the two inputs apart;
 * :func:`export_json`, :func:`load_sos_json` — the ``flexjoint-sos`` JSON of one
   :class:`~flexjoint.discrete.sections.SOS` (through :mod:`flexjoint.controller_file`).
 """
@@ -36,8 +40,11 @@ __all__ = [
     "FORMATS",
     "LOOPS",
     "ExportResult",
+    "ScheduleExportResult",
     "export_controller",
+    "export_schedule",
     "export_json",
+    "file_format",
     "load_sos_json",
     "sos_filter",
 ]
@@ -234,3 +241,137 @@ def export_controller(
     for target, text in texts:
         atomic_write_text(target, text)
     return results
+
+
+# --------------------------------------------------------------------------- schedule
+def file_format(path: str | Path) -> str:
+    """The ``format`` of a controller file: ``"flexjoint.controller"`` (also for the
+    legacy layout without ``format``) or ``"flexjoint.schedule"``, or another name.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A JSON file.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "s.json"
+    >>> _ = p.write_text('{"format": "flexjoint.schedule", "version": 1}')
+    >>> file_format(p)
+    'flexjoint.schedule'
+    """
+    from .. import _jsonfields as jf
+    from ..controller_file import CONTROLLER_FORMAT
+
+    rec = jf.read_json_object(path, "controller")
+    fmt = rec.get("format", CONTROLLER_FORMAT)
+    return fmt if isinstance(fmt, str) else repr(fmt)
+
+
+@dataclass(frozen=True)
+class ScheduleExportResult:
+    """The exported schedule: file and the table (with its measured checks)."""
+
+    path: Path
+    table: Any  # flexjoint.discrete.scheduled.ScheduledTable
+    meta: dict[str, Any] = field(repr=False)
+
+
+def export_schedule(
+    path: str | Path,
+    fs: float,
+    fmt: str = "c",
+    *,
+    points: int = 17,
+    method: str = "tustin",
+    prewarp: float | None = None,
+    out: str | Path = ".",
+    max_fraction: float = 0.2,
+    allow_fast_poles: bool = False,
+) -> ScheduleExportResult:
+    """Discretise a ``schedule.json`` into a scheduling table and export it.
+
+    :func:`flexjoint.schedule.file.read_schedule_file`, then
+    :func:`flexjoint.discrete.scheduled.scheduled_table`, then
+    ``<out>/flexjoint_schedule.h``
+    (:func:`flexjoint.discrete.cheader_scheduled.scheduled_header_text`, C prefix
+    ``flexjoint_schedule``) or ``<out>/flexjoint_schedule.json``
+    (:func:`flexjoint.discrete.scheduled.write_scheduled_table`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The ``schedule.json``.
+    fs : float
+        Sample rate [Hz].
+    fmt : {"json", "c"}
+        Output format.
+    points : int
+        Table rows (uniform in ``1/Jl``, ends included).
+    method, prewarp, max_fraction, allow_fast_poles
+        As :func:`export_controller`.
+    out : str or pathlib.Path
+        Output directory.
+
+    Returns
+    -------
+    ScheduleExportResult
+
+    Examples
+    --------
+    >>> export_schedule("/nonexistent.json", 2000.0)
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: schedule: cannot read /nonexistent.json: No such file or directory
+    """
+    from .. import __version__
+    from ..schedule.file import read_schedule_file
+    from .cheader_scheduled import scheduled_header_text
+    from .scheduled import scheduled_table, scheduled_table_bytes
+
+    if fmt not in FORMATS:
+        raise InputError("format", f"must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    sf = read_schedule_file(path, field="schedule")
+    tab = scheduled_table(
+        sf,
+        fs,
+        method=method,
+        prewarp=prewarp,
+        points=points,
+        max_fraction=max_fraction,
+        allow_fast_poles=allow_fast_poles,
+    )
+    meta = {
+        "flexjoint_version": __version__,
+        "source": str(path),
+        "design_name": sf.name,
+        "family": sf.family,
+        "range_kg_m2": list(sf.range),
+        "standard_form": {
+            "zeros": list(sf.form.zeros),
+            "poles": list(sf.form.poles),
+            "jl": list(sf.form.jl),
+            "gains": list(sf.form.gains),
+            "interpolation": sf.form.interpolation,
+        },
+        "Kt": sf.blocks.Kt,
+        "position_zpk": {
+            "gain": sf.position.zpk.gain,
+            "zeros": sf.position.zpk.zeros.tolist(),
+            "poles": sf.position.zpk.poles.tolist(),
+            "note": "gain includes kc",
+        },
+    }
+    out = Path(out)
+    if fmt == "json":
+        target = out / "flexjoint_schedule.json"
+        atomic_write_text(target, scheduled_table_bytes(tab, meta).decode("utf-8"))
+    else:
+        target = out / "flexjoint_schedule.h"
+        atomic_write_text(target, scheduled_header_text(tab, meta, "flexjoint_schedule"))
+    return ScheduleExportResult(target, tab, meta)
