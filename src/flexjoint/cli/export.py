@@ -95,7 +95,11 @@ def run(args: argparse.Namespace) -> int:
     from ..discrete.export import LOOPS, export_controller, file_format
     from ..errors import InputError
 
-    if file_format(args.controller) == "flexjoint.schedule":
+    try:
+        kind = file_format(args.controller)
+    except InputError:  # unreadable: reported by the controller.json reader as before
+        kind = ""
+    if kind == "flexjoint.schedule":
         return _run_schedule(args)
     if args.points is not None:
         raise InputError("--points", "only applies to a schedule.json")
@@ -125,11 +129,13 @@ def run(args: argparse.Namespace) -> int:
 def _run_schedule(args: argparse.Namespace) -> int:
     from ..discrete.export import export_schedule
     from ..errors import InputError
+    from ..schedule.file import read_schedule_file
 
     if args.loop != "both":
         raise InputError("--loop", "a schedule.json is exported whole (both loops)")
+    sf = read_schedule_file(args.controller, field="controller")
     r = export_schedule(
-        args.controller,
+        sf,
         args.fs,
         args.format,
         points=17 if args.points is None else args.points,
@@ -137,6 +143,7 @@ def _run_schedule(args: argparse.Namespace) -> int:
         prewarp=args.prewarp,
         out=args.out,
         allow_fast_poles=args.allow_fast_poles,
+        source=str(args.controller),
     )
     t, c = r.table, r.table.checks
     print(

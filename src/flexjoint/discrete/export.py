@@ -283,7 +283,7 @@ class ScheduleExportResult:
 
 
 def export_schedule(
-    path: str | Path,
+    sf: Any,
     fs: float,
     fmt: str = "c",
     *,
@@ -293,10 +293,13 @@ def export_schedule(
     out: str | Path = ".",
     max_fraction: float = 0.2,
     allow_fast_poles: bool = False,
+    source: str = "",
 ) -> ScheduleExportResult:
     """Discretise a ``schedule.json`` into a scheduling table and export it.
 
-    :func:`flexjoint.schedule.file.read_schedule_file`, then
+    The schedule as read by :func:`flexjoint.schedule.file.read_schedule_file`
+    (the CLI reads it; this package does not import :mod:`flexjoint.schedule`,
+    which imports the design job), then
     :func:`flexjoint.discrete.scheduled.scheduled_table`, then
     ``<out>/flexjoint_schedule.h``
     (:func:`flexjoint.discrete.cheader_scheduled.scheduled_header_text`, C prefix
@@ -305,8 +308,8 @@ def export_schedule(
 
     Parameters
     ----------
-    path : str or pathlib.Path
-        The ``schedule.json``.
+    sf : flexjoint.schedule.file.ScheduleFile
+        The schedule.
     fs : float
         Sample rate [Hz].
     fmt : {"json", "c"}
@@ -317,6 +320,8 @@ def export_schedule(
         As :func:`export_controller`.
     out : str or pathlib.Path
         Output directory.
+    source : str
+        Where the schedule came from (written into the metadata).
 
     Returns
     -------
@@ -324,19 +329,17 @@ def export_schedule(
 
     Examples
     --------
-    >>> export_schedule("/nonexistent.json", 2000.0)
+    >>> export_schedule(object(), 2000.0)
     Traceback (most recent call last):
     ...
-    flexjoint.errors.InputError: schedule: cannot read /nonexistent.json: No such file or directory
+    flexjoint.errors.InputError: schedule: must be a ScheduleFile, got object
     """
     from .. import __version__
-    from ..schedule.file import read_schedule_file
     from .cheader_scheduled import scheduled_header_text
     from .scheduled import scheduled_table, scheduled_table_bytes
 
     if fmt not in FORMATS:
         raise InputError("format", f"must be one of {', '.join(FORMATS)}, got {fmt!r}")
-    sf = read_schedule_file(path, field="schedule")
     tab = scheduled_table(
         sf,
         fs,
@@ -348,7 +351,7 @@ def export_schedule(
     )
     meta = {
         "flexjoint_version": __version__,
-        "source": str(path),
+        "source": source,
         "design_name": sf.name,
         "family": sf.family,
         "range_kg_m2": list(sf.range),
