@@ -123,9 +123,11 @@ def scheduled_header_text(
         *_wrap("Per sample: " + TABLE_CONVENTIONS["step"] + "."),
         *_wrap(err),
         " *",
-        " * Position controller (fixed): " + _comment(TABLE_CONVENTIONS["position"]) + ";",
-        f" * a cascade of {tab.position.n_sections} second-order sections, direct form II "
-        "transposed, row {b0, b1, b2, 1, a1, a2};",
+        *_wrap(
+            "Position controller (fixed): " + TABLE_CONVENTIONS["position"] + "; a cascade of "
+            f"{tab.position.n_sections} second-order sections, direct form II transposed, "
+            "rows {b0, b1, b2, 1, a1, a2}:"
+        ),
         " *   y = b0*x + w1;  w1 = b1*x - a1*y + w2;  w2 = b2*x - a2*y  (per section, in order).",
         " *",
         " * This header does not clip: the caller applies Kt and the torque limit to u.",
