@@ -140,7 +140,9 @@ def test_c_header_compiled_matches_python_sample_by_sample(tmp_path, table):
     e = np.random.default_rng(20261217).standard_normal(n) + np.sin(2 * np.pi * 7 * t)
     # Jl sweeps the range and beyond it (clamped) back and forth, log-uniformly
     jl = np.exp(np.interp(np.sin(2 * np.pi * t / t[-1]), [-1, 1], np.log([100.0, 2000.0])))
-    (tmp_path / "in.txt").write_text("".join(f"{a:.17g} {b:.17g}\n" for a, b in zip(e, jl)))
+    (tmp_path / "in.txt").write_text(
+        "".join(f"{a:.17g} {b:.17g}\n" for a, b in zip(e, jl, strict=True))
+    )
     exe = tmp_path / "sched_test"
     flags = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-ffp-contract=off"]
     subprocess.run([cc, *flags, "-o", str(exe), str(tmp_path / "main.c")], check=True)
