@@ -128,7 +128,12 @@ int main(int argc, char **argv)
 """
 
 
-def test_c_header_compiled_matches_python_sample_by_sample(tmp_path, table):
+@pytest.mark.parametrize(
+    ("method", "prewarp"), [("tustin", None), ("zoh", None), ("tustin", 900.0)]
+)
+def test_c_header_compiled_matches_python_sample_by_sample(tmp_path, table, method, prewarp):
+    if (method, prewarp) != ("tustin", None):
+        table = scheduled_table(schedule(), FS, method=method, prewarp=prewarp, points=9)
     cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if cc is None:
         pytest.skip("no C compiler (cc, gcc or clang) on PATH")

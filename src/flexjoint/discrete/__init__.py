@@ -1,7 +1,9 @@
 """Discrete controllers for the drive: discretisation and sampled-data checks,
-second-order sections, and their export as JSON or a self-contained C99 header."""
+second-order sections, and their export as JSON or a self-contained C99 header;
+the scheduling table of a controller that follows the link inertia (``scheduled``)."""
 
 from .cheader import c_header_text, export_c_header
+from .cheader_scheduled import scheduled_header_text
 from .discretise import (
     DiscreteLoopCheck,
     DiscretisationWarning,
@@ -12,7 +14,22 @@ from .discretise import (
     discretize,
     nyquist_ratio,
 )
-from .export import ExportResult, export_controller, export_json, load_sos_json
+from .export import (
+    ExportResult,
+    ScheduleExportResult,
+    export_controller,
+    export_json,
+    export_schedule,
+    file_format,
+    load_sos_json,
+)
+from .scheduled import (
+    ScheduledTable,
+    TableChecks,
+    read_scheduled_table,
+    scheduled_table,
+    write_scheduled_table,
+)
 from .sections import SOS, sos_filter, to_sos
 
 __all__ = [
@@ -20,6 +37,9 @@ __all__ = [
     "DiscreteLoopCheck",
     "DiscretisationWarning",
     "ExportResult",
+    "ScheduleExportResult",
+    "ScheduledTable",
+    "TableChecks",
     "FrequencyComparison",
     "c_header_text",
     "compare_discrete",
@@ -29,8 +49,14 @@ __all__ = [
     "export_c_header",
     "export_controller",
     "export_json",
+    "export_schedule",
+    "file_format",
     "load_sos_json",
     "nyquist_ratio",
+    "read_scheduled_table",
+    "scheduled_header_text",
+    "scheduled_table",
     "sos_filter",
     "to_sos",
+    "write_scheduled_table",
 ]
