@@ -507,7 +507,7 @@ def scheduled_table(
             exact[0][i], exact[1][i][:, None], exact[2][i][None, :], [[exact[3][i]]], dt
         )
         Ki = control.ss(Ai, Bi[:, None], Ci[None, :], [[Di]], dt)
-        interp.append((j, _rel(Ke, Ki, _band(ac.at(1.0 / j), w_hi))))
+        interp.append((float(j), _rel(Ke, Ki, _band(ac.at(1.0 / j), w_hi))))
     Kp = sf.position.K
     Kpd = discretize(Kp, fs, method=method, prewarp=prewarp, allow_fast_poles=allow_fast_poles)
     pos_cmp = compare_discrete(Kp, Kpd, max_fraction)
