@@ -90,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--jl", "only with `flexjoint schedule evaluate`")
     from ..fileio import prepare_output_dir
     from ..schedule.config import load_schedule_config
-    from ..schedule.job import run_schedule, write_schedule
+    from ..schedule.job import run_schedule
+    from ..schedule.output import write_schedule
 
     say = Progress(args.quiet)
     out = args.out if args.out is not None else Path("flexjoint-schedule")

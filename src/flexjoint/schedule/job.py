@@ -16,14 +16,125 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..controller_file import BlocksRecord, LoopController, PlantRecord, PostStep, SynthesisRecord
 from ..design.job import LoopDesign
-from .design import ScheduledDesign
+from .config import ScheduleConfig
+from .design import ScheduledDesign, design_schedule
 from .file import ScheduleFile
 
-__all__ = ["schedule_file"]
+__all__ = ["TABLE51_BOX", "ScheduleRun", "run_schedule", "schedule_file"]
+
+Progress = Callable[[str], None]
+#: The uncertainty box of the frozen check: Table 5.1 without its Jl row (the
+#: schedule covers Jl) and without the wide Kt ± 30 % row.
+TABLE51_BOX = {
+    "Jm": {"rel": 0.05},
+    "Kt": {"rel": 0.05},
+    "Kr": {"rel": 0.10},
+    "d": {"rel": 0.30},
+    "fm": {"rel": 0.10},
+    "f": {"low": 0.05, "high": 0.1},
+}
+#: Step amplitude [rad] and ramp speed [rad/s] of the moving-inertia runs; the
+#: step is small enough to stay within the torque limit at the frozen inertias
+#: (the default design's linear loop asks about 56 N m for a 1 rad step).
+MOVING_STEP = 0.4
+MOVING_RAMP_SPEED = 0.5
+
+
+@dataclass(frozen=True)
+class ScheduleRun:
+    """Everything ``flexjoint schedule`` computed.
+
+    Parameters
+    ----------
+    config : ScheduleConfig
+        The design config and its ``[schedule]`` table.
+    design : ScheduledDesign
+        The scheduled design.
+    frozen : FrozenCheck
+        The frozen check on the nominal joint at ``check_points`` inertias.
+    box : FrozenCheck or None
+        The frozen check over the uncertainty box (corners × inertias).
+    certificate : ScheduleCertificate
+        The moving-inertia certificate.
+    moving : tuple of MovingRun
+        Time runs with ``Jl`` moving (step, ramp).
+    timings : dict
+        Wall-clock seconds per stage.
+
+    Examples
+    --------
+    >>> r = run_schedule()  # doctest: +SKIP
+    >>> r.passed  # doctest: +SKIP
+    True
+    """
+
+    config: ScheduleConfig
+    design: ScheduledDesign
+    frozen: Any
+    box: Any
+    certificate: Any
+    moving: tuple[Any, ...] = ()
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def checks(self) -> dict[str, bool]:
+        """Each verdict: frozen nominal, frozen box, certificate, moving runs."""
+        lim = 25.0
+        out = {
+            "frozen check (nominal joint)": bool(self.frozen.passed()),
+            "certificate (moving inertia)": bool(self.certificate.certified),
+        }
+        if self.box is not None:
+            out["frozen check (uncertainty box)"] = bool(self.box.passed())
+        for m in self.moving:
+            out[f"moving-inertia {m.reference} run"] = bool(
+                m.bounded and m.peak_torque <= lim * (1 + 1e-9)
+            )
+        return out
+
+    @property
+    def passed(self) -> bool:
+        """Every check met."""
+        return all(self.checks().values())
+
+    def summary(self) -> list[str]:
+        """The lines ``flexjoint schedule`` prints."""
+        d = self.design
+        f = d.form
+        lo, hi = d.settings.range
+        out = [
+            f"schedule over Jl in [{lo:.6g}, {hi:.6g}] kg m^2 ({hi / lo:.3g}x), "
+            f"{len(d.points)} velocity designs, family {d.settings.family}",
+            f"standard form (6.6): zero {list(f.zeros)}, poles {list(f.poles)}, "
+            f"K = {[float(f'{g:.6g}') for g in f.gains]}; position Kc = {d.position.kc:.5g}",
+        ]
+        out += [f"frozen (nominal): {line}" for line in self.frozen.summary()]
+        if self.box is not None:
+            out += [f"frozen (box): {line}" for line in self.box.summary()]
+        out += [f"certificate: {line}" for line in self.certificate.summary()]
+        for m in self.moving:
+            out += [f"moving: {line}" for line in m.summary()]
+        t = ", ".join(f"{k} {v:.1f} s" for k, v in self.timings.items())
+        out.append(f"timings: {t}")
+        for name, ok in self.checks().items():
+            out.append(f"check {name}: {'met' if ok else 'MISSED'}")
+        return out
+
+    def verification(self) -> dict[str, Any]:
+        """The summaries written into ``schedule.json`` (information)."""
+        return {
+            "frozen_check": self.frozen.summary(),
+            "frozen_check_box": self.box.summary() if self.box is not None else None,
+            "certificate": self.certificate.summary(),
+            "moving": [line for m in self.moving for line in m.summary()],
+            "checks": self.checks(),
+        }
 
 
 def _loop_controller(name: str, ld: LoopDesign) -> LoopController:
@@ -89,3 +200,74 @@ def schedule_file(
         ),
         verification=dict(verification or {}),
     )
+
+
+def run_schedule(
+    config: ScheduleConfig | None = None, *, progress: Progress | None = None
+) -> ScheduleRun:
+    """Design, verify, certify and simulate a schedule over the inertia range.
+
+    Parameters
+    ----------
+    config : ScheduleConfig, optional
+        From :func:`flexjoint.schedule.config.load_schedule_config`; default the
+        built-in config over the study's inertia range.
+    progress : callable, optional
+        Called with a short message before each stage.
+
+    Returns
+    -------
+    ScheduleRun
+
+    Examples
+    --------
+    >>> r = run_schedule()  # doctest: +SKIP
+    >>> r.certificate.certified  # doctest: +SKIP
+    True
+    """
+    from ..robustness.uncertain import UncertainBox
+    from .closed_loop import certify_schedule
+    from .config import load_schedule_config
+    from .frozen import frozen_check
+    from .moving import ramp_profile, simulate_moving
+
+    say = progress or (lambda _msg: None)
+    cfg = config if config is not None else load_schedule_config()
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    sched = design_schedule(cfg.design, cfg.settings, say)
+    timings["design"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    say(f"frozen check at {cfg.settings.check_points} inertias")
+    frozen = frozen_check(sched)
+    box = None
+    if cfg.box:
+        say(f"frozen check over the uncertainty box x {cfg.box_jl_points} inertias")
+        b = UncertainBox.from_spec(cfg.design.params, cfg.design.blocks.Kt, TABLE51_BOX)
+        box = frozen_check(sched, box=b, box_jl_points=cfg.box_jl_points)
+    timings["frozen check"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    say("moving-inertia certificate")
+    cert = certify_schedule(sched)
+    timings["certificate"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    lo, hi = sched.settings.range
+    rate = cfg.moving_rate or cert.inertia_rate
+    if rate == float("inf"):  # any rate certified: move across the range in 0.5 s
+        rate = (hi - lo) / 0.5
+    runs: list[Any] = []
+    if rate > 0:
+        travel = (hi - lo) / rate
+        prof = ramp_profile(lo, hi, rate, 0.0, back=True)
+        say(f"moving inertia {lo:g} -> {hi:g} -> {lo:g} at {rate:.4g} kg m^2/s")
+        duration = 2 * travel + 1.0
+        runs.append(
+            simulate_moving(sched, prof, reference="step", amplitude=MOVING_STEP, duration=duration)
+        )
+        runs.append(
+            simulate_moving(
+                sched, prof, reference="ramp", amplitude=MOVING_RAMP_SPEED, duration=duration
+            )
+        )
+    timings["moving runs"] = time.perf_counter() - t0
+    return ScheduleRun(cfg, sched, frozen, box, cert, tuple(runs), timings)
