@@ -83,6 +83,7 @@ __all__ = [
     "MODAL_COND_MAX",
     "BatchResult",
     "NestedMatrices",
+    "StackedController",
     "batch_step_metrics",
     "evaluate",
     "nested_matrices",
@@ -114,6 +115,101 @@ def _controller(name: str, K: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
         raise InputError(name, "must be continuous-time")
     A, B, C, D = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
     return A, B, C, float(D[0, 0])
+
+
+@dataclass(frozen=True)
+class StackedController:
+    """One SISO controller per sample, all of the same order ``n``.
+
+    ``x' = A[i] x + B[i] e``, ``u = C[i] x + D[i] e`` for sample ``i`` (e.g.
+    a velocity controller frozen at each sample's link inertia). Validated on
+    construction; :meth:`from_controllers` stacks Zpk / python-control
+    controllers.
+
+    Parameters
+    ----------
+    A : (N, n, n) array
+    B : (N, n) array
+    C : (N, n) array
+    D : (N,) array
+
+    Examples
+    --------
+    >>> K = StackedController.from_controllers([Zpk(2.0, [], [-1.0]), Zpk(3.0, [], [-2.0])])
+    >>> K.n, K.order, K.take(np.array([1])).D.tolist()
+    (2, 1, [0.0])
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    def __post_init__(self) -> None:
+        arrs = {}
+        for name in ("A", "B", "C", "D"):
+            try:
+                arrs[name] = np.array(getattr(self, name), dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"Gc_v.{name}", "must be a real array") from None
+        A, B, C, D = arrs["A"], arrs["B"], arrs["C"], arrs["D"]
+        if A.ndim != 3 or A.shape[1] != A.shape[2] or A.shape[0] < 1:
+            raise InputError("Gc_v.A", f"must have shape (N, n, n) with N >= 1, got {A.shape}")
+        N, n = A.shape[:2]
+        for name, arr, shape in (("B", B, (N, n)), ("C", C, (N, n)), ("D", D, (N,))):
+            if arr.shape != shape:
+                raise InputError(f"Gc_v.{name}", f"must have shape {shape}, got {arr.shape}")
+        for name, arr in arrs.items():
+            if not np.all(np.isfinite(arr)):
+                raise InputError(f"Gc_v.{name}", "must be finite (NaN or inf found)")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def n(self) -> int:
+        """Number of samples ``N``."""
+        return int(self.A.shape[0])
+
+    @property
+    def order(self) -> int:
+        """Controller order (states per sample)."""
+        return int(self.A.shape[1])
+
+    def take(self, idx: Any) -> StackedController:
+        """The controllers of the samples ``idx`` (an index array or a slice)."""
+        return StackedController(self.A[idx], self.B[idx], self.C[idx], self.D[idx])
+
+    @classmethod
+    def from_controllers(cls, controllers: Any) -> StackedController:
+        """Stack SISO controllers (Zpk, python-control LTI) of one order.
+
+        Parameters
+        ----------
+        controllers : sequence
+            One controller per sample.
+
+        Returns
+        -------
+        StackedController
+
+        Examples
+        --------
+        >>> StackedController.from_controllers([Zpk(1.0, [], [-1.0])]).order
+        1
+        """
+        parts = [_controller(f"Gc_v[{i}]", K) for i, K in enumerate(controllers)]
+        if not parts:
+            raise InputError("Gc_v", "needs at least one controller")
+        n = parts[0][0].shape[0]
+        for i, (a, _, _, _) in enumerate(parts):
+            if a.shape[0] != n:
+                raise InputError(f"Gc_v[{i}]", f"has order {a.shape[0]}, expected {n} (as [0])")
+        return cls(
+            np.array([p[0] for p in parts]).reshape(len(parts), n, n),
+            np.array([p[1][:, 0] for p in parts]).reshape(len(parts), n),
+            np.array([p[2][0] for p in parts]).reshape(len(parts), n),
+            np.array([p[3] for p in parts]),
+        )
 
 
 # --------------------------------------------------------------------------- matrices
@@ -178,8 +274,13 @@ def nested_matrices(
     values : mapping
         Every name of :data:`~flexjoint.robustness.uncertain.PARAMETERS` ->
         ``(N,)`` values (``UncertainBox.fill`` / ``Samples.values``).
-    Gc_v, Gc_p : Zpk, LTI or float
-        Fixed velocity and position controllers.
+    Gc_v : Zpk, LTI, float or StackedController
+        Velocity controller: fixed, or one per sample (a
+        :class:`StackedController` of ``N`` controllers; the velocity-loop
+        matrices ``Av`` and hence the open-loop poles used for the residues are
+        then per sample).
+    Gc_p : Zpk, LTI or float
+        Fixed position controller.
     Gs, Kd, Gr : float
         Loop blocks of :class:`flexjoint.analysis.loops.LoopBlocks` (``Gf = 1/(Kd Gs)``).
     scale : array, optional
@@ -195,7 +296,14 @@ def nested_matrices(
     (3, 4, 4)
     """
     v, N = _values(values)
-    Av_, Bv_, Cv_, Dv = _controller("Gc_v", Gc_v)
+    stacked = Gc_v if isinstance(Gc_v, StackedController) else None
+    if stacked is not None:
+        if stacked.n != N:
+            raise InputError("Gc_v", f"has {stacked.n} controllers for {N} samples")
+        nv = stacked.order  # the per-sample parts are added below
+        Av_, Bv_, Cv_, Dv = np.zeros((nv, nv)), np.zeros((nv, 1)), np.zeros((1, nv)), 0.0
+    else:
+        Av_, Bv_, Cv_, Dv = _controller("Gc_v", Gc_v)
     Ac_, Bc_, Cc_, Dc = _controller("Gc_p", Gc_p)
     check_positive("blocks.Gs", Gs)
     g = 1.0 / check_positive("blocks.Kd", Kd)  # Gs Gf with Gf = 1/(Kd Gs)
@@ -252,6 +360,8 @@ def nested_matrices(
         Avl[:, 1, 3:] += kk[:, None] * Cv_[0][None, :]
         Avl[:, 3:, 1] = -g * Bv_[:, 0]
         Avl[:, 3:, 3:] = Av_
+    if stacked is not None:
+        _add_stacked(stacked, A, B, Avl, kk, g, Gr, Dc, Cc_, iv, ic)
     if scale is None:
         _, (scale, _) = la.matrix_balance(A[0], permute=False, separate=True)
     s = np.asarray(scale, dtype=float)
@@ -262,6 +372,45 @@ def nested_matrices(
     C = C * s
     fixed = np.concatenate([np.linalg.eigvals(Ac_) if nc else np.zeros(0), [0.0]]).astype(complex)
     return NestedMatrices(A=A, B=B, C=C, D=Gr * Dc * 0.0, Av=Avl, scale=s, fixed_poles=fixed)
+
+
+def _add_stacked(
+    K: StackedController,
+    A: np.ndarray,
+    B: np.ndarray,
+    Avl: np.ndarray,
+    kk: np.ndarray,
+    g: float,
+    Gr: float,
+    Dc: float,
+    Cc_: np.ndarray,
+    iv: int,
+    ic: int,
+) -> None:
+    """Add the per-sample velocity controller to the (unscaled) nested and
+    velocity-loop matrices, in place: the same entries as the fixed path."""
+    Ak, Bk, Ck, Dk = K.A, K.B, K.C, K.D
+    nc = A.shape[1] - ic
+    if ic > iv:
+        A[:, iv:ic, 1] = -g * Bk
+        A[:, iv:ic, 3] = -Gr * Dc * Bk
+        A[:, iv:ic, iv:ic] = Ak
+        if nc:
+            A[:, iv:ic, ic:] = Gr * Bk[:, :, None] * Cc_[0][None, None, :]
+        B[:, iv:ic] = Gr * Dc * Bk
+    row = np.zeros((A.shape[0], A.shape[1]))
+    row[:, 1] = -g * Dk
+    row[:, 3] = -Gr * Dc * Dk
+    row[:, iv:ic] = Ck
+    if nc:
+        row[:, ic:] = (Dk * Gr)[:, None] * Cc_[0][None, :]
+    A[:, 1, :] += kk[:, None] * row
+    B[:, 1] += kk * (Dk * Gr * Dc)
+    Avl[:, 1, 1] += -kk * g * Dk
+    if ic > iv:
+        Avl[:, 1, 3:] += kk[:, None] * Ck
+        Avl[:, 3:, 1] = -g * Bk
+        Avl[:, 3:, 3:] = Ak
 
 
 # --------------------------------------------------------------------------- results
@@ -402,8 +551,10 @@ def evaluate(
     ----------
     values : mapping
         Every parameter name -> ``(N,)`` values (``Samples.values``).
-    Gc_v, Gc_p : Zpk, LTI or float
-        Fixed controllers.
+    Gc_v : Zpk, LTI, float or StackedController
+        Velocity controller, fixed or one per sample (see :func:`nested_matrices`).
+    Gc_p : Zpk, LTI or float
+        Fixed position controller.
     Gs, Kd, Gr : float
         Loop blocks (see :class:`flexjoint.analysis.loops.LoopBlocks`); ``Kt`` is a
         sampled parameter.
@@ -449,12 +600,20 @@ def evaluate(
     bands = tuple(float(b) for b in settling_bands)
     if not bands or any(not 0.0 < b < 1.0 for b in bands):
         raise InputError("settling_bands", "must be relative band half-widths in (0, 1)")
-    first = nested_matrices({k: x[:1] for k, x in v.items()}, Gc_v, Gc_p, Gs=Gs, Kd=Kd, Gr=Gr).scale
+    stacked = isinstance(Gc_v, StackedController)
+    if stacked and Gc_v.n != N:
+        raise InputError("Gc_v", f"has {Gc_v.n} controllers for {N} samples")
+
+    def kv(s: int, e: int) -> Any:
+        return Gc_v.take(slice(s, e)) if stacked else Gc_v
+
+    first = nested_matrices({k: x[:1] for k, x in v.items()}, kv(0, 1), Gc_p, Gs=Gs, Kd=Kd, Gr=Gr)
+    first = first.scale
     starts = list(range(0, N, int(chunk)))
 
     def job(s: int) -> tuple:
         part = {k: x[s : s + chunk] for k, x in v.items()}
-        return (part, Gc_v, Gc_p, Gs, Kd, Gr, first, bands, max_horizon, keep_poles)
+        return (part, kv(s, s + chunk), Gc_p, Gs, Kd, Gr, first, bands, max_horizon, keep_poles)
 
     parts: list[dict[str, Any]] = []
     done = 0
