@@ -31,7 +31,7 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -40,7 +40,13 @@ from ..errors import InputError, check_positive
 from ..lti import Zpk
 from .batch import _values
 
-__all__ = ["batch_loop_margins", "default_omega_range", "position_open_loop_response"]
+__all__ = [
+    "batch_loop_margins",
+    "default_omega_range",
+    "margins_from_response",
+    "motor_speed_response",
+    "position_open_loop_response",
+]
 
 #: Frequency grid points per decade for the bracketing.
 POINTS_PER_DECADE = 60
@@ -66,6 +72,34 @@ def _eval_zpk(K: Zpk, s: np.ndarray) -> np.ndarray:
     for p in K.poles:
         out /= s - p
     return out
+
+
+def motor_speed_response(values: Mapping[str, Any], s: np.ndarray) -> np.ndarray:
+    """The motor-speed plant ``Gp(s)`` (torque -> ``qm'``) from its closed form, elementwise.
+
+    Parameters
+    ----------
+    values : mapping
+        ``Jm, Jl, fm, f, K, Kr, d`` -> arrays (or floats) that broadcast with ``s``.
+    s : numpy.ndarray
+        Complex frequencies (``1j * omega``).
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set, motorlink_ss
+    >>> from flexjoint.robustness import UncertainBox
+    >>> p = load_parameter_set("comau_axis1")
+    >>> v = UncertainBox.from_spec(p, 1.0, {"Kt": {"rel": 0.1}}).fill({}, 1)
+    >>> bool(np.isclose(motor_speed_response(v, 2j)[0], motorlink_ss(p, "qm_dot")(2j)))
+    True
+    """
+    Jm, Jl, fm, f, K, Kr, d = (values[k] for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d"))
+    Dl = Jl * s**2 + (f + d) * s + K
+    return s / (Jm * s**2 + fm * s + (K + d * s) * (Jl * s**2 + f * s) / (Kr**2 * Dl))
 
 
 def position_open_loop_response(
@@ -119,10 +153,8 @@ def position_open_loop_response(
     (True, True)
     """
     s = 1j * np.asarray(omega, dtype=float)
-    Jm, Jl, fm, f, K, Kr, d, Kt = (values[k] for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d", "Kt"))
-    Dl = Jl * s**2 + (f + d) * s + K
-    Gp = s / (Jm * s**2 + fm * s + (K + d * s) * (Jl * s**2 + f * s) / (Kr**2 * Dl))
-    F = Kt * _eval_zpk(Kv, s) * Gp
+    Gp = motor_speed_response(values, s)
+    F = values["Kt"] * _eval_zpk(Kv, s) * Gp
     Tv = Gr * F / (1.0 + g * F)
     return _eval_zpk(Kp, s) * Tv / s
 
@@ -235,13 +267,53 @@ def batch_loop_margins(
             )
     W = max(50, int(POINTS_PER_DECADE * math.log10(hi / lo)))
     w = np.logspace(math.log10(lo), math.log10(hi), W)
-    vv = {k: x[:, None] for k, x in v.items()}
-    L = position_open_loop_response(vv, Kv, Kp, w[None, :], g=g, Gr=Gr)  # (N, W)
 
     def at(idx: np.ndarray, ww: np.ndarray) -> np.ndarray:
         return position_open_loop_response(
             {k: x[idx] for k, x in v.items()}, Kv, Kp, ww, g=g, Gr=Gr
         )
+
+    return margins_from_response(at, w, N)
+
+
+def margins_from_response(
+    response: Callable[[np.ndarray, np.ndarray], np.ndarray], omega: np.ndarray, n: int
+) -> dict[str, np.ndarray]:
+    """Margins of ``n`` open loops given by their exact frequency response.
+
+    The core of :func:`batch_loop_margins`, for any batch of SISO loops (e.g.
+    with a controller per sample): crossovers bracketed on the grid ``omega``
+    and refined by bisection on ``response``, definitions as there.
+
+    Parameters
+    ----------
+    response : callable
+        ``response(idx, w)`` -> complex ``L_idx(j w)`` for sample indices
+        ``idx`` and frequencies ``w`` [rad/s] that broadcast together.
+    omega : (W,) array
+        Increasing log-spaced grid [rad/s], ``W >= 3``.
+    n : int
+        Number of loops.
+
+    Returns
+    -------
+    dict
+        As :func:`batch_loop_margins`.
+
+    Examples
+    --------
+    >>> k = np.array([1.0, 4.0])
+    >>> m = margins_from_response(lambda i, w: k[i] / (1j * w * (1j * w + 1)),
+    ...                           np.logspace(-3, 3, 400), 2)
+    >>> np.round(m["phase_margin"], 2).tolist()   # k/(s (s + 1))
+    [51.83, 28.02]
+    """
+    w = np.asarray(omega, dtype=float)
+    if w.ndim != 1 or w.size < 3 or np.any(w <= 0) or np.any(np.diff(w) <= 0):
+        raise InputError("omega", "must be an increasing grid of >= 3 positive frequencies")
+    N, W = int(n), w.size
+    at = response
+    L = at(np.arange(N)[:, None], w[None, :])  # (N, W)
 
     out = {
         "omega_c": np.full(N, np.nan),
