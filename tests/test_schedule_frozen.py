@@ -32,7 +32,8 @@ from flexjoint.study.printed import printed_tf
 P = load_parameter_set("comau_axis1")
 KT = 1.0536  # implied by (4.15), see the default config
 #: The engine against per-sample step_metrics (expm path): measured agreement
-#: ~1e-10 relative on these loops; 1e-8 leaves room for the platform's LAPACK.
+#: ~1e-10 relative against the full interconnection, up to 3.6e-9 against the
+#: minreal_ss-reduced nominal loops (500 inertias); 1e-8 bounds both.
 METRIC_RTOL = 1e-8
 #: Overshoots are compared absolutely: a flat peak (overshoot ~1e-7) is located to
 #: ~1e-11 by both paths (measured), a monotone response reads 0 or round-off ~1e-14.

@@ -102,7 +102,13 @@ MARGINS_METHOD = (
 
 @dataclass(frozen=True)
 class WorstPoint:
-    """The worst point of one metric: its value and where it is."""
+    """The worst point of one metric: its value and where it is.
+
+    Examples
+    --------
+    >>> WorstPoint("link_overshoot", 0.0079, 499, 1647.77, {"Kr": 172.2}).describe()
+    'link_overshoot = 0.0079 at Jl = 1647.77 (Kr = 172.2)'
+    """
 
     metric: str
     value: float
@@ -111,7 +117,7 @@ class WorstPoint:
     params: dict[str, float] = field(default_factory=dict)
 
     def describe(self) -> str:
-        """One line, e.g. ``overshoot = 0.0076 at Jl = 1647.77``."""
+        """One line: the metric, its value, the inertia and the box parameters."""
         where = f"Jl = {self.jl:.6g}"
         extra = {k: v for k, v in self.params.items() if k != "Jl"}
         if extra:
