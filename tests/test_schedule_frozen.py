@@ -221,3 +221,6 @@ def test_frozen_check_bad_inputs_name_the_field(sched):
             sched, box=UncertainBox.from_spec(p, kt, {"Jm": {"rel": 0.1}}), box_jl_points=1
         )
     assert e.value.field == "box_jl_points"
+    with pytest.raises(InputError) as e:
+        frozen_check(sched, [300.0], box=UncertainBox.from_spec(p, kt, {"Jm": {"rel": 0.1}}))
+    assert e.value.field == "jl"

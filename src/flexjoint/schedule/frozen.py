@@ -477,8 +477,8 @@ def frozen_check(
         The scheduled design (:func:`~flexjoint.schedule.design.design_schedule`).
     jl : sequence of float, optional
         Inertias [kg m^2] inside the scheduled range; default
-        ``settings.check_points`` log-spaced over ``settings.range``. Ignored
-        with ``box``.
+        ``settings.check_points`` log-spaced over ``settings.range``. Not with
+        ``box``.
     box : UncertainBox, optional
         Uncertainty over the parameters other than ``Jl`` (e.g.
         ``UncertainBox.from_spec(params, Kt, BOX_WITHOUT_JL)``): every corner at
@@ -494,8 +494,8 @@ def frozen_check(
     Raises
     ------
     InputError
-        ``jl`` outside the scheduled range, a ``box`` that varies ``Jl`` or is
-        not an :class:`UncertainBox`, a bad ``box_jl_points``.
+        ``jl`` outside the scheduled range or given with ``box``, a ``box`` that
+        varies ``Jl`` or is not an :class:`UncertainBox`, a bad ``box_jl_points``.
 
     Examples
     --------
@@ -508,6 +508,8 @@ def frozen_check(
         raise InputError("sched", f"must be a ScheduledDesign, got {type(sched).__name__}")
     t0 = time.perf_counter()
     if box is not None:
+        if jl is not None:
+            raise InputError("jl", "give jl or box (whose inertias are box_jl_points), not both")
         x, values, names = _box_values(sched, box, box_jl_points)
     else:
         x = _inertias(sched, jl)
