@@ -1,4 +1,4 @@
-"""Tests of the machine-checked reproduction of the study, chapters 2–5 (SPEC §2–§9, §12)."""
+"""Tests of the machine-checked reproduction of the study, chapters 2–6 (SPEC §2–§9, §12)."""
 
 from __future__ import annotations
 
@@ -123,7 +123,7 @@ def test_short_horizon_metrics_reproduce_lower_overshoot():
 
 def test_reproduce_bad_arguments_raise(tmp_path):
     with pytest.raises(InputError, match="chapters"):
-        reproduce(tmp_path, chapters=(6,))
+        reproduce(tmp_path, chapters=(7,))
     with pytest.raises(InputError, match="chapters"):
         reproduce(tmp_path, chapters=(5, 5))
     with pytest.raises(InputError, match="progress"):
@@ -155,8 +155,8 @@ STRUCT_RTOL = 0.01
 FAST_POINTS = 2
 
 
-def test_default_chapters_include_5():
-    assert CHAPTERS == (2, 3, 4, 5)
+def test_default_chapters_include_5_and_6():
+    assert CHAPTERS == (2, 3, 4, 5, 6)
     assert inspect.signature(reproduce).parameters["chapters"].default == CHAPTERS
 
 

@@ -14,7 +14,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     """Register the subcommand on ``subparsers`` and return its parser."""
     r = subparsers.add_parser(
         "reproduce",
-        help="re-run the source study's chapters 2-5 claim by claim",
+        help="re-run the source study's chapters 2-6 claim by claim",
         description="Recompute the study's plants, specs, weights, syntheses and closed "
         "loops from physics and write claims.json and report.html.",
     )

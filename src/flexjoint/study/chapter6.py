@@ -359,7 +359,8 @@ def _flexjoint_claims(form: Any, pts: list, form_fm: Any) -> list[Claim]:
     zdet = (
         f"flexjoint's zero {form.zeros[0]:.6g} is set by its weights, not by the plant: "
         "(6.6) is a design's structure, and the study prints no chapter-6 velocity weights; "
-        "chapter 4's (4.13), with the weights of this config, has its zero at -0.8279"
+        "chapter 4's (4.13), with the weights of this config, has its zero at -0.8279 "
+        "(docs/inconsistencies.md#6.6-fixed-zero)"
     )
     out = with_note([zq], note + "; " + zdet)
     poles = sorted(form.poles, key=lambda x: -abs(x))
@@ -372,7 +373,8 @@ def _flexjoint_claims(form: Any, pts: list, form_fm: Any) -> list[Claim]:
         out += with_note(
             [c],
             note + f"; controller gain K/plant gain ({plant_gain:.5g}); a different design "
-            "(other weights and Kc), so the gain differs; both are constant over Jl to "
+            "(other weights and Kc, docs/inconsistencies.md#6.6-fixed-zero), so the gain "
+            "differs; both are constant over Jl to "
             f"{max(spread, 0.0):.1e} (flexjoint) and 0.27 % (print)",
         )
     return out
@@ -456,7 +458,7 @@ def _gp1_claims(Gp1: control.StateSpace) -> tuple[list[Claim], Any, Any]:
             "Gp(1) keeps the plant zeros (s²+220.8s+5.519·10⁴), as this does; the printed "
             "Gp(1) has the zero -0.4 (z_fix of (6.6)) where (6.2) gives -0.396, and a zero "
             "-272.2 where the pair it replaces has ωn = 262.1: it was computed from a "
-            "controller not exactly (6.2) (cause unknown)",
+            "controller not exactly (6.2) (docs/inconsistencies.md#6-gp1-controller)",
             CLOSED_LOOP_RTOL,
         ),
         "_gp1",
@@ -482,7 +484,8 @@ def _gp1_claims(Gp1: control.StateSpace) -> tuple[list[Claim], Any, Any]:
             red_c.reduced,
             "real_root_replacement(computed Gp(1), single, low-frequency gain kept): "
             f"||Gp(1) - Gp,app(1)||inf = {red_c.hinf_error:.3g}, relative "
-            f"{red_c.relative_error:.3g}; differs where the computed Gp(1) does",
+            f"{red_c.relative_error:.3g}; differs where the computed Gp(1) does "
+            "(docs/inconsistencies.md#6-gp1-controller)",
             CLOSED_LOOP_RTOL,
         ),
         "_gp_app1_computed",

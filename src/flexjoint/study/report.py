@@ -59,6 +59,13 @@ HEADLINE = (
     ("5.2–5.3", "robust_in_overshoot"),
     ("5.7", "nested_loop_stable"),
     ("5.6–5.7", "robust_in_rise_time"),
+    ("6.8", "pole_real_1"),
+    ("6.8", "pole_real_1_fm_fitted"),
+    ("6.6", "z_fix_jlmed"),
+    ("6.6", "z_fix_flexjoint"),
+    ("§6", "gain_gp_app1"),
+    ("§6", "rise_time_within_target_jlmin"),
+    ("§6", "rise_time_within_target_jlmax"),
 )
 
 
@@ -186,6 +193,22 @@ def build_figures(outputs: Mapping[int, ChapterOutput]) -> list[tuple[Any, str]]
         if nl is not None:
             pos[f"(4.24) ch4 position, {label}"] = nl.position.T
             pos[f"Fig. 4.20 link angle·Kr, {label}"] = nl.link
+    ch6 = _get(outputs, 6, "chapter6_position_steps")
+    if ch6:
+        figs.append(
+            (
+                step_plot(
+                    ch6,
+                    t_final=STEP_FIGURE_HORIZON,
+                    final_value=1.0,
+                    title="Chapter 6: position loops at Jl,min, Jl,med, Jl,max",
+                ),
+                "Unit-step responses of the chapter-6 position loops on the original plants "
+                "(6.7)-(6.9): the printed velocity controllers with their complex pairs replaced "
+                "by real roots (6.1.1), and the position controllers designed with the weights "
+                "(6.10) on the reduced plants Gp,app (dotted: the unit reference).",
+            )
+        )
     for group, what in ((vel, "velocity loops"), (pos, "position loops and link angle")):
         if group:
             figs.append(
@@ -232,12 +255,13 @@ def build_report(
     """The :class:`~flexjoint.report.Report` of the reproduction.
 
     ``sections``: extra chapter sections (lists of ``(kind, content)`` blocks,
-    e.g. the chapter-5 tables of :func:`flexjoint.study.chapter5.report_section`),
+    e.g. the chapter-5 tables of :func:`flexjoint.study.chapter5.report_section` and the
+    chapter-6 section of :func:`flexjoint.study.chapter6.report_section`),
     placed before the claims table.
     """
     from ..report import Report
 
-    rep = Report("flexjoint — reproduction of the source study, chapters 2–5")
+    rep = Report("flexjoint — reproduction of the source study, chapters 2–6")
     s = claims_summary(claims)
     rep.add_paragraph(
         "Every number below is recomputed from the physical parameters and the study's method "
@@ -306,7 +330,11 @@ def write_outputs(
 ) -> tuple[dict[str, Path], list[str]]:
     """Build figures and report, then write ``claims.json`` and ``report.html`` atomically."""
     figures = build_figures(outputs)
-    sections = [o.systems["chapter5_section"] for n, o in sorted(outputs.items()) if n == 5]
+    sections = [
+        o.systems[f"chapter{n}_section"]
+        for n, o in sorted(outputs.items())
+        if f"chapter{n}_section" in o.systems
+    ]
     rep = build_report(claims, syntheses, figures, timings, sections)
     rep.to_html()  # render fully before anything is written
     paths = {

@@ -1,4 +1,4 @@
-"""Machine-checked reproduction of the source study's chapters 2–5.
+"""Machine-checked reproduction of the source study's chapters 2–6.
 
 :func:`reproduce` recomputes, claim by claim, what the study prints — plants
 from the physical parameters, spec-derived numbers and weights, H∞ synthesis
@@ -15,7 +15,7 @@ Every claim gets one of three statuses: ``reproduced`` (within the tolerance of
 
 Shared pieces (tolerances, records, claim builders) are in :mod:`.common`;
 the chapter work lives in :mod:`.chapter2`, :mod:`.chapter3`,
-:mod:`.chapter4`, :mod:`.chapter5`; the HTML report and figures in
+:mod:`.chapter4`, :mod:`.chapter5`, :mod:`.chapter6`; the HTML report and figures in
 :mod:`.report`.
 
 Examples
@@ -72,7 +72,7 @@ __all__ = [
 ]
 
 #: Chapters :func:`reproduce` can recompute.
-CHAPTERS = (2, 3, 4, 5)
+CHAPTERS = (2, 3, 4, 5, 6)
 
 
 # --------------------------------------------------------------------------- records
@@ -165,14 +165,14 @@ def reproduce(
     chapters: Sequence[int] = CHAPTERS,
     progress: Callable[[str], None] | None = None,
 ) -> Reproduction:
-    """Recompute the study's chapters 2–5 claim by claim; write ``claims.json`` and ``report.html``.
+    """Recompute the study's chapters 2–6 claim by claim; write ``claims.json`` and ``report.html``.
 
     Parameters
     ----------
     out_dir : path-like
         Output directory (created if missing).
     chapters : sequence of int
-        Subset of ``(2, 3, 4, 5)`` (default: all). The spec-derived numbers are always included.
+        Subset of ``(2, 3, 4, 5, 6)`` (default: all). The spec-derived numbers are always included.
     progress : callable(str), optional
         Called with a short message at each stage.
 
@@ -202,7 +202,7 @@ def reproduce(
         raise InputError("out_dir", f"{str(out)!r} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
 
-    from . import chapter2, chapter3, chapter4, chapter5
+    from . import chapter2, chapter3, chapter4, chapter5, chapter6
     from .report import write_outputs
 
     runners = {
@@ -210,6 +210,7 @@ def reproduce(
         3: chapter3.chapter3,
         4: chapter4.chapter4,
         5: chapter5.chapter5,
+        6: chapter6.chapter6,
     }
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
