@@ -396,6 +396,16 @@ def _real_root_velocity() -> dict[str, Any]:
     }
 
 
+def _reduction_text(r: Any) -> str:
+    """The error of a real-root replacement, as measured (with its caveats)."""
+    rel = "undefined" if r.relative_error is None else f"{r.relative_error:.3g}"
+    return (
+        f"||Gc - Gc,rr||inf = {r.hinf_error:.4g}, relative error {rel} ("
+        + "; ".join(r.notes[:2])
+        + ")"
+    )
+
+
 def _blocks() -> LoopBlocks:
     return LoopBlocks(
         Kt=KT_IMPLIED, Kt_note="implied by (4.15) (docs/inconsistencies.md#kt-unknown)"
@@ -426,7 +436,7 @@ def _velocity_claims(rr: dict[str, Any]) -> list[Claim]:
                 [c],
                 f"({ceq}) with its complex pairs replaced by real roots at their natural "
                 f"frequencies (real_root_replacement single, root-locus gain kept): "
-                f"||Gc - Gc,rr||inf = {r.hinf_error:.4g} ({'; '.join(r.notes)[:160]}); velocity "
+                f"{_reduction_text(r)}; velocity "
                 f"loop on {label}, Kt·Gs·Gf = {blocks.loop_gain:g}: {mtxt}; thesis 1 = stable",
             )
     return out
@@ -738,7 +748,8 @@ def report_section(info: dict[str, Any]) -> list[tuple[str, Any]]:
             "poles": ", ".join(f"{p:.5g}" for p in s[tag]["poles"]),
             "flexjoint K/plant gain": info["form"].gains[i] * _params().Jm,
             "flexjoint z": info["form"].zeros[0],
-            "||Gc - Gc,rr||inf (6.1.1)": info["rr"][tag].hinf_error,
+            "6.1.1: stable-part ||Gc - Gc,rr||inf": info["rr"][tag].hinf_error,
+            "6.1.1: relative error": info["rr"][tag].relative_error,
         }
         for i, (tag, _, _, key) in enumerate(INERTIAS)
     ]
