@@ -72,9 +72,9 @@ LAMBDA_FACTOR = 0.1
 #: ``position_remove_pairs_below``), the root-locus gain kept.
 REMOVE_PAIRS_BELOW = 1.0
 #: Kc search of the position controller: bracket and bisection steps in log Kc
-#: (precision 1000^(1/1024), 0.7 %).
-KC_BRACKET = (1.0, 1e3)
-KC_STEPS = 10
+#: (precision 50^(1/256), 1.5 %).
+KC_BRACKET = (10.0, 500.0)
+KC_STEPS = 8
 
 
 def _params():

@@ -262,13 +262,14 @@ def _structure_claims(s: dict[str, dict[str, Any]]) -> list[Claim]:
     return out
 
 
-def _flexjoint_designs(fm: float | None = None) -> tuple[Any, list]:
+def _flexjoint_designs(fm: float | None = None, tags: tuple[str, ...] = ()) -> tuple[Any, list]:
     """flexjoint's velocity designs (default config) at the three poses and their form.
 
     The first two steps of :func:`flexjoint.schedule.design.design_schedule`
     (the design job's velocity loop at each inertia, then
     :func:`~flexjoint.schedule.standard_form.fit_standard_form`); the position
-    step is not needed here. ``fm`` replaces the motor friction of the config.
+    step is not needed here. ``fm`` replaces the motor friction of the config;
+    ``tags`` (default all) selects poses.
     """
     from ..design.config import default_config
     from ..design.job import design_velocity
@@ -277,7 +278,9 @@ def _flexjoint_designs(fm: float | None = None) -> tuple[Any, list]:
     cfg = default_config()
     base = cfg.params if fm is None else dataclasses.replace(cfg.params, fm=fm)
     pts, pairs = [], []
-    for _, _, _, key in INERTIAS:
+    for tag, _, _, key in INERTIAS:
+        if tags and tag not in tags:
+            continue
         p = dataclasses.replace(base, Jl=_jl(key))
         d = design_velocity(dataclasses.replace(cfg, params=p))
         pts.append(d)
@@ -295,8 +298,8 @@ def _flexjoint_claims(form: Any, pts: list, form_fm: Any) -> list[Claim]:
         f"post-processing fast pole 800, Kc = {pts[0].kc:g}) at the three poses, the standard "
         "form measured by fit_standard_form (plant inverse of the physics plant divided out "
         f"to 1e-4); K (loop) = {[round(x, 1) for x in g]}, spread {spread:.2e}; the same "
-        f"designs with the print-consistent fm = {print_consistent_fm():.6g} give the zero "
-        f"{form_fm.zeros[0]:.6g} (the zero does not follow the plant's real pole)"
+        f"design at Jl,med with the print-consistent fm = {print_consistent_fm():.6g} gives "
+        f"the zero {form_fm.zeros[0]:.6g} (the zero does not follow the plant's real pole)"
     )
     zq = compare_printed(printed_claim("6.6", "z_fix"), form.zeros[0])
     zq = dataclasses.replace(zq, quantity="z_fix_flexjoint")
@@ -545,7 +548,7 @@ def chapter6() -> ChapterOutput:
     out.claims += _structure_claims(s)
     form, pts = _flexjoint_designs()
     try:
-        form_fm, _ = _flexjoint_designs(print_consistent_fm())
+        form_fm, _ = _flexjoint_designs(print_consistent_fm(), ("jlmed",))
     except FlexjointError:
         form_fm = form
     out.claims += _flexjoint_claims(form, pts, form_fm)
