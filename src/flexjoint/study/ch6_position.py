@@ -271,6 +271,15 @@ def _position_design(
                     )
                 elif suffix == "":
                     printed_rows[vsuf] = cl
+                if vsuf == "_exact_velocity":
+                    cl = explain(
+                        cl,
+                        "6.1.1-exact-velocity",
+                        "the position controller was designed on the loop with the real-root "
+                        "velocity controller (6.1.1), as the study's are; with the exact printed "
+                        "velocity controller the loop is slower at this inertia",
+                        only=lambda x: x.quantity.startswith("rise_time_within_target"),
+                    )
                 out += cl
     for row in info["rows"]:
         row.pop("text")

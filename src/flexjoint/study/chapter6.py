@@ -309,7 +309,7 @@ def _flexjoint_claims(form: Any, pts: list, form_fm: Any) -> list[Claim]:
         "chapter 4's (4.13), with the weights of this config, has its zero at -0.8279 "
         "(docs/inconsistencies.md#6.6-fixed-zero)"
     )
-    out = with_note([zq], note + "; " + zdet)
+    out = explain(with_note([zq], note), "6.6-fixed-zero", zdet)
     poles = sorted(form.poles, key=lambda x: -abs(x))
     for q, val in (("p1_fix", poles[0]), ("p2_fix", poles[1])):
         c = compare_printed(printed_claim("6.6", q), val)
@@ -317,12 +317,11 @@ def _flexjoint_claims(form: Any, pts: list, form_fm: Any) -> list[Claim]:
     for (_tag, _, ceq, _), K in zip(INERTIAS, g, strict=True):
         pf = printed_factored(ceq)
         c = compare(ceq, "gain_flexjoint", pf.gain, float(K / plant_gain), "", pf.gain_rtol)
-        out += with_note(
-            [c],
-            note + f"; controller gain K/plant gain ({plant_gain:.5g}); a different design "
-            "(other weights and Kc, docs/inconsistencies.md#6.6-fixed-zero), so the gain "
-            "differs; both are constant over Jl to "
-            f"{max(spread, 0.0):.1e} (flexjoint) and 0.27 % (print)",
+        out += explain(
+            with_note([c], note + f"; controller gain K/plant gain ({plant_gain:.5g})"),
+            "6.6-fixed-zero",
+            "a different design (other weights and Kc), so the gain differs; both are "
+            f"constant over Jl, to {max(spread, 0.0):.1e} (flexjoint) and 0.27 % (print)",
         )
     return out
 
@@ -399,20 +398,24 @@ def _gp1_claims(Gp1: control.StateSpace) -> tuple[list[Claim], Any, Any]:
     """Gp(1) and Gp,app(1): computed vs printed, and the printed reduction reproduced."""
     out: list[Claim] = []
     P1, Papp = printed_factored("§6", "Gp1"), printed_factored("§6", "Gp_app1")
-    out += suffixed(
-        tf_claims(
-            "§6",
-            P1,
-            Gp1,
-            "T_v/s at Jl,min: printed (6.2) with its pairs replaced by real roots (root-locus "
-            f"gain kept) on the printed plant (6.7), Kt·Gs·Gf = {KT_IMPLIED:g}; the printed "
-            "Gp(1) keeps the plant zeros (s²+220.8s+5.519·10⁴), as this does; the printed "
-            "Gp(1) has the zero -0.4 (z_fix of (6.6)) where (6.2) gives -0.396, and a zero "
-            "-272.2 where the pair it replaces has ωn = 262.1: it was computed from a "
-            "controller not exactly (6.2) (docs/inconsistencies.md#6-gp1-controller)",
-            CLOSED_LOOP_RTOL,
+    out += explain(
+        suffixed(
+            tf_claims(
+                "§6",
+                P1,
+                Gp1,
+                "T_v/s at Jl,min: printed (6.2) with its pairs replaced by real roots (root-locus "
+                f"gain kept) on the printed plant (6.7), Kt·Gs·Gf = {KT_IMPLIED:g}; the printed "
+                "Gp(1) keeps the plant zeros (s²+220.8s+5.519·10⁴), as this does; the printed "
+                "Gp(1) has the zero -0.4 (z_fix of (6.6)) where (6.2) gives -0.396, and a zero "
+                "-272.2 where the pair it replaces has ωn = 262.1: it was computed from a "
+                "controller not exactly (6.2) (docs/inconsistencies.md#6-gp1-controller)",
+                CLOSED_LOOP_RTOL,
+            ),
+            "_gp1",
         ),
-        "_gp1",
+        "6-gp1-controller",
+        "the print's zero -0.4 is the z_fix of (6.6): Gp(1) was built with the standard form",
     )
     red_p = real_root_replacement(printed_tf("§6", "Gp1"), form="single", keep="low")
     out += suffixed(
@@ -428,18 +431,22 @@ def _gp1_claims(Gp1: control.StateSpace) -> tuple[list[Claim], Any, Any]:
     )
     Gm = reduced_factored(Gp1).zpk.to_ss()
     red_c = real_root_replacement(Gm, form="single", keep="low")
-    out += suffixed(
-        tf_claims(
-            "§6",
-            Papp,
-            red_c.reduced,
-            "real_root_replacement(computed Gp(1), single, low-frequency gain kept): "
-            f"||Gp(1) - Gp,app(1)||inf = {red_c.hinf_error:.3g}, relative "
-            f"{red_c.relative_error:.3g}; differs where the computed Gp(1) does "
-            "(docs/inconsistencies.md#6-gp1-controller)",
-            CLOSED_LOOP_RTOL,
+    out += explain(
+        suffixed(
+            tf_claims(
+                "§6",
+                Papp,
+                red_c.reduced,
+                "real_root_replacement(computed Gp(1), single, low-frequency gain kept): "
+                f"||Gp(1) - Gp,app(1)||inf = {red_c.hinf_error:.3g}, relative "
+                f"{red_c.relative_error:.3g}; differs where the computed Gp(1) does "
+                "(docs/inconsistencies.md#6-gp1-controller)",
+                CLOSED_LOOP_RTOL,
+            ),
+            "_gp_app1_computed",
         ),
-        "_gp_app1_computed",
+        "6-gp1-controller",
+        "the reduction inherits the computed Gp(1)'s differences",
     )
     return out, red_p, red_c
 
