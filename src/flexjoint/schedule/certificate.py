@@ -33,7 +33,7 @@ import numpy as np
 
 from .lmi import Normalised, solve_lmis
 from .lpv import AffineLPV
-from .recheck import Recheck, decay_and_cond, recheck
+from .recheck import RECHECK_POINTS, Recheck, decay_and_cond, recheck
 
 __all__ = [
     "MONOTONE_RTOL",
@@ -173,10 +173,10 @@ class GainCurve:
         )
 
 
-def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertificate:
+def _certificate(lpv: AffineLPV, rate: float, common: bool, grid: int = 0) -> StabilityCertificate:
     t0 = time.perf_counter()
     nz = Normalised(lpv)
-    status, Q0, Q1, _ = solve_lmis(nz, rate, common=common, gain=False)
+    status, Q0, Q1, _ = solve_lmis(nz, rate, common=common, gain=False, grid=grid)
     kind = "common" if common else "rate"
     rate = float("inf") if common else float(rate)
     if Q0 is None:
@@ -185,7 +185,10 @@ def _certificate(lpv: AffineLPV, rate: float, common: bool) -> StabilityCertific
             time.perf_counter() - t0,
         )  # fmt: skip
     P0, P1 = nz.original(Q0, Q1)
-    chk = recheck(lpv, P0, P1, 0.0 if common else rate)
+    # a gridded P(p) may curve between the solver's points: re-check on a grid
+    # fine enough for the curvature gap (h^2/4) to fall below the solver's margin
+    npts = RECHECK_POINTS * max(1, grid)
+    chk = recheck(lpv, P0, P1, 0.0 if common else rate, npoints=npts)
     decay, cond = decay_and_cond(lpv, P0, P1, 0.0 if common else rate, nz.t)
     return StabilityCertificate(
         kind, rate, chk.passed, status, P0, P1, decay, cond, chk, time.perf_counter() - t0
@@ -220,7 +223,7 @@ def quadratic_stability(lpv: AffineLPV) -> StabilityCertificate:
     return _certificate(lpv, 0.0, True)
 
 
-def rate_certificate(lpv: AffineLPV, rate: float) -> StabilityCertificate:
+def rate_certificate(lpv: AffineLPV, rate: float, grid: int = 0) -> StabilityCertificate:
     """An affine Lyapunov function ``P(p) = P0 + p P1`` for ``|p'| <= rate``.
 
     Conditions (see the module docstring): ``P(p_i) > 0``,
@@ -232,6 +235,11 @@ def rate_certificate(lpv: AffineLPV, rate: float) -> StabilityCertificate:
     lpv : AffineLPV
     rate : float
         Bound on ``|dp/dt|`` (units of ``p`` per second), ``>= 0``.
+    grid : int
+        0: the conditions at the vertices with multi-convexity. ``>= 2``: at
+        ``grid`` evenly spaced ``p`` with a bounded negative curvature instead
+        (:func:`~flexjoint.schedule.lmi.solve_lmis`): less conservative when
+        multi-convexity is infeasible; the re-check covers the gaps.
 
     Returns
     -------
@@ -245,7 +253,7 @@ def rate_certificate(lpv: AffineLPV, rate: float) -> StabilityCertificate:
     """
     from ..errors import check_positive
 
-    return _certificate(lpv, check_positive("rate", rate, allow_zero=True), False)
+    return _certificate(lpv, check_positive("rate", rate, allow_zero=True), False, int(grid))
 
 
 def max_certified_rate(
@@ -253,6 +261,7 @@ def max_certified_rate(
     rate_max: float | None = None,
     rtol: float = RATE_RTOL,
     rate_min: float | None = None,
+    grid: int = 0,
 ) -> RateResult:
     """The largest ``|p'|`` for which :func:`rate_certificate` certifies stability.
 
@@ -269,6 +278,8 @@ def max_certified_rate(
         (the range crossed in one characteristic time of the fastest mode).
     rtol : float
         Relative width of the final bracket, ``> 0``.
+    grid : int
+        Passed to :func:`rate_certificate`.
 
     Returns
     -------
@@ -305,16 +316,16 @@ def max_certified_rate(
     common = quadratic_stability(lpv)
     if common.certified:
         return done(float("inf"), common, (float("inf"), float("inf")), 1)
-    c_hi = rate_certificate(lpv, hi)
+    c_hi = rate_certificate(lpv, hi, grid)
     if c_hi.certified:
         return done(hi, c_hi, (hi, float("inf")), 2)
-    c_lo = rate_certificate(lpv, lo)
+    c_lo = rate_certificate(lpv, lo, grid)
     if not c_lo.certified:
         return done(0.0, c_lo, (0.0, lo), 3)
     solves = 3
     while hi / lo > 1.0 + rtol:
         mid = float(np.sqrt(lo * hi))
-        c = rate_certificate(lpv, mid)
+        c = rate_certificate(lpv, mid, grid)
         solves += 1
         if c.certified:
             lo, c_lo = mid, c
@@ -406,6 +417,6 @@ def l2_gain_curve(lpv: AffineLPV, rates, npoints: int = 25) -> GainCurve:
     gammas = np.minimum.accumulate(own[::-1])[::-1]  # a larger rate's certificate covers
     borrowed = ~np.isfinite(own) & np.isfinite(gammas)
     fp = lpv.grid(npoints)
-    fh = np.array([hinf_norm(lpv.at(p, as_ss=True))[0] for p in fp])
+    fh = np.array([hinf_norm(lpv.at(p, as_ss=True)).value for p in fp])
     dt = time.perf_counter() - t0
     return GainCurve(rates, gammas, certs, fp, fh, bool(ok), dt, borrowed)

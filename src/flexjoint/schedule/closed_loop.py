@@ -55,6 +55,7 @@ from .standard_form import AffineController, StandardForm, motorlink_affine
 
 __all__ = [
     "CURVE_FRACTIONS",
+    "RATE_GRID",
     "ScheduleCertificate",
     "ScheduledLoop",
     "certify_schedule",
@@ -64,6 +65,11 @@ __all__ = [
 #: Rates of the L2-gain curve of :func:`certify_schedule`, as fractions of the
 #: certified rate (0: frozen ``p`` with one affine ``P(p)``).
 CURVE_FRACTIONS = (0.0, 0.25, 0.5, 1.0)
+#: ``p`` points of the rate LMIs: with multi-convexity at the two vertices alone
+#: Clarabel fails (NumericalError at every tolerance) on the 12-state loop of the
+#: default design; 17 points with a bounded curvature are solved (re-checked on
+#: 64 x 17 points).
+RATE_GRID = 17
 _PLANT_STATES = ("delta", "qm_dot", "q_dot", "qm")
 
 
@@ -185,9 +191,7 @@ class ScheduledLoop:
         """The cut-open loop at ``p`` as :class:`flexjoint.simulate.loop.LoopMatrices`
         (``w = [r, tau_l]``, ``y = [qm, qm', Kr q]``)."""
         A, B, C, D = self.open.at(p)
-        return LoopMatrices(
-            Ax=A, Bw=B[:, :2], bu=B[:, 2], U=C[0], V=D[0, :2], Cy=C[1:], n_plant=4
-        )
+        return LoopMatrices(Ax=A, Bw=B[:, :2], bu=B[:, 2], U=C[0], V=D[0, :2], Cy=C[1:], n_plant=4)
 
 
 def _plant_at(params: MotorLinkParams, p: float) -> SimpleNamespace:
@@ -252,8 +256,8 @@ def scheduled_loop(sched: Any) -> ScheduledLoop:
         D[0, :2] = lp.V
         return SimpleNamespace(A=lp.Ax, B=np.column_stack([lp.Bw, lp.bu]), C=C, D=D)
 
-    names = _PLANT_STATES + tuple(f"xp{i}" for i in range(nkp)) + tuple(
-        f"xv{i}" for i in range(nkv)
+    names = (
+        _PLANT_STATES + tuple(f"xp{i}" for i in range(nkp)) + tuple(f"xv{i}" for i in range(nkv))
     )
     lpv = from_frozen(frozen, 1.0 / hi, 1.0 / lo, state_names=names)
     return ScheduledLoop(lpv, params, blocks, (lo, hi), form, dev, Kaff)
@@ -345,9 +349,7 @@ class ScheduleCertificate:
                 f"  frozen H-inf norms of tau_l -> Kr q: {g.frozen_hinf.min():.5g} .. "
                 f"{g.frozen_max:.5g} rad/(N m) (lower bound of every L2 gain)"
             )
-        out.append(
-            "times: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items())
-        )
+        out.append("times: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.seconds.items()))
         return out
 
 
@@ -356,6 +358,8 @@ def certify_schedule(
     *,
     rate_max: float | None = None,
     curve: tuple[float, ...] = CURVE_FRACTIONS,
+    grid: int = RATE_GRID,
+    rtol: float = 0.1,
     loop: ScheduledLoop | None = None,
 ) -> ScheduleCertificate:
     """The moving-inertia certificate of a scheduled design.
@@ -381,6 +385,11 @@ def certify_schedule(
     curve : tuple of float
         Fractions of the certified rate for the gain curve (with ``any rate``:
         the common-``P`` gain only); empty: no gain curve.
+    grid : int
+        ``p`` points of the rate LMIs (:func:`~flexjoint.schedule.certificate.rate_certificate`;
+        0: vertices with multi-convexity, infeasible or unsolvable on this loop).
+    rtol : float
+        Relative width of the final rate bracket.
     loop : ScheduledLoop, optional
         The affine loop if already built (:func:`scheduled_loop`).
 
@@ -409,7 +418,7 @@ def certify_schedule(
         p_rate = float("inf")
     else:
         t0 = time.perf_counter()
-        rate = max_certified_rate(stab, rate_max=rate_max)
+        rate = max_certified_rate(stab, rate_max=rate_max, rtol=rtol, grid=grid)
         sec["rate bisection"] = time.perf_counter() - t0
         p_rate = rate.rate
     gains = None

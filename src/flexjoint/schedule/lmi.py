@@ -101,7 +101,7 @@ class Normalised:
         return 0.5 * (P0 + P0.T), 0.5 * (P1 + P1.T)
 
 
-def solve_lmis(nz: Normalised, rate: float, *, common: bool, gain: bool):
+def solve_lmis(nz: Normalised, rate: float, *, common: bool, gain: bool, grid: int = 0):
     """Solve the LMIs of :mod:`.certificate` on ``nz``.
 
     Parameters
@@ -113,6 +113,12 @@ def solve_lmis(nz: Normalised, rate: float, *, common: bool, gain: bool):
         One ``P`` (``P1 = 0``, any rate).
     gain : bool
         Bounded-real LMI (minimise gamma) instead of stability (minimise kappa).
+    grid : int
+        Stability with ``P(p)`` (not common, not gain) only: ``>= 2`` imposes the
+        LMIs at ``grid`` evenly spaced ``th`` instead of the two vertices and
+        relaxes multi-convexity to a bounded curvature, ``th^2`` coefficient
+        ``>= -(2/h^2) I`` (``h`` the grid step): between two grid points the block
+        then exceeds its chord (``<= -I``) by at most ``I/2``. 0: the vertices.
 
     Returns
     -------
@@ -137,7 +143,9 @@ def solve_lmis(nz: Normalised, rate: float, *, common: bool, gain: bool):
     obj = cp.Variable()
     cons = []
     sym = lambda M: 0.5 * (M + M.T)  # noqa: E731
-    for th in (-1.0, 1.0):
+    gridded = grid >= 2 and not common and not gain
+    thetas = np.linspace(-1.0, 1.0, grid) if gridded else (-1.0, 1.0)
+    for th in thetas:
         A = nz.Ac + th * nz.Ad
         Q = Q0 + th * Q1
         signs = (0.0,) if common or r == 0 else (-1.0, 1.0)  # no duplicate LMIs
@@ -159,13 +167,14 @@ def solve_lmis(nz: Normalised, rate: float, *, common: bool, gain: bool):
             continue  # P is the same at both vertices: no duplicate constraints
         if gain:
             cons += [Q >> STRICT_MARGIN * I, Q << GAIN_P_BOUND * I]
-        else:
+        elif not gridded or abs(th) == 1.0:  # P(th) is affine: the ends suffice
             cons += [Q >> I, Q << obj * I]
     if not common:
         M2 = nz.Ad.T @ Q1 + Q1 @ nz.Ad
         if gain and m and np.any(nz.Bd):
             M2 = cp.bmat([[M2, Q1 @ nz.Bd], [nz.Bd.T @ Q1, np.zeros((m, m))]])
-        cons.append(sym(M2) >> 0)
+        h = 2.0 / (grid - 1) if gridded else 0.0
+        cons.append(sym(M2) >> (-(2.0 / h**2) * I if gridded else 0))
     prob = cp.Problem(cp.Minimize(obj), cons)
     status = "not solved"
     for rung, opts in enumerate(SOLVER_LADDER):

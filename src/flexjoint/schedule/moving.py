@@ -225,9 +225,10 @@ class MovingRun:
         ]
         for name, m in (("position", self.motor_metrics), ("link", self.link_metrics)):
             if m is not None:
+                ts = m.settling_times.get(0.02, math.nan)
                 out.append(
                     f"  {name}: overshoot {100 * m.overshoot:.4g} %, rise time "
-                    f"{m.rise_time:.4g} s, settling (2 %) {m.settling_times.get(0.02, math.nan):.4g} s"
+                    f"{m.rise_time:.4g} s, settling (2 %) {ts:.4g} s"
                 )
         if self.ramp:
             out.append(
@@ -276,7 +277,9 @@ def _state_scale(lp_closed, p_values, w: np.ndarray, duration: float, ramp: bool
     return np.maximum(peaks, 1e-9 * big)
 
 
-def _step_metrics(f: Callable[[float], float], t: np.ndarray, y: np.ndarray, yf: float) -> StepMetrics:
+def _step_metrics(
+    f: Callable[[float], float], t: np.ndarray, y: np.ndarray, yf: float
+) -> StepMetrics:
     r = y / yf
     ref = refine_on_grid(lambda x: f(x) / yf, t, r, (0.05, 0.02))
     ov = ref.overshoot
@@ -302,6 +305,7 @@ def simulate_moving(
     duration: float = 2.0,
     torque_limit: float = 25.0,
     rtol: float = 1e-10,
+    t_eval: np.ndarray | None = None,
     loop: ScheduledLoop | None = None,
 ) -> MovingRun:
     """The saturated scheduled nested loop with ``Jl(t)`` moving (module docstring).
@@ -322,6 +326,8 @@ def simulate_moving(
         ``|um| <= torque_limit`` [N m], ``> 0`` (``inf``: no saturation).
     rtol : float
         Relative tolerance of DOP853, in ``[1e-13, 1e-3]``.
+    t_eval : array, optional
+        Extra output times in ``[0, duration]`` (added to the output grid).
     loop : ScheduledLoop, optional
         The affine loop if already built.
 
@@ -420,7 +426,9 @@ def simulate_moving(
             )  # fmt: skip
             nfev += sol.nfev
             if sol.status < 0:
-                raise FlexjointError(f"moving-inertia run: integration failed at t = {t:g} s ({sol.message})")
+                raise FlexjointError(
+                    f"moving-inertia run: integration failed at t = {t:g} s ({sol.message})"
+                )
             t_new = float(sol.t[-1])
             segs.append((t, t_new, sol.sol, mode))
             t_steps.append(sol.t)
@@ -452,9 +460,11 @@ def simulate_moving(
         k = int(np.clip(np.searchsorted(seg_starts, tq, side="right") - 1, 0, len(segs) - 1))
         return segs[k][3]
 
+    extra_t = [] if t_eval is None else [np.asarray(t_eval, float).ravel()]
     tt = np.unique(
-        np.concatenate([*t_steps, np.linspace(0.0, t_last, OUTPUT_POINTS), switch])
+        np.concatenate([*t_steps, np.linspace(0.0, t_last, OUTPUT_POINTS), switch, *extra_t])
     )
+    tt = tt[(tt >= 0.0) & (tt <= t_last)]
     X = np.array([state(tq) for tq in tt])
     jl = np.array([Jf(tq) for tq in tt])
     pv = 1.0 / jl
@@ -496,7 +506,9 @@ def simulate_moving(
             "error_linear": e_lin,
         }
         settled = bool(bounded and abs(err[-1] - e_lin) <= SETTLE_BAND * abs(e_lin))
-    dp = np.abs(np.diff(pv) / np.maximum(np.diff(tt), 1e-300))
+    # |p'| = |Jl'| / Jl^2: the secant of Jl (exact on linear pieces) over the
+    # smaller end's Jl^2 (an upper estimate of the interval's largest |p'|)
+    dp = np.abs(np.diff(jl)) / np.maximum(np.diff(tt), 1e-300) / np.minimum(jl[:-1], jl[1:]) ** 2
     return MovingRun(
         t=tt,
         r=rr,

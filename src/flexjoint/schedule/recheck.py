@@ -62,9 +62,10 @@ class Recheck:
         to solver accuracy.
     bound : float
         A bound on the normalised largest eigenvalue over the WHOLE interval:
-        ``lmi_max_rel + max(0, -multiconvex_rel) (p_hi - p_lo)^2 / 4`` (a
-        quadratic ``x^T M(p) x`` with curvature ``>= -c`` exceeds its chord by
-        at most ``c (p - p_lo)(p_hi - p)``). ``passed`` requires it ``< 0``.
+        ``lmi_max_rel + max(0, -multiconvex_rel) h^2 / 4`` with ``h`` the grid
+        step (a quadratic ``x^T M(p) x`` with curvature ``>= -c`` exceeds its
+        chord between neighbouring grid points ``a, b`` by at most
+        ``c (p - a)(b - p) <= c h^2 / 4``). ``passed`` requires it ``< 0``.
     worst_p : float
         Where ``lmi_max_rel`` is attained.
     npoints : int
@@ -207,7 +208,10 @@ def recheck(
         M2[:n, n : n + m] = P1 @ lpv.B1
         M2[n : n + m, :n] = (P1 @ lpv.B1).T
     mc = float(_eig_scaled(0.5 * (M2 + M2.T), sM)[0])
-    bound = lmi_rel + max(0.0, -mc) * (lpv.p_hi - lpv.p_lo) ** 2 / 4.0
+    # between two neighbouring grid points the block exceeds its chord (<= the
+    # larger end value) by at most c h^2 / 4, h the grid step
+    h = (lpv.p_hi - lpv.p_lo) / (len(grid) - 1)
+    bound = lmi_rel + max(0.0, -mc) * h**2 / 4.0
     passed = bound < -RECHECK_MARGIN and p_rel > RECHECK_MARGIN
     return Recheck(
         bool(passed), lmi_max, lmi_rel, p_min, p_rel, mc, bound, worst, len(grid),
