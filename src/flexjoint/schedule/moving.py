@@ -46,6 +46,8 @@ __all__ = [
 #: The run counts as bounded while every state stays below this multiple of its
 #: peak in the unsaturated frozen responses (and finite).
 BOUND_FACTOR = 1e3
+#: Length of the frozen responses that set the state scales [s].
+SCALE_WINDOW = 5.0
 #: Largest number of saturation switchings of one run (more: chattering).
 MAX_SWITCHINGS = 10_000
 #: Points of the uniform output grid added to the solver's own steps.
@@ -259,9 +261,11 @@ def _profile(jl_profile: Any, lo: float, hi: float, duration: float) -> JlProfil
 
 
 def _state_scale(lp_closed, p_values, w: np.ndarray, duration: float, ramp: bool) -> np.ndarray:
-    """Per-state peak of the unsaturated frozen responses (the atol scale)."""
+    """Per-state peak of the unsaturated frozen responses (the atol scale), sampled
+    at 0.2 / max|eig| or finer so that no transient is missed."""
     peaks = np.zeros(lp_closed.nstates)
-    ts = np.linspace(0.0, duration, 401)
+    rho = max(float(np.max(np.abs(np.linalg.eigvals(lp_closed.at(p)[0])))) for p in p_values)
+    ts = np.linspace(0.0, duration, max(401, math.ceil(duration * rho / 0.2) + 1))
     for p in p_values:
         A, B, _, _ = lp_closed.at(p)
         n = A.shape[0]
@@ -367,7 +371,9 @@ def simulate_moving(
     w0 = np.array([amp, 0.0]) if reference == "step" else np.array([0.0, amp])
     n = o.nstates
     Jf = lambda t: float(prof.fn(t))  # noqa: E731
-    scale = _state_scale(cl, (1.0 / Jf(0.0), 1.0 / Jf(T)), w0, T, reference == "ramp")
+    # frozen responses at the range's ends and middle, and where the run starts and ends
+    ps = (1.0 / Jf(0.0), 1.0 / Jf(T), 1.0 / lo, 1.0 / hi, 1.0 / math.sqrt(lo * hi))
+    scale = _state_scale(cl, ps, w0, min(T, SCALE_WINDOW), reference == "ramp")
     atol = rtol * scale
     # mode 0: linear loop; modes +-1: um = +-L on the open loop
     A0c, A1c, Br0, Br1 = cl.A0, cl.A1, cl.B0[:, 0], cl.B1[:, 0]
@@ -477,11 +483,8 @@ def simulate_moving(
     Cqm, Clink = o.C0[1], o.C0[3]  # constant rows (qm, Kr q)
     qm, link = X @ Cqm, X @ Clink
     t_sat = sum(b - a for a, b, _, m in segs if m != 0)
-    bounded = bool(
-        t_last >= T * (1 - 1e-12)
-        and np.all(np.isfinite(X))
-        and np.all(np.abs(X) <= BOUND_FACTOR * scale[None, :])
-    )
+    ratio = float(np.max(np.abs(X) / scale[None, :])) if np.all(np.isfinite(X)) else math.inf
+    bounded = bool(t_last >= T * (1 - 1e-12) and ratio <= BOUND_FACTOR)
     motor = linkm = None
     ramp: dict[str, float] = {}
     Af, Bf, Cf, _ = cl.at(1.0 / Jf(T))
@@ -533,4 +536,5 @@ def simulate_moving(
         nfev=int(nfev),
         seconds=time.perf_counter() - t_start,
         profile=prof.description,
+        extra={"state_ratio": ratio, "t_end": float(t_last)},
     )
