@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
-from types import SimpleNamespace as NS
-
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from flexjoint.design.config import default_config
 from flexjoint.errors import InputError
-from flexjoint.schedule.closed_loop import certify_schedule, scheduled_loop
-from flexjoint.schedule.design import JL_STUDY, ScheduledDesign, ScheduleSettings
+from flexjoint.schedule.closed_loop import certify_schedule, demo_schedule, scheduled_loop
+from flexjoint.schedule.design import JL_STUDY, ScheduledDesign
 from flexjoint.schedule.standard_form import StandardForm
 from flexjoint.simulate.loop import NestedControllers, linear_loop
-from flexjoint.zpk import Zpk
 
 JMIN, JMAX = JL_STUDY[0], JL_STUDY[-1]
 #: Frozen inertias of the comparisons: the ends, interior points, the middle pose.
@@ -31,18 +27,9 @@ FR_RTOL = 1e-8
 FR_ATOL = 1e-12
 
 
-def toy_schedule(gains=(20857.268835454208, 20857.402633628528), jl=(JMIN, JMAX)):
-    """The default design's schedule with a gain table of the given points (the
-    numbers printed by ``design_schedule(None)``), without running the design."""
-    cfg = default_config()
-    form = StandardForm((-0.6894384859684038,), (-800.0, -0.2439, 0.0), jl, gains)
-    K = Zpk(
-        22496.46889309233,
-        [-28.008885837643124, -771.5339167751503],
-        [-150.81882501625523 - 158.62430904298515j, -150.81882501625523 + 158.62430904298515j,
-         -777.084412645389],
-    )  # fmt: skip
-    return ScheduledDesign(cfg, ScheduleSettings(grid=jl), (), form, NS(controller=K))
+def toy_schedule(gains=None, jl=None):
+    """The default design's schedule from its printed numbers, without running the design."""
+    return demo_schedule(jl, gains)
 
 
 @pytest.fixture(scope="module")

@@ -9,12 +9,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from flexjoint.errors import InputError
-from flexjoint.schedule.closed_loop import scheduled_loop
+from flexjoint.schedule.closed_loop import demo_schedule, scheduled_loop
+from flexjoint.schedule.design import JL_STUDY
 from flexjoint.schedule.moving import JlProfile, ramp_profile, simulate_moving
 from flexjoint.simulate.loop import NestedControllers
 from flexjoint.simulate.nested import SimulationSettings, simulate_nested
-from test_schedule_closed_loop import JMAX, JMIN, toy_schedule
 
+JMIN, JMAX = JL_STUDY[0], JL_STUDY[-1]
 #: The moving run (DOP853, rtol 1e-10, events at the switchings) and the exact
 #: piecewise-LTI simulation (matrix exponentials, switchings to round-off) agree
 #: to the integration tolerance: measured 1e-9 rad on qm (peak 2 rad) and ~1e-9 s
@@ -28,7 +29,7 @@ SWITCH_ATOL = 1e-8  # s
 
 @pytest.fixture(scope="module")
 def toy():
-    return toy_schedule()
+    return demo_schedule()
 
 
 @pytest.fixture(scope="module")

@@ -59,18 +59,68 @@ __all__ = [
     "ScheduleCertificate",
     "ScheduledLoop",
     "certify_schedule",
+    "demo_schedule",
     "scheduled_loop",
 ]
 
 #: Rates of the L2-gain curve of :func:`certify_schedule`, as fractions of the
 #: certified rate (0: frozen ``p`` with one affine ``P(p)``).
 CURVE_FRACTIONS = (0.0, 0.25, 0.5, 1.0)
+#: The default design's schedule as ``design_schedule(None)`` prints it (for
+#: :func:`demo_schedule`): the gain table at the study's three poses, the fixed
+#: roots of the standard form, the position controller (Kc included).
+_DEMO_GAINS = (20857.268835454208, 20857.291917900904, 20857.402633628528)
+_DEMO_FORM = ((-0.6894384859684038,), (-800.0, -0.2439, 0.0))
+_DEMO_POSITION = (
+    22496.46889309233,
+    (-28.008885837643124, -771.5339167751503),
+    (-150.81882501625523 - 158.62430904298515j, -150.81882501625523 + 158.62430904298515j,
+     -777.084412645389),
+)  # fmt: skip
 #: ``p`` points of the rate LMIs: with multi-convexity at the two vertices alone
 #: Clarabel fails (NumericalError at every tolerance) on the 12-state loop of the
 #: default design; 17 points with a bounded curvature are solved (re-checked on
 #: 64 x 17 points).
 RATE_GRID = 17
 _PLANT_STATES = ("delta", "qm_dot", "q_dot", "qm")
+
+
+def demo_schedule(
+    jl: tuple[float, ...] | None = None, gains: tuple[float, ...] | None = None
+) -> Any:
+    """A stand-in for ``design_schedule(None)`` built from its printed numbers (no design run).
+
+    Parameters
+    ----------
+    jl, gains : tuple of float, optional
+        The gain table (default: the two ends of the study's range with the
+        design's end gains, a table affine in ``p``).
+
+    Returns
+    -------
+    ScheduledDesign
+        With the default config, the standard form and the position controller;
+        ``points`` is empty.
+
+    Examples
+    --------
+    >>> s = demo_schedule()
+    >>> s.settings.range == (122.082355609927, 1647.77302847327), s.nested_at(500.0).stable
+    (True, True)
+    """
+    from ..design.config import default_config
+    from ..zpk import Zpk
+    from .design import JL_STUDY, ScheduledDesign, ScheduleSettings
+
+    if jl is None:
+        jl, gains = (JL_STUDY[0], JL_STUDY[-1]), (_DEMO_GAINS[0], _DEMO_GAINS[-1])
+    elif gains is None:
+        raise InputError("gains", "give the gains with the inertias")
+    form = StandardForm(*_DEMO_FORM, tuple(jl), tuple(gains))
+    K = Zpk(_DEMO_POSITION[0], list(_DEMO_POSITION[1]), list(_DEMO_POSITION[2]))
+    return ScheduledDesign(
+        default_config(), ScheduleSettings(grid=tuple(jl)), (), form, SimpleNamespace(controller=K)
+    )
 
 
 def _affine_form(form: StandardForm) -> tuple[StandardForm, float]:
@@ -142,9 +192,9 @@ class ScheduledLoop:
 
         Examples
         --------
-        >>> loop = toy_loop()  # doctest: +SKIP
-        >>> loop.closed().ninputs, loop.closed().noutputs  # doctest: +SKIP
-        (2, 4)
+        >>> cl = scheduled_loop(demo_schedule()).closed()
+        >>> cl.ninputs, cl.noutputs, cl.nstates
+        (2, 4, 12)
         """
         o = self.open
         bu = o.B0[:, 2:3]
@@ -173,6 +223,13 @@ class ScheduledLoop:
         Returns
         -------
         AffineLPV
+
+        Examples
+        --------
+        >>> load = scheduled_loop(demo_schedule()).channel("load")
+        >>> A, B, C, D = load.at(1.0 / 500.0)
+        >>> float(B[2, 0]) == 1.0 / 500.0  # Jl q'' = ... + tau_l
+        True
         """
         cl = self.closed()
         if name == "reference":
@@ -189,7 +246,23 @@ class ScheduledLoop:
 
     def matrices_at(self, p: float) -> LoopMatrices:
         """The cut-open loop at ``p`` as :class:`flexjoint.simulate.loop.LoopMatrices`
-        (``w = [r, tau_l]``, ``y = [qm, qm', Kr q]``)."""
+        (``w = [r, tau_l]``, ``y = [qm, qm', Kr q]``).
+
+        Parameters
+        ----------
+        p : float
+            ``1/Jl`` [1/(kg m^2)].
+
+        Returns
+        -------
+        LoopMatrices
+
+        Examples
+        --------
+        >>> lm = scheduled_loop(demo_schedule()).matrices_at(1.0 / 500.0)
+        >>> lm.Ax.shape, lm.n_plant
+        ((12, 12), 4)
+        """
         A, B, C, D = self.open.at(p)
         return LoopMatrices(Ax=A, Bw=B[:, :2], bu=B[:, 2], U=C[0], V=D[0, :2], Cy=C[1:], n_plant=4)
 
@@ -228,9 +301,9 @@ def scheduled_loop(sched: Any) -> ScheduledLoop:
 
     Examples
     --------
-    >>> loop = scheduled_loop(toy_schedule())  # doctest: +SKIP
-    >>> loop.nstates  # doctest: +SKIP
-    10
+    >>> loop = scheduled_loop(demo_schedule())
+    >>> loop.nstates, loop.open.state_names[:4]
+    (12, ('delta', 'qm_dot', 'q_dot', 'qm'))
     """
     params, blocks = sched.config.params, sched.config.blocks
     if params is None:
@@ -312,7 +385,12 @@ class ScheduleCertificate:
         return self.p_rate > 0
 
     def summary(self) -> list[str]:
-        """Report lines."""
+        """Report lines.
+
+        Returns
+        -------
+        list of str
+        """
         lo, hi = self.jl_range
         out = [
             f"scheduled loop, {self.nstates} states, affine in p = 1/Jl over "
@@ -399,9 +477,11 @@ def certify_schedule(
 
     Examples
     --------
-    >>> cert = certify_schedule(design_schedule(None))  # doctest: +SKIP
-    >>> cert.summary()[1][:30]  # doctest: +SKIP
-    'common Lyapunov function for a'
+    The rate bisection takes ~80 s on the default design (11 LMI solves):
+
+    >>> cert = certify_schedule(demo_schedule())  # doctest: +SKIP
+    >>> cert.any_rate, round(cert.p_rate, 5), round(cert.inertia_rate, 1)  # doctest: +SKIP
+    (False, 0.00106, 15.9)
     """
     sec: dict[str, float] = {}
     t0 = time.perf_counter()

@@ -216,7 +216,12 @@ class MovingRun:
         return self.bounded and self.settled
 
     def summary(self) -> list[str]:
-        """Report lines."""
+        """Report lines.
+
+        Returns
+        -------
+        list of str
+        """
         out = [
             f"{self.reference} of {self.amplitude:g} with {self.profile}; "
             f"{self.t[-1]:g} s, {self.nfev} evaluations, {self.seconds:.2f} s",
@@ -348,10 +353,11 @@ def simulate_moving(
 
     Examples
     --------
-    >>> run = simulate_moving(design_schedule(None),  # doctest: +SKIP
-    ...                       ramp_profile(122.08, 1647.77, 3000.0, back=True))
-    >>> run.stable, run.peak_torque <= 25.0  # doctest: +SKIP
-    (True, True)
+    >>> from flexjoint.schedule.closed_loop import demo_schedule
+    >>> prof = ramp_profile(122.082355609927, 1647.77302847327, 3000.0, 0.05)
+    >>> run = simulate_moving(demo_schedule(), prof, amplitude=2.0, duration=1.0)
+    >>> run.stable, run.peak_torque <= 25.0, run.time_in_saturation > 0
+    (True, True, True)
     """
     t_start = time.perf_counter()
     if reference not in _REFERENCES:
