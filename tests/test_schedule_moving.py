@@ -107,3 +107,25 @@ def test_bad_inputs(toy, loop):
     with pytest.raises(InputError, match="torque_limit"):
         simulate_moving(toy, JMAX, torque_limit=-1.0, loop=loop)
     assert JlProfile(lambda t: 1.0).description == ""
+
+
+#: The certified |p'| of the default design's schedule (certify_schedule, measured
+#: 0.001064 1/(kg m^2 s), bracket 0.001064..0.001154).
+CERTIFIED_P_RATE = 0.001064
+
+
+@pytest.mark.slow
+def test_run_at_the_certified_rate_with_saturation(toy, loop):
+    plo, phi = loop.p_range
+    Tp = (phi - plo) / CERTIFIED_P_RATE  # ~7.1 s from Jl,max to Jl,min
+
+    def jl(t):  # Jl,max -> Jl,min -> Jl,max with p linear at the certified rate
+        p = plo + CERTIFIED_P_RATE * (t if t <= Tp else max(0.0, 2 * Tp - t))
+        return 1.0 / min(p, phi)
+
+    prof = JlProfile(jl, (Tp, 2 * Tp), CERTIFIED_P_RATE * JMAX**2, "certified rate")
+    run = simulate_moving(toy, prof, amplitude=2.0, duration=2 * Tp + 1.0, loop=loop)
+    assert run.stable and run.time_in_saturation > 0
+    assert np.all(np.abs(run.torque) <= 25.0 + 1e-12)
+    assert run.max_p_rate <= CERTIFIED_P_RATE * 1.01  # the grid's secant estimate
+    assert run.motor_metrics.overshoot < 0.01 and run.link_metrics.overshoot < 0.01
