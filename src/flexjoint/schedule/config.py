@@ -7,7 +7,7 @@ Example (all keys optional; defaults shown)::
     # range = [122.082355609927, 1647.77302847327]   # operating range (default: grid ends)
     family = "standard"            # the standard form (6.6)
     interpolation = "linear-inv"   # K(Jl): linear in 1/Jl, or linear-log, pchip-log, pchip-inv
-    kc_points = 7                  # inertias judged by the position Kc search
+    kc_points = 3                  # inertias judged by the position Kc search
     check_points = 500             # inertias of the frozen check
     position_remove_pairs_below = 1.0   # rad/s; overrides [position.post]
     box = true                     # also check the Table 5.1 box (without its Jl and wide Kt rows)

@@ -97,7 +97,7 @@ class ScheduleSettings:
     jl_range: tuple[float, float] | None = None
     family: str = "standard"
     interpolation: str = "linear-inv"
-    kc_points: int = 7
+    kc_points: int = 3
     check_points: int = 500
     position_remove_pairs_below: float | None = 1.0
 
@@ -187,6 +187,56 @@ class ScheduledDesign:
             assert self.interpolated is not None
             return self.interpolated
         return self.form
+
+    def with_position_gain(self, factor: float, note: str = "") -> ScheduledDesign:
+        """The same schedule with the position controller's gain times ``factor``.
+
+        The position loop's reported metrics, margins and requirement checks are
+        recomputed on the nested loop at the reference inertia.
+
+        Parameters
+        ----------
+        factor : float
+            Gain factor (> 0).
+        note : str, optional
+            Why (appended to the position loop's log).
+
+        Returns
+        -------
+        ScheduledDesign
+
+        Examples
+        --------
+        >>> s = design_schedule(None)  # doctest: +SKIP
+        >>> s.with_position_gain(0.9).position.kc / s.position.kc  # doctest: +SKIP
+        0.9
+        """
+        from ..analysis.metrics import loop_margins, step_metrics
+
+        f = check_positive("factor", factor)
+        K = self.position.controller
+        Kf = Zpk(K.gain * f, K.zeros, K.poles)
+        pos = dataclasses.replace(self.position, controller=Kf, kc=self.position.kc * f)
+        new = dataclasses.replace(self, position=pos)
+        Jref = self.config.params.Jl
+        lo, hi = self.settings.range
+        nl = new.nested_at(Jref if lo <= Jref <= hi else math.sqrt(lo * hi))
+        m = step_metrics(minreal_ss(nl.position.T))
+        spec = self.config.position
+        req = spec.requirements.check(m)
+        if spec.link_requirements is not None and nl.link is not None:
+            lm = step_metrics(minreal_ss(nl.link))
+            req.update({f"link_{k}": v for k, v in spec.link_requirements.check(lm).items()})
+        pos = dataclasses.replace(
+            pos,
+            loop=nl.position,
+            metrics=m,
+            margins=loop_margins(minreal_ss(nl.position.L)),
+            requirements=req,
+            log=pos.log + ((f"Kc x {f:.6g} = {pos.kc:.6g}: {note}",) if note else ()),
+        )
+        log = self.log + ((f"position Kc x {f:.6g} = {pos.kc:.6g}: {note}",) if note else ())
+        return dataclasses.replace(new, position=pos, log=log)
 
     def params_at(self, Jl: float) -> MotorLinkParams:
         """The nominal joint at inertia ``Jl`` [kg m^2] (inside the scheduled range)."""

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,11 +24,18 @@ from typing import Any
 
 from ..controller_file import BlocksRecord, LoopController, PlantRecord, PostStep, SynthesisRecord
 from ..design.job import LoopDesign
+from ..design.schema import Requirements
 from .config import ScheduleConfig
 from .design import ScheduledDesign, design_schedule
 from .file import ScheduleFile
 
-__all__ = ["TABLE51_BOX", "ScheduleRun", "run_schedule", "schedule_file"]
+__all__ = [
+    "TABLE51_BOX",
+    "ScheduleRun",
+    "robust_position_gain",
+    "run_schedule",
+    "schedule_file",
+]
 
 Progress = Callable[[str], None]
 #: The uncertainty box of the frozen check: Table 5.1 without its Jl row (the
@@ -44,6 +52,15 @@ TABLE51_BOX = {
 #: step is small enough to stay within the torque limit at the frozen inertias
 #: (the default design's linear loop asks about 56 N m for a 1 rad step).
 MOVING_STEP = 0.4
+#: Relative width of the certified-rate bracket (each bisection step is an LMI
+#: solve of a few seconds; 25 % is the resolution the report needs).
+CERTIFICATE_RTOL = 0.25
+#: Longest moving-inertia run [s] (a slower certified rate sweeps part of the range).
+MAX_MOVING_DURATION = 60.0
+#: Inertias of the quick nominal check inside the robust Kc refinement.
+ROBUST_NOMINAL_POINTS = 40
+#: Halvings of the log-gain bracket in the robust Kc refinement.
+ROBUST_STEPS = 6
 MOVING_RAMP_SPEED = 0.5
 
 
@@ -229,45 +246,140 @@ def run_schedule(
     from .closed_loop import certify_schedule
     from .config import load_schedule_config
     from .frozen import frozen_check
-    from .moving import ramp_profile, simulate_moving
+    from .moving import p_ramp_profile, ramp_profile, simulate_moving
 
     say = progress or (lambda _msg: None)
     cfg = config if config is not None else load_schedule_config()
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     sched = design_schedule(cfg.design, cfg.settings, say)
+    b = None
+    if cfg.box:
+        b = UncertainBox.from_spec(cfg.design.params, cfg.design.blocks.Kt, TABLE51_BOX)
+        sched = robust_position_gain(sched, b, cfg.box_jl_points, say)
     timings["design"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     say(f"frozen check at {cfg.settings.check_points} inertias")
     frozen = frozen_check(sched)
     box = None
-    if cfg.box:
+    if b is not None:
         say(f"frozen check over the uncertainty box x {cfg.box_jl_points} inertias")
-        b = UncertainBox.from_spec(cfg.design.params, cfg.design.blocks.Kt, TABLE51_BOX)
         box = frozen_check(sched, box=b, box_jl_points=cfg.box_jl_points)
     timings["frozen check"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     say("moving-inertia certificate")
-    cert = certify_schedule(sched)
+    cert = certify_schedule(sched, rtol=CERTIFICATE_RTOL, curve=(0.0, 1.0))
     timings["certificate"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     lo, hi = sched.settings.range
-    rate = cfg.moving_rate or cert.inertia_rate
-    if rate == float("inf"):  # any rate certified: move across the range in 0.5 s
-        rate = (hi - lo) / 0.5
     runs: list[Any] = []
-    if rate > 0:
-        travel = (hi - lo) / rate
-        prof = ramp_profile(lo, hi, rate, 0.0, back=True)
-        say(f"moving inertia {lo:g} -> {hi:g} -> {lo:g} at {rate:.4g} kg m^2/s")
+    if cfg.moving_rate > 0:  # a stated |dJl/dt|, Jl linear in time
+        prof = ramp_profile(hi, lo, cfg.moving_rate, 0.0, back=True)
+        travel = (hi - lo) / cfg.moving_rate
+    elif cert.certified:
+        # at the certified |p'| (p = 1/Jl linear in time); any rate: across in 0.5 s
+        p_rate = cert.p_rate if math.isfinite(cert.p_rate) else (1 / lo - 1 / hi) / 0.5
+        prof = p_ramp_profile(hi, lo, p_rate, 0.0, back=True)
+        travel = (1 / lo - 1 / hi) / p_rate
+    else:
+        prof = None
+    if prof is not None:
+        say(f"moving inertia: {prof.description}")
         duration = 2 * travel + 1.0
-        runs.append(
-            simulate_moving(sched, prof, reference="step", amplitude=MOVING_STEP, duration=duration)
-        )
-        runs.append(
-            simulate_moving(
-                sched, prof, reference="ramp", amplitude=MOVING_RAMP_SPEED, duration=duration
+        if duration > MAX_MOVING_DURATION:  # a very slow certified rate: a partial sweep
+            duration = MAX_MOVING_DURATION
+            say(f"  the sweep at that rate takes {2 * travel:.3g} s; simulating {duration:g} s")
+        for ref, amp in (("step", MOVING_STEP), ("ramp", MOVING_RAMP_SPEED)):
+            runs.append(
+                simulate_moving(sched, prof, reference=ref, amplitude=amp, duration=duration)
             )
-        )
     timings["moving runs"] = time.perf_counter() - t0
     return ScheduleRun(cfg, sched, frozen, box, cert, tuple(runs), timings)
+
+
+def robust_position_gain(
+    sched: ScheduledDesign, box: Any, box_jl_points: int = 9, progress: Progress | None = None
+) -> ScheduledDesign:
+    """Lower the position gain until the frozen check passes over the box too.
+
+    The Kc search of :func:`~flexjoint.schedule.design.design_schedule` judges the
+    nominal joint; with the other parameters uncertain (``box``) the link can
+    overshoot more at the heavy end. If the box check fails, the position gain
+    is bisected (in log, :data:`ROBUST_STEPS` halvings of ``[0.25, 1]`` x Kc) for
+    the largest factor whose batched frozen check passes on every box corner x
+    ``box_jl_points`` inertias *and* on :data:`ROBUST_NOMINAL_POINTS` nominal
+    inertias; the verdicts of the full checks come afterwards, from
+    :func:`run_schedule`.
+
+    Parameters
+    ----------
+    sched : ScheduledDesign
+        The nominal design.
+    box : UncertainBox
+        The other parameters' box (no ``Jl`` row).
+    box_jl_points : int
+        Inertias per corner.
+    progress : callable, optional
+        Receives progress messages.
+
+    Returns
+    -------
+    ScheduledDesign
+        ``sched`` itself when the box already passes, else the refined design
+        (its log says so). If no factor in the bracket passes, the smallest tried.
+
+    Examples
+    --------
+    >>> from flexjoint.robustness.uncertain import UncertainBox
+    >>> s = design_schedule(None)  # doctest: +SKIP
+    >>> b = UncertainBox.from_spec(s.config.params, 1.0536, TABLE51_BOX)  # doctest: +SKIP
+    >>> robust_position_gain(s, b).position.kc <= s.position.kc  # doctest: +SKIP
+    True
+    """
+    import numpy as np
+
+    from .frozen import frozen_check
+
+    say = progress or (lambda _msg: None)
+    lo_jl, hi_jl = sched.settings.range
+    nominal = np.geomspace(lo_jl, hi_jl, ROBUST_NOMINAL_POINTS)
+
+    spec = sched.config.position
+    over = Requirements(overshoot_max=spec.requirements.overshoot_max)
+    link_over = (
+        Requirements(overshoot_max=spec.link_requirements.overshoot_max)
+        if spec.link_requirements is not None
+        else None
+    )
+
+    def ok(s: ScheduledDesign, only_overshoot: bool = False) -> tuple[bool, list[str]]:
+        req = (over, link_over) if only_overshoot else (None, None)
+        fb = frozen_check(s, box=box, box_jl_points=box_jl_points)
+        fn = frozen_check(s, nominal)
+        why = fb.failures(*req) + fn.failures(*req)
+        return not why, why
+
+    good, why = ok(sched)
+    if good:
+        return sched
+    say(f"position Kc: the box check fails ({'; '.join(why)[:120]}); lowering Kc")
+    # a lower gain lowers every overshoot and lengthens the rise time: bisect for the
+    # largest factor whose overshoots pass everywhere; the full checks follow
+    lo, hi = 0.25, 1.0
+    best = None
+    if ok(sched.with_position_gain(lo), True)[0]:
+        best = lo
+        for _ in range(ROBUST_STEPS):
+            mid = math.sqrt(lo * hi)
+            if ok(sched.with_position_gain(mid), True)[0]:
+                lo = best = mid
+            else:
+                hi = mid
+    f = best if best is not None else 1.0
+    note = (
+        "lowered so that every overshoot passes over the uncertainty box "
+        f"(every corner x {box_jl_points} inertias) and the range"
+        if best is not None
+        else "no factor >= 0.25 makes the overshoots pass over the box; Kc kept"
+    )
+    return sched.with_position_gain(f, note)

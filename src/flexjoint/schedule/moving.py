@@ -39,6 +39,7 @@ __all__ = [
     "BOUND_FACTOR",
     "JlProfile",
     "MovingRun",
+    "p_ramp_profile",
     "ramp_profile",
     "simulate_moving",
 ]
@@ -144,6 +145,74 @@ def ramp_profile(
     way = "there and back" if back else "one way"
     desc = f"Jl {a:g} -> {b:g} kg m^2 at {r:g} kg m^2/s from t = {t0:g} s ({way})"
     return JlProfile(fn, bps, r if a != b else 0.0, desc)
+
+
+def p_ramp_profile(
+    jl_from: float,
+    jl_to: float,
+    p_rate: float,
+    t0: float = 0.0,
+    *,
+    back: bool = False,
+    hold: float = 0.0,
+) -> JlProfile:
+    """``p = 1/Jl`` linear in time at ``|p'| = p_rate`` (the certificate's variable).
+
+    The certificate of :func:`~flexjoint.schedule.closed_loop.certify_schedule`
+    bounds ``|p'|``; this profile moves at exactly that bound, so ``|dJl/dt| =
+    |p'| Jl²`` grows with the inertia (its largest value is reported as
+    ``max_rate``).
+
+    Parameters
+    ----------
+    jl_from, jl_to : float
+        Start and end inertia [kg m^2], ``> 0``.
+    p_rate : float
+        ``|p'|`` [1/(kg m^2 s)], ``> 0``.
+    t0 : float
+        When the motion starts [s], ``>= 0``.
+    back : bool
+        "There and back" (after ``hold`` s at ``jl_to``).
+    hold : float
+        Time held at ``jl_to`` before going back [s], ``>= 0``.
+
+    Returns
+    -------
+    JlProfile
+
+    Examples
+    --------
+    >>> prof = p_ramp_profile(100.0, 200.0, 0.005, 0.0)   # p: 0.01 -> 0.005 in 1 s
+    >>> [round(prof.fn(t), 6) for t in (0.0, 0.5, 1.0, 2.0)]
+    [100.0, 133.333333, 200.0, 200.0]
+    >>> prof.max_rate   # |p'| Jl^2 at the heavy end
+    200.0
+    """
+    a = check_positive("jl_from", jl_from)
+    b = check_positive("jl_to", jl_to)
+    r = check_positive("p_rate", p_rate)
+    t0 = check_positive("t0", t0, allow_zero=True)
+    hold = check_positive("hold", hold, allow_zero=True)
+    pa, pb = 1.0 / a, 1.0 / b
+    T = abs(pb - pa) / r
+    t1 = t0 + T
+    bps = [t0, t1] if not back else [t0, t1, t1 + hold, t1 + hold + T]
+    bps = tuple(dict.fromkeys(float(x) for x in bps))
+
+    def p_of(t: float) -> float:
+        if t <= t0:
+            return pa
+        if t <= t1:
+            return pa + (pb - pa) * (t - t0) / T if T > 0 else pb
+        if not back or t <= t1 + hold:
+            return pb
+        if t <= t1 + hold + T:
+            return pb + (pa - pb) * (t - t1 - hold) / T
+        return pa
+
+    way = "there and back" if back else "one way"
+    desc = f"Jl {a:g} -> {b:g} kg m^2 with |d(1/Jl)/dt| = {r:.4g} from t = {t0:g} s ({way})"
+    return JlProfile(lambda t: 1.0 / p_of(t), bps, r * max(a, b) ** 2 if a != b else 0.0, desc)
 
 
 @dataclass(frozen=True)
