@@ -256,12 +256,19 @@ def rate_certificate(lpv: AffineLPV, rate: float, grid: int = 0) -> StabilityCer
     return _certificate(lpv, check_positive("rate", rate, allow_zero=True), False, int(grid))
 
 
+#: The ladder of :func:`max_certified_rate` from a first guess: rungs a factor 4
+#: apart, at most 8 of them, before the bisection.
+LADDER_FACTOR = 4.0
+LADDER_RUNGS = 8
+
+
 def max_certified_rate(
     lpv: AffineLPV,
     rate_max: float | None = None,
     rtol: float = RATE_RTOL,
     rate_min: float | None = None,
     grid: int = 0,
+    start: float | None = None,
 ) -> RateResult:
     """The largest ``|p'|`` for which :func:`rate_certificate` certifies stability.
 
@@ -316,13 +323,47 @@ def max_certified_rate(
     common = quadratic_stability(lpv)
     if common.certified:
         return done(float("inf"), common, (float("inf"), float("inf")), 1)
-    c_hi = rate_certificate(lpv, hi, grid)
-    if c_hi.certified:
-        return done(hi, c_hi, (hi, float("inf")), 2)
-    c_lo = rate_certificate(lpv, lo, grid)
-    if not c_lo.certified:
-        return done(0.0, c_lo, (0.0, lo), 3)
-    solves = 3
+    if start is not None:
+        # a ladder from a first guess (factor LADDER_FACTOR), then bisection: fewer
+        # solves than bisecting the whole [rate_min, rate_max] bracket
+        r = min(max(check_positive("start", start), lo), hi)
+        c = rate_certificate(lpv, r, grid)
+        solves = 2
+        if c.certified:
+            lo, c_lo = r, c
+            while lo < hi and solves < 2 + LADDER_RUNGS:
+                up = min(lo * LADDER_FACTOR, hi)
+                cu = rate_certificate(lpv, up, grid)
+                solves += 1
+                if not cu.certified:
+                    hi = up
+                    break
+                lo, c_lo = up, cu
+            else:
+                return done(lo, c_lo, (lo, float("inf") if lo >= hi else hi), solves)
+        else:
+            hi = r
+            c_lo = None
+            while solves < 2 + LADDER_RUNGS:
+                down = max(hi / LADDER_FACTOR, lo)
+                cd = rate_certificate(lpv, down, grid)
+                solves += 1
+                if cd.certified:
+                    lo, c_lo = down, cd
+                    break
+                hi = down
+                if down <= lo:
+                    break
+            if c_lo is None:
+                return done(0.0, cd, (0.0, hi), solves)
+    else:
+        c_hi = rate_certificate(lpv, hi, grid)
+        if c_hi.certified:
+            return done(hi, c_hi, (hi, float("inf")), 2)
+        c_lo = rate_certificate(lpv, lo, grid)
+        if not c_lo.certified:
+            return done(0.0, c_lo, (0.0, lo), 3)
+        solves = 3
     while hi / lo > 1.0 + rtol:
         mid = float(np.sqrt(lo * hi))
         c = rate_certificate(lpv, mid, grid)

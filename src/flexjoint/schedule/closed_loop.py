@@ -439,6 +439,7 @@ def certify_schedule(
     grid: int = RATE_GRID,
     rtol: float = 0.1,
     loop: ScheduledLoop | None = None,
+    start: float | None = None,
 ) -> ScheduleCertificate:
     """The moving-inertia certificate of a scheduled design.
 
@@ -470,6 +471,10 @@ def certify_schedule(
         Relative width of the final rate bracket.
     loop : ScheduledLoop, optional
         The affine loop if already built (:func:`scheduled_loop`).
+    start : float, optional
+        A first guess of the certified ``|p'|``: the search ladders from it
+        (factor 4) and then bisects, in fewer LMI solves than bisecting the
+        whole default bracket (:func:`~flexjoint.schedule.certificate.max_certified_rate`).
 
     Returns
     -------
@@ -498,7 +503,7 @@ def certify_schedule(
         p_rate = float("inf")
     else:
         t0 = time.perf_counter()
-        rate = max_certified_rate(stab, rate_max=rate_max, rtol=rtol, grid=grid)
+        rate = max_certified_rate(stab, rate_max=rate_max, rtol=rtol, grid=grid, start=start)
         sec["rate bisection"] = time.perf_counter() - t0
         p_rate = rate.rate
     gains = None

@@ -55,6 +55,8 @@ MOVING_STEP = 0.4
 #: Relative width of the certified-rate bracket (each bisection step is an LMI
 #: solve of a few seconds; 25 % is the resolution the report needs).
 CERTIFICATE_RTOL = 0.25
+#: The certificate's first guess: p = 1/Jl crossing its range in this many seconds.
+CERTIFICATE_GUESS_S = 4.0
 #: Longest moving-inertia run [s] (a slower certified rate sweeps part of the range).
 MAX_MOVING_DURATION = 60.0
 #: Inertias of the quick nominal check inside the robust Kc refinement.
@@ -268,10 +270,12 @@ def run_schedule(
     timings["frozen check"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     say("moving-inertia certificate")
-    cert = certify_schedule(sched, rtol=CERTIFICATE_RTOL, curve=(0.0, 1.0))
+    lo, hi = sched.settings.range
+    # first guess of |p'|: the whole range of p in CERTIFICATE_GUESS_S seconds
+    guess = (1 / lo - 1 / hi) / CERTIFICATE_GUESS_S
+    cert = certify_schedule(sched, rtol=CERTIFICATE_RTOL, curve=(0.0, 1.0), start=guess)
     timings["certificate"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    lo, hi = sched.settings.range
     runs: list[Any] = []
     if cfg.moving_rate > 0:  # a stated |dJl/dt|, Jl linear in time
         prof = ramp_profile(hi, lo, cfg.moving_rate, 0.0, back=True)
