@@ -27,7 +27,7 @@ from flexjoint.synthesis.riccati import DEFAULT_EPSILON, regularize
 
 
 def ch4_plant():
-    """G = 1.0536·Gp(4.3), W1mod and W2mod of (4.9), no control weight (SPEC §5)."""
+    """G = 1.0536·Gp(4.3), W1mod, W2mod of (4.9), no control weight (docs/method.md#synthesis)."""
     Gp = control.tf(
         73.529 * np.array([1.0, 58.18, 1.455e4]), np.polymul([1.0, 0.3794], [1.0, 112.7, 2.808e4])
     )
