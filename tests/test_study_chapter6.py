@@ -78,7 +78,7 @@ def test_gp_app1_reproduced_from_the_printed_gp1():
     # the computed Gp(1) has the printed gain, fast pole and pair (closed-loop tolerance)
     for q in ("gain_gp1", "pole_real_1_gp1", "pole_pair_1_wn_gp1", "n_poles_gp1"):
         assert gp1[("§6", q)].status == "reproduced", q
-    assert gp1[("§6", "zero_real_1_gp1")].status == "differs"
+    assert gp1[("§6", "zero_real_1_gp1")].status == "explained"  # cause: 6-gp1-controller
     assert "6-gp1-controller" in gp1[("§6", "zero_real_1_gp1")].note
 
 
@@ -115,7 +115,7 @@ def test_chapter6_flexjoint_designs_share_the_form_with_another_zero(out6):
     z = cl[("6.6", "z_fix_flexjoint")]
     # measured by the schedule module on the default config: -0.689438
     assert_allclose(z.computed, -0.689438, rtol=1e-5)
-    assert z.status == "differs" and "6.6-fixed-zero" in z.note
+    assert z.status == "explained" and "6.6-fixed-zero" in z.note
 
 
 @pytest.mark.slow
@@ -132,3 +132,13 @@ def test_chapter6_position_designs_verified_on_the_original_plants(out6):
     blocks = out6.systems["chapter6_section"]
     assert blocks[0][0] == "heading" and "Chapter 6" in blocks[0][1]
     assert len(out6.systems["chapter6_position_steps"]) == 3
+
+
+@pytest.mark.slow
+def test_chapter6_has_no_unexplained_difference(out6):
+    # every chapter-6 claim is reproduced, or explained with a cited cause
+    bad = [(c.eq, c.quantity) for c in out6.claims if c.status == "differs"]
+    assert not bad
+    for c in out6.claims:
+        if c.status == "explained":
+            assert "docs/inconsistencies.md#" in c.note or "explained" in c.note
