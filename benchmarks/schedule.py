@@ -22,7 +22,13 @@ from flexjoint.robustness.uncertain import UncertainBox
 from flexjoint.schedule.closed_loop import certify_schedule
 from flexjoint.schedule.design import design_schedule
 from flexjoint.schedule.frozen import frozen_check, frozen_check_reference
-from flexjoint.schedule.job import CERTIFICATE_RTOL, TABLE51_BOX, robust_position_gain, run_schedule
+from flexjoint.schedule.job import (
+    CERTIFICATE_GRID,
+    CERTIFICATE_RTOL,
+    TABLE51_BOX,
+    robust_position_gain,
+    run_schedule,
+)
 
 
 def _t(fn):
@@ -57,7 +63,9 @@ def main() -> None:
     print(f"frozen check over the box, 64 corners x 9 inertias: {t_box:.2f} s")
     guess = (1 / lo - 1 / hi) / 4.0
     cert, t_cert = _t(
-        lambda: certify_schedule(sched, rtol=CERTIFICATE_RTOL, curve=(0.0, 1.0), start=guess)
+        lambda: certify_schedule(
+            sched, rtol=CERTIFICATE_RTOL, curve=(0.0, 1.0), start=guess, grid=CERTIFICATE_GRID
+        )
     )
     print(
         f"certificate: {t_cert:.2f} s ({cert.rate.solves if cert.rate else 1} LMI solves), "

@@ -48,13 +48,18 @@ TABLE51_BOX = {
     "fm": {"rel": 0.10},
     "f": {"low": 0.05, "high": 0.1},
 }
-#: Step amplitude [rad] and ramp speed [rad/s] of the moving-inertia runs; the
-#: step is small enough to stay within the torque limit at the frozen inertias
-#: (the default design's linear loop asks about 56 N m for a 1 rad step).
-MOVING_STEP = 0.4
-#: Relative width of the certified-rate bracket (each bisection step is an LMI
-#: solve of a few seconds; 25 % is the resolution the report needs).
-CERTIFICATE_RTOL = 0.25
+#: Step amplitude [rad] and ramp speed [rad/s] of the moving-inertia runs: a unit
+#: step, for which the linear loop asks more than the ±25 N m the motor gives, so
+#: the run crosses the range with the torque limit active.
+MOVING_STEP = 1.0
+#: Relative width of the certified-rate bracket (each step is an LMI solve of a
+#: few seconds; the result is the bracket's certified lower end).
+CERTIFICATE_RTOL = 0.5
+#: p points of the rate LMIs in the job (the re-check then covers 64 points per
+#: grid step with the curvature bound): 5 points certified |p'| <= 4.7e-4 in
+#: 17 s, 17 points 6.7e-4 in 30-40 s on the default design; the job takes the
+#: faster, more conservative certificate to stay within its time budget.
+CERTIFICATE_GRID = 5
 #: The certificate's first guess: p = 1/Jl crossing its range in this many seconds.
 CERTIFICATE_GUESS_S = 4.0
 #: Longest moving-inertia run [s] (a slower certified rate sweeps part of the range).
@@ -273,7 +278,9 @@ def run_schedule(
     lo, hi = sched.settings.range
     # first guess of |p'|: the whole range of p in CERTIFICATE_GUESS_S seconds
     guess = (1 / lo - 1 / hi) / CERTIFICATE_GUESS_S
-    cert = certify_schedule(sched, rtol=CERTIFICATE_RTOL, curve=(0.0, 1.0), start=guess)
+    cert = certify_schedule(
+        sched, rtol=CERTIFICATE_RTOL, curve=(0.0, 1.0), start=guess, grid=CERTIFICATE_GRID
+    )
     timings["certificate"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     runs: list[Any] = []
