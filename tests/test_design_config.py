@@ -186,3 +186,23 @@ def test_load_config_relative_parameter_set(tmp_path):
     (tmp_path / "cfg.toml").write_text(text)
     cfg = load_config(tmp_path / "cfg.toml")
     assert cfg.params.Kr == 100.0
+
+
+def test_template_optional_tables_are_valid_toml_when_uncommented():
+    # `flexjoint config` prints commented [uncertainty] and [schedule] tables; once
+    # uncommented they parse and validate (the analyze and schedule readers)
+    import tomllib
+
+    from flexjoint.design.config import default_config_text
+    from flexjoint.models import load_parameter_set
+    from flexjoint.robustness.config import parse_uncertainty
+    from flexjoint.schedule.config import parse_schedule
+
+    text = default_config_text()
+    tail = text.split("# Optional tables (uncomment to use):")[1].splitlines()
+    body = "\n".join(ln[2:] if ln.startswith("# ") else "" for ln in tail)
+    data = tomllib.loads(body)
+    u = parse_uncertainty(data["uncertainty"])
+    assert u.method == "lhs" and sorted(u.parameters) == ["Jm", "Kr", "Kt", "d", "f", "fm"]
+    assert parse_schedule(data["schedule"]).settings.check_points == 500
+    assert load_parameter_set("comau_axis1").Jl > 0

@@ -163,6 +163,8 @@ def test_default_design_metrics_json_has_definitions_and_margins(default_run):
         assert m["passed"] is True
     assert "rise_time" in met["definitions"]
     assert "10 %" in met["definitions"]["rise_time"] or "10%" in met["definitions"]["rise_time"]
+    # the position loop's fast_pole = 900 is not applied (its fastest pole is slower): said
+    assert any("post.fast_pole = 900 not applied" in line for line in met["position"]["log"])
 
 
 def test_default_design_controller_json_layout(default_run):

@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         say("designing the H-infinity loop-shaping controller (central solver, Tustin at 0.5 ms)")
         d = design_benchmark_controller()
         K = d.controller
-        label = f"flexjoint H-infinity loop shaping ({d.order} states, gamma {d.gamma:.4g})"
+        label = f"flexjoint H-infinity loop shaping (gamma {d.gamma:.4g})"
     elif args.pid:
         K, label = example_pid(), "example PID"
     else:

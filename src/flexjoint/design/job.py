@@ -296,6 +296,13 @@ def design_loop(
         raise FlexjointError(f"{name}.post: post-processing failed: {exc}") from exc
     for st in simp.steps:
         log.append(f"step {st.name}: {st.note}")
+    fp = spec.post.fast_pole
+    if fp is not None and not any(st.name == "replace_fast_pole" for st in simp.steps):
+        fastest = max((abs(p) for p in K0.poles if p.imag == 0 and p.real < 0), default=0.0)
+        log.append(
+            f"post.fast_pole = {fp:g} not applied: the controller's fastest real pole "
+            f"({fastest:.6g} rad/s) is not faster"
+        )
     K = simp.controller
     if spec.post.kc_search is not None:
         progress(f"{name} loop: searching Kc")
