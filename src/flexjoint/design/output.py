@@ -15,16 +15,41 @@ from typing import Any
 import control
 
 from ..analysis.loops import integrator
-from ..controller_file import LoopController
+from ..controller_file import PLANT_PARAMETERS, LoopController
 from ..fileio import atomic_write_files, json_ready, lti_to_dict
 from ..lti import minreal_ss
-from ..shaping.specs import complementary_peak, damping_from_overshoot, sensitivity_peak
+from ..shaping.specs import loci_peaks
 from .job import LoopDesign, NestedDesign
 
-__all__ = ["controller_record", "design_figures", "metrics_record", "write_design"]
+__all__ = [
+    "controller_record",
+    "design_figures",
+    "loop_controller",
+    "metrics_record",
+    "write_design",
+]
 
 
-def _loop_controller(ld: LoopDesign) -> LoopController:
+def loop_controller(ld: LoopDesign) -> LoopController:
+    """One designed loop in the ``controller.json`` loop layout (Kc included).
+
+    Parameters
+    ----------
+    ld : LoopDesign
+        A loop of :func:`flexjoint.design.job.design_nested` (or of a schedule).
+
+    Returns
+    -------
+    LoopController
+        zpk, its balanced ``ss``, ``kc``, the synthesis record, the post-processing.
+
+    Examples
+    --------
+    >>> from flexjoint.design.config import default_config
+    >>> from flexjoint.design.job import design_velocity
+    >>> loop_controller(design_velocity(default_config())).kc
+    1.2
+    """
     from ..controller_file import PostStep, SsRecord, SynthesisRecord
 
     K = ld.controller
@@ -86,7 +111,7 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
     cf = ControllerFile(
         name=d.config.name,
         conventions=CONVENTIONS,
-        loops={"velocity": _loop_controller(d.velocity), "position": _loop_controller(d.position)},
+        loops={"velocity": loop_controller(d.velocity), "position": loop_controller(d.position)},
         blocks=BlocksRecord(Kt=b.Kt, Kt_note=b.Kt_note, Gs=b.Gs, Gf=b.Gf, Gr=b.Gr, Kd=b.Kd),
         plant=None
         if p is None
@@ -98,7 +123,7 @@ def controller_record(d: NestedDesign) -> dict[str, Any]:
                 "position loop output qm [rad], link angle q [rad]"
             ),
             parameter_set=d.config.parameter_set,
-            parameters={k: getattr(p, k) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")},
+            parameters={k: getattr(p, k) for k in PLANT_PARAMETERS},
         ),
     )
     return controller_file_record(cf)
@@ -197,13 +222,6 @@ def metrics_record(d: NestedDesign) -> dict[str, Any]:
     return rec
 
 
-def _peaks(overshoot: float | None) -> tuple[float | None, float | None]:
-    if overshoot is None or not 0 < overshoot < 1:
-        return None, None
-    z = damping_from_overshoot(overshoot)
-    return complementary_peak(z), sensitivity_peak(z)
-
-
 def design_figures(d: NestedDesign) -> dict[str, Any]:
     """Figures of a design (matplotlib ``Figure`` objects, by file stem).
 
@@ -233,7 +251,7 @@ def design_figures(d: NestedDesign) -> dict[str, Any]:
 
     figs: dict[str, Any] = {}
     for ld, spec in ((d.velocity, d.config.velocity), (d.position, d.config.position)):
-        Tp0, Sp0 = _peaks(spec.requirements.overshoot_max)
+        Tp0, Sp0 = loci_peaks(spec.requirements.overshoot_max)
         figs[f"nichols_{ld.name}"] = plots.nichols_plot(
             {f"L_{ld.name[0]}": ld.loop.L}, Tp0=Tp0, Sp0=Sp0, title=f"{ld.name} loop, Nichols chart"
         )

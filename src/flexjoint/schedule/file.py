@@ -26,6 +26,7 @@ from .. import _jsonfields as jf
 from ..controller_file import (
     CONVENTIONS,
     FORMATS,
+    PLANT_PARAMETERS,
     BlocksRecord,
     ControllerFile,
     LoopController,
@@ -140,8 +141,7 @@ class ScheduleFile:
         if missing:
             raise InputError(f"plant.parameters.{missing[0]}", "missing")
         values["Jl"] = x
-        names = ("Jm", "Jl", "fm", "f", "K", "Kr", "d")
-        return MotorLinkParams(**{k: float(values[k]) for k in names})
+        return MotorLinkParams(**{k: float(values[k]) for k in PLANT_PARAMETERS})
 
 
 def _form_record(form: StandardForm) -> dict[str, Any]:
@@ -350,7 +350,7 @@ def frozen_controller_file(sf: ScheduleFile, Jl: float) -> ControllerFile:
         kc=None,
         post_processing=(),
     )
-    values = {k: getattr(params, k) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")}
+    values = {k: getattr(params, k) for k in PLANT_PARAMETERS}
     plant = PlantRecord(
         model=sf.plant.model,
         parameter_set=sf.plant.parameter_set,

@@ -22,8 +22,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..controller_file import BlocksRecord, LoopController, PlantRecord, PostStep, SynthesisRecord
-from ..design.job import LoopDesign
+from ..controller_file import PLANT_PARAMETERS, BlocksRecord, PlantRecord
+from ..design.output import loop_controller
 from ..design.schema import Requirements
 from .config import ScheduleConfig
 from .design import ScheduledDesign, design_schedule
@@ -161,22 +161,6 @@ class ScheduleRun:
         }
 
 
-def _loop_controller(name: str, ld: LoopDesign) -> LoopController:
-    return LoopController(
-        loop=name,
-        zpk=ld.controller,
-        kc=ld.kc,
-        synthesis=SynthesisRecord(
-            solver=ld.synthesis.solver,
-            gamma_opt=ld.synthesis.gamma_opt,
-            gamma_achieved=ld.synthesis.gamma,
-            order=ld.synthesis.controller.nstates,
-            notes=tuple(ld.synthesis.notes),
-        ),
-        post_processing=tuple(PostStep(s.name, s.note) for s in ld.simplify.steps),
-    )
-
-
 def schedule_file(
     sched: ScheduledDesign, verification: dict[str, Any] | None = None
 ) -> ScheduleFile:
@@ -208,7 +192,7 @@ def schedule_file(
         family=sched.settings.family,
         range=sched.settings.range,
         form=sched.form,
-        position=_loop_controller("position", sched.position),
+        position=loop_controller(sched.position),
         blocks=BlocksRecord(Kt=b.Kt, Kt_note=b.Kt_note, Gs=b.Gs, Gf=b.Gf, Gr=b.Gr, Kd=b.Kd),
         plant=PlantRecord(
             model=(
@@ -216,10 +200,10 @@ def schedule_file(
                 "reference inertia of the position design)"
             ),
             parameter_set=cfg.parameter_set,
-            parameters={k: getattr(p, k) for k in ("Jm", "Jl", "fm", "f", "K", "Kr", "d")},
+            parameters={k: getattr(p, k) for k in PLANT_PARAMETERS},
         ),
         points=tuple(
-            (float(jl), _loop_controller("velocity", d))
+            (float(jl), loop_controller(d))
             for jl, d in zip(sched.settings.grid, sched.points, strict=True)
         ),
         verification=dict(verification or {}),

@@ -84,6 +84,28 @@ class JlProfile:
     description: str = ""
 
 
+def _there_and_back(
+    a: float, b: float, T: float, t0: float, hold: float, back: bool
+) -> tuple[Callable[[float], float], tuple[float, ...]]:
+    """``x(t)``: ``a`` until ``t0``, linear to ``b`` in ``T`` s, held ``hold`` s, and
+    (``back``) linear back to ``a`` in ``T`` s; with its breakpoints (distinct, in order)."""
+    t1 = t0 + T
+    bps = [t0, t1] if not back else [t0, t1, t1 + hold, t1 + hold + T]
+
+    def fn(t: float) -> float:
+        if t <= t0:
+            return a
+        if t <= t1:
+            return a + (b - a) * (t - t0) / T if T > 0 else b
+        if not back or t <= t1 + hold:
+            return b
+        if t <= t1 + hold + T:
+            return b + (a - b) * (t - t1 - hold) / T
+        return a
+
+    return fn, tuple(dict.fromkeys(float(x) for x in bps))
+
+
 def ramp_profile(
     jl_from: float,
     jl_to: float,
@@ -126,22 +148,7 @@ def ramp_profile(
     r = check_positive("rate", rate)
     t0 = check_positive("t0", t0, allow_zero=True)
     hold = check_positive("hold", hold, allow_zero=True)
-    T = abs(b - a) / r
-    t1 = t0 + T
-    bps = [t0, t1] if not back else [t0, t1, t1 + hold, t1 + hold + T]
-    bps = tuple(dict.fromkeys(float(x) for x in bps))  # distinct, in order
-
-    def fn(t: float) -> float:
-        if t <= t0:
-            return a
-        if t <= t1:
-            return a + (b - a) * (t - t0) / T if T > 0 else b
-        if not back or t <= t1 + hold:
-            return b
-        if t <= t1 + hold + T:
-            return b + (a - b) * (t - t1 - hold) / T
-        return a
-
+    fn, bps = _there_and_back(a, b, abs(b - a) / r, t0, hold, back)
     way = "there and back" if back else "one way"
     desc = f"Jl {a:g} -> {b:g} kg m^2 at {r:g} kg m^2/s from t = {t0:g} s ({way})"
     return JlProfile(fn, bps, r if a != b else 0.0, desc)
@@ -194,22 +201,7 @@ def p_ramp_profile(
     t0 = check_positive("t0", t0, allow_zero=True)
     hold = check_positive("hold", hold, allow_zero=True)
     pa, pb = 1.0 / a, 1.0 / b
-    T = abs(pb - pa) / r
-    t1 = t0 + T
-    bps = [t0, t1] if not back else [t0, t1, t1 + hold, t1 + hold + T]
-    bps = tuple(dict.fromkeys(float(x) for x in bps))
-
-    def p_of(t: float) -> float:
-        if t <= t0:
-            return pa
-        if t <= t1:
-            return pa + (pb - pa) * (t - t0) / T if T > 0 else pb
-        if not back or t <= t1 + hold:
-            return pb
-        if t <= t1 + hold + T:
-            return pb + (pa - pb) * (t - t1 - hold) / T
-        return pa
-
+    p_of, bps = _there_and_back(pa, pb, abs(pb - pa) / r, t0, hold, back)
     way = "there and back" if back else "one way"
     desc = f"Jl {a:g} -> {b:g} kg m^2 with |d(1/Jl)/dt| = {r:.4g} from t = {t0:g} s ({way})"
     return JlProfile(lambda t: 1.0 / p_of(t), bps, r * max(a, b) ** 2 if a != b else 0.0, desc)

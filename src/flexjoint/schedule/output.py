@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..fileio import atomic_write_files
-from ..shaping.specs import complementary_peak, damping_from_overshoot, sensitivity_peak
+from ..shaping.specs import loci_peaks
 from .file import schedule_file_bytes
 from .job import ScheduleRun, schedule_file
 
@@ -71,11 +71,7 @@ def schedule_figures(run: ScheduleRun) -> dict[str, Any]:
     loops = {
         f"Jl = {jl:.4g}": d.nested_at(jl).position.L for jl in np.geomspace(lo, hi, NICHOLS_LOOPS)
     }
-    ov = d.config.position.requirements.overshoot_max
-    Tp0 = Sp0 = None
-    if ov is not None and 0 < ov < 1:  # the loci of the overshoot requirement (1.11)
-        z = damping_from_overshoot(ov)
-        Tp0, Sp0 = complementary_peak(z), sensitivity_peak(z)
+    Tp0, Sp0 = loci_peaks(d.config.position.requirements.overshoot_max)
     figs["nichols"] = plots.nichols_plot(
         loops, Tp0=Tp0, Sp0=Sp0, title="Position open loops across the range"
     )

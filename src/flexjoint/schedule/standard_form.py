@@ -28,7 +28,6 @@ affine in ``p`` too (the ``"linear-inv"`` interpolation).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -468,9 +467,3 @@ def fit_standard_form(
         gains=tuple(float(r[3]) for r in rows),
         interpolation=interpolation,
     )
-
-
-def _gain_note(form: StandardForm) -> str:
-    g = np.asarray(form.gains)
-    spread = (g.max() - g.min()) / g.mean() if g.size else math.nan
-    return f"K(Jl) from {g.size} points, spread {spread:.2e} (relative)"

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from ..errors import InputError, check_positive, check_range
 
 __all__ = [
+    "loci_peaks",
     "Constraints",
     "Specs",
     "constraints",
@@ -321,3 +322,32 @@ def constraints(specs: Specs) -> Constraints:
         S0_bound=s0,
         specs=specs,
     )
+
+
+def loci_peaks(overshoot: float | None) -> tuple[float | None, float | None]:
+    """``(Tp0, Sp0)`` of an overshoot requirement (1.11), ``(None, None)`` without one.
+
+    The peaks of the constant-|T| and constant-|S| loci a Nichols chart draws
+    for the requirement: ``Tp0`` and ``Sp0`` of the damping the overshoot implies.
+
+    Parameters
+    ----------
+    overshoot : float or None
+        Overshoot requirement as a fraction (0.1 = 10 %); ``None`` or a value
+        outside ``(0, 1)`` gives ``(None, None)``.
+
+    Returns
+    -------
+    (float or None, float or None)
+
+    Examples
+    --------
+    >>> [round(x, 4) for x in loci_peaks(0.1)]
+    [1.0487, 1.3611]
+    >>> loci_peaks(None)
+    (None, None)
+    """
+    if overshoot is None or not 0 < overshoot < 1:
+        return None, None
+    z = damping_from_overshoot(overshoot)
+    return complementary_peak(z), sensitivity_peak(z)
