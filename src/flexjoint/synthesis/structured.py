@@ -73,10 +73,14 @@ MAX_OUTER = 25
 SLSQP_MAXITER = 200
 #: SLSQP's stopping tolerance on the epigraph variable ``t``.
 SLSQP_FTOL = 1e-10
+#: Smallest step of the backtracking towards the last stable point when SLSQP ends unstable.
+BACKTRACK_MIN = 1e-3
 #: Random draws tried for a stable start before minimising the spectral abscissa.
 STABLE_DRAWS = 40
 #: The re-measured norm may exceed the optimiser's by this much (its grid vs the verifier's).
 VERIFY_RTOL = 1e-4
+#: Frequencies kept per plant in the active set (the highest at the current point).
+MAX_SET = 16
 #: Frequencies closer than this (relative) to one already in the set replace it.
 MERGE_RTOL = 1e-3
 
@@ -207,9 +211,7 @@ class _Minimax:
         pk = [p for i in range(len(self.pr.plants)) for p in self.pr.peaks(x, i)]
         return max(p.value for p in pk), pk
 
-    def _add(
-        self, omega: list[tuple[int, float]], peaks: list[Peak], floor: float, merge: bool = True
-    ) -> int:
+    def _add(self, omega: list[tuple[int, float]], peaks: list[Peak], floor: float) -> int:
         added = 0
         for p in peaks:
             if p.value < floor:
@@ -223,12 +225,19 @@ class _Minimax:
                 )
             ]
             if same:
-                if merge:
-                    omega[same[0]] = (p.plant, p.frequency)
+                omega[same[0]] = (p.plant, p.frequency)
             else:
                 omega.append((p.plant, p.frequency))
                 added += 1
         return added
+
+    def _prune(self, omega: list[tuple[int, float]], x: np.ndarray) -> None:
+        """Keep per plant the :data:`MAX_SET` frequencies with the highest ``σ̄`` at ``x``."""
+        keep: list[tuple[int, float]] = []
+        for i, ws in enumerate(_by_plant(omega, len(self.pr.plants))):
+            top = ws[np.argsort(-self.pr.sigma(x, i, ws))[:MAX_SET]] if ws.size > MAX_SET else ws
+            keep += [(i, float(w)) for w in top]
+        omega[:] = keep
 
     def solve(self, x: np.ndarray) -> tuple[np.ndarray, float, int, str]:
         pr, m = self.pr, self.margin
@@ -273,23 +282,29 @@ class _Minimax:
                     constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
                     options={"maxiter": SLSQP_MAXITER, "ftol": SLSQP_FTOL},
                 )
+            t = max(float(res.x[-1]), 0.0)
             xn = np.clip(res.x[:-1], [b[0] for b in self.bounds], [b[1] for b in self.bounds])
             gn, peaks = self._true(xn)
-            if np.isfinite(gn):  # the set's frequencies moved to their local peaks at xn
-                moved = [
-                    Peak(0.0, float(w), i)
-                    for i, ws in enumerate(groups)
-                    for w in pr.track(xn, i, ws)
-                ]
-                self._add(omega, moved, -1.0, merge=False)
+            step = 1.0
+            while not np.isfinite(gn) and step > BACKTRACK_MIN:  # back towards the stable best
+                step *= 0.5
+                xn = best_x + step * (xn - best_x)
+                gn, peaks = self._true(xn)
             if not np.isfinite(gn):
                 msg = f"SLSQP left the stable set ({res.message}); kept the last stable point"
                 break
+            # cutting planes: the true peaks above the model's t join the set, the set's
+            # frequencies follow their local peaks, the lowest are pruned
+            added = self._add(omega, peaks, t * (1 + PEAK_ADD_RTOL))
+            moved = [
+                Peak(0.0, float(w), i) for i, ws in enumerate(groups) for w in pr.track(xn, i, ws)
+            ]
+            self._add(omega, moved, -1.0)
             improved = gn < best_g * (1 - 1e-9)
             if improved:
                 best_x, best_g = xn, gn
-            added = self._add(omega, peaks, max(res.x[-1], 0.0) * (1 + PEAK_ADD_RTOL))
-            if gn <= res.x[-1] * (1 + CONVERGED_RTOL) + 1e-14 or (not improved and not added):
+            self._prune(omega, best_x)
+            if gn <= t * (1 + CONVERGED_RTOL) + 1e-14 or (not improved and not added):
                 msg = f"converged (SLSQP: {res.message})"
                 break
         return best_x, best_g, outer, msg
@@ -328,15 +343,37 @@ def _stabilise(pr: StructuredProblem, x: np.ndarray, margin: float) -> np.ndarra
     return xs if np.all(pr.abscissa(xs, margin) < 0) else None
 
 
+def _draw(
+    pr: StructuredProblem, rng: np.random.Generator, x0: np.ndarray, spread: float | None
+) -> np.ndarray:
+    """A random start: from the ``init`` ranges, or log-normal around ``x0`` (``spread``)."""
+    if spread is None:
+        return pr.structure.sample(rng)
+    st = pr.structure
+    x = x0.copy()
+    for j, i in enumerate(st.free):
+        if st.params[i].log:
+            x[j] += rng.normal(0.0, np.log(spread))
+        else:
+            x[j] += rng.normal(0.0, (spread - 1.0) * max(abs(x0[j]), 1e-3))
+    b = np.array(st.x_bounds())
+    return np.clip(x, b[:, 0], b[:, 1])
+
+
 def _start(
-    pr: StructuredProblem, k: int, rng: np.random.Generator, x0: np.ndarray, margin: float
+    pr: StructuredProblem,
+    k: int,
+    rng: np.random.Generator,
+    x0: np.ndarray,
+    margin: float,
+    spread: float | None = None,
 ) -> tuple[np.ndarray | None, int]:
     """A stable start for restart ``k`` and the number of random draws it took."""
     if k == 0 and np.all(pr.abscissa(x0, margin) < 0):
         return x0, 0
     first = None
     for d in range(1, STABLE_DRAWS + 1):
-        x = x0 if (k == 0 and d == 1) else pr.structure.sample(rng)
+        x = x0 if (k == 0 and d == 1) else _draw(pr, rng, x0, spread)
         first = x if first is None else first
         if np.all(pr.abscissa(x, margin) < 0):
             return x, d
@@ -372,15 +409,23 @@ def _full_order(
 
     out, notes = [], []
     for i, P in enumerate(plants):
-        try:
-            r = hinfsyn(P, solver=solver)
-            lower = getattr(r, "gamma_lower", float("nan"))
-            out.append(float(r.gamma_opt))
-            if np.isfinite(lower):
-                notes.append(f"plant {i}: certified lower bound {lower:.6g}")
-        except FlexjointError as exc:
+        r, errors = None, []
+        for sv in dict.fromkeys((solver, "central")):
+            try:
+                r = hinfsyn(P, solver=sv)
+                break
+            except FlexjointError as exc:
+                errors.append(f"{sv}: {exc}")
+        if r is None:
             out.append(float("nan"))
-            notes.append(f"plant {i}: full-order synthesis failed ({exc})")
+            notes.append(f"plant {i}: full-order synthesis failed ({'; '.join(errors)})")
+            continue
+        out.append(float(r.gamma_opt))
+        if errors:
+            notes.append(f"plant {i}: full-order gamma_opt from {r.solver} ({errors[0]})")
+        lower = getattr(r, "gamma_lower", float("nan"))
+        if np.isfinite(lower):
+            notes.append(f"plant {i}: certified lower bound {lower:.6g}")
     return tuple(out), notes
 
 
@@ -394,6 +439,7 @@ def hinfstruct(
     compare: bool = True,
     compare_solver: str = "lmi",
     stability_margin: float = STABILITY_MARGIN,
+    spread: float | None = None,
 ) -> StructuredResult:
     """Tune a fixed controller structure to minimise the worst H∞ norm over plants.
 
@@ -421,10 +467,15 @@ def hinfstruct(
         Also compute the full-order optimum ``γ_opt`` of every plant
         (:func:`flexjoint.synthesis.hinfsyn`) and the ratio.
     compare_solver : str
-        Solver of that comparison (``"lmi"``: the optimum without regularisation).
+        Solver of that comparison (``"lmi"``: the optimum without regularisation;
+        where it fails, ``"central"`` is tried and the note says so).
     stability_margin : float
         Closed-loop poles must satisfy ``Re λ <= -margin (1 + |λ|)`` while tuning,
         in ``[0, 0.1]``.
+    spread : float, optional
+        Restarts ``k >= 1`` start around ``x0`` (each positive parameter times
+        ``exp(N(0, log spread))``) instead of drawing from the ``init`` ranges;
+        ``spread > 1``.
 
     Returns
     -------
@@ -458,6 +509,13 @@ def hinfstruct(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError("seed", f"must be an integer >= 0, got {seed!r}")
     margin = check_range("stability_margin", stability_margin, 0.0, 0.1)
+    if spread is not None:
+        spread = check_range("spread", spread, 1.0, 1e3, lo_open=True)
+    if compare_solver not in ("lmi", "central", "lmi-central", "riccati"):
+        raise InputError(
+            "compare_solver",
+            f"must be 'lmi', 'central', 'lmi-central' or 'riccati', got {compare_solver!r}",
+        )
     pr = StructuredProblem(plants if not isinstance(plants, GeneralizedPlant) else [plants], st)
     x_init = _x0(st, x0)
     t0 = time.perf_counter()
@@ -466,7 +524,7 @@ def hinfstruct(
     best: tuple[float, np.ndarray] | None = None
     for k in range(restarts):
         tk = time.perf_counter()
-        xs, draws = _start(pr, k, rngs[k], x_init, margin)
+        xs, draws = _start(pr, k, rngs[k], x_init, margin, spread)
         if xs is None:
             recs.append(
                 RestartRecord(

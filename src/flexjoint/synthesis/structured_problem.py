@@ -105,13 +105,25 @@ def _closed(p: dict[str, np.ndarray], K: Mats) -> Mats:
     A, B1, B2, C1, C2 = p["A"], p["B1"], p["B2"], p["C1"], p["C2"]
     D11, D12, D21, D22 = p["D11"], p["D12"], p["D21"], p["D22"]
     AK, BK, CK, DK = K
-    ny, nu = D22.shape
-    E = np.linalg.solve(np.eye(ny) - D22 @ DK, np.eye(ny))
-    F = np.linalg.solve(np.eye(nu) - DK @ D22, np.eye(nu))
-    Acl = np.block([[A + B2 @ DK @ E @ C2, B2 @ F @ CK], [BK @ E @ C2, AK + BK @ E @ D22 @ CK]])
-    Bcl = np.vstack([B1 + B2 @ DK @ E @ D21, BK @ E @ D21])
-    Ccl = np.hstack([C1 + D12 @ DK @ E @ C2, D12 @ F @ CK])
-    return Acl, Bcl, Ccl, D11 + D12 @ DK @ E @ D21
+    if p["D22_zero"]:
+        BKE, DKE, FCK = BK, DK, CK
+        AKK = AK
+    else:
+        ny, nu = D22.shape
+        E = np.linalg.solve(np.eye(ny) - D22 @ DK, np.eye(ny))
+        F = np.linalg.solve(np.eye(nu) - DK @ D22, np.eye(nu))
+        BKE, DKE, FCK = BK @ E, DK @ E, F @ CK
+        AKK = AK + BKE @ D22 @ CK
+    n, nk = A.shape[0], AK.shape[0]
+    dt = np.result_type(A, AK)
+    Acl = np.empty((n + nk, n + nk), dt)
+    Acl[:n, :n] = A + B2 @ DKE @ C2
+    Acl[:n, n:] = B2 @ FCK
+    Acl[n:, :n] = BKE @ C2
+    Acl[n:, n:] = AKK
+    Bcl = np.vstack([B1 + B2 @ DKE @ D21, BKE @ D21])
+    Ccl = np.hstack([C1 + D12 @ DKE @ C2, D12 @ FCK])
+    return Acl, Bcl, Ccl, D11 + D12 @ DKE @ D21
 
 
 def _sigma(m: Mats, w: np.ndarray) -> np.ndarray:
@@ -170,6 +182,8 @@ class StructuredProblem:
                 )
         self.plants = tuple(plants)
         self._parts = [P.partition() for P in plants]
+        for p in self._parts:
+            p["D22_zero"] = not np.any(p["D22"])
         self._cache: dict[bytes, list[Mats]] = {}
         self._dcache: dict[bytes, list[list[Mats]]] = {}
         self.evaluations = 0
@@ -206,28 +220,41 @@ class StructuredProblem:
         return self._dcache[key]
 
     # -- stability ----------------------------------------------------------
+    def _eig(self, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Eigenvalues and right eigenvectors of every closed loop (cached per ``x``)."""
+        key = np.asarray(x, float).tobytes()
+        if getattr(self, "_eig_key", None) != key:
+            out = []
+            for A, _, _, _ in self.closed_loops(x):
+                out.append(
+                    la.eig(A, right=True) if A.shape[0] else (np.array([]), np.zeros((0, 0)))
+                )
+            self._eig_key, self._eig_val = key, out
+        return self._eig_val
+
     def abscissa(self, x: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Per plant ``max_k (Re λ_k + margin (1 + |λ_k|))`` of the closed-loop ``A``."""
         out = []
-        for A, _, _, _ in self.closed_loops(x):
-            ev = la.eigvals(A) if A.shape[0] else np.array([-np.inf])
+        for ev, _ in self._eig(x):
+            if ev.size == 0:
+                out.append(-np.inf)
+                continue
             out.append(float(np.max(ev.real + margin * (1.0 + np.abs(ev)))))
         return np.array(out)
 
     def abscissa_gradient(self, x: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        """Gradient of :meth:`abscissa` (rows: plants), from the eigenvectors of the
-        rightmost eigenvalue (a Clarke subgradient where it is not simple)."""
-        mats, dm = self.closed_loops(x), self.derivatives(x)
-        G = np.zeros((len(mats), self.nvars))
-        for i, (A, _, _, _) in enumerate(mats):
-            if A.shape[0] == 0:
+        """Gradient of :meth:`abscissa` (rows: plants): ``∂λ = (V⁻¹ ∂A V)_jj`` for the
+        rightmost eigenvalue ``λ_j`` (a Clarke subgradient where it is not simple)."""
+        dm = self.derivatives(x)
+        G = np.zeros((len(dm), self.nvars))
+        for i, (ev, V) in enumerate(self._eig(x)):
+            if ev.size == 0:
                 continue
-            ev, W, V = la.eig(A, left=True, right=True)
             j = int(np.argmax(ev.real + margin * (1.0 + np.abs(ev))))
-            w, v, lam = W[:, j], V[:, j], ev[j]
-            den = np.vdot(w, v)
+            v, lam = V[:, j], ev[j]
+            y = np.linalg.solve(V.T, np.eye(V.shape[0])[j])  # row j of V⁻¹ (left eigenvector)
             for k in range(self.nvars):
-                dl = np.vdot(w, dm[i][k][0] @ v) / den
+                dl = y @ (dm[i][k][0] @ v)
                 G[i, k] = dl.real + margin * np.real(np.conj(lam) * dl) / max(abs(lam), 1e-300)
         return G
 
