@@ -55,11 +55,13 @@ def run(args: argparse.Namespace) -> int:
 
     say = Progress(args.quiet)
     prepare_output_dir(args.out)  # fail now, not after the design
+    structure = None
     if args.config is None:
         say("no config given: the built-in default (COMAU axis 1, chapter-4 nested design)")
         cfg = default_config()
     else:
         cfg = load_config(args.config)
+        structure = _structure_table(args.config)
     say(f"Kt = {cfg.blocks.Kt:g}: {cfg.blocks.Kt_note}")
     d = design_nested(cfg, progress=say)
     say(f"writing results to {args.out}")
@@ -81,4 +83,39 @@ def run(args: argparse.Namespace) -> int:
         "met" if d.passed else "MISSED (" + "; ".join(missed or ["nested loop unstable"]) + ")"
     )
     print(f"requirements {verdict}; wrote {', '.join(sorted(paths))}")
+    if structure is not None:
+        _run_structure(cfg, structure, args.out, say)
     return 0 if d.passed else 1
+
+
+def _structure_table(path: Path):
+    """The validated ``[structure]`` table of a config file, or ``None``."""
+    from ..design.config import read_toml
+    from ..design.structure import parse_structure
+
+    data = read_toml(path)
+    return parse_structure(data["structure"]) if "structure" in data else None
+
+
+def _run_structure(cfg, spec, out: Path, say: Progress) -> None:
+    """Tune the ``[structure]`` velocity controller, print it, write structured.json."""
+    from ..design.structure import design_structured_velocity
+    from ..fileio import atomic_write_json
+
+    sv = design_structured_velocity(cfg, spec, progress=say)
+    r = sv.result
+    print(f"structured velocity controller: {r.structure.describe(r.x)}")
+    print(
+        f"  worst gamma over {len(sv.inertias)} inertia(s) = {r.gamma:.5g} (re-measured), "
+        f"full-order gamma_opt max = {max(r.gamma_opt):.5g}, ratio = {r.ratio:.4f}, "
+        f"tuning {r.solve_time:.3g} s ({len(r.restarts)} restarts, seed {spec.seed})"
+    )
+    for jl, loop, m in zip(sv.inertias, sv.loops, sv.metrics, strict=True):
+        what = (
+            f"overshoot = {100 * m.overshoot:.3f} %, rise time (10-90 %) = {m.rise_time:.4g} s"
+            if m is not None
+            else "metrics unavailable"
+        )
+        print(f"  Jl = {jl:.6g}: {'stable' if loop.stable else 'UNSTABLE'}, {what}")
+    path = atomic_write_json(out / "structured.json", sv.to_dict())
+    print(f"wrote {path.name}")

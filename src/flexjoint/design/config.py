@@ -17,6 +17,7 @@ Schema (see ``flexjoint/configs/comau_axis1_ch4.toml`` for a full example)::
             ramp_error, and omega1, omega3, lam_factor
         [.post]  cancel_rtol, remove_pairs_below, integrator, fast_pole, kc, [.post.kc_search]
         [.requirements] overshoot_max, rise_time_max, settling_time_max
+    [structure] (optional, read by `flexjoint design`; see design.structure.parse_structure)
     [simulation] (optional, read by `flexjoint simulate`; see parse_simulation)
         amplitude, reference, duration, torque_limit, mode, fs, method,
         load_step, load_time, substeps
@@ -63,6 +64,7 @@ _TOP = {
     "position",
     "simulation",
     "schedule",
+    "structure",
 }
 _LOOP = {
     "link_requirements",
@@ -341,6 +343,10 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> Desig
             raise InputError(key, "missing loop table")
     if "simulation" in data:
         parse_simulation(data["simulation"])  # validated now; used by `flexjoint simulate`
+    if "structure" in data:
+        from .structure import parse_structure
+
+        parse_structure(data["structure"])  # validated now; used by `flexjoint design`
     name = data.get("name", "design")
     if not isinstance(name, str) or not name:
         raise InputError("name", f"must be a non-empty string, got {name!r}")

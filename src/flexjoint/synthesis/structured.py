@@ -37,6 +37,7 @@ the tuned loop (e.g. :func:`flexjoint.analysis.metrics.step_metrics`).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -153,6 +154,9 @@ class StructuredResult:
         Every restart, in order.
     solve_time : float
         Wall time of the tuning (restarts), s.
+    solve_cpu_time : float
+        CPU time of the tuning (this process), s: on a loaded machine the wall time
+        can be several times larger.
     compare_time : float
         Wall time of the full-order comparison, s.
     notes : tuple of str
@@ -174,6 +178,7 @@ class StructuredResult:
     solve_time: float
     compare_time: float
     notes: tuple[str, ...] = field(default_factory=tuple)
+    solve_cpu_time: float = float("nan")
 
     @property
     def worst_plant(self) -> int:
@@ -192,7 +197,8 @@ class StructuredResult:
             f"  full-order gamma_opt per plant {', '.join(f'{g:.5g}' for g in self.gamma_opt)}; "
             f"ratio gamma / max gamma_opt = {self.ratio:.4f}",
             f"  {len(self.restarts)} restarts ({ok} finished), best "
-            f"{min(r.gamma for r in self.restarts):.6g}; tuning {self.solve_time:.3g} s",
+            f"{min(r.gamma for r in self.restarts):.6g}; tuning {self.solve_time:.3g} s "
+            f"(CPU {self.solve_cpu_time:.3g} s)",
         ]
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
@@ -518,7 +524,7 @@ def hinfstruct(
         )
     pr = StructuredProblem(plants if not isinstance(plants, GeneralizedPlant) else [plants], st)
     x_init = _x0(st, x0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(restarts)]
     recs: list[RestartRecord] = []
     best: tuple[float, np.ndarray] | None = None
@@ -542,14 +548,15 @@ def hinfstruct(
         recs.append(RestartRecord(k, st.values(xs), g, outer, draws, time.perf_counter() - tk, msg))
         if np.isfinite(g) and (best is None or g < best[0]):
             best = (g, x)
-    solve_time = time.perf_counter() - t0
+    solve_time, cpu = time.perf_counter() - t0, time.process_time() - c0
     if best is None:
         raise FlexjointError(
             f"hinfstruct: none of {restarts} restarts found a stabilising {st.describe(x_init)}; "
             "widen the parameters' init ranges or give x0"
         )
     g_opt, x = best
-    return _finish(pr, x, g_opt, tuple(recs), solve_time, compare, compare_solver)
+    res = _finish(pr, x, g_opt, tuple(recs), solve_time, compare, compare_solver)
+    return dataclasses.replace(res, solve_cpu_time=cpu)
 
 
 def _finish(

@@ -382,6 +382,13 @@ class ZeroPoleGain(Block):
         mats: list[Mats] = []
         zs2 = [z for z in zs if len(z) == 3]
         zs1 = [z for z in zs if len(z) == 2]
+        # a quadratic numerator needs a quadratic denominator: merge the two fastest real
+        # (non-integrator) poles where too few complex pairs are left
+        lin = sorted((d for d in ps if len(d) == 2), key=lambda d: -np.real(d[1]))
+        ps = [d for d in ps if len(d) == 3]
+        while len(zs2) > len(ps) and len(lin) >= 2 and np.real(lin[1][1]) > 0:
+            ps.append(list(np.convolve(lin.pop(0), lin.pop(0))))
+        ps += lin
         for den in ps:
             if len(den) == 3 and zs2:
                 num = zs2.pop()
