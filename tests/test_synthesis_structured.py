@@ -271,3 +271,20 @@ def test_bad_plants_and_structures_name_the_field():
         mixsyn_struct([zpk(1.0, [], [-1.0]), "G"], PI(), 0.5, None, 0.5)
     with pytest.raises(InputError, match="^blocks: "):
         series(Nested(ZeroPoleGain(0, 1), PI()), FixedBlock(control.ss([], [], [], [[1.0, 1.0]])))
+
+
+@pytest.mark.slow
+def test_acceptance_pi_lowpass_on_three_inertias_within_125_percent_of_full_order():
+    # issue 11: the chapter-4 velocity weights (4.9) at the three inertias of chapter 6,
+    # one PI x low-pass tuned on all three, 10 seeded restarts: gamma <= 1.25 max gamma_opt,i
+    from flexjoint.design.config import default_config
+    from flexjoint.design.structure import velocity_plants
+
+    cfg = default_config()
+    jl, G, _ = velocity_plants(cfg)
+    assert len(jl) == 3
+    v = cfg.velocity
+    r = mixsyn_struct(G, series(PI(), LowPass()), v.w1mod(), v.W3, v.W2, restarts=10, seed=0)
+    assert all(x.stable for x in r.verifications)
+    assert r.gamma <= 1.25 * max(r.gamma_opt)
+    assert r.solve_cpu_time < 20.0  # CPU seconds (the wall time depends on the machine's load)
