@@ -7,7 +7,7 @@ standard form (6.6), fixed-order state space, products, nested loops) to
     minimise  max_i ‖Fl(P_i, K(x))‖∞   subject to every closed loop stable,
 
 the worst case over the plants ``P_i`` (an inertia grid, uncertainty corners;
-``docs/method.md#synthesis``).  The objective is a max of max-functions:
+``docs/method.md#structured``).  The objective is a max of max-functions:
 nonsmooth wherever two plants or two frequencies are active, which is where the
 optimum of a multi-plant problem usually lies.  The method is a minimax SQP on
 the epigraph with an active-frequency set (a cutting-plane outer loop):

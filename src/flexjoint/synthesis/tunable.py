@@ -5,7 +5,8 @@ function of a few real parameters: PI, PID with a derivative filter, lead/lag,
 notch, low-pass, a real zero-pole-gain block with fixed and tunable roots (the
 study's standard form (6.6) is one), a fixed-order state space, a fixed LTI
 factor, products of these (:func:`series`) and the nested position/velocity
-controller (:class:`Nested`).  :mod:`flexjoint.synthesis.structured` tunes them.
+controller (:class:`Nested`).  :mod:`flexjoint.synthesis.structured` tunes them
+(docs/method.md#structured).
 
 Every ``realize`` is written with NumPy operations that accept complex
 parameters, so the derivative of the realisation with respect to each parameter
