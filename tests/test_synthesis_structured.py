@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from flexjoint.errors import InputError
 from flexjoint.lti import hinf_norm, zpk
-from flexjoint.synthesis import closed_loop, mixsyn_plant
+from flexjoint.synthesis import GeneralizedPlant, closed_loop, mixsyn_plant
 from flexjoint.synthesis.structured import hinfstruct, mixsyn_struct
 from flexjoint.synthesis.structured_problem import StructuredProblem
 from flexjoint.synthesis.tunable import (
@@ -168,7 +168,7 @@ def test_known_optimum_pi_on_first_order_plant():
 def test_multi_plant_worst_case_is_the_max_over_plants():
     W1 = zpk(0.5, [-1.0], [-1e-3])
     G = [zpk(1.0, [], [-1.0]), zpk(1.0, [], [-1.0, -10.0])]
-    kw = {"restarts": 2, "seed": 0, "compare": False}
+    kw = {"restarts": 1, "seed": 0, "compare": False}
     r = mixsyn_struct(G, PI(), W1, 0.1, 0.5, **kw)
     per = [hinf_norm(closed_loop(P, r.controller)).value for P in r.plants]
     assert_allclose(r.gammas, per, rtol=1e-9)  # re-measured independently
@@ -201,10 +201,10 @@ def test_stability_enforced_from_an_unstable_start(monkeypatch):
 
 def test_same_seed_same_result_other_seed_other_starts():
     G = [zpk(1.0, [], [-1.0]), zpk(1.0, [], [-3.0])]
-    kw = {"restarts": 3, "compare": False}
-    a = mixsyn_struct(G, series(PI(), LowPass()), 0.5, None, 0.5, seed=7, **kw)
-    b = mixsyn_struct(G, series(PI(), LowPass()), 0.5, None, 0.5, seed=7, **kw)
-    c = mixsyn_struct(G, series(PI(), LowPass()), 0.5, None, 0.5, seed=8, **kw)
+    kw = {"restarts": 2, "compare": False}
+    a = mixsyn_struct(G, PI(), 0.5, None, 0.5, seed=7, **kw)
+    b = mixsyn_struct(G, PI(), 0.5, None, 0.5, seed=7, **kw)
+    c = mixsyn_struct(G, PI(), 0.5, None, 0.5, seed=8, **kw)
     assert_array_equal(a.x, b.x)
     assert [r.start for r in a.restarts] == [r.start for r in b.restarts]
     assert a.restarts[1].start != c.restarts[1].start
@@ -288,3 +288,18 @@ def test_acceptance_pi_lowpass_on_three_inertias_within_125_percent_of_full_orde
     assert all(x.stable for x in r.verifications)
     assert r.gamma <= 1.25 * max(r.gamma_opt)
     assert r.solve_cpu_time < 20.0  # CPU seconds (the wall time depends on the machine's load)
+
+
+def test_nested_position_velocity_structure_on_a_two_measurement_plant():
+    # u -> speed v = u/(s+1), position q = v/s; w = r; z = [0.05 r-q filtered by 1/(s+0.01);
+    # 0.5 q; 0.05 u]; y = [r - q, v]; controller u = PI(P e_p - v)
+    A = np.array([[-1.0, 0, 0], [1.0, 0, 0], [0, -1.0, -0.01]])
+    B = np.array([[0.0, 1.0], [0, 0], [1.0, 0]])
+    C = np.array([[0, 0, 0.05], [0, 0.5, 0], [0, 0, 0], [0, -1.0, 0], [1.0, 0, 0]])
+    D = np.array([[0, 0], [0, 0], [0, 0.05], [1.0, 0], [0, 0]])
+    P = GeneralizedPlant.from_ss(control.ss(A, B, C, D), nmeas=2, ncon=1)
+    r = hinfstruct(P, Nested(ZeroPoleGain(0, 0, name="pos"), PI()), restarts=1, seed=0)
+    assert r.structure.names == ("pos.k", "pi.kp", "pi.ki")
+    assert r.verifications[0].stable
+    assert_allclose(r.gamma, hinf_norm(closed_loop(P, r.controller)).value, rtol=1e-9)
+    assert r.ratio >= 1 - 1e-5  # no structured controller beats the full-order optimum

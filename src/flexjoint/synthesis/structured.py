@@ -70,6 +70,8 @@ PEAK_ADD_RTOL = 1e-6
 CONVERGED_RTOL = 1e-6
 #: Outer (frequency-set) iterations per restart.
 MAX_OUTER = 25
+#: Outer iterations without decrease after which a restart stops.
+MAX_STALL = 4
 #: SLSQP iterations per outer iteration.
 SLSQP_MAXITER = 200
 #: SLSQP's stopping tolerance on the epigraph variable ``t``.
@@ -237,12 +239,19 @@ class _Minimax:
                 added += 1
         return added
 
-    def _prune(self, omega: list[tuple[int, float]], x: np.ndarray) -> None:
-        """Keep per plant the :data:`MAX_SET` frequencies with the highest ``σ̄`` at ``x``."""
+    def _prune(
+        self, omega: list[tuple[int, float]], x: np.ndarray, protect: set[tuple[int, float]]
+    ) -> None:
+        """Keep per plant the :data:`MAX_SET` frequencies with the highest ``σ̄`` at ``x``,
+        and every frequency in ``protect`` (the peaks just learned at the trial point)."""
         keep: list[tuple[int, float]] = []
         for i, ws in enumerate(_by_plant(omega, len(self.pr.plants))):
-            top = ws[np.argsort(-self.pr.sigma(x, i, ws))[:MAX_SET]] if ws.size > MAX_SET else ws
-            keep += [(i, float(w)) for w in top]
+            new = np.array([w for w in ws if (i, float(w)) in protect])
+            old = np.array([w for w in ws if (i, float(w)) not in protect])
+            room = max(MAX_SET - new.size, 0)
+            if old.size > room:
+                old = old[np.argsort(-self.pr.sigma(x, i, old))[:room]]
+            keep += [(i, float(w)) for w in (*new, *old)]
         omega[:] = keep
 
     def solve(self, x: np.ndarray) -> tuple[np.ndarray, float, int, str]:
@@ -253,7 +262,7 @@ class _Minimax:
         best_x, best_g = x.copy(), g
         nplants = len(pr.plants)
         msg = "outer iteration limit"
-        outer = 0
+        outer = stall = 0
         while outer < MAX_OUTER:
             outer += 1
             nom = len(omega)
@@ -301,17 +310,23 @@ class _Minimax:
                 break
             # cutting planes: the true peaks above the model's t join the set, the set's
             # frequencies follow their local peaks, the lowest are pruned
+            before = set(omega)
             added = self._add(omega, peaks, t * (1 + PEAK_ADD_RTOL))
+            learned = set(omega) - before
             moved = [
                 Peak(0.0, float(w), i) for i, ws in enumerate(groups) for w in pr.track(xn, i, ws)
             ]
             self._add(omega, moved, -1.0)
             improved = gn < best_g * (1 - 1e-9)
+            stall = 0 if improved else stall + 1
             if improved:
                 best_x, best_g = xn, gn
-            self._prune(omega, best_x)
+            self._prune(omega, best_x, learned)
             if gn <= t * (1 + CONVERGED_RTOL) + 1e-14 or (not improved and not added):
                 msg = f"converged (SLSQP: {res.message})"
+                break
+            if stall >= MAX_STALL:
+                msg = f"stalled: {MAX_STALL} outer iterations without decrease; kept the best point"
                 break
         return best_x, best_g, outer, msg
 
