@@ -24,7 +24,10 @@ COMAU problem; the central solver on the four-block problem, where the LMI
 solver does not converge).  Wall times are measured under whatever load the
 machine carries; the CPU time of the tuning is printed beside them.
 
-Run: ``python benchmarks/structured.py [--restarts N] [--skip-fourmass]``.
+With ``--score`` the tuned PID, the example PID and the full-order design are
+also scored by the benchmark itself (``flexjoint.robot_benchmark.scoring``).
+
+Run: ``python benchmarks/structured.py [--restarts N] [--skip-fourmass] [--score]``.
 """
 
 from __future__ import annotations
@@ -32,22 +35,16 @@ from __future__ import annotations
 import argparse
 import time
 
-import control
 import numpy as np
 
 from flexjoint.design.config import default_config
 from flexjoint.design.structure import velocity_plants
-from flexjoint.lti import as_ss, hinf_norm
-from flexjoint.models import fourmass_linear, load_parameter_set
-from flexjoint.robot_benchmark.hinf_design import (
-    DEFAULTS,
-    PID_GAINS,
-    loop_shaping_plant,
-    shaping_weight,
-)
+from flexjoint.lti import hinf_norm
+from flexjoint.robot_benchmark.hinf_design import DEFAULTS, PID_GAINS
+from flexjoint.robot_benchmark.structured_design import K1_FACTORS, design_structured_pid
 from flexjoint.synthesis import closed_loop, mixsyn_plant
 from flexjoint.synthesis.structured import hinfstruct
-from flexjoint.synthesis.tunable import PI, PID, FixedBlock, LowPass, Series, Structure, series
+from flexjoint.synthesis.tunable import PI, LowPass, Structure, series
 
 
 def _row(name: str, r, wall: float) -> str:
@@ -82,48 +79,48 @@ def comau(restarts: int) -> list[str]:
     return rows
 
 
-def fourmass(restarts: int) -> list[str]:
+def fourmass(restarts: int, score: bool) -> list[str]:
     """PID (total controller) in the benchmark's four-block problem at three stiffnesses."""
-    W1 = shaping_weight(DEFAULTS["gain"], DEFAULTS["integrator_pole"])
-    p = load_parameter_set("benchmark_nominal")
-    df = DEFAULTS["damping_factor"]
-    pd = p.replace(d1=p.d1 * df, d2=p.d2 * df, d3=p.d3 * df)
-    num, den = control.pade(DEFAULTS["delay"], 2)
-    factors = (1.0 / 6.0, DEFAULTS["k1_factor"], 1.0)
-    plants = []
-    for f in factors:
-        G = control.series(fourmass_linear(pd, k1=p.k1 * f)[0, 0], control.ss(control.tf(num, den)))
-        plants.append(loop_shaping_plant(control.ss(control.series(W1, G))))
-    # K_inf = -W1^-1 PID, so that the total controller -K_inf W1 is the PID
-    w1_inv = -as_ss(1 / control.tf(W1))
-    st = Structure(Series([PID(), FixedBlock(w1_inv, name="W1inv")]))
-    c, g = DEFAULTS["gain"], PID_GAINS
-    x0 = {
-        "pid.kp": c * g["KP"],
-        "pid.ki": c * g["KI"],
-        "pid.kd": c * g["KD"],
-        "pid.wd": 1 / g["tau"],
-    }
+    t0 = time.perf_counter()
+    d = design_structured_pid(restarts=restarts, seed=0)
+    wall = time.perf_counter() - t0
+    r = d.result
     rows = [
         "four-mass benchmark, four-block loop shaping (shaped by the example PID x "
-        f"{c:g}), k1 x {', '.join(f'{f:.3g}' for f in factors)}"
+        f"{DEFAULTS['gain']:g}), k1 x {', '.join(f'{f:.3g}' for f in K1_FACTORS)}"
     ]
-    t0 = time.perf_counter()
-    r = hinfstruct(
-        plants, st, restarts=restarts, seed=0, x0=x0, spread=2.0, compare_solver="central"
-    )
-    rows.append(_row("PID with derivative filter (4 parameters)", r, time.perf_counter() - t0))
-    K0 = st.controller(st.to_x(np.array([x0[n] for n in st.names])))
-    g0 = [hinf_norm(closed_loop(P, K0)).value for P in plants]
+    rows.append(_row("PID with derivative filter (4 parameters)", r, wall))
+    st = r.structure
+    c, g = DEFAULTS["gain"], PID_GAINS
+    x0 = np.array([c * g["KP"], c * g["KI"], c * g["KD"], 1 / g["tau"]])
+    K0 = st.controller(st.to_x(x0))
+    g0 = [hinf_norm(closed_loop(P, K0)).value for P in r.plants]
     rows.append(
-        f"{'':44s} per stiffness gamma {', '.join(f'{g:.4f}' for g in r.gammas)}; full-order "
-        f"gamma_opt {', '.join(f'{g:.4f}' for g in r.gamma_opt)} (central, 14-state "
-        f"controller); verified stable: {all(v.stable for v in r.verifications)}"
+        f"{'':44s} per stiffness gamma {', '.join(f'{v:.4f}' for v in r.gammas)}; full-order "
+        f"gamma_opt {', '.join(f'{v:.4f}' for v in r.gamma_opt)} (central; the full-order "
+        f"design has 14 states); verified stable: {all(v.stable for v in r.verifications)}"
     )
     rows.append(
         f"{'':44s} the untuned example PID x {c:g} (restart 0's start): worst gamma "
         f"{max(g0):.4f}; {len(r.restarts)} restarts, spread 2 around it"
     )
+    if score:
+        from flexjoint.robot_benchmark.controllers import example_pid
+        from flexjoint.robot_benchmark.hinf_design import design_benchmark_controller
+        from flexjoint.robot_benchmark.scoring import run_benchmark
+
+        for name, K in (
+            ("example PID", example_pid()),
+            ("full-order H-infinity (14 states)", design_benchmark_controller().controller),
+            ("tuned PID (structured)", d.controller),
+        ):
+            t1 = time.perf_counter()
+            b = run_benchmark(K)
+            total = "n/a (a requirement missed)" if b.total is None else f"{b.total:.2f}"
+            rows.append(
+                f"{'':44s} benchmark score, {name}: total {total}, passed {b.passed} "
+                f"({time.perf_counter() - t1:.0f} s)"
+            )
     return rows
 
 
@@ -132,6 +129,9 @@ def main() -> None:
     ap.add_argument("--restarts", type=int, default=10, help="seeded restarts (default 10)")
     ap.add_argument("--fourmass-restarts", type=int, default=3, help="restarts, four-mass")
     ap.add_argument("--skip-fourmass", action="store_true", help="only the COMAU problem")
+    ap.add_argument(
+        "--score", action="store_true", help="also score the PIDs and the H-infinity design"
+    )
     args = ap.parse_args()
     head = (
         f"{'problem / structure':44s} {'gamma':>9s} {'max gopt':>9s} {'ratio':>7s} "
@@ -142,7 +142,7 @@ def main() -> None:
     for line in comau(args.restarts):
         print(line, flush=True)
     if not args.skip_fourmass:
-        for line in fourmass(args.fourmass_restarts):
+        for line in fourmass(args.fourmass_restarts, args.score):
             print(line, flush=True)
     print(
         "gamma: worst case over the plants, re-measured (flexjoint.lti.hinf_norm on the "
