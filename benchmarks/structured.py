@@ -109,14 +109,30 @@ def fourmass(restarts: int, score: bool) -> list[str]:
         from flexjoint.robot_benchmark.hinf_design import design_benchmark_controller
         from flexjoint.robot_benchmark.scoring import run_benchmark
 
+        d2 = design_structured_pid(
+            restarts=restarts,
+            seed=0,
+            compare=False,
+            delays=(0.75e-3, 2.25e-3),
+            damping_factor=1.0,
+            wd_max=1400.0,
+        )
+        rows.append(
+            f"{'':44s} variant for the score: true damping, delays 0.75 and 2.25 ms, "
+            f"wd <= 1400 rad/s: worst gamma {d2.result.gamma:.4f} over 6 plants, "
+            + ", ".join(f"{k} = {v:.4g}" for k, v in d2.gains.items())
+        )
         for name, K in (
             ("example PID", example_pid()),
             ("full-order H-infinity (14 states)", design_benchmark_controller().controller),
             ("tuned PID (structured)", d.controller),
+            ("tuned PID, variant", d2.controller),
         ):
             t1 = time.perf_counter()
             b = run_benchmark(K)
-            total = "n/a (a requirement missed)" if b.total is None else f"{b.total:.2f}"
+            total = (
+                f"n/a (missed: {'; '.join(b.misses[:3])})" if b.total is None else f"{b.total:.2f}"
+            )
             rows.append(
                 f"{'':44s} benchmark score, {name}: total {total}, passed {b.passed} "
                 f"({time.perf_counter() - t1:.0f} s)"

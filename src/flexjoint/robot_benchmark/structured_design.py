@@ -32,7 +32,7 @@ import control
 import numpy as np
 
 from ..discrete.discretise import DiscretisationWarning, discretize
-from ..errors import check_range
+from ..errors import InputError, check_range
 from ..lti import as_ss
 from ..models import fourmass_linear, load_parameter_set
 from ..synthesis.plant import GeneralizedPlant
@@ -53,6 +53,7 @@ def fourblock_plants(
     gain: float = DEFAULTS["gain"],
     damping_factor: float = DEFAULTS["damping_factor"],
     delay: float = DEFAULTS["delay"],
+    delays: Sequence[float] | None = None,
 ) -> tuple[list[GeneralizedPlant], control.StateSpace]:
     """The four-block generalised plants of :mod:`.hinf_design` at several stiffnesses.
 
@@ -66,12 +67,15 @@ def fourblock_plants(
         Multiplier of the design model's dampings, in ``[1, 100]``.
     delay : float
         Loop delay [s] (second-order Padé), in ``[0, 5e-3]``.
+    delays : sequence of float, optional
+        Several loop delays instead of ``delay`` (each in ``[0, 5e-3]``): one
+        plant per stiffness and delay (stiffness-major order).
 
     Returns
     -------
     tuple
         ``(plants, W1)``: one :class:`~flexjoint.synthesis.plant.GeneralizedPlant`
-        per stiffness and the shaping weight.
+        per stiffness (and delay) and the shaping weight.
 
     Examples
     --------
@@ -83,17 +87,24 @@ def fourblock_plants(
         check_range(f"k1_factors[{i}]", f, 1.0 / 6.0 - 1e-12, 1.0) for i, f in enumerate(k1_factors)
     ]
     damping_factor = check_range("damping_factor", damping_factor, 1.0, 100.0)
-    delay = check_range("delay", delay, 0.0, 5e-3)
+    if delays is None:
+        dl = [check_range("delay", delay, 0.0, 5e-3)]
+    else:
+        dl = [check_range(f"delays[{i}]", d, 0.0, 5e-3) for i, d in enumerate(delays)]
+        if not dl:
+            raise InputError("delays", "needs at least one delay")
     W1 = shaping_weight(gain, DEFAULTS["integrator_pole"])
     p = load_parameter_set("benchmark_nominal")
     pd = p.replace(d1=p.d1 * damping_factor, d2=p.d2 * damping_factor, d3=p.d3 * damping_factor)
     plants = []
     for f in ks:
-        G = fourmass_linear(pd, k1=p.k1 * f)[0, 0]
-        if delay > 0.0:
-            num, den = control.pade(delay, 2)
-            G = control.series(G, control.ss(control.tf(num, den)))
-        plants.append(loop_shaping_plant(control.ss(control.series(W1, G))))
+        G0 = fourmass_linear(pd, k1=p.k1 * f)[0, 0]
+        for d in dl:
+            G = G0
+            if d > 0.0:
+                num, den = control.pade(d, 2)
+                G = control.series(G0, control.ss(control.tf(num, den)))
+            plants.append(loop_shaping_plant(control.ss(control.series(W1, G))))
     return plants, W1
 
 
@@ -137,6 +148,9 @@ def design_structured_pid(
     spread: float = 2.0,
     compare: bool = True,
     method: str = "tustin",
+    delays: Sequence[float] | None = None,
+    damping_factor: float = DEFAULTS["damping_factor"],
+    wd_max: float | None = None,
 ) -> StructuredBenchmarkDesign:
     """Tune a PID on the benchmark's four-block problem at several stiffnesses.
 
@@ -154,6 +168,16 @@ def design_structured_pid(
         Also compute the full-order optimum per stiffness (and the ratio).
     method : {"tustin", "zoh"}
         Discretisation at ``Ts = 0.5 ms``.
+    delays : sequence of float, optional
+        Loop delays [s] designed for at once (default: the design's 0.75 ms
+        alone); e.g. ``(0.75e-3, 2.25e-3)`` adds the benchmark's "delay x 4"
+        stability check (4 x 0.5 ms + half a sample).
+    damping_factor : float
+        Multiplier of the design model's dampings, in ``[1, 100]`` (the
+        full-order design's 50 by default).
+    wd_max : float, optional
+        Upper bound [rad/s] of the derivative filter corner (limits the
+        controller's high-frequency gain, hence the torque noise), > 1.
 
     Returns
     -------
@@ -167,12 +191,15 @@ def design_structured_pid(
     """
     t0 = time.perf_counter()
     if method not in ("tustin", "zoh"):
-        from ..errors import InputError
-
         raise InputError("method", f"must be 'tustin' or 'zoh', got {method!r}")
-    plants, W1 = fourblock_plants(k1_factors, gain=gain)
+    plants, W1 = fourblock_plants(
+        k1_factors, gain=gain, delays=delays, damping_factor=damping_factor
+    )
     # K_inf = -W1^-1 PID: the total controller -K_inf W1 is the PID
-    st = Structure(Series([PID(), FixedBlock(-as_ss(1 / control.tf(W1)), name="W1inv")]))
+    bounds = {} if wd_max is None else {"pid.wd": (1.0, check_range("wd_max", wd_max, 1.0, 1e8))}
+    st = Structure(
+        Series([PID(), FixedBlock(-as_ss(1 / control.tf(W1)), name="W1inv")]), bounds=bounds
+    )
     g = PID_GAINS
     x0 = {
         "pid.kp": gain * g["KP"],
@@ -211,6 +238,9 @@ def design_structured_pid(
             "restarts": restarts,
             "seed": seed,
             "spread": float(spread),
+            "delays": None if delays is None else [float(d) for d in delays],
+            "damping_factor": float(damping_factor),
+            "wd_max": None if wd_max is None else float(wd_max),
             "discretisation": method,
         },
         design_time_s=time.perf_counter() - t0,
