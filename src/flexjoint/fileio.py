@@ -25,6 +25,7 @@ from .lti import as_ss, to_zpk
 __all__ = [
     "atomic_open",
     "atomic_write_files",
+    "check_output_dir",
     "prepare_output_dir",
     "atomic_write_bytes",
     "atomic_write_json",
@@ -142,6 +143,7 @@ def prepare_output_dir(path: str | Path, field: str = "--out") -> Path:
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise InputError(field, f"{out} exists and is not a directory")
+    check_output_dir(out, field)  # an ancestor that is a file is named as such
     try:
         out.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".flexjoint-probe.", dir=out)
@@ -149,6 +151,64 @@ def prepare_output_dir(path: str | Path, field: str = "--out") -> Path:
         os.unlink(tmp)
     except OSError as exc:
         raise InputError(field, f"cannot write into {out}: {exc.strerror or exc}") from None
+    return out
+
+
+def check_output_dir(path: str | Path, field: str = "--out") -> Path:
+    """Check, without creating anything, that ``path`` can become an output directory.
+
+    For a command's up-front check: a refused input or a failing run then leaves
+    no empty folder behind (the directory is created by the writers, at the
+    end). ``path`` must be a writable directory, or missing with its nearest
+    existing ancestor a writable directory (probed by creating and removing a
+    temporary entry there).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The output directory.
+    field : str
+        Name of the input reported in the :class:`~flexjoint.errors.InputError`
+        (default ``"--out"``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path`` as a :class:`~pathlib.Path` (not created).
+
+    Raises
+    ------
+    InputError
+        ``path`` or an ancestor exists and is not a directory, or it cannot be written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> check_output_dir(d / "new" / "out").exists()
+    False
+    >>> _ = (d / "afile").write_text("x")
+    >>> check_output_dir(d / "afile" / "out")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: --out: .../afile exists and is not a directory
+    """
+    from .errors import InputError
+
+    out = Path(path)
+    probe = out
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise InputError(field, f"{probe} exists and is not a directory")
+    try:
+        tmp = tempfile.mkdtemp(prefix=".flexjoint-probe.", dir=probe)
+        os.rmdir(tmp)
+    except OSError as exc:
+        what = f"{out} (in {probe})" if probe != out else str(out)
+        raise InputError(field, f"cannot write into {what}: {exc.strerror or exc}") from None
     return out
 
 

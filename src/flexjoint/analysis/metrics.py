@@ -551,6 +551,7 @@ class LoopMargins:
     omega_sm: float
     gain_crossovers: tuple[float, ...]
     definitions: dict[str, str] = field(repr=False)
+    omega_pc_limit: float = math.inf
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-dict form including the definitions."""
@@ -565,6 +566,12 @@ class LoopMargins:
             "omega_pc": self.omega_pc,
             "omega_sm": self.omega_sm,
             "gain_crossovers": list(self.gain_crossovers),
+            "omega_pc_limit": self.omega_pc_limit,
+            "phase_crossover": (
+                f"at {self.omega_pc:.6g} rad/s"
+                if math.isfinite(self.omega_pc)
+                else f"none below {self.omega_pc_limit:.3g} rad/s"
+            ),
             "definitions": dict(self.definitions),
         }
 
@@ -573,7 +580,10 @@ _MARGIN_DEFS = {
     "omega_c": "gain crossover frequency (rad/s): |L(j omega_c)| = 1, the one that sets "
     "the phase margin (python-control stability_margins)",
     "gain_margin": "1/|L(j omega_pc)| at the phase crossover (absolute; inf if the phase "
-    "never crosses -180 deg)",
+    "never crosses -180 deg below omega_pc_limit)",
+    "omega_pc_limit": "highest phase crossover considered (rad/s): 1e3 x the fastest pole or "
+    "zero of L; beyond it |L| is at round-off and a crossing says nothing about the loop",
+    "phase_crossover": "where the phase crosses -180 deg, or 'none below omega_pc_limit'",
     "phase_margin": "180 deg + arg L(j omega_c), in degrees",
     "stability_margin": "minimum distance of the Nyquist curve L(j omega) to -1 (= 1/||S||inf)",
     "omega_pc": "phase crossover frequency (rad/s) of the gain margin",
@@ -636,6 +646,18 @@ def loop_margins(L: control.LTI) -> LoopMargins:
     epsw = 1e-6 * float(np.min(r)) if r.size else 0.0
     sysdata = L if isinstance(L, control.TransferFunction) else Lss
     gm, pm, sm, wpc, wgc, wms = control.stability_margins(sysdata, epsw=epsw)
+    # phase crossovers far beyond the loop's dynamics are round-off (a velocity loop
+    # showed a 297.9 dB margin at 4e9 rad/s): keep those below 1e3 x its fastest root
+    wpc_limit = 1e3 * float(np.max(r)) if r.size else math.inf
+    if math.isfinite(wpc) and wpc > wpc_limit:
+        gms, _, _, w180s, _, _ = control.stability_margins(sysdata, returnall=True, epsw=epsw)
+        gms, w180s = np.asarray(gms, float), np.asarray(w180s, float)
+        keep = np.isfinite(gms) & (w180s <= wpc_limit)
+        if keep.any():
+            i = int(np.argmin(np.abs(np.log(gms[keep]))))
+            gm, wpc = float(gms[keep][i]), float(w180s[keep][i])
+        else:
+            gm, wpc = math.inf, math.nan
     return LoopMargins(
         omega_c=float(wgc),
         gain_margin=float(gm),
@@ -645,4 +667,5 @@ def loop_margins(L: control.LTI) -> LoopMargins:
         omega_sm=float(wms),
         gain_crossovers=_gain_crossovers(Lss),
         definitions=dict(_MARGIN_DEFS),
+        omega_pc_limit=wpc_limit,
     )

@@ -125,9 +125,11 @@ def run(args: argparse.Namespace) -> int:
     The job is :func:`flexjoint.robustness.analyze.analyze`; this layer maps the
     options, prints progress (unless ``-q``), the table and the verdict line.
     """
+    from ..fileio import check_output_dir
     from ..robustness.analyze import analyze
     from ..study.printed import printed_tf
 
+    check_output_dir(args.out)  # before the design and the samples
     say = Progress(args.quiet)
     r = analyze(
         args.config,

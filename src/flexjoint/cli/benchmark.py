@@ -76,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plots and args.out is None:
         raise InputError("--plots", "needs --out DIR")
+    if args.out is not None:
+        from ..fileio import check_output_dir
+
+        check_output_dir(args.out)  # before the simulations, not after them
 
     def say(msg: str) -> None:
         if not args.quiet:

@@ -51,10 +51,10 @@ def run(args: argparse.Namespace) -> int:
     from ..design.config import default_config, load_config
     from ..design.job import design_nested
     from ..design.output import write_design
-    from ..fileio import prepare_output_dir
+    from ..fileio import check_output_dir
 
     say = Progress(args.quiet)
-    prepare_output_dir(args.out)  # fail now, not after the design
+    check_output_dir(args.out)  # fail now, not after the design; nothing created yet
     if args.config is None:
         say("no config given: the built-in default (COMAU axis 1, chapter-4 nested design)")
         cfg = default_config()

@@ -94,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
     """
     from ..discrete.export import LOOPS, export_controller, file_format
     from ..errors import InputError
+    from ..fileio import check_output_dir
 
+    check_output_dir(args.out)
     try:
         kind = file_format(args.controller)
     except InputError:  # unreadable: reported by the controller.json reader as before
@@ -115,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
         allow_fast_poles=args.allow_fast_poles,
     )
     for r in results:
+        if r.meta.get("remark"):  # also in the file's header / record
+            print(f"remark: {r.loop} controller: {r.meta['remark']}", file=sys.stderr)
         c = r.comparison
         print(
             f"{r.loop:9s} controller: {r.sos.n_sections} sections at {r.sos.fs:g} Hz "

@@ -10,8 +10,10 @@
 
 Exit status: 0 success; 1 the design ran but missed a requirement (outputs are
 written and say which); 2 bad input or an infeasible design, printed as one
-line ``error: <field>: <message>``; 3 an internal error (one line; set
-``FLEXJOINT_DEBUG=1`` for the traceback).
+line ``error: <field>: <message>`` (a bad option too, and a run too large
+for the machine's memory); 3 an internal error (one line; set
+``FLEXJOINT_DEBUG=1`` for the traceback). What each kind of bad input gets is
+listed in docs/errors.md.
 """
 
 from __future__ import annotations
@@ -26,9 +28,18 @@ from ..errors import FlexjointError
 __all__ = ["main"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line, like every other error."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """Print ``error: <command>: <message> (see <command> --help)`` and exit 2."""
+        print(f"error: {self.prog}: {message} (see `{self.prog} --help`)", file=sys.stderr)
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="flexjoint",
         description="Robust H-infinity control of flexible robot joints.",
     )
@@ -67,6 +78,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args)
     except FlexjointError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        # a request too large for this machine (each size option is bounded, but
+        # the bounds cannot know the free memory): one line, exit 2
+        print(
+            f"error: {args.command}: ran out of memory; reduce the size of the run "
+            "(--samples, --chunk, grid or check points)",
+            file=sys.stderr,
+        )
         return 2
     except OSError as exc:  # a file that cannot be read or written
         where = getattr(exc, "filename", None) or "file"

@@ -37,8 +37,10 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status (bad input raises; :func:`flexjoint.cli.main` maps it to 2).
     """
+    from ..fileio import check_output_dir
     from ..study.reproduce import reproduce
 
+    check_output_dir(args.out)  # before the chapters run
     say = Progress(args.quiet)
     r = reproduce(args.out, progress=say)
     counts = ", ".join(f"{n} {k}" for k, n in r.summary.items())

@@ -51,7 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def _evaluate(args: argparse.Namespace) -> int:
     from ..controller_file import write_controller_file
-    from ..fileio import prepare_output_dir
+    from ..fileio import check_output_dir
     from ..schedule.file import frozen_controller_file, read_schedule_file
 
     if len(args.items) != 2:
@@ -61,9 +61,9 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.jl is None:
         raise InputError("--jl", "missing: the link inertia [kg m^2] to evaluate at")
     out = args.out if args.out is not None else Path("flexjoint-schedule-evaluate")
+    check_output_dir(out, field="--out")
     sf = read_schedule_file(args.items[1], field="SCHEDULE.json")
     cf = frozen_controller_file(sf, args.jl)
-    prepare_output_dir(out, field="--out")
     path = write_controller_file(cf, out / "controller.json")
     print(f"controllers frozen at Jl = {args.jl:g} kg m^2; wrote {path}")
     return 0
@@ -88,14 +88,14 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("CONFIG.toml", f"one config file at most, got {args.items}")
     if args.jl is not None:
         raise InputError("--jl", "only with `flexjoint schedule evaluate`")
-    from ..fileio import prepare_output_dir
+    from ..fileio import check_output_dir
     from ..schedule.config import load_schedule_config
     from ..schedule.job import run_schedule
     from ..schedule.output import write_schedule
 
     say = Progress(args.quiet)
     out = args.out if args.out is not None else Path("flexjoint-schedule")
-    prepare_output_dir(out, field="--out")
+    check_output_dir(out, field="--out")  # nothing is created until the results are written
     cfg = load_schedule_config(args.items[0] if args.items else None)
     if not args.items:
         say("no config given: the built-in default (COMAU axis 1 over its inertia range)")

@@ -84,14 +84,14 @@ def run(args: argparse.Namespace) -> int:
         parse_simulation,
         read_toml,
     )
-    from ..fileio import prepare_output_dir
+    from ..fileio import check_output_dir
     from ..simulate.loop import controllers_from_design
     from ..simulate.nested import simulate_nested
     from ..simulate.output import load_controllers, write_simulation
     from .progress import Progress
 
     say = Progress(args.quiet)
-    prepare_output_dir(args.out)
+    check_output_dir(args.out)  # nothing is created until the results are written
     if args.config is None:
         import tomllib
 

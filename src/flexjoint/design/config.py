@@ -24,6 +24,8 @@ Schema (see ``flexjoint/configs/comau_axis1_ch4.toml`` for a full example)::
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -100,20 +102,60 @@ def _table(where: str, value: Any, allowed: set[str]) -> dict[str, Any]:
     return value
 
 
+#: Largest magnitude of a config number, and smallest non-zero one: beyond them
+#: the double-precision synthesis overflows or loses the value (a W1 gain of 1e300
+#: overflowed the central Riccati solver); every number is checked against them
+#: when the config is read, before any work.
+MAX_MAGNITUDE = 1e12
+MIN_MAGNITUDE = 1e-12
+#: A ``[plant.parameters]`` override stays within this factor of the parameter
+#: set's own value (a different joint gets its own parameter set file): a motor
+#: inertia of 1e6 times the set's made the velocity plant vanish numerically
+#: and failed the synthesis's own verification instead of being refused.
+OVERRIDE_FACTOR = 1e3
+#: Largest modulus of a root of a configured transfer function [rad/s].
+MAX_ROOT = 1e9
+
+
 def _number(where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(where, f"must be a number, got {value!r}")
-    return float(value)
+    x = float(value)
+    if x != x:
+        raise InputError(where, "must be a number, got NaN")
+    if x in (math.inf, -math.inf):
+        raise InputError(where, f"must be finite, got {x}")
+    if abs(x) > MAX_MAGNITUDE or (x != 0 and abs(x) < MIN_MAGNITUDE):
+        raise InputError(
+            where,
+            f"magnitude must lie in [{MIN_MAGNITUDE:g}, {MAX_MAGNITUDE:g}] (or be 0), got {x:g}",
+        )
+    return x
 
 
 def _tf(where: str, value: Any) -> control.TransferFunction:
     if isinstance(value, bool):
         raise InputError(where, f"must be a transfer function string or a number, got {value!r}")
     if isinstance(value, (int, float)):
-        return control.tf([float(value)], [1.0])
+        return control.tf([_number(where, value)], [1.0])
     if not isinstance(value, str):
         raise InputError(where, f"must be a transfer function string, got {type(value).__name__}")
-    return parse_factored(value, field=where).tf()
+    f = parse_factored(value, field=where)
+    z = f.zpk
+    gain = abs(float(z.gain))
+    if gain != 0 and math.isfinite(gain) and not MIN_MAGNITUDE <= gain <= MAX_MAGNITUDE:
+        raise InputError(
+            where,
+            f"gain magnitude must lie in [{MIN_MAGNITUDE:g}, {MAX_MAGNITUDE:g}], got {gain:g}",
+        )
+    roots = np.concatenate([np.asarray(z.zeros, complex), np.asarray(z.poles, complex)])
+    if roots.size and float(np.max(np.abs(roots))) > MAX_ROOT:
+        raise InputError(
+            where,
+            f"roots must lie within |s| <= {MAX_ROOT:g} rad/s, got one at "
+            f"{complex(roots[np.argmax(np.abs(roots))]):.4g}",
+        )
+    return f.tf()
 
 
 def _check_weight(
@@ -184,6 +226,24 @@ def _requirements(where: str, value: Any) -> Requirements:
     return _wrap(where, Requirements, **{k: _number(f"{where}.{k}", v) for k, v in r.items()})
 
 
+def _lambda(where: str, value: Any, W1: control.TransferFunction) -> float:
+    """``lambda`` of W1mod = W1 s^k/(s+lambda)^k (1.27): > 0 and at most the modulus of
+    W1's lowest zero, so that W1mod keeps W1's shape (the study's lambda lie 8x below it)."""
+    from ..lti import to_zpk
+
+    lam = check_positive(f"{where}.lambda", _number(f"{where}.lambda", value))
+    zeros = np.abs(np.asarray(to_zpk(W1, cancel_rtol=0.0).zeros, complex))
+    zeros = zeros[zeros > 0]
+    if zeros.size and lam > float(zeros.min()):
+        raise InputError(
+            f"{where}.lambda",
+            f"must lie in (0, {float(zeros.min()):.4g}] rad/s (at most the lowest zero of "
+            f"{where}.W1, so that W1mod = W1 s/(s+lambda) of (1.27) keeps its shape), "
+            f"got {lam:g}",
+        )
+    return lam
+
+
 def _loop(where: str, t: Any) -> LoopSpec:
     t = _table(where, t, _LOOP)
     req = _requirements(f"{where}.requirements", t.get("requirements", {}))
@@ -235,9 +295,11 @@ def _loop(where: str, t: Any) -> LoopSpec:
     for key in ("W1", "W2", "lambda"):
         if key not in t:
             raise InputError(f"{where}.{key}", 'missing (or set weights = "from_specs")')
-    lam = check_positive(f"{where}.lambda", _number(f"{where}.lambda", t["lambda"]))
+    W1 = _tf(f"{where}.W1", t["W1"])
+    _check_weight(f"{where}.W1", W1, allow_origin=True)
+    lam = _lambda(where, t["lambda"], W1)
     spec = LoopSpec(
-        W1=_tf(f"{where}.W1", t["W1"]),
+        W1=W1,
         lam=lam,
         W2=_tf(f"{where}.W2", t["W2"]),
         post=post,
@@ -245,7 +307,6 @@ def _loop(where: str, t: Any) -> LoopSpec:
         link_requirements=link_req,
         **extra,
     )
-    _check_weight(f"{where}.W1", spec.W1, allow_origin=True)
     _check_weight(f"{where}.W2", control.tf(spec.W2), allow_origin=False)
     if spec.W3 is not None:
         _check_weight(f"{where}.W3", control.tf(spec.W3), allow_origin=False)
@@ -306,6 +367,10 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> Desig
             "plant.parameter_set",
             f"the nested design needs a motor-link model, {ps!r} is a {type(params).__name__}",
         )
+    for f in dataclasses.fields(params):
+        v = getattr(params, f.name)
+        if isinstance(v, float):
+            _number(f"plant.parameter_set {ps}: {f.name}", v)
     overrides = plant.get("parameters", {})
     if not isinstance(overrides, dict):
         raise InputError("plant.parameters", "must be a table of parameter overrides")
@@ -336,9 +401,11 @@ def parse_config(data: dict[str, Any], *, base_dir: Path | None = None) -> Desig
     relax = _number("solver.relax", sol.get("relax", 1.02))
     if not 1.0005 <= relax <= 2.0:
         raise InputError("solver.relax", f"must lie in [1.0005, 2], got {relax:g}")
-    for key in ("velocity", "position"):
+    for key in ("velocity", "position"):  # each loop table: present, and a table
         if key not in data:
             raise InputError(key, "missing loop table")
+        if not isinstance(data[key], dict):
+            raise InputError(key, f"must be a table ([{key}]), got {type(data[key]).__name__}")
     if "simulation" in data:
         parse_simulation(data["simulation"])  # validated now; used by `flexjoint simulate`
     name = data.get("name", "design")
@@ -420,7 +487,20 @@ def parse_simulation(value: Any = None, **overrides: Any) -> Any:
 
 
 def _replace(params: MotorLinkParams, key: str, value: Any) -> MotorLinkParams:
-    v = _number(f"plant.parameters.{key}", value)
+    where = f"plant.parameters.{key}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        _number(where, value)  # the type, NaN and inf messages of every config number
+    v0 = float(getattr(params, key))
+    if v0 > 0 and value != 0:
+        lo, hi = v0 / OVERRIDE_FACTOR, v0 * OVERRIDE_FACTOR
+        if not lo <= abs(value) <= hi:
+            raise InputError(
+                where,
+                f"must lie within a factor {OVERRIDE_FACTOR:g} of the parameter set's {v0:g}, "
+                f"i.e. in [{lo:.4g}, {hi:.4g}] (another joint gets its own parameter set "
+                f'file: plant.parameter_set = "my_joint.toml"), got {float(value):g}',
+            )
+    v = _number(where, value)
     try:
         return params.replace(**{key: v})
     except InputError as exc:

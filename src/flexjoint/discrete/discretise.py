@@ -38,6 +38,8 @@ __all__ = [
     "DEFAULT_FREQ_TOL",
     "DEFAULT_MAX_FRACTION",
     "DEFAULT_OVERSHOOT_ATOL",
+    "MAX_FS",
+    "MIN_NYQUIST_RATIO",
     "DEFAULT_RISE_TIME_RTOL",
     "DiscreteLoopCheck",
     "DiscretisationWarning",
@@ -56,6 +58,13 @@ __all__ = [
 METHODS = ("tustin", "zoh")
 #: A controller pole above this fraction of Nyquist triggers a warning.
 NYQUIST_WARN_RATIO = 0.25
+#: Smallest accepted fastest-pole / Nyquist ratio: sampled faster than that, the
+#: discrete poles crowd at z = 1 and the coefficients lose the controller to
+#: round-off (at fs = 1e300 Hz every pole sat at z = 1 and the frequency check
+#: read inf); a controller without a pole off the origin is bounded by MAX_FS.
+MIN_NYQUIST_RATIO = 1e-4
+#: Largest accepted sample rate [Hz].
+MAX_FS = 1e9
 #: Default upper end of the compared band, as a fraction of Nyquist.
 DEFAULT_MAX_FRACTION = 0.2
 #: Default tolerance on the overshoot difference (absolute, as a fraction).
@@ -75,7 +84,10 @@ class DiscretisationWarning(UserWarning):
 
 
 def _fs(fs: Any) -> float:
-    return check_positive("fs", fs)
+    x = check_positive("fs", fs)
+    if x > MAX_FS:
+        raise InputError("fs", f"must lie in (0, {MAX_FS:g}] Hz, got {x:g}")
+    return x
 
 
 def _siso_ct(name: str, sys: Any) -> control.StateSpace:
@@ -181,6 +193,15 @@ def discretize(
             f"{fs:g} Hz is too slow for the controller: its fastest pole has modulus "
             f"{ratio:.3g} x the Nyquist frequency pi*fs = {math.pi * fs:.6g} rad/s "
             "(must be < 1); raise fs, or allow it (allow_fast_poles=True, CLI --allow-fast-poles)",
+        )
+    if 0.0 < ratio < MIN_NYQUIST_RATIO:
+        fast = ratio * math.pi * fs
+        raise InputError(
+            "fs",
+            f"{fs:g} Hz is too fast for the controller: its fastest pole ({fast:.4g} rad/s) "
+            f"would sit at {ratio:.3g} x Nyquist (must be >= {MIN_NYQUIST_RATIO:g}: faster, the "
+            "discrete poles crowd at z = 1 and round-off takes over); allowed fs in "
+            f"({fast / math.pi:.4g}, {fast / (math.pi * MIN_NYQUIST_RATIO):.4g}] Hz",
         )
     if ratio > NYQUIST_WARN_RATIO:
         warnings.warn(

@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..controller_file import (
     LOOPS,
     SOS_FORMAT,
@@ -47,6 +49,7 @@ __all__ = [
     "file_format",
     "load_sos_json",
     "sos_filter",
+    "unstable_remark",
 ]
 
 #: ``format`` field of the exported JSON (:data:`flexjoint.controller_file.SOS_FORMAT`).
@@ -229,6 +232,9 @@ def export_controller(
             "nyquist_ratio": nyquist_ratio(c.K, fs),
             "frequency_check": cmp.to_dict(),
         }
+        remark = unstable_remark(c.zpk.poles)
+        if remark:
+            meta["remark"] = remark
         name = f"flexjoint_{loop}"
         if fmt == "json":
             target = out / f"{name}.json"
@@ -241,6 +247,43 @@ def export_controller(
     for target, text in texts:
         atomic_write_text(target, text)
     return results
+
+
+def unstable_remark(poles: Any) -> str:
+    """A remark for a controller with right-half-plane poles (``""`` for none).
+
+    Such a controller is unstable on its own: it may only run closed inside the
+    loop it was designed for (the design verified that loop), and its states
+    grow while the loop is open (start-up, saturation, a broken sensor).
+
+    Parameters
+    ----------
+    poles : array_like of complex
+        The continuous controller's poles (rad/s).
+
+    Returns
+    -------
+    str
+        One sentence naming the poles, or ``""``.
+
+    Examples
+    --------
+    >>> unstable_remark([-1.0, 2.0 + 0j])
+    'unstable controller: 1 right-half-plane pole(s) at [2] rad/s; it is stable only inside \
+the closed loop it was designed for: never run it open (start-up, saturation, a lost sensor)'
+    >>> unstable_remark([-1.0, 0.0])
+    ''
+    """
+    p = np.asarray(poles, dtype=complex).ravel()
+    bad = p[p.real > 1e-9 * np.maximum(1.0, np.abs(p))]
+    if not bad.size:
+        return ""
+    shown = ", ".join(f"{z.real:.4g}" if z.imag == 0 else f"{z:.4g}" for z in bad)
+    return (
+        f"unstable controller: {bad.size} right-half-plane pole(s) at [{shown}] rad/s; it is "
+        "stable only inside the closed loop it was designed for: never run it open (start-up, "
+        "saturation, a lost sensor)"
+    )
 
 
 # --------------------------------------------------------------------------- schedule

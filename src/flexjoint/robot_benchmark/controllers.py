@@ -116,6 +116,26 @@ def _matrix(field: str, v: Any, shape: tuple[int | None, int | None]) -> np.ndar
     return a
 
 
+#: Largest controller order the benchmark accepts (every run steps the controller
+#: 110 000 times; a larger one is almost certainly a file error).
+MAX_ORDER = 200
+
+
+def _coefficients(field: str, v: Any) -> np.ndarray:
+    """A non-empty list of finite numbers (a polynomial in descending powers of z)."""
+    items = v if isinstance(v, list) else [v]
+    if not items:
+        raise InputError(field, "must be a non-empty list of numbers")
+    if len(items) > MAX_ORDER + 1:
+        raise InputError(field, f"at most {MAX_ORDER + 1} coefficients, got {len(items)}")
+    return np.array([check_finite(f"{field}[{i}]", x) for i, x in enumerate(items)], dtype=float)
+
+
+def _check_order(field: str, n: int) -> None:
+    if n > MAX_ORDER:
+        raise InputError(field, f"controller order must be <= {MAX_ORDER}, got {n}")
+
+
 def controller_from_dict(data: Any, *, ts: float = SAMPLE_TIME) -> control.StateSpace:
     """Build the discrete controller from the JSON structure of this module.
 
@@ -173,6 +193,7 @@ def controller_from_dict(data: Any, *, ts: float = SAMPLE_TIME) -> control.State
             raise InputError(f"controller.ss.{missing[0]}", "missing")
         A = _matrix("controller.ss.A", body["A"], (None, None))
         n = A.shape[0]
+        _check_order("controller.ss.A", n)
         if A.shape[1] != n:
             raise InputError("controller.ss.A", f"must be square, got {A.shape}")
         B = _matrix("controller.ss.B", body["B"], (n, 1)) if n else np.zeros((0, 1))
@@ -186,6 +207,7 @@ def controller_from_dict(data: Any, *, ts: float = SAMPLE_TIME) -> control.State
         k = check_finite("controller.zpk.gain", body["gain"])
         z = _roots("controller.zpk.zeros", body["zeros"])
         p = _roots("controller.zpk.poles", body["poles"])
+        _check_order("controller.zpk.poles", len(p))
         if len(z) > len(p):
             raise InputError("controller.zpk", "improper: more zeros than poles")
         num = k * np.real(np.poly(z)) if len(z) else np.array([k])
@@ -194,8 +216,8 @@ def controller_from_dict(data: Any, *, ts: float = SAMPLE_TIME) -> control.State
     for key in ("num", "den"):
         if key not in body:
             raise InputError(f"controller.tf.{key}", "missing")
-    num = np.atleast_1d(np.array(body["num"], dtype=float))
-    den = np.atleast_1d(np.array(body["den"], dtype=float))
+    num = _coefficients("controller.tf.num", body["num"])
+    den = _coefficients("controller.tf.den", body["den"])
     num = np.trim_zeros(num, "f") if np.any(num) else np.array([0.0])
     den = np.trim_zeros(den, "f")
     if den.size == 0:

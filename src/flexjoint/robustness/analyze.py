@@ -552,6 +552,8 @@ def analyze(
 
     say = progress or _quiet
     cfg, settings = load_analyze_config(config)
+    if settings.note:
+        say(settings.note)
     settings = settings.override(
         samples=samples, seed=seed, threads=threads, chunk=chunk, field_prefix=field_prefix
     )

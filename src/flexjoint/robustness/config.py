@@ -40,7 +40,9 @@ from typing import Any
 from ..errors import InputError
 
 __all__ = [
+    "LIMITS",
     "METHODS",
+    "TABLE51_BOX",
     "UNCERTAINTY_KEYS",
     "UncertaintySettings",
     "load_analyze_config",
@@ -53,11 +55,41 @@ _SETTINGS = {"method", "samples", "seed", "points", "chunk", "threads", "worst_c
 #: Keys allowed in the ``[uncertainty]`` table.
 UNCERTAINTY_KEYS = frozenset(_SETTINGS | {"parameters", "controllers"})
 _DEFAULTS = {"samples": 1000, "points": 11, "chunk": 2000, "threads": 1}
+#: Upper bounds of the counts: every sample is drawn before the first chunk is
+#: evaluated (1e9 samples took minutes to print anything, 3e8 ran out of memory),
+#: and about 1e6 samples already take tens of minutes and a ~100 MB samples.csv.
+LIMITS = {
+    "samples": 1_000_000,
+    "points": 10_000,
+    "chunk": 100_000,
+    "threads": 256,
+    "seed": 2**63 - 1,
+}
+#: The study's Table 5.1 box (chapter 5), used by ``flexjoint analyze`` when the
+#: config has no ``[uncertainty]`` table: Jm, Jl, Kt +-5 %, d +-30 %, fm +-10 %,
+#: 0.05 <= f <= 0.1, Kr +-10 % (its wider Kt +-30 % row is left out).
+TABLE51_BOX: dict[str, dict[str, float]] = {
+    "Jm": {"rel": 0.05},
+    "Jl": {"rel": 0.05},
+    "Kt": {"rel": 0.05},
+    "d": {"rel": 0.30},
+    "fm": {"rel": 0.10},
+    "f": {"low": 0.05, "high": 0.1},
+    "Kr": {"rel": 0.10},
+}
+TABLE51_NOTE = (
+    "no [uncertainty] table in the config: the study's Table 5.1 box (Jm, Jl, Kt +-5 %, "
+    "d +-30 %, fm +-10 %, 0.05 <= f <= 0.1, Kr +-10 %; see `flexjoint analyze --help` "
+    "to set your own)"
+)
 
 
 def _int(where: str, v: Any, lo: int = 1) -> int:
+    hi = LIMITS.get(where.rsplit(".", 1)[-1].lstrip("-"))
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
         raise InputError(where, f"must be an integer >= {lo}, got {v!r}")
+    if hi is not None and v > hi:
+        raise InputError(where, f"must be an integer in [{lo}, {hi:,}], got {v:,}")
     return v
 
 
@@ -88,7 +120,8 @@ class UncertaintySettings:
     ``parameters`` is the raw per-parameter table (for
     :meth:`~flexjoint.robustness.UncertainBox.from_spec`), ``controllers`` the
     raw ``[uncertainty.controllers]`` table or ``None`` (design from the
-    config); ``base_dir`` resolves a relative ``controllers.json`` path.
+    config); ``base_dir`` resolves a relative ``controllers.json`` path;
+    ``note`` says where the box came from when the config had none.
 
     Examples
     --------
@@ -107,6 +140,7 @@ class UncertaintySettings:
     worst_case: bool = True
     controllers: Mapping[str, Any] | None = None
     base_dir: Path = field(default=Path("."))
+    note: str = ""
 
     def override(
         self,
@@ -203,6 +237,9 @@ def load_analyze_config(path: str | Path) -> tuple[Any, UncertaintySettings]:
     Returns
     -------
     (flexjoint.design.config.DesignConfig, UncertaintySettings)
+        Without an ``[uncertainty]`` table (the ``flexjoint config`` template has
+        its box commented out), the settings hold :data:`TABLE51_BOX` with the
+        defaults and their ``note`` says so (``flexjoint analyze`` prints it).
 
     Examples
     --------
@@ -216,6 +253,9 @@ def load_analyze_config(path: str | Path) -> tuple[Any, UncertaintySettings]:
     p = Path(path)
     data = read_toml(p)
     unc = data.pop("uncertainty", None)
+    note = ""
+    if unc is None:  # e.g. the `flexjoint config` template, whose box is commented out
+        unc, note = {"parameters": {k: dict(v) for k, v in TABLE51_BOX.items()}}, TABLE51_NOTE
     _check_keys(unc)  # before the design config: the table's own errors first
     cfg = parse_config(data, base_dir=p.parent)
-    return cfg, parse_uncertainty(unc, p.parent)
+    return cfg, replace(parse_uncertainty(unc, p.parent), note=note)
