@@ -22,8 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..design.config import MAX_MAGNITUDE, MAX_ROOT, OVERRIDE_FACTOR
 from ..design.schema import DesignConfig
-from ..errors import InputError, check_positive
+from ..errors import InputError, check_positive, check_range
 from .design import ScheduleSettings
 
 __all__ = ["SCHEDULE_KEYS", "ScheduleConfig", "load_schedule_config", "parse_schedule"]
@@ -74,6 +75,22 @@ class ScheduleConfig:
     moving_rate: float = 0.0
 
 
+#: Most inertias in the design grid (each is one nested design).
+MAX_GRID = 64
+
+
+def _inertia(where: str, v: Any, jl: float | None) -> float:
+    """A link inertia [kg m^2]: > 0, and within a factor OVERRIDE_FACTOR of the design's."""
+    x = check_positive(where, v)
+    if jl is not None and not jl / OVERRIDE_FACTOR <= x <= jl * OVERRIDE_FACTOR:
+        raise InputError(
+            where,
+            f"must lie in [{jl / OVERRIDE_FACTOR:.4g}, {jl * OVERRIDE_FACTOR:.4g}] kg m^2 (within "
+            f"a factor {OVERRIDE_FACTOR:g} of the design's Jl = {jl:g}), got {x:g}",
+        )
+    return x
+
+
 def _int(name: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise InputError(f"schedule.{name}", f"must be an integer, got {v!r}")
@@ -114,17 +131,25 @@ def parse_schedule(table: Any, design: DesignConfig | None = None) -> ScheduleCo
     if unknown:
         raise InputError(f"schedule.{unknown[0]}", f"unknown key; allowed: {list(SCHEDULE_KEYS)}")
     kw: dict[str, Any] = {}
+    jl = float(design.params.Jl) if design is not None and design.params is not None else None
     if "grid" in table:
         if not isinstance(table["grid"], list):
             raise InputError("schedule.grid", "must be a list of inertias [kg m^2]")
+        if len(table["grid"]) > MAX_GRID:
+            raise InputError(
+                "schedule.grid",
+                f"at most {MAX_GRID} inertias (one nested design each), got {len(table['grid'])}",
+            )
+        for i, v in enumerate(table["grid"]):
+            _inertia(f"schedule.grid[{i}]", v, jl)
         kw["grid"] = tuple(table["grid"])
     if "range" in table:
         r = table["range"]
         if not (isinstance(r, list) and len(r) == 2):
             raise InputError("schedule.range", "must be [Jl_min, Jl_max]")
         kw["jl_range"] = (
-            check_positive("schedule.range[0]", r[0]),
-            check_positive("schedule.range[1]", r[1]),
+            _inertia("schedule.range[0]", r[0], jl),
+            _inertia("schedule.range[1]", r[1], jl),
         )
     for key in ("family", "interpolation"):
         if key in table:
@@ -135,17 +160,26 @@ def parse_schedule(table: Any, design: DesignConfig | None = None) -> ScheduleCo
         if key in table:
             kw[key] = _int(key, table[key])
     if "position_remove_pairs_below" in table:
-        kw["position_remove_pairs_below"] = check_positive(
-            "schedule.position_remove_pairs_below", table["position_remove_pairs_below"]
+        kw["position_remove_pairs_below"] = check_range(
+            "schedule.position_remove_pairs_below",
+            table["position_remove_pairs_below"],
+            0.0,
+            MAX_ROOT,
+            lo_open=True,
         )
-    settings = ScheduleSettings(**kw)
+    try:
+        settings = ScheduleSettings(**kw)
+    except InputError as exc:  # the table's key is `range`, the settings' `jl_range`
+        if exc.field == "schedule.jl_range":
+            raise InputError("schedule.range", exc.message) from None
+        raise
     box = table.get("box", True)
     if not isinstance(box, bool):
         raise InputError("schedule.box", "must be true or false")
     bjp = _int("box_jl_points", table.get("box_jl_points", 9))
     if not 1 <= bjp <= 1000:
         raise InputError("schedule.box_jl_points", "must be an integer in [1, 1000]")
-    rate = check_positive("schedule.moving_rate", table.get("moving_rate", 0.0), allow_zero=True)
+    rate = check_range("schedule.moving_rate", table.get("moving_rate", 0.0), 0.0, MAX_MAGNITUDE)
     return ScheduleConfig(design, settings, box, bjp, rate)
 
 
