@@ -28,6 +28,10 @@ def _edit(old: str, new: str) -> str:
     return BASE.replace(old, new, 1)
 
 
+def _override(line: str) -> str:
+    return _edit("# [plant.parameters] may", f"[plant.parameters]\n{line}\n#")
+
+
 def _without_velocity() -> str:
     # the default config with its [velocity] tables replaced by `velocity = 3`
     head, rest = BASE.split("[velocity]\n", 1)
@@ -70,9 +74,9 @@ CONFIGS = [
      r"velocity\.lambda: magnitude must lie in"),
     ("lambda-above-zero", "lambda", _edit("\nlambda = 0.1", "\nlambda = 3.0"),
      r"position\.lambda: must lie in \(0, 0\.8249\] rad/s \(at most the lowest zero"),
-    ("jm-1e300", "plant-override", _edit("# [plant.parameters] may", "[plant.parameters]\nJm = 1e300\n#"),
+    ("jm-1e300", "plant-override", _override("Jm = 1e300"),
      r"plant\.parameters\.Jm: must lie within a factor 1000 of the parameter set's 0\.0136"),
-    ("jm-1e6", "plant-override", _edit("# [plant.parameters] may", "[plant.parameters]\nJm = 1e6\n#"),
+    ("jm-1e6", "plant-override", _override("Jm = 1e6"),
      r"plant\.parameters\.Jm: must lie within a factor 1000"),
 ]  # fmt: skip
 
