@@ -225,3 +225,34 @@ def test_step_metrics_peak_two_nearly_equal_humps_takes_the_higher():
                               options={"xatol": 1e-12}).fun for t0 in (0.341, 0.378)]  # fmt: skip
     assert peaks[0] > peaks[1]  # the earlier hump is the higher one
     assert_allclose(m.overshoot, peaks[0] - 1.0, rtol=1e-8)  # exact maximum, refined
+
+
+def test_loop_margins_ignores_a_round_off_phase_crossover():
+    # the default design's velocity loop (its controller as written to controller.json):
+    # python-control finds a "phase crossover" near 7e9 rad/s where |L| ~ 1e-16 (a
+    # 307 dB gain margin); 1e3 x the loop's fastest root (800 rad/s) bounds the search
+    from flexjoint.analysis.loops import velocity_loop
+    from flexjoint.design.config import default_config
+
+    Kv = zpk(
+        283.65917008345195,
+        [-0.0665955010501745, -0.6894384859684038, -56.18354410229665 + 157.86279187490825j,
+         -56.18354410229665 - 157.86279187490825j],
+        [0.0, -0.24390000000001252, -29.09135180016964 - 117.0463159977292j,
+         -29.09135180016964 + 117.0463159977292j, -800.0],
+    )  # fmt: skip
+    cfg = default_config()
+    from flexjoint.lti import minreal_ss
+
+    L = minreal_ss(velocity_loop(cfg.velocity_plant(), Kv, cfg.blocks).L)  # as design.job
+    raw = control.stability_margins(L)
+    m = loop_margins(L)
+    assert_allclose(m.omega_pc_limit, 800e3, rtol=1e-9)
+    assert raw[3] > 1e9 and 20 * math.log10(raw[0]) > 250  # the round-off crossover
+    assert m.gain_margin == math.inf and math.isnan(m.omega_pc)
+    d = m.to_dict()
+    assert d["phase_crossover"] == "none below 8e+05 rad/s" and d["gain_margin_dB"] == math.inf
+    # a genuine crossover below the limit is kept: k/(s (s+1)^2) crosses at 1 rad/s
+    m2 = loop_margins(zpk(0.5, [], [0.0, -1.0, -1.0]))
+    assert_allclose(m2.omega_pc, 1.0, rtol=1e-9)  # analytic: arg = -90 - 2 atan(w) = -180
+    assert_allclose(m2.gain_margin, 4.0, rtol=1e-9)  # 1/|L(j)| = 2/0.5

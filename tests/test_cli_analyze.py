@@ -82,7 +82,7 @@ def test_analyze_worst_case_in_summary(tmp_path):
 @pytest.mark.parametrize(
     ("text", "match"),
     [
-        ("", r"uncertainty: missing table"),
+        ("\n[uncertainty]\nmethod = 'sobol'\n", r"uncertainty\.parameters: missing"),
         ("\n[uncertainty]\nmethod = 'lhs'\n", r"uncertainty\.parameters: missing"),
         (UNC.format(method="sobol"), r"uncertainty\.method: must be one of"),
         (UNC.format(method="lhs").replace("points = 3", "pts = 3"), r"uncertainty\.pts: unknown"),

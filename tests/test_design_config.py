@@ -206,3 +206,68 @@ def test_template_optional_tables_are_valid_toml_when_uncommented():
     assert u.method == "lhs" and sorted(u.parameters) == ["Jm", "Kr", "Kt", "d", "f", "fm"]
     assert parse_schedule(data["schedule"]).settings.check_points == 500
     assert load_parameter_set("comau_axis1").Jl > 0
+
+
+def _numeric_leaves(node, prefix=""):
+    for key, v in node.items():
+        path = f"{prefix}{key}"
+        if isinstance(v, dict):
+            yield from _numeric_leaves(v, f"{path}.")
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            yield path
+
+
+LEAVES = sorted(_numeric_leaves(BASE))
+
+
+@pytest.mark.parametrize("bad", [1e300, -1e300, float("nan"), "x", True, [1.0]])
+@pytest.mark.parametrize("path", LEAVES)
+def test_every_number_of_the_default_config_refuses_bad_values_naming_it(path, bad):
+    # fuzz-ish: each numeric field of the template, set to a value no field allows
+    with pytest.raises(InputError) as exc:
+        parse_config(_with(path, bad))
+    assert exc.value.field == path, (exc.value.field, str(exc.value))
+
+
+def test_default_config_has_numbers_in_every_table():
+    # the fuzz above reaches every table of the template that holds numbers
+    assert len(LEAVES) >= 20
+    assert {p.split(".")[0] for p in LEAVES} >= {"blocks", "solver", "velocity", "position"}
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "match"),
+    [
+        ("velocity.W1", "1e300 (s^2+2.857s+4.083) / (s (s+0.0003))",
+         r"^velocity\.W1: gain magnitude must lie in \[1e-12, 1e\+12\], got 1e\+300$"),
+        ("velocity.W1", "0.7 (s+2e9) / (s (s+1))", r"^velocity\.W1: roots must lie within"),
+        ("velocity.lambda", 1e300, r"^velocity\.lambda: magnitude must lie in"),
+        # lambda at most W1's lowest zero |(-1.4285 +- 1.4292j)| = 2.0207 rad/s
+        ("velocity.lambda", 2.1, r"^velocity\.lambda: must lie in \(0, 2\.021\] rad/s"),
+        ("plant.parameters", {"Jm": 1e300}, r"^plant\.parameters\.Jm: must lie within a factor "
+         r"1000 of the parameter set's 0\.0136, i\.e\. in \[1\.36e-05, 13\.6\]"),
+        ("plant.parameters", {"K": 1e12}, r"^plant\.parameters\.K: must lie within a factor"),
+        ("velocity", 3, r"^velocity: must be a table \(\[velocity\]\), got int$"),
+        ("velocity", [1], r"^velocity: must be a table"),
+    ],
+)  # fmt: skip
+def test_magnitudes_and_types_are_refused_naming_the_field(path, value, match):
+    with pytest.raises(InputError, match=match):
+        parse_config(_with(path, value))
+
+
+def test_wrong_type_velocity_is_named_before_a_missing_position():
+    # a wrong-type [velocity] used to be reported as "position: missing loop table"
+    data = _with("velocity", "x")
+    del data["position"]
+    with pytest.raises(InputError, match=r"^velocity: must be a table"):
+        parse_config(data)
+
+
+def test_lambda_and_overrides_at_their_bounds_are_accepted():
+    # W1's lowest zero: |roots of s^2 + 2.857 s + 4.083| = sqrt(4.083) = 2.02064 rad/s
+    with pytest.raises(InputError, match="lambda"):
+        parse_config(_with("velocity.lambda", 2.0207))
+    assert parse_config(_with("velocity.lambda", 2.02)).velocity.lam == 2.02
+    jm = 0.0136 * 1000
+    assert parse_config(_with("plant.parameters", {"Jm": jm})).params.Jm == jm

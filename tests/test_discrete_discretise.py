@@ -230,3 +230,19 @@ def test_compare_and_loop_check_bad_input():
         discrete_loop_check(velocity_plant(), K, FS, freq_tol=-0.1)
     with pytest.raises(InputError, match="^n_samples: "):
         discrete_step(Kd, 0)
+
+
+def test_discretize_refuses_a_sample_rate_that_puts_every_pole_at_one():
+    from flexjoint.discrete.discretise import MAX_FS, MIN_NYQUIST_RATIO
+
+    K = zpk(800.0, [], [-800.0])
+    hi = 800.0 / (math.pi * MIN_NYQUIST_RATIO)  # 2.546e6 Hz: the fastest pole at 1e-4 x Nyquist
+    discretize(K, hi * 0.999)  # accepted just below
+    with pytest.raises(
+        InputError, match=r"^fs: .* too fast .* allowed fs in \(254\.6, 2\.546e\+06\] Hz"
+    ):
+        discretize(K, hi * 1.01)
+    with pytest.raises(InputError, match=r"^fs: must lie in \(0, 1e\+09\] Hz, got 1e\+300"):
+        discretize(K, 1e300)
+    assert MAX_FS == 1e9
+    discretize(zpk(2.0, [], []), 1e8)  # a static gain has no pole to bound fs

@@ -75,3 +75,18 @@ def test_input_error_survives_pickling_with_field_and_message():
         "must be discrete",
         "controller.dt: must be discrete",
     )
+
+
+def test_check_output_dir_creates_nothing_and_names_out(tmp_path):
+    from flexjoint.errors import InputError
+    from flexjoint.fileio import check_output_dir
+
+    target = tmp_path / "a" / "b"
+    assert check_output_dir(target) == target
+    assert not (tmp_path / "a").exists()  # checked, not created
+    assert list(tmp_path.iterdir()) == []  # and the probe was removed
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(InputError, match=r"^--out: .*afile exists and is not a directory"):
+        check_output_dir(tmp_path / "afile" / "x")
+    with pytest.raises(InputError, match=r"^--dir: .*afile exists and is not a directory"):
+        check_output_dir(tmp_path / "afile", field="--dir")

@@ -98,3 +98,19 @@ def test_bad_files(tmp_path):
 def test_pid_bad_filter_pole():
     with pytest.raises(InputError, match="^pid.FF:"):
         example_pid(FF=1.0)
+
+
+@pytest.mark.parametrize(
+    ("tf", "match"),
+    [
+        ({"num": [float("nan"), 1.0], "den": [1.0, -0.5]}, r"controller\.tf\.num\[0\]: .*NaN"),
+        ({"num": ["a"], "den": [1.0, -0.5]}, r"controller\.tf\.num\[0\]: must be a real number"),
+        ({"num": [1.0], "den": [1.0, float("inf")]}, r"controller\.tf\.den\[1\]: must be finite"),
+        ({"num": [], "den": [1.0]}, r"controller\.tf\.num: must be a non-empty list"),
+        ({"num": [1.0], "den": [1.0] + [0.0] * 300}, r"controller\.tf\.den: at most 201"),
+    ],
+)
+def test_bad_tf_coefficients_are_refused_before_simulating(tf, match):
+    # a NaN used to surface as LinAlgError after 32 s of simulation, a string as ValueError
+    with pytest.raises(InputError, match=match):
+        controller_from_dict({"dt": 0.0005, "tf": tf})

@@ -74,3 +74,29 @@ def test_load_checks_the_table_before_the_design_config(tmp_path):
     p.write_text(default_config_text() + "\n[uncertainty]\nsamples = 3\n[uncertainty.parameters]\n")
     cfg, s = load_analyze_config(p)
     assert s.samples == 3 and s.base_dir == tmp_path and cfg.blocks.Kt > 0
+
+
+def test_counts_are_bounded_and_named():
+    s = parse_uncertainty({"parameters": {"Kr": {"rel": 0.1}}})
+    with pytest.raises(InputError, match=r"^--samples: must be an integer in \[1, 1,000,000\]"):
+        s.override(samples=10**9, field_prefix="--")
+    with pytest.raises(
+        InputError, match=r"^uncertainty\.chunk: must be an integer in \[1, 100,000\]"
+    ):
+        parse_uncertainty({"parameters": {}, "chunk": 10**6})
+    assert s.override(samples=1_000_000).samples == 1_000_000  # the bound itself is allowed
+
+
+def test_config_without_uncertainty_uses_the_table_5_1_box(tmp_path):
+    from flexjoint.robustness.config import TABLE51_BOX
+
+    p = tmp_path / "c.toml"
+    p.write_text(default_config_text())  # the template: its [uncertainty] is commented out
+    _, s = load_analyze_config(p)
+    assert dict(s.parameters) == TABLE51_BOX and "Table 5.1" in s.note
+    # the study's Table 5.1 rows (chapter 5), without the wide Kt +-30 % row
+    assert TABLE51_BOX["Kr"] == {"rel": 0.10} and TABLE51_BOX["f"] == {"low": 0.05, "high": 0.1}
+    p.write_text(
+        default_config_text() + "\n[uncertainty]\n[uncertainty.parameters]\nKr = {rel = 0.1}\n"
+    )
+    assert load_analyze_config(p)[1].note == ""

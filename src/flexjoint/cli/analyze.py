@@ -17,7 +17,8 @@ the command line (options, progress, printing, exit status).
 
 ``CONFIG.toml`` is a design config (:func:`flexjoint.design.config.parse_config`, see
 ``flexjoint config``) plus an ``[uncertainty]`` table
-(:mod:`flexjoint.robustness.config`)::
+(:mod:`flexjoint.robustness.config`; without one, as in the ``flexjoint config``
+template, the study's Table 5.1 box with the defaults, said in a progress line)::
 
     [uncertainty]
     method = "lhs"        # "lhs" (default), "random", "corners" or "grid"
@@ -89,7 +90,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "processes, on a local Dask cluster (--workers) or on an existing one "
         "(--scheduler); the results are identical whichever way.",
     )
-    a.add_argument("config", type=Path, metavar="CONFIG.toml", help="design config + [uncertainty]")
+    a.add_argument(
+        "config",
+        type=Path,
+        metavar="CONFIG.toml",
+        help="design config + [uncertainty] (default box: the study's Table 5.1)",
+    )
     a.add_argument("--samples", type=int, default=None, help="number of samples (lhs / random)")
     a.add_argument("--method", choices=METHODS, default=None, help="sampling method")
     a.add_argument("--seed", type=int, default=None, help="random seed")

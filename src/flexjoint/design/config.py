@@ -117,12 +117,14 @@ OVERRIDE_FACTOR = 1e3
 MAX_ROOT = 1e9
 
 
-def _number(where: str, value: Any) -> float:
+def _number(where: str, value: Any, *, allow_inf: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(where, f"must be a number, got {value!r}")
     x = float(value)
     if x != x:
         raise InputError(where, "must be a number, got NaN")
+    if allow_inf and x == math.inf:
+        return x
     if x in (math.inf, -math.inf):
         raise InputError(where, f"must be finite, got {x}")
     if abs(x) > MAX_MAGNITUDE or (x != 0 and abs(x) < MIN_MAGNITUDE):
@@ -468,7 +470,9 @@ def parse_simulation(value: Any = None, **overrides: Any) -> Any:
         "simulation", {} if value is None else value, _SIM_NUMBERS | _SIM_WORDS | {"substeps"}
     )
     kw: dict[str, Any] = {
-        k: _number(f"simulation.{k}", v) for k, v in t.items() if k in _SIM_NUMBERS
+        k: _number(f"simulation.{k}", v, allow_inf=k == "torque_limit")  # inf: no limit
+        for k, v in t.items()
+        if k in _SIM_NUMBERS
     }
     for key in _SIM_WORDS & set(t):
         if not isinstance(t[key], str):
