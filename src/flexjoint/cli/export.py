@@ -106,16 +106,21 @@ def run(args: argparse.Namespace) -> int:
     if args.points is not None:
         raise InputError("--points", "only applies to a schedule.json")
     loops = LOOPS if args.loop == "both" else (args.loop,)
-    results = export_controller(
-        args.controller,
-        args.fs,
-        args.format,
-        loops=loops,
-        method=args.method,
-        prewarp=args.prewarp,
-        out=args.out,
-        allow_fast_poles=args.allow_fast_poles,
-    )
+    try:
+        results = export_controller(
+            args.controller,
+            args.fs,
+            args.format,
+            loops=loops,
+            method=args.method,
+            prewarp=args.prewarp,
+            out=args.out,
+            allow_fast_poles=args.allow_fast_poles,
+        )
+    except InputError as exc:  # the library's `path` is the command's CONTROLLER.json
+        if exc.field == "path":
+            raise InputError("CONTROLLER.json", exc.message) from None
+        raise
     for r in results:
         if r.meta.get("remark"):  # also in the file's header / record
             print(f"remark: {r.loop} controller: {r.meta['remark']}", file=sys.stderr)

@@ -444,6 +444,8 @@ def run_benchmark(
         workers = _default_workers()
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise InputError("workers", f"must be an integer >= 1, got {workers!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
+        raise InputError("seed", f"must be an integer in [0, {2**32 - 1}], got {seed!r}")
     if not isinstance(controller, control.StateSpace):
         controller = control.ss(controller)
     sets = load_model_sets()

@@ -124,9 +124,16 @@ class Execution:
     description: str
 
 
+#: Most local worker processes, Dask workers or threads a run may start (more
+#: than the machine can hold: a --processes 100000 tried to start them all).
+MAX_WORKERS = 256
+
+
 def _count(field: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
         raise InputError(field, f"must be an integer >= 1, got {v!r}")
+    if v > MAX_WORKERS:
+        raise InputError(field, f"must be an integer in [1, {MAX_WORKERS}], got {v:,}")
     return int(v)
 
 
@@ -134,7 +141,8 @@ def check_scheduler_address(address: Any, field: str = "scheduler") -> str:
     """Validated Dask scheduler address ``scheme://host:port`` (``tcp://`` if no scheme).
 
     Only the form is checked (scheme of :data:`SCHEMES`, a host, a port in
-    1..65535 if given, no path or query); nothing is contacted.
+    1..65535, required for ``tcp`` and ``tls``, no path or query); nothing is
+    contacted.
 
     Parameters
     ----------
@@ -182,6 +190,10 @@ def check_scheduler_address(address: Any, field: str = "scheduler") -> str:
         raise bad
     if port is not None and port == 0:
         raise InputError(field, f"port must be in 1..65535, got {address!r}")
+    if port is None and u.scheme in ("tcp", "tls"):  # Dask refuses it after a long design
+        raise InputError(
+            field, f"needs a port, e.g. {u.scheme}://{u.hostname}:8786, got {address!r}"
+        )
     return a.rstrip("/")
 
 
