@@ -129,11 +129,11 @@ class Execution:
 MAX_WORKERS = 256
 
 
-def _count(field: str, v: Any) -> int:
+def _count(field: str, v: Any, hi: int | None = None) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
         raise InputError(field, f"must be an integer >= 1, got {v!r}")
-    if v > MAX_WORKERS:
-        raise InputError(field, f"must be an integer in [1, {MAX_WORKERS}], got {v:,}")
+    if hi is not None and v > hi:
+        raise InputError(field, f"must be an integer in [1, {hi}], got {v:,}")
     return int(v)
 
 
@@ -453,10 +453,10 @@ def check_executor_options(
     flexjoint.errors.InputError: --scheduler: give either --workers or --scheduler, not both
     """
     f = field_prefix
-    processes = _count(f"{f}processes", processes)
-    threads = _count(f"{f}threads", threads)
+    processes = _count(f"{f}processes", processes, MAX_WORKERS)
+    threads = _count(f"{f}threads", threads, MAX_WORKERS)
     if workers is not None:
-        workers = _count(f"{f}workers", workers)
+        workers = _count(f"{f}workers", workers, MAX_WORKERS)
     if scheduler is not None:
         scheduler = check_scheduler_address(scheduler, f"{f}scheduler")
     if workers is not None and scheduler is not None:
