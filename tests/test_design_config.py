@@ -271,3 +271,16 @@ def test_lambda_and_overrides_at_their_bounds_are_accepted():
     assert parse_config(_with("velocity.lambda", 2.02)).velocity.lam == 2.02
     jm = 0.0136 * 1000
     assert parse_config(_with("plant.parameters", {"Jm": jm})).params.Jm == jm
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "match"),
+    [
+        ("velocity.post.fast_pole", 1e11, r"^velocity\.post\.fast_pole: must lie in \(0, 1e\+09\]"),
+        ("position.post.remove_pairs_below", 2e9, r"^position\.post\.remove_pairs_below: must lie"),
+        ("position.post.cancel_rtol", 1.0, r"^position\.post\.cancel_rtol: must lie in \(0, 1\)"),
+    ],
+)
+def test_post_processing_frequencies_and_tolerance_are_bounded(path, value, match):
+    with pytest.raises(InputError, match=match):
+        parse_config(_with(path, value))

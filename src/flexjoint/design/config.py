@@ -40,7 +40,7 @@ from ..factored import parse_factored
 from ..models import MotorLinkParams, load_parameter_set
 from ..shaping.specs import Specs, constraints
 from ..shaping.weights import weights_from_constraints
-from .schema import DesignConfig, KcSearch, LoopSpec, PostProcessing, Requirements
+from .schema import MAX_ROOT, DesignConfig, KcSearch, LoopSpec, PostProcessing, Requirements
 
 __all__ = [
     "DEFAULT_CONFIG",
@@ -113,8 +113,6 @@ MIN_MAGNITUDE = 1e-12
 #: inertia of 1e6 times the set's made the velocity plant vanish numerically
 #: and failed the synthesis's own verification instead of being refused.
 OVERRIDE_FACTOR = 1e3
-#: Largest modulus of a root of a configured transfer function [rad/s].
-MAX_ROOT = 1e9
 
 
 def _number(where: str, value: Any, *, allow_inf: bool = False) -> float:

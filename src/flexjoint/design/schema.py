@@ -21,7 +21,11 @@ from ..lti import minreal_ss, to_zpk
 from ..models import MotorLinkParams, motor_to_link_ss, motorlink_ss
 from ..shaping.weights import w1mod
 
-__all__ = ["DesignConfig", "KcSearch", "LoopSpec", "PostProcessing", "Requirements"]
+__all__ = ["MAX_ROOT", "DesignConfig", "KcSearch", "LoopSpec", "PostProcessing", "Requirements"]
+
+#: Largest frequency a config may name [rad/s]: a root of a weight, a
+#: post-processing pole or pair frequency (beyond it the synthesis is at round-off).
+MAX_ROOT = 1e9
 
 
 @dataclass(frozen=True)
@@ -135,10 +139,12 @@ class PostProcessing:
     kc_search: KcSearch | None = None
 
     def __post_init__(self) -> None:
-        for name in ("remove_pairs_below", "cancel_rtol", "fast_pole"):
+        for name in ("remove_pairs_below", "fast_pole"):  # frequencies [rad/s]
             v = getattr(self, name)
             if v is not None:
-                check_positive(f"post.{name}", v)
+                check_range(f"post.{name}", v, 0.0, MAX_ROOT, lo_open=True)
+        if self.cancel_rtol is not None:
+            check_range("post.cancel_rtol", self.cancel_rtol, 0.0, 1.0, lo_open=True, hi_open=True)
         check_positive("post.kc", self.kc)
 
 
