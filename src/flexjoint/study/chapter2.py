@@ -34,12 +34,12 @@ from .common import (
     metric_claims,
     printed4,
     reduced_factored,
-    run_synthesis,
     study_constraints,
     tf_claims,
     with_note,
 )
 from .printed import load_chapter, printed_claim, printed_factored, printed_tf
+from .resynthesis import run_synthesis
 
 __all__ = ["PD_FAST_RATIO", "chapter2", "plant_claims", "physics_plants", "suffixed"]
 

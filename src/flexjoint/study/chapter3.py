@@ -29,12 +29,12 @@ from .common import (
     explain,
     metric_claims,
     reduced_factored,
-    run_synthesis,
     study_constraints,
     tf_claims,
     with_note,
 )
 from .printed import printed_claim, printed_factored, printed_tf
+from .resynthesis import run_synthesis
 
 __all__ = ["chapter3", "velocity_plant_claims"]
 

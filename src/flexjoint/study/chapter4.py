@@ -49,12 +49,12 @@ from .common import (
     metric_claims,
     printed4,
     reduced_factored,
-    run_synthesis,
     study_constraints,
     tf_claims,
     with_note,
 )
 from .printed import load_chapter, printed_claim, printed_factored, printed_tf
+from .resynthesis import run_synthesis
 
 __all__ = ["chapter4", "implied_kt", "plant_claims", "short_horizon_metrics"]
 
@@ -349,6 +349,8 @@ def _kt_claim() -> tuple[float, Claim]:
         note=f"{kc.note}; explained: kt-unknown (docs/inconsistencies.md#kt-unknown): Kt is "
         "never printed; computed from the printed gains as gain(4.15)/(gain(4.13)·gain(4.3)), "
         "not from physics",
+        cause="kt-unknown (docs/inconsistencies.md#kt-unknown): Kt is never printed; it is "
+        "computed from the printed gains, not from physics",
     )
     return kt, kc
 

@@ -4,9 +4,17 @@ A :class:`Claim` records one printed number (``thesis``), the number the
 project computed, their difference and a status:
 
 * ``"reproduced"`` — the difference is within the stated tolerance;
-* ``"differs"`` — it is not, and no cause is known;
-* ``"explained"`` — it is not, but the cause is known and named in ``note``
-  (typically an inconsistency id of docs/inconsistencies.md, e.g. ``"4.3-real-pole"``).
+* ``"explained"`` — it is not, and a known inconsistency of the study accounts
+  for it (the print is a typo, or uses a different plant or definition, and that
+  cause reproduces the printed number); ``cause`` names it, typically by an id of
+  docs/inconsistencies.md, e.g. ``"4.3-real-pole: ..."``;
+* ``"differs"`` — it is not, and nothing reproduces the printed number; ``cause``
+  says why when that is known (e.g. the study's claim does not hold, or flexjoint's
+  design differs by a stated choice), and is ``""`` while no cause is known
+  (:func:`unexplained` lists those);
+* ``"info"`` — a comparison kept for information that is not a claim of the
+  study, e.g. the root-by-root comparison of a printed H∞ solver output, which is
+  not unique (its invariants are the claims); ``cause`` says why it is informational.
 
 The difference is relative, ``|computed − thesis| / |thesis|``, except when the
 printed value is 0, where it is absolute; the ``note`` says which, and
@@ -19,7 +27,7 @@ Examples
 >>> c.status, round(c.rel_diff, 5)
 ('reproduced', 0.00152)
 >>> claims_summary([c])
-{'reproduced': 1, 'differs': 0, 'explained': 0, 'total': 1}
+{'reproduced': 1, 'differs': 0, 'explained': 0, 'info': 0, 'total': 1}
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from numbers import Real
 from pathlib import Path
@@ -53,12 +61,15 @@ __all__ = [
     "compare",
     "compare_printed",
     "compare_tf",
+    "as_info",
     "printed_rtol",
+    "unexplained",
+    "with_cause",
     "write_claims_json",
 ]
 
 #: The possible values of :attr:`Claim.status`.
-STATUSES = ("reproduced", "differs", "explained")
+STATUSES = ("reproduced", "differs", "explained", "info")
 #: Default absolute tolerance of :func:`compare_tf` for printed roots at 0.
 ORIGIN_ATOL = 1e-8
 
@@ -88,6 +99,11 @@ class Claim:
         Tolerance in the units of ``rel_diff``.
     note : str
         Which difference was used, and the explanation if any.
+    cause : str
+        Why the claim is ``explained``, ``differs`` or ``info`` (a short sentence
+        with the evidence, citing docs/inconsistencies.md where it applies);
+        ``""`` when no cause is known (always so for ``reproduced``, unless a
+        note of what a reproduced value needed is worth keeping).
     """
 
     eq: str
@@ -99,6 +115,7 @@ class Claim:
     status: str
     tolerance: float
     note: str
+    cause: str = ""
 
 
 def _real(field: str, value: Any) -> float:
@@ -116,6 +133,8 @@ def compare(
     rtol: float,
     explanation: str | None = None,
     atol: float = 0.0,
+    *,
+    cause: str = "",
 ) -> Claim:
     """Compare a computed value with a printed one.
 
@@ -132,8 +151,12 @@ def compare(
         Reproduced when ``|computed − thesis| <= atol + rtol·|thesis|``. For
         a printed number use ``rtol=printed_rtol(text)``.
     explanation : str, optional
-        Known cause of a difference (e.g. ``"4.3-real-pole: ..."``); turns
-        ``differs`` into ``explained``.
+        Known cause of a difference (e.g. ``"4.3-real-pole: ..."``) that
+        accounts for the printed number; turns ``differs`` into ``explained``
+        (and becomes the claim's ``cause``).
+    cause : str, optional
+        Known cause of a difference that does not account for the printed
+        number: the status stays ``differs``, with this ``cause``.
 
     Returns
     -------
@@ -147,6 +170,8 @@ def compare(
     >>> c = compare("2.38", "overshoot", 0.0, 0.004, "%", 0.0, atol=0.01)
     >>> c.status, c.note
     ('reproduced', 'absolute difference (printed value is 0), tolerance atol=0.01')
+    >>> compare("5.7", "stable", 1.0, 0.0, "", 0.0, cause="the loop is unstable").cause
+    'the loop is unstable'
     """
     if not isinstance(eq, str) or not eq.strip():
         raise InputError("eq", f"must be a non-empty equation label, got {eq!r}")
@@ -160,6 +185,8 @@ def compare(
     atol = check_positive("atol", atol, allow_zero=True)
     if explanation is not None and (not isinstance(explanation, str) or not explanation.strip()):
         raise InputError("explanation", "must be a non-empty string naming the cause, or None")
+    if not isinstance(cause, str):
+        raise InputError("cause", f"must be a string ('' if unknown), got {cause!r}")
     if t == 0.0:
         tol = atol
         kind = f"absolute difference (printed value is 0), tolerance atol={atol:g}"
@@ -174,14 +201,15 @@ def compare(
     else:
         diff, ok = float("nan"), False
         kind = f"computed value is not finite ({c}); " + kind
+    why = ""
     if ok:
         status = "reproduced"
         note = kind if explanation is None else f"{kind}; note: {explanation}"
     elif explanation is not None:
-        status, note = "explained", f"{kind}; explained: {explanation}"
+        status, note, why = "explained", f"{kind}; explained: {explanation}", explanation
     else:
-        status, note = "differs", kind
-    return Claim(eq, quantity, t, c, unit, diff, status, tol, note)
+        status, note, why = "differs", kind, cause.strip()
+    return Claim(eq, quantity, t, c, unit, diff, status, tol, note, why)
 
 
 def compare_printed(
@@ -190,6 +218,8 @@ def compare_printed(
     rtol: float | None = None,
     explanation: str | None = None,
     atol: float = 0.0,
+    *,
+    cause: str = "",
 ) -> Claim:
     """:func:`compare` against a loaded printed claim (default ``rtol``: its printed digits).
 
@@ -208,6 +238,8 @@ def compare_printed(
         Known cause of a difference; turns ``differs`` into ``explained``.
     atol : float, default 0.0
         Absolute tolerance, in the claim's unit.
+    cause : str, optional
+        Known cause of a difference that leaves it ``differs`` (see :func:`compare`).
 
     Returns
     -------
@@ -230,6 +262,7 @@ def compare_printed(
         printed.rtol if rtol is None else rtol,
         explanation,
         atol,
+        cause=cause,
     )
 
 
@@ -412,7 +445,7 @@ def compare_tf(
     >>> [c.quantity for c in claims][:5]
     ['gain', 'n_zeros', 'n_poles', 'zero_pair_1_wn', 'zero_pair_1_zeta']
     >>> claims_summary(claims)
-    {'reproduced': 9, 'differs': 0, 'explained': 0, 'total': 9}
+    {'reproduced': 9, 'differs': 0, 'explained': 0, 'info': 0, 'total': 9}
     """
     thesis_zpk = _zpk_of("thesis_tf", thesis_tf)
     computed_zpk = _zpk_of("computed_tf", computed_tf)
@@ -543,7 +576,7 @@ def claims_summary(claims: Iterable[Claim]) -> dict[str, int]:
     Examples
     --------
     >>> claims_summary([])
-    {'reproduced': 0, 'differs': 0, 'explained': 0, 'total': 0}
+    {'reproduced': 0, 'differs': 0, 'explained': 0, 'info': 0, 'total': 0}
     """
     counts = dict.fromkeys(STATUSES, 0)
     for c in claims:
@@ -552,3 +585,109 @@ def claims_summary(claims: Iterable[Claim]) -> dict[str, int]:
         counts[c.status] += 1
     counts["total"] = sum(counts.values())
     return counts
+
+
+def unexplained(claims: Iterable[Claim]) -> list[Claim]:
+    """The claims with status ``differs`` and no known cause (an empty ``cause``).
+
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The claims to filter.
+
+    Returns
+    -------
+    list of Claim
+        In the given order.
+
+    Examples
+    --------
+    >>> a = compare("a.1", "x", 1.0, 2.0, "", 0.0)
+    >>> b = compare("a.1", "y", 1.0, 2.0, "", 0.0, cause="a different plant")
+    >>> [c.quantity for c in unexplained([a, b])]
+    ['x']
+    """
+    out = []
+    for c in claims:
+        if not isinstance(c, Claim):
+            raise InputError("claims", f"must contain Claim objects, got {type(c).__name__}")
+        if c.status == "differs" and not c.cause.strip():
+            out.append(c)
+    return out
+
+
+def with_cause(
+    claims: Iterable[Claim], cause: str, *, only: Callable[[Claim], bool] | None = None
+) -> list[Claim]:
+    """Give every ``differs`` claim without a cause (and selected by ``only``) this ``cause``.
+
+    The status stays ``differs``: use this for a known cause that does not
+    reproduce the printed number (``explain`` in :mod:`.common` is for one that does).
+
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The claims; only those with status ``differs`` and an empty cause change.
+    cause : str
+        A short sentence with the evidence.
+    only : callable, optional
+        Predicate selecting the claims to touch (default: all).
+
+    Returns
+    -------
+    list of Claim
+
+    Examples
+    --------
+    >>> c = compare("5.7", "stable", 1.0, 0.0, "", 0.0)
+    >>> with_cause([c], "closed-loop poles 116.6 ± 206.3j")[0].cause
+    'closed-loop poles 116.6 ± 206.3j'
+    """
+    if not isinstance(cause, str) or not cause.strip():
+        raise InputError("cause", "must be a non-empty sentence naming the cause")
+    out = []
+    for c in claims:
+        hit = c.status == "differs" and not c.cause and (only is None or only(c))
+        out.append(dataclasses.replace(c, cause=cause.strip()) if hit else c)
+    return out
+
+
+def as_info(claims: Iterable[Claim], why: str) -> list[Claim]:
+    """Mark comparisons as informational (status ``info``), keeping their numbers.
+
+    For comparisons that are not claims of the study, e.g. the roots of a
+    printed H∞ solver output against a re-synthesised controller: H∞
+    controllers are not unique, so their invariants are the claims. The note
+    keeps whether the comparison was within its tolerance.
+
+    Parameters
+    ----------
+    claims : iterable of Claim
+        The comparisons.
+    why : str
+        Why they are informational (becomes the ``cause``).
+
+    Returns
+    -------
+    list of Claim
+
+    Examples
+    --------
+    >>> c = compare("2.34", "pole_real_1", -0.02439, -663.0, "rad/s", 2e-4)
+    >>> i = as_info([c], "solver outputs are not unique")[0]
+    >>> i.status, i.note.startswith("outside tolerance (information)")
+    ('info', True)
+    """
+    if not isinstance(why, str) or not why.strip():
+        raise InputError("why", "must be a non-empty sentence")
+    out = []
+    for c in claims:
+        if not isinstance(c, Claim):
+            raise InputError("claims", f"must contain Claim objects, got {type(c).__name__}")
+        within = "within tolerance" if c.status == "reproduced" else "outside tolerance"
+        out.append(
+            dataclasses.replace(
+                c, status="info", note=f"{within} (information); {c.note}", cause=why.strip()
+            )
+        )
+    return out

@@ -7,6 +7,7 @@ partial output file.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -16,7 +17,7 @@ import control
 import numpy as np
 
 from ..shaping.weights import ws_weight, wt_weight
-from .claims import Claim, claims_summary, write_claims_json
+from .claims import Claim, claims_summary, unexplained, write_claims_json
 from .common import TOLERANCES, ChapterOutput, SynthesisRecord, study_constraints
 
 __all__ = ["HEADLINE", "build_figures", "build_report", "write_outputs"]
@@ -270,6 +271,13 @@ def _add_section(rep: Any, blocks: Sequence[tuple[str, Any]]) -> None:
             raise ValueError(f"unknown report block kind {kind!r}")
 
 
+def _with_cause(c: Claim) -> Claim:
+    """The claim with its cause at the end of the note (once), for the claims table."""
+    if not c.cause or c.cause in c.note:
+        return c
+    return dataclasses.replace(c, note=f"{c.note}; cause: {c.cause}")
+
+
 def build_report(
     claims: Sequence[Claim],
     syntheses: Sequence[SynthesisRecord],
@@ -319,11 +327,18 @@ def build_report(
     rep.add_paragraph(
         "Every number below is recomputed from the physical parameters and the study's method "
         "and compared with the printed value. Status: reproduced (within the stated tolerance), "
-        "differs (no known cause; the note says what agrees), explained (known cause, cited by "
-        "its inconsistency id in docs/inconsistencies.md)."
+        "explained (a known inconsistency of the study, cited by its id in "
+        "docs/inconsistencies.md, accounts for the printed number), differs (nothing reproduces "
+        "the printed number; the cause says why when it is known), info (a comparison kept for "
+        "information, e.g. the roots of a printed H∞ solver output, which is not unique: its "
+        "invariants are the claims). Every claim's cause is in the note column and in the "
+        "'cause' field of claims.json."
     )
     rep.add_heading("Summary")
-    rep.add_table([{"status": k, "claims": v} for k, v in s.items()], caption="Claims per status")
+    rows = [{"status": k, "claims": v} for k, v in s.items()]
+    n_unexplained = len(unexplained(claims))
+    rows.insert(2, {"status": "differs, no known cause", "claims": n_unexplained})
+    rep.add_table(rows, caption="Claims per status")
     rep.add_table(
         [{"tolerance": k, "value": v} for k, v in TOLERANCES.items()],
         caption="Tolerance policy (flexjoint.study.reproduce)",
@@ -364,7 +379,28 @@ def build_report(
     for blocks in sections:
         _add_section(rep, blocks)
     rep.add_heading("Claims")
-    rep.add_claims_table(claims, caption="Claim-by-claim reproduction")
+    rep.add_claims_table(
+        [_with_cause(c) for c in claims if c.status != "info"],
+        caption="Claim-by-claim reproduction (the cause of a difference ends the note)",
+    )
+    info = [c for c in claims if c.status == "info"]
+    if info:
+        rep.add_heading("Information: root-by-root comparison of printed solver outputs")
+        rep.add_table(
+            [
+                {
+                    "eq": c.eq,
+                    "quantity": c.quantity,
+                    "thesis": c.thesis,
+                    "computed": _fmt(c.computed),
+                    "unit": c.unit,
+                    "rel_diff": _fmt(c.rel_diff),
+                    "note": c.note,
+                }
+                for c in info
+            ],
+            caption=f"{len(info)} comparisons kept for information: {info[0].cause}",
+        )
     rep.add_heading("Figures")
     for fig, cap in figures:
         rep.add_figure(fig, cap)

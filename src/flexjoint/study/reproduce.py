@@ -44,13 +44,13 @@ from .common import (  # noqa: F401 - re-exported: the reproduction's public nam
     metric_claims,
     printed4,
     reduced_factored,
-    run_synthesis,
     structure_note,
     study_constraints,
     tf_claims,
     with_note,
 )
 from .printed import load_common, printed_claim
+from .resynthesis import run_synthesis
 
 __all__ = [
     "CHAPTERS",
