@@ -25,6 +25,7 @@ from ..models import load_parameter_set, twomass_ss
 from ..shaping.notch import notch_from_pole_pair, resonant_pair, zeta_from_real_poles
 from ..shaping.weights import w1mod, ws_omega2, ws_weight, wt_weight
 from ..synthesis import pd_weight
+from .causes import apply_causes
 from .claims import Claim, compare_printed
 from .common import (
     CLOSED_LOOP_RTOL,
@@ -374,4 +375,5 @@ def chapter2() -> ChapterOutput:
     out.systems.update(sy)
     out.systems["Gp"] = physics_plants()["Gp"]
     out.systems["Gp_printed"] = printed_tf("2.28")
+    out.claims = apply_causes(out.claims)
     return out

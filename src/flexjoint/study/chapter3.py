@@ -19,6 +19,7 @@ from ..analysis.loops import LoopBlocks, integrator, position_loop, velocity_loo
 from ..analysis.metrics import loop_margins
 from ..shaping.weights import w1mod, ws_weight
 from ..synthesis import pd_weight
+from .causes import apply_causes
 from .chapter2 import LAMBDA_FACTOR, PD_FAST_RATIO, PHYSICS, physics_plants, suffixed
 from .claims import Claim, compare_printed
 from .common import (
@@ -210,4 +211,5 @@ def chapter3() -> ChapterOutput:
         mc, _ = metric_claims("3.17", loop.T, suffix, note, printed_T=printed_tf("3.16"))
         out.claims += mc
         out.systems[f"position_loop{suffix or '_physics'}"] = loop
+    out.claims = apply_causes(out.claims)
     return out

@@ -31,6 +31,7 @@ from ..lti import to_zpk
 from ..models import load_parameter_set, motor_to_link_ss, motorlink_ss
 from ..shaping.weights import w1mod, ws_weight, wt_weight
 from ..synthesis import pd_weight
+from .causes import apply_causes
 from .chapter2 import PD_FAST_RATIO, suffixed
 from .claims import Claim, compare, compare_printed
 from .common import (
@@ -336,6 +337,7 @@ def chapter4() -> ChapterOutput:
             "Gpl_printed": printed_tf("4.26"),
         }
     )
+    out.claims = apply_causes(out.claims)
     return out
 
 

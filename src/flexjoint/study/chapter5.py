@@ -54,6 +54,7 @@ from ..factored import Factored, factored_from_zpk
 from ..lti import Zpk, to_zpk
 from ..models import load_parameter_set, motorlink_ss
 from ..shaping.weights import w1mod, ws_omega2, ws_weight
+from .causes import apply_causes
 from .ch5_tables import (
     CRITERIA,
     KT_IMPLIED,
@@ -630,4 +631,5 @@ def chapter5() -> ChapterOutput:
     out.systems["chapter5"] = res
     out.systems["chapter5_section"] = report_section(res)
     out.systems["chapter5_nichols"] = nichols_loops(res.Kt)
+    out.claims = apply_causes(out.claims)
     return out

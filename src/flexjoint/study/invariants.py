@@ -43,11 +43,13 @@ from ..zpk import zpk_ss
 from .claims import Claim, compare, with_cause
 
 __all__ = [
+    "DEGENERATE_RTOL",
     "FREQUENCY_GRID",
     "INVARIANT_FREQ_ATOL",
     "INVARIANT_GAMMA_RTOL",
     "INVARIANT_METRIC_RTOL",
     "INVARIANT_OVERSHOOT_ATOL",
+    "NOT_UNIQUE",
     "ROOTS_ARE_INFO",
     "loop_responses",
     "solver_output_invariants",
@@ -62,6 +64,10 @@ INVARIANT_METRIC_RTOL = 0.05
 INVARIANT_OVERSHOOT_ATOL = 0.5
 #: max |ΔS|, max |ΔT| over the grid (|S|, |T| are of order 1 near crossover).
 INVARIANT_FREQ_ATOL = 0.05
+#: γ_opt within 1 % of the DC bound |W2(0)| marks a degenerate problem (see :func:`_causes`).
+DEGENERATE_RTOL = 0.01
+#: Inconsistency id (docs/inconsistencies.md) of the non-uniqueness of solver outputs.
+NOT_UNIQUE = "solver-output-not-unique"
 #: Frequencies (rad/s) of the frequency-response comparison: 1e-3 … 1e5, 601 points.
 FREQUENCY_GRID = np.logspace(-3, 5, 601)
 #: Cause of the informational root-by-root comparisons.
@@ -129,6 +135,7 @@ def solver_output_invariants(
     G: control.LTI,
     cancellation: tuple[int, str],
     note: str,
+    dc_bound: float = math.nan,
 ) -> list[Claim]:
     """The invariant claims of a printed solver output (see the module docstring).
 
@@ -148,6 +155,11 @@ def solver_output_invariants(
         and the sentence that lists them (:func:`~flexjoint.study.common.structure_note`).
     note : str
         What was solved; appended to every note.
+    dc_bound : float, optional
+        ``|W2(0)|``: with integral action ``T(0) = 1``, so ``γ ≥ |W2(0)|``. When
+        γ_opt is within :data:`DEGENERATE_RTOL` of it the problem is degenerate
+        (the bound is set at DC and leaves the loop free elsewhere), which the
+        causes say.
 
     Returns
     -------
@@ -245,7 +257,54 @@ def solver_output_invariants(
             f"{FREQUENCY_GRID[i]:.4g} rad/s"
         )
         out.append(_c(eq, q, 0.0, float(d[i]), "", 0.0, INVARIANT_FREQ_ATOL, fnote))
+    out = _causes(out, gp, gc, float(result.gamma_opt), dc_bound, n_mis, mis_note, result.solver)
     return [dataclasses.replace(c, note=f"{c.note}; {note}") if note else c for c in out]
+
+
+def _causes(
+    claims: list[Claim],
+    gp: float,
+    gc: float,
+    gopt: float,
+    dc: float,
+    n_mis: int,
+    mis_note: str,
+    solver: str,
+) -> list[Claim]:
+    """Causes of the differing invariants, from the measured γ's and structure."""
+    cite = f"{NOT_UNIQUE} (docs/inconsistencies.md#{NOT_UNIQUE})"
+    gap = 100.0 * (gp / gopt - 1.0) if math.isfinite(gp) else math.inf
+    degenerate = math.isfinite(dc) and gopt <= (1.0 + DEGENERATE_RTOL) * dc
+    near = math.isfinite(gp) and gp <= (1.0 + INVARIANT_GAMMA_RTOL) * gc
+    if degenerate:
+        why = (
+            f"{cite}: the problem is degenerate, γ_opt = {gopt:.5g} is within "
+            f"{100 * (gopt / dc - 1):.2g} % of the DC bound |W2(0)|·|T(0)| = {dc:.5g}, which "
+            "fixes no loop shape away from DC"
+        )
+    else:
+        why = f"{cite}: γ_opt = {gopt:.5g} (DC bound |W2(0)| = {dc:.4g})"
+    if near:
+        why += (
+            f"; both controllers solve it (the printed one reaches {gp:.4g}, flexjoint's "
+            f"{solver} one {gc:.4g}), so their loops are two of many solutions"
+        )
+    else:
+        why += (
+            f"; the printed controller reaches {gp:.4g} on this problem, {gap:.3g} % above "
+            f"γ_opt (flexjoint's {solver} controller {gc:.4g}): it is not a near-optimal "
+            "solution of the problem as flexjoint states it (another weight, scaling or a "
+            "sub-optimal solver level), so its loop need not match"
+        )
+    out = []
+    for c in claims:
+        if c.status == "differs" and not c.cause:
+            if c.quantity.startswith("cancellation_mismatch"):
+                c = with_cause([c], f"{mis_note}; {why}")[0]  # noqa: PLW2901
+            else:
+                c = with_cause([c], why)[0]  # noqa: PLW2901
+        out.append(c)
+    return out
 
 
 def _c(

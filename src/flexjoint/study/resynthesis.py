@@ -128,8 +128,9 @@ def run_synthesis(
     with Slycot (:data:`SOLVER_ORDER`), each on the plant and — for a plant
     with an integrator — on the plant with the integrator moved to
     ``−``:data:`INTEGRATOR_SHIFT` (the study's solver outputs show such slow
-    poles, e.g. ``s + 4.28·10⁻⁵`` in (4.20)). With ``riccati`` (default), cross-checks are run on the
-    problem that was solved: ``"lmi-central"`` (LMI γ, central controller, no
+    poles, e.g. ``s + 4.28·10⁻⁵`` in (4.20)). With ``riccati`` (default),
+    cross-checks are run on the problem that was solved: ``"lmi-central"`` (LMI γ,
+    central controller, no
     Slycot; claims with suffix ``_lmi_central``) and, with Slycot, the Riccati
     solver (suffix ``_riccati``); their controllers are compared as well.
 
@@ -205,8 +206,10 @@ def run_synthesis(
     claims: list[Claim] = []
     if printed is not None:
         Gi = first.problem[0]
+        W2 = first.problem[1]
+        dc = abs(complex(control.ss(W2).dcgain())) if isinstance(W2, control.LTI) else abs(W2)
         claims = solver_output_invariants(
-            eq, res, printed, Gi, cancellation_mismatch(K, printed, plant), note
+            eq, res, printed, Gi, cancellation_mismatch(K, printed, plant), note, dc
         )
         claims += as_info(with_note(compare_tf(eq, printed, K), note), ROOTS_ARE_INFO)
     ric, ric_gamma = "", math.nan
@@ -296,7 +299,18 @@ def _failed(
     claims = []
     if printed is not None:
         claims = with_note(
-            [compare(eq, "gain", printed.gain, math.nan, "", 0.0)],
+            [
+                compare(
+                    eq,
+                    "gain",
+                    printed.gain,
+                    math.nan,
+                    "",
+                    0.0,
+                    cause="no flexjoint solver solved the problem (every attempt is in the note): "
+                    "a limitation of flexjoint's solvers, not a finding about the study",
+                )
+            ],
             f"synthesis re-run on {plant_label} FAILED: " + " | ".join(attempts),
         )
     return claims, rec
