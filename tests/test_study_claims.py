@@ -17,17 +17,31 @@ from flexjoint.lti import zpk
 from flexjoint.study.claims import (
     STATUSES,
     Claim,
+    as_info,
     claims_summary,
     claims_to_records,
     compare,
     compare_printed,
     compare_tf,
     printed_rtol,
+    unexplained,
+    with_cause,
     write_claims_json,
 )
 from flexjoint.study.printed import printed_claim, printed_factored
 
-FIELDS = ["eq", "quantity", "thesis", "computed", "unit", "rel_diff", "status", "tolerance", "note"]
+FIELDS = [
+    "eq",
+    "quantity",
+    "thesis",
+    "computed",
+    "unit",
+    "rel_diff",
+    "status",
+    "tolerance",
+    "note",
+    "cause",
+]
 #: exact arithmetic of the difference itself
 DIFF_RTOL = 1e-12
 
@@ -121,8 +135,14 @@ def test_claims_summary_counts_statuses():
         compare("a.1", "z", 1.0, 2.0, "", 0.0, explanation="known"),
         compare("a.1", "w", 1.0, 1.0, "", 0.0),
     ]
-    assert claims_summary(claims) == {"reproduced": 2, "differs": 1, "explained": 1, "total": 4}
-    assert set(STATUSES) == {"reproduced", "differs", "explained"}
+    assert claims_summary(claims) == {
+        "reproduced": 2,
+        "differs": 1,
+        "explained": 1,
+        "info": 0,
+        "total": 4,
+    }
+    assert set(STATUSES) == {"reproduced", "differs", "explained", "info"}
 
 
 def test_write_claims_json_is_valid_json_without_nan(tmp_path):
@@ -215,3 +235,38 @@ def test_compare_tf_recomputed_closed_loop_against_printed_414():
     assert not bad, bad
     poles = np.sort(np.asarray(T.poles()).real)
     assert_allclose(poles, [-786.8, -12.58, -0.8697], rtol=2e-3)
+
+
+def test_cause_keeps_differs_and_explanation_sets_cause():
+    d = compare("5.7", "stable", 1.0, 0.0, "", 0.0, cause="closed-loop poles 116.6 ± 206.3j")
+    assert d.status == "differs" and d.cause == "closed-loop poles 116.6 ± 206.3j"
+    e = compare("4.3", "pole_real_1", -0.3794, -0.0666, "rad/s", 5e-4, explanation="4.3-real-pole")
+    assert e.status == "explained" and e.cause == "4.3-real-pole"
+    # a reproduced value carries no cause, whatever is passed
+    assert compare("a.1", "x", 1.0, 1.0, "", 0.0, cause="irrelevant").cause == ""
+    with pytest.raises(InputError, match="cause"):
+        compare("a.1", "x", 1.0, 2.0, "", 0.0, cause=3)  # type: ignore[arg-type]
+
+
+def test_unexplained_lists_only_differing_claims_without_cause():
+    a = compare("a.1", "x", 1.0, 2.0, "", 0.0)
+    b = with_cause([compare("a.1", "y", 1.0, 2.0, "", 0.0)], "a different plant")[0]
+    c = compare("a.1", "z", 1.0, 1.0, "", 0.0)
+    assert [x.quantity for x in unexplained([a, b, c])] == ["x"]
+    assert b.status == "differs" and b.cause == "a different plant"
+    # with_cause does not overwrite an existing cause, nor touch other statuses
+    assert with_cause([b], "other")[0].cause == "a different plant"
+    assert with_cause([c], "other")[0].cause == ""
+    with pytest.raises(InputError, match="cause"):
+        with_cause([a], " ")
+
+
+def test_as_info_keeps_numbers_and_says_whether_within_tolerance():
+    ok = compare("2.34", "pole_real_1", -1.0, -1.0, "rad/s", 1e-3)
+    bad = compare("2.34", "pole_real_2", -1.0, -3.0, "rad/s", 1e-3)
+    i_ok, i_bad = as_info([ok, bad], "solver outputs are not unique")
+    assert i_ok.status == i_bad.status == "info"
+    assert i_ok.note.startswith("within tolerance") and i_bad.note.startswith("outside")
+    assert i_bad.computed == -3.0 and i_bad.cause == "solver outputs are not unique"
+    assert unexplained([i_bad]) == []
+    assert claims_summary([i_ok, i_bad])["info"] == 2

@@ -21,7 +21,7 @@ from flexjoint.study import chapter2 as reproduce_ch2
 from flexjoint.study import chapter5 as reproduce_ch5
 from flexjoint.study import report as reproduce_report
 from flexjoint.study.chapter4 import implied_kt, plant_claims, short_horizon_metrics
-from flexjoint.study.claims import STATUSES, compare
+from flexjoint.study.claims import STATUSES, compare, unexplained
 from flexjoint.study.printed import printed_claim, printed_tf
 from flexjoint.study.reproduce import (
     CHAPTERS,
@@ -35,7 +35,18 @@ from flexjoint.study.reproduce import (
 )
 
 #: Fields of every record of claims.json (the brief / flexjoint.study.claims.Claim).
-FIELDS = {"eq", "quantity", "thesis", "computed", "unit", "rel_diff", "status", "note", "tolerance"}
+FIELDS = {
+    "eq",
+    "quantity",
+    "thesis",
+    "computed",
+    "unit",
+    "rel_diff",
+    "status",
+    "note",
+    "tolerance",
+    "cause",
+}
 #: SPEC §5 notes: γ_opt of the chapter-4 velocity problem; the brief asks 1 %.
 CH4_GAMMA, GAMMA_RTOL = 0.95356, 0.01
 #: The brief: the (2.38) rise time must reproduce within 1 %.
@@ -315,7 +326,8 @@ def test_headline_claims(run):
     hyp = _claim(r, "4.22", "rise_time_kt_twice")
     assert hyp.status == "reproduced" and "HYPOTHESIS" in hyp.note
     assert _claim(r, "4.24", "pole_real_3_kt_twice").status == "reproduced"
-    assert _claim(r, "4.24", "pole_real_3").status == "differs"
+    p3 = _claim(r, "4.24", "pole_real_3")
+    assert p3.status == "explained" and "4.24-kt-counted-twice" in p3.cause
 
 
 @pytest.mark.slow
@@ -375,7 +387,8 @@ def test_central_controller_has_the_printed_structure(run):
         "pole_pair_1_wn_lmi_central",
         "pole_real_2_lmi_central",
     ):
-        assert _claim(r, "4.10", q).status == "reproduced", q
+        c = _claim(r, "4.10", q)  # root comparisons of a solver output are information
+        assert c.status == "info" and c.note.startswith("within tolerance"), q
     rec = next(s for s in r.syntheses if s.eq == "4.10")
     assert "plant zeros cancelled by controller poles: computed [pair" in rec.structure
 
@@ -389,3 +402,70 @@ def test_synthesis_records(run):
         assert s.attempts  # what was tried is always recorded
         if s.ok:
             assert s.gamma >= s.gamma_opt * (1 - 1e-6)
+
+
+@pytest.mark.slow
+def test_whole_reproduction_has_no_differing_claim_without_cause(run):
+    # the acceptance of issue 13 item 6, over every chapter
+    r, _ = run
+    bad = [(c.eq, c.quantity) for c in unexplained(r.claims)]
+    assert bad == []
+    for c in r.claims:
+        if c.status in ("explained", "differs", "info"):
+            assert c.cause.strip(), (c.eq, c.quantity)
+    records = json.loads(r.paths["claims_json"].read_text(encoding="utf-8"))
+    assert all(x["cause"] for x in records if x["status"] == "differs")
+    text = r.paths["report_html"].read_text(encoding="utf-8")
+    assert "differs, no known cause" in text and "root-by-root comparison" in text
+
+
+@pytest.mark.slow
+def test_named_claims_of_issue_13_are_resolved(run):
+    r, _ = run
+    # (2.32): with the study's PD-weighted WT (central solver) the overshoot is the print's
+    ov = _claim(r, "2.32", "overshoot")
+    assert ov.status == "reproduced"
+    assert_allclose(ov.computed, 13.1, rtol=0.01)  # printed 13.1 %, METRIC_RTOL
+    tr = _claim(r, "2.32", "rise_time")
+    assert tr.status == "explained" and "rise-time-definition" in tr.cause
+    # (3.10): the printed rise time is the 0 -> 100 % one
+    tr = _claim(r, "3.10", "rise_time")
+    assert tr.status == "explained" and "rise-time-definition" in tr.cause
+    assert_allclose(tr.computed, 0.0291, rtol=0.01)  # 10-90 %, inconsistencies.md table
+    # (3.4), (3.13): solved (central fallback), invariants finite
+    for eq in ("3.4", "3.13"):
+        rec = next(s for s in r.syntheses if s.eq == eq)
+        assert rec.ok and rec.solver == "central", rec.attempts
+        g = _claim(r, eq, "gamma_printed_controller")
+        assert np.isfinite(g.computed) and np.isfinite(g.thesis)
+        assert g.computed <= rec.gamma * (1 + 1e-9)
+        assert not any(c.eq == eq and c.quantity == "gain" and c.status != "info" for c in r.claims)
+    # (3.13) has the printed cancellation structure
+    assert _claim(r, "3.13", "cancellation_mismatch").status == "reproduced"
+
+
+def _fake_reproduction(claims):
+    from flexjoint.study.claims import claims_summary
+    from flexjoint.study.reproduce import Reproduction
+
+    return Reproduction(claims, claims_summary(claims), {}, [], [], {})
+
+
+@pytest.mark.parametrize(
+    ("cause", "rc"), [("a known cause", 0), ("", 1)], ids=["with-cause", "without-cause"]
+)
+def test_cli_reproduce_exit_status_follows_unexplained_claims(
+    tmp_path, monkeypatch, capsys, cause, rc
+):
+    from flexjoint.cli.main import main
+    from flexjoint.study import reproduce as reproduce_mod
+
+    claims = [
+        compare("2.38", "rise_time", 0.132, 0.1321, "s", 0.01),
+        compare("5.7", "nested_loop_stable", 1.0, 0.0, "", 0.0, cause=cause),
+    ]
+    monkeypatch.setattr(reproduce_mod, "reproduce", lambda *a, **k: _fake_reproduction(claims))
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--quiet"]) == rc
+    out = capsys.readouterr().out
+    assert "2 claims: 1 reproduced, 1 differs" in out
+    assert ("without a known cause: (5.7) nested_loop_stable" in out) == (rc == 1)
