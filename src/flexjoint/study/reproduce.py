@@ -9,9 +9,12 @@ printed numbers enter only as ``thesis`` values (and where a *design choice* of
 the study is needed as an input, e.g. the printed controllers whose closed loops
 are checked, the note says so).
 
-Every claim gets one of three statuses: ``reproduced`` (within the tolerance of
-:data:`TOLERANCES`), ``differs`` (with a note on what does agree), or
-``explained`` (a known cause, cited by its id in docs/inconsistencies.md).
+Every claim gets one of the statuses of :data:`~flexjoint.study.claims.STATUSES`:
+``reproduced`` (within the tolerance of :data:`TOLERANCES`), ``explained`` (a
+known inconsistency, cited by its id in docs/inconsistencies.md, accounts for
+the print), ``differs`` (nothing reproduces the print; its ``cause`` says why
+when known, :mod:`.causes`), or ``info`` (the roots of a printed H∞ solver
+output, which is not unique; its invariants are the claims, :mod:`.invariants`).
 
 Shared pieces (tolerances, records, claim builders) are in :mod:`.common`;
 the chapter work lives in :mod:`.chapter2`, :mod:`.chapter3`,
