@@ -54,3 +54,44 @@ def test_every_rule_cites_a_known_id_and_formats():
 def test_apply_causes_rejects_non_claims():
     with pytest.raises(InputError, match="claims"):
         apply_causes([1.0])  # type: ignore[list-item]
+
+
+# ------------------------------------------------------------ the evidence the causes state
+# Independent re-computations (state-space loops, exact step responses) of the
+# numbers written into the cause sentences, so that a cause cannot go stale.
+
+
+def test_evidence_4_24_doublet_kept_by_the_rebuilt_loop():
+    import numpy as np
+
+    from flexjoint.analysis.loops import LoopBlocks, nested_loop
+    from flexjoint.study.chapter4 import implied_kt
+    from flexjoint.study.common import reduced_factored
+    from flexjoint.study.printed import printed_tf
+
+    blocks = LoopBlocks(Kt=implied_kt())
+    for scale in (1.0, blocks.loop_gain):  # as built, and Kt·Gs·Gf counted twice
+        n = nested_loop(printed_tf("4.3"), printed_tf("4.13"), printed_tf("4.23") * scale, blocks)
+        f = reduced_factored(n.position.T)
+        z = f.zpk.zeros
+        slow = [p for p in f.zpk.poles if abs(p) < 1.0]
+        assert len(z) == 1 and len(slow) == 1
+        np.testing.assert_allclose(z[0].real, -0.3299, rtol=1e-4)  # the zero of (4.23), printed
+        np.testing.assert_allclose(slow[0].real, -0.331, rtol=2e-3)  # cause text, 3 digits
+
+
+def test_evidence_2_38_first_crossing_after_the_rise():
+    import numpy as np
+
+    from flexjoint.analysis.loops import LoopBlocks, velocity_loop
+    from flexjoint.analysis.metrics import step_response_exact
+    from flexjoint.study.chapter2 import physics_plants
+    from flexjoint.study.printed import printed_tf
+
+    loop = velocity_loop(physics_plants()["Gp"], printed_tf("2.36"), LoopBlocks(Kt=1.0, Gs=1.0))
+    t, y = step_response_exact(loop.T, t_final=5.0)
+    final = float(np.real(np.squeeze(loop.T.dcgain())))
+    first = t[int(np.argmax(y >= final))]
+    np.testing.assert_allclose(first, 0.49, atol=0.01)  # cause text, 2 digits
+    peak = t[int(np.argmax(y))]
+    np.testing.assert_allclose(peak, 3.57, atol=0.01)  # cause text, 3 digits

@@ -391,6 +391,9 @@ def test_central_controller_has_the_printed_structure(run):
         assert c.status == "info" and c.note.startswith("within tolerance"), q
     rec = next(s for s in r.syntheses if s.eq == "4.10")
     assert "plant zeros cancelled by controller poles: computed [pair" in rec.structure
+    # its invariants: the printed cancellations and γ within 5 % (docs: solver-output-not-unique)
+    assert _claim(r, "4.10", "cancellation_mismatch_lmi_central").status == "reproduced"
+    assert _claim(r, "4.10", "gamma_printed_controller_lmi_central").status == "reproduced"
 
 
 @pytest.mark.slow

@@ -103,6 +103,13 @@ def cancellation_mismatch(
     return n, text
 
 
+def _dc_bound(W2: Any) -> float:
+    """``|W2(0)|``: with integral action ``T(0) = 1``, a lower bound on γ."""
+    if isinstance(W2, control.LTI):
+        return abs(complex(np.squeeze(control.ss(W2).dcgain())))
+    return abs(float(W2))
+
+
 def _solve(G, W1, W2, solver):
     from ..synthesis import mixsyn
 
@@ -206,10 +213,14 @@ def run_synthesis(
     claims: list[Claim] = []
     if printed is not None:
         Gi = first.problem[0]
-        W2 = first.problem[1]
-        dc = abs(complex(control.ss(W2).dcgain())) if isinstance(W2, control.LTI) else abs(W2)
         claims = solver_output_invariants(
-            eq, res, printed, Gi, cancellation_mismatch(K, printed, plant), note, dc
+            eq,
+            res,
+            printed,
+            Gi,
+            cancellation_mismatch(K, printed, plant),
+            note,
+            _dc_bound(first.problem[1]),
         )
         claims += as_info(with_note(compare_tf(eq, printed, K), note), ROOTS_ARE_INFO)
     ric, ric_gamma = "", math.nan
@@ -355,13 +366,17 @@ def _cross_checks(
             )
             ric += f" || {info}"
             first.attempts.append(f"{what} cross-check{rlabel}: γ_opt = {rr.gamma_opt:.6g}")
-            rc = compare_tf(eq, printed, Kr)
-            rc = [dataclasses.replace(c, quantity=f"{c.quantity}{qsuffix}") for c in rc]
-            claims += as_info(
-                with_note(
-                    rc, f"{what} cross-check on {plant_label}, W2 = {first.used}{rlabel}; {info}"
-                ),
-                ROOTS_ARE_INFO,
+            xnote = f"{what} cross-check on {plant_label}, W2 = {first.used}{rlabel}; {info}"
+            inv = solver_output_invariants(
+                eq,
+                rr,
+                printed,
+                Gr,
+                cancellation_mismatch(Kr, printed, plant),
+                xnote,
+                _dc_bound(W2),
             )
+            rc = as_info(with_note(compare_tf(eq, printed, Kr), xnote), ROOTS_ARE_INFO)
+            claims += [dataclasses.replace(c, quantity=f"{c.quantity}{qsuffix}") for c in inv + rc]
             break
     return claims, ric, ric_gamma
