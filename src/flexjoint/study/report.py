@@ -339,9 +339,23 @@ def build_report(
     n_unexplained = len(unexplained(claims))
     rows.insert(2, {"status": "differs, no known cause", "claims": n_unexplained})
     rep.add_table(rows, caption="Claims per status")
+    from . import causes, invariants
+
+    tol_rows = [{"tolerance": k, "value": v} for k, v in TOLERANCES.items()]
+    tol_rows += [
+        {"tolerance": "solver_output_gamma_rtol", "value": invariants.INVARIANT_GAMMA_RTOL},
+        {"tolerance": "solver_output_metric_rtol", "value": invariants.INVARIANT_METRIC_RTOL},
+        {
+            "tolerance": "solver_output_overshoot_atol_pct",
+            "value": invariants.INVARIANT_OVERSHOOT_ATOL,
+        },
+        {"tolerance": "solver_output_freq_atol", "value": invariants.INVARIANT_FREQ_ATOL},
+        {"tolerance": "degenerate_rtol", "value": invariants.DEGENERATE_RTOL},
+        {"tolerance": "alt_rise_time_definition_rtol", "value": causes.ALT_DEFINITION_RTOL},
+    ]
     rep.add_table(
-        [{"tolerance": k, "value": v} for k, v in TOLERANCES.items()],
-        caption="Tolerance policy (flexjoint.study.reproduce)",
+        tol_rows,
+        caption="Tolerance policy (flexjoint.study.reproduce, .invariants, .causes)",
     )
     index = {(c.eq, c.quantity): c for c in claims}
     head = [
