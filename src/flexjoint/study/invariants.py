@@ -115,8 +115,8 @@ def loop_responses(G: control.LTI, K: Factored | control.LTI) -> dict[str, Any]:
     T = control.feedback(L, 1)
     w = FREQUENCY_GRID
     Lj = (
-        np.asarray(control.frequency_response(Gs, w).fresp).ravel()
-        * np.asarray(control.frequency_response(Ks, w).fresp).ravel()
+        np.asarray(control.frequency_response(Gs, w).complex).ravel()
+        * np.asarray(control.frequency_response(Ks, w).complex).ravel()
     )
     return {"T": T, "stable": bool(is_stable(T)), "S": 1.0 / (1.0 + Lj), "T_jw": Lj / (1.0 + Lj)}
 
