@@ -152,7 +152,8 @@ def solver_output_invariants(
         The plant of the problem solved (unity-feedback loops are formed with it).
     cancellation : tuple of (int, str)
         Number of plant roots cancelled by one controller and not the other,
-        and the sentence that lists them (:func:`~flexjoint.study.common.structure_note`).
+        and the sentence that lists them
+        (:func:`~flexjoint.study.resynthesis.cancellation_mismatch`).
     note : str
         What was solved; appended to every note.
     dc_bound : float, optional
