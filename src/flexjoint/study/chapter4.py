@@ -31,6 +31,7 @@ from ..lti import to_zpk
 from ..models import load_parameter_set, motor_to_link_ss, motorlink_ss
 from ..shaping.weights import w1mod, ws_weight, wt_weight
 from ..synthesis import pd_weight
+from .causes import apply_causes
 from .chapter2 import PD_FAST_RATIO, suffixed
 from .claims import Claim, compare, compare_printed
 from .common import (
@@ -49,12 +50,12 @@ from .common import (
     metric_claims,
     printed4,
     reduced_factored,
-    run_synthesis,
     study_constraints,
     tf_claims,
     with_note,
 )
 from .printed import load_chapter, printed_claim, printed_factored, printed_tf
+from .resynthesis import run_synthesis
 
 __all__ = ["chapter4", "implied_kt", "plant_claims", "short_horizon_metrics"]
 
@@ -336,6 +337,7 @@ def chapter4() -> ChapterOutput:
             "Gpl_printed": printed_tf("4.26"),
         }
     )
+    out.claims = apply_causes(out.claims)
     return out
 
 
@@ -349,6 +351,8 @@ def _kt_claim() -> tuple[float, Claim]:
         note=f"{kc.note}; explained: kt-unknown (docs/inconsistencies.md#kt-unknown): Kt is "
         "never printed; computed from the printed gains as gain(4.15)/(gain(4.13)·gain(4.3)), "
         "not from physics",
+        cause="kt-unknown (docs/inconsistencies.md#kt-unknown): Kt is never printed; it is "
+        "computed from the printed gains, not from physics",
     )
     return kt, kc
 
