@@ -111,6 +111,46 @@ def test_bad_config_is_refused_by_every_command(
     _refused([command, str(cfg), "--out", str(out), "-q"], pattern, out, capsys)
 
 
+def _set_in_text(path: str, value: str) -> str:
+    """The template's text with the numeric field ``path`` (``table.key``) set to ``value``."""
+    table, key = path.rsplit(".", 1)
+    lines = BASE.splitlines(keepends=True)
+    start = next(
+        i for i, ln in enumerate(lines) if re.match(rf"\[{re.escape(table)}\]\s*(#|$)", ln)
+    )
+    for i in range(start + 1, len(lines)):
+        assert not lines[i].startswith("["), f"{path} not in its table"
+        if re.match(rf"{re.escape(key)}\s*=", lines[i]):
+            lines[i] = f"{key} = {value}\n"
+            return "".join(lines)
+    raise AssertionError(path)
+
+
+def _template_numbers() -> list[str]:
+    import tomllib
+
+    def walk(node, prefix=""):
+        for k, v in node.items():
+            if isinstance(v, dict):
+                yield from walk(v, f"{prefix}{k}.")
+            elif isinstance(v, (int, float)) and not isinstance(v, bool):
+                yield f"{prefix}{k}"
+
+    return sorted(walk(tomllib.loads(BASE)))
+
+
+@pytest.mark.parametrize("value", ["1e300", "-1e300", "nan", '"x"', "true", "[1.0]"])
+@pytest.mark.parametrize("path", _template_numbers())
+def test_every_template_number_set_wrong_is_refused_by_design(tmp_path, capsys, path, value):
+    # fuzz-ish over the whole `flexjoint config` template, through the command line
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(_set_in_text(path, value))
+    out = tmp_path / "out"
+    _refused(
+        ["design", str(cfg), "--out", str(out), "-q"], rf"^error: {re.escape(path)}: ", out, capsys
+    )
+
+
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """Input files: a controller.json (the study's (4.13)/(4.23)), one with an unstable
