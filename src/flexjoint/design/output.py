@@ -286,7 +286,7 @@ def design_figures(d: NestedDesign) -> dict[str, Any]:
     return figs
 
 
-def _report_html(d: NestedDesign, figs: dict[str, Any], metrics: dict[str, Any]) -> str:
+def _report_html(d: NestedDesign, svgs: dict[str, str], metrics: dict[str, Any]) -> str:
     from ..factored import factored_from_lti
     from ..report import Report
 
@@ -318,8 +318,8 @@ def _report_html(d: NestedDesign, figs: dict[str, Any], metrics: dict[str, Any])
         r.add_heading(f"{ld.name} loop: what the designer did", level=3)
         r.add_table([[line] for line in ld.log], header=["step"])
     r.add_definitions(metrics["definitions"], caption="Definitions")
-    for stem, fig in figs.items():
-        r.add_figure(fig, caption=stem.replace("_", " "))
+    for stem, svg in svgs.items():
+        r.add_svg(svg, caption=stem.replace("_", " "))
     return r.to_html()
 
 
@@ -361,10 +361,12 @@ def write_design(d: NestedDesign, out_dir: str | Path, *, figures: bool = True) 
 
     out = Path(out_dir)
     ctrl = json_ready(controller_record(d))
-    metrics = json_ready(metrics_record(d))
+    raw_metrics = metrics_record(d)  # once (it re-measures the nested position step)
+    metrics = json_ready(raw_metrics)
     figs = design_figures(d) if figures else {}
+    # each figure is drawn once: the same SVG text is written and inlined in the report
     svgs = {stem: figure_svg(fig) for stem, fig in figs.items()}
-    html = _report_html(d, figs, metrics_record(d))
+    html = _report_html(d, svgs, raw_metrics)
     files = {
         "controller.json": _json_bytes(ctrl),
         "metrics.json": _json_bytes(metrics),

@@ -47,21 +47,76 @@ ZERO_ROOT_RTOL = 1e-7
 SVG_HASHSALT = "flexjoint"
 
 
+#: Margins of the ``"fixed"`` layout of :func:`new_figure` in inches: left (tick
+#: labels and y label), right, bottom (tick labels and x label), top (a title),
+#: and the gaps between rows and columns of axes.
+FIXED_MARGINS = {"left": 0.9, "right": 0.25, "bottom": 0.65, "top": 0.45, "hgap": 0.3, "wgap": 0.9}
+#: Layouts :func:`new_figure` accepts.
+LAYOUTS = ("constrained", "fixed")
+
+
 def new_figure(
-    nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 4.5), **kw: Any
+    nrows: int = 1,
+    ncols: int = 1,
+    *,
+    figsize: tuple[float, float] = (7.0, 4.5),
+    layout: str = "constrained",
+    **kw: Any,
 ) -> tuple[Figure, np.ndarray]:
     """A pyplot-free figure with a grid of axes (always returned as an array).
+
+    Parameters
+    ----------
+    nrows, ncols : int
+        Grid of axes.
+    figsize : (float, float)
+        Width and height in inches.
+    layout : str
+        ``"constrained"`` (matplotlib's constrained layout, recomputed at every
+        draw: adapts to any label, costs about as much as the drawing itself)
+        or ``"fixed"`` (the :data:`FIXED_MARGINS` in inches, computed once; for
+        figures whose labels are known to fit, e.g. the design figures).
+    **kw
+        Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex`` ...).
+
+    Returns
+    -------
+    (Figure, numpy.ndarray)
+        The figure and its axes, shape ``(nrows, ncols)``.
 
     Examples
     --------
     >>> fig, axes = new_figure(2, 1)
     >>> len(fig.axes), axes.shape
     (2, (2, 1))
+    >>> new_figure(layout="fixed")[0].get_layout_engine() is None
+    True
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize, layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    if layout not in LAYOUTS:
+        raise InputError("layout", f"must be one of {list(LAYOUTS)}, got {layout!r}")
+    if layout == "constrained":
+        fig = Figure(figsize=figsize, layout="constrained")
+        return fig, fig.subplots(nrows, ncols, squeeze=False, **kw)
+    w, h = figsize
+    m = FIXED_MARGINS
+    fig = Figure(figsize=figsize)
+    axes = fig.subplots(
+        nrows,
+        ncols,
+        squeeze=False,
+        gridspec_kw={
+            "left": m["left"] / w,
+            "right": 1.0 - m["right"] / w,
+            "bottom": m["bottom"] / h,
+            "top": 1.0 - m["top"] / h,
+            # the gaps as fractions of the mean axes width / height
+            "wspace": m["wgap"] * ncols / max(w - m["left"] - m["right"] - m["wgap"], 1e-3),
+            "hspace": m["hgap"] * nrows / max(h - m["bottom"] - m["top"] - m["hgap"], 1e-3),
+        },
+        **kw,
+    )
     return fig, axes
 
 
@@ -249,10 +304,74 @@ def figure_svg(fig: Figure) -> str:
 
 
 def style_axes(ax: Axes, *, xlabel: str | None = None, ylabel: str | None = None) -> None:
-    """Grid and labels in the house style."""
+    """Grid and labels in the house style.
+
+    On a logarithmic x axis the minor grid (2..9 times every decade) is one
+    line collection instead of one matplotlib tick object per line, and the
+    decades are labelled ``10⁻³`` in plain text instead of mathtext: the same
+    picture at a fraction of the drawing time. Call it after the data are
+    plotted (the minor grid spans the x limits at that moment).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    xlabel, ylabel : str, optional
+        Axis labels.
+
+    Examples
+    --------
+    >>> fig, axes = new_figure()
+    >>> ax = axes[0, 0]
+    >>> _ = ax.semilogx([0.1, 100.0], [0.0, 1.0])
+    >>> style_axes(ax, xlabel="ω")
+    >>> ax.xaxis.get_major_formatter()(1e-3, 0), len(ax.collections)
+    ('10⁻³', 1)
+    """
     ax.grid(True, which="major", alpha=0.5)
-    ax.grid(True, which="minor", alpha=0.15)
+    if ax.get_xscale() == "log":
+        _log_x_grid(ax)
+    else:
+        ax.grid(True, which="minor", alpha=0.15)
     if xlabel is not None:
         ax.set_xlabel(xlabel)
     if ylabel is not None:
         ax.set_ylabel(ylabel)
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _decade_label(x: float, _pos: Any = None) -> str:
+    """``10⁻³`` for a decade, ``%g`` otherwise (plain text, no mathtext)."""
+    if not (np.isfinite(x) and x > 0):
+        return ""
+    e = float(np.log10(x))
+    if abs(e - round(e)) < 1e-9:
+        return "10" + str(int(round(e))).translate(_SUPERSCRIPT)
+    return f"{x:g}"
+
+
+def _log_x_grid(ax: Axes) -> None:
+    from matplotlib.collections import LineCollection
+    from matplotlib.ticker import FuncFormatter, NullLocator
+
+    lo, hi = ax.get_xlim()
+    ax.xaxis.set_major_formatter(FuncFormatter(_decade_label))
+    ax.xaxis.set_minor_locator(NullLocator())
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+        return
+    d0, d1 = int(np.floor(np.log10(lo))), int(np.ceil(np.log10(hi)))
+    x = np.array([k * 10.0**d for d in range(d0, d1) for k in range(2, 10)])
+    x = x[(x > lo) & (x < hi)]
+    segs = [[(xi, 0.0), (xi, 1.0)] for xi in x]
+    grid = ax.xaxis.get_gridlines()
+    color = grid[0].get_color() if grid else "0.7"
+    lc = LineCollection(
+        segs,
+        colors=color,
+        linewidths=0.8,
+        alpha=0.15,
+        transform=ax.get_xaxis_transform(),
+        zorder=0.5,
+    )
+    ax.add_collection(lc, autolim=False)

@@ -35,7 +35,7 @@ FREQ_LABEL = "Frequency ω [rad/s]"
 
 def _axes_pair(axes: Sequence[Axes] | None, field: str) -> tuple[Figure, Axes, Axes]:
     if axes is None:
-        fig, ax = new_figure(2, 1, figsize=(7.0, 6.0), sharex=True)
+        fig, ax = new_figure(2, 1, figsize=(7.0, 6.0), sharex=True, layout="fixed")
         return fig, ax[0, 0], ax[1, 0]
     try:
         a0, a1 = axes

@@ -166,7 +166,7 @@ def nichols_plot(
     allsys = [s for members in fam.values() for s in members]
     w = check_omega(omega, allsys)
     if ax is None:
-        fig, axs = new_figure(figsize=(7.5, 5.5))
+        fig, axs = new_figure(figsize=(7.5, 5.5), layout="fixed")
         ax = axs[0, 0]
     fig = ax.figure
 

@@ -161,7 +161,7 @@ def step_plot(
         finals = dict.fromkeys(finals, final_value)
 
     if ax is None:
-        fig, axs = new_figure(figsize=(7.0, 4.5))
+        fig, axs = new_figure(figsize=(7.0, 4.5), layout="fixed")
         ax = axs[0, 0]
     fig = ax.figure
     colors = {}

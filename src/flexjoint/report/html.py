@@ -301,6 +301,35 @@ class Report:
         self._blocks.append(f'<figure id="figure-{self._figures}">\n{body}\n{cap}</figure>')
         return self
 
+    def add_svg(self, svg: str, caption: str | None = None) -> Report:
+        """Embed a figure given as SVG text (e.g. the text already written to
+        an ``.svg`` file, so a figure is rendered once for both).
+
+        Parameters
+        ----------
+        svg : str
+            SVG document text (an XML prolog and doctype are dropped).
+        caption : str, optional
+
+        Returns
+        -------
+        Report
+            ``self``, for chaining.
+
+        Examples
+        --------
+        >>> r = Report("t").add_svg('<svg xmlns="http://www.w3.org/2000/svg"><g id="a"/></svg>')
+        >>> 'id="fig1-a"' in r.to_html()
+        True
+        """
+        if not isinstance(svg, str):
+            raise InputError("svg", f"must be SVG text (str), got {type(svg).__name__}")
+        self._figures += 1
+        body = _inline_svg(svg, f"fig{self._figures}-")
+        cap = f"<figcaption>{_esc(caption)}</figcaption>" if caption else ""
+        self._blocks.append(f'<figure id="figure-{self._figures}">\n{body}\n{cap}</figure>')
+        return self
+
     def add_claims_table(
         self, claims: Iterable[Any], caption: str | None = None, *, float_format: str = FLOAT_FORMAT
     ) -> Report:
