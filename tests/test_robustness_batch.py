@@ -13,7 +13,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import flexjoint.robustness.batch as batch
-import flexjoint.robustness.modal as modal_mod
+import flexjoint.analysis.modal as modal_mod
 from flexjoint.analysis.loops import LoopBlocks, nested_loop
 from flexjoint.analysis.metrics import step_metrics
 from flexjoint.errors import InputError

@@ -247,10 +247,10 @@ def _no_new_children(before, timeout=15.0):
 def test_worker_with_other_code_is_refused(client, monkeypatch):
     # the client's code changes after the workers loaded theirs (an edit, a reinstall):
     # a stale worker would give other numbers, so connecting must fail and name the module
-    from flexjoint.robustness import modal
+    from flexjoint.analysis import modal
 
     monkeypatch.setattr(modal, "MODAL_COND_MAX", 2 * modal.MODAL_COND_MAX)
-    with pytest.raises(InputError, match=r"other flexjoint code .* flexjoint\.robustness\.modal"):
+    with pytest.raises(InputError, match=r"other flexjoint code .* flexjoint\.analysis\.modal"):
         with fd.open_executor(scheduler=client.scheduler.address, timeout=30):
             pass
 

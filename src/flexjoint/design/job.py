@@ -31,6 +31,7 @@ from ..errors import FlexjointError, InputError, SynthesisError, VerificationErr
 from ..lti import Zpk, minreal_ss
 from ..synthesis import HinfResult, mixsyn
 from ..synthesis.simplify import SimplifyResult, simplify_controller
+from .kc_batch import GainBatch, GainValues
 from .schema import DesignConfig, LoopSpec, PostProcessing
 
 __all__ = [
@@ -45,6 +46,8 @@ __all__ = [
 Progress = Callable[[str], None]
 #: Bisection steps refining Kc between two grid points (ratio^(1/2^8) precision).
 KC_BISECT_STEPS = 8
+#: Bisection steps whose possible midpoints (2^k - 1) are batched in one call.
+BISECT_LEVELS = 4
 
 
 @dataclass(frozen=True)
@@ -150,16 +153,25 @@ def _checks(spec: LoopSpec, ev: _Eval, scale: float = 1.0) -> dict[str, dict[str
 
 
 def _search_kc(
-    make_loop: Evaluator, K: Zpk, spec: LoopSpec, log: list[str], spec_name: str = "loop"
-) -> float:
+    make_loop: Evaluator,
+    K: Zpk,
+    spec: LoopSpec,
+    log: list[str],
+    spec_name: str = "loop",
+    batch: GainBatch | None = None,
+) -> tuple[float, list[_Eval] | None]:
+    """The largest grid gain meeting the requirements, refined by bisection, and
+    the exact evaluation of the chosen gain where the search made one.
+
+    With ``batch``, every gain is first judged on the batched values
+    (:mod:`flexjoint.design.kc_batch`); a gain they cannot decide is judged
+    on the exact path, and the chosen gain is always confirmed on it."""
     s = spec.post.kc_search
     assert s is not None
     grid = np.geomspace(s.lo, s.hi, s.points)
 
-    def ok_one(ev: _Eval) -> tuple[bool, str]:
-        if ev.metrics is None or ev.margins is None:
-            return False, "unstable"
-        m, mg = ev.metrics, ev.margins
+    def verdict(m: Any, mg: Any, link: Any) -> tuple[bool, str]:
+        ev = _Eval(None, m, mg, link)  # type: ignore[arg-type]
         checks = _checks(spec, ev, s.safety)
         gm_db = 20 * math.log10(mg.gain_margin) if 0 < mg.gain_margin < math.inf else math.inf
         good = all(c["passed"] for c in checks.values())
@@ -168,12 +180,38 @@ def _search_kc(
             f"overshoot {100 * m.overshoot:.3f} %, tr {m.rise_time:.4g} s, "
             f"PM {mg.phase_margin:.1f} deg, GM {gm_db:.1f} dB"
         )
-        if ev.link is not None:
-            why += f", link overshoot {100 * ev.link.overshoot:.3f} %"
+        if link is not None:
+            why += f", link overshoot {100 * link.overshoot:.3f} %"
         return bool(good), why
 
-    def ok(kc: float) -> tuple[bool, str]:
-        evs = _evaluate_all(make_loop, Zpk(K.gain * kc, K.zeros, K.poles))
+    def ok_one(ev: _Eval) -> tuple[bool, str]:
+        if ev.metrics is None or ev.margins is None:
+            return False, "unstable"
+        return verdict(ev.metrics, ev.margins, ev.link)
+
+    def fast(v: GainValues) -> tuple[bool, str] | None:
+        """The verdict from the batched values, or None where they cannot decide it:
+        the verdict and its printed digits must not change with the values moved
+        by their guards (kc_batch.GUARDS; the batched values agree with the exact
+        ones far closer)."""
+        if not v.certain:
+            return None
+        if not v.stable:
+            return False, "unstable"
+        got = {verdict(w.metrics, w.margins, w.link) for w in (v, v.moved(-1.0), v.moved(1.0))}
+        return got.pop() if len(got) == 1 else None
+
+    exact: dict[float, list[_Eval]] = {}
+
+    def ok(kc: float, v: GainValues | None = None) -> tuple[bool, str]:
+        if batch is not None:
+            got = fast(v if v is not None else batch.evaluate([kc])[0])
+            if got is not None:
+                return got
+        return ok_exact(kc)
+
+    def ok_exact(kc: float) -> tuple[bool, str]:
+        evs = exact[kc] = _evaluate_all(make_loop, Zpk(K.gain * kc, K.zeros, K.poles))
         results = [ok_one(ev) for ev in evs]
         if len(results) == 1:
             return results[0]
@@ -182,9 +220,11 @@ def _search_kc(
             return False, f"{len(bad)} of {len(results)} plants miss; " + "; ".join(bad[:2])
         return True, f"all {len(results)} plants; plant 0: {results[0][1]}"
 
+    n_log = len(log)
     best = None
-    for kc in grid:
-        good, why = ok(float(kc))
+    values = batch.evaluate(grid) if batch is not None else [None] * grid.size
+    for kc, v in zip(grid, values, strict=True):
+        good, why = ok(float(kc), v)
         log.append(f"Kc = {kc:.4g}: {'meets' if good else 'misses'} the requirements ({why})")
         if good:
             best = float(kc)
@@ -207,18 +247,38 @@ def _search_kc(
     i = int(np.searchsorted(grid, best))
     if i + 1 < grid.size:
         lo, hi = best, float(grid[i + 1])
-        for _ in range(KC_BISECT_STEPS):
-            mid = math.sqrt(lo * hi)
-            if ok(mid)[0]:
-                lo = mid
-            else:
-                hi = mid
+        steps = KC_BISECT_STEPS
+        while steps:
+            # with a batch: the midpoints of the next BISECT_LEVELS steps, whichever
+            # way they go, in one call (the same floating-point midpoints as below)
+            k = min(steps, BISECT_LEVELS) if batch is not None else steps
+            pending: dict[float, GainValues] = {}
+            if batch is not None:
+                level, pts = [(lo, hi)], []
+                for _ in range(k):
+                    pts += [math.sqrt(a * b) for a, b in level]
+                    level = [
+                        p for a, b in level for p in ((a, math.sqrt(a * b)), (math.sqrt(a * b), b))
+                    ]
+                pending = dict(zip(pts, batch.evaluate(pts), strict=True))
+            for _ in range(k):
+                mid = math.sqrt(lo * hi)
+                if ok(mid, pending.get(mid))[0]:
+                    lo = mid
+                else:
+                    hi = mid
+            steps -= k
         best = lo
+    if batch is not None and best not in exact and not ok_exact(best)[0]:
+        # the batched values chose a gain the exact path rejects (never seen; a
+        # safety net): the whole search again, one exact evaluation per gain
+        del log[n_log:]
+        return _search_kc(make_loop, K, spec, log, spec_name)
     log.append(
         f"Kc = {best:.6g} chosen: the largest gain found meeting every requirement "
         f"at {100 * s.safety:g} % of its limit"
     )
-    return best
+    return best, exact.get(best)
 
 
 def _in_loop(exc: FlexjointError, where: str) -> FlexjointError:
@@ -237,6 +297,7 @@ def design_loop(
     spec: LoopSpec,
     cfg: DesignConfig,
     progress: Progress | None = None,
+    gain_batch: Callable[[Zpk], GainBatch] | None = None,
 ) -> LoopDesign:
     """One loop: H∞ synthesis on ``Gsyn``, the study's post-processing, then ``Kc``.
 
@@ -257,6 +318,12 @@ def design_loop(
         The solver and its ``relax``.
     progress : callable, optional
         Called with a short message before each stage.
+    gain_batch : callable, optional
+        ``K -> GainBatch`` (:mod:`flexjoint.design.kc_batch`) for the
+        post-processed controller ``K``: the same loop as ``make_loop`` for
+        every candidate gain at once, so the ``Kc`` search judges its grid in
+        one batched call (same result; undecided gains and the chosen one
+        are evaluated by ``make_loop``).
 
     Returns
     -------
@@ -306,12 +373,14 @@ def design_loop(
     K = simp.controller
     if spec.post.kc_search is not None:
         progress(f"{name} loop: searching Kc")
-        kc = _search_kc(make_loop, K, spec, log, name)
+        batch = gain_batch(K) if gain_batch is not None else None
+        kc, evs = _search_kc(make_loop, K, spec, log, name, batch)
     else:
-        kc = spec.post.kc
+        kc, evs = spec.post.kc, None
         log.append(f"Kc = {kc:g} (given)")
     Kf = Zpk(K.gain * kc, K.zeros, K.poles)
-    evs = _evaluate_all(make_loop, Kf)
+    if evs is None:
+        evs = _evaluate_all(make_loop, Kf)
     for ev in evs:
         if ev.metrics is None or ev.margins is None:
             ev.loop.require_stable(f"{name} loop")
@@ -481,7 +550,16 @@ def _design(cfg: DesignConfig, progress: Progress | None) -> NestedDesign:
         nl = nested_loop(Gp, Kv, K.to_ss(), b, Gpl=Gpl, link_scale=scale)
         return nl.position, nl.link if nl.stable else None
 
-    pos = design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
+    Tv_full = vel.loop.T  # the velocity loop inside full_loop's nested loop
+    link_block = (
+        None if Gpl is None else control.series(control.ss(Gpl), control.ss([], [], [], [[scale]]))
+    )
+
+    def gain_batch(K: Zpk) -> GainBatch:
+        # full_loop for every candidate gain at once (the Kc search's grid)
+        return GainBatch(control.series(Tv_full, integrator()), K, link=link_block)
+
+    pos = design_loop("position", Gpos, full_loop, cfg.position, cfg, say, gain_batch)
     say("nested loop: full state-space closed loop and link output")
     nl = nested_loop(Gp, Kv, pos.controller.to_ss(), b, Gpl=Gpl, link_scale=scale)
     link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None

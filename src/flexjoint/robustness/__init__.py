@@ -4,7 +4,6 @@
 * :mod:`.sweep` — grids, corners, random and Latin-hypercube samples, worst case;
 * :mod:`.batch` — nested closed loops of many samples at once: stability and
   exact step metrics, vectorised;
-* :mod:`.modal` — exact step metrics of many systems from their modal form;
 * :mod:`.margins` — batched crossover / phase / gain / stability margins;
 * :mod:`.tables` — study-form range tables, CSV and JSON;
 * :mod:`.config`, :mod:`.analyze`, :mod:`.analysis_output` — the

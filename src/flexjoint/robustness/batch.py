@@ -76,7 +76,7 @@ import scipy.linalg as la
 from ..analysis.metrics import MAX_HORIZON
 from ..errors import InputError, check_positive
 from ..lti import STABILITY_MARGIN, Zpk, ssbal
-from .modal import MODAL_COND_MAX, batch_step_metrics
+from ..analysis.modal import MODAL_COND_MAX, batch_step_metrics
 from .uncertain import PARAMETERS, is_physical
 
 __all__ = [

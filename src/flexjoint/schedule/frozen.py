@@ -14,7 +14,7 @@ Everything is batched:
   controller per point; the residues use each point's velocity-loop poles);
 * the link step metrics (``Kr q = qm − Kr δ`` in the engine's state order
   ``[δ, qm', q', qm, x_v, x_p]``, scaled like the engine's states) from
-  :func:`flexjoint.robustness.modal.batch_step_metrics` on the eigenvectors;
+  :func:`flexjoint.analysis.modal.batch_step_metrics` on the eigenvectors;
 * the margins of the position loop ``L_p = Gc_p T_v / s`` and of the velocity
   loop ``L_v = Gs Gf Kt Gc_v Gp`` from their exact frequency responses
   (closed-form plant, controllers from their roots) with the batched
@@ -54,7 +54,7 @@ from ..lti import minreal_ss
 from ..models import motor_to_link_ss, motorlink_ss
 from ..robustness.batch import StackedController, evaluate, nested_matrices
 from ..robustness.margins import POINTS_PER_DECADE, margins_from_response, motor_speed_response
-from ..robustness.modal import batch_step_metrics
+from ..analysis.modal import batch_step_metrics
 from ..robustness.sweep import corners
 from ..robustness.uncertain import PARAMETERS, UncertainBox
 from ..zpk import Zpk
