@@ -23,19 +23,42 @@ Examples
 2
 """
 
-from .batch import BatchResult, evaluate
-from .margins import batch_loop_margins
-from .sweep import (
-    Samples,
-    WorstCase,
-    corners,
-    grid,
-    latin_hypercube,
-    random_samples,
-    table_rows,
-    worst_case,
-)
-from .uncertain import PARAMETERS, UncertainBox, UncertainParameter, is_physical
+from typing import Any
+
+#: Public name -> submodule; imported on first use, so that importing the package
+#: (e.g. for ``robustness.config`` in ``flexjoint --help``) loads no python-control.
+_LAZY = {
+    "BatchResult": "batch",
+    "evaluate": "batch",
+    "batch_loop_margins": "margins",
+    "Samples": "sweep",
+    "WorstCase": "sweep",
+    "corners": "sweep",
+    "grid": "sweep",
+    "latin_hypercube": "sweep",
+    "random_samples": "sweep",
+    "table_rows": "sweep",
+    "worst_case": "sweep",
+    "PARAMETERS": "uncertain",
+    "UncertainBox": "uncertain",
+    "UncertainParameter": "uncertain",
+    "is_physical": "uncertain",
+}
+
+
+def __getattr__(name: str) -> Any:
+    import importlib
+
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "PARAMETERS",
