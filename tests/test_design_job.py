@@ -10,6 +10,7 @@ assembled by hand in state space and its step response computed with expm.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import control
 import numpy as np
@@ -259,3 +260,35 @@ def test_design_whose_synthesis_fails_raises_synthesis_error(tmp_path, capsys):
     assert rc == 2
     assert err.count("\n") == 1
     assert err.startswith("error: velocity loop synthesis (central): central: no feasible γ")
+
+
+#: metrics.json and controller.json of `flexjoint design` (the default), written
+#: by the code of commit d30bbc652c99 (before the batched Kc search, the figures
+#: drawn once and the lazy imports): the faster design must give the same numbers.
+#: A later change that alters the design on purpose regenerates these two files
+#: with `flexjoint design --out tests/data/design_default_baseline` and says so.
+BASELINE_DIR = Path(__file__).parent / "data" / "design_default_baseline"
+
+
+def _same_json(a, b, path, rtol=1e-9, atol=1e-12):
+    """Strings and structure equal, numbers to rtol/atol (the acceptance of issue 12)."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and list(a) == list(b), path
+        for k in a:
+            _same_json(a[k], b[k], f"{path}.{k}", rtol, atol)
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same_json(x, y, f"{path}[{i}]", rtol, atol)
+    elif isinstance(a, (int, float)) and not isinstance(a, bool):
+        assert isinstance(b, (int, float)) and not isinstance(b, bool), path
+        assert abs(a - b) <= atol + rtol * max(abs(a), abs(b)), (path, a, b)
+    else:
+        assert a == b, (path, a, b)
+
+
+def test_default_design_outputs_equal_the_baseline_code(default_run):
+    _, out = default_run
+    for name in ("metrics.json", "controller.json"):
+        base = json.loads((BASELINE_DIR / name).read_text())
+        _same_json(base, json.loads((out / name).read_text()), name)

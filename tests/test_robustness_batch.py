@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-import flexjoint.robustness.batch as batch
 import flexjoint.analysis.modal as modal_mod
+import flexjoint.robustness.batch as batch
 from flexjoint.analysis.loops import LoopBlocks, nested_loop
 from flexjoint.analysis.metrics import step_metrics
 from flexjoint.errors import InputError

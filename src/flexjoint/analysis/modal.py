@@ -35,8 +35,8 @@ from typing import Any
 import control
 import numpy as np
 
-from .metrics import MAX_HORIZON, step_metrics
 from ..errors import FlexjointError, InputError
+from .metrics import MAX_HORIZON, step_metrics
 
 __all__ = ["MODAL_COND_MAX", "BatchStepMetrics", "batch_step_metrics"]
 

@@ -352,6 +352,7 @@ def _decade_label(x: float, _pos: Any = None) -> str:
 
 
 def _log_x_grid(ax: Axes) -> None:
+    import matplotlib
     from matplotlib.collections import LineCollection
     from matplotlib.ticker import FuncFormatter, NullLocator
 
@@ -364,11 +365,9 @@ def _log_x_grid(ax: Axes) -> None:
     x = np.array([k * 10.0**d for d in range(d0, d1) for k in range(2, 10)])
     x = x[(x > lo) & (x < hi)]
     segs = [[(xi, 0.0), (xi, 1.0)] for xi in x]
-    grid = ax.xaxis.get_gridlines()
-    color = grid[0].get_color() if grid else "0.7"
     lc = LineCollection(
         segs,
-        colors=color,
+        colors=matplotlib.rcParams["grid.color"],  # not get_gridlines(): it builds every tick
         linewidths=0.8,
         alpha=0.15,
         transform=ax.get_xaxis_transform(),

@@ -74,9 +74,9 @@ import numpy as np
 import scipy.linalg as la
 
 from ..analysis.metrics import MAX_HORIZON
+from ..analysis.modal import MODAL_COND_MAX, batch_step_metrics
 from ..errors import InputError, check_positive
 from ..lti import STABILITY_MARGIN, Zpk, ssbal
-from ..analysis.modal import MODAL_COND_MAX, batch_step_metrics
 from .uncertain import PARAMETERS, is_physical
 
 __all__ = [

@@ -48,13 +48,13 @@ import numpy as np
 
 from ..analysis.loops import nested_loop
 from ..analysis.metrics import loop_margins, step_metrics
+from ..analysis.modal import batch_step_metrics
 from ..design.schema import Requirements
 from ..errors import InputError
 from ..lti import minreal_ss
 from ..models import motor_to_link_ss, motorlink_ss
 from ..robustness.batch import StackedController, evaluate, nested_matrices
 from ..robustness.margins import POINTS_PER_DECADE, margins_from_response, motor_speed_response
-from ..analysis.modal import batch_step_metrics
 from ..robustness.sweep import corners
 from ..robustness.uncertain import PARAMETERS, UncertainBox
 from ..zpk import Zpk
