@@ -26,6 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 __all__ = [
     "SAVE_FORMATS",
+    "TITLE_Y",
     "figure_svg",
     "frequency_grid",
     "frequency_response",
@@ -51,6 +52,10 @@ SVG_HASHSALT = "flexjoint"
 #: labels and y label), right, bottom (tick labels and x label), top (a title),
 #: and the gaps between rows and columns of axes.
 FIXED_MARGINS = {"left": 0.9, "right": 0.25, "bottom": 0.65, "top": 0.45, "hgap": 0.3, "wgap": 0.9}
+#: Title position (axes fraction) of the plot functions: fixed, because their
+#: axes have no tick labels on top, and the automatic placement measures every
+#: tick of the axes at each draw (a tenth of the drawing time).
+TITLE_Y = 1.0
 #: Layouts :func:`new_figure` accepts.
 LAYOUTS = ("constrained", "fixed")
 

@@ -15,6 +15,7 @@ import numpy as np
 from ..analysis.nichols_loci import gain_db
 from ..errors import InputError
 from ._common import (
+    TITLE_Y,
     check_omega,
     check_siso,
     check_systems,
@@ -89,7 +90,7 @@ def bode_plot(
     _phase_ticks(ax_ph)
     ax_mag.legend(loc="best")
     if title:
-        ax_mag.set_title(title)
+        ax_mag.set_title(title, y=TITLE_Y)
     return fig
 
 
@@ -183,5 +184,5 @@ def weights_plot(
         ax.legend(loc="best")
     ax_t.set_xlabel(FREQ_LABEL)
     if title:
-        ax_s.set_title(title)
+        ax_s.set_title(title, y=TITLE_Y)
     return fig

@@ -17,6 +17,7 @@ import numpy as np
 from ..analysis.nichols_loci import gain_db, s_locus_curve, t_locus_curve
 from ..errors import InputError
 from ._common import (
+    TITLE_Y,
     check_omega,
     check_siso,
     check_systems,
@@ -242,5 +243,5 @@ def nichols_plot(
     style_axes(ax, xlabel="Open-loop phase [deg]", ylabel="Open-loop gain [dB]")
     ax.legend(loc="best", fontsize="small")
     if title:
-        ax.set_title(title)
+        ax.set_title(title, y=TITLE_Y)
     return fig

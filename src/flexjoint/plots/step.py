@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import InputError, check_finite
 from ..lti import dcgain, is_stable
-from ._common import check_siso, check_systems, new_figure, style_axes
+from ._common import TITLE_Y, check_siso, check_systems, new_figure, style_axes
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from matplotlib.axes import Axes
@@ -226,5 +226,5 @@ def step_plot(
     style_axes(ax, xlabel="Time t [s]", ylabel=f"{output_label} [{output_unit}]")
     ax.legend(loc="best", fontsize="small")
     if title:
-        ax.set_title(title)
+        ax.set_title(title, y=TITLE_Y)
     return fig
