@@ -152,3 +152,14 @@ def test_curated_api_resolves_and_is_documented():
         assert f"``{name}" in doc, name
     with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
         _ = fj.nonexistent
+
+
+def test_cli_parser_is_light():
+    # `flexjoint --help` builds every subcommand's parser: none may import a heavy
+    # dependency at module level (it would take seconds before the help appears)
+    code = (
+        "import sys, importlib; importlib.import_module('flexjoint.cli.main').build_parser(); "
+        "print(sorted(m for m in ('control', 'cvxpy', 'scipy', 'matplotlib') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
