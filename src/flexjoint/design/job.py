@@ -205,7 +205,8 @@ def _search_kc(
 
     def ok(kc: float, v: GainValues | None = None) -> tuple[bool, str]:
         if batch is not None:
-            got = fast(v if v is not None else batch.evaluate([kc])[0])
+            v = v if v is not None else _batched(batch, [kc])[0]
+            got = fast(v) if v is not None else None
             if got is not None:
                 return got
         return ok_exact(kc)
@@ -222,7 +223,7 @@ def _search_kc(
 
     n_log = len(log)
     best = None
-    values = batch.evaluate(grid) if batch is not None else [None] * grid.size
+    values = _batched(batch, grid) if batch is not None else [None] * grid.size
     for kc, v in zip(grid, values, strict=True):
         good, why = ok(float(kc), v)
         log.append(f"Kc = {kc:.4g}: {'meets' if good else 'misses'} the requirements ({why})")
@@ -260,7 +261,7 @@ def _search_kc(
                     level = [
                         p for a, b in level for p in ((a, math.sqrt(a * b)), (math.sqrt(a * b), b))
                     ]
-                pending = dict(zip(pts, batch.evaluate(pts), strict=True))
+                pending = dict(zip(pts, _batched(batch, pts), strict=True))
             for _ in range(k):
                 mid = math.sqrt(lo * hi)
                 if ok(mid, pending.get(mid))[0]:
@@ -279,6 +280,15 @@ def _search_kc(
         f"at {100 * s.safety:g} % of its limit"
     )
     return best, exact.get(best)
+
+
+def _batched(batch: GainBatch, gains: Any) -> list[GainValues | None]:
+    """``batch.evaluate(gains)``, or ``None`` per gain where the batched path
+    fails numerically (the search then judges those gains on the exact path)."""
+    try:
+        return list(batch.evaluate(gains))
+    except (FlexjointError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+        return [None] * len(gains)
 
 
 def _in_loop(exc: FlexjointError, where: str) -> FlexjointError:
@@ -373,7 +383,10 @@ def design_loop(
     K = simp.controller
     if spec.post.kc_search is not None:
         progress(f"{name} loop: searching Kc")
-        batch = gain_batch(K) if gain_batch is not None else None
+        try:
+            batch = gain_batch(K) if gain_batch is not None else None
+        except (FlexjointError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+            batch = None  # the exact path judges every gain (same result, slower)
         kc, evs = _search_kc(make_loop, K, spec, log, name, batch)
     else:
         kc, evs = spec.post.kc, None
