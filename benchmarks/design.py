@@ -167,7 +167,10 @@ def _baseline_src(commit: str, dest: Path) -> Path:
             "--baseline-src DIR"
         )
     with tarfile.open(fileobj=io.BytesIO(tar)) as tf:
-        tf.extractall(dest, filter="data")
+        try:
+            tf.extractall(dest, filter="data")
+        except TypeError:  # Python < 3.11.4: no filter (the archive is this clone's own)
+            tf.extractall(dest)  # noqa: S202
     return dest / "src"
 
 
