@@ -68,7 +68,7 @@ _STAGE_OF = (
 # --------------------------------------------------------------------------- child
 def _child(out: str) -> None:
     """One instrumented ``flexjoint design`` run; prints a JSON record on stdout."""
-    t_start = time.perf_counter()
+    t_start = _now()
     import flexjoint
     import flexjoint.cli.design as cli_design
     import flexjoint.design.config  # noqa: F401  (imported by the command's run)
@@ -78,9 +78,9 @@ def _child(out: str) -> None:
 
     cli_main = importlib.import_module("flexjoint.cli.main")  # the module, not the function
     cli_main.build_parser()  # imports every subcommand's module, as the command does
-    t_imported = time.perf_counter()
-    marks: list[tuple[float, str]] = []
-    timers = {"figures": 0.0, "in_report": False}
+    t_imported = _now()
+    marks: list[tuple[tuple[float, float], str]] = []
+    timers: dict[str, Any] = {"figures": (0.0, 0.0), "in_report": False}
 
     class Stamp:
         def __init__(self, quiet: bool) -> None:
@@ -89,15 +89,18 @@ def _child(out: str) -> None:
         def __call__(self, msg: str) -> None:
             stage = next((s for key, s in _STAGE_OF if key in msg), None)
             if stage is not None:
-                marks.append((time.perf_counter(), stage))
+                marks.append((_now(), stage))
 
     def timed_figures(fn: Any) -> Any:
         def wrapper(*a: Any, **k: Any) -> Any:
-            t0 = time.perf_counter()
+            t0 = _now()
             try:
                 return fn(*a, **k)
             finally:
-                timers["figures"] += time.perf_counter() - t0
+                t1 = _now()
+                timers["figures"] = tuple(
+                    f + b - a for f, a, b in zip(timers["figures"], t0, t1, strict=True)
+                )
 
         return wrapper
 
@@ -129,26 +132,31 @@ def _child(out: str) -> None:
         status = cli_main.main(["design", "--out", out])
     finally:
         sys.stdout = stdout
-    t_end = time.perf_counter()
-    stages = dict.fromkeys(STAGES, 0.0)
-    bounds = [*marks, (t_end, "end")]
-    for (t0, name), (t1, _) in zip(bounds, bounds[1:], strict=False):
-        if name == "output":
-            stages["figures"] += timers["figures"]
-            stages["report"] += (t1 - t0) - timers["figures"]
-        else:
-            stages[name] += t1 - t0
-    rec = {
+    t_end = _now()
+    rec: dict[str, Any] = {
         "package": str(Path(flexjoint.__file__).resolve().parent),
         "status": status,
-        "imports": t_imported - t_start,
-        "setup": (marks[0][0] if marks else t_end) - t_imported,
-        "run": t_end - t_imported,
-        "stages": stages,
-        "cpu": time.process_time(),
         "stdout": sink.getvalue(),
     }
+    for c, pre in ((0, ""), (1, "cpu_")):  # wall clock, then this process's CPU time
+        stages = dict.fromkeys(STAGES, 0.0)
+        bounds = [*marks, (t_end, "end")]
+        for (t0, name), (t1, _) in zip(bounds, bounds[1:], strict=False):
+            if name == "output":
+                stages["figures"] += timers["figures"][c]
+                stages["report"] += (t1[c] - t0[c]) - timers["figures"][c]
+            else:
+                stages[name] += t1[c] - t0[c]
+        rec[pre + "imports"] = t_imported[c] - t_start[c]
+        rec[pre + "setup"] = (marks[0][0] if marks else t_end)[c] - t_imported[c]
+        rec[pre + "run"] = t_end[c] - t_imported[c]
+        rec[pre + "stages"] = stages
     print(json.dumps(rec))
+
+
+def _now() -> tuple[float, float]:
+    """(wall clock, this process's CPU time) in seconds."""
+    return time.perf_counter(), time.process_time()
 
 
 # --------------------------------------------------------------------------- parent
@@ -246,9 +254,11 @@ def compare(a: Any, b: Any, path: str = "") -> tuple[list[str], float]:
 def _best(runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Per stage, the fastest of the runs (load only ever adds time)."""
     best = dict(min(runs, key=lambda r: r["run"]))
-    best["stages"] = {s: min(r["stages"][s] for r in runs) for s in STAGES}
-    for key in ("imports", "setup", "run", "wall"):  # each its own best
-        best[key] = min(r[key] for r in runs)
+    for pre in ("", "cpu_"):
+        best[pre + "stages"] = {s: min(r[pre + "stages"][s] for r in runs) for s in STAGES}
+        for key in ("imports", "setup", "run"):  # each its own best
+            best[pre + key] = min(r[pre + key] for r in runs)
+    best["wall"] = min(r["wall"] for r in runs)
     return best
 
 
@@ -287,18 +297,31 @@ def main() -> int:
     b, n = _best(runs["baseline"]), _best(runs["new"])
     label = args.baseline_src or args.baseline[:12]
     print(f"flexjoint design on the default: baseline {label} vs this tree")
-    print(f"(wall seconds, best of {args.repeat} runs each, measured under the machine's load)")
-    print(f"{'stage':18s} {'baseline':>9s} {'new':>9s} {'ratio':>7s}")
-    rows = [("setup (config)", b["setup"], n["setup"])]
-    rows += [(s, b["stages"][s], n["stages"][s]) for s in STAGES]
-    rows += [
-        ("total after imports", b["run"], n["run"]),
-        ("imports", b["imports"], n["imports"]),
+    print(
+        f"(seconds, best of {args.repeat} runs each, measured under the machine's load; "
+        "CPU: the run's own process time, less sensitive to the load than the wall clock)"
+    )
+    print(
+        f"{'stage':20s} {'baseline':>9s} {'new':>9s} {'ratio':>7s}   "
+        f"{'CPU base':>9s} {'CPU new':>9s}"
+    )
+    rows = [("setup (config)", "setup")]
+    rows += [(s, s) for s in STAGES]
+    rows += [("total after imports", "run"), ("imports", "imports")]
+
+    def val(rec: dict[str, Any], key: str, pre: str) -> float:
+        return rec[pre + "stages"][key] if key in STAGES else rec[pre + key]
+
+    for name, key in rows:
+        tb, tn = val(b, key, ""), val(n, key, "")
+        cb, cn = val(b, key, "cpu_"), val(n, key, "cpu_")
+        ratio = tb / tn if tn > 0 else math.inf
+        print(f"{name:20s} {tb:9.3f} {tn:9.3f} {ratio:6.1f}x   {cb:9.3f} {cn:9.3f}")
+    for name, tb, tn in (
         ("wall with imports", b["wall"], n["wall"]),
         ("flexjoint --help", help_b, help_n),
-    ]
-    for name, tb, tn in rows:
-        print(f"{name:18s} {tb:9.3f} {tn:9.3f} {tb / tn if tn > 0 else math.inf:6.1f}x")
+    ):
+        print(f"{name:20s} {tb:9.3f} {tn:9.3f} {tb / tn if tn > 0 else math.inf:6.1f}x")
     ok_out = not diffs and b["stdout"] == n["stdout"]
     print(
         "outputs (metrics.json, controller.json): "

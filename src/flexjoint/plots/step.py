@@ -58,7 +58,9 @@ def _simulate(
     if not systems:
         return {}
     if t_final is None:
-        t_final = max(float(control.step_response(s).time[-1]) for s in systems.values())
+        # python-control's automatic horizon; a two-point run gives it (the same
+        # t_final as a full default run) without simulating every default sample
+        t_final = max(float(control.step_response(s, T_num=2).time[-1]) for s in systems.values())
     t = np.linspace(0.0, t_final, DEFAULT_SAMPLES)
     out = {}
     for label, sys in systems.items():
