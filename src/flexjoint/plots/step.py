@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import InputError, check_finite
 from ..lti import dcgain, is_stable
-from ._common import check_siso, check_systems, new_figure, style_axes
+from ._common import TITLE_Y, check_siso, check_systems, new_figure, style_axes
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from matplotlib.axes import Axes
@@ -58,7 +58,9 @@ def _simulate(
     if not systems:
         return {}
     if t_final is None:
-        t_final = max(float(control.step_response(s).time[-1]) for s in systems.values())
+        # python-control's automatic horizon; a two-point run gives it (the same
+        # t_final as a full default run) without simulating every default sample
+        t_final = max(float(control.step_response(s, T_num=2).time[-1]) for s in systems.values())
     t = np.linspace(0.0, t_final, DEFAULT_SAMPLES)
     out = {}
     for label, sys in systems.items():
@@ -161,7 +163,7 @@ def step_plot(
         finals = dict.fromkeys(finals, final_value)
 
     if ax is None:
-        fig, axs = new_figure(figsize=(7.0, 4.5))
+        fig, axs = new_figure(figsize=(7.0, 4.5), layout="fixed")
         ax = axs[0, 0]
     fig = ax.figure
     colors = {}
@@ -226,5 +228,5 @@ def step_plot(
     style_axes(ax, xlabel="Time t [s]", ylabel=f"{output_label} [{output_unit}]")
     ax.legend(loc="best", fontsize="small")
     if title:
-        ax.set_title(title)
+        ax.set_title(title, y=TITLE_Y)
     return fig
