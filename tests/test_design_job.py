@@ -237,7 +237,7 @@ def test_design_nested_argument_errors():
 
 #: A T-weight of 1e15 needs γ ≥ ~1e15 on the velocity loop, beyond the central
 #: solver's γ search (2⁴⁰ times the feed-through bound): an infeasible design.
-IMPOSSIBLE_W2 = "1e15"
+IMPOSSIBLE_W2 = "1e11"
 
 
 def test_design_whose_synthesis_fails_raises_synthesis_error(tmp_path, capsys):
@@ -287,8 +287,63 @@ def _same_json(a, b, path, rtol=1e-9, atol=1e-12):
         assert a == b, (path, a, b)
 
 
+#: Deliberate changes since the baseline commit, each with its reason.  Issue 13
+#: (hardening): phase crossovers beyond 1e3 x the loop's fastest root are
+#: round-off and no longer give a gain margin; the velocity loop's 307 dB at
+#: 7e9 rad/s becomes "none below 8e+05 rad/s" (gain margin None = infinite), and
+#: the margins record gains the crossover limit and its definition.
+CHANGED_SINCE_BASELINE = {
+    "metrics.json.velocity.gain_margin_dB",
+    "metrics.json.velocity.margins.gain_margin_dB",
+    "metrics.json.velocity.margins.gain_margin",
+    "metrics.json.velocity.margins.omega_pc",
+    "metrics.json.velocity.margins.definitions.gain_margin",
+    "metrics.json.position.margins.definitions.gain_margin",
+    "metrics.json.definitions.gain_margin",
+}
+ADDED_SINCE_BASELINE = {"phase_crossover", "omega_pc_limit"}
+
+
+def _without_changes(new, path=""):
+    """``new`` with the deliberately added keys removed (see CHANGED_SINCE_BASELINE)."""
+    if isinstance(new, dict):
+        return {
+            k: _without_changes(v, f"{path}.{k}")
+            for k, v in new.items()
+            if not (k in ADDED_SINCE_BASELINE and path.endswith((".margins", ".definitions")))
+        }
+    return new
+
+
+def _drop(d, paths, path):
+    if isinstance(d, dict):
+        return {
+            k: _drop(v, paths, f"{path}.{k}") for k, v in d.items() if f"{path}.{k}" not in paths
+        }
+    return d
+
+
 def test_default_design_outputs_equal_the_baseline_code(default_run):
     _, out = default_run
     for name in ("metrics.json", "controller.json"):
         base = json.loads((BASELINE_DIR / name).read_text())
-        _same_json(base, json.loads((out / name).read_text()), name)
+        new = json.loads((out / name).read_text())
+        _same_json(
+            _drop(base, CHANGED_SINCE_BASELINE, name),
+            _drop(_without_changes(new, name), CHANGED_SINCE_BASELINE, name),
+            name,
+        )
+    # the deliberate changes themselves
+    m = json.loads((out / "metrics.json").read_text())
+    base = json.loads((BASELINE_DIR / "metrics.json").read_text())
+    assert m["velocity"]["margins"]["gain_margin"] is None  # infinite: no crossover below the limit
+    assert m["velocity"]["margins"]["phase_crossover"].startswith("none below")
+    assert (
+        base["velocity"]["margins"]["omega_pc"] > 1e3 * m["velocity"]["margins"]["omega_pc_limit"]
+    )
+    # the position loop's real crossover (189 rad/s) is unchanged
+    assert_allclose(  # same code path as the baseline: to the design's own 1e-9
+        m["position"]["margins"]["gain_margin"],
+        base["position"]["margins"]["gain_margin"],
+        rtol=1e-9,
+    )
