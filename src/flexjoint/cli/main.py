@@ -6,6 +6,7 @@
     flexjoint benchmark [CONTROLLER.json | --pid] [--out DIR]
     flexjoint analyze CONFIG.toml [--samples N] [--out DIR]
     flexjoint simulate [CONFIG.toml] [--controller controller.json] [--out DIR] [--mode ...]
+    flexjoint studio [CONFIG.toml] [--port N]   (interactive designer, flexjoint[studio])
     flexjoint config            (print the built-in default config)
 
 Exit status: 0 success; 1 the design ran but missed a requirement (outputs are
@@ -34,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"flexjoint {_version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    from . import analyze, benchmark, config, design, export, reproduce, schedule, simulate
+    from . import analyze, benchmark, config, design, export, reproduce, schedule, simulate, studio
 
     design.add_parser(sub)
     reproduce.add_parser(sub)
@@ -44,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_parser(sub)
     simulate.add_parser(sub)
     schedule.add_parser(sub)
+    studio.add_parser(sub)
     return p
 
 

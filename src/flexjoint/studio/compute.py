@@ -72,7 +72,11 @@ def _poll(cancelled: Cancel | None) -> None:
 
 @dataclass(frozen=True)
 class Check:
-    """One row of the pass/fail table: what, the measured value, the limit, the verdict."""
+    """One row of the pass/fail table: what, the measured value, the limit, the verdict.
+
+    ``required`` rows make the design's verdict (the requirements ``flexjoint design``
+    checks); the others (the torque-limited run, the envelope) inform it.
+    """
 
     group: str
     name: str
@@ -80,6 +84,7 @@ class Check:
     limit: float | None
     passed: bool
     note: str = ""
+    required: bool = True
 
 
 @dataclass(frozen=True)
@@ -472,13 +477,13 @@ def compute_nested(
     for name, r in sat.check_requirements(cfg.position.requirements).items():
         checks.append(
             Check("torque limit", name, float(r["value"]), float(r["limit"]), bool(r["passed"]),
-                  f"nested step under +-{sat_st.torque_limit:g} N m")
+                  f"nested step under +-{sat_st.torque_limit:g} N m", required=False)
         )
     summ = env.summary()
     checks.append(
         Check("envelope", "samples meeting the position requirements", summ["passed"],
               summ["samples"], summ["passed"] == summ["samples"],
-              f"{summ['stable']} of {summ['samples']} stable")
+              f"{summ['stable']} of {summ['samples']} stable", required=False)
     )
     secs["total"] = time.perf_counter() - t0
     return NestedResult(state, d, view, lin, sat, load, env, tuple(checks), secs)

@@ -1,0 +1,645 @@
+"""The studio's Panel (Bokeh) application: controls, live plots, verdicts, files.
+
+:class:`StudioApp` holds one session's :class:`~flexjoint.studio.state.StudioState`.
+Every edit (a control, a dragged corner on the Bode plot, an uploaded config)
+makes a new state, writes it to the page's URL (``?s=...``) and submits the
+computation to a single-worker executor with a generation number; the worker
+runs :func:`~flexjoint.studio.compute.compute_velocity` then
+:func:`~flexjoint.studio.compute.compute_nested`, polling the generation so a
+newer input cancels a stale run, and hands each stage's result back to the
+Bokeh document on its own thread (``add_next_tick_callback``). The UI thread
+only copies arrays into the figures' data sources.
+
+The page carries a status element (``#fj-status``) with the generation, the
+stage, the timings and the key numbers as data attributes, for scripts and the
+browser test.
+"""
+
+from __future__ import annotations
+
+import html
+import io
+import json
+import math
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+import panel as pn
+from bokeh.models import ColumnDataSource, HoverTool, PointDrawTool
+from bokeh.plotting import figure
+
+from ..errors import FlexjointError
+from . import compute, exports
+from .state import CONTROLS, StudioState, decode_state, design_config, encode_state, to_explicit
+
+__all__ = ["StudioApp", "serve"]
+
+_FIG = {"height": 260, "sizing_mode": "stretch_width", "toolbar_location": "above"}
+_COLORS = {"S": "#1f77b4", "T": "#d62728", "bound": "#555555", "lin": "#1f77b4", "sat": "#ff7f0e"}
+_AUTO_TIP = "The automatic designer (specs -> weights, no hand tuning) is not available yet."
+
+
+def _finite(y: np.ndarray, positive: bool = False) -> np.ndarray:
+    y = np.asarray(y, dtype=float).copy()
+    bad = ~np.isfinite(y) | ((y <= 0) if positive else False)
+    y[bad] = np.nan
+    return y
+
+
+def _src(src_name: str, /, **cols: Any) -> ColumnDataSource:
+    return ColumnDataSource({k: list(v) for k, v in cols.items()}, name=src_name)
+
+
+class StudioApp:
+    """One studio session: its state, widgets, figures and worker.
+
+    Parameters
+    ----------
+    state : StudioState
+        The state to start from.
+    sync_url : bool
+        Write the state into the page's URL after every edit (server sessions).
+
+    Examples
+    --------
+    >>> from flexjoint.studio.state import default_state
+    >>> app = StudioApp(default_state(), sync_url=False, start=False)
+    >>> sorted(app.sources)[:3]
+    ['bounds_S', 'bounds_T', 'envelope']
+    """
+
+    def __init__(self, state: StudioState, *, sync_url: bool = True, start: bool = True) -> None:
+        self.state = state
+        self.gen = 0
+        self.sync_url = sync_url
+        self.doc = pn.state.curdoc
+        self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fj-studio")
+        self.files = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fj-files")
+        self.velocity: compute.VelocityResult | None = None
+        self.nested: compute.NestedResult | None = None
+        self._syncing = False
+        self._lock = threading.Lock()
+        self.sources: dict[str, ColumnDataSource] = {}
+        self.status = pn.pane.HTML("", sizing_mode="stretch_width")
+        self.progress = pn.indicators.Progress(active=False, value=-1, width=160, height=12)
+        self.message = pn.pane.Alert("", alert_type="light", visible=False)
+        self.verdict = pn.pane.HTML("", sizing_mode="stretch_width")
+        self.table = pn.pane.HTML("", sizing_mode="stretch_width")
+        self.derived = {lp: pn.pane.HTML("", sizing_mode="stretch_width") for lp in _LOOPS}
+        self.loop_tabs = {lp: pn.Column(sizing_mode="stretch_width") for lp in _LOOPS}
+        self.figures = self._figures()
+        self.focus = pn.widgets.RadioButtonGroup(
+            name="loop", options=list(_LOOPS), value=state.get("view.focus", "velocity")
+        )
+        self.focus.param.watch(lambda ev: self.edit("view.focus", ev.new), "value")
+        self.layout = self._layout()
+        for lp in _LOOPS:
+            self._rebuild_loop(lp)
+        if start:
+            self.submit()
+
+    # ------------------------------------------------------------------ layout
+    def _layout(self) -> pn.viewable.Viewable:
+        upload = pn.widgets.FileInput(accept=".toml", name="open config")
+        upload.param.watch(self._upload, "value")
+        auto = pn.widgets.Button(name="auto", disabled=True, description=_AUTO_TIP)
+        fs = pn.widgets.FloatInput(name="fs for the C header (Hz)", value=4000.0, start=1.0)
+        self.fs = fs
+        report_btn = pn.widgets.Button(name="report", button_type="default")
+        self.report_file = pn.widgets.FileDownload(
+            filename="report.html", label="download report.html", visible=False
+        )
+        report_btn.on_click(self._make_report)
+        files = pn.Column(
+            pn.pane.Markdown(
+                "The page's URL holds the whole state: copy it to share the design. "
+                "The config file is a design config: `flexjoint design studio.toml` "
+                "gives the same controller."
+            ),
+            pn.widgets.FileDownload(
+                callback=lambda: io.BytesIO(exports.config_bytes(self.state)),
+                filename="studio.toml",
+                label="download config (studio.toml)",
+                name="config",
+            ),
+            upload,
+            pn.widgets.FileDownload(
+                callback=lambda: io.BytesIO(exports.controller_bytes(self._design())),
+                filename="controller.json",
+                label="export controller.json",
+            ),
+            fs,
+            *(
+                pn.widgets.FileDownload(
+                    callback=lambda lp=lp: io.BytesIO(
+                        exports.c_header_bytes(self._design(), lp, float(fs.value))
+                    ),
+                    filename=f"flexjoint_{lp}.h",
+                    label=f"export C header ({lp})",
+                )
+                for lp in _LOOPS
+            ),
+            report_btn,
+            self.report_file,
+            auto,
+        )
+        sim = pn.Column(
+            *(self._number(p) for p in (
+                "simulation.torque_limit",
+                "simulation.amplitude",
+                "view.velocity_step",
+                "view.velocity_load",
+                "view.load_step",
+                "view.samples",
+            )),
+            self._choice("solver.name", ["central", "lmi", "riccati"]),
+            self._number("solver.relax"),
+        )
+        tabs = pn.Tabs(
+            ("velocity", self.loop_tabs["velocity"]),
+            ("position", self.loop_tabs["position"]),
+            ("simulation", sim),
+            ("files", files),
+            dynamic=False,
+        )
+        f = self.figures
+        plots = pn.Column(
+            pn.Row(self.focus, self.progress, self.status, sizing_mode="stretch_width"),
+            self.message,
+            self.verdict,
+            pn.Row(f["S"], f["T"], f["nichols"], sizing_mode="stretch_width"),
+            pn.Row(f["step"], f["load"], sizing_mode="stretch_width"),
+            pn.Row(f["env_os"], f["env_tr"], sizing_mode="stretch_width"),
+            self.table,
+            sizing_mode="stretch_width",
+        )
+        return pn.Row(
+            pn.Column(pn.pane.Markdown("## flexjoint studio"), tabs, width=360),
+            plots,
+            sizing_mode="stretch_width",
+        )
+
+    def _number(self, path: str) -> pn.widgets.Widget:
+        ctl = CONTROLS[path]
+        value = self.state.get(path)
+        cls = pn.widgets.IntInput if ctl.integer else pn.widgets.FloatInput
+        w = cls(name=ctl.label, value=value, start=ctl.lo, end=ctl.hi, css_classes=[_css(path)])
+        w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
+        return w
+
+    def _choice(self, path: str, options: list[str]) -> pn.widgets.Widget:
+        w = pn.widgets.Select(name=path.split(".")[-1], options=options, value=self.state.get(path))
+        w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
+        return w
+
+    def _text(self, path: str) -> pn.widgets.Widget:
+        w = pn.widgets.TextInput(
+            name=path.split(".", 1)[1], value=str(self.state.get(path, "")), css_classes=[_css(path)]
+        )
+        w.param.watch(lambda ev, p=path: self.edit(p, ev.new or None), "value")
+        return w
+
+    def _check(self, path: str, label: str) -> pn.widgets.Widget:
+        w = pn.widgets.Checkbox(name=label, value=bool(self.state.get(path, False)))
+        w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
+        return w
+
+    def _rebuild_loop(self, loop: str) -> None:
+        """The controls of one loop for its mode (parameters or explicit weights)."""
+        s = self.state
+        items: list[Any] = []
+        if s.mode(loop) == "from_specs":
+            items.append(pn.pane.Markdown("**weights from specs** (drag the corners on |S|, |T|)"))
+            for key in ("specs.overshoot", "specs.rise_time", "specs.settling_time",
+                        "specs.ramp_error", "omega1", "omega3", "lam_factor"):
+                items.append(self._number(f"{loop}.{key}"))
+            btn = pn.widgets.Button(name="edit the weights (W2 shape) as transfer functions")
+            btn.on_click(lambda _ev, lp=loop: self._explicit(lp))
+            items.append(btn)
+        else:
+            items.append(pn.pane.Markdown("**explicit weights** (factored transfer functions)"))
+            for key in ("W1", "W2", "W3", "WS", "WT"):
+                items.append(self._text(f"{loop}.{key}"))
+            items.append(self._number(f"{loop}.lambda"))
+        items.append(self.derived[loop])
+        items.append(pn.pane.Markdown("**post-processing** (steps 1-4)"))
+        items.append(self._check(f"{loop}.post.integrator", "integrator (step 2)"))
+        for key in ("post.remove_pairs_below", "post.fast_pole", "post.cancel_rtol", "post.kc"):
+            items.append(self._number(f"{loop}.{key}"))
+        search = pn.widgets.Checkbox(
+            name="search Kc (largest meeting the requirements; slow)",
+            value=s.get(f"{loop}.post.kc_search") is not None,
+        )
+        search.param.watch(lambda ev, lp=loop: self._kc_search(lp, ev.new), "value")
+        items.append(search)
+        items.append(pn.pane.Markdown("**requirements**"))
+        for key in ("overshoot_max", "rise_time_max", "settling_time_max"):
+            items.append(self._number(f"{loop}.requirements.{key}"))
+        self.loop_tabs[loop].objects = items
+
+    # ------------------------------------------------------------------ figures
+    def _figures(self) -> dict[str, Any]:
+        S = self.sources
+        w = compute.OMEGA
+        empty = {"x": [], "y": []}
+        for name in ("S", "T", "nyq", "step_lin", "step_sat", "load", "torque_sat"):
+            S[name] = _src(name, **empty)
+        for name in ("bounds_S", "bounds_T"):
+            S[name] = _src(name, x=w, a=np.full(w.size, np.nan), b=np.full(w.size, np.nan))
+        S["loci"] = _src("loci", xs=[], ys=[], label=[])
+        for name in ("handles_S", "handles_T"):
+            S[name] = _src(name, x=[], y=[], param=[])
+        S["envelope"] = _src("envelope", Jl=[], overshoot=[], rise_time=[], color=[])
+        figs: dict[str, Any] = {}
+        opts = dict(x_axis_type="log", y_axis_type="log", x_axis_label="rad/s", **_FIG)
+        fS = figure(title="|S| and its bounds", **opts)
+        fS.line("x", "y", source=S["S"], color=_COLORS["S"], line_width=2, legend_label="|S|")
+        fS.line("x", "a", source=S["bounds_S"], color="black", line_dash="dashed",
+                legend_label="1/|W1|")
+        fS.line("x", "b", source=S["bounds_S"], color="gray", line_dash="dotted",
+                legend_label="gamma/|W1mod|")
+        fT = figure(title="|T| and its bounds", **opts)
+        fT.line("x", "y", source=S["T"], color=_COLORS["T"], line_width=2, legend_label="|T|")
+        fT.line("x", "a", source=S["bounds_T"], color="black", line_dash="dashed",
+                legend_label="1/|WT|")
+        fT.line("x", "b", source=S["bounds_T"], color="gray", line_dash="dotted",
+                legend_label="gamma/|W2|")
+        for f, key in ((fS, "handles_S"), (fT, "handles_T")):
+            r = f.scatter("x", "y", source=S[key], size=13, color="#2ca02c", alpha=0.8)
+            tool = PointDrawTool(renderers=[r], add=False, drag=True)
+            f.add_tools(tool)
+            f.toolbar.active_tap = tool
+            f.legend.location = "bottom_left"
+            f.legend.label_text_font_size = "8pt"
+            S[key].on_change("data", self._dragged)
+        fN = figure(title="Nichols: L with constant |S| and |T| loci",
+                    x_axis_label="phase (deg)", y_axis_label="dB", **_FIG)
+        fN.multi_line("xs", "ys", source=S["loci"], color="gray", line_dash="dashed")
+        fN.line("x", "y", source=S["nyq"], color="#9467bd", line_width=2)
+        fN.x_range.start, fN.x_range.end = -360, 0
+        fN.y_range.start, fN.y_range.end = -40, 40
+        fStep = figure(title="step: linear and under the torque limit", x_axis_label="s", **_FIG)
+        fStep.line("x", "y", source=S["step_lin"], color=_COLORS["lin"], legend_label="linear")
+        fStep.line("x", "y", source=S["step_sat"], color=_COLORS["sat"], legend_label="torque limit")
+        fLoad = figure(title="load-disturbance response", x_axis_label="s", **_FIG)
+        fLoad.line("x", "y", source=S["load"], color="#8c564b")
+        hover = HoverTool(tooltips=[("Jl", "@Jl"), ("overshoot %", "@overshoot"),
+                                    ("rise time", "@rise_time")])
+        fOs = figure(title="envelope: overshoot (%) over the box and Jl", x_axis_label="Jl",
+                     x_axis_type="log", **_FIG)
+        fOs.scatter("Jl", "overshoot", source=S["envelope"], color="color", size=5)
+        fOs.add_tools(hover)
+        fTr = figure(title="envelope: rise time (s)", x_axis_label="Jl", x_axis_type="log", **_FIG)
+        fTr.scatter("Jl", "rise_time", source=S["envelope"], color="color", size=5)
+        for f in (fStep,):
+            f.legend.location = "bottom_right"
+        figs.update(S=fS, T=fT, nichols=fN, step=fStep, load=fLoad, env_os=fOs, env_tr=fTr)
+        return {k: pn.pane.Bokeh(v, sizing_mode="stretch_width") for k, v in figs.items()}
+
+    # ------------------------------------------------------------------ edits
+    def edit(self, path: str, value: Any) -> None:
+        """Apply one edit: validate, store, write the URL, recompute."""
+        if self._syncing:
+            return
+        try:
+            new = self.state.set(path, value)
+            if not path.startswith("view."):
+                design_config(new)
+        except FlexjointError as exc:
+            self._say(f"not applied: {exc}", "danger")
+            return
+        self._set_state(new)
+
+    def _set_state(self, new: StudioState, rebuild: bool = False) -> None:
+        focus_only = new.config == self.state.config and new.view.get("focus") != self.state.view.get(
+            "focus"
+        )
+        self.state = new
+        self._say("", "light")
+        if self.sync_url and pn.state.location is not None:
+            pn.state.location.update_query(s=encode_state(new))
+        if rebuild:
+            self._syncing = True
+            try:
+                for lp in _LOOPS:
+                    self._rebuild_loop(lp)
+                self.focus.value = new.get("view.focus", "velocity")
+            finally:
+                self._syncing = False
+        if focus_only:
+            self._draw()
+            return
+        self.submit()
+
+    def _explicit(self, loop: str) -> None:
+        self._set_state(to_explicit(self.state, loop), rebuild=True)
+
+    def _kc_search(self, loop: str, on: bool) -> None:
+        self.edit(f"{loop}.post.kc_search", {} if on else None)
+
+    def _dragged(self, _attr: str, _old: Any, new: dict[str, list[Any]]) -> None:
+        """A corner was dragged on the Bode plot: its frequency becomes the parameter."""
+        if self._syncing:
+            return
+        loop = self.state.get("view.focus", "velocity")
+        for name, x in zip(new.get("param", []), new.get("x", []), strict=False):
+            path = f"{loop}.{name}"
+            old = self.state.get(path)
+            if old is not None and x is not None and x > 0 and not math.isclose(x, old, rel_tol=1e-9):
+                ctl = CONTROLS[path]
+                self.edit(path, float(min(max(x, ctl.lo), ctl.hi)))
+                self._rebuild_loop(loop)
+                return
+
+    def _upload(self, ev: Any) -> None:
+        from .state import state_from_toml
+
+        try:
+            new = state_from_toml(bytes(ev.new).decode("utf-8"))
+            design_config(new)
+        except (FlexjointError, UnicodeDecodeError) as exc:
+            self._say(f"config not opened: {exc}", "danger")
+            return
+        self._set_state(new, rebuild=True)
+
+    def _say(self, text: str, kind: str) -> None:
+        self.message.object = html.escape(text)
+        self.message.alert_type = kind
+        self.message.visible = bool(text)
+
+    # ------------------------------------------------------------------ work
+    def submit(self) -> None:
+        """Start computing the current state; a running stale computation stops
+        at its next check and its result is dropped."""
+        with self._lock:
+            self.gen += 1
+            g = self.gen
+        self.progress.active = True
+        self._status(g, "computing")
+        self.worker.submit(self._work, self.state, g, time.perf_counter())
+
+    def _stale(self, g: int) -> bool:
+        return g != self.gen
+
+    def _later(self, fn: Any, *args: Any) -> None:
+        if self.doc is not None and self.doc.session_context is not None:
+            self.doc.add_next_tick_callback(lambda: fn(*args))
+        else:
+            fn(*args)
+
+    def _work(self, state: StudioState, g: int, t0: float) -> None:
+        def cancelled() -> bool:
+            return self._stale(g)
+
+        try:
+            if cancelled():
+                return
+            vr = compute.compute_velocity(state, cancelled)
+            self._later(self._got_velocity, g, vr, t0)
+            nr = compute.compute_nested(state, cancelled, velocity=vr.view.design)
+            self._later(self._got_nested, g, nr, t0)
+        except compute.Cancelled:
+            return
+        except FlexjointError as exc:
+            self._later(self._failed, g, str(exc))
+        except Exception as exc:  # noqa: BLE001 - shown to the user, the session lives on
+            self._later(self._failed, g, f"internal: {type(exc).__name__}: {exc}")
+
+    def _failed(self, g: int, text: str) -> None:
+        if self._stale(g):
+            return
+        self.progress.active = False
+        self._say(text, "danger")
+        self._status(g, "error")
+
+    def _got_velocity(self, g: int, vr: compute.VelocityResult, t0: float) -> None:
+        if self._stale(g):
+            return
+        self.velocity = vr
+        self.nested = None
+        self._draw()
+        self._status(g, "velocity", velocity_ms=1e3 * (time.perf_counter() - t0))
+
+    def _got_nested(self, g: int, nr: compute.NestedResult, t0: float) -> None:
+        if self._stale(g):
+            return
+        self.nested = nr
+        self._draw()
+        self.progress.active = False
+        self._status(g, "done", total_ms=1e3 * (time.perf_counter() - t0))
+
+    def _design(self) -> Any:
+        if self.nested is not None and self.nested.state == self.state:
+            return self.nested.design
+        return compute.compute_nested(self.state.set("view.samples", 8)).design
+
+    def _make_report(self, _ev: Any) -> None:
+        self._say("writing the report (figures drawn by flexjoint design's writer)...", "info")
+        state = self.state
+
+        def job() -> None:
+            try:
+                data = exports.report_bytes(self._design())
+            except FlexjointError as exc:
+                self._later(self._say, f"report failed: {exc}", "danger")
+                return
+            if state == self.state:
+                self._later(self._report_ready, data)
+
+        self.files.submit(job)
+
+    def _report_ready(self, data: bytes) -> None:
+        self.report_file.file = io.BytesIO(data)
+        self.report_file.visible = True
+        self._say("report ready", "success")
+
+    # ------------------------------------------------------------------ drawing
+    def _status(self, g: int, stage: str, **ms: float) -> None:
+        info: dict[str, Any] = {"gen": g, "stage": stage}
+        if self.velocity is not None and stage != "computing":
+            v = self.velocity.view
+            info.update(gamma=v.gamma, kc=v.design.kc, verified=v.verified,
+                        passed=bool(all(c.passed for c in v.checks if c.required)))
+            info["S_peak"] = float(np.max(v.S))
+            info.update({f"server_{k}_ms": 1e3 * x for k, x in self.velocity.seconds.items()})
+        if self.nested is not None and stage == "done":
+            info["position_kc"] = self.nested.design.position.kc
+            info["envelope_ms"] = 1e3 * self.nested.seconds["envelope"]
+            info["envelope_samples"] = self.nested.envelope.n
+            info["nested_passed"] = bool(all(c.passed for c in self.nested.checks if c.required))
+        info.update(ms)
+        attrs = " ".join(f'data-{k.replace("_", "-")}="{html.escape(str(v))}"' for k, v in info.items())
+        text = f"gen {g}: {stage}" + "".join(f", {k} {v:.0f} ms" for k, v in ms.items())
+        self.status.object = f'<span id="fj-status" {attrs} data-json=\'{json.dumps(info)}\'>{text}</span>'
+
+    def _draw(self) -> None:
+        if self.velocity is None:
+            return
+        focus = self.state.get("view.focus", "velocity")
+        view = self.velocity.view if focus == "velocity" or self.nested is None else self.nested.view
+        if focus == "position" and self.nested is None:
+            view = None
+        S = self.sources
+        self._syncing = True
+        try:
+            if view is not None:
+                self._draw_loop(view)
+            if focus == "velocity":
+                vr = self.velocity
+                S["step_lin"].data = {"x": vr.step_linear.t, "y": vr.step_linear.speed}
+                S["step_sat"].data = {"x": vr.step_saturated.t, "y": vr.step_saturated.speed}
+                S["load"].data = {"x": vr.load.t, "y": vr.load.speed}
+            elif self.nested is not None:
+                nr = self.nested
+                S["step_lin"].data = {"x": nr.step_linear.t, "y": nr.step_linear.qm}
+                S["step_sat"].data = {"x": nr.step_saturated.t, "y": nr.step_saturated.qm}
+                S["load"].data = {"x": nr.load.t, "y": nr.load.q}
+            if self.nested is not None:
+                env = self.nested.envelope
+                S["envelope"].data = {
+                    "Jl": env.values["Jl"],
+                    "overshoot": _finite(100 * env.overshoot),
+                    "rise_time": _finite(env.rise_time),
+                    "color": np.where(env.passed, "#2ca02c", "#d62728"),
+                }
+            else:
+                S["envelope"].data = {"Jl": [], "overshoot": [], "rise_time": [], "color": []}
+        finally:
+            self._syncing = False
+        self._draw_tables()
+
+    def _draw_loop(self, v: compute.LoopView) -> None:
+        S = self.sources
+        w = v.omega
+        S["S"].data = {"x": w, "y": _finite(v.S, True)}
+        S["T"].data = {"x": w, "y": _finite(v.T, True)}
+        S["bounds_S"].data = {"x": w, "a": _finite(v.bounds["1/|W1|"], True),
+                              "b": _finite(v.bounds["gamma/|W1mod|"], True)}
+        S["bounds_T"].data = {"x": w, "a": _finite(v.bounds.get("1/|WT|", w * np.nan), True),
+                              "b": _finite(v.bounds["gamma/|W2|"], True)}
+        S["nyq"].data = {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)}
+        S["loci"].data = {
+            "xs": [_finite(c[0]) for c in v.loci.values()],
+            "ys": [_finite(c[1]) for c in v.loci.values()],
+            "label": list(v.loci),
+        }
+        for key, names in (("handles_S", ("omega1",)), ("handles_T", ("omega3",))):
+            hs = {k: h for k, h in v.handles.items() if k in names}
+            S[key].data = {
+                "x": [h[0] for h in hs.values()],
+                "y": [h[1] for h in hs.values()],
+                "param": list(hs),
+            }
+        d = v.derived
+        rows = "".join(
+            f"<tr><td>{html.escape(k)}</td><td>{_fmt(x)}</td></tr>" for k, x in d.items()
+        )
+        self.derived[v.name].object = f"<b>derived</b><table class='fj-derived'>{rows}</table>"
+
+    def _draw_tables(self) -> None:
+        vr, nr = self.velocity, self.nested
+        assert vr is not None
+        v = vr.view
+        checks = list(v.checks) + (list(nr.checks) if nr is not None else [])
+        ok = all(c.passed for c in checks if c.required)
+        robust = all(c.passed for c in checks if not c.required)
+        pending = "" if nr is not None else " (position loop, nested runs and envelope: computing)"
+        mg = v.design.margins
+        head = (
+            f"<b style='color:{'green' if ok else 'darkred'}'>"
+            f"{'all requirements met' if ok else 'requirements missed'}</b>"
+            + ("" if nr is None or robust else " (robustness checks: see the table)")
+            + f"{pending} &nbsp; "
+            f"velocity: gamma = {v.gamma:.6g} ({'verified' if v.verified else 'NOT verified'}), "
+            f"Kc = {v.design.kc:.6g}, PM = {mg.phase_margin:.1f} deg, "
+            f"GM = {_fmt(20 * math.log10(mg.gain_margin)) if 0 < mg.gain_margin < math.inf else 'inf'}"
+            f" dB, wc = {mg.omega_c:.4g} rad/s"
+        )
+        if nr is not None:
+            pv, pm = nr.view, nr.design.position.margins
+            head += (
+                f"; position: gamma = {pv.gamma:.6g}, Kc = {pv.design.kc:.6g}, "
+                f"PM = {pm.phase_margin:.1f} deg; envelope {nr.envelope.n} samples in "
+                f"{1e3 * nr.seconds['envelope']:.0f} ms"
+            )
+        self.verdict.object = f"<div id='fj-verdict' data-ok='{ok}'>{head}</div>"
+        kind = {True: "pass", False: "FAIL"}
+        rows = "".join(
+            f"<tr class='{'pass' if c.passed else 'fail'}'><td>{html.escape(c.group)}</td>"
+            f"<td>{html.escape(c.name)}</td><td>{_fmt(c.value)}</td><td>{_fmt(c.limit)}</td>"
+            f"<td style='color:{'green' if c.passed else 'darkred'}'>{kind[c.passed]}"
+            f"{'' if c.required else ' (info)'}</td><td>{html.escape(c.note)}</td></tr>"
+            for c in checks
+        )
+        self.table.object = (
+            "<table id='fj-checks' style='font-size:85%'><tr><th>loop</th><th>check</th>"
+            f"<th>value</th><th>limit</th><th>verdict</th><th>note</th></tr>{rows}</table>"
+        )
+
+
+_LOOPS = ("velocity", "position")
+
+
+def _css(path: str) -> str:
+    return "fj-" + path.replace(".", "-").replace("_", "-")
+
+
+def _fmt(x: Any) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, bool):
+        return str(x)
+    if isinstance(x, (int, float, np.floating)):
+        return f"{float(x):.6g}"
+    return html.escape(str(x))
+
+
+def _session(initial: StudioState) -> pn.viewable.Viewable:
+    state = initial
+    arg = pn.state.session_args.get("s") if pn.state.session_args else None
+    if arg:
+        try:
+            state = decode_state(arg[0].decode("ascii"))
+            design_config(state)
+        except FlexjointError:
+            state = initial
+    app = StudioApp(state)
+    return app.layout
+
+
+def serve(state: StudioState, *, port: int = 5006, show: bool = True, address: str | None = None) -> None:
+    """Serve the studio (blocks until interrupted).
+
+    Parameters
+    ----------
+    state : StudioState
+        The state every new session starts from (unless its URL holds one).
+    port : int
+        TCP port (0: any free port).
+    show : bool
+        Open the page in the default browser.
+    address : str, optional
+        Address to listen on (default: localhost).
+
+    Examples
+    --------
+    >>> serve  # doctest: +ELLIPSIS
+    <function serve at ...>
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)  # small dense problems: one BLAS thread is fastest
+    except ImportError:  # pragma: no cover - optional
+        pass
+    pn.serve(
+        lambda: _session(state),
+        port=port,
+        address=address,
+        show=show,
+        title="flexjoint studio",
+        websocket_origin=[f"localhost:{port}", f"127.0.0.1:{port}"] if port else None,
+    )
