@@ -137,7 +137,8 @@ def test_import_flexjoint_is_light():
     # the curated API is lazy: importing the package loads no heavy dependency
     code = (
         "import sys, flexjoint; "
-        "print(sorted(m for m in ('control', 'cvxpy', 'scipy', 'matplotlib') if m in sys.modules))"
+        "print(sorted(m for m in ('control', 'cvxpy', 'scipy', 'matplotlib', 'panel', 'bokeh') "
+        "if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

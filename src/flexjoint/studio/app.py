@@ -147,14 +147,17 @@ class StudioApp:
             auto,
         )
         sim = pn.Column(
-            *(self._number(p) for p in (
-                "simulation.torque_limit",
-                "simulation.amplitude",
-                "view.velocity_step",
-                "view.velocity_load",
-                "view.load_step",
-                "view.samples",
-            )),
+            *(
+                self._number(p)
+                for p in (
+                    "simulation.torque_limit",
+                    "simulation.amplitude",
+                    "view.velocity_step",
+                    "view.velocity_load",
+                    "view.load_step",
+                    "view.samples",
+                )
+            ),
             self._choice("solver.name", ["central", "lmi", "riccati"]),
             self._number("solver.relax"),
         )
@@ -197,7 +200,9 @@ class StudioApp:
 
     def _text(self, path: str) -> pn.widgets.Widget:
         w = pn.widgets.TextInput(
-            name=path.split(".", 1)[1], value=str(self.state.get(path, "")), css_classes=[_css(path)]
+            name=path.split(".", 1)[1],
+            value=str(self.state.get(path, "")),
+            css_classes=[_css(path)],
         )
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new or None), "value")
         return w
@@ -213,8 +218,15 @@ class StudioApp:
         items: list[Any] = []
         if s.mode(loop) == "from_specs":
             items.append(pn.pane.Markdown("**weights from specs** (drag the corners on |S|, |T|)"))
-            for key in ("specs.overshoot", "specs.rise_time", "specs.settling_time",
-                        "specs.ramp_error", "omega1", "omega3", "lam_factor"):
+            for key in (
+                "specs.overshoot",
+                "specs.rise_time",
+                "specs.settling_time",
+                "specs.ramp_error",
+                "omega1",
+                "omega3",
+                "lam_factor",
+            ):
                 items.append(self._number(f"{loop}.{key}"))
             btn = pn.widgets.Button(name="edit the weights (W2 shape) as transfer functions")
             btn.on_click(lambda _ev, lp=loop: self._explicit(lp))
@@ -257,39 +269,65 @@ class StudioApp:
         opts = dict(x_axis_type="log", y_axis_type="log", x_axis_label="rad/s", **_FIG)
         fS = figure(title="|S| and its bounds", **opts)
         fS.line("x", "y", source=S["S"], color=_COLORS["S"], line_width=2, legend_label="|S|")
-        fS.line("x", "a", source=S["bounds_S"], color="black", line_dash="dashed",
-                legend_label="1/|W1|")
-        fS.line("x", "b", source=S["bounds_S"], color="gray", line_dash="dotted",
-                legend_label="gamma/|W1mod|")
+        fS.line(
+            "x", "a", source=S["bounds_S"], color="black", line_dash="dashed", legend_label="1/|W1|"
+        )
+        fS.line(
+            "x",
+            "b",
+            source=S["bounds_S"],
+            color="gray",
+            line_dash="dotted",
+            legend_label="gamma/|W1mod|",
+        )
         fT = figure(title="|T| and its bounds", **opts)
         fT.line("x", "y", source=S["T"], color=_COLORS["T"], line_width=2, legend_label="|T|")
-        fT.line("x", "a", source=S["bounds_T"], color="black", line_dash="dashed",
-                legend_label="1/|WT|")
-        fT.line("x", "b", source=S["bounds_T"], color="gray", line_dash="dotted",
-                legend_label="gamma/|W2|")
+        fT.line(
+            "x", "a", source=S["bounds_T"], color="black", line_dash="dashed", legend_label="1/|WT|"
+        )
+        fT.line(
+            "x",
+            "b",
+            source=S["bounds_T"],
+            color="gray",
+            line_dash="dotted",
+            legend_label="gamma/|W2|",
+        )
         for f, key in ((fS, "handles_S"), (fT, "handles_T")):
             r = f.scatter("x", "y", source=S[key], size=13, color="#2ca02c", alpha=0.8)
             tool = PointDrawTool(renderers=[r], add=False, drag=True)
             f.add_tools(tool)
+            f.toolbar.active_drag = tool
             f.toolbar.active_tap = tool
             f.legend.location = "bottom_left"
             f.legend.label_text_font_size = "8pt"
             S[key].on_change("data", self._dragged)
-        fN = figure(title="Nichols: L with constant |S| and |T| loci",
-                    x_axis_label="phase (deg)", y_axis_label="dB", **_FIG)
+        fN = figure(
+            title="Nichols: L with constant |S| and |T| loci",
+            x_axis_label="phase (deg)",
+            y_axis_label="dB",
+            **_FIG,
+        )
         fN.multi_line("xs", "ys", source=S["loci"], color="gray", line_dash="dashed")
         fN.line("x", "y", source=S["nyq"], color="#9467bd", line_width=2)
         fN.x_range.start, fN.x_range.end = -360, 0
         fN.y_range.start, fN.y_range.end = -40, 40
         fStep = figure(title="step: linear and under the torque limit", x_axis_label="s", **_FIG)
         fStep.line("x", "y", source=S["step_lin"], color=_COLORS["lin"], legend_label="linear")
-        fStep.line("x", "y", source=S["step_sat"], color=_COLORS["sat"], legend_label="torque limit")
+        fStep.line(
+            "x", "y", source=S["step_sat"], color=_COLORS["sat"], legend_label="torque limit"
+        )
         fLoad = figure(title="load-disturbance response", x_axis_label="s", **_FIG)
         fLoad.line("x", "y", source=S["load"], color="#8c564b")
-        hover = HoverTool(tooltips=[("Jl", "@Jl"), ("overshoot %", "@overshoot"),
-                                    ("rise time", "@rise_time")])
-        fOs = figure(title="envelope: overshoot (%) over the box and Jl", x_axis_label="Jl",
-                     x_axis_type="log", **_FIG)
+        hover = HoverTool(
+            tooltips=[("Jl", "@Jl"), ("overshoot %", "@overshoot"), ("rise time", "@rise_time")]
+        )
+        fOs = figure(
+            title="envelope: overshoot (%) over the box and Jl",
+            x_axis_label="Jl",
+            x_axis_type="log",
+            **_FIG,
+        )
         fOs.scatter("Jl", "overshoot", source=S["envelope"], color="color", size=5)
         fOs.add_tools(hover)
         fTr = figure(title="envelope: rise time (s)", x_axis_label="Jl", x_axis_type="log", **_FIG)
@@ -314,9 +352,9 @@ class StudioApp:
         self._set_state(new)
 
     def _set_state(self, new: StudioState, rebuild: bool = False) -> None:
-        focus_only = new.config == self.state.config and new.view.get("focus") != self.state.view.get(
+        focus_only = new.config == self.state.config and new.view.get(
             "focus"
-        )
+        ) != self.state.view.get("focus")
         self.state = new
         self._say("", "light")
         if self.sync_url and pn.state.location is not None:
@@ -348,7 +386,12 @@ class StudioApp:
         for name, x in zip(new.get("param", []), new.get("x", []), strict=False):
             path = f"{loop}.{name}"
             old = self.state.get(path)
-            if old is not None and x is not None and x > 0 and not math.isclose(x, old, rel_tol=1e-9):
+            if (
+                old is not None
+                and x is not None
+                and x > 0
+                and not math.isclose(x, old, rel_tol=1e-9)
+            ):
                 ctl = CONTROLS[path]
                 self.edit(path, float(min(max(x, ctl.lo), ctl.hi)))
                 self._rebuild_loop(loop)
@@ -461,8 +504,12 @@ class StudioApp:
         info: dict[str, Any] = {"gen": g, "stage": stage}
         if self.velocity is not None and stage != "computing":
             v = self.velocity.view
-            info.update(gamma=v.gamma, kc=v.design.kc, verified=v.verified,
-                        passed=bool(all(c.passed for c in v.checks if c.required)))
+            info.update(
+                gamma=v.gamma,
+                kc=v.design.kc,
+                verified=v.verified,
+                passed=bool(all(c.passed for c in v.checks if c.required)),
+            )
             info["S_peak"] = float(np.max(v.S))
             info.update({f"server_{k}_ms": 1e3 * x for k, x in self.velocity.seconds.items()})
         if self.nested is not None and stage == "done":
@@ -471,15 +518,21 @@ class StudioApp:
             info["envelope_samples"] = self.nested.envelope.n
             info["nested_passed"] = bool(all(c.passed for c in self.nested.checks if c.required))
         info.update(ms)
-        attrs = " ".join(f'data-{k.replace("_", "-")}="{html.escape(str(v))}"' for k, v in info.items())
+        attrs = " ".join(
+            f'data-{k.replace("_", "-")}="{html.escape(str(v))}"' for k, v in info.items()
+        )
         text = f"gen {g}: {stage}" + "".join(f", {k} {v:.0f} ms" for k, v in ms.items())
-        self.status.object = f'<span id="fj-status" {attrs} data-json=\'{json.dumps(info)}\'>{text}</span>'
+        self.status.object = (
+            f"<span id=\"fj-status\" {attrs} data-json='{json.dumps(info)}'>{text}</span>"
+        )
 
     def _draw(self) -> None:
         if self.velocity is None:
             return
         focus = self.state.get("view.focus", "velocity")
-        view = self.velocity.view if focus == "velocity" or self.nested is None else self.nested.view
+        view = (
+            self.velocity.view if focus == "velocity" or self.nested is None else self.nested.view
+        )
         if focus == "position" and self.nested is None:
             view = None
         S = self.sources
@@ -516,10 +569,16 @@ class StudioApp:
         w = v.omega
         S["S"].data = {"x": w, "y": _finite(v.S, True)}
         S["T"].data = {"x": w, "y": _finite(v.T, True)}
-        S["bounds_S"].data = {"x": w, "a": _finite(v.bounds["1/|W1|"], True),
-                              "b": _finite(v.bounds["gamma/|W1mod|"], True)}
-        S["bounds_T"].data = {"x": w, "a": _finite(v.bounds.get("1/|WT|", w * np.nan), True),
-                              "b": _finite(v.bounds["gamma/|W2|"], True)}
+        S["bounds_S"].data = {
+            "x": w,
+            "a": _finite(v.bounds["1/|W1|"], True),
+            "b": _finite(v.bounds["gamma/|W1mod|"], True),
+        }
+        S["bounds_T"].data = {
+            "x": w,
+            "a": _finite(v.bounds.get("1/|WT|", w * np.nan), True),
+            "b": _finite(v.bounds["gamma/|W2|"], True),
+        }
         S["nyq"].data = {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)}
         S["loci"].data = {
             "xs": [_finite(c[0]) for c in v.loci.values()],
@@ -548,6 +607,7 @@ class StudioApp:
         robust = all(c.passed for c in checks if not c.required)
         pending = "" if nr is not None else " (position loop, nested runs and envelope: computing)"
         mg = v.design.margins
+        gm = _fmt(20 * math.log10(mg.gain_margin)) if 0 < mg.gain_margin < math.inf else "inf"
         head = (
             f"<b style='color:{'green' if ok else 'darkred'}'>"
             f"{'all requirements met' if ok else 'requirements missed'}</b>"
@@ -555,8 +615,7 @@ class StudioApp:
             + f"{pending} &nbsp; "
             f"velocity: gamma = {v.gamma:.6g} ({'verified' if v.verified else 'NOT verified'}), "
             f"Kc = {v.design.kc:.6g}, PM = {mg.phase_margin:.1f} deg, "
-            f"GM = {_fmt(20 * math.log10(mg.gain_margin)) if 0 < mg.gain_margin < math.inf else 'inf'}"
-            f" dB, wc = {mg.omega_c:.4g} rad/s"
+            f"GM = {gm} dB, wc = {mg.omega_c:.4g} rad/s"
         )
         if nr is not None:
             pv, pm = nr.view, nr.design.position.margins
@@ -610,7 +669,9 @@ def _session(initial: StudioState) -> pn.viewable.Viewable:
     return app.layout
 
 
-def serve(state: StudioState, *, port: int = 5006, show: bool = True, address: str | None = None) -> None:
+def serve(
+    state: StudioState, *, port: int = 5006, show: bool = True, address: str | None = None
+) -> None:
     """Serve the studio (blocks until interrupted).
 
     Parameters

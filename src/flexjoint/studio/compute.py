@@ -30,7 +30,7 @@ import control
 import numpy as np
 
 from ..analysis.metrics import step_response_exact
-from ..analysis.nichols_loci import t_locus_curve, s_locus_curve
+from ..analysis.nichols_loci import s_locus_curve, t_locus_curve
 from ..errors import FlexjointError
 from ..lti import frequency_response, minreal_ss
 from ..shaping.specs import Specs, constraints, loci_peaks
@@ -263,12 +263,22 @@ def loop_view(state: StudioState, loop: str, ld: Any, T: control.LTI | None = No
         gm = ld.margins.gain_margin
         gm_db = 20 * math.log10(gm) if 0 < gm < math.inf else math.inf
         checks.append(
-            Check(loop, "phase margin", ld.margins.phase_margin, ks.phase_margin_min,
-                  ld.margins.phase_margin >= ks.phase_margin_min)
+            Check(
+                loop,
+                "phase margin",
+                ld.margins.phase_margin,
+                ks.phase_margin_min,
+                ld.margins.phase_margin >= ks.phase_margin_min,
+            )
         )
         checks.append(
-            Check(loop, "gain margin (dB)", gm_db, ks.gain_margin_min_db,
-                  gm_db >= ks.gain_margin_min_db)
+            Check(
+                loop,
+                "gain margin (dB)",
+                gm_db,
+                ks.gain_margin_min_db,
+                gm_db >= ks.gain_margin_min_db,
+            )
         )
     return LoopView(
         name=loop,
@@ -339,7 +349,12 @@ def compute_velocity(state: StudioState, cancelled: Cancel | None = None) -> Vel
     lin = velocity_run(p, b, K, amplitude=amp, **common)
     sat = velocity_run(p, b, K, amplitude=amp, torque_limit=lim, **common)
     load = velocity_run(
-        p, b, K, amplitude=0.0, load=float(state.get("view.velocity_load")), torque_limit=lim,
+        p,
+        b,
+        K,
+        amplitude=0.0,
+        load=float(state.get("view.velocity_load")),
+        torque_limit=lim,
         duration=VELOCITY_LOAD_DURATION,
     )
     secs["runs"] = time.perf_counter() - t1
@@ -425,10 +440,10 @@ def compute_nested(
     >>> r.design.position.kc, r.envelope.n  # doctest: +SKIP
     (3.3, 16)
     """
+    from ..design.config import parse_simulation
     from ..design.job import design_velocity
     from ..simulate.loop import controllers_from_design
     from ..simulate.nested import simulate_nested
-    from ..design.config import parse_simulation
 
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -473,17 +488,32 @@ def compute_nested(
     if cfg.position.link_requirements is not None and d.link_metrics is not None:
         for name, r in cfg.position.link_requirements.check(d.link_metrics).items():
             checks.append(Check("link", name, float(r["value"]), float(r["limit"]), r["passed"]))
-    checks.append(Check("nested", "internally stable", float(d.nested.stable), None, d.nested.stable))
+    checks.append(
+        Check("nested", "internally stable", float(d.nested.stable), None, d.nested.stable)
+    )
     for name, r in sat.check_requirements(cfg.position.requirements).items():
         checks.append(
-            Check("torque limit", name, float(r["value"]), float(r["limit"]), bool(r["passed"]),
-                  f"nested step under +-{sat_st.torque_limit:g} N m", required=False)
+            Check(
+                "torque limit",
+                name,
+                float(r["value"]),
+                float(r["limit"]),
+                bool(r["passed"]),
+                f"nested step under +-{sat_st.torque_limit:g} N m",
+                required=False,
+            )
         )
     summ = env.summary()
     checks.append(
-        Check("envelope", "samples meeting the position requirements", summ["passed"],
-              summ["samples"], summ["passed"] == summ["samples"],
-              f"{summ['stable']} of {summ['samples']} stable", required=False)
+        Check(
+            "envelope",
+            "samples meeting the position requirements",
+            summ["passed"],
+            summ["samples"],
+            summ["passed"] == summ["samples"],
+            f"{summ['stable']} of {summ['samples']} stable",
+            required=False,
+        )
     )
     secs["total"] = time.perf_counter() - t0
     return NestedResult(state, d, view, lin, sat, load, env, tuple(checks), secs)

@@ -99,7 +99,9 @@ def _loop_controls(loop: str) -> tuple[Control, ...]:
         Control(f"{p}.lambda", "lambda (rad/s)", 1e-6, 1e4, log=True),
         Control(f"{p}.post.kc", "Kc (step 4 gain)", 1e-4, 1e4, log=True),
         Control(f"{p}.post.fast_pole", "fast pole (step 3, rad/s)", 1.0, 1e7, True, True),
-        Control(f"{p}.post.remove_pairs_below", "remove pairs below (step 1)", 1e-9, 1e3, True, True),
+        Control(
+            f"{p}.post.remove_pairs_below", "remove pairs below (step 1)", 1e-9, 1e3, True, True
+        ),
         Control(f"{p}.post.cancel_rtol", "cancel rtol", 1e-12, 0.1, True, True),
         Control(f"{p}.requirements.overshoot_max", "overshoot max", 0.0, 0.99, False, True),
         Control(f"{p}.requirements.rise_time_max", "rise time max (s)", 1e-4, 100.0, True, True),
@@ -474,7 +476,9 @@ def _view(text: str) -> dict[str, Any]:
         raise InputError("config", "the studio view line must hold a JSON object")
     unknown = sorted(set(v) - set(VIEW_DEFAULTS))
     if unknown:
-        raise InputError(f"view.{unknown[0]}", f"unknown view setting; allowed: {sorted(VIEW_DEFAULTS)}")
+        raise InputError(
+            f"view.{unknown[0]}", f"unknown view setting; allowed: {sorted(VIEW_DEFAULTS)}"
+        )
     return v
 
 

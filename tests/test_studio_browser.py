@@ -1,0 +1,354 @@
+"""The studio in a real browser: headless Chromium (Debian's package) driven by Playwright.
+
+One test walks the acceptance path: start ``flexjoint studio`` on a free port,
+load the page, check the plots and verdict against the Python API, move a
+weight parameter (typed into its control, and dragged as the Bode plot's
+point-draw tool does), measure the update time over ten changes (printed),
+export the config and controller.json, re-run ``flexjoint design`` on the
+exported config (same controller to 1e-9), and re-open the exported state from
+the URL and from the config file.
+
+``FLEXJOINT_STUDIO_SCREENSHOTS=DIR`` also writes the screenshots of the main
+views (``docs/studio-*.png`` are made this way).
+
+Skipped, with the reason, without panel, playwright or a chromium binary.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+#: Set by .ci/run: a missing browser or package is then a failure, not a skip.
+REQUIRED = os.environ.get("FLEXJOINT_REQUIRE_BROWSER") == "1"
+CHROMIUM = next(
+    (p for p in (shutil.which("chromium"), "/usr/bin/chromium") if p and Path(p).exists()), None
+)
+if REQUIRED and CHROMIUM is None:
+    raise RuntimeError("FLEXJOINT_REQUIRE_BROWSER=1 but no chromium binary")
+if not REQUIRED:
+    pytest.importorskip("panel", reason="the studio needs the optional extra flexjoint[studio]")
+    pytest.importorskip("playwright.sync_api", reason="playwright (Python) not installed")
+from playwright import sync_api  # noqa: E402
+
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+ROOT = Path(__file__).resolve().parents[1]
+#: Identical computations in two processes (the server limits BLAS to one thread,
+#: the test process does not): agreement to well below any printed digit.
+SAME_RTOL = 1e-7
+#: Export -> `flexjoint design` must give the same controller (the acceptance bound).
+EXPORT_RTOL = 1e-9
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(CHROMIUM is None, reason="no chromium binary (apt-get install chromium)"),
+]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    port = _free_port()
+    log = tmp_path_factory.mktemp("studio") / "server.log"
+    env = dict(
+        os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")
+    )
+    with open(log, "w") as fh:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "flexjoint.cli", "studio", "--port", str(port), "--no-browser"],
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            env=env,
+        )
+    url = f"http://localhost:{port}/"
+    deadline = time.monotonic() + 120
+    while True:  # a TCP connect, not a GET: each page request opens a session
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=2).close()
+            break
+        except OSError:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                proc.kill()
+                pytest.fail(f"the studio server did not start:\n{log.read_text()[-3000:]}")
+            time.sleep(0.5)
+    yield url
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(
+            tempfile.mkdtemp(prefix="fj-chromium-"),
+            executable_path=CHROMIUM,
+            args=ARGS,
+            headless=True,
+            viewport={"width": 1500, "height": 1150},
+            accept_downloads=True,
+        )
+        yield ctx
+        ctx.close()
+
+
+def _status(page) -> dict:
+    return json.loads(page.locator("#fj-status").get_attribute("data-json"))
+
+
+def _wait(page, gen: int, stages: tuple[str, ...], timeout: float = 120.0) -> dict:
+    """Poll the status element until generation ``gen`` reaches one of ``stages``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            st = _status(page)
+        except Exception:  # noqa: BLE001 - not rendered yet
+            st = {}
+        if st.get("gen") == gen and st.get("stage") in stages:
+            return st
+        if st.get("gen") == gen and st.get("stage") == "error":
+            pytest.fail(f"the studio reported an error: {page.locator('body').inner_text()[:2000]}")
+        time.sleep(0.01)
+    pytest.fail(f"timeout waiting for generation {gen} {stages}; last status {st}")
+
+
+def _source(page, name: str, column: str) -> np.ndarray:
+    values = page.evaluate(
+        """([name, column]) => {
+            for (const doc of Bokeh.documents) {
+                const m = doc.get_model_by_name(name);
+                if (m) return Array.from(m.data[column], v => (v === null ? NaN : v));
+            }
+            return null;
+        }""",
+        [name, column],
+    )
+    assert values is not None, name
+    return np.array(values, dtype=float)
+
+
+def _open(browser, url: str):
+    page = browser.new_page()
+    page.goto(url)
+    page.locator("#fj-status").wait_for(timeout=120_000)
+    return page
+
+
+def _type(page, css: str, value: float) -> None:
+    box = page.locator(f".{css} input")
+    box.fill(repr(value))
+    box.press("Enter")
+
+
+def _shot(page, name: str) -> None:
+    out = os.environ.get("FLEXJOINT_STUDIO_SCREENSHOTS")
+    if not out:
+        return
+    path = Path(out) / f"studio-{name}.png"
+    page.screenshot(path=str(path), full_page=False)
+    try:  # keep the PNGs small: a 64-colour palette
+        from PIL import Image
+
+        Image.open(path).convert("RGB").quantize(64).save(path, optimize=True)
+    except ImportError:  # pragma: no cover
+        pass
+
+
+def _python_api(state):
+    from flexjoint.design.job import design_velocity
+    from flexjoint.lti import frequency_response
+    from flexjoint.studio.compute import OMEGA
+    from flexjoint.studio.state import design_config
+
+    ld = design_velocity(design_config(state))
+    return ld, np.abs(frequency_response(ld.loop.S, OMEGA))
+
+
+def _zpk(rec: dict, loop: str) -> tuple[float, np.ndarray, np.ndarray]:
+    z = rec[loop]["zpk"]
+    roots = [np.sort_complex(np.array([complex(*r) for r in z[k]])) for k in ("zeros", "poles")]
+    return float(z["gain"]), roots[0], roots[1]
+
+
+def test_studio_in_the_browser(server, browser, tmp_path):
+    from flexjoint.studio.state import default_state, state_from_toml
+
+    page = _open(browser, server)
+    st = _wait(page, 1, ("done",))
+    # the page agrees with the Python API for the same settings
+    state = default_state()
+    ld, S = _python_api(state)
+    assert_allclose(st["gamma"], ld.synthesis.gamma, rtol=SAME_RTOL)
+    assert st["kc"] == ld.kc and st["verified"] and st["passed"] == ld.passed
+    assert_allclose(_source(page, "S", "y"), S, rtol=SAME_RTOL)
+    assert "all requirements met" in page.locator("#fj-verdict").inner_text()
+    _shot(page, "velocity")
+
+    # move a weight parameter (omega1, the |W1|^-1 corner) by typing it
+    S0, gamma0 = _source(page, "S", "y"), st["gamma"]
+    _type(page, "fj-velocity-omega1", 1.5e-3)
+    st = _wait(page, 2, ("done",))
+    state = state.set("velocity.omega1", 1.5e-3)
+    ld, S = _python_api(state)
+    assert_allclose(st["gamma"], ld.synthesis.gamma, rtol=SAME_RTOL)
+    assert abs(st["gamma"] - gamma0) > 1e-6  # the synthesis changed (gamma by 3e-5 here)
+    S1 = _source(page, "S", "y")
+    assert np.nanmax(np.abs(np.log(S1 / S0))) > 0.1  # the plot moved
+    assert_allclose(S1, S, rtol=SAME_RTOL)
+    assert st["passed"] == ld.passed
+    handles = _source(page, "handles_S", "x")
+    assert_allclose(handles, [1.5e-3], rtol=1e-12)
+
+    # drag the corner: the point-draw tool writes the new x into the handle source
+    page.evaluate(
+        """() => { for (const doc of Bokeh.documents) {
+            const m = doc.get_model_by_name("handles_S");
+            if (m) { m.data = {...m.data, x: [8e-4]}; return; } } }"""
+    )
+    st = _wait(page, 3, ("done",))
+    state = state.set("velocity.omega1", 8e-4)
+    ld, S = _python_api(state)
+    assert_allclose(st["gamma"], ld.synthesis.gamma, rtol=SAME_RTOL)
+    assert_allclose(_source(page, "S", "y"), S, rtol=SAME_RTOL)
+    assert page.locator(".fj-velocity-omega1 input").input_value() == "0.0008"
+
+    # update time over ten changes of omega1 (each run to completion before the next)
+    velocity_ms, done_ms, envelope_ms = [], [], []
+    gen = 3
+    for w1 in np.geomspace(2e-4, 2e-3, 10):
+        gen += 1
+        t0 = time.perf_counter()
+        _type(page, "fj-velocity-omega1", float(w1))
+        _wait(page, gen, ("velocity", "done"))
+        velocity_ms.append(1e3 * (time.perf_counter() - t0))
+        st = _wait(page, gen, ("done",))
+        done_ms.append(1e3 * (time.perf_counter() - t0))
+        envelope_ms.append(st["envelope_ms"])
+        assert st["envelope_samples"] >= 200
+    print(
+        f"\nstudio update (browser, measured under load): velocity loop synthesis + verification"
+        f" + plots median {statistics.median(velocity_ms):.0f} ms "
+        f"(min {min(velocity_ms):.0f}, max {max(velocity_ms):.0f}); "
+        f"everything incl. position loop, nested runs and envelope median "
+        f"{statistics.median(done_ms):.0f} ms; envelope ({st['envelope_samples']} samples, "
+        f"batch engine) median {statistics.median(envelope_ms):.0f} ms"
+    )
+
+    # a burst of inputs faster than the computation: the stale ones are dropped
+    # (their generations never reach "done"), the last one is shown
+    seen = set()
+    for w1 in (5e-4, 6e-4, 7e-4):
+        _type(page, "fj-velocity-omega1", w1)
+        time.sleep(0.2)
+        seen.add(_status(page)["gen"])
+    state = state.set("velocity.omega1", 7e-4)
+    ld, _ = _python_api(state)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        st = _status(page)
+        if st["stage"] == "done" and st["gen"] > gen and st["gamma"] == st.get("gamma"):
+            if abs(st["gamma"] / ld.synthesis.gamma - 1) < SAME_RTOL:
+                break
+        time.sleep(0.02)
+    assert_allclose(st["gamma"], ld.synthesis.gamma, rtol=SAME_RTOL)
+    assert st["gen"] >= gen + 2, (st, seen)  # at least two of the three arrived
+    gen = st["gen"]
+    page.locator(".bk-btn", has_text="position").first.click()
+    time.sleep(1.0)
+    _shot(page, "position")
+
+    # export: the config and controller.json
+    page.get_by_role("tab", name="files").click()
+    with page.expect_download() as dl:
+        page.get_by_text("download config (studio.toml)").click()
+    cfg_path = tmp_path / "studio.toml"
+    dl.value.save_as(cfg_path)
+    with page.expect_download() as dl:
+        page.get_by_text("export controller.json").click()
+    studio_json = tmp_path / "studio-controller.json"
+    dl.value.save_as(studio_json)
+    with page.expect_download() as dl:
+        page.get_by_text("export C header (velocity)").click()
+    header = tmp_path / "flexjoint_velocity.h"
+    dl.value.save_as(header)
+    assert "flexjoint_velocity" in header.read_text()
+    _shot(page, "files")
+    exported = state_from_toml(cfg_path.read_text())
+    assert exported.config == state.config
+
+    # `flexjoint design` on the exported config gives the same controller
+    out = tmp_path / "design"
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "flexjoint.cli",
+            "design",
+            str(cfg_path),
+            "--out",
+            str(out),
+            "--no-figures",
+            "-q",
+        ],
+        capture_output=True,
+        check=False,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    assert run.returncode in (0, 1), run.stderr
+    a = json.loads(studio_json.read_text())
+    b = json.loads((out / "controller.json").read_text())
+    for loop in ("velocity", "position"):
+        (ka, za, pa), (kb, zb, pb) = _zpk(a, loop), _zpk(b, loop)
+        assert_allclose(ka, kb, rtol=EXPORT_RTOL)
+        assert_allclose(za, zb, rtol=EXPORT_RTOL, atol=EXPORT_RTOL)
+        assert_allclose(pa, pb, rtol=EXPORT_RTOL, atol=EXPORT_RTOL)
+
+    # re-open the shared URL: the same state and design
+    url = page.url
+    assert "?s=" in url
+    again = _open(browser, url)
+    st2 = _wait(again, 1, ("done",))
+    assert st2["gamma"] == st["gamma"] and st2["position_kc"] == st["position_kc"]
+    assert again.locator(".fj-velocity-omega1 input").input_value() == "0.0007"
+    again.close()
+
+    # re-open the exported config file in a fresh session
+    fresh = _open(browser, server)
+    _wait(fresh, 1, ("done",))
+    fresh.get_by_role("tab", name="files").click()
+    fresh.locator("input[type=file]").set_input_files(str(cfg_path))
+    st3 = _wait(fresh, 2, ("done",))
+    assert st3["gamma"] == st["gamma"]
+    fresh.close()
+    page.close()
