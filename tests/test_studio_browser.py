@@ -241,14 +241,15 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     assert page.locator(".fj-velocity-omega1 input").input_value() == "0.0008"
 
     # update time over ten changes of omega1 (each run to completion before the next)
-    velocity_ms, done_ms, envelope_ms = [], [], []
+    velocity_ms, done_ms, envelope_ms, server_ms = [], [], [], []
     gen = 3
     for w1 in np.geomspace(2e-4, 2e-3, 10):
         gen += 1
         t0 = time.perf_counter()
         _type(page, "fj-velocity-omega1", float(w1))
-        _wait(page, gen, ("velocity", "done"))
+        st = _wait(page, gen, ("velocity", "done"))
         velocity_ms.append(1e3 * (time.perf_counter() - t0))
+        server_ms.append(st.get("velocity_ms", st["server_total_ms"]))
         st = _wait(page, gen, ("done",))
         done_ms.append(1e3 * (time.perf_counter() - t0))
         envelope_ms.append(st["envelope_ms"])
@@ -256,7 +257,8 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     print(
         f"\nstudio update (browser, measured under load): velocity loop synthesis + verification"
         f" + plots median {statistics.median(velocity_ms):.0f} ms "
-        f"(min {min(velocity_ms):.0f}, max {max(velocity_ms):.0f}); "
+        f"(min {min(velocity_ms):.0f}, max {max(velocity_ms):.0f}; on the server, input to "
+        f"result: median {statistics.median(server_ms):.0f} ms); "
         f"everything incl. position loop, nested runs and envelope median "
         f"{statistics.median(done_ms):.0f} ms; envelope ({st['envelope_samples']} samples, "
         f"batch engine) median {statistics.median(envelope_ms):.0f} ms"
@@ -281,12 +283,12 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     assert_allclose(st["gamma"], ld.synthesis.gamma, rtol=SAME_RTOL)
     assert st["gen"] >= gen + 2, (st, seen)  # at least two of the three arrived
     gen = st["gen"]
-    page.locator(".bk-btn", has_text="position").first.click()
+    page.locator(".fj-focus .bk-btn", has_text="position").click()
     time.sleep(1.0)
     _shot(page, "position")
 
     # export: the config and controller.json
-    page.get_by_role("tab", name="files").click()
+    page.locator(".bk-tab", has_text="files").click()
     with page.expect_download() as dl:
         page.get_by_text("download config (studio.toml)").click()
     cfg_path = tmp_path / "studio.toml"
@@ -346,7 +348,7 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     # re-open the exported config file in a fresh session
     fresh = _open(browser, server)
     _wait(fresh, 1, ("done",))
-    fresh.get_by_role("tab", name="files").click()
+    fresh.locator(".bk-tab", has_text="files").click()
     fresh.locator("input[type=file]").set_input_files(str(cfg_path))
     st3 = _wait(fresh, 2, ("done",))
     assert st3["gamma"] == st["gamma"]

@@ -30,6 +30,7 @@ import numpy as np
 import panel as pn
 from bokeh.models import ColumnDataSource, HoverTool, PointDrawTool
 from bokeh.plotting import figure
+from panel.io import hold
 
 from ..errors import FlexjointError
 from . import compute, exports
@@ -47,6 +48,16 @@ def _finite(y: np.ndarray, positive: bool = False) -> np.ndarray:
     bad = ~np.isfinite(y) | ((y <= 0) if positive else False)
     y[bad] = np.nan
     return y
+
+
+#: Most points sent for one time response (the runs are computed on finer grids).
+MAX_TIME_POINTS = 600
+
+
+def _thin(t: np.ndarray, *ys: np.ndarray) -> dict[str, np.ndarray]:
+    """``{"x": t, "y": y}`` on at most :data:`MAX_TIME_POINTS` points (first and last kept)."""
+    idx = np.unique(np.linspace(0, t.size - 1, min(t.size, MAX_TIME_POINTS)).astype(int))
+    return {"x": np.asarray(t)[idx], "y": np.asarray(ys[0])[idx]}
 
 
 def _src(src_name: str, /, **cols: Any) -> ColumnDataSource:
@@ -68,7 +79,7 @@ class StudioApp:
     >>> from flexjoint.studio.state import default_state
     >>> app = StudioApp(default_state(), sync_url=False, start=False)
     >>> sorted(app.sources)[:3]
-    ['bounds_S', 'bounds_T', 'envelope']
+    ['S', 'T', 'bounds_S']
     """
 
     def __init__(self, state: StudioState, *, sync_url: bool = True, start: bool = True) -> None:
@@ -81,6 +92,7 @@ class StudioApp:
         self.velocity: compute.VelocityResult | None = None
         self.nested: compute.NestedResult | None = None
         self._syncing = False
+        self._vms = math.nan
         self._lock = threading.Lock()
         self.sources: dict[str, ColumnDataSource] = {}
         self.status = pn.pane.HTML("", sizing_mode="stretch_width")
@@ -92,7 +104,10 @@ class StudioApp:
         self.loop_tabs = {lp: pn.Column(sizing_mode="stretch_width") for lp in _LOOPS}
         self.figures = self._figures()
         self.focus = pn.widgets.RadioButtonGroup(
-            name="loop", options=list(_LOOPS), value=state.get("view.focus", "velocity")
+            label="loop",
+            options=list(_LOOPS),
+            value=state.get("view.focus", "velocity"),
+            css_classes=["fj-focus"],
         )
         self.focus.param.watch(lambda ev: self.edit("view.focus", ev.new), "value")
         self.layout = self._layout()
@@ -103,12 +118,12 @@ class StudioApp:
 
     # ------------------------------------------------------------------ layout
     def _layout(self) -> pn.viewable.Viewable:
-        upload = pn.widgets.FileInput(accept=".toml", name="open config")
+        upload = pn.widgets.FileInput(accept=".toml", label="open config")
         upload.param.watch(self._upload, "value")
-        auto = pn.widgets.Button(name="auto", disabled=True, description=_AUTO_TIP)
-        fs = pn.widgets.FloatInput(name="fs for the C header (Hz)", value=4000.0, start=1.0)
+        auto = pn.widgets.Button(label="auto", disabled=True, description=_AUTO_TIP)
+        fs = pn.widgets.FloatInput(label="fs for the C header (Hz)", value=4000.0, start=1.0)
         self.fs = fs
-        report_btn = pn.widgets.Button(name="report", button_type="default")
+        report_btn = pn.widgets.Button(label="report")
         self.report_file = pn.widgets.FileDownload(
             filename="report.html", label="download report.html", visible=False
         )
@@ -123,7 +138,6 @@ class StudioApp:
                 callback=lambda: io.BytesIO(exports.config_bytes(self.state)),
                 filename="studio.toml",
                 label="download config (studio.toml)",
-                name="config",
             ),
             upload,
             pn.widgets.FileDownload(
@@ -189,18 +203,18 @@ class StudioApp:
         ctl = CONTROLS[path]
         value = self.state.get(path)
         cls = pn.widgets.IntInput if ctl.integer else pn.widgets.FloatInput
-        w = cls(name=ctl.label, value=value, start=ctl.lo, end=ctl.hi, css_classes=[_css(path)])
+        w = cls(label=ctl.label, value=value, start=ctl.lo, end=ctl.hi, css_classes=[_css(path)])
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
         return w
 
     def _choice(self, path: str, options: list[str]) -> pn.widgets.Widget:
-        w = pn.widgets.Select(name=path.split(".")[-1], options=options, value=self.state.get(path))
+        w = pn.widgets.Select(label=path.split(".")[-1], options=options, value=self.state.get(path))
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
         return w
 
     def _text(self, path: str) -> pn.widgets.Widget:
         w = pn.widgets.TextInput(
-            name=path.split(".", 1)[1],
+            label=path.split(".", 1)[1],
             value=str(self.state.get(path, "")),
             css_classes=[_css(path)],
         )
@@ -208,7 +222,7 @@ class StudioApp:
         return w
 
     def _check(self, path: str, label: str) -> pn.widgets.Widget:
-        w = pn.widgets.Checkbox(name=label, value=bool(self.state.get(path, False)))
+        w = pn.widgets.Checkbox(label=label, value=bool(self.state.get(path, False)))
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
         return w
 
@@ -228,7 +242,7 @@ class StudioApp:
                 "lam_factor",
             ):
                 items.append(self._number(f"{loop}.{key}"))
-            btn = pn.widgets.Button(name="edit the weights (W2 shape) as transfer functions")
+            btn = pn.widgets.Button(label="edit the weights (W2 shape) as transfer functions")
             btn.on_click(lambda _ev, lp=loop: self._explicit(lp))
             items.append(btn)
         else:
@@ -242,7 +256,7 @@ class StudioApp:
         for key in ("post.remove_pairs_below", "post.fast_pole", "post.cancel_rtol", "post.kc"):
             items.append(self._number(f"{loop}.{key}"))
         search = pn.widgets.Checkbox(
-            name="search Kc (largest meeting the requirements; slow)",
+            label="search Kc (largest meeting the requirements; slow)",
             value=s.get(f"{loop}.post.kc_search") is not None,
         )
         search.param.watch(lambda ev, lp=loop: self._kc_search(lp, ev.new), "value")
@@ -317,7 +331,11 @@ class StudioApp:
         fStep.line(
             "x", "y", source=S["step_sat"], color=_COLORS["sat"], legend_label="torque limit"
         )
-        fLoad = figure(title="load-disturbance response", x_axis_label="s", **_FIG)
+        fLoad = figure(
+            title="load-disturbance response (velocity: speed; position: link-angle change)",
+            x_axis_label="s",
+            **_FIG,
+        )
         fLoad.line("x", "y", source=S["load"], color="#8c564b")
         hover = HoverTool(
             tooltips=[("Jl", "@Jl"), ("overshoot %", "@overshoot"), ("rise time", "@rise_time")]
@@ -461,18 +479,23 @@ class StudioApp:
     def _got_velocity(self, g: int, vr: compute.VelocityResult, t0: float) -> None:
         if self._stale(g):
             return
-        self.velocity = vr
-        self.nested = None
-        self._draw()
-        self._status(g, "velocity", velocity_ms=1e3 * (time.perf_counter() - t0))
+        with hold(self.doc):  # one message for every change of the stage
+            self.velocity = vr
+            self.nested = None
+            self._draw()
+            self._vms = 1e3 * (time.perf_counter() - t0)
+            self._status(g, "velocity", velocity_ms=self._vms)
 
     def _got_nested(self, g: int, nr: compute.NestedResult, t0: float) -> None:
         if self._stale(g):
             return
-        self.nested = nr
-        self._draw()
-        self.progress.active = False
-        self._status(g, "done", total_ms=1e3 * (time.perf_counter() - t0))
+        with hold(self.doc):
+            self.nested = nr
+            self._draw()
+            self.progress.active = False
+            self._status(
+                g, "done", velocity_ms=self._vms, total_ms=1e3 * (time.perf_counter() - t0)
+            )
 
     def _design(self) -> Any:
         if self.nested is not None and self.nested.state == self.state:
@@ -542,14 +565,17 @@ class StudioApp:
                 self._draw_loop(view)
             if focus == "velocity":
                 vr = self.velocity
-                S["step_lin"].data = {"x": vr.step_linear.t, "y": vr.step_linear.speed}
-                S["step_sat"].data = {"x": vr.step_saturated.t, "y": vr.step_saturated.speed}
-                S["load"].data = {"x": vr.load.t, "y": vr.load.speed}
+                S["step_lin"].data = _thin(vr.step_linear.t, vr.step_linear.speed)
+                S["step_sat"].data = _thin(vr.step_saturated.t, vr.step_saturated.speed)
+                S["load"].data = _thin(vr.load.t, vr.load.speed)
             elif self.nested is not None:
                 nr = self.nested
-                S["step_lin"].data = {"x": nr.step_linear.t, "y": nr.step_linear.qm}
-                S["step_sat"].data = {"x": nr.step_saturated.t, "y": nr.step_saturated.qm}
-                S["load"].data = {"x": nr.load.t, "y": nr.load.q}
+                S["step_lin"].data = _thin(nr.step_linear.t, nr.step_linear.qm)
+                S["step_sat"].data = _thin(nr.step_saturated.t, nr.step_saturated.qm)
+                # the link-angle deviation after the load step (the step before it settled)
+                after = nr.load.t >= nr.load.settings.load_time
+                t, q = nr.load.t[after], nr.load.q[after]
+                S["load"].data = _thin(t, q - q[0])
             if self.nested is not None:
                 env = self.nested.envelope
                 S["envelope"].data = {

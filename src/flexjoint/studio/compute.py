@@ -6,9 +6,9 @@ Two stages, so that the velocity loop is interactive on its own:
   ``flexjoint design`` designs it (:func:`flexjoint.design.job.design_velocity`:
   synthesis, its independent verification, post-processing, Kc), then ``|S|``,
   ``|T|`` against the inverse weights, the Nichols curve with the constant-|S|
-  and constant-|T| loci of the overshoot requirement, the step response of
-  ``T_v`` (exact), the speed step linear and under the torque limit and the
-  load-disturbance response (:mod:`.timeresp`), margins and requirement checks;
+  and constant-|T| loci of the overshoot requirement, the speed step linear and
+  under the torque limit and the load-disturbance response (:mod:`.timeresp`),
+  margins and requirement checks;
 * :func:`compute_nested` — the position loop and the nested loop
   (:func:`flexjoint.design.job.design_nested`), the nested step linear and under
   the torque limit and with a load step (:func:`flexjoint.simulate.nested.simulate_nested`),
@@ -29,7 +29,6 @@ from typing import Any
 import control
 import numpy as np
 
-from ..analysis.metrics import step_response_exact
 from ..analysis.nichols_loci import s_locus_curve, t_locus_curve
 from ..errors import FlexjointError
 from ..lti import frequency_response, minreal_ss
@@ -54,7 +53,7 @@ __all__ = [
 #: Frequency grid of the Bode and Nichols plots (rad/s).
 OMEGA = np.logspace(-5.0, 4.0, 361)
 #: Duration of the velocity-loop runs (s) and of the nested runs with a load step.
-VELOCITY_DURATION = 0.5
+VELOCITY_DURATION = 0.3
 LOAD_DURATION = 1.0
 VELOCITY_LOAD_DURATION = 0.5
 
@@ -106,8 +105,6 @@ class LoopView:
     nichols_phase: np.ndarray
     nichols_gain_db: np.ndarray
     loci: dict[str, tuple[np.ndarray, np.ndarray]]
-    step_t: np.ndarray
-    step_y: np.ndarray
     handles: dict[str, tuple[float, float]]
     derived: dict[str, Any]
     checks: tuple[Check, ...]
@@ -183,7 +180,7 @@ def _requirement_checks(group: str, reqs: dict[str, dict[str, Any]]) -> list[Che
     ]
 
 
-def loop_view(state: StudioState, loop: str, ld: Any, T: control.LTI | None = None) -> LoopView:
+def loop_view(state: StudioState, loop: str, ld: Any) -> LoopView:
     """Plot data and checks of one designed loop.
 
     Parameters
@@ -193,8 +190,6 @@ def loop_view(state: StudioState, loop: str, ld: Any, T: control.LTI | None = No
     loop : {"velocity", "position"}
     ld : flexjoint.design.job.LoopDesign
         The designed loop.
-    T : control.LTI, optional
-        The closed loop whose step is drawn (default ``ld.loop.T``).
 
     Returns
     -------
@@ -237,8 +232,6 @@ def loop_view(state: StudioState, loop: str, ld: Any, T: control.LTI | None = No
     if Tp0 is not None and Sp0 is not None:
         loci[f"|T| = {Tp0:.4g}"] = t_locus_curve(Tp0)
         loci[f"|S| = {Sp0:.4g}"] = s_locus_curve(Sp0)
-    Tstep = minreal_ss(ld.loop.T if T is None else T)
-    t, y = step_response_exact(Tstep)
     handles: dict[str, tuple[float, float]] = {}
     if state.mode(loop) == "from_specs":
         w1 = float(state.get(f"{loop}.omega1"))
@@ -290,8 +283,6 @@ def loop_view(state: StudioState, loop: str, ld: Any, T: control.LTI | None = No
         nichols_phase=phase,
         nichols_gain_db=gain_db,
         loci=loci,
-        step_t=t,
-        step_y=y,
         handles=handles,
         derived=_derived(state, loop, spec),
         checks=tuple(checks),
@@ -458,7 +449,7 @@ def compute_nested(
     secs["design"] = time.perf_counter() - t0
     _poll(cancelled)
     t1 = time.perf_counter()
-    view = loop_view(state, "position", d.position, d.nested.position.T)
+    view = loop_view(state, "position", d.position)
     c = controllers_from_design(d)
     sim = dict(state.get("simulation", {}))
     sat_st = parse_simulation(sim)
