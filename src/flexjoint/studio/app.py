@@ -716,12 +716,9 @@ def serve(
     >>> serve  # doctest: +ELLIPSIS
     <function serve at ...>
     """
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1)  # small dense problems: one BLAS thread is fastest
-    except ImportError:  # pragma: no cover - optional
-        pass
+    # BLAS threads are left as they are: the design job's controllers depend on the
+    # thread count at round-off (about 1e-7 relative on the position gain), and the
+    # studio must compute what `flexjoint design` computes on the same machine
     pn.serve(
         lambda: _session(state),
         port=port,
