@@ -173,11 +173,12 @@ def _shot(page, name: str) -> None:
     if not out:
         return
     path = Path(out) / f"studio-{name}.png"
+    time.sleep(2.0)  # the last update rendered
     page.screenshot(path=str(path), full_page=False)
-    try:  # keep the PNGs small: a 64-colour palette
+    try:  # keep the PNGs small: a 256-colour palette
         from PIL import Image
 
-        Image.open(path).convert("RGB").quantize(64).save(path, optimize=True)
+        Image.open(path).convert("RGB").quantize(256).save(path, optimize=True)
     except ImportError:  # pragma: no cover
         pass
 
@@ -254,8 +255,19 @@ def test_studio_in_the_browser(server, browser, tmp_path):
         done_ms.append(1e3 * (time.perf_counter() - t0))
         envelope_ms.append(st["envelope_ms"])
         assert st["envelope_samples"] >= 200
+    # a baseline in this process, now: the velocity design alone (the machine's load varies)
+    base = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        _python_api(state)
+        base.append(1e3 * (time.perf_counter() - t0))
     print(
-        f"\nstudio update (browser, measured under load): velocity loop synthesis + verification"
+        f"\nbaseline: design_velocity + |S| in the test process median "
+        f"{statistics.median(base):.0f} ms (load average {os.getloadavg()[0]:.1f}); update / "
+        f"baseline = {statistics.median(velocity_ms) / statistics.median(base):.2f}"
+    )
+    print(
+        f"studio update (browser, measured under load): velocity loop synthesis + verification"
         f" + plots median {statistics.median(velocity_ms):.0f} ms "
         f"(min {min(velocity_ms):.0f}, max {max(velocity_ms):.0f}; on the server, input to "
         f"result: median {statistics.median(server_ms):.0f} ms); "

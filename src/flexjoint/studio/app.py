@@ -50,6 +50,9 @@ def _finite(y: np.ndarray, positive: bool = False) -> np.ndarray:
     return y
 
 
+#: Pause (s) between handing stage 1 to the page and starting stage 2, so the
+#: server's event loop sends the update without competing with stage 2 for the GIL.
+STAGE_PAUSE = 0.05
 #: Most points sent for one time response (the runs are computed on finer grids).
 MAX_TIME_POINTS = 600
 
@@ -208,7 +211,9 @@ class StudioApp:
         return w
 
     def _choice(self, path: str, options: list[str]) -> pn.widgets.Widget:
-        w = pn.widgets.Select(label=path.split(".")[-1], options=options, value=self.state.get(path))
+        w = pn.widgets.Select(
+            label=path.split(".")[-1], options=options, value=self.state.get(path)
+        )
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
         return w
 
@@ -313,8 +318,9 @@ class StudioApp:
             f.add_tools(tool)
             f.toolbar.active_drag = tool
             f.toolbar.active_tap = tool
-            f.legend.location = "bottom_left"
+            f.legend.location = "top_left" if key == "handles_S" else "bottom_left"
             f.legend.label_text_font_size = "8pt"
+            f.legend.background_fill_alpha = 0.6
             S[key].on_change("data", self._dragged)
         fN = figure(
             title="Nichols: L with constant |S| and |T| loci",
@@ -459,7 +465,11 @@ class StudioApp:
             if cancelled():
                 return
             vr = compute.compute_velocity(state, cancelled)
-            self._later(self._got_velocity, g, vr, t0)
+            shown = threading.Event()
+            self._later(self._got_velocity, g, vr, t0, shown)
+            # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
+            shown.wait(timeout=5.0)
+            time.sleep(STAGE_PAUSE)
             nr = compute.compute_nested(state, cancelled, velocity=vr.view.design)
             self._later(self._got_nested, g, nr, t0)
         except compute.Cancelled:
@@ -476,15 +486,21 @@ class StudioApp:
         self._say(text, "danger")
         self._status(g, "error")
 
-    def _got_velocity(self, g: int, vr: compute.VelocityResult, t0: float) -> None:
-        if self._stale(g):
-            return
-        with hold(self.doc):  # one message for every change of the stage
-            self.velocity = vr
-            self.nested = None
-            self._draw()
-            self._vms = 1e3 * (time.perf_counter() - t0)
-            self._status(g, "velocity", velocity_ms=self._vms)
+    def _got_velocity(
+        self, g: int, vr: compute.VelocityResult, t0: float, shown: threading.Event | None = None
+    ) -> None:
+        try:
+            if self._stale(g):
+                return
+            with hold(self.doc):  # one message for every change of the stage
+                self.velocity = vr
+                self.nested = None
+                self._draw()
+                self._vms = 1e3 * (time.perf_counter() - t0)
+                self._status(g, "velocity", velocity_ms=self._vms)
+        finally:
+            if shown is not None:
+                shown.set()
 
     def _got_nested(self, g: int, nr: compute.NestedResult, t0: float) -> None:
         if self._stale(g):
