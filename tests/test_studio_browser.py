@@ -2,8 +2,8 @@
 
 One test walks the acceptance path: start ``flexjoint studio`` on a free port,
 load the page, check the plots and verdict against the Python API, move a
-weight parameter (typed into its control, and dragged as the Bode plot's
-point-draw tool does), measure the update time over ten changes (printed),
+weight parameter (typed into its control, and dragged with the mouse on the
+Bode plot), measure the update time over ten changes (printed),
 export the config and controller.json, re-run ``flexjoint design`` on the
 exported config (same controller to 1e-9), and re-open the exported state from
 the URL and from the config file.
@@ -155,6 +155,27 @@ def _source(page, name: str, column: str) -> np.ndarray:
     return np.array(values, dtype=float)
 
 
+#: Page coordinates of a handle and of the frequency ``x`` on its plot, from BokehJS's
+#: views (the plot frame's scales and the canvas position).
+_HANDLE_PIXELS = """([src, x]) => {
+  function* walk(v) { yield v; if (v.children) for (const c of v.children()) yield* walk(c); }
+  const roots = Bokeh.index.values ? [...Bokeh.index.values()] : Object.values(Bokeh.index);
+  for (const r of roots) for (const v of walk(r)) {
+    if (!v.frame || !v.renderer_views) continue;
+    for (const rv of v.renderer_views.values()) {
+      const ds = rv.model.data_source;
+      if (ds && ds.name === src) {
+        const fx = v.frame.x_scale, fy = v.frame.y_scale;
+        const rect = v.canvas_view.el.getBoundingClientRect();
+        return [rect.left + fx.compute(ds.data.x[0]), rect.top + fy.compute(ds.data.y[0]),
+                rect.left + fx.compute(x)];
+      }
+    }
+  }
+  return null;
+}"""
+
+
 def _open(browser, url: str):
     page = browser.new_page()
     page.goto(url)
@@ -228,18 +249,21 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     handles = _source(page, "handles_S", "x")
     assert_allclose(handles, [1.5e-3], rtol=1e-12)
 
-    # drag the corner: the point-draw tool writes the new x into the handle source
-    page.evaluate(
-        """() => { for (const doc of Bokeh.documents) {
-            const m = doc.get_model_by_name("handles_S");
-            if (m) { m.data = {...m.data, x: [8e-4]}; return; } } }"""
-    )
+    # drag the corner with the mouse (Bokeh's point-draw tool on the |S| plot)
+    x0, y0, x1 = page.evaluate(_HANDLE_PIXELS, ["handles_S", 8e-4])
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(x0 + (x1 - x0) * k / 10, y0)
+    page.mouse.up()
     st = _wait(page, 3, ("done",))
-    state = state.set("velocity.omega1", 8e-4)
+    dragged = float(page.locator(".fj-velocity-omega1 input").input_value())
+    assert_allclose(dragged, 8e-4, rtol=0.02)  # to the pixel
+    state = state.set("velocity.omega1", dragged)
     ld, S = _python_api(state)
     assert_allclose(st["gamma"], ld.synthesis.gamma, rtol=SAME_RTOL)
     assert_allclose(_source(page, "S", "y"), S, rtol=SAME_RTOL)
-    assert page.locator(".fj-velocity-omega1 input").input_value() == "0.0008"
+    assert_allclose(_source(page, "handles_S", "x"), [dragged], rtol=1e-12)
 
     # update time over ten changes of omega1 (each run to completion before the next)
     velocity_ms, done_ms, envelope_ms, server_ms = [], [], [], []
