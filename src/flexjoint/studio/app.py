@@ -96,6 +96,7 @@ class StudioApp:
         self.nested: compute.NestedResult | None = None
         self._syncing = False
         self._vms = math.nan
+        self._validated: tuple[StudioState, Any] | None = None
         self._lock = threading.Lock()
         self.sources: dict[str, ColumnDataSource] = {}
         self.status = pn.pane.HTML("", sizing_mode="stretch_width")
@@ -368,8 +369,7 @@ class StudioApp:
             return
         try:
             new = self.state.set(path, value)
-            if not path.startswith("view."):
-                design_config(new)
+            self._validated = (new, design_config(new))  # reused by the computation
         except FlexjointError as exc:
             self._say(f"not applied: {exc}", "danger")
             return
@@ -446,7 +446,10 @@ class StudioApp:
             g = self.gen
         self.progress.active = True
         self._status(g, "computing")
-        self.worker.submit(self._work, self.state, g, time.perf_counter())
+        state, cfg = self.state, None
+        if self._validated is not None and self._validated[0] is state:
+            cfg = self._validated[1]
+        self.worker.submit(self._work, state, g, time.perf_counter(), cfg)
 
     def _stale(self, g: int) -> bool:
         return g != self.gen
@@ -457,20 +460,20 @@ class StudioApp:
         else:
             fn(*args)
 
-    def _work(self, state: StudioState, g: int, t0: float) -> None:
+    def _work(self, state: StudioState, g: int, t0: float, cfg: Any = None) -> None:
         def cancelled() -> bool:
             return self._stale(g)
 
         try:
             if cancelled():
                 return
-            vr = compute.compute_velocity(state, cancelled)
+            vr = compute.compute_velocity(state, cancelled, cfg)
             shown = threading.Event()
             self._later(self._got_velocity, g, vr, t0, shown)
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
             shown.wait(timeout=5.0)
             time.sleep(STAGE_PAUSE)
-            nr = compute.compute_nested(state, cancelled, velocity=vr.view.design)
+            nr = compute.compute_nested(state, cancelled, velocity=vr.view.design, cfg=cfg)
             self._later(self._got_nested, g, nr, t0)
         except compute.Cancelled:
             return

@@ -180,7 +180,7 @@ def _requirement_checks(group: str, reqs: dict[str, dict[str, Any]]) -> list[Che
     ]
 
 
-def loop_view(state: StudioState, loop: str, ld: Any) -> LoopView:
+def loop_view(state: StudioState, loop: str, ld: Any, cfg: Any = None) -> LoopView:
     """Plot data and checks of one designed loop.
 
     Parameters
@@ -190,6 +190,8 @@ def loop_view(state: StudioState, loop: str, ld: Any) -> LoopView:
     loop : {"velocity", "position"}
     ld : flexjoint.design.job.LoopDesign
         The designed loop.
+    cfg : DesignConfig, optional
+        ``design_config(state)`` when already at hand.
 
     Returns
     -------
@@ -204,7 +206,7 @@ def loop_view(state: StudioState, loop: str, ld: Any) -> LoopView:
     >>> round(v.gamma, 4), v.verified, sorted(v.handles)
     (0.9724, True, ['omega1', 'omega3'])
     """
-    cfg = design_config(state)
+    cfg = design_config(state) if cfg is None else cfg
     spec = getattr(cfg, loop)
     w = OMEGA
     S = np.abs(frequency_response(ld.loop.S, w))
@@ -289,7 +291,9 @@ def loop_view(state: StudioState, loop: str, ld: Any) -> LoopView:
     )
 
 
-def compute_velocity(state: StudioState, cancelled: Cancel | None = None) -> VelocityResult:
+def compute_velocity(
+    state: StudioState, cancelled: Cancel | None = None, cfg: Any = None
+) -> VelocityResult:
     """Stage 1: design and draw the velocity loop of ``state``.
 
     Parameters
@@ -297,6 +301,8 @@ def compute_velocity(state: StudioState, cancelled: Cancel | None = None) -> Vel
     state : StudioState
     cancelled : callable, optional
         Returns ``True`` when the result is no longer wanted (polled between steps).
+    cfg : DesignConfig, optional
+        ``design_config(state)`` when already at hand (parsing takes tens of ms).
 
     Returns
     -------
@@ -320,13 +326,13 @@ def compute_velocity(state: StudioState, cancelled: Cancel | None = None) -> Vel
 
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
-    cfg = design_config(state)
+    cfg = design_config(state) if cfg is None else cfg
     _poll(cancelled)
     ld = design_velocity(cfg)
     secs["design"] = time.perf_counter() - t0
     _poll(cancelled)
     t1 = time.perf_counter()
-    view = loop_view(state, "velocity", ld)
+    view = loop_view(state, "velocity", ld, cfg)
     secs["views"] = time.perf_counter() - t1
     _poll(cancelled)
     t1 = time.perf_counter()
@@ -402,7 +408,7 @@ def nested_design(cfg: Any, velocity: Any, progress: Callable[[str], None] | Non
 
 
 def compute_nested(
-    state: StudioState, cancelled: Cancel | None = None, velocity: Any = None
+    state: StudioState, cancelled: Cancel | None = None, velocity: Any = None, cfg: Any = None
 ) -> NestedResult:
     """Stage 2: the nested design, its runs and the robustness envelope.
 
@@ -414,6 +420,8 @@ def compute_nested(
         design stage and between the runs).
     velocity : flexjoint.design.job.LoopDesign, optional
         The velocity loop of stage 1 for the same state (designed here if omitted).
+    cfg : DesignConfig, optional
+        ``design_config(state)`` when already at hand.
 
     Returns
     -------
@@ -438,7 +446,7 @@ def compute_nested(
 
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
-    cfg = design_config(state)
+    cfg = design_config(state) if cfg is None else cfg
 
     def progress(_msg: str) -> None:
         _poll(cancelled)
@@ -449,7 +457,7 @@ def compute_nested(
     secs["design"] = time.perf_counter() - t0
     _poll(cancelled)
     t1 = time.perf_counter()
-    view = loop_view(state, "position", d.position)
+    view = loop_view(state, "position", d.position, cfg)
     c = controllers_from_design(d)
     sim = dict(state.get("simulation", {}))
     sat_st = parse_simulation(sim)
