@@ -232,7 +232,7 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     assert st["kc"] == ld.kc and st["verified"] and st["passed"] == ld.passed
     assert_allclose(_source(page, "S", "y"), S, rtol=SAME_RTOL)
     assert "all requirements met" in page.locator("#fj-verdict").inner_text()
-    _shot(page, "velocity")
+    assert _source(page, "envelope", "Jl").size == st["envelope_samples"] == 256
 
     # move a weight parameter (omega1, the |W1|^-1 corner) by typing it
     S0, gamma0 = _source(page, "S", "y"), st["gamma"]
@@ -319,6 +319,7 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     assert_allclose(st["gamma"], ld.synthesis.gamma, rtol=SAME_RTOL)
     assert st["gen"] >= gen + 2, (st, seen)  # at least two of the three arrived
     gen = st["gen"]
+    _shot(page, "velocity")
     page.locator(".fj-focus .bk-btn", has_text="position").click()
     time.sleep(1.0)
     _shot(page, "position")

@@ -44,7 +44,7 @@ _AUTO_TIP = "The automatic designer (specs -> weights, no hand tuning) is not av
 
 
 def _finite(y: np.ndarray, positive: bool = False) -> np.ndarray:
-    y = np.asarray(y, dtype=float).copy()
+    y = np.array(y, dtype=float)  # a contiguous copy
     bad = ~np.isfinite(y) | ((y <= 0) if positive else False)
     y[bad] = np.nan
     return y
@@ -416,8 +416,10 @@ class StudioApp:
                 and x > 0
                 and not math.isclose(x, old, rel_tol=1e-9)
             ):
-                ctl = CONTROLS[path]
-                self.edit(path, float(min(max(x, ctl.lo), ctl.hi)))
+                before = self.state
+                self.edit(path, float(x))  # out of range: shown, not clipped
+                if self.state is before:
+                    self._draw()  # the point back where the parameter is
                 self._rebuild_loop(loop)
                 return
 
@@ -597,11 +599,11 @@ class StudioApp:
                 S["load"].data = _thin(t, q - q[0])
             if self.nested is not None:
                 env = self.nested.envelope
-                S["envelope"].data = {
-                    "Jl": env.values["Jl"],
+                S["envelope"].data = {  # contiguous copies: the sample columns are strided views
+                    "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
                     "overshoot": _finite(100 * env.overshoot),
                     "rise_time": _finite(env.rise_time),
-                    "color": np.where(env.passed, "#2ca02c", "#d62728"),
+                    "color": ["#2ca02c" if ok else "#d62728" for ok in env.passed],
                 }
             else:
                 S["envelope"].data = {"Jl": [], "overshoot": [], "rise_time": [], "color": []}
@@ -710,7 +712,10 @@ def _session(initial: StudioState) -> pn.viewable.Viewable:
             design_config(state)
         except FlexjointError:
             state = initial
-    app = StudioApp(state)
+    # the first computation once the page is connected: changes made while the
+    # browser is still pulling the document could be missed on the first load
+    app = StudioApp(state, start=False)
+    pn.state.onload(app.submit)
     return app.layout
 
 
