@@ -250,12 +250,18 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     assert_allclose(handles, [1.5e-3], rtol=1e-12)
 
     # drag the corner with the mouse (Bokeh's point-draw tool on the |S| plot)
-    x0, y0, x1 = page.evaluate(_HANDLE_PIXELS, ["handles_S", 8e-4])
-    page.mouse.move(x0, y0)
-    page.mouse.down()
-    for k in range(1, 11):
-        page.mouse.move(x0 + (x1 - x0) * k / 10, y0)
-    page.mouse.up()
+    for _attempt in range(3):  # a gesture can miss while the page is still re-laying out
+        x0, y0, x1 = page.evaluate(_HANDLE_PIXELS, ["handles_S", 8e-4])
+        page.mouse.move(x0, y0)
+        page.mouse.down()
+        for k in range(1, 11):
+            page.mouse.move(x0 + (x1 - x0) * k / 10, y0)
+        page.mouse.up()
+        deadline = time.monotonic() + 10
+        while _status(page)["gen"] < 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if _status(page)["gen"] >= 3:
+            break
     st = _wait(page, 3, ("done",))
     dragged = float(page.locator(".fj-velocity-omega1 input").input_value())
     assert_allclose(dragged, 8e-4, rtol=0.02)  # to the pixel

@@ -319,7 +319,7 @@ class StudioApp:
             f.add_tools(tool)
             f.toolbar.active_drag = tool
             f.toolbar.active_tap = tool
-            f.legend.location = "top_left" if key == "handles_S" else "bottom_left"
+            f.legend.location = "bottom_right" if key == "handles_S" else "bottom_left"
             f.legend.label_text_font_size = "8pt"
             f.legend.background_fill_alpha = 0.6
             S[key].on_change("data", self._dragged)
