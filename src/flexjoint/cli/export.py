@@ -94,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
     """
     from ..discrete.export import LOOPS, export_controller, file_format
     from ..errors import InputError
+    from ..fileio import check_output_dir
 
+    check_output_dir(args.out)
     try:
         kind = file_format(args.controller)
     except InputError:  # unreadable: reported by the controller.json reader as before
@@ -104,17 +106,24 @@ def run(args: argparse.Namespace) -> int:
     if args.points is not None:
         raise InputError("--points", "only applies to a schedule.json")
     loops = LOOPS if args.loop == "both" else (args.loop,)
-    results = export_controller(
-        args.controller,
-        args.fs,
-        args.format,
-        loops=loops,
-        method=args.method,
-        prewarp=args.prewarp,
-        out=args.out,
-        allow_fast_poles=args.allow_fast_poles,
-    )
+    try:
+        results = export_controller(
+            args.controller,
+            args.fs,
+            args.format,
+            loops=loops,
+            method=args.method,
+            prewarp=args.prewarp,
+            out=args.out,
+            allow_fast_poles=args.allow_fast_poles,
+        )
+    except InputError as exc:  # the library's `path` is the command's CONTROLLER.json
+        if exc.field == "path":
+            raise InputError("CONTROLLER.json", exc.message) from None
+        raise
     for r in results:
+        if r.meta.get("remark"):  # also in the file's header / record
+            print(f"remark: {r.loop} controller: {r.meta['remark']}", file=sys.stderr)
         c = r.comparison
         print(
             f"{r.loop:9s} controller: {r.sos.n_sections} sections at {r.sos.fs:g} Hz "
