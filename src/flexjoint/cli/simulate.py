@@ -3,7 +3,7 @@
     flexjoint simulate [CONFIG.toml] [--controller controller.json] [--out DIR]
         [--mode continuous|discrete] [--fs HZ] [--method tustin|zoh]
         [--reference step|ramp] [--amplitude A] [--duration S] [--torque-limit NM]
-        [--load-step NM] [--load-time S] [--no-figures] [-q]
+        [--load-step NM] [--load-time S] [--antiwindup SCHEME] [--no-figures] [-q]
 
 CONFIG (default: the built-in config) supplies the ``[simulation]`` settings,
 which the flags override, and the requirements checked on a simulated step
@@ -69,6 +69,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     s.add_argument("--torque-limit", type=float, metavar="NM", help="|um| limit (N m); inf: none")
     s.add_argument("--load-step", type=float, metavar="NM", help="load torque on the link (N m)")
     s.add_argument("--load-time", type=float, metavar="S", help="start of the load step (s)")
+    s.add_argument(
+        "--antiwindup",
+        choices=("none", "back-calculation", "conditioning", "observer", "lmi", "auto"),
+        help="anti-windup of the controllers under the torque limit (default none; auto: the "
+        "recommended scheme for the controllers, docs/simulation.md#anti-windup)",
+    )
     s.add_argument("--no-figures", action="store_true", help="skip the figure")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     s.set_defaults(func=run)
@@ -113,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         "torque_limit": args.torque_limit,
         "load_step": args.load_step,
         "load_time": args.load_time,
+        "antiwindup": args.antiwindup,
     }
     settings = parse_simulation(data.get("simulation"), **flags)
     if args.controller is not None:
@@ -145,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
         f"torque: max |um| = {res.max_abs_torque:.4g} N m (command {res.max_abs_torque_command:.4g}"
         f" N m), {1000 * res.time_in_saturation:.3g} ms in saturation"
     )
+    aw = res.extra.get("antiwindup")
+    print(f"anti-windup: {aw['note'] if aw else 'none'}")
     missed = [
         f"{k} = {v['value']:.4g} > {v['limit']:.4g}" for k, v in checks.items() if not v["passed"]
     ]

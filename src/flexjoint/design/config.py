@@ -85,7 +85,7 @@ _KCS = {"lo", "hi", "points", "phase_margin_min", "gain_margin_min_db", "safety"
 _REQ = {"overshoot_max", "rise_time_max", "settling_time_max"}
 _SPECS = {"overshoot", "rise_time", "settling_time", "settling_band", "ramp_error"}
 _SIM_NUMBERS = {"amplitude", "duration", "torque_limit", "fs", "load_step", "load_time"}
-_SIM_WORDS = {"reference", "mode", "method"}
+_SIM_WORDS = {"reference", "mode", "method", "antiwindup"}
 
 
 def _table(where: str, value: Any, allowed: set[str]) -> dict[str, Any]:
@@ -364,7 +364,8 @@ def parse_simulation(value: Any = None, **overrides: Any) -> Any:
     rad/s), ``reference`` ("step" | "ramp"), ``duration`` (s),
     ``torque_limit`` (N m, ``inf`` allowed), ``mode`` ("continuous" |
     "discrete"), ``fs`` (Hz), ``method`` ("tustin" | "zoh"), ``load_step``
-    (N m on the link), ``load_time`` (s), ``substeps`` (integer). Missing keys
+    (N m on the link), ``load_time`` (s), ``substeps`` (integer),
+    ``antiwindup`` (a scheme of :data:`flexjoint.simulate.antiwindup.SCHEMES`). Missing keys
     take the defaults of ``SimulationSettings``. ``overrides`` (e.g. command
     line flags) replace table values; ``None`` means "not given".
 

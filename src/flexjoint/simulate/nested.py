@@ -56,6 +56,8 @@ from ..analysis.metrics import StepMetrics, ramp_error
 from ..discrete.discretise import METHODS, discretize
 from ..errors import InputError, check_finite, check_range
 from ..lti import is_stable
+from .antiwindup import SCHEMES
+from .antiwindup_nested import nested_antiwindup
 from .loop import (
     LoopMatrices,
     NestedControllers,
@@ -127,6 +129,11 @@ class SimulationSettings:
         When the load step starts (s), in ``[0, duration)``; default ``duration / 2``.
     substeps : int
         Output points per sample period in the discrete mode, in ``[1, 100]``.
+    antiwindup : str
+        Anti-windup scheme of the controllers while the torque is saturated
+        (:data:`flexjoint.simulate.antiwindup.SCHEMES`; ``"none"``: the
+        controllers keep integrating, ``"auto"``: the recommended scheme,
+        :func:`flexjoint.simulate.antiwindup_nested.nested_antiwindup`).
 
     Examples
     --------
@@ -148,12 +155,14 @@ class SimulationSettings:
     load_step: float = 0.0
     load_time: float | None = None
     substeps: int = 4
+    antiwindup: str = "none"
 
     def __post_init__(self) -> None:
         a = check_finite("simulation.amplitude", self.amplitude)
         if a == 0.0 or abs(a) > 1e6:
             raise InputError("simulation.amplitude", f"must be non-zero with |A| <= 1e6, got {a:g}")
-        for name, allowed in (("reference", REFERENCES), ("mode", MODES), ("method", METHODS)):
+        named = (("reference", REFERENCES), ("mode", MODES), ("method", METHODS))
+        for name, allowed in (*named, ("antiwindup", SCHEMES)):
             if getattr(self, name) not in allowed:
                 raise InputError(
                     f"simulation.{name}",
@@ -184,7 +193,7 @@ class SimulationSettings:
     def to_dict(self) -> dict[str, Any]:
         """Plain-dict form (``torque_limit = inf`` stays a float)."""
         keys = "amplitude reference duration torque_limit mode fs method load_step load_time"
-        return {k: getattr(self, k) for k in (*keys.split(), "substeps")}
+        return {k: getattr(self, k) for k in (*keys.split(), "substeps", "antiwindup")}
 
 
 # --------------------------------------------------------------------------- continuous
@@ -202,9 +211,13 @@ def _z0(st: SimulationSettings, load_at_zero: bool) -> tuple[float, float, float
     return r0, slope, st.load_step if load_at_zero else 0.0
 
 
-def _run_continuous(lp: LoopMatrices, st: SimulationSettings) -> SaturatedRun:
+def _run_continuous(
+    lp: LoopMatrices, st: SimulationSettings, lam: np.ndarray | None = None
+) -> SaturatedRun:
     """The closed loop with ``z = [x; r; slope; tau; 1]`` in its three regimes,
-    integrated by :func:`flexjoint.simulate.switched.integrate_saturated`."""
+    integrated by :func:`flexjoint.simulate.switched.integrate_saturated`;
+    ``lam`` (one entry per loop state, zero on the plant) adds the anti-windup
+    term ``lam (um - um_cmd)`` in the saturated regimes."""
     n = lp.Ax.shape[0]
     m = n + 4
     L = st.torque_limit
@@ -223,6 +236,11 @@ def _run_continuous(lp: LoopMatrices, st: SimulationSettings) -> SaturatedRun:
             Ms[:n, n] = lp.Bw[:, 0]
             Ms[:n, n + 2] = lp.Bw[:, 1]
             Ms[:n, n + 3] = sign * L * lp.bu
+            if lam is not None:  # x' += lam (+-L - U x - V w)
+                Ms[:n, :n] -= np.outer(lam, lp.U)
+                Ms[:n, n] -= lam * lp.V[0]
+                Ms[:n, n + 2] -= lam * lp.V[1]
+                Ms[:n, n + 3] += sign * L * lam
             mats.append(Ms)
     # balanced coordinates z = diag(s) zb, the same in every regime
     _, (s, _) = la.matrix_balance(M0, permute=False, separate=True)
@@ -272,11 +290,15 @@ def _discrete_controllers(c: NestedControllers, st: SimulationSettings):
     return out
 
 
-def _run_discrete(c: NestedControllers, st: SimulationSettings) -> SaturatedRun:
-    """Sampled controllers, held saturated torque, exact plant between samples."""
+def _run_discrete(c: NestedControllers, st: SimulationSettings) -> tuple[SaturatedRun, Any]:
+    """Sampled controllers, held saturated torque, exact plant between samples;
+    returns the run and the anti-windup gain used (None without)."""
     P = plant_with_load(c.params)
     Kp, Kv = _discrete_controllers(c, st)
     lp = interconnect(P, Kp, Kv, c.blocks)  # controller rows: x_c[k+1] = Ax x[k] + Bw w[k]
+    aw = nested_antiwindup(
+        lp, st.antiwindup, dt=1.0 / st.fs, amplitude=_amplitude(st), limit=st.torque_limit
+    )
     n0 = 4
     L = st.torque_limit
     h = 1.0 / st.fs
@@ -331,6 +353,8 @@ def _run_discrete(c: NestedControllers, st: SimulationSettings) -> SaturatedRun:
             was_sat = sat
             t_sat += min(h, st.duration - ta) if sat else 0.0
             xc = lp.Ax[n0:] @ x + lp.Bw[n0:] @ w
+            if aw is not None:
+                xc = xc + aw.gain * (um - ucmd)
             z = z.copy()
             z[n0], z[n0 + 1] = um, ucmd
             states[-1] = z
@@ -350,13 +374,23 @@ def _run_discrete(c: NestedControllers, st: SimulationSettings) -> SaturatedRun:
     traj = Trajectory(
         t=np.asarray(times), Z=np.asarray(states), idx=np.zeros(len(times) - 1, int), M=(Mp,), C=C
     )
-    return SaturatedRun(traj, events, t_sat)
+    return SaturatedRun(traj, events, t_sat), aw
 
 
 def _grid_points(sub: np.ndarray, t_end: float, extra: float | None) -> np.ndarray:
     pts = [sub, [t_end]] + ([[extra]] if extra is not None and extra > 0 else [])
     t = np.unique(np.concatenate(pts))
     return t[np.concatenate([[True], np.diff(t) > 1e-12 * max(t_end, 1.0)])]
+
+
+def _amplitude(st: SimulationSettings) -> float | None:
+    """The step height the LMI scheme certifies (None for a ramp)."""
+    return st.amplitude if st.reference == "step" else None
+
+
+def _full(gain: np.ndarray, lp: LoopMatrices) -> np.ndarray:
+    """The controller-state gain padded with zeros on the plant states."""
+    return np.concatenate([np.zeros(lp.n_plant), gain])
 
 
 # --------------------------------------------------------------------------- result
@@ -472,6 +506,7 @@ def simulate_nested(
         raise InputError("settings", f"must be SimulationSettings, got {type(st).__name__}")
     lp = loop_matrices(c)
     Acl, Bcl = lp.A_closed, lp.B_closed
+    extra: dict[str, Any] = {}
     if not is_stable(control.ss(Acl, np.zeros((Acl.shape[0], 1)), np.zeros((1, Acl.shape[0])), 0)):
         ev = la.eigvals(Acl)
         raise InputError(
@@ -479,14 +514,19 @@ def simulate_nested(
             "the linear nested loop is not internally stable; unstable poles: "
             f"{np.round(ev[ev.real >= 0], 6).tolist()}",
         )
-    run = _run_continuous(lp, st) if st.mode == "continuous" else _run_discrete(c, st)
+    if st.mode == "continuous":
+        aw = nested_antiwindup(lp, st.antiwindup, amplitude=_amplitude(st), limit=st.torque_limit)
+        run = _run_continuous(lp, st, None if aw is None else _full(aw.gain, lp))
+    else:
+        run, aw = _run_discrete(c, st)
+    if aw is not None:
+        extra["antiwindup"] = aw.to_dict()
     traj, events, t_sat = run.trajectory, run.switchings, run.time_saturated
     Y = traj.outputs()
     L = st.torque_limit
     torque = np.clip(Y[:, 3], -L, L)
     peak = peak_abs(traj, 3)
     load_on = st.load_step != 0.0
-    extra: dict[str, Any] = {}
     motor = link = None
     if st.reference == "step":
         y0 = lp.Cy @ -la.solve(Acl, Bcl @ np.array([st.amplitude, 0.0]))

@@ -49,7 +49,9 @@ CONVENTIONS = {
     "loop": "the nested loop of flexjoint.analysis.loops.nested_loop: "
     "e_p = r - qm, r_v = Gc_p e_p, "
     "e_v = Gr r_v - Gs Gf qm', u_c = Gc_v e_v, torque_command = Kt u_c, "
-    "torque um = sat(torque_command) at +-torque_limit; no anti-windup",
+    "torque um = sat(torque_command) at +-torque_limit; anti-windup (settings.antiwindup, "
+    "default none): the controller states get gain (um - torque_command) added to their "
+    "derivative (continuous) or update (discrete), metrics.antiwindup says which gain",
     "saturation": "on the motor torque um (N m), after the actuator gain Kt",
     "plant": "motor-link model (4.1)-(4.2), 4 states [qm, qm', q, q'], inputs um and a load "
     "torque on the link (Jl q'' = -f q' + Tl + tau_load), balanced realisation",
