@@ -324,11 +324,11 @@ def _seg_loop(plant, seg: int, controller: tuple, q: int, cache: dict) -> _SegLo
     return got
 
 
-def _one_step(plant, L, controller, q, k, x, xc, seg, ra, dp, Y, noise, umax):
+def _one_step(plant, L, controller, q, k, x, xc, seg, ra, dp, Y, noise, umax, aw=None):
     """Step ``k`` exactly as the per-step loop of :mod:`.simulate` takes it
-    (saturation, breakpoint and extremum tests, slow path), in physical
-    coordinates. Returns ``(x, xc, seg, rate, deflection, u, Y_new)`` or None
-    when the run diverged."""
+    (saturation, breakpoint and extremum tests, slow path, the anti-windup
+    gain ``aw``), in physical coordinates. Returns ``(x, xc, seg, rate,
+    deflection, u, Y_new)`` or None when the run diverged."""
     Ac, Bc, Cc, D = controller
     P, gu, cv, G, r, rgu, Gr, rcv = L.step
     if q:
@@ -336,11 +336,14 @@ def _one_step(plant, L, controller, q, k, x, xc, seg, ra, dp, Y, noise, umax):
     else:
         e = -(float(x[0]) + float(noise[k]))
     u = float(Cc @ xc) + D * e
+    u0 = u
     if u > umax:
         u = umax
     elif u < -umax:
         u = -umax
     xc = Ac @ xc + Bc * e
+    if aw is not None:
+        xc = xc + aw * (u - u0)
     w = plant.inputs[:, k]
     xn = P @ x + gu * u + G @ w + cv
     qmid = float(r @ x) + rgu * u + float(Gr @ w) + rcv if r is not None else 0.0
@@ -395,6 +398,7 @@ def run_blocked(
     n: int,
     seg: int,
     umax: float,
+    aw: np.ndarray | None = None,
 ) -> BlockedRun:
     """The whole run by block stepping with per-step stretches.
 
@@ -415,6 +419,9 @@ def run_blocked(
         Number of steps and the initial segment.
     umax : float
         Torque limit.
+    aw : numpy.ndarray, optional
+        Anti-windup gain of the controller (the saturated steps are taken by
+        the per-step paths, where it acts; ``run`` must be generated with it).
 
     Returns
     -------
@@ -432,12 +439,12 @@ def run_blocked(
     """
     with np.errstate(all="ignore"):  # a diverging block is caught by the tests below
         states, u, diverged, stats = _run_blocked(
-            plant, controller, run, run_args, noise, n, seg, umax
+            plant, controller, run, run_args, noise, n, seg, umax, aw
         )
     return BlockedRun(states, u, diverged, stats)
 
 
-def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):
+def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax, aw=None):
     nc = len(controller[1])
     q = plant.m + (1 if plant.theta else 0)
     frac = bool(plant.theta)
@@ -515,7 +522,7 @@ def _run_blocked(plant, controller, run, run_args, noise, n, seg, umax):
         stats["stretches"] += 1
         if stretch < _LOOP_STRETCH:  # a violation at step k: a few single steps
             for _ in range(min(stretch, n - k)):
-                one = _one_step(plant, L, controller, q, k, x, xc, seg, ra, dp, Y, noise, umax)
+                one = _one_step(plant, L, controller, q, k, x, xc, seg, ra, dp, Y, noise, umax, aw)
                 if one is None:
                     return states, U, True, stats
                 x, xc, seg, ra, dp, u_k, y_k = one

@@ -9,7 +9,13 @@ the controller maps ``e = r - qm_measured`` to the torque ``u``)::
     {"dt": 0.0005, "tf": {"num": [...], "den": [...]}}       (descending powers of z)
 
 Complex roots are ``[re, im]`` pairs (as in flexjoint's ``controller.json``);
-a plain number is a real root. The ``zpk`` gain is the leading coefficient
+a plain number is a real root. An ``ss`` controller may carry an anti-windup
+gain for its states (:mod:`flexjoint.simulate.antiwindup`; the state update
+becomes ``x[k+1] = A x + B e + gain (u_applied - u)``, ``u_applied`` the torque
+after the +-20 N m saturation)::
+
+    {"dt": 0.0005, "ss": {...}, "antiwindup": {"gain": [...], "scheme": "...", "note": "..."}}
+ The ``zpk`` gain is the leading coefficient
 (``k prod(z - zi) / prod(z - pi)``). A top-level ``"controller"`` object holding
 one of these is accepted too.
 """
@@ -27,7 +33,13 @@ import numpy as np
 from ..errors import InputError, check_finite
 from .scenario import SAMPLE_TIME
 
-__all__ = ["controller_from_dict", "example_pid", "load_controller"]
+__all__ = [
+    "antiwindup_from_dict",
+    "controller_from_dict",
+    "example_pid",
+    "load_antiwindup",
+    "load_controller",
+]
 
 
 def example_pid(
@@ -248,3 +260,74 @@ def load_controller(path: str | Path, *, ts: float = SAMPLE_TIME) -> control.Sta
     except json.JSONDecodeError as exc:
         raise InputError("controller", f"{path} is not valid JSON: {exc}") from None
     return controller_from_dict(data, ts=ts)
+
+
+def antiwindup_from_dict(data: Any, nstates: int) -> np.ndarray | None:
+    """The optional anti-windup gain of a controller JSON structure (module docstring).
+
+    Parameters
+    ----------
+    data : dict
+        Parsed JSON (possibly wrapped in a top-level ``"controller"`` object).
+    nstates : int
+        Number of states of the controller read from the same structure.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The gain, or None when the structure has no ``antiwindup`` object.
+
+    Raises
+    ------
+    InputError
+        ``controller.antiwindup.gain``: missing, not ``nstates`` finite numbers,
+        or given with a ``zpk``/``tf`` controller (whose states are not defined).
+
+    Examples
+    --------
+    >>> antiwindup_from_dict({"dt": 0.0005, "ss": {}, "antiwindup": {"gain": [0.5]}}, 1).tolist()
+    [0.5]
+    >>> antiwindup_from_dict({"dt": 0.0005, "tf": {}}, 1) is None
+    True
+    """
+    if isinstance(data, dict) and "controller" in data and isinstance(data["controller"], dict):
+        data = data["controller"]
+    if not isinstance(data, dict) or "antiwindup" not in data:
+        return None
+    aw = data["antiwindup"]
+    if "ss" not in data:
+        raise InputError(
+            "controller.antiwindup", "needs an ss controller (the gain acts on its states)"
+        )
+    if not isinstance(aw, dict) or "gain" not in aw:
+        raise InputError("controller.antiwindup.gain", "missing: one number per state")
+    g = _matrix("controller.antiwindup.gain", [aw["gain"]] if nstates else [[]], (1, nstates))
+    return g[0]
+
+
+def load_antiwindup(path: str | Path, nstates: int) -> np.ndarray | None:
+    """The anti-windup gain of a controller JSON file, or None (:func:`antiwindup_from_dict`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The controller JSON file (already read by :func:`load_controller`).
+    nstates : int
+        States of the controller in it.
+
+    Returns
+    -------
+    numpy.ndarray or None
+
+    Examples
+    --------
+    >>> import json, pathlib, tempfile
+    >>> ss = {"A": [[1.0]], "B": [[1.0]], "C": [[1.0]], "D": [[0.0]]}
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     f = pathlib.Path(d) / "k.json"
+    ...     _ = f.write_text(json.dumps({"dt": 0.0005, "ss": ss, "antiwindup": {"gain": [2.0]}}))
+    ...     g = load_antiwindup(f, 1)
+    >>> g.tolist()
+    [2.0]
+    """
+    return antiwindup_from_dict(json.loads(Path(path).read_text(encoding="utf-8")), nstates)

@@ -355,13 +355,14 @@ def _scenario(seed: int) -> Scenario:
 
 def _score_one(job: tuple) -> tuple[dict[str, float] | None, dict, SimResult | None]:
     """One closed-loop run of the benchmark (module level, so that a worker
-    process can run it): ``job = (controller matrices, model, tolerance or
-    None for a stability check, seed, keep_run)``. Returns the measures (None
-    for a stability check), the stability dict and the run if kept."""
-    (A, B, C, D, dt), model, tol, seed, keep = job
+    process can run it): ``job = (controller matrices and anti-windup gain,
+    model, tolerance or None for a stability check, seed, keep_run)``. Returns
+    the measures (None for a stability check), the stability dict and the run
+    if kept."""
+    (A, B, C, D, dt, aw), model, tol, seed, keep = job
     controller = control.ss(A, B, C, D, dt)
     sc = _scenario(seed)
-    r = simulate(controller, model, sc)
+    r = simulate(controller, model, sc, antiwindup=aw)
     st = stability(controller, model, r)
     m = None if tol is None else measures(r.t, r.z, r.u, r.rms_adjust, tolerance=tol, ts=sc.ts)
     return m, st, (r if keep else None)
@@ -381,6 +382,7 @@ def run_benchmark(
     progress: Callable[[str], None] | None = None,
     keep_runs: bool = False,
     workers: int | None = None,
+    antiwindup: np.ndarray | None = None,
 ) -> BenchmarkResult:
     """Score ``controller`` on the benchmark: nominal model, stability checks
     (nominal with loop gain x 2.5 and with delay x 4), model sets 1 and 2.
@@ -406,6 +408,9 @@ def run_benchmark(
         Keep every :class:`SimResult` in :attr:`BenchmarkResult.runs`.
     workers : int, optional
         Worker processes (>= 1); ``None``: 2, or 1 on a one-core machine.
+    antiwindup : numpy.ndarray, optional
+        Anti-windup gain of the controller's states while the torque is
+        saturated (:func:`.simulate.simulate`); None: none.
 
     Returns
     -------
@@ -453,7 +458,7 @@ def run_benchmark(
     _scenario(seed)  # built here, before the workers fork
     mats = tuple(np.asarray(v, dtype=float) for v in (controller.A, controller.B,
                                                         controller.C, controller.D))  # fmt: skip
-    ctrl = (*mats, controller.dt)
+    ctrl = (*mats, controller.dt, None if antiwindup is None else np.asarray(antiwindup, float))
     # the runs in the serial order: stability checks, then the groups' models
     jobs: list[tuple[str, str | None, BenchmarkModel]] = []
     if "nominal" in groups:

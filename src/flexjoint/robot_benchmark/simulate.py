@@ -383,10 +383,12 @@ def _slow_modal(plant: _Plant, xm: tuple, seg: int, k: int, u: float) -> tuple:
 
 
 @lru_cache(maxsize=16)
-def _loop_function(nc: int, frac: bool, pattern: tuple):
+def _loop_function(nc: int, frac: bool, pattern: tuple, aw: bool = False):
     """Generate the fast closed-loop stepping function for a controller of
     order ``nc`` (``frac``: fractional loop delay) and the modal sparsity
-    ``pattern`` of the plant's transition matrix.
+    ``pattern`` of the plant's transition matrix; ``aw``: the controller
+    tuple ends with an anti-windup gain ``w`` and the state update gets
+    ``w (u_applied - u_command)``.
 
     ``_run`` steps ``k0 .. n-1`` from the modal state ``x``, controller state
     ``xc`` and segment ``seg``; ``ra``, ``dp`` are the deflection rate and
@@ -407,6 +409,8 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
         w(f"    {', '.join(XC)}, = xc")
     names = [f"a{i}_{j}" for i in range(nc) for j in range(nc)]
     names += [f"b{i}" for i in range(nc)] + [f"cc{j}" for j in range(nc)] + ["dd"]
+    if aw:
+        names += [f"w{i}" for i in range(nc)]
     w(f"    {', '.join(names)}, = ctrl")
     P = [f"p{i}_{j}" for i, j in pattern]
     seg_names = P + [f"{v}{i}" for v in ("gu", "cv", "dr", "rr", "qr") for i in range(8)]
@@ -429,9 +433,12 @@ def _loop_function(nc: int, frac: bool, pattern: tuple):
     w("        j = k - m" + (" - 1" if frac else ""))
     w("        e = -Y[j] if j >= 0 else 0.0")
     w("        u = " + " + ".join([f"cc{j}*c{j}" for j in range(nc)] + ["dd*e"]))
+    if aw:
+        w("        u0 = u")
     w("        if u > umax:\n            u = umax\n        elif u < -umax:\n            u = -umax")
     for i in range(nc):
-        w(f"        t{i} = " + " + ".join([f"a{i}_{j}*c{j}" for j in range(nc)] + [f"b{i}*e"]))
+        terms = [f"a{i}_{j}*c{j}" for j in range(nc)] + [f"b{i}*e"]
+        w(f"        t{i} = " + " + ".join(terms + ([f"w{i}*(u - u0)"] if aw else [])))
     for i in range(8):
         terms = " + ".join(f"p{a}_{b}*x{b}" for a, b in pattern if a == i)
         w(f"        n{i} = {terms} + gu{i}*u + e{i}[kr] + cv{i}")
@@ -481,6 +488,7 @@ def simulate(
     *,
     torque_limit: float = TORQUE_LIMIT,
     method: str = "block",
+    antiwindup: np.ndarray | None = None,
 ) -> SimResult:
     """Run the benchmark loop for one plant.
 
@@ -499,6 +507,11 @@ def simulate(
         (:mod:`.blocksim`) with the exact per-step loop where a step crosses
         a breakpoint or saturates; ``"step"``: the per-step loop throughout
         (the reference; same results to round-off, 4-9x slower).
+    antiwindup : numpy.ndarray, optional
+        Anti-windup gain ``w`` (one entry per controller state): the
+        controller update becomes ``x_c = A x_c + B e + w (u_applied - u)``
+        with ``u_applied`` the saturated torque
+        (:mod:`flexjoint.simulate.antiwindup`); None: none (the default).
 
     Examples
     --------
@@ -509,7 +522,7 @@ def simulate(
     (False, (2000,), True)
     """
     with single_blas_thread():
-        return _simulate(controller, model, scenario, torque_limit, method)
+        return _simulate(controller, model, scenario, torque_limit, method, antiwindup)
 
 
 def _simulate(
@@ -518,6 +531,7 @@ def _simulate(
     scenario: Scenario,
     torque_limit: float,
     method: str,
+    antiwindup: np.ndarray | None = None,
 ) -> SimResult:
     h = scenario.ts
     K = check_controller(controller, h)
@@ -533,8 +547,16 @@ def _simulate(
     nc = K.nstates
     A, B = np.asarray(K.A), np.asarray(K.B)
     C, D = np.asarray(K.C), np.asarray(K.D)
-    ctrl = tuple(float(v) for v in np.concatenate([A.ravel(), B.ravel(), C.ravel(), D.ravel()]))
-    run = _loop_function(nc, bool(plant.theta), plant.pattern)
+    aw = None
+    if antiwindup is not None:
+        aw = np.asarray(antiwindup, dtype=float).reshape(-1)
+        if aw.size != nc or not np.all(np.isfinite(aw)):
+            raise InputError("antiwindup", f"must be {nc} finite numbers, got {aw.size}")
+        if not np.any(aw):
+            aw = None
+    parts = [A.ravel(), B.ravel(), C.ravel(), D.ravel()] + ([] if aw is None else [aw])
+    ctrl = tuple(float(v) for v in np.concatenate(parts))
+    run = _loop_function(nc, bool(plant.theta), plant.pattern, aw is not None)
     seg = plant.gear.locate(0.0)
     noise = scenario.noise.tolist() if method == "step" else None  # block: made when needed
     x0 = (0.0,) * 8
@@ -543,6 +565,7 @@ def _simulate(
         blocked = run_blocked(
             plant, (A, B[:, 0], C[0], float(D[0, 0])), run,
             (plant.segments, ctrl, plant, _slow_modal, noise), scenario.noise, n, seg, umax,
+            aw=aw,
         )  # fmt: skip
         states, U, bad = blocked.states, blocked.u, blocked.diverged
         info.update(blocked.stats)

@@ -220,7 +220,13 @@ def integrator_modes(A: Any, dt: float = 0.0) -> np.ndarray:
 
 
 def back_calculation_gain(
-    A: Any, B: Any, C: Any, *, tracking_time: float | None = None, dt: float = 0.0
+    A: Any,
+    B: Any,
+    C: Any,
+    D: Any = 0.0,
+    *,
+    tracking_time: float | None = None,
+    dt: float = 0.0,
 ) -> tuple[np.ndarray, float]:
     """Back-calculation: the deficit fed to the integrator modes only.
 
@@ -232,13 +238,14 @@ def back_calculation_gain(
 
     Parameters
     ----------
-    A, B, C : array_like
-        Controller matrices (single output; ``B`` may have several columns).
+    A, B, C, D : array_like
+        Controller matrices (single output; the first column of ``B`` and
+        ``D`` is the input the default ``Tt`` is computed for).
     tracking_time : float, optional
-        ``Tt`` (s), > 0. Default: the integrator's own time constant
-        ``|ci| ||bi|| / ... `` taken as ``1 / (|ci| ||bi||)`` times the
-        controller's high-frequency gain scale, clipped to ``[1e-4, 10]`` s;
-        for a PI ``Kp + Ki/s`` this is ``Ti = Kp / Ki``.
+        ``Tt`` (s), > 0. Default ``Ti = Kp / Ki`` (a PI's integral time): ``Ki
+        = |ci bi|`` (per second) and ``Kp`` the peak gain of the rest of the
+        controller (without its integrators) over frequency, clipped to
+        ``[1e-4, 10]`` s.
     dt : float
         Sample time (s); 0 for continuous time.
 
@@ -258,12 +265,14 @@ def back_calculation_gain(
     --------
     PI ``2 + 4/s`` (``Ti = 0.5`` s): the textbook gain ``1 / Tt`` on the integrator state.
 
-    >>> g, Tt = back_calculation_gain([[0.0]], [[4.0]], [[1.0]])
+    >>> g, Tt = back_calculation_gain([[0.0]], [[4.0]], [[1.0]], [[2.0]])
     >>> g.tolist(), Tt
     ([2.0], 0.5)
     """
     A, C = _mats(A, C)
-    B = np.asarray(B, float).reshape(A.shape[0], -1)
+    n = A.shape[0]
+    B = np.asarray(B, float).reshape(n, -1)
+    d0 = float(np.asarray(D, float).reshape(-1)[0]) if np.size(D) else 0.0
     idx = integrator_modes(A, dt)
     if idx.size == 0:
         raise InputError(
@@ -275,35 +284,26 @@ def back_calculation_gain(
     W = la.inv(V)  # modal coordinates xi = W x
     Cm = (C @ V)[0]
     Bm = W @ B
-    lam_m = np.zeros(A.shape[0], dtype=complex)
-    Tt_used = tracking_time
+    if tracking_time is None:
+        rest = np.setdiff1d(np.arange(n), idx)
+        kp = _peak_gain(ev[rest], Bm[rest, 0], Cm[rest], d0, dt)
+        ki = max(float(np.max(np.abs(Cm[idx] * Bm[idx, 0]))) / (dt if dt > 0 else 1.0), 1e-300)
+        tracking_time = float(np.clip(kp / ki, 1e-4, 10.0))
+    Tt = check_positive("antiwindup.tracking_time", tracking_time)
+    lam_m = np.zeros(n, dtype=complex)
     for i in idx:
-        ci = Cm[i]
-        if abs(ci) == 0.0:
-            continue
-        if Tt_used is None:
-            # PI: u = Kp e + ci xi, xi' = bi e: Ti = Kp / (ci bi); for a general
-            # controller the proportional part is its gain at high frequency
-            bi = float(np.linalg.norm(Bm[i]))
-            kp = _high_frequency_gain(A, B, C, dt)
-            Tt_used = float(np.clip(kp / max(abs(ci) * bi, 1e-300), 1e-4, 10.0))
-        Tt_used = check_positive("antiwindup.tracking_time", Tt_used)
-        lam_m[i] = (dt if dt > 0 else 1.0) / (ci * Tt_used)
-    lam = np.real_if_close(V @ lam_m, tol=1e6)
-    return np.real(lam).astype(float), float(Tt_used if Tt_used is not None else math.nan)
+        if abs(Cm[i]) > 0.0:
+            lam_m[i] = (dt if dt > 0 else 1.0) / (Cm[i] * Tt)
+    return np.real(V @ lam_m).astype(float), float(Tt)
 
 
-def _high_frequency_gain(A: np.ndarray, B: np.ndarray, C: np.ndarray, dt: float) -> float:
-    """``|K|`` at the Nyquist frequency (discrete) or at 10x the fastest pole (continuous),
-    the first input column; the 'proportional gain' of a general controller."""
-    ev = la.eigvals(A)
-    n = A.shape[0]
-    if dt > 0:
-        s = -1.0
-    else:
-        s = 1j * 10.0 * max(1.0, float(np.max(np.abs(ev))))
-    val = C @ la.solve(s * np.eye(n) - A, B[:, :1])
-    return float(abs(val[0, 0]))
+def _peak_gain(ev: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, dt: float) -> float:
+    """Peak ``|d + sum c_i b_i / (s - ev_i)|`` over a frequency grid (modal form)."""
+    top = math.pi / dt if dt > 0 else 100.0 * max(1.0, float(np.max(np.abs(ev), initial=1.0)))
+    w = np.logspace(-3, math.log10(top), 400)
+    s = np.exp(1j * w * dt) if dt > 0 else 1j * w
+    resp = d + np.sum((c * b)[None, :] / (s[:, None] - ev[None, :]), axis=1) if ev.size else d
+    return float(np.max(np.abs(np.atleast_1d(resp))))
 
 
 def conditioning_gain(
@@ -348,9 +348,9 @@ def conditioning_gain(
     Examples
     --------
     PI ``2 + 4/s`` written ``x' = e, u = 4 x + 2 e``: saturated, the integrator
-    decays with rate ``Ki / Kp = 2``.
+    decays with rate ``Ki / Kp = 2`` (the given ``D_r = 2`` is used as it is).
 
-    >>> g, d = conditioning_gain([[0.0]], [[1.0]], [[4.0]], [[2.0]])
+    >>> g, d = conditioning_gain([[0.0]], [[1.0]], [[4.0]], [[2.0]], delta=1.0)
     >>> g.tolist(), d
     ([0.5], 2.0)
     """
@@ -441,7 +441,7 @@ def observer_gain(
     --------
     >>> g, poles = observer_gain([[0.0]], [[1.0]], [[1.0]], rho=0.25)
     >>> g.round(6).tolist(), poles.real.round(6).tolist()  # P = sqrt(Q rho), Lambda = P / rho
-    [[2.000004], [-2.000004]]
+    ([2.000001], [-2.000001])
     """
     A, C = _mats(A, C)
     n = A.shape[0]

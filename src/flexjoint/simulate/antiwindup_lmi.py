@@ -31,6 +31,7 @@ controller), which the report says.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,9 @@ __all__ = ["DECAY", "certify", "nested_lmi_gain"]
 
 #: Decay margin ``a`` of the continuous LMI (1/s) and ``1 - a dt`` contraction in discrete time.
 DECAY = 1e-3
+#: Largest scale of the initial state sought (a bounded problem; reaching it means
+#: "certified for at least this multiple", as for a stable plant, where every state is).
+BETA_MAX = 1e3
 #: Strictness margin of the matrix inequalities (relative to unit-scaled data).
 MARGIN = 1e-7
 
@@ -63,7 +67,7 @@ def _solve(A, bu, E, U, x0, L, gain=None, global_=False) -> dict[str, Any]:
     BqS = -(bu.reshape(n, 1) * S + XE)
     Y = U.reshape(1, n) @ Q if global_ else cp.Variable((1, n))
     I1 = np.eye(1)
-    cons = [Q >> MARGIN * np.eye(n), S >= MARGIN]
+    cons = [Q >> MARGIN * np.eye(n), S >= MARGIN, beta <= BETA_MAX]
     M = cp.bmat([[A @ Q + Q @ A.T + 2 * DECAY * Q, BqS + Y.T], [BqS.T + Y, -2 * S * I1]])
     cons.append((M + M.T) / 2 << -MARGIN * np.eye(n + 1))
     if not global_:
@@ -74,7 +78,9 @@ def _solve(A, bu, E, U, x0, L, gain=None, global_=False) -> dict[str, Any]:
     cons.append((Mx + Mx.T) / 2 >> 0)
     prob = cp.Problem(cp.Maximize(beta), cons)
     try:
-        prob.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():  # an inaccurate solve is re-checked below
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL)
     except cp.error.SolverError as exc:
         return {"status": f"solver error: {exc}", "beta": 0.0}
     ok = prob.status in ("optimal", "optimal_inaccurate") and beta.value is not None
@@ -148,14 +154,15 @@ def certify(
 
     Examples
     --------
-    ``x' = -x + sat(u)``-type loop: ``x' = -2 x`` linearly, ``u = -x``, ``L = 1``;
-    the plant is stable, so every state is certified (``beta`` grows without bound,
-    here capped by the solver), and the global test passes too.
+    Plant ``x1' = -x1 + sat(u)``, integrating controller ``x2' = -x1``,
+    ``u = -2 x1 + x2`` at ``L = 1``: the plant is stable, so every state is
+    certified (``beta`` reaches :data:`BETA_MAX`).
 
-    >>> r = certify(np.array([[-2.0]]), np.array([1.0]), np.zeros((1, 0)), np.array([-1.0]),
-    ...             np.array([1.0]), 1.0)
-    >>> r["status"], r["beta"] > 1.0
-    ('optimal', True)
+    >>> A = np.array([[-3.0, 1.0], [-1.0, 0.0]])
+    >>> r = certify(A, np.array([1.0, 0.0]), np.array([[0.0], [1.0]]), np.array([-2.0, 1.0]),
+    ...             np.array([1.0, 0.0]), 1.0)
+    >>> r["beta"] > 100.0, r["gain"].shape
+    (True, (1,))
     """
     A = np.asarray(A, float)
     if not stable_matrix(A):

@@ -49,7 +49,7 @@ AUTO_SCHEME = "conditioning"
 OBSERVER_RHO = 1e-4
 
 
-def controller_part(lp: LoopMatrices) -> dict[str, np.ndarray]:
+def controller_part(lp: LoopMatrices) -> dict[str, Any]:
     """The controller rows of a :class:`~flexjoint.simulate.loop.LoopMatrices`.
 
     Parameters
@@ -81,7 +81,7 @@ def controller_part(lp: LoopMatrices) -> dict[str, np.ndarray]:
     B = np.hstack([lp.Ax[n0:, :n0], lp.Bw[n0:]])
     C = lp.U[n0:].reshape(1, -1)
     D = np.concatenate([lp.U[:n0], lp.V]).reshape(1, -1)
-    return {"A": A, "B": B, "C": C, "D": D, "r_column": np.int64(n0)}
+    return {"A": A, "B": B, "C": C, "D": D, "r_column": n0}
 
 
 def nested_antiwindup(
@@ -132,8 +132,8 @@ def nested_antiwindup(
     >>> c = NestedControllers(load_parameter_set("comau_axis1"), LoopBlocks(Kt=1.0),
     ...                       control.tf([0.5, 0.5], [1.0, 0.0]), 20.0)
     >>> aw = nested_antiwindup(loop_matrices(c), "back-calculation")
-    >>> aw.scheme, aw.gain.round(6).tolist()  # PI 0.5 + 0.5/s: Ti = 1 s, gain 1/(Tt c)
-    ('back-calculation', [2.0])
+    >>> aw.scheme, round(aw.details["tracking_time"], 6)  # PI 0.5 + 0.5/s, Kp = 20 * 0.5: Tt = Ti
+    ('back-calculation', 1.0)
     """
     if scheme not in SCHEMES:
         raise InputError("antiwindup", f"must be one of {', '.join(SCHEMES)}, got {scheme!r}")
@@ -143,11 +143,11 @@ def nested_antiwindup(
     chosen = AUTO_SCHEME if scheme == "auto" else scheme
     k = controller_part(lp)
     A, B, C, D = k["A"], k["B"], k["C"], k["D"]
-    rc = int(k["r_column"])
+    rc = k["r_column"]
     where = "auto -> " if scheme == "auto" else ""
     if chosen == "back-calculation":
         gain, Tt = back_calculation_gain(
-            A, B[:, rc : rc + 1], C, tracking_time=opts.get("tracking_time"), dt=dt
+            A, B[:, rc : rc + 1], C, D[:, rc], tracking_time=opts.get("tracking_time"), dt=dt
         )
         note = f"{where}back-calculation on the integrator modes, tracking time {Tt:.4g} s"
         details: dict[str, Any] = {"tracking_time": Tt}
