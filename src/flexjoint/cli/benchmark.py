@@ -4,6 +4,7 @@ robot-axis benchmark (a thin layer over :mod:`flexjoint.robot_benchmark`).
     flexjoint benchmark CONTROLLER.json [--out DIR] [--plots] [--seed N] [--nominal-only]
     flexjoint benchmark --pid [--out DIR]
     flexjoint benchmark --hinf [--out DIR]
+    flexjoint benchmark --best [--out DIR]     (the record: designs, scores, writes the controller)
 
 Exit status: 0 when every requirement is met, 1 when one is missed (the
 summary names it), 2 on bad input (printed by the main CLI as ``error: ...``).
@@ -47,6 +48,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="design flexjoint's H-infinity loop-shaping controller for the benchmark and score it",
     )
+    src.add_argument(
+        "--best",
+        action="store_true",
+        help="design flexjoint's benchmark record (H-infinity loop shaping, own torque limit "
+        "with anti-windup), score it and the example PID in the same run, and write "
+        "benchmark.json and the scored benchmark_controller.json (default --out "
+        "flexjoint-benchmark)",
+    )
     b.add_argument("--out", type=Path, default=None, help="directory for benchmark.json")
     b.add_argument("--plots", action="store_true", help="also write SVG figures (needs --out)")
     b.add_argument("--seed", type=int, default=0, help="measurement-noise seed (default 0)")
@@ -81,7 +90,20 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
 
-    if args.hinf:
+    aw = None
+    if args.best:
+        from ..robot_benchmark.record import design_record
+
+        say("designing the benchmark record (H-infinity loop shaping + torque limit + anti-windup)")
+        rec = design_record()
+        K, aw = rec.controller, (rec.antiwindup.gain, rec.torque_limit)
+        label = (
+            f"flexjoint benchmark record (gamma {rec.design.gamma:.4g}, {rec.antiwindup.scheme} "
+            f"anti-windup, own limit {rec.torque_limit:g} N m)"
+        )
+        if args.out is None:
+            args.out = Path("flexjoint-benchmark")
+    elif args.hinf:
         from ..robot_benchmark.hinf_design import design_benchmark_controller
 
         say("designing the H-infinity loop-shaping controller (central solver, Tustin at 0.5 ms)")
@@ -91,11 +113,18 @@ def run(args: argparse.Namespace) -> int:
     elif args.pid:
         K, label = example_pid(), "example PID"
     else:
+        from ..robot_benchmark.controllers import load_antiwindup
+
         K, label = load_controller(args.controller), str(args.controller)
+        spec = load_antiwindup(args.controller, K.nstates)
+        aw = None if spec is None else (spec.gain, spec.torque_limit)
 
     groups = ("nominal",) if args.nominal_only else ("nominal", "set1", "set2")
-    r = run_benchmark(K, seed=args.seed, groups=groups, progress=say, keep_runs=args.plots)
+    kw = {} if aw is None else {"antiwindup": aw[0], "torque_limit": aw[1]}
+    r = run_benchmark(K, seed=args.seed, groups=groups, progress=say, keep_runs=args.plots, **kw)
     print(f"controller: {label} ({K.nstates} states)")
+    if aw is not None:
+        print(f"anti-windup gain on the states, own torque limit {aw[1]:g} N m")
     for name, g in r.groups.items():
         k = f"{g.K:.2f}" if g.K is not None else "none (requirement missed)"
         print(f"{name:8s} K = {k}; {_fmt(g.measures)}")
@@ -109,11 +138,28 @@ def run(args: argparse.Namespace) -> int:
         print(f"total = 0.6 K_nom + 1.0 K_set1 + 0.3 K_set2 = {r.total:.2f}")
     n_runs = len(r.stability_checks) + sum(len(g.models) for g in r.groups.values())
     print(f"{n_runs} closed-loop runs in {r.seconds:.1f} s")
+    extra: dict[str, Any] = {}
+    if args.best:
+        say("scoring the example PID in the same run (the yardstick)")
+        pid = run_benchmark(example_pid(), seed=args.seed, groups=groups, progress=say)
+        ratio = r.total / pid.total if r.total is not None and pid.total else None
+        print(f"example PID total = {pid.total:.2f}" if pid.total else "example PID: no total")
+        if ratio is not None:
+            print(f"record / example PID = {ratio:.4f} (goal <= 0.70)")
+        extra = {"example_pid_total": pid.total, "ratio_to_example_pid": ratio}
     if args.out is not None:
         out = Path(args.out)
-        summary = {"controller": label, "seed": args.seed, **r.to_dict()}
+        summary = {"controller": label, "seed": args.seed, **extra, **r.to_dict()}
         atomic_write_json(out / "benchmark.json", summary)
         written = ["benchmark.json"]
+        if args.best:
+            from ..robot_benchmark.record import record_controller_dict
+
+            score = {"total": r.total, "seed": args.seed, **extra}
+            atomic_write_json(
+                out / "benchmark_controller.json", record_controller_dict(rec, score=score)
+            )
+            written.append("benchmark_controller.json")
         if args.plots:
             from ..plots._common import save_figure
             from ..plots.benchmark import benchmark_plot

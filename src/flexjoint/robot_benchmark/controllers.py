@@ -14,7 +14,13 @@ gain for its states (:mod:`flexjoint.simulate.antiwindup`; the state update
 becomes ``x[k+1] = A x + B e + gain (u_applied - u)``, ``u_applied`` the torque
 after the +-20 N m saturation)::
 
-    {"dt": 0.0005, "ss": {...}, "antiwindup": {"gain": [...], "scheme": "...", "note": "..."}}
+    {"dt": 0.0005, "ss": {...},
+     "antiwindup": {"gain": [...], "torque_limit": 20.0, "scheme": "...", "note": "..."}}
+
+``torque_limit`` (optional, at most and by default the benchmark's 20 N m) is
+the controller's own clip of its command: a controller may limit its torque
+below the plant's saturation (the two in series are one saturation at the
+smaller limit); the state is updated with the clipped torque.
  The ``zpk`` gain is the leading coefficient
 (``k prod(z - zi) / prod(z - pi)``). A top-level ``"controller"`` object holding
 one of these is accepted too.
@@ -24,16 +30,19 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import control
 import numpy as np
 
-from ..errors import InputError, check_finite
+from ..errors import InputError, check_finite, check_range
+from .model import TORQUE_LIMIT
 from .scenario import SAMPLE_TIME
 
 __all__ = [
+    "AntiWindupSpec",
     "antiwindup_from_dict",
     "controller_from_dict",
     "example_pid",
@@ -262,8 +271,27 @@ def load_controller(path: str | Path, *, ts: float = SAMPLE_TIME) -> control.Sta
     return controller_from_dict(data, ts=ts)
 
 
-def antiwindup_from_dict(data: Any, nstates: int) -> np.ndarray | None:
-    """The optional anti-windup gain of a controller JSON structure (module docstring).
+@dataclass(frozen=True)
+class AntiWindupSpec:
+    """The anti-windup part of a controller file: ``gain`` (one entry per
+    state), the controller's own output limit ``torque_limit`` (N m, at most
+    the benchmark's 20: the command is clipped there and the state updated
+    with the clipped torque), the ``scheme`` name and a ``note``.
+
+    Examples
+    --------
+    >>> AntiWindupSpec(np.array([0.5]), 20.0).torque_limit
+    20.0
+    """
+
+    gain: np.ndarray
+    torque_limit: float = TORQUE_LIMIT
+    scheme: str = ""
+    note: str = ""
+
+
+def antiwindup_from_dict(data: Any, nstates: int) -> AntiWindupSpec | None:
+    """The optional anti-windup part of a controller JSON structure (module docstring).
 
     Parameters
     ----------
@@ -274,19 +302,22 @@ def antiwindup_from_dict(data: Any, nstates: int) -> np.ndarray | None:
 
     Returns
     -------
-    numpy.ndarray or None
-        The gain, or None when the structure has no ``antiwindup`` object.
+    AntiWindupSpec or None
+        None when the structure has no ``antiwindup`` object.
 
     Raises
     ------
     InputError
         ``controller.antiwindup.gain``: missing, not ``nstates`` finite numbers,
-        or given with a ``zpk``/``tf`` controller (whose states are not defined).
+        or given with a ``zpk``/``tf`` controller (whose states are not defined);
+        ``controller.antiwindup.torque_limit`` outside ``(0, 20]``.
 
     Examples
     --------
-    >>> antiwindup_from_dict({"dt": 0.0005, "ss": {}, "antiwindup": {"gain": [0.5]}}, 1).tolist()
-    [0.5]
+    >>> aw = {"gain": [0.5], "torque_limit": 8.0}
+    >>> spec = antiwindup_from_dict({"dt": 0.0005, "ss": {}, "antiwindup": aw}, 1)
+    >>> spec.gain.tolist(), spec.torque_limit
+    ([0.5], 8.0)
     >>> antiwindup_from_dict({"dt": 0.0005, "tf": {}}, 1) is None
     True
     """
@@ -302,11 +333,18 @@ def antiwindup_from_dict(data: Any, nstates: int) -> np.ndarray | None:
     if not isinstance(aw, dict) or "gain" not in aw:
         raise InputError("controller.antiwindup.gain", "missing: one number per state")
     g = _matrix("controller.antiwindup.gain", [aw["gain"]] if nstates else [[]], (1, nstates))
-    return g[0]
+    limit = check_range(
+        "controller.antiwindup.torque_limit",
+        aw.get("torque_limit", TORQUE_LIMIT),
+        0.0,
+        TORQUE_LIMIT,
+        lo_open=True,
+    )
+    return AntiWindupSpec(g[0], limit, str(aw.get("scheme", "")), str(aw.get("note", "")))
 
 
-def load_antiwindup(path: str | Path, nstates: int) -> np.ndarray | None:
-    """The anti-windup gain of a controller JSON file, or None (:func:`antiwindup_from_dict`).
+def load_antiwindup(path: str | Path, nstates: int) -> AntiWindupSpec | None:
+    """The anti-windup part of a controller JSON file, or None (:func:`antiwindup_from_dict`).
 
     Parameters
     ----------
@@ -317,7 +355,7 @@ def load_antiwindup(path: str | Path, nstates: int) -> np.ndarray | None:
 
     Returns
     -------
-    numpy.ndarray or None
+    AntiWindupSpec or None
 
     Examples
     --------
@@ -326,8 +364,8 @@ def load_antiwindup(path: str | Path, nstates: int) -> np.ndarray | None:
     >>> with tempfile.TemporaryDirectory() as d:
     ...     f = pathlib.Path(d) / "k.json"
     ...     _ = f.write_text(json.dumps({"dt": 0.0005, "ss": ss, "antiwindup": {"gain": [2.0]}}))
-    ...     g = load_antiwindup(f, 1)
-    >>> g.tolist()
-    [2.0]
+    ...     spec = load_antiwindup(f, 1)
+    >>> spec.gain.tolist(), spec.torque_limit
+    ([2.0], 20.0)
     """
     return antiwindup_from_dict(json.loads(Path(path).read_text(encoding="utf-8")), nstates)

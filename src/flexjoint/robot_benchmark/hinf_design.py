@@ -88,10 +88,15 @@ DEFAULTS: dict[str, float] = {
 PID_GAINS = {"KP": 12.0, "KI": 30.0, "KD": 1.2, "tau": -SAMPLE_TIME / np.log(0.5)}
 
 
-def shaping_weight(gain: float = 1.0, integrator_pole: float = 1e-3) -> control.StateSpace:
+def shaping_weight(
+    gain: float = 1.0,
+    integrator_pole: float = 1e-3,
+    pid_scale: tuple[float, float, float] = (1.0, 1.0, 1.0),
+) -> control.StateSpace:
     """The loop-shaping weight ``W1 = c (KP + KI/(s + eps) + KD s/(tau s + 1))``.
 
-    The continuous twin of the example PID (:data:`PID_GAINS`).
+    The continuous twin of the example PID (:data:`PID_GAINS`), each of
+    ``KP, KI, KD`` optionally scaled by ``pid_scale``.
 
     Parameters
     ----------
@@ -100,6 +105,8 @@ def shaping_weight(gain: float = 1.0, integrator_pole: float = 1e-3) -> control.
     integrator_pole : float
         ``eps`` [rad/s], > 0: the integrator moved slightly into the left
         half plane so that the shaped plant has no pole on the axis.
+    pid_scale : tuple of float
+        Factors (> 0) on ``KP``, ``KI``, ``KD`` (default: the example PID's shape).
 
     Returns
     -------
@@ -114,11 +121,14 @@ def shaping_weight(gain: float = 1.0, integrator_pole: float = 1e-3) -> control.
     """
     c = check_positive("gain", gain)
     eps = check_positive("integrator_pole", integrator_pole)
+    if len(pid_scale) != 3:
+        raise InputError("pid_scale", f"must be 3 factors (KP, KI, KD), got {len(pid_scale)}")
+    fp, fi, fd = (check_positive(f"pid_scale[{i}]", v) for i, v in enumerate(pid_scale))
     g = PID_GAINS
     W = (
-        control.tf([g["KP"]], [1.0])
-        + control.tf([g["KI"]], [1.0, eps])
-        + control.tf([g["KD"], 0.0], [g["tau"], 1.0])
+        control.tf([fp * g["KP"]], [1.0])
+        + control.tf([fi * g["KI"]], [1.0, eps])
+        + control.tf([fd * g["KD"], 0.0], [g["tau"], 1.0])
     )
     return control.ss(c * W)
 
@@ -194,6 +204,7 @@ def design_benchmark_controller(
     integrator_pole: float = DEFAULTS["integrator_pole"],
     relax: float = DEFAULTS["relax"],
     method: str = "tustin",
+    pid_scale: tuple[float, float, float] = (1.0, 1.0, 1.0),
 ) -> BenchmarkDesign:
     """Design the benchmark controller (method: module docstring).
 
@@ -215,6 +226,8 @@ def design_benchmark_controller(
         :func:`hinfsyn`.
     method : {"tustin", "zoh"}
         Discretisation at ``Ts = 0.5 ms``.
+    pid_scale : tuple of float
+        Factors on the shaping weight's ``KP``, ``KI``, ``KD`` (:func:`shaping_weight`).
 
     Returns
     -------
@@ -242,7 +255,7 @@ def design_benchmark_controller(
         raise InputError("pade_order", f"must be an integer in [1, 4], got {pade_order!r}")
     if method not in ("tustin", "zoh"):
         raise InputError("method", f"must be 'tustin' or 'zoh', got {method!r}")
-    W1 = shaping_weight(gain, integrator_pole)
+    W1 = shaping_weight(gain, integrator_pole, tuple(pid_scale))
     p = load_parameter_set("benchmark_nominal")
     pd = p.replace(d1=p.d1 * damping_factor, d2=p.d2 * damping_factor, d3=p.d3 * damping_factor)
     G = fourmass_linear(pd, k1=p.k1 * k1_factor)[0, 0]
@@ -273,6 +286,7 @@ def design_benchmark_controller(
             "integrator_pole": float(integrator_pole),
             "relax": float(relax),
             "discretisation": method,
+            "pid_scale": [float(v) for v in pid_scale],
         },
         design_time_s=time.perf_counter() - t0,
         nyquist_ratio=float(nyquist_ratio(K_ct, 1.0 / SAMPLE_TIME)),

@@ -45,10 +45,11 @@ from typing import Any
 import control
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, check_range
 from ._threads import set_blas_threads, single_blas_thread
 from .model import (
     MULTIPLIER_NAMES,
+    TORQUE_LIMIT,
     BenchmarkModel,
     SimResult,
     model_from_multipliers,
@@ -359,10 +360,10 @@ def _score_one(job: tuple) -> tuple[dict[str, float] | None, dict, SimResult | N
     model, tolerance or None for a stability check, seed, keep_run)``. Returns
     the measures (None for a stability check), the stability dict and the run
     if kept."""
-    (A, B, C, D, dt, aw), model, tol, seed, keep = job
+    (A, B, C, D, dt, aw, limit), model, tol, seed, keep = job
     controller = control.ss(A, B, C, D, dt)
     sc = _scenario(seed)
-    r = simulate(controller, model, sc, antiwindup=aw)
+    r = simulate(controller, model, sc, antiwindup=aw, torque_limit=limit)
     st = stability(controller, model, r)
     m = None if tol is None else measures(r.t, r.z, r.u, r.rms_adjust, tolerance=tol, ts=sc.ts)
     return m, st, (r if keep else None)
@@ -383,6 +384,7 @@ def run_benchmark(
     keep_runs: bool = False,
     workers: int | None = None,
     antiwindup: np.ndarray | None = None,
+    torque_limit: float = TORQUE_LIMIT,
 ) -> BenchmarkResult:
     """Score ``controller`` on the benchmark: nominal model, stability checks
     (nominal with loop gain x 2.5 and with delay x 4), model sets 1 and 2.
@@ -411,6 +413,11 @@ def run_benchmark(
     antiwindup : numpy.ndarray, optional
         Anti-windup gain of the controller's states while the torque is
         saturated (:func:`.simulate.simulate`); None: none.
+    torque_limit : float
+        The controller's own limit on its output [N m], in ``(0, 20]``: a
+        controller that clips its command below the benchmark's +-20 N m
+        saturation (the two in series are one saturation at the smaller
+        limit); default the benchmark's 20.
 
     Returns
     -------
@@ -458,7 +465,9 @@ def run_benchmark(
     _scenario(seed)  # built here, before the workers fork
     mats = tuple(np.asarray(v, dtype=float) for v in (controller.A, controller.B,
                                                         controller.C, controller.D))  # fmt: skip
-    ctrl = (*mats, controller.dt, None if antiwindup is None else np.asarray(antiwindup, float))
+    limit = check_range("torque_limit", torque_limit, 0.0, TORQUE_LIMIT, lo_open=True)
+    aw = None if antiwindup is None else np.asarray(antiwindup, float)
+    ctrl = (*mats, controller.dt, aw, limit)
     # the runs in the serial order: stability checks, then the groups' models
     jobs: list[tuple[str, str | None, BenchmarkModel]] = []
     if "nominal" in groups:

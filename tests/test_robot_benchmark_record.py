@@ -1,0 +1,88 @@
+"""Tests of flexjoint.robot_benchmark.record: the benchmark record's design, its
+controller file, and an independent re-simulation of the written file."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from flexjoint.errors import InputError
+from flexjoint.robot_benchmark.controllers import antiwindup_from_dict, controller_from_dict
+from flexjoint.robot_benchmark.record import RECORD, design_record, record_controller_dict
+from flexjoint.robot_benchmark.scenario import make_scenario
+from flexjoint.robot_benchmark.simulate import nominal_model, simulate
+from flexjoint.simulate.antiwindup import stable_matrix
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import benchmark_record_check as indep  # noqa: E402  (numpy/scipy only, no flexjoint)
+
+# solve_ivp (RK45, rtol 1e-9) on the smooth equations vs the exact piecewise-linear
+# stepping: the tool position agrees to ~1e-6 mm; 1e-4 of its peak leaves room for
+# a breakpoint crossing located slightly differently
+Z_ATOL_REL = 1e-4
+U_ATOL = 1e-3  # N m, the same reason (the torque follows the measured angle)
+
+
+@pytest.fixture(scope="module")
+def record():
+    return design_record()
+
+
+def test_record_design_is_stable_with_its_antiwindup(record):
+    K = record.controller
+    assert K.dt == 0.0005 and record.torque_limit == RECORD["torque_limit"]
+    # saturated, the controller runs as A - L C: it must be stable (conditioning's condition)
+    A = np.asarray(K.A) - np.outer(record.antiwindup.gain, np.asarray(K.C)[0])
+    assert stable_matrix(A, dt=float(K.dt))
+
+
+def test_record_file_round_trips(record, tmp_path):
+    data = record_controller_dict(record, score={"total": 1.0})
+    path = tmp_path / "benchmark_controller.json"
+    path.write_text(json.dumps(data))
+    back = json.loads(path.read_text())
+    K = controller_from_dict(back)
+    spec = antiwindup_from_dict(back, K.nstates)
+    assert_allclose(np.asarray(K.A), np.asarray(record.controller.A), rtol=0, atol=0)
+    assert_allclose(spec.gain, record.antiwindup.gain, rtol=0, atol=0)
+    assert spec.torque_limit == record.torque_limit
+    assert back["provenance"]["score"] == {"total": 1.0}
+
+
+def test_record_rejects_unknown_or_bad_settings():
+    with pytest.raises(InputError, match="^record.bogus: unknown"):
+        design_record(bogus=1.0)
+    with pytest.raises(InputError, match="^record.antiwindup: must be one of"):
+        design_record(antiwindup="magic")
+
+
+@pytest.mark.slow
+def test_written_record_resimulated_independently_matches_the_scorer(record, tmp_path):
+    # independent reference: benchmarks/benchmark_record_check.py reads the written file
+    # with json and integrates the published four-mass equations with solve_ivp
+    path = tmp_path / "benchmark_controller.json"
+    path.write_text(json.dumps(record_controller_dict(record)))
+    until = 10.5  # the first two windows: the 5 N m tool pulse, the motor pulse and step
+    ref = indep.simulate(indep.load(path), until=until)
+    sc = make_scenario(None, duration=until)  # noise off in both
+    mine = simulate(
+        record.controller,
+        nominal_model(),
+        sc,
+        torque_limit=record.torque_limit,
+        antiwindup=record.antiwindup.gain,
+    )
+    # the torque limit is active in this stretch, so the anti-windup term acts
+    assert np.max(np.abs(mine.u)) == pytest.approx(record.torque_limit, rel=0, abs=1e-12)
+    assert np.mean(np.abs(mine.u) >= record.torque_limit - 1e-9) > 0.001
+    zmax = float(np.max(np.abs(ref["z"])))
+    assert_allclose(mine.z, ref["z"], rtol=0, atol=Z_ATOL_REL * zmax)
+    assert_allclose(mine.u, ref["u"], rtol=0, atol=U_ATOL)
+    m = indep.measures(ref)
+    print(f"independent: {m}")
+    assert m["e1"] > 0 and m["Ts1"] < 3.0 and m["Ts2"] < 3.0  # requirement: Ts < 3 s nominal
