@@ -91,6 +91,20 @@ def test_simulate_saturated_step_misses_overshoot_exit_1(tmp_path, controller_js
     assert rec["run"]["requirements"]["link_overshoot"]["passed"] is False
 
 
+def test_simulate_antiwindup_flag_meets_what_the_plain_run_misses(
+    tmp_path, controller_json, capsys
+):
+    argv = ["simulate", "--controller", str(controller_json), "--no-figures", "-q"]
+    assert main([*argv, "--out", str(tmp_path / "none")]) == 1  # link overshoot 1.06 % > 1 %
+    assert main([*argv, "--out", str(tmp_path / "aw"), "--antiwindup", "auto"]) == 0
+    text = capsys.readouterr().out
+    assert "anti-windup: auto -> conditioning" in text
+    rec, _ = _read(tmp_path / "aw")
+    assert rec["settings"]["antiwindup"] == "auto"
+    assert rec["metrics"]["antiwindup"]["scheme"] == "conditioning"
+    assert rec["metrics"]["link"]["overshoot"] < 0.01
+
+
 def test_simulate_config_table_and_flags_override(tmp_path, controller_json):
     cfg = tmp_path / "c.toml"
     sim = '\n[simulation]\nmode = "discrete"\nfs = 4000\namplitude = 0.02\nduration = 0.3\n'
@@ -165,6 +179,20 @@ def test_simulate_reads_controller_json_of_flexjoint_design(tmp_path, designed, 
     assert rec["name"] == "comau_axis1_ch4"
     assert rec["metrics"]["max_abs_torque"] <= 25.0
     assert rc == (1 if "MISSED" in text else 0)
+
+
+@pytest.mark.slow
+def test_default_design_meets_overshoot_with_antiwindup_only(tmp_path, designed, capsys):
+    # issue 11: the default design's unit step under +-25 N m overshoots 1.6 % without
+    # anti-windup (requirement 1 %); with it, motor and link meet the 1 %
+    argv = ["simulate", "--controller", str(designed), "--no-figures", "-q"]
+    assert main([*argv, "--out", str(tmp_path / "none")]) == 1
+    assert "MISSED (motor_overshoot" in capsys.readouterr().out
+    assert main([*argv, "--out", str(tmp_path / "aw"), "--antiwindup", "auto"]) == 0
+    rec = _read(tmp_path / "aw")[0]
+    assert rec["metrics"]["motor"]["overshoot"] < 0.01
+    assert rec["metrics"]["link"]["overshoot"] < 0.01
+    assert rec["metrics"]["max_abs_torque"] == 25.0  # the limit is active
 
 
 @pytest.mark.slow

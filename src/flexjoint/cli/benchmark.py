@@ -53,8 +53,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="design flexjoint's benchmark record (H-infinity loop shaping, own torque limit "
         "with anti-windup), score it and the example PID in the same run, and write "
-        "benchmark.json and the scored benchmark_controller.json (default --out "
-        "flexjoint-benchmark)",
+        "benchmark.json, the scored benchmark_controller.json and its C header "
+        "benchmark_controller.h (default --out flexjoint-benchmark)",
     )
     b.add_argument("--out", type=Path, default=None, help="directory for benchmark.json")
     b.add_argument("--plots", action="store_true", help="also write SVG figures (needs --out)")
@@ -156,10 +156,16 @@ def run(args: argparse.Namespace) -> int:
             from ..robot_benchmark.record import record_controller_dict
 
             score = {"total": r.total, "seed": args.seed, **extra}
+            from ..discrete.cheader_aw import export_antiwindup_header
+
             atomic_write_json(
                 out / "benchmark_controller.json", record_controller_dict(rec, score=score)
             )
-            written.append("benchmark_controller.json")
+            meta = {"controller": label, "total": r.total, "seed": args.seed}
+            export_antiwindup_header(
+                K, aw[0], aw[1], meta, out / "benchmark_controller.h", name="fj_benchmark"
+            )
+            written += ["benchmark_controller.json", "benchmark_controller.h"]
         if args.plots:
             from ..plots._common import save_figure
             from ..plots.benchmark import benchmark_plot

@@ -73,7 +73,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--antiwindup",
         choices=("none", "back-calculation", "conditioning", "observer", "lmi", "auto"),
         help="anti-windup of the controllers under the torque limit (default none; auto: the "
-        "recommended scheme for the controllers, docs/simulation.md#anti-windup)",
+        "recommended scheme for the controllers, docs/method.md#anti-windup)",
     )
     s.add_argument("--no-figures", action="store_true", help="skip the figure")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress messages")

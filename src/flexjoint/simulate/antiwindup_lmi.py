@@ -48,11 +48,14 @@ DECAY = 1e-3
 #: Largest scale of the initial state sought (a bounded problem; reaching it means
 #: "certified for at least this multiple", as for a stable plant, where every state is).
 BETA_MAX = 1e3
+#: Clarabel stopping tolerances of the second attempt (its defaults are 1e-8): the
+#: certificate is re-checked with numpy whatever the solver reports.
+RELAXED: dict[str, float] = {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-7}
 #: Strictness margin of the matrix inequalities (relative to unit-scaled data).
 MARGIN = 1e-7
 
 
-def _solve(A, bu, E, U, x0, L, gain=None, global_=False) -> dict[str, Any]:
+def _solve(A, bu, E, U, x0, L, gain=None, global_=False, beta_fixed=None) -> dict[str, Any]:
     import cvxpy as cp
 
     n, nc = A.shape[0], E.shape[1]
@@ -76,13 +79,20 @@ def _solve(A, bu, E, U, x0, L, gain=None, global_=False) -> dict[str, Any]:
         cons.append((Mr + Mr.T) / 2 >> 0)
     Mx = cp.bmat([[I1, beta * x0.reshape(1, n)], [beta * x0.reshape(n, 1), Q]])
     cons.append((Mx + Mx.T) / 2 >> 0)
+    if beta_fixed is not None:
+        cons.append(beta == beta_fixed)
     prob = cp.Problem(cp.Maximize(beta), cons)
-    try:
-        with warnings.catch_warnings():  # an inaccurate solve is re-checked below
-            warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError as exc:
-        return {"status": f"solver error: {exc}", "beta": 0.0}
+    status = ""
+    for settings in ({}, RELAXED):  # Clarabel's defaults, then looser stopping tolerances
+        try:
+            with warnings.catch_warnings():  # an inaccurate solve is re-checked below
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=cp.CLARABEL, **settings)
+            break
+        except cp.error.SolverError as exc:
+            status = f"solver error: {str(exc).split('.')[0]}"
+    else:
+        return {"status": status, "beta": 0.0}
     ok = prob.status in ("optimal", "optimal_inaccurate") and beta.value is not None
     out: dict[str, Any] = {"status": prob.status, "beta": 0.0}
     if not ok:
@@ -109,6 +119,37 @@ def _solve(A, bu, E, U, x0, L, gain=None, global_=False) -> dict[str, Any]:
     if gain is None:
         out["gain"] = lam
     return out
+
+
+def _bisect(args: tuple, why: str, steps: int = 3) -> dict[str, Any]:
+    """Largest feasible fixed ``beta`` (1 first, then doubling or halving, then
+    ``steps`` bisections) when the maximisation itself failed."""
+    best: dict[str, Any] = {"status": why, "beta": 0.0}
+    lo, hi, b = 0.0, math.inf, 1.0
+    for _ in range(24):
+        r = _solve(*args, beta_fixed=b)
+        if "P" in r:
+            best, lo = {**r, "status": f"{r['status']} (bisection after: {why})"}, b
+        else:
+            hi = b
+        if math.isinf(hi):
+            if b >= BETA_MAX:
+                break
+            b = min(2.0 * b, BETA_MAX)
+        elif lo == 0.0:
+            if b < 1.0 / 64:
+                break
+            b /= 2.0
+        else:
+            break
+    for _ in range(steps if lo > 0 and math.isfinite(hi) else 0):
+        b = 0.5 * (lo + hi)
+        r = _solve(*args, beta_fixed=b)
+        if "P" in r:
+            best, lo = {**r, "status": f"{r['status']} (bisection after: {why})"}, b
+        else:
+            hi = b
+    return best
 
 
 def _scaling(A: np.ndarray) -> np.ndarray:
@@ -173,7 +214,10 @@ def certify(
     but = bu / t
     Et = E / t[:, None]
     Ut = U * t
-    res = _solve(At, but, Et, Ut, x0 / t, float(limit), gain)
+    args = (At, but, Et, Ut, x0 / t, float(limit), gain)
+    res = _solve(*args)
+    if "P" not in res:  # the maximisation failed numerically: bisect on feasibility problems
+        res = _bisect(args, res["status"])
     if "P" in res:
         res["P"] = res["P"] / t[:, None] / t[None, :]
     return res

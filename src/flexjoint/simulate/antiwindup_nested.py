@@ -19,7 +19,7 @@ controller:
   for the step amplitude simulated (regional) or globally;
 * ``"auto"``: :data:`AUTO_SCHEME`, conditioning, the scheme that meets the
   chapter-4 overshoot requirement on the default design under the +-25 N m
-  limit with the fastest response (docs/simulation.md#anti-windup); when the
+  limit with the fastest response (docs/method.md#anti-windup); when the
   controller's reference channel is not minimum phase (no conditioned
   controller is stable), the observer form.
 """
