@@ -3,6 +3,8 @@
     flexjoint export CONTROLLER.json --fs HZ --format json|c
         [--loop velocity|position|both] [--method tustin|zoh] [--prewarp RAD_S]
         [--allow-fast-poles] [--out DIR]
+    flexjoint export CONTROLLER.json --fs HZ --format c --loop velocity
+        --antiwindup auto|conditioning|observer|back-calculation [--torque-limit NM]
     flexjoint export SCHEDULE.json --fs HZ --format json|c [--points N] [...]
 
 The input's ``format`` decides: a ``schedule.json`` (``flexjoint schedule``) is
@@ -81,6 +83,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         metavar="N",
         help="schedule.json only: rows of the scheduling table (default 17)",
     )
+    e.add_argument(
+        "--antiwindup",
+        choices=("auto", "conditioning", "observer", "back-calculation"),
+        help="C header of the velocity controller in state space with anti-windup, clipping "
+        "its output at --torque-limit / Kt itself (flexjoint_velocity_aw.h; needs --format c "
+        "--loop velocity; docs/controller-file.md#c-header-anti-windup)",
+    )
+    e.add_argument(
+        "--torque-limit", type=float, default=25.0, metavar="NM", help="with --antiwindup (N m)"
+    )
     e.add_argument("--out", type=Path, default=Path("flexjoint-export"), help="output directory")
     e.set_defaults(func=run)
     return e
@@ -103,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         return _run_schedule(args)
     if args.points is not None:
         raise InputError("--points", "only applies to a schedule.json")
+    if args.antiwindup is not None:
+        return _run_antiwindup(args)
     loops = LOOPS if args.loop == "both" else (args.loop,)
     results = export_controller(
         args.controller,
@@ -122,6 +136,30 @@ def run(args: argparse.Namespace) -> int:
             f"max |Kd - K|/|K| = {c.max_rel_diff:.3g} at {c.omega_at_max:.4g} rad/s "
             f"(up to {c.max_fraction:g} x Nyquist); wrote {r.path}"
         )
+    sys.stdout.flush()
+    return 0
+
+
+def _run_antiwindup(args: argparse.Namespace) -> int:
+    """``--antiwindup``: the velocity controller's state-space header."""
+    from ..errors import InputError
+    from ..simulate.antiwindup_export import export_velocity_antiwindup
+
+    if args.format != "c" or args.loop != "velocity":
+        raise InputError("--antiwindup", "needs --format c --loop velocity (the torque loop)")
+    r = export_velocity_antiwindup(
+        args.controller,
+        args.fs,
+        scheme=args.antiwindup,
+        torque_limit=args.torque_limit,
+        method=args.method,
+        prewarp=args.prewarp,
+        out=args.out,
+    )
+    print(
+        f"velocity  controller: {r.controller.nstates} states at {args.fs:g} Hz ({args.method}), "
+        f"{r.antiwindup.note}, clips u_c at {r.limit:.6g}; wrote {r.path}"
+    )
     sys.stdout.flush()
     return 0
 

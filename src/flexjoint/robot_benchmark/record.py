@@ -43,7 +43,9 @@ __all__ = ["RECORD", "RecordDesign", "design_record", "record_controller_dict"]
 #: The record's design constants (module docstring).
 RECORD: dict[str, Any] = {
     "gain": DEFAULTS["gain"],  # the shaping weight's scale c
-    "ki_scale": 6.15,  # KI of the PID shape x 6.15
+    "kp_scale": 1.0,  # KP of the PID shape x this
+    "ki_scale": 6.15,  # KI of the PID shape x this
+    "kd_scale": 1.0,  # KD of the PID shape x this
     "k1_factor": DEFAULTS["k1_factor"],
     "damping_factor": DEFAULTS["damping_factor"],
     "torque_limit": 8.0,  # N m, the controller's own clip (<= 20)
@@ -81,8 +83,8 @@ def design_record(**overrides: Any) -> RecordDesign:
     Parameters
     ----------
     **overrides
-        Replace entries of :data:`RECORD` (``gain``, ``ki_scale``,
-        ``k1_factor``, ``damping_factor``, ``torque_limit`` in ``(0, 20]``,
+        Replace entries of :data:`RECORD` (``gain``, ``kp_scale``, ``ki_scale``,
+        ``kd_scale``, ``k1_factor``, ``damping_factor``, ``torque_limit`` in ``(0, 20]``,
         ``antiwindup`` one of ``conditioning``, ``observer``, ``none``).
 
     Returns
@@ -119,7 +121,7 @@ def design_record(**overrides: Any) -> RecordDesign:
         gain=p["gain"],
         k1_factor=p["k1_factor"],
         damping_factor=p["damping_factor"],
-        pid_scale=(1.0, float(p["ki_scale"]), 1.0),
+        pid_scale=(float(p["kp_scale"]), float(p["ki_scale"]), float(p["kd_scale"])),
     )
     K = d.controller
     A, B, C, D = K.A, K.B, K.C, K.D
