@@ -71,3 +71,25 @@ def test_hinf_option_designs_and_scores_nominal(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "nominal  K = " in out
     assert (tmp_path / "benchmark.json").is_file()
+
+
+@pytest.mark.slow
+def test_best_writes_a_controller_that_rescores_identically(tmp_path, capsys):
+    from flexjoint.cli import main
+
+    out = tmp_path / "best"
+    rc = main(["benchmark", "--best", "--nominal-only", "-q", "--out", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "example PID total" in text or "example PID: no total" in text
+    assert {p.name for p in out.iterdir()} == {
+        "benchmark.json", "benchmark_controller.json", "benchmark_controller.h"
+    }  # fmt: skip
+    first = json.loads((out / "benchmark.json").read_text())
+    # re-score the written file: the same controller, anti-windup gain and own limit
+    again = tmp_path / "again"
+    ctrl = str(out / "benchmark_controller.json")
+    assert main(["benchmark", ctrl, "--nominal-only", "-q", "--out", str(again)]) == 0
+    second = json.loads((again / "benchmark.json").read_text())
+    assert second["groups"]["nominal"]["K"] == first["groups"]["nominal"]["K"]
+    assert "own torque limit" in capsys.readouterr().out
