@@ -49,6 +49,7 @@ from typing import Any
 import control
 import numpy as np
 import scipy.linalg as la
+from scipy.optimize import brentq
 
 from ..errors import InputError, check_positive
 
@@ -242,10 +243,10 @@ def back_calculation_gain(
         Controller matrices (single output; the first column of ``B`` and
         ``D`` is the input the default ``Tt`` is computed for).
     tracking_time : float, optional
-        ``Tt`` (s), > 0. Default ``Ti = Kp / Ki`` (a PI's integral time): ``Ki
-        = |ci bi|`` (per second) and ``Kp`` the peak gain of the rest of the
-        controller (without its integrators) over frequency, clipped to
-        ``[1e-4, 10]`` s.
+        ``Tt`` (s), > 0. Default ``1 / w_i``: ``w_i`` the lowest frequency
+        where the integral part ``Ki / w`` (``Ki = |ci bi|`` per second) falls
+        to the gain of the rest of the controller, clipped to ``[1e-4, 10]``
+        s; for a PI this is ``Ti = Kp / Ki``.
     dt : float
         Sample time (s); 0 for continuous time.
 
@@ -286,9 +287,8 @@ def back_calculation_gain(
     Bm = W @ B
     if tracking_time is None:
         rest = np.setdiff1d(np.arange(n), idx)
-        kp = _peak_gain(ev[rest], Bm[rest, 0], Cm[rest], d0, dt)
         ki = max(float(np.max(np.abs(Cm[idx] * Bm[idx, 0]))) / (dt if dt > 0 else 1.0), 1e-300)
-        tracking_time = float(np.clip(kp / ki, 1e-4, 10.0))
+        tracking_time = _integral_corner_time(ev[rest], Bm[rest, 0], Cm[rest], d0, ki, dt)
     Tt = check_positive("antiwindup.tracking_time", tracking_time)
     lam_m = np.zeros(n, dtype=complex)
     for i in idx:
@@ -297,13 +297,32 @@ def back_calculation_gain(
     return np.real(V @ lam_m).astype(float), float(Tt)
 
 
-def _peak_gain(ev: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, dt: float) -> float:
-    """Peak ``|d + sum c_i b_i / (s - ev_i)|`` over a frequency grid (modal form)."""
+def _integral_corner_time(
+    ev: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, ki: float, dt: float
+) -> float:
+    """``1 / w_i``, ``w_i`` the lowest frequency where the integral part ``ki / w`` falls
+    to the gain of the rest ``|d + sum c_i b_i / (s - ev_i)|`` (a PI: ``Ki / Kp``),
+    clipped to ``[1e-4, 10]`` s."""
     top = math.pi / dt if dt > 0 else 100.0 * max(1.0, float(np.max(np.abs(ev), initial=1.0)))
-    w = np.logspace(-3, math.log10(top), 400)
-    s = np.exp(1j * w * dt) if dt > 0 else 1j * w
-    resp = d + np.sum((c * b)[None, :] / (s[:, None] - ev[None, :]), axis=1) if ev.size else d
-    return float(np.max(np.abs(np.atleast_1d(resp))))
+
+    def gap(lw: Any) -> Any:  # log(ki / w) - log|rest(j w)|, decreasing through the corner
+        w = np.exp(np.atleast_1d(lw))
+        s = np.exp(1j * w * dt) if dt > 0 else 1j * w
+        rest = d + (np.sum((c * b)[None, :] / (s[:, None] - ev[None, :]), axis=1) if ev.size else 0)
+        return np.log(ki / w) - np.log(np.maximum(np.abs(rest), 1e-300))
+
+    lw = np.linspace(math.log(1e-4), math.log(top), 800)
+    g = gap(lw)
+    below = np.flatnonzero(g <= 0.0)
+    if below.size == 0:
+        return 1e-4
+    i = int(below[0])
+    if i == 0:
+        return 10.0
+    root = brentq(
+        lambda x: float(np.atleast_1d(gap(np.array([x])))[0]), lw[i - 1], lw[i], xtol=1e-14
+    )
+    return float(np.clip(math.exp(-root), 1e-4, 10.0))
 
 
 def conditioning_gain(
