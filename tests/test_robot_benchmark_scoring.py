@@ -175,3 +175,8 @@ def test_bad_controller_in_worker_processes_is_an_input_error():
 
     with pytest.raises(InputError, match="controller.dt"):
         run_benchmark(control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), workers=2)
+
+
+def test_run_benchmark_refuses_a_controller_limit_above_the_plants():
+    with pytest.raises(InputError, match=r"^torque_limit: must lie in \(0, 20\]"):
+        run_benchmark(example_pid(), groups=("nominal",), torque_limit=25.0)

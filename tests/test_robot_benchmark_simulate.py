@@ -330,3 +330,28 @@ def test_single_blas_thread_from_overlapping_threads_restores_the_counts():
         t.join(10)
     assert seen and all(n == 1 for n in seen[0])
     assert [get() for get, _ in _controls()] == before
+
+
+# --------------------------------------------------------------------------- anti-windup
+def test_antiwindup_engines_agree_and_act_only_when_saturated():
+    from flexjoint.simulate.antiwindup import back_calculation_gain
+
+    K = example_pid()
+    g, _ = back_calculation_gain(K.A, K.B, K.C, K.D, tracking_time=0.05, dt=float(K.dt))
+    sc = make_scenario(0, duration=2.0)
+    m = nominal_model()
+    plain20 = simulate(K, m, sc)
+    aw20 = simulate(K, m, sc, antiwindup=g)
+    assert np.max(np.abs(plain20.u)) < 20.0  # never saturated: identical runs
+    assert_allclose(aw20.z, plain20.z, rtol=0, atol=0)
+    limit = 4.0  # the 5 N m tool pulse saturates this
+    block = simulate(K, m, sc, torque_limit=limit, antiwindup=g)
+    # reference: the per-step loop (the simulator's reference engine) with the same gain
+    step = simulate(K, m, sc, torque_limit=limit, method="step", antiwindup=g)
+    plain = simulate(K, m, sc, torque_limit=limit)
+    assert np.mean(np.abs(block.u) >= limit) > 0.01
+    # block engine vs per-step loop with the gain: round-off over the run
+    assert_allclose(block.z, step.z, rtol=0, atol=1e-8 * np.max(np.abs(step.z)))
+    assert np.max(np.abs(block.z - plain.z)) > 1e-3  # the gain acts while saturated
+    with pytest.raises(InputError, match="^antiwindup: must be 2 finite numbers"):
+        simulate(K, m, sc, antiwindup=np.zeros(3))
