@@ -19,7 +19,7 @@ Schema (see ``flexjoint/configs/comau_axis1_ch4.toml`` for a full example)::
         [.requirements] overshoot_max, rise_time_max, settling_time_max
     [simulation] (optional, read by `flexjoint simulate`; see parse_simulation)
         amplitude, reference, duration, torque_limit, mode, fs, method,
-        load_step, load_time, substeps
+        load_step, load_time, substeps, antiwindup
 """
 
 from __future__ import annotations
