@@ -4,10 +4,11 @@ designed with flexjoint's own tools, and its controller file.
 Recipe (:func:`design_record`; every step is code, nothing is pasted):
 
 1. *H-infinity loop shaping* (:func:`.hinf_design.design_benchmark_controller`):
-   the example PID's shape with a faster integral action (``KI`` scaled by
-   :data:`RECORD` ``ki_scale``: the settling after a disturbance is the
-   integrator unwinding), the four-block robust stabilisation on the
-   design model (stiffness ``0.4 k1``, dampings x 50), Tustin at 0.5 ms.
+   the example PID's shape with its ``KP, KI, KD`` scaled (:data:`RECORD`
+   ``kp_scale``, ``ki_scale``, ``kd_scale``; mainly a faster integral action:
+   the settling after a disturbance is the integrator unwinding), the
+   four-block robust stabilisation on the design model (stiffness
+   ``k1_factor k1``, dampings x ``damping_factor``), Tustin at 0.5 ms.
 2. *Torque limit with anti-windup*: the controller clips its own command at
    :data:`RECORD` ``torque_limit`` (below the plant's +-20 N m, so the limit
    is active during the large disturbances; the benchmark scores the peak
@@ -16,8 +17,9 @@ Recipe (:func:`design_record`; every step is code, nothing is pasted):
    (:func:`flexjoint.simulate.antiwindup.conditioning_gain` on the discrete
    controller, regularised ``D``).
 3. The constants of :data:`RECORD` were chosen by scoring candidates with
-   :func:`.scoring.run_benchmark` (``benchmarks/benchmark_record.py`` repeats
-   that search); docs/robot-benchmark.md#record gives the figures.
+   :func:`.scoring.run_benchmark` (a seeded random search, then a coordinate
+   search from its best point; ``benchmarks/benchmark_record.py`` repeats the
+   random search); docs/robot-benchmark.md#record gives the figures.
 
 :func:`record_controller_dict` writes the result in the controller JSON
 format of :mod:`.controllers` (``ss`` plus the ``antiwindup`` object), which
