@@ -37,20 +37,20 @@ import numpy as np
 
 from ..errors import InputError, check_range
 from ..simulate.antiwindup import AntiWindup, conditioning_gain, observer_gain
-from .hinf_design import DEFAULTS, BenchmarkDesign, design_benchmark_controller
+from .hinf_design import BenchmarkDesign, design_benchmark_controller
 from .model import TORQUE_LIMIT
 
 __all__ = ["RECORD", "RecordDesign", "design_record", "record_controller_dict"]
 
 #: The record's design constants (module docstring).
 RECORD: dict[str, Any] = {
-    "gain": DEFAULTS["gain"],  # the shaping weight's scale c
-    "kp_scale": 1.0,  # KP of the PID shape x this
-    "ki_scale": 6.15,  # KI of the PID shape x this
-    "kd_scale": 1.0,  # KD of the PID shape x this
-    "k1_factor": DEFAULTS["k1_factor"],
-    "damping_factor": DEFAULTS["damping_factor"],
-    "torque_limit": 8.0,  # N m, the controller's own clip (<= 20)
+    "gain": 1.5465,  # the shaping weight's scale c (1.35 in the plain H-infinity design)
+    "kp_scale": 0.8603,  # KP of the PID shape x this
+    "ki_scale": 5.747,  # KI of the PID shape x this
+    "kd_scale": 0.719,  # KD of the PID shape x this
+    "k1_factor": 0.8868,  # design stiffness k1_factor * k1
+    "damping_factor": 35.84,  # d1..d3 multiplier of the design model
+    "torque_limit": 8.25,  # N m, the controller's own clip (<= 20)
     "antiwindup": "conditioning",
 }
 #: Anti-windup schemes :func:`design_record` accepts (the discrete controller's own).
@@ -102,7 +102,7 @@ def design_record(**overrides: Any) -> RecordDesign:
     --------
     >>> rec = design_record()
     >>> rec.controller.nstates, rec.antiwindup.scheme, rec.torque_limit
-    (14, 'conditioning', 8.0)
+    (14, 'conditioning', 8.25)
     >>> design_record(torque_limit=25.0)
     Traceback (most recent call last):
     ...
@@ -175,7 +175,7 @@ def record_controller_dict(rec: RecordDesign, *, score: dict[str, Any] | None = 
     >>> K = controller_from_dict(data)
     >>> spec = antiwindup_from_dict(data, K.nstates)
     >>> K.nstates, spec.torque_limit, bool(np.allclose(spec.gain, rec.antiwindup.gain))
-    (14, 8.0, True)
+    (14, 8.25, True)
     """
     if not isinstance(rec, RecordDesign):
         raise InputError("record", f"must be a RecordDesign, got {type(rec).__name__}")
