@@ -1,2 +1,3 @@
 """The four-mass robot-axis benchmark (Moberg and Ohr): plants and model sets,
-scenario, exact closed-loop simulation, scoring and an H-infinity design for it."""
+scenario, exact closed-loop simulation (with an optional anti-windup gain), scoring,
+an H-infinity design for it and flexjoint's benchmark record."""

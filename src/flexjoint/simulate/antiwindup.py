@@ -434,7 +434,7 @@ def observer_gain(
 
     Continuous: ``A P + P A^T - P C^T C P / rho + Q = 0``, ``Lambda = P C^T / rho``;
     discrete: the DARE and ``Lambda = A P C^T (C P C^T + rho)^-1``; ``Q = B B^T / ||B||^2
-    + 1e-6 I`` in the controller's balanced coordinates.
+    + 1e-6 I``.
 
     Parameters
     ----------
