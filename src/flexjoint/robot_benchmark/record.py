@@ -1,7 +1,8 @@
 """The benchmark record: flexjoint's best design for the four-mass benchmark,
 designed with flexjoint's own tools, and its controller file.
 
-Recipe (:func:`design_record`; every step is code, nothing is pasted):
+Recipe (:func:`design_record`; every step is code, but its eight constants are
+the recorded result of a search, see step 3):
 
 1. *H-infinity loop shaping* (:func:`.hinf_design.design_benchmark_controller`):
    the example PID's shape with its ``KP, KI, KD`` scaled (:data:`RECORD`
@@ -18,8 +19,10 @@ Recipe (:func:`design_record`; every step is code, nothing is pasted):
    controller, regularised ``D``).
 3. The constants of :data:`RECORD` were chosen by scoring candidates with
    :func:`.scoring.run_benchmark` (a seeded random search, then a coordinate
-   search from its best point; ``benchmarks/benchmark_record.py`` repeats the
-   random search); docs/robot-benchmark.md#record gives the figures.
+   search from its best point) and are recorded here: ``flexjoint benchmark
+   --best`` designs and scores with them but does not repeat that search
+   (``benchmarks/benchmark_record.py`` repeats the random search part);
+   docs/robot-benchmark.md#record gives the figures.
 
 :func:`record_controller_dict` writes the result in the controller JSON
 format of :mod:`.controllers` (``ss`` plus the ``antiwindup`` object), which
