@@ -263,17 +263,45 @@ def hinfsyn(
             f"{solver} controller failed its own verification at bound "
             f"{sol.gamma_design:.6g}: {v.message}"
         )
+    g_opt = float(sol.gamma_opt)
+    if g_opt > v.hinf_norm:
+        notes = (
+            *notes,
+            f"the solver's γ_opt estimate {g_opt:.6g} is above the verified achieved norm "
+            f"{v.hinf_norm:.6g}: γ_opt reported as the achieved norm (the estimate was wrong)",
+        )
+        g_opt = v.hinf_norm
+    g_lo, how = _lower_bound(P, solver, v.hinf_norm)
     return HinfResult(
         controller=K,
         gamma=v.hinf_norm,
-        gamma_opt=sol.gamma_opt,
+        gamma_opt=g_opt,
         solver=solver,
         plant=P,
         closed_loop=closed_loop(P, K),
         verification=v,
         notes=tuple(notes),
         solve_time=min(sol.solver_time, elapsed),
+        gamma_lower=g_lo,
+        gamma_lower_method=how,
     )
+
+
+def _lower_bound(P: GeneralizedPlant, solver: str, achieved: float) -> tuple[float, str]:
+    """The certified lower end of ``[gamma_lower, gamma]`` (see :mod:`.bounds`).
+
+    The LMI solvers also try the checked LMI dual certificate; every solver
+    gets the frequency-wise Parrott bound.  A bound above the verified achieved
+    norm would be a contradiction: it is then withheld (``nan``) with the reason."""
+    from .bounds import gamma_lower_bound
+
+    g, how = gamma_lower_bound(P, lmi_dual=solver in ("lmi", "lmi-central"))
+    if np.isfinite(g) and g > achieved * (1.0 + 1e-9):
+        return float("nan"), (
+            f"withheld: the certificate gave {g:.6g}, above the verified achieved norm "
+            f"{achieved:.6g} ({how})"
+        )
+    return float(g), how
 
 
 def _solve_central(
@@ -306,6 +334,8 @@ def _solve_central(
         lmi_note = (f"lmi-central: γ_opt = {g_lmi:.6g} from the LMIs",)
     try:
         sol = solve_central(P, relax=relax, epsilon=epsilon, gamma=g_user, delta=delta)
+        if epsilon is None and gamma is None and solver == "central":
+            sol = _shrink_epsilon(P, sol, relax=relax, delta=delta)
     except SynthesisError as exc:
         if g_lmi is not None:
             raise SynthesisError(
@@ -326,6 +356,67 @@ def _solve_central(
             notes=(*lmi_note, *sol.notes),
         )
     return sol
+
+
+#: The default ε "matters" when the added ``ε u`` output alone reaches this
+#: fraction of the regularised design bound ...
+EPS_ACTIVE = 0.1
+#: ... then ε is divided by this factor (down to the bottom of EPSILON_RANGE)
+#: while the achieved norm improves by more than 1 %.
+EPS_SHRINK = 100.0
+
+
+def _shrink_epsilon(P: GeneralizedPlant, sol: Any, *, relax: float, delta: float | None) -> Any:
+    """Scale the forced ε regularisation down when it dominates the problem.
+
+    With the default ε the added ``ε u`` output can set the regularised
+    optimum on its own (a plant that needs a large controller gain): the
+    controller is then far from optimal for the problem as given.  When the
+    ``ε u`` channel alone reaches :data:`EPS_ACTIVE` of the bound, ε is reduced by
+    :data:`EPS_SHRINK` while that improves the achieved norm; the best
+    controller is kept and a note says so.  Problems where ε does not matter
+    (the default designs) are untouched."""
+    from dataclasses import replace
+
+    from ..lti import hinf_norm, is_stable
+    from .central import solve_central
+    from .riccati import DEFAULT_EPSILON, EPSILON_RANGE, regularize
+
+    if not any("D12 rank deficient" in n for n in sol.notes):
+        return sol
+
+    def achieved(s: Any) -> float:
+        v = verify(P, s.controller, s.gamma_design)
+        return v.hinf_norm if v.passed else float("inf")
+
+    Pr, _ = regularize(P)
+    rows = [i for i, name in enumerate(Pr.z_names) if name.startswith("eps u")]
+    T = closed_loop(Pr, sol.controller)
+    if not is_stable(T):
+        return sol
+    Te = control.ss(T.A, T.B, T.C[rows], T.D[rows])
+    if hinf_norm(Te).value < EPS_ACTIVE * sol.gamma_design:
+        return sol
+    best, g_best = sol, achieved(sol)
+    eps, first = DEFAULT_EPSILON, g_best
+    while eps / EPS_SHRINK >= EPSILON_RANGE[0] * (1 - 1e-12):
+        eps /= EPS_SHRINK
+        try:
+            cand = solve_central(P, relax=relax, epsilon=eps, delta=delta)
+        except SynthesisError:
+            break
+        g = achieved(cand)
+        if not g < g_best * 0.99:
+            break
+        best, g_best = cand, g
+    if best is sol:
+        return sol
+    note = (
+        f"central: the default ε = {DEFAULT_EPSILON:g} dominated the problem (norm on the plant "
+        f"as given {first:.6g} against the regularised bound {sol.gamma_design:.6g}); ε reduced "
+        f"to the value in the note above, achieved {g_best:.6g}"
+    )
+    return replace(best, notes=(*best.notes, note))
 
 
 def mixsyn(

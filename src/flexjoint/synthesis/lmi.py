@@ -228,6 +228,10 @@ def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
             prob.solve(solver=cp.CLARABEL, **settings)
     except cp.error.SolverError as exc:
         return "crash", str(exc)
+    except BaseException as exc:  # noqa: BLE001 - a Clarabel panic is a BaseException
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
+        return "crash", f"Clarabel aborted ({type(exc).__name__}: {exc})"
     if prob.status not in _OK:
         return "status", str(prob.status)
     return "", ""
@@ -295,6 +299,10 @@ def _feasible(prob, g, gamma: float) -> bool:
             warnings.simplefilter("ignore", UserWarning)
             prob.solve(solver=cp.CLARABEL)
     except cp.error.SolverError:
+        return False
+    except BaseException as exc:  # noqa: BLE001 - a Clarabel panic is a BaseException
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
         return False
     return prob.status == "optimal"
 
@@ -501,7 +509,14 @@ def solve_lmi(
     K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
     if np.any(D22):
         # designed for y0 = y - D22 u: u = K0 (y - D22 u)
-        K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
+        try:
+            K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
+        except ValueError as exc:  # I - D22 DK singular
+            raise SynthesisError(
+                f"LMI: the controller's feed-through cancels the plant's at γ = {g2:.6g} "
+                "(I − D22·DK singular: ill-posed loop); add a w2 control weight or a w3 "
+                "weight on T, or pass a larger gamma"
+            ) from exc
         notes.append("LMI: D22 ≠ 0 absorbed exactly by a loop around the controller")
     kp = np.linalg.eigvals(K0.A) if K0.nstates else np.array([])
     if kp.size and np.max(kp.real) >= 0:

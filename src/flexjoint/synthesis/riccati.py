@@ -198,7 +198,13 @@ def solve_riccati(
         out = sb10ad(n, m, p, ncon, nmeas, g_des, A, B, C, D, job=4)
     except Exception as exc:  # slycot raises SlycotArithmeticError / ValueError
         detail = " ".join(str(exc).replace("::", " ").split())  # SLICOT text on one line
-        raise SynthesisError(f"Riccati solver (SLICOT SB10AD) failed: {detail}") from exc
+        hint = (
+            " SB10AD needs a regular problem without imaginary-axis plant poles or zeros "
+            "in P12/P21 (integrators, undamped modes): use solver='central' (it shifts "
+            "imaginary-axis poles by δ for synthesis and verifies on the original plant) "
+            "or solver='lmi' (no such assumption)"
+        )
+        raise SynthesisError(f"Riccati solver (SLICOT SB10AD) failed: {detail}.{hint}") from exc
     solver_time = time.perf_counter() - t0
     K = control.ss(out[1], out[2], out[3], out[4])
     notes = (
