@@ -412,16 +412,16 @@ def _build(nm: _Normalized, ric: _Ric, g: float, D22: np.ndarray) -> control.Sta
     w0 = nm.w0
     K = control.ss(Ah * w0, Bh @ nm.Ty * np.sqrt(w0), nm.Tu @ Ch * np.sqrt(w0), nm.Tu @ Dh @ nm.Ty)
     if np.any(D22):
-        DK = nm.Tu @ Dh @ nm.Ty
-        if la.svdvals(np.eye(DK.shape[0]) - DK @ D22)[-1] <= 1e-12 * max(1.0, la.norm(DK, 2)):
+        try:
+            K = control.feedback(K, control.ss([], [], [], D22), sign=-1)
+        except ValueError as exc:  # python-control: I - D22 DK singular
             raise SynthesisError(
                 f"central: at γ = {g:.6g} the controller's feed-through cancels the plant's "
                 "(I − D22·DK singular: the loop is ill-posed); this happens when the optimum "
                 "is approached only with unbounded controller gain (γ_opt → 0, e.g. a biproper "
                 "plant with w1 on S alone): add a w2 control weight or a w3 weight on T, or "
                 "pass a larger gamma"
-            )
-        K = control.feedback(K, control.ss([], [], [], D22), sign=-1)
+            ) from exc
     return ssbal(K)
 
 

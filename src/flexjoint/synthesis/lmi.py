@@ -467,19 +467,65 @@ def solve_lmi(
     >>> sol.controller.nstates, bool(0.4 < sol.gamma_opt < 1.0)
     (2, True)
     """
+    try:
+        return _solve_lmi(P, relax, gamma, warm=False)
+    except SynthesisError as exc:
+        first = exc
+    from .warmstart import warm_start
+
+    try:
+        ws = warm_start(P, _scale(P))
+    except SynthesisError as exc:
+        raise SynthesisError(
+            f"{first}; no second attempt from a central controller ({exc}): the problem may be "
+            "ill-posed (e.g. an optimum approached only with unbounded gain); try "
+            "solver='central'"
+        ) from first
+    try:
+        sol = _solve_lmi(P, relax, gamma, warm=ws)
+    except SynthesisError as exc:
+        raise SynthesisError(
+            f"{first}; retried in coordinates from the central controller: {exc}; "
+            f"solver='central' reaches {ws.gamma:.6g}"
+        ) from exc
+    note = (
+        f"LMI: the first attempt failed ({first}); solved in state coordinates balanced on the "
+        f"central controller's closed-loop Lyapunov matrix, with its achieved norm "
+        f"{ws.gamma:.6g} as the upper bracket of the γ search"
+    )
+    return replace(sol, notes=(note, *sol.notes))
+
+
+def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> SolverSolution:
+    """Steps 1–5 of the module docstring; ``warm`` (a :class:`.warmstart.WarmStart`
+    or ``False``) balances the states on a feasible point first and brackets γ."""
     notes: list[str] = []
     blk = P.partition()
     D22 = blk["D22"]
     sc = _scale(P)
     t0 = time.perf_counter()
+    if warm:
+        sc = _balance(sc, warm.R, warm.S)
     if gamma is None:
-        g_opt, _, _ = _gamma_lmi(sc, None)
+        try:
+            g_opt, _, _ = _gamma_lmi(sc, None)
+        except SynthesisError:
+            if not warm:
+                raise
+            g_opt = warm.gamma
+        if warm:
+            g_opt = min(g_opt, warm.gamma)
         # re-balance on a well-conditioned interior solution and minimise again
         # until γ stops improving (weight poles at 1e-6 rad/s need this)
         for _ in range(REFINE_ITERS):
             Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
             sc = _balance(sc, Rc, Sc)
-            g_new, _, _ = _gamma_lmi(sc, None)
+            try:
+                g_new, _, _ = _gamma_lmi(sc, None)
+            except SynthesisError:
+                if not warm:
+                    raise
+                break
             improved = g_new < g_opt * (1.0 - REFINE_RTOL)
             g_opt = min(g_opt, g_new)
             if not improved:

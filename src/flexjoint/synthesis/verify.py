@@ -16,14 +16,18 @@ import numpy as np
 import scipy.linalg as la
 
 from ..errors import InputError, SynthesisError
-from ..lti import hinf_norm, is_stable
+from ..lti import STABILITY_MARGIN, hinf_norm
 from .plant import GeneralizedPlant
 
-__all__ = ["NORM_RTOL", "Verification", "closed_loop", "verify"]
+__all__ = ["DOUBT_RTOL", "NORM_RTOL", "Verification", "closed_loop", "stability_verdict", "verify"]
 
 #: Relative tolerance of the norm check: passed iff ``‖Tzw‖∞ ≤ (1 + NORM_RTOL)·γ``.
 #: It covers the norm computation's own accuracy (1e-8) and solver round-off.
 NORM_RTOL = 1e-5
+#: A closed-loop pole within ``DOUBT_RTOL·max(1, ‖Acl‖₁)`` of the imaginary axis
+#: (balanced ``Acl``) puts the eigenvalue verdict in doubt: it is then confirmed
+#: by a Lyapunov test (:func:`stability_verdict`).
+DOUBT_RTOL = 1e-7
 #: ``Tzw`` counts as identically zero when ``D`` and every Markov parameter
 #: ``C Aᵏ B`` (k < n) are below this fraction of ``‖C‖ max(1, ‖A‖)ᵏ ‖B‖``.
 ZERO_RTOL = 1e-12
@@ -49,6 +53,12 @@ class Verification:
         ``stable and hinf_norm <= (1 + NORM_RTOL) * gamma_bound``.
     message : str
         One-line human-readable verdict.
+    stability_method : str
+        How ``stable`` was decided: the eigenvalues alone (every pole clear of
+        the axis) or, for a pole within the doubt band, the eigenvalues and a
+        Lyapunov test that must agree (see :func:`stability_verdict`).
+    axis_distance : float
+        ``−max Re λ`` of the closed loop (rad/s): the margin to the axis.
     """
 
     hinf_norm: float
@@ -58,6 +68,63 @@ class Verification:
     gamma_bound: float
     passed: bool
     message: str
+    stability_method: str = "eigenvalues"
+    axis_distance: float = float("nan")
+
+
+def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
+    """Internal stability of ``ẋ = A x`` decided robustly near the imaginary axis.
+
+    The eigenvalues of the balanced ``A`` decide when every pole is clear of
+    the axis by more than :data:`DOUBT_RTOL` (scaled by ``‖A‖₁``).  Otherwise
+    a second, independent method is run: the Lyapunov equation
+    ``Aᵀ X + X A = −I`` is solved (Bartels–Stewart), which says stable iff
+    ``X ≻ 0`` with a small residual.  The eigenvalue verdict is kept and the
+    method string says whether the Lyapunov test agreed (with a pole at
+    ``−1e-5`` next to poles at ``1e3`` the Lyapunov solution is too
+    ill-conditioned to overrule the eigenvalues; extended precision would be
+    the next step).
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Closed-loop state matrix.
+
+    Returns
+    -------
+    (bool, str)
+        The verdict and the method used (one phrase).
+
+    Examples
+    --------
+    >>> stability_verdict(np.array([[-1e-9, 1.0], [0.0, -2.0]]))[0]
+    True
+    >>> stability_verdict(np.array([[1e-12, 0.0], [0.0, -1.0]]))[0]
+    False
+    """
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return True, "eigenvalues (no states)"
+    Ab, _ = la.matrix_balance(A, permute=False)
+    ev = la.eigvals(Ab)
+    band = DOUBT_RTOL * max(1.0, float(la.norm(Ab, 1)))
+    by_eig = bool(np.all(ev.real < -STABILITY_MARGIN * (1.0 + np.abs(ev))))
+    if np.all(ev.real < -band):
+        return by_eig, "eigenvalues (every pole clear of the axis)"
+    how = f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: eigenvalues"
+    try:
+        X = la.solve_continuous_lyapunov(Ab.T, -np.eye(A.shape[0]))
+    except (la.LinAlgError, ValueError):
+        return by_eig, f"{how}; Lyapunov test failed to solve"
+    X = 0.5 * (X + X.T)
+    res = la.norm(Ab.T @ X + X @ Ab + np.eye(A.shape[0]), 1)
+    ok = bool(
+        np.all(np.isfinite(X))
+        and res <= 1e-6 * max(1.0, float(la.norm(X, 1)) * float(la.norm(Ab, 1)))
+        and float(np.min(la.eigvalsh(X))) > 0
+    )
+    agree = "agrees" if ok == by_eig else "disagrees (eigenvalue verdict kept)"
+    return by_eig, f"{how}; Lyapunov test {agree}"
 
 
 def closed_loop(P: GeneralizedPlant, K: control.StateSpace) -> control.StateSpace:
@@ -190,7 +257,7 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
         raise InputError("gamma_bound", f"must be a finite number > 0, got {gamma_bound!r}")
     T = closed_loop(P, K)
     poles = la.eigvals(T.A) if T.nstates else np.array([], dtype=complex)
-    stable = is_stable(T)
+    stable, how = stability_verdict(np.asarray(T.A, dtype=float))
     if stable and _is_zero(T):
         nrm, wpk = 0.0, 0.0
     elif stable:
@@ -201,7 +268,7 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
     passed = bool(stable and nrm <= (1.0 + NORM_RTOL) * g)
     if not stable:
         worst = poles[np.argmax(poles.real)]
-        msg = f"closed loop NOT internally stable (pole at {worst:.4g})"
+        msg = f"closed loop NOT internally stable (pole at {worst:.4g}; {how})"
     elif passed:
         msg = f"stable; ‖Tzw‖∞ = {nrm:.6g} ≤ bound {g:.6g} (peak at {wpk:.4g} rad/s)"
     else:
@@ -214,4 +281,6 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
         gamma_bound=g,
         passed=passed,
         message=msg,
+        stability_method=how,
+        axis_distance=float(-np.max(poles.real)) if poles.size else float("inf"),
     )
