@@ -45,6 +45,11 @@ __all__ = [
 Progress = Callable[[str], None]
 #: Bisection steps refining Kc between two grid points (ratio^(1/2^8) precision).
 KC_BISECT_STEPS = 8
+#: Stated stability margin of every loop the design job outputs: no closed-loop
+#: pole closer to the imaginary axis than this (rad/s).  The synthesis loop of
+#: the central solver may sit at −δ (the shift of an integrator plant); the
+#: post-processed loops must not.
+AXIS_MARGIN = 1e-3
 
 
 @dataclass(frozen=True)
@@ -317,6 +322,7 @@ def design_loop(
             ev.loop.require_stable(f"{name} loop")
             raise FlexjointError(f"{name} loop: metrics could not be computed")
     ev = evs[0]
+    _check_axis_margin(name, ev.loop, res, log)
     return LoopDesign(
         name=name,
         synthesis=res,
@@ -329,6 +335,26 @@ def design_loop(
         requirements=_worst_checks(spec, evs),
         log=tuple(log),
     )
+
+
+def _check_axis_margin(name: str, loop: Loop, res: HinfResult, log: list[str]) -> None:
+    """Log the loops' distance to the axis; refuse an output loop inside :data:`AXIS_MARGIN`."""
+    v = res.verification
+    log.append(
+        f"synthesis closed loop: slowest pole at Re = {-getattr(v, 'axis_distance', np.nan):.3g} "
+        f"rad/s ({getattr(v, 'stability_method', 'eigenvalues')})"
+    )
+    d = float(-np.max(loop.poles.real)) if loop.poles.size else math.inf
+    log.append(
+        f"{name} loop: slowest closed-loop pole at Re = {-d:.4g} rad/s "
+        f"(stated margin {AXIS_MARGIN:g} rad/s)"
+    )
+    if d < AXIS_MARGIN:
+        raise VerificationError(
+            f"{name} loop: a closed-loop pole at Re = {-d:.3g} rad/s is closer to the imaginary "
+            f"axis than the stated margin {AXIS_MARGIN:g} rad/s (design.job.AXIS_MARGIN); the "
+            "post-processing left a near-cancellation: check the post steps or the weights"
+        )
 
 
 def _worst_checks(spec: LoopSpec, evs: list[_Eval]) -> dict[str, dict[str, Any]]:

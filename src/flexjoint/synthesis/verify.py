@@ -28,6 +28,9 @@ NORM_RTOL = 1e-5
 #: (balanced ``Acl``) puts the eigenvalue verdict in doubt: it is then confirmed
 #: by a Lyapunov test (:func:`stability_verdict`).
 DOUBT_RTOL = 1e-7
+#: Factor ``c`` of the eigenvalue error bound ``κ·c·n·u·‖A‖`` (backward error of
+#: the QR algorithm, with room).
+EIG_ERR_FACTOR = 10.0
 #: ``Tzw`` counts as identically zero when ``D`` and every Markov parameter
 #: ``C Aᵏ B`` (k < n) are below this fraction of ``‖C‖ max(1, ‖A‖)ᵏ ‖B‖``.
 ZERO_RTOL = 1e-12
@@ -72,18 +75,49 @@ class Verification:
     axis_distance: float = float("nan")
 
 
+#: Digits of the extended-precision stability decision.
+MP_DPS = 50
+
+
+def _extended_verdict(A: np.ndarray, ev: np.ndarray, k: int, err: float) -> tuple[bool, str]:
+    """Decide a pole whose sign double precision cannot, in ``MP_DPS`` digits."""
+    import mpmath
+
+    head = (
+        f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: Re λ = {ev[k].real:.3g} has a "
+        f"double-precision error bound {err:.2g}, so"
+    )
+    others = np.delete(ev, k)
+    real_doubt = abs(ev[k].imag) <= err
+    with mpmath.workdps(MP_DPS):
+        M = mpmath.matrix(A.tolist())
+        if real_doubt and np.all(others.real < -STABILITY_MARGIN * (1.0 + np.abs(others))):
+            det = mpmath.det(M)
+            # the other poles are stable: conjugate pairs contribute > 0, real ones < 0
+            neg = int(np.sum(np.abs(others.imag) <= 0.0))
+            sign = mpmath.sign(det) * (-1) ** neg
+            ok = bool(sign < 0)
+            return ok, f"{head} its sign was taken from det A in {MP_DPS}-digit arithmetic"
+        E = mpmath.eig(M, left=False, right=False)
+        ok = bool(all(mpmath.re(e) < 0 for e in E))
+        return ok, f"{head} the eigenvalues were recomputed in {MP_DPS}-digit arithmetic"
+
+
 def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
     """Internal stability of ``ẋ = A x`` decided robustly near the imaginary axis.
 
     The eigenvalues of the balanced ``A`` decide when every pole is clear of
-    the axis by more than :data:`DOUBT_RTOL` (scaled by ``‖A‖₁``).  Otherwise
-    a second, independent method is run: the Lyapunov equation
-    ``Aᵀ X + X A = −I`` is solved (Bartels–Stewart), which says stable iff
-    ``X ≻ 0`` with a small residual.  The eigenvalue verdict is kept and the
-    method string says whether the Lyapunov test agreed (with a pole at
-    ``−1e-5`` next to poles at ``1e3`` the Lyapunov solution is too
-    ill-conditioned to overrule the eigenvalues; extended precision would be
-    the next step).
+    the axis by more than :data:`DOUBT_RTOL` (scaled by ``‖A‖₁``).  A pole
+    inside that band gets a second test: a first-order error bound on its
+    computed real part, ``κ(λ)·c·n·u·‖A‖₁`` (``κ = 1/|yᴴx|`` the eigenvalue
+    condition number from the left and right eigenvectors, ``u`` the unit
+    round-off, ``c`` = :data:`EIG_ERR_FACTOR`; the QR algorithm is backward
+    stable).  If the pole's distance to the axis exceeds that bound its sign is
+    certain.  If not, the sign is decided in :data:`MP_DPS`-digit arithmetic
+    (mpmath) on the same matrix: for a single doubtful *real* pole from the
+    sign of ``det A`` (LU in extended precision; the other poles' signs are
+    certain), otherwise from the eigenvalues computed in extended precision.
+    The method string says which was used.
 
     Parameters
     ----------
@@ -97,8 +131,9 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
 
     Examples
     --------
-    >>> stability_verdict(np.array([[-1e-9, 1.0], [0.0, -2.0]]))[0]
-    True
+    >>> ok, how = stability_verdict(np.array([[-1e-9, 1.0], [0.0, -2.0]]))
+    >>> ok, how.split(":")[0]
+    (True, 'pole within 1e-07·‖A‖ of the axis')
     >>> stability_verdict(np.array([[1e-12, 0.0], [0.0, -1.0]]))[0]
     False
     """
@@ -106,25 +141,28 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
     if A.size == 0:
         return True, "eigenvalues (no states)"
     Ab, _ = la.matrix_balance(A, permute=False)
-    ev = la.eigvals(Ab)
-    band = DOUBT_RTOL * max(1.0, float(la.norm(Ab, 1)))
+    ev, W, V = la.eig(Ab, left=True, right=True)
+    na = max(float(la.norm(Ab, 1)), 1e-300)
+    band = DOUBT_RTOL * max(1.0, na)
     by_eig = bool(np.all(ev.real < -STABILITY_MARGIN * (1.0 + np.abs(ev))))
-    if np.all(ev.real < -band):
+    doubt = np.flatnonzero(np.abs(ev.real) <= band)
+    if doubt.size == 0:
         return by_eig, "eigenvalues (every pole clear of the axis)"
-    how = f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: eigenvalues"
-    try:
-        X = la.solve_continuous_lyapunov(Ab.T, -np.eye(A.shape[0]))
-    except (la.LinAlgError, ValueError):
-        return by_eig, f"{how}; Lyapunov test failed to solve"
-    X = 0.5 * (X + X.T)
-    res = la.norm(Ab.T @ X + X @ Ab + np.eye(A.shape[0]), 1)
-    ok = bool(
-        np.all(np.isfinite(X))
-        and res <= 1e-6 * max(1.0, float(la.norm(X, 1)) * float(la.norm(Ab, 1)))
-        and float(np.min(la.eigvalsh(X))) > 0
+    n = A.shape[0]
+    worst, worst_err = None, 0.0
+    for k in doubt:
+        x, y = V[:, k], W[:, k]
+        c = abs(np.vdot(y, x)) / max(float(la.norm(x) * la.norm(y)), 1e-300)
+        kappa = 1.0 / max(c, 1e-300)
+        err = kappa * EIG_ERR_FACTOR * n * np.finfo(float).eps * na
+        if worst is None or abs(ev[k].real) - err < abs(ev[worst].real) - worst_err:
+            worst, worst_err = k, err
+        if abs(ev[k].real) <= err:
+            return _extended_verdict(A, ev, k, err)
+    return by_eig, (
+        f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: eigenvalues with condition-number "
+        f"error bounds (Re λ = {ev[worst].real:.3g} ± {worst_err:.2g})"
     )
-    agree = "agrees" if ok == by_eig else "disagrees (eigenvalue verdict kept)"
-    return by_eig, f"{how}; Lyapunov test {agree}"
 
 
 def closed_loop(P: GeneralizedPlant, K: control.StateSpace) -> control.StateSpace:
