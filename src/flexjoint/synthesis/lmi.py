@@ -73,6 +73,15 @@ LMI_MARGIN = 1e-7
 #: ``[[R, I], [I, S]] ≥ COUPLING_MARGIN·I`` in the conditioning step (3), which
 #: keeps ``I − R S`` (and so the controller state basis) invertible.
 COUPLING_MARGIN = 1e-6
+#: Relative coupling margin of the second conditioning attempt (see :func:`_conditioned_rs`).
+COUPLING_REL = 1e-6
+#: Back-off ladder of steps 3–5 when they fail near the optimum: BACKOFF_STEPS
+#: γ values from BACKOFF_FIRST·γ_opt up to BACKOFF_TOP·γ_opt (or WARM_TOP times
+#: the warm start's achieved norm, if larger).
+BACKOFF_FIRST = 1.03
+BACKOFF_TOP = 1.5
+BACKOFF_STEPS = 4
+WARM_TOP = 1.1
 #: Rank threshold (relative to the largest singular value) for null-space bases.
 NULL_RTOL = 1e-10
 #: Relative eigenvalue floor when factoring ``R``, ``S`` for balancing.
@@ -327,8 +336,12 @@ def _bisect_down(sc: _Scaled, g_hi: float) -> float:
     return hi
 
 
-def _conditioned_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Step 3: R, S at a relaxed γ with bounded size and ``[[R, I],[I, S]]`` definite."""
+def _conditioned_rs(sc: _Scaled, gamma: float, rel: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Step 3: R, S at a relaxed γ with bounded size and ``[[R, I],[I, S]]`` definite.
+
+    ``rel > 0`` makes the coupling margin relative to the size bound ``t``
+    (``[[R, I], [I, S]] ⪰ (COUPLING_MARGIN + rel·t)·I``), so that it survives
+    the solver's relative tolerance when ``R, S`` are large."""
     import cvxpy as cp
 
     n = sc.A.shape[0]
@@ -338,7 +351,7 @@ def _conditioned_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
     I = np.eye(n)
     cons = _rs_constraints(sc, R, S, gamma, LMI_MARGIN)
     cons += [
-        cp.bmat([[R, I], [I, S]]) >> COUPLING_MARGIN * np.eye(2 * n),
+        cp.bmat([[R, I], [I, S]]) >> (COUPLING_MARGIN + rel * t) * np.eye(2 * n),
         R << t * I,
         S << t * I,
     ]
@@ -433,6 +446,35 @@ def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
     prob = cp.Problem(cp.Minimize(t), cons)
     _solve(prob, f"the controller reconstruction at γ={g:g}")
     return np.asarray(Th.value)
+
+
+def _reconstruct(sc: _Scaled, g1: float, g2: float) -> tuple[np.ndarray, _Scaled, list[str]]:
+    """Steps 3–5 at ``g1`` (conditioning) and ``g2`` (controller): ``Θ``, the
+    coordinates it is in, and notes.  The reconstruction is repeated once with a
+    relative coupling margin when the absolute one is lost in the solver's
+    tolerance (large ``R, S``)."""
+    Rc, Sc = _conditioned_rs(sc, g1)
+    scb = _balance(sc, Rc, Sc)
+    try:
+        R, S = _conditioned_rs(scb, g1)
+        X = _closed_loop_lyapunov(R, S)
+        return _controller_lmi(scb, X, g2), scb, []
+    except SynthesisError as exc:
+        first = str(exc)
+    try:
+        R, S = _conditioned_rs(scb, g1, rel=COUPLING_REL)
+        X = _closed_loop_lyapunov(R, S)
+        Th = _controller_lmi(scb, X, g2)
+    except SynthesisError as exc2:
+        raise SynthesisError(f"{first}; with a relative coupling margin: {exc2}") from exc2
+    return (
+        Th,
+        scb,
+        [
+            "LMI: reconstruction repeated with the coupling margin relative to ‖R‖, ‖S‖ "
+            f"(first attempt: {first})"
+        ],
+    )
 
 
 def solve_lmi(
@@ -538,11 +580,36 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
         _gamma_lmi(sc, g_opt)
         g1 = g2 = g_opt
         notes.append(f"LMI: feasibility at the user bound γ = {g_opt:.6g} (no minimisation)")
-    Rc, Sc = _conditioned_rs(sc, g1)
-    scb = _balance(sc, Rc, Sc)
-    R, S = _conditioned_rs(scb, g1)
-    X = _closed_loop_lyapunov(R, S)
-    Th = _controller_lmi(scb, X, g2)
+    # steps 3-5 at g1 (conditioning) and g2 (controller); if they fail near the
+    # optimum, back off along γ (towards the warm start's achieved norm, which
+    # is known to be feasible with room)
+    ladder = [(g1, g2)]
+    if gamma is None:
+        top = max(BACKOFF_TOP * g_opt, WARM_TOP * warm.gamma if warm else 0.0)
+        for f in np.geomspace(BACKOFF_FIRST, top / g_opt, BACKOFF_STEPS):
+            ladder.append((g_opt * f, g_opt * f * float(np.sqrt(relax))))
+    errors: list[str] = []
+    for k, (c1, c2) in enumerate(ladder):
+        try:
+            Th, scb, extra = _reconstruct(sc, c1, c2)
+        except SynthesisError as exc:
+            errors.append(str(exc))
+            continue
+        notes.extend(extra)
+        if k:
+            notes.append(
+                f"LMI: steps 3-5 failed at γ = {g1:.6g} ({errors[0]}); the controller was built "
+                f"at γ = {c2:.6g} instead ({k} step(s) up the back-off ladder)"
+            )
+        g1, g2 = c1, c2
+        break
+    else:
+        raise SynthesisError(
+            f"{errors[0]} (and at {len(ladder) - 1} larger γ up to {ladder[-1][1]:.6g}: "
+            f"{errors[-1]})"
+            if len(errors) > 1
+            else errors[0]
+        )
     solver_time = time.perf_counter() - t0
     n = sc.A.shape[0]
     AK, BK = Th[:n, :n], Th[:n, n:]
