@@ -560,7 +560,12 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
         # re-balance on a well-conditioned interior solution and minimise again
         # until γ stops improving (weight poles at 1e-6 rad/s need this)
         for _ in range(REFINE_ITERS):
-            Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
+            try:
+                Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
+            except SynthesisError:
+                if not warm:
+                    raise
+                break
             sc = _balance(sc, Rc, Sc)
             try:
                 g_new, _, _ = _gamma_lmi(sc, None)
