@@ -182,3 +182,39 @@ def test_lmi_failed_step_is_retried_without_chordal_decomposition(monkeypatch):
     monkeypatch.setattr(cp.Problem, "solve", broken)
     with pytest.raises(SynthesisError, match="retried without chordal decomposition"):
         hinfsyn(P)
+
+
+def test_lmi_double_integrator_with_biproper_w1_is_solved() -> None:
+    # issue 13 fuzz family: 28.77/s^2 with a biproper near-integrator W1 only; the
+    # reconstruction used to fail ("closed-loop Lyapunov matrix is not positive
+    # definite") although the central solver solves it (reaches 0.7228)
+    G = zpk(28.76604512282172, [], [0.0, 0.0])
+    w1 = zpk(0.6900829587776118, [-12.727066761628192], [-0.00047719963239034244])
+    r = mixsyn(G, w1, solver="lmi")
+    assert r.verification.passed
+    # reference: the central solver's verified norm on the same problem (0.7228)
+    assert r.gamma <= 0.7228 * 1.01
+    assert r.gamma_lower <= r.gamma
+
+
+@pytest.mark.slow
+def test_lmi_lightly_damped_plant_with_pd_weight_is_solved() -> None:
+    # a resonant plant with a near-integrator W1 and a high-pass w3: the gamma
+    # minimisation failed in Clarabel in the plant's coordinates; solved in the
+    # coordinates of the central controller's closed loop (issue 13 item 3)
+    G = zpk(
+        2.2140576658643005,
+        [
+            complex(-0.013354013429929416, 0.6677006714964707),
+            complex(-0.013354013429929416, -0.6677006714964707),
+        ],
+        [
+            complex(-0.003724646699923442, 1.4608330451676141),
+            complex(-0.003724646699923442, -1.4608330451676141),
+            -0.8303265487616528,
+        ],
+    )
+    w1 = zpk(14.236722313503833, [], [-0.058529168728713415])
+    w3 = zpk(100.0, [-199.26852623994134], [-19926.852623994135])
+    r = mixsyn(G, w1, None, w3, solver="lmi")
+    assert r.verification.passed and r.gamma_lower <= r.gamma

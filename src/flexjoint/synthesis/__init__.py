@@ -13,6 +13,8 @@ from the LMIs, controller from the central formulas at ``relax·γ_opt``).
 Every synthesis result is verified independently (closed loop formed in state
 space, internal stability from its eigenvalues, norm re-measured) before it is
 returned; one that fails raises :class:`~flexjoint.errors.VerificationError`.
+It carries the interval ``[gamma_lower, gamma]``: a certified lower bound on
+the optimum of the problem as given (:mod:`.bounds`) and the achieved norm.
 """
 
 from __future__ import annotations
@@ -181,6 +183,10 @@ def hinfsyn(
     Returns
     -------
     HinfResult
+        With the certified interval ``[gamma_lower, gamma]`` on the optimal
+        norm of ``P`` as given (``gamma_lower_method`` says how the lower end
+        was certified, see :mod:`.bounds` and ``docs/method.md#gamma-interval``);
+        ``gamma_opt`` is the solver's own estimate, never above ``gamma``.
 
     Raises
     ------
