@@ -15,23 +15,31 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="print the built-in default design config (TOML)",
         description="Print the built-in default design config, a template.",
     )
+    c.add_argument(
+        "--autodesign", action="store_true", help="print the default autodesign config instead"
+    )
     c.set_defaults(func=run)
     return c
 
 
-def run(_args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run ``flexjoint config``: print the built-in default design config.
 
     Parameters
     ----------
-    _args : argparse.Namespace
-        The parsed command line (unused).
+    args : argparse.Namespace
+        The parsed command line (``--autodesign``: the autodesign default).
 
     Returns
     -------
     int
         Always 0.
     """
+    if getattr(args, "autodesign", False):
+        from ..autodesign.spec import DEFAULT_AUTODESIGN_TOML
+
+        sys.stdout.write(DEFAULT_AUTODESIGN_TOML)
+        return 0
     from ..design.config import default_config_text
 
     sys.stdout.write(default_config_text())

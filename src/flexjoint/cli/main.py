@@ -6,7 +6,8 @@
     flexjoint benchmark [CONTROLLER.json | --pid] [--out DIR]
     flexjoint analyze CONFIG.toml [--samples N] [--out DIR]
     flexjoint simulate [CONFIG.toml] [--controller controller.json] [--out DIR] [--mode ...]
-    flexjoint config            (print the built-in default config)
+    flexjoint autodesign [CONFIG.toml] [--out DIR] [--seed N]
+    flexjoint config [--autodesign]  (print the built-in default config)
 
 Exit status: 0 success; 1 the design ran but missed a requirement (outputs are
 written and say which); 2 bad input or an infeasible design, printed as one
@@ -34,7 +35,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"flexjoint {_version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    from . import analyze, benchmark, config, design, export, reproduce, schedule, simulate
+    from . import (
+        analyze,
+        autodesign,
+        benchmark,
+        config,
+        design,
+        export,
+        reproduce,
+        schedule,
+        simulate,
+    )
 
     design.add_parser(sub)
     reproduce.add_parser(sub)
@@ -44,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_parser(sub)
     simulate.add_parser(sub)
     schedule.add_parser(sub)
+    autodesign.add_parser(sub)
     return p
 
 

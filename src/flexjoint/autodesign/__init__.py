@@ -1,0 +1,1 @@
+"""Automatic design: specs and the operating range in, a verified nested controller out."""

@@ -1,0 +1,316 @@
+"""Worst-case metrics of a nested controller over many plants at once.
+
+A candidate pair ``(Gc_v, Gc_p)`` is closed around every plant of a set (the
+inertia grid times the corners of the uncertainty box) with the interconnection
+of :func:`flexjoint.simulate.loop.interconnect` (inputs ``[r, tau_load]``: the
+load torque acts on the link, ``Jl q'' = K (qm/Kr - q) + d (qm'/Kr - q') - f q' +
+tau_l``).  All closed loops have the same order, so they are stacked and
+integrated together: a fixed-step exact (zero-order-hold, inputs are steps)
+discretisation ``expm([[A, B], [0, 0]] h)`` on the stacked arrays, on a fine
+grid (rise time, overshoot, fast recovery) followed by coarser grids (slow
+creep, slow recovery) up to a horizon set by the slowest closed-loop pole.
+
+Measured per plant (definitions of docs/method.md#metrics): motor-angle step
+overshoot (final value 1: the loop is type >= 1), 10-90 % rise time, link-angle
+(``Kr q``) overshoot, peak linear torque of the rated step, steady-state ramp
+error ``C A^-2 B R0`` (exact), and for a 1 N m load-torque step the peak
+motor-angle and link-angle errors and the recovery time (the last time the
+motor-angle error is above 2 % of its peak).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Any
+
+import control
+import numpy as np
+import scipy.linalg as la
+
+from ..analysis.loops import LoopBlocks
+from ..models import MotorLinkParams
+from ..models.motorlink import motorlink_matrices
+from ..simulate.loop import interconnect, quad
+
+__all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "plant_set"]
+
+#: Fixed-step grids ``(step, end)`` [s]; the last grid is stretched to the horizon.
+GRIDS = ((1e-3, 1.0), (1e-2, 4.0), (0.05, 30.0))
+#: The horizon covers this many time constants of the slowest closed-loop pole.
+TAU_COVER = 12.0
+#: Longest horizon [s].
+MAX_HORIZON = 600.0
+#: Recovery band: the load error stays within this fraction of its peak.
+RECOVERY_BAND = 0.02
+
+
+@dataclass(frozen=True)
+class PlantSet:
+    """Plants a controller is judged on: parameter sets and their actuator gains.
+
+    Parameters
+    ----------
+    params : tuple of MotorLinkParams
+        One entry per plant.
+    kt : numpy.ndarray
+        Actuator gain ``Kt`` of each plant (the box varies it).
+    labels : tuple of str
+        A short description per plant (inertia and corner).
+    """
+
+    params: tuple[MotorLinkParams, ...]
+    kt: np.ndarray
+    labels: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.params)
+
+
+def plant_set(
+    base: MotorLinkParams,
+    kt: float,
+    inertias: Any,
+    box: dict[str, tuple[float, float]] | None = None,
+) -> PlantSet:
+    """Every inertia of ``inertias`` times every corner of ``box``.
+
+    Parameters
+    ----------
+    base : MotorLinkParams
+        Nominal parameters.
+    kt : float
+        Nominal actuator gain.
+    inertias : sequence of float
+        Link inertias [kg m²].
+    box : dict, optional
+        ``name -> (low, high)`` absolute bounds of ``Jm, Kt, Kr, d, fm, f``; its
+        ``2^k`` corners (the nominal plant when empty or ``None``).
+
+    Returns
+    -------
+    PlantSet
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> ps = plant_set(load_parameter_set("comau_axis1"), 1.0536, [122.0, 1647.0],
+    ...                {"Kr": (172.215, 210.485)})
+    >>> len(ps), ps.labels[1]
+    (4, 'Jl=122 Kr=210.485')
+    """
+    names = sorted((box or {}).keys())
+    corners = [
+        {n: box[n][(k >> i) & 1] for i, n in enumerate(names)} for k in range(2 ** len(names))
+    ]
+    params, kts, labels = [], [], []
+    for jl in inertias:
+        for c in corners:
+            ch = {n: v for n, v in c.items() if n != "Kt"}
+            params.append(base.replace(Jl=float(jl), **ch))
+            kts.append(float(c.get("Kt", kt)))
+            labels.append(" ".join([f"Jl={float(jl):.6g}"] + [f"{n}={c[n]:.6g}" for n in names]))
+    return PlantSet(tuple(params), np.asarray(kts, float), tuple(labels))
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """Per-plant metrics (arrays over the plant set) and their worst cases.
+
+    ``stable`` is False where the closed loop has a pole with ``Re >= -1e-6``;
+    the metrics of such plants are ``inf``.
+    """
+
+    labels: tuple[str, ...]
+    stable: np.ndarray
+    slowest_pole: np.ndarray
+    overshoot: np.ndarray
+    rise_time: np.ndarray
+    link_overshoot: np.ndarray
+    peak_torque_unit: np.ndarray
+    ramp_error_unit: np.ndarray
+    load_peak_motor: np.ndarray
+    load_peak_link: np.ndarray
+    load_recovery: np.ndarray
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def worst(self, name: str) -> tuple[float, str]:
+        """The largest value of metric ``name`` and the plant it occurs at."""
+        v = np.asarray(getattr(self, name), float)
+        i = int(np.argmax(np.where(np.isnan(v), np.inf, v)))
+        return float(v[i]), self.labels[i]
+
+
+def _closed_loops(
+    ps: PlantSet, Kv: control.StateSpace, Kp: control.StateSpace, blocks: LoopBlocks
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    qv, qp = quad(Kv), quad(Kp)
+    As, Bs, Cs, Ds = [], [], [], []
+    for p, kt in zip(ps.params, ps.kt, strict=True):
+        A, b = motorlink_matrices(p)
+        B = np.column_stack([b[:, 0], [0.0, 0.0, 0.0, 1.0 / p.Jl]])
+        P = SimpleNamespace(A=A, B=B, C=np.eye(3, 4))
+        bl = LoopBlocks(Kt=float(kt), Gs=blocks.Gs, Kd=blocks.Kd, Gr=blocks.Gr)
+        lp = interconnect(P, qp, qv, bl)
+        # outputs: qm, link angle in motor units Kr q, torque um
+        C = np.vstack([lp.Cy[0], p.Kr * lp.Cy[2], lp.U])
+        D = np.vstack([np.zeros((2, 2)), lp.V])
+        As.append(lp.A_closed)
+        Bs.append(lp.B_closed)
+        Cs.append(C)
+        Ds.append(D)
+    return np.array(As), np.array(Bs), np.array(Cs), np.array(Ds)
+
+
+def _simulate(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, horizon: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Step responses of both inputs: times ``(T,)`` and outputs ``(N, T, 3, 2)``."""
+    N, n, m = B.shape
+    x = np.zeros((N, n, m))
+    ts, ys = [0.0], [np.broadcast_to(D, (N, 3, m)).copy()]
+    t = 0.0
+    grids = list(GRIDS)
+    grids[-1] = (grids[-1][0], max(grids[-1][1], horizon))
+    if horizon > 60.0:
+        grids[-1] = (grids[-1][0], 60.0)
+        grids.append((horizon / 600.0, horizon))
+    for h, end in grids:
+        if end <= t + 1e-12:
+            continue
+        M = np.zeros((N, n + m, n + m))
+        M[:, :n, :n] = A * h
+        M[:, :n, n:] = B * h
+        E = la.expm(M)
+        Phi, Gam = E[:, :n, :n], E[:, :n, n:]
+        steps = int(round((end - t) / h))
+        for _ in range(steps):
+            x = Phi @ x + Gam
+            t += h
+            ts.append(t)
+            ys.append(C @ x + D)
+    return np.array(ts), np.stack(ys, axis=1)
+
+
+def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> np.ndarray:
+    """First time each row of ``y`` reaches ``level`` (linear interpolation)."""
+    above = y >= level
+    k = np.argmax(above, axis=1)
+    ok = above[np.arange(y.shape[0]), k]
+    k0 = np.maximum(k - 1, 0)
+    r = np.arange(y.shape[0])
+    y0, y1 = y[r, k0], y[r, k]
+    frac = np.where(y1 != y0, (level - y0) / np.where(y1 != y0, y1 - y0, 1.0), 0.0)
+    out = t[k0] + np.clip(frac, 0.0, 1.0) * (t[k] - t[k0])
+    return np.where(ok, out, np.inf)
+
+
+def _last_above(t: np.ndarray, e: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """Last time ``|e|`` is above ``level`` (per row); ``inf`` if at the end."""
+    above = np.abs(e) > level[:, None]
+    rev = np.argmax(above[:, ::-1], axis=1)
+    last = e.shape[1] - 1 - rev
+    anyab = above.any(axis=1)
+    end = last >= e.shape[1] - 1
+    k1 = np.minimum(last + 1, e.shape[1] - 1)
+    r = np.arange(e.shape[0])
+    a0, a1 = np.abs(e[r, last]), np.abs(e[r, k1])
+    frac = np.where(a0 != a1, (a0 - level) / np.where(a0 != a1, a0 - a1, 1.0), 0.0)
+    out = t[last] + np.clip(frac, 0.0, 1.0) * (t[k1] - t[last])
+    out = np.where(anyab, out, 0.0)
+    return np.where(end & anyab, np.inf, out)
+
+
+def evaluate_controllers(
+    ps: PlantSet,
+    Kv: control.LTI,
+    Kp: control.LTI,
+    blocks: LoopBlocks,
+    *,
+    ramp_speed: float = 1.0,
+) -> WorstCase:
+    """Close ``Gc_v``, ``Gc_p`` around every plant of ``ps`` and measure them.
+
+    Parameters
+    ----------
+    ps : PlantSet
+        The plants (:func:`plant_set`).
+    Kv, Kp : control.LTI
+        Velocity and position controllers (``Kc`` included).
+    blocks : LoopBlocks
+        Sensor and filter blocks (``Kt`` comes from ``ps``).
+    ramp_speed : float
+        Slope of the ramp reference [rad/s] for the ramp error.
+
+    Returns
+    -------
+    WorstCase
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.lti import zpk
+    >>> ps = plant_set(load_parameter_set("comau_axis1"), 1.0, [463.2])
+    >>> wc = evaluate_controllers(ps, zpk(0.5, [-1.0], [0.0]), control.ss([], [], [], [[20.0]]),
+    ...                           LoopBlocks(Kt=1.0))
+    >>> bool(wc.stable[0]), round(float(wc.ramp_error_unit[0]), 4)  # type 1: 1/Kv = 1/20
+    (True, 0.05)
+    """
+    Kv, Kp = control.ss(Kv), control.ss(Kp)
+    A, B, C, D = _closed_loops(ps, Kv, Kp, blocks)
+    N = A.shape[0]
+    ev = np.linalg.eigvals(A)
+    slow = ev.real.max(axis=1)
+    stable = slow < -1e-6
+    inf = np.full(N, np.inf)
+    out: dict[str, np.ndarray] = {}
+    if not stable.any():
+        return WorstCase(ps.labels, stable, slow, inf, inf, inf, inf, inf, inf, inf, inf)
+    idx = np.flatnonzero(stable)
+    As, Bs, Cs, Ds = A[idx], B[idx], C[idx], D[idx]
+    horizon = min(MAX_HORIZON, max(GRIDS[-1][1], TAU_COVER / max(1e-9, -slow[idx].max())))
+    t, y = _simulate(As, Bs, Cs, Ds, horizon)
+    qm, link, um = y[:, :, 0, 0], y[:, :, 1, 0], y[:, :, 2, 0]
+    lq = y[:, :, 0, 1]
+    lkl = y[:, :, 1, 1]
+    # exact ramp error C A^-2 B R0 (e = r - qm), and the DC gain -C A^-1 B
+    x1 = np.linalg.solve(As, Bs[:, :, :1])
+    x2 = np.linalg.solve(As, x1)
+    ramp = np.abs((Cs[:, :1] @ x2)[:, 0, 0]) * ramp_speed
+    peak_m = np.abs(lq).max(axis=1)
+    out["overshoot"] = np.maximum(qm.max(axis=1) - 1.0, 0.0)
+    out["rise_time"] = _crossing(t, qm, 0.9) - _crossing(t, qm, 0.1)
+    out["link_overshoot"] = np.maximum(link.max(axis=1) - 1.0, 0.0)
+    out["peak_torque_unit"] = np.abs(um).max(axis=1)
+    out["ramp_error_unit"] = ramp
+    out["load_peak_motor"] = peak_m
+    out["load_peak_link"] = np.abs(lkl).max(axis=1)
+    out["load_recovery"] = _last_above(t, lq, RECOVERY_BAND * peak_m)
+    full = {}
+    for k, v in out.items():
+        a = inf.copy()
+        a[idx] = v
+        full[k] = a
+    return WorstCase(
+        ps.labels, stable, slow, extra={"horizon": float(t[-1]), "points": int(t.size)}, **full
+    )
+
+
+def kv_of(K: Any) -> float:
+    """Low-frequency gain helper: ``|K(j 1e-9)|`` (finite for a lag, large for an integrator).
+
+    Parameters
+    ----------
+    K : control.LTI
+        A SISO transfer function.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> round(kv_of(control.tf([2.0], [1.0, 1.0])), 6)
+    2.0
+    """
+    return float(abs(control.evalfr(control.ss(K), 1e-9j)))

@@ -1,0 +1,309 @@
+"""The autodesign job: search, verify the best design on the full set, write the files.
+
+Outputs (atomic, :mod:`flexjoint.fileio`): the design job's ``controller.json``,
+``metrics.json`` and ``report.html`` (read by ``flexjoint simulate``,
+``export``, ``analyze``), plus ``autodesign.json`` (the search path, the
+verification set's worst cases, the saturated rated step, the verdict) and
+``autodesign.md`` (the path table and a short report).  The closest result is
+written also when the specs are not met; the verdict then names the binding
+spec.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.loops import LoopBlocks, nested_loop
+from ..analysis.metrics import step_metrics
+from ..design.job import NestedDesign
+from ..design.output import write_design
+from ..errors import FlexjointError
+from ..fileio import atomic_write_files, json_ready
+from ..models import motor_to_link_ss, motorlink_ss
+from .evaluate import WorstCase, evaluate_controllers, plant_set
+from .search import SearchResult, objective, run_search
+from .spec import AutodesignSpec
+
+__all__ = ["AutodesignResult", "autodesign", "check_set", "search_set", "write_autodesign"]
+
+#: Inertias of the final check with the nominal box (log-spaced over the range).
+CHECK_INERTIAS = 200
+
+
+@dataclass(frozen=True)
+class AutodesignResult:
+    """The outcome: the search, the full-set check and the verdict."""
+
+    search: SearchResult
+    design: NestedDesign | None
+    check: WorstCase | None
+    violation: float
+    binding: str
+    worst: dict[str, tuple[float, str]]
+    saturated: dict[str, Any]
+    statement: str
+
+    @property
+    def met(self) -> bool:
+        """Every spec met on the full check set."""
+        return self.design is not None and self.violation <= 0.0
+
+
+def search_set(spec: AutodesignSpec) -> Any:
+    """The plants the search judges candidates on: ``points`` log-spaced inertias
+    times the corners of the box's ``Kt`` and ``Kr`` rows (the loop-gain
+    corners), and the nominal plant.
+
+    Parameters
+    ----------
+    spec : AutodesignSpec
+        The problem.
+
+    Returns
+    -------
+    PlantSet
+
+    Examples
+    --------
+    >>> from flexjoint.autodesign.spec import default_autodesign
+    >>> len(search_set(default_autodesign()))
+    20
+    """
+    sub = {k: v for k, v in spec.box.items() if k in ("Kt", "Kr")}
+    jl = np.geomspace(spec.jl_min, spec.jl_max, spec.points)
+    return plant_set(spec.params, spec.kt, jl, sub)
+
+
+def check_set(spec: AutodesignSpec, n: int = CHECK_INERTIAS) -> Any:
+    """Every corner of the box at the range's ends and middle, plus ``n``
+    log-spaced inertias at the nominal box.
+
+    Parameters
+    ----------
+    spec : AutodesignSpec
+        The problem.
+    n : int
+        Log-spaced inertias.
+
+    Returns
+    -------
+    PlantSet
+
+    Examples
+    --------
+    >>> from flexjoint.autodesign.spec import default_autodesign
+    >>> len(check_set(default_autodesign(), 10))
+    202
+    """
+    from .evaluate import PlantSet
+
+    ends = [spec.jl_min, math.sqrt(spec.jl_min * spec.jl_max), spec.jl_max]
+    a = plant_set(spec.params, spec.kt, ends, spec.box)
+    b = plant_set(spec.params, spec.kt, np.geomspace(spec.jl_min, spec.jl_max, n), None)
+    return PlantSet(a.params + b.params, np.concatenate([a.kt, b.kt]), a.labels + b.labels)
+
+
+def _saturated(spec: AutodesignSpec, d: NestedDesign, wc: WorstCase) -> dict[str, Any]:
+    """The rated step under the torque limit at the plant of the largest linear torque."""
+    from ..simulate.loop import NestedControllers
+    from ..simulate.nested import SimulationSettings, simulate_nested
+
+    i = int(np.argmax(np.where(np.isfinite(wc.peak_torque_unit), wc.peak_torque_unit, -1)))
+    ps = check_set(spec)
+    c = NestedControllers(
+        params=ps.params[i],
+        blocks=LoopBlocks(Kt=float(ps.kt[i])),
+        velocity=d.velocity.controller.to_ss(),
+        position=d.position.controller.to_ss(),
+        name=spec.name,
+    )
+    st = SimulationSettings(
+        amplitude=spec.step_amplitude, duration=3.0, torque_limit=spec.torque_limit
+    )
+    r = simulate_nested(c, st)
+    m = r.motor_metrics
+    return {
+        "plant": ps.labels[i],
+        "amplitude": spec.step_amplitude,
+        "torque_limit": spec.torque_limit,
+        "max_abs_torque_command": r.max_abs_torque_command,
+        "max_abs_torque": r.max_abs_torque,
+        "time_in_saturation": r.time_in_saturation,
+        "overshoot": None if m is None else m.overshoot,
+        "rise_time": None if m is None else m.rise_time,
+    }
+
+
+def _statement(spec: AutodesignSpec, viol: float, binding: str, worst: dict) -> str:
+    if viol <= 0.0:
+        return "every spec met at every check plant"
+    lim = spec.limits().get(binding)
+    if binding in worst and lim is not None:
+        val, where = worst[binding]
+        return (
+            f"INFEASIBLE with the searched shapes: {binding} = {val:.4g} > {lim:.4g} at {where} "
+            f"(binding spec; relaxing it to {val:.4g} would remove this violation)"
+        )
+    return f"INFEASIBLE: {binding} (no stable design found)"
+
+
+def autodesign(
+    spec: AutodesignSpec,
+    *,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> AutodesignResult:
+    """Search, then check the best design on :func:`check_set`.
+
+    Parameters
+    ----------
+    spec : AutodesignSpec
+        The problem (:func:`flexjoint.autodesign.spec.default_autodesign`).
+    seed : int
+        Seed of the search.
+    progress : callable, optional
+        Progress lines.
+
+    Returns
+    -------
+    AutodesignResult
+
+    Examples
+    --------
+    >>> from flexjoint.autodesign.spec import default_autodesign
+    >>> r = autodesign(default_autodesign())  # doctest: +SKIP
+    """
+    say = progress or (lambda _m: None)
+    res = run_search(spec, search_set(spec), seed=seed, progress=say)
+    if res.velocity is None or res.position is None or res.config is None:
+        return AutodesignResult(res, None, None, math.inf, "synthesis", {}, {},
+                                "INFEASIBLE: no candidate could be synthesised")  # fmt: skip
+    cfg = res.config
+    p = spec.params
+    nl = nested_loop(
+        motorlink_ss(p),
+        res.velocity.controller.to_ss(),
+        res.position.controller.to_ss(),
+        cfg.blocks,
+        Gpl=motor_to_link_ss(p),
+        link_scale=p.Kr,
+    )
+    link_m = step_metrics(nl.link) if nl.stable and nl.link is not None else None
+    d = NestedDesign(cfg, res.velocity, res.position, nl, link_m)
+    say(f"checking the best design on {len(check_set(spec))} plants")
+    wc = evaluate_controllers(
+        check_set(spec), d.velocity.controller.to_ss(), d.position.controller.to_ss(), cfg.blocks
+    )
+    viol, binding, worst = objective(spec, wc)
+    try:
+        sat = _saturated(spec, d, wc) if wc.stable.all() else {}
+    except FlexjointError as exc:
+        sat = {"error": str(exc)}
+    return AutodesignResult(res, d, wc, viol, binding, worst, sat,
+                            _statement(spec, viol, binding, worst))  # fmt: skip
+
+
+def _record(spec: AutodesignSpec, r: AutodesignResult) -> dict[str, Any]:
+    s = r.search
+    return {
+        "format": "flexjoint.autodesign",
+        "version": 1,
+        "name": spec.name,
+        "met": r.met,
+        "statement": r.statement,
+        "violation": r.violation if math.isfinite(r.violation) else None,
+        "binding": r.binding,
+        "limits": spec.limits(),
+        "worst": {k: {"value": v, "plant": w} for k, (v, w) in r.worst.items()},
+        "check_plants": None if r.check is None else len(r.check.labels),
+        "saturated_rated_step": r.saturated,
+        "search": {
+            "seed": s.seed,
+            "runs": s.runs,
+            "stopped": s.stopped,
+            "path": [
+                {
+                    "run": c.index,
+                    "theta": c.theta,
+                    "gamma_velocity": c.gamma_v,
+                    "gamma_position": c.gamma_p,
+                    "violation": c.violation if math.isfinite(c.violation) else None,
+                    "binding": c.binding,
+                    "worst": {k: v[0] for k, v in c.worst.items()},
+                    "error": c.error,
+                }
+                for c in s.path
+            ],
+        },
+    }
+
+
+def _markdown(spec: AutodesignSpec, r: AutodesignResult) -> str:
+    lines = [
+        f"# autodesign: {spec.name}",
+        "",
+        r.statement,
+        "",
+        "## Worst case on the check set",
+        "",
+    ]
+    lines += ["| spec | limit | worst value | at |", "|---|---|---|---|"]
+    for k, lim in spec.limits().items():
+        v, w = r.worst.get(k, (math.nan, ""))
+        lines.append(f"| {k} | {lim:.4g} | {v:.4g} | {w} |")
+    lines += ["", "## Search path", "", "| run | gamma_v | gamma_p | violation | binding | theta |"]
+    lines.append("|---|---|---|---|---|---|")
+    for c in r.search.path:
+        th = ", ".join(f"{k}={v:.4g}" for k, v in c.theta.items())
+        lines.append(
+            f"| {c.index} | {c.gamma_v:.4g} | {c.gamma_p:.4g} | {c.violation:.4g} | "
+            f"{c.binding} | {th} |"
+        )
+    lines += ["", f"Search stopped: {r.search.stopped} ({r.search.seconds:.1f} s)."]
+    if r.saturated:
+        lines.append(f"Saturated rated step: {json.dumps(json_ready(r.saturated))}")
+    return "\n".join(lines) + "\n"
+
+
+def write_autodesign(
+    spec: AutodesignSpec, r: AutodesignResult, out_dir: str | Path, *, figures: bool = False
+) -> dict[str, Path]:
+    """Write the design files (if any design) and ``autodesign.json`` / ``autodesign.md``.
+
+    Parameters
+    ----------
+    spec : AutodesignSpec
+        The problem.
+    r : AutodesignResult
+        Of :func:`autodesign`.
+    out_dir : str or Path
+        Output directory.
+    figures : bool
+        Render the design job's figures.
+
+    Returns
+    -------
+    dict of str to Path
+
+    Examples
+    --------
+    >>> r = None  # a run takes tens of seconds; see tests/test_autodesign_job.py
+    """
+    paths: dict[str, Path] = {}
+    if r.design is not None:
+        paths.update(write_design(r.design, out_dir, figures=figures))
+    rec = json.dumps(json_ready(_record(spec, r)), indent=2, allow_nan=False) + "\n"
+    paths.update(
+        atomic_write_files(
+            out_dir,
+            {"autodesign.json": rec.encode(), "autodesign.md": _markdown(spec, r).encode()},
+        )
+    )
+    return paths

@@ -1,0 +1,58 @@
+"""The ``flexjoint autodesign`` subcommand (thin: the job is :mod:`flexjoint.autodesign.job`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .progress import Progress
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the subcommand on ``subparsers`` and return its parser."""
+    d = subparsers.add_parser(
+        "autodesign",
+        help="design a nested controller from specs and the operating range (no weights)",
+        description="Search weight shapes and gains until the specs hold over the inertia "
+        "range and the uncertainty box (default: the built-in problem, see `flexjoint config "
+        "--autodesign`); write controller.json, metrics.json, report.html, autodesign.json "
+        "and autodesign.md. Exit status: 0 every spec met, 1 infeasible (the closest result "
+        "is written and the binding spec named), 2 bad input.",
+    )
+    d.add_argument("config", nargs="?", type=Path, help="TOML autodesign config")
+    d.add_argument("--out", type=Path, default=Path("flexjoint-auto"), help="output directory")
+    d.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    d.set_defaults(func=run)
+    return d
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``flexjoint autodesign``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of the subcommand.
+
+    Returns
+    -------
+    int
+        0 every spec met, 1 not met.
+    """
+    from ..autodesign.job import autodesign, write_autodesign
+    from ..autodesign.spec import default_autodesign, load_autodesign
+    from ..fileio import prepare_output_dir
+
+    say = Progress(args.quiet)
+    prepare_output_dir(args.out)
+    spec = default_autodesign() if args.config is None else load_autodesign(args.config)
+    r = autodesign(spec, seed=args.seed, progress=say)
+    paths = write_autodesign(spec, r, args.out)
+    for k, (v, where) in r.worst.items():
+        print(f"{k:16s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
+    print(f"{r.statement}; {r.search.runs} synthesis runs, {r.search.seconds:.1f} s search")
+    print(f"wrote {', '.join(sorted(paths))}")
+    return 0 if r.met else 1
