@@ -221,9 +221,11 @@ def objective(
     >>> import numpy as np
     >>> from flexjoint.autodesign.spec import default_autodesign
     >>> a = np.array([0.1])
-    >>> wc = WorstCase(("p",), np.array([True]), -a, 0 * a, a, 0 * a, a, 0 * a, a, a, a)
-    >>> objective(default_autodesign(), wc)[:2]
-    (0.0, 'rise_time')
+    >>> z = 0 * a
+    >>> wc = WorstCase(("p",), np.array([True]), -a, z, a, z, a, z, 1e-4 + z, z, 0.5 + z)
+    >>> v, binding, _ = objective(default_autodesign(), wc)
+    >>> binding, round(v, 3)  # rise time 0.1 s against 0.2 s: the first of the closest
+    ('rise_time', -0.5)
     """
     worst: dict[str, tuple[float, str]] = {}
     best_v, binding = -math.inf, ""

@@ -35,7 +35,7 @@ __all__ = [
 DEFAULT_AUTODESIGN_TOML = """\
 # flexjoint autodesign: specs and the operating range only (no weights, no Kc).
 name = "comau_axis1_auto"
-description = "COMAU axis 1: chapter-4/5 specs over the chapter-6 inertia range and the Table 5.1 box"
+description = "COMAU axis 1: chapter-4/5 specs, chapter-6 inertia range, Table 5.1 box"
 
 [plant]
 parameter_set = "comau_axis1"
@@ -221,7 +221,7 @@ def parse_autodesign(data: dict[str, Any]) -> AutodesignSpec:
     >>> parse_autodesign(d)
     Traceback (most recent call last):
     ...
-    flexjoint.errors.InputError: drive.torque_limit: must be in (0, 1e+06], got -1.0
+    flexjoint.errors.InputError: drive.torque_limit: must lie in (0, 1e+06], got -1
     """
     _table("autodesign", data, _TOP | {"search"})
     pl = _table("plant", data.get("plant", {}), {"parameter_set", "Kt"})

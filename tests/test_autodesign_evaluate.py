@@ -1,0 +1,49 @@
+"""Tests of flexjoint.autodesign.evaluate against closed forms and python-control."""
+
+import control
+import numpy as np
+from numpy.testing import assert_allclose
+
+from flexjoint.analysis.loops import LoopBlocks
+from flexjoint.autodesign.evaluate import evaluate_controllers, plant_set
+from flexjoint.lti import zpk
+from flexjoint.models import load_parameter_set
+from flexjoint.simulate.loop import NestedControllers, linear_loop
+
+P = load_parameter_set("comau_axis1")
+KV = zpk(0.5, [-1.0], [0.0])
+KP = control.ss([], [], [], [[20.0]])
+
+
+def test_plant_set_corners_and_labels():
+    ps = plant_set(P, 1.0, [200.0, 400.0], {"Kr": (170.0, 210.0), "Kt": (0.9, 1.1)})
+    assert len(ps) == 8
+    assert_allclose(sorted(set(ps.kt)), [0.9, 1.1], rtol=0, atol=0)
+    assert {p.Kr for p in ps.params} == {170.0, 210.0}
+
+
+def test_ramp_error_is_one_over_kv():
+    ps = plant_set(P, 1.0, [463.2])
+    wc = evaluate_controllers(ps, KV, KP, LoopBlocks(Kt=1.0), ramp_speed=2.0)
+    # type-1 position loop with a static Gc_p = 20: e_ss = R0 / Kv = 2/20 (closed form)
+    assert_allclose(wc.ramp_error_unit[0], 0.1, rtol=1e-9)
+
+
+def test_step_and_load_match_python_control():
+    ps = plant_set(P, 1.0, [463.2])
+    wc = evaluate_controllers(ps, KV, KP, LoopBlocks(Kt=1.0))
+    T = linear_loop(NestedControllers(P.replace(Jl=463.2), LoopBlocks(Kt=1.0), KV, KP))
+    t = np.linspace(0.0, 30.0, 300001)
+    y = control.forced_response(T[0, 0], t, np.ones_like(t)).outputs
+    yl = control.forced_response(T[0, 1], t, np.ones_like(t)).outputs
+    # independent fine-grid simulation (python-control): overshoot and load peak to 1e-3 rel.
+    assert_allclose(wc.overshoot[0], max(y.max() - 1.0, 0.0), rtol=1e-3, atol=1e-6)
+    assert_allclose(wc.load_peak_motor[0], np.abs(yl).max(), rtol=1e-3)
+    i = np.flatnonzero(np.abs(yl) > 0.02 * np.abs(yl).max())[-1]
+    assert_allclose(wc.load_recovery[0], t[i], rtol=2e-2)
+
+
+def test_unstable_loop_flagged():
+    ps = plant_set(P, 1.0, [463.2])
+    wc = evaluate_controllers(ps, zpk(-0.5, [-1.0], [0.0]), KP, LoopBlocks(Kt=1.0))
+    assert not wc.stable[0] and np.isinf(wc.overshoot[0])

@@ -1,0 +1,83 @@
+"""End-to-end test of the autodesign job, checked from the written files by an
+independent computation (python-control interconnection and simulation; no
+autodesign code), and determinism of the search."""
+
+import json
+import math
+from dataclasses import replace
+
+import control
+import numpy as np
+import pytest
+
+from flexjoint.autodesign.job import autodesign, check_set, write_autodesign
+from flexjoint.autodesign.search import objective
+from flexjoint.autodesign.spec import default_autodesign
+from flexjoint.controller_file import read_controller_file
+
+
+def _independent_overshoot(p, kt, Kv, Kp):
+    """Motor-angle step overshoot of the nested loop, built from (4.1)-(4.2) here."""
+    Jm, Jl, fm, f, K, Kr, d = p.Jm, p.Jl, p.fm, p.f, p.K, p.Kr, p.d
+    A = [
+        [0, 1, 0, 0],
+        [-K / (Kr**2 * Jm), -(fm + d / Kr**2) / Jm, K / (Kr * Jm), d / (Kr * Jm)],
+        [0, 0, 0, 1],
+        [K / (Kr * Jl), d / (Kr * Jl), -K / Jl, -(f + d) / Jl],
+    ]
+    G = control.ss(A, [[0], [1 / Jm], [0], [0]], [[1, 0, 0, 0], [0, 1, 0, 0]], 0,
+                   inputs="u", outputs=["qm", "w"], name="G")  # fmt: skip
+    cv = control.ss(Kv, inputs="ev", outputs="uc", name="Kv")
+    cp = control.ss(Kp, inputs="ep", outputs="rv", name="Kp")
+    act = control.ss([], [], [], [[kt]], inputs="uc", outputs="u", name="Kt")
+    s1 = control.summing_junction(["r", "-qm"], "ep", name="s1")
+    s2 = control.summing_junction(["rv", "-w"], "ev", name="s2")
+    T = control.interconnect([G, cv, cp, act, s1, s2], inplist="r", outlist="qm")
+    if np.linalg.eigvals(T.A).real.max() >= 0:
+        return math.inf
+    t = np.linspace(0.0, 40.0, 40001)
+    y = control.forced_response(T, t, np.ones_like(t)).outputs
+    return max(float(y.max()) - 1.0, 0.0)
+
+
+@pytest.mark.slow
+def test_written_controller_checked_independently(tmp_path):
+    spec = replace(default_autodesign(), max_runs=2)
+    r = autodesign(spec, seed=0)
+    write_autodesign(spec, r, tmp_path)
+    rec = json.loads((tmp_path / "autodesign.json").read_text())
+    cf = read_controller_file(tmp_path / "controller.json")
+    Kv, Kp = cf.velocity.zpk.to_ss(), cf.position.zpk.to_ss()
+    ps = check_set(spec)  # every box corner at 3 inertias + 200 log-spaced inertias
+    assert len(ps) >= 200 + 3 * 64
+    ov = [_independent_overshoot(p, kt, Kv, Kp) for p, kt in zip(ps.params, ps.kt, strict=True)]
+    worst = max(ov)
+    # the job's claim must agree with the independent simulation (1 % rel., grid effects)
+    np.testing.assert_allclose(rec["worst"]["overshoot"]["value"], worst, rtol=1e-2, atol=1e-5)
+    independent_met = worst <= spec.overshoot_max
+    assert not (rec["met"] and not independent_met)
+    if not rec["met"]:
+        assert rec["statement"].startswith("INFEASIBLE") and rec["binding"]
+
+
+@pytest.mark.slow
+def test_same_seed_same_controller_bytes(tmp_path):
+    spec = replace(default_autodesign(), max_runs=1)
+    out = []
+    for k in range(2):
+        r = autodesign(spec, seed=3)
+        write_autodesign(spec, r, tmp_path / str(k))
+        out.append((tmp_path / str(k) / "controller.json").read_bytes())
+    assert out[0] == out[1]
+
+
+def test_objective_names_binding_spec():
+    from flexjoint.autodesign.evaluate import WorstCase
+
+    a = np.array([0.1])
+    z = 0 * a
+    wc = WorstCase(("p",), np.array([True]), -a, 0.02 + z, a, z, a, z, 1e-4 + z, 1e-4 + z, a)
+    v, binding, worst = objective(default_autodesign(), wc)
+    # overshoot 2 % against 0.5 %: (0.02 - 0.005) / 0.005 = 3
+    assert binding == "overshoot"
+    np.testing.assert_allclose(v, 3.0, rtol=1e-12)
