@@ -1,26 +1,37 @@
 """Search over weight shapes and gains: specs in, the best nested controller found out.
 
-Starting weights come from the specs (docs/method.md#specs, #weights):
-``Sp0``, ``Tp0`` from the overshoot, ``a = S*(0)`` from the ramp error, the
-Butterworth ``WS`` (1.12) with its free ``omega1``, ``W1mod`` (1.27) with its
-``lambda``, ``W2mod = 1/Tp0`` (1.28).  Each synthesis run designs both loops
-with the design job's :func:`flexjoint.design.job.design_loop` (synthesis,
-verification, post-processing).  The free parameters are
+Each synthesis run designs both loops with the design job's
+:func:`flexjoint.design.job.design_loop` (mixed-sensitivity synthesis,
+independent verification, the study's post-processing) on *reduced* plants,
+and every candidate is judged on the full plants (the study's chapter-6 rule:
+design on reduced plants, verify on the original ones):
 
-* ``sigma_v``, ``sigma_p``: the synthesis plant of each loop has its slowest
-  pole (velocity: the friction pole, ``-0.0666 rad/s`` on the COMAU axis;
-  position: the integrator) moved to ``-sigma``. A mixed-sensitivity
-  controller cancels the stable poles of the plant it is designed on; this
-  keeps it from cancelling a slow physical pole (which would stay a slow
-  closed-loop pole of the load-disturbance response) -- the controllers are
-  always judged on the true plants;
-* ``lambda_v``, ``lambda_p`` (1.27), ``omega1_p`` (1.12), and the gains
-  ``Kc_v``, ``Kc_p``.
+* velocity loop: the rigid plant ``Kt Gs Gf / (J s + J sigma_v)`` with ``J`` the
+  motor plus reflected link inertia at a point of the range (``j_frac``: 0 at
+  ``Jl,min``, 1 at ``Jl,max``, log-interpolated).  Motor-speed feedback is
+  collocated, so a PI-like controller is safe over the range; the synthesis
+  plant's pole at ``-sigma_v`` (instead of the physical friction pole at
+  ``-0.0666 rad/s``) becomes the controller's zero, which keeps the controller
+  from cancelling the slow physical pole (a slow pole of the load response);
+  weights: ``WS`` (1.12) with crossover ``omega_v`` and ``a = 1e-4``, ``W1mod``
+  (1.27) with ``lambda = omega_v / 10``, ``W2mod = 1/Tp0`` (1.28);
+* position loop: the rigid velocity closed loop times ``1/(s + sigma_p)`` (the
+  integrator moved off the axis for the same reason); ``W1 = (s + z_lag)(s +
+  omega_p) / (Sp0 (s + sigma_p)(s + p_lag))``: ``|WS^-1|`` rises to ``Sp0``
+  (1.11) at ``omega_p``, with a lag pair whose pole ``p_lag = a z_lag omega_p /
+  Sp0`` follows from the ramp spec ``a = S*(0) = e_r / R0`` (docs/method.md#specs)
+  scaled by ``a_scale``; ``W2mod = 1/Tp0`` on ``T``; ``1/kmax`` on ``K S`` (the
+  controller's high-frequency gain, i.e. noise and torque).
 
-The objective is the worst normalised spec violation ``max (value - limit) /
-limit`` over the search plant set (:mod:`flexjoint.autodesign.evaluate`); the
-method is a seeded (1+1) random search in log-parameters with step halving,
-deterministic for a given seed.  Every candidate is recorded.
+The gains ``Kc_v``, ``Kc_p`` multiply the post-processed controllers.  The
+objective is the worst normalised spec violation ``max (value - limit) /
+limit`` over the search plant set (:mod:`flexjoint.autodesign.evaluate`).  The
+method: from the start derived from the specs, a rule step on the binding spec
+(the H-infinity shaping rules: overshoot -> a lower lag zero, link overshoot or
+torque -> a lower bandwidth, rise time -> a higher one, load recovery -> a
+faster velocity zero, ...) while it improves, otherwise a seeded random step in
+log-parameters around the best candidate; deterministic for a given seed.
+Every candidate is recorded.
 """
 
 from __future__ import annotations
@@ -38,24 +49,27 @@ from ..analysis.loops import LoopBlocks, nested_loop, velocity_loop
 from ..design.job import LoopDesign, design_loop
 from ..design.schema import DesignConfig, LoopSpec, PostProcessing
 from ..errors import FlexjointError
-from ..lti import Zpk, minreal_ss, zpk
+from ..lti import minreal_ss, zpk
 from ..models import motorlink_ss
 from ..shaping.specs import Specs, constraints
 from ..shaping.weights import ws_weight
 from .evaluate import PlantSet, WorstCase, evaluate_controllers
 from .spec import AutodesignSpec
 
-__all__ = ["Candidate", "SearchResult", "PARAMS", "objective", "run_search", "synthesize"]
+__all__ = ["PARAMS", "Candidate", "SearchResult", "objective", "run_search", "synthesize"]
 
-#: Free parameters and their bounds (rad/s, or -- for gains).
+#: Free parameters and their bounds (rad/s, or -- for gains and fractions).
 PARAMS: dict[str, tuple[float, float]] = {
-    "sigma_v": (0.5, 50.0),
-    "lambda_v": (0.1, 20.0),
-    "kc_v": (0.3, 10.0),
-    "omega1_p": (1e-3, 0.05),
-    "lambda_p": (0.1, 20.0),
-    "sigma_p": (0.2, 20.0),
-    "kc_p": (0.1, 5.0),
+    "j_frac": (0.0, 1.0),
+    "sigma_v": (2.0, 80.0),
+    "omega_v": (20.0, 400.0),
+    "kc_v": (0.3, 5.0),
+    "sigma_p": (0.5, 20.0),
+    "omega_p": (1.0, 60.0),
+    "z_lag": (0.002, 3.0),
+    "a_scale": (0.05, 1.0),
+    "kmax": (3.0, 300.0),
+    "kc_p": (0.2, 5.0),
 }
 #: Metrics of :class:`WorstCase` each spec is judged on.
 METRIC_OF = {
@@ -67,8 +81,18 @@ METRIC_OF = {
     "load_peak_motor": "load_peak_motor",
     "peak_torque": "peak_torque_unit",
 }
-#: Velocity-loop target: this much faster than the position rise time.
-VELOCITY_SPEEDUP = 3.0
+#: The rule step on the binding spec: parameter -> factor.
+RULES: dict[str, dict[str, float]] = {
+    "overshoot": {"z_lag": 0.6},
+    "link_overshoot": {"omega_p": 0.85, "z_lag": 0.8},
+    "rise_time": {"omega_p": 1.2},
+    "peak_torque": {"omega_p": 0.8, "kmax": 0.7},
+    "load_recovery": {"sigma_v": 1.3, "z_lag": 1.2},
+    "load_peak_motor": {"omega_v": 1.2},
+    "ramp_error": {"a_scale": 0.6},
+    "stability": {"kc_v": 0.8, "omega_p": 0.8},
+    "synthesis": {"omega_p": 0.9, "kmax": 1.2},
+}
 
 
 @dataclass(frozen=True)
@@ -83,6 +107,7 @@ class Candidate:
     violation: float
     binding: str
     error: str = ""
+    move: str = ""
 
 
 @dataclass(frozen=True)
@@ -101,35 +126,53 @@ class SearchResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _shift_slowest(G: control.LTI, sigma: float) -> control.StateSpace:
-    """``G`` with its slowest pole moved to ``-sigma`` (zeros and gain kept)."""
-    z = Zpk.from_lti(G)
-    poles = np.array(z.poles, dtype=complex)
-    i = int(np.argmin(np.abs(poles)))
-    poles[i] = -sigma
-    return Zpk(z.gain, z.zeros, poles).to_ss()
+def start_point(spec: AutodesignSpec) -> dict[str, float]:
+    """The starting shapes, derived from the specs (docs/method.md#specs).
 
+    ``omega_p = 2 omega_c`` (the crossover of the rise-time and overshoot
+    constraints, (1.11) and section "specs"), ``z_lag = overshoot x omega_p``
+    (a lag pair's zero contributes an overshoot of about ``z_lag / omega_c``),
+    the velocity loop ten times faster, its zero at ``omega_v / 5``.
 
-def _start(spec: AutodesignSpec) -> dict[str, float]:
-    """The starting point: shapes derived from the specs (docs/method.md#specs)."""
+    Parameters
+    ----------
+    spec : AutodesignSpec
+        The problem.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> from flexjoint.autodesign.spec import default_autodesign
+    >>> round(start_point(default_autodesign())["omega_p"], 2)
+    10.86
+    """
     tr = spec.rise_time_max or 0.2
-    cp = constraints(Specs(spec.overshoot_max or 0.01, tr, 3 * tr))
-    wc = cp.omega_c
-    return {
-        "sigma_v": 5.0,
-        "lambda_v": 2.0,
-        "kc_v": 1.2,
-        "omega1_p": 5e-3,
-        "lambda_p": max(0.1, min(20.0, wc / 2.0)),
-        "sigma_p": 2.0,
-        "kc_p": 1.0,
-    }
+    ov = spec.overshoot_max or 0.01
+    wc = constraints(Specs(max(ov, 1e-4), tr, 3 * tr)).omega_c
+    wp = 2.0 * wc
+    return _clip(
+        {
+            "j_frac": 1.0,
+            "sigma_v": 20.0,
+            "omega_v": 10.0 * wp,
+            "kc_v": 1.0,
+            "sigma_p": 2.0,
+            "omega_p": wp,
+            "z_lag": ov * wp,
+            "a_scale": 0.5,
+            "kmax": 30.0,
+            "kc_p": 1.0,
+        }
+    )
 
 
 def synthesize(
     spec: AutodesignSpec, theta: dict[str, float], solver: str = "central"
 ) -> tuple[LoopDesign, LoopDesign, DesignConfig]:
-    """Both loops for the shape parameters ``theta`` on the nominal plant.
+    """Both loops for the shape parameters ``theta`` (module docstring).
 
     Parameters
     ----------
@@ -150,40 +193,42 @@ def synthesize(
     --------
     >>> from flexjoint.autodesign.spec import default_autodesign
     >>> s = default_autodesign()
-    >>> v, p, cfg = synthesize(s, _start(s))  # doctest: +SKIP
+    >>> v, p, cfg = synthesize(s, start_point(s))  # doctest: +SKIP
     """
     p = spec.params
     blocks = LoopBlocks(Kt=spec.kt)
     Gp = motorlink_ss(p)
     tr = spec.rise_time_max or 0.2
     ov = spec.overshoot_max or 0.01
-    cv = constraints(Specs(max(ov, 0.05), tr / VELOCITY_SPEEDUP, tr))
-    a_v = 1e-4
-    Wv = ws_weight(a_v, 3e-4, cv.Sp0)
-    Gsv = minreal_ss(control.ss(_shift_slowest(Gp, theta["sigma_v"])) * blocks.loop_gain)
+    j0, j1 = p.Jm + spec.jl_min / p.Kr**2, p.Jm + spec.jl_max / p.Kr**2
+    J = j0 * (j1 / j0) ** theta["j_frac"]
+    Gr = control.ss(zpk(blocks.loop_gain / J, [], [-theta["sigma_v"]]))
+    cv = constraints(Specs(0.05, tr / 4, tr))
+    a_v, wv = 1e-4, theta["omega_v"]
+    Wv = ws_weight(a_v, a_v * wv**2 / cv.Sp0, cv.Sp0)
     vs = LoopSpec(
         W1=Wv,
-        lam=theta["lambda_v"],
+        lam=wv / 10.0,
         W2=1.0 / cv.Tp0,
         post=PostProcessing(integrator=True, fast_pole=800.0, kc=theta["kc_v"]),
     )
     cfg = DesignConfig(p, blocks, vs, vs, solver=solver, relax=1.02, name=spec.name)
-    v = design_loop(
-        "velocity", Gsv, lambda K: (velocity_loop(Gp, K.to_ss(), blocks), None), vs, cfg
-    )
-    Tv = minreal_ss(v.loop.T)
-    Gpos = control.series(Tv, control.ss(zpk(1.0, [], [-theta["sigma_p"]])))
-    ramp = spec.ramp_error_max if spec.ramp_error_max is not None else 1e-3
+    v = design_loop("velocity", Gr, lambda K: (velocity_loop(Gp, K.to_ss(), blocks), None), vs, cfg)
+    Kv = v.controller.to_ss()
+    Trig = minreal_ss(control.feedback(control.series(control.ss(Kv), Gr), 1))
+    Gpos = control.series(Trig, control.ss(zpk(1.0, [], [-theta["sigma_p"]])))
+    ramp = spec.ramp_error_max if spec.ramp_error_max is not None else 1e-2
     cp = constraints(Specs(ov, tr, 3 * tr, ramp_error=ramp, R0=spec.ramp_speed))
-    a_p = cp.S0_bound if cp.S0_bound is not None else 1e-3
-    Wp = ws_weight(a_p, theta["omega1_p"], cp.Sp0)
+    a_p = (cp.S0_bound if cp.S0_bound is not None else 1e-2) * theta["a_scale"]
+    zl, wp = theta["z_lag"], theta["omega_p"]
+    Wp = zpk(1.0 / cp.Sp0, [-zl, -wp], [-theta["sigma_p"], -a_p * zl * wp / cp.Sp0])
     ps = LoopSpec(
         W1=Wp,
-        lam=theta["lambda_p"],
+        lam=1.0,
         W2=1.0 / cp.Tp0,
-        post=PostProcessing(cancel_rtol=1e-4, fast_pole=900.0, kc=theta["kc_p"]),
+        W3=1.0 / theta["kmax"],
+        post=PostProcessing(cancel_rtol=1e-4, kc=theta["kc_p"]),
     )
-    Kv = v.controller.to_ss()
     cfg = DesignConfig(p, blocks, vs, ps, solver=solver, relax=1.02, name=spec.name)
     pos = design_loop(
         "position",
@@ -248,6 +293,18 @@ def _clip(theta: dict[str, float]) -> dict[str, float]:
     return {k: float(min(max(v, PARAMS[k][0]), PARAMS[k][1])) for k, v in theta.items()}
 
 
+def _random_step(
+    theta: dict[str, float], rng: np.random.Generator, step: float
+) -> dict[str, float]:
+    out = {}
+    for k in sorted(theta):
+        if k == "j_frac":
+            out[k] = theta[k] + 0.2 * step * rng.standard_normal()
+        else:
+            out[k] = theta[k] * math.exp(step * rng.standard_normal())
+    return _clip(out)
+
+
 def run_search(
     spec: AutodesignSpec,
     plants: PlantSet,
@@ -255,8 +312,10 @@ def run_search(
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
     solver: str = "central",
+    start: dict[str, float] | None = None,
+    max_runs: int | None = None,
 ) -> SearchResult:
-    """Seeded (1+1) random search over :data:`PARAMS` (module docstring).
+    """Rule steps on the binding spec, seeded random steps otherwise (module docstring).
 
     Parameters
     ----------
@@ -265,11 +324,15 @@ def run_search(
     plants : PlantSet
         The search set.
     seed : int
-        Seed of the perturbations.
+        Seed of the random steps.
     progress : callable, optional
         Called with one line per candidate.
     solver : str
         Synthesis solver.
+    start : dict, optional
+        Starting point (default :func:`start_point`).
+    max_runs : int, optional
+        Overrides ``spec.max_runs``.
 
     Returns
     -------
@@ -283,42 +346,55 @@ def run_search(
     say = progress or (lambda _m: None)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    theta = _clip(_start(spec))
+    runs = spec.max_runs if max_runs is None else max_runs
+    theta = _clip(dict(start) if start is not None else start_point(spec))
     best: Candidate | None = None
     best_loops: tuple[Any, Any, Any] = (None, None, None)
     path: list[Candidate] = []
-    step = 0.5
-    stopped = f"max_runs = {spec.max_runs} synthesis runs used"
+    step, rule_ok, move = 0.3, True, "start"
+    stopped = f"{runs} synthesis runs used"
     blocks = LoopBlocks(Kt=spec.kt)
-    for k in range(spec.max_runs):
+    for k in range(runs):
         if k and time.perf_counter() - t0 > spec.time_budget:
             stopped = f"time budget {spec.time_budget:g} s used after {k} runs"
             break
-        base = theta if best is None else best.theta
         if k == 0:
             trial = theta
+        elif rule_ok and best is not None and best.binding in RULES:
+            rule = RULES[best.binding]
+            trial = _clip({n: v * rule.get(n, 1.0) for n, v in best.theta.items()})
+            move = f"rule on {best.binding}: " + ", ".join(f"{n} x{f:g}" for n, f in rule.items())
         else:
-            trial = _clip({n: v * math.exp(step * rng.standard_normal()) for n, v in base.items()})
+            trial = _random_step(best.theta if best is not None else theta, rng, step)
+            move = f"random step (scale {step:.3g})"
         try:
             v, pos, cfg = synthesize(spec, trial, solver)
             wc = evaluate_controllers(
-                plants, v.controller.to_ss(), pos.controller.to_ss(), blocks,
-                ramp_speed=1.0,
-            )  # fmt: skip
+                plants, v.controller.to_ss(), pos.controller.to_ss(), blocks, ramp_speed=1.0
+            )
             viol, binding, worst = objective(spec, wc)
-            c = Candidate(k, trial, v.synthesis.gamma, pos.synthesis.gamma, worst, viol, binding)
-        except FlexjointError as exc:
+            c = Candidate(
+                k, trial, v.synthesis.gamma, pos.synthesis.gamma, worst, viol, binding, move=move
+            )
+        except (FlexjointError, np.linalg.LinAlgError) as exc:
+            # LinAlgError: a numerical failure inside a solver (reported, not hidden)
             v = pos = cfg = None
-            c = Candidate(k, trial, math.nan, math.nan, {}, math.inf, "synthesis", str(exc)[:300])
+            c = Candidate(
+                k, trial, math.nan, math.nan, {}, math.inf, "synthesis",
+                f"{type(exc).__name__}: {exc}"[:300], move,
+            )  # fmt: skip
         path.append(c)
         say(
-            f"run {k}: violation {c.violation:.4g} (binding: {c.binding})"
+            f"run {k}: violation {c.violation:.4g} (binding: {c.binding}; {move})"
             + (f" [{c.error[:80]}]" if c.error else "")
         )
         if best is None or c.violation < best.violation:
             best, best_loops = c, (v, pos, cfg)
+            rule_ok = True
         else:
-            step = max(0.05, step * 0.7)
+            if not rule_ok:
+                step = max(0.05, step * 0.7)
+            rule_ok = False
         if best.violation <= 0.0:
             stopped = f"every spec met on the search set after {k + 1} runs"
             break
