@@ -36,7 +36,7 @@ from ..simulate.loop import interconnect, quad
 __all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "plant_set"]
 
 #: Fixed-step grids ``(step, end)`` [s]; the last grid is stretched to the horizon.
-GRIDS = ((1e-3, 1.0), (1e-2, 4.0), (0.05, 30.0))
+GRIDS = ((2e-3, 1.0), (1e-2, 4.0), (0.05, 30.0))
 #: The horizon covers this many time constants of the slowest closed-loop pole.
 TAU_COVER = 12.0
 #: Longest horizon [s].
@@ -174,7 +174,7 @@ def _simulate(
     grids[-1] = (grids[-1][0], max(grids[-1][1], horizon))
     if horizon > 60.0:
         grids[-1] = (grids[-1][0], 60.0)
-        grids.append((horizon / 600.0, horizon))
+        grids.append((horizon / 200.0, horizon))
     for h, end in grids:
         if end <= t + 1e-12:
             continue

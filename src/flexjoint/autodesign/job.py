@@ -15,6 +15,7 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from dataclasses import replace as dc_replace
 from pathlib import Path
 from typing import Any
 
@@ -27,12 +28,14 @@ from ..design.output import write_design
 from ..errors import FlexjointError
 from ..fileio import atomic_write_files, json_ready
 from ..models import motor_to_link_ss, motorlink_ss
-from .evaluate import WorstCase, evaluate_controllers, plant_set
-from .search import SearchResult, objective, run_search
+from .evaluate import PlantSet, WorstCase, evaluate_controllers, plant_set
+from .search import METRIC_OF, SearchResult, objective, run_search
 from .spec import AutodesignSpec
 
 __all__ = ["AutodesignResult", "autodesign", "check_set", "search_set", "write_autodesign"]
 
+#: Search rounds: after each, the worst plants of the check set join the search set.
+MAX_ROUNDS = 3
 #: Inertias of the final check with the nominal box (log-spaced over the range).
 CHECK_INERTIAS = 200
 
@@ -57,9 +60,9 @@ class AutodesignResult:
 
 
 def search_set(spec: AutodesignSpec) -> Any:
-    """The plants the search judges candidates on: ``points`` log-spaced inertias
-    times the corners of the box's ``Kt`` and ``Kr`` rows (the loop-gain
-    corners), and the nominal plant.
+    """The plants the search starts with: the corners of the box's ``Kt``, ``Kr``
+    and ``d`` rows (loop gain and resonance damping) at the ends and the middle
+    of the inertia range, plus ``points`` log-spaced inertias at the nominal box.
 
     Parameters
     ----------
@@ -74,11 +77,30 @@ def search_set(spec: AutodesignSpec) -> Any:
     --------
     >>> from flexjoint.autodesign.spec import default_autodesign
     >>> len(search_set(default_autodesign()))
-    20
+    29
     """
-    sub = {k: v for k, v in spec.box.items() if k in ("Kt", "Kr")}
-    jl = np.geomspace(spec.jl_min, spec.jl_max, spec.points)
-    return plant_set(spec.params, spec.kt, jl, sub)
+    sub = {k: v for k, v in spec.box.items() if k in ("Kt", "Kr", "d")}
+    ends = [spec.jl_min, math.sqrt(spec.jl_min * spec.jl_max), spec.jl_max]
+    a = plant_set(spec.params, spec.kt, ends, sub)
+    b = plant_set(spec.params, spec.kt, np.geomspace(spec.jl_min, spec.jl_max, spec.points))
+    return _join(a, b)
+
+
+def _join(a: PlantSet, b: PlantSet) -> PlantSet:
+    return PlantSet(a.params + b.params, np.concatenate([a.kt, b.kt]), a.labels + b.labels)
+
+
+def _worst_plants(spec: AutodesignSpec, ps: PlantSet, wc: WorstCase) -> PlantSet:
+    """The plant of the worst value of every violated spec (and unstable plants)."""
+    idx: list[int] = list(np.flatnonzero(~wc.stable)[:4])
+    for name, lim in spec.limits().items():
+        v = np.asarray(getattr(wc, METRIC_OF[name]), float)
+        if name == "peak_torque":
+            v = v * spec.step_amplitude
+        i = int(np.argmax(np.where(np.isfinite(v), v, np.inf)))
+        if v[i] > lim and i not in idx:
+            idx.append(i)
+    return PlantSet(tuple(ps.params[i] for i in idx), ps.kt[idx], tuple(ps.labels[i] for i in idx))
 
 
 def check_set(spec: AutodesignSpec, n: int = CHECK_INERTIAS) -> Any:
@@ -102,12 +124,10 @@ def check_set(spec: AutodesignSpec, n: int = CHECK_INERTIAS) -> Any:
     >>> len(check_set(default_autodesign(), 10))
     202
     """
-    from .evaluate import PlantSet
-
     ends = [spec.jl_min, math.sqrt(spec.jl_min * spec.jl_max), spec.jl_max]
     a = plant_set(spec.params, spec.kt, ends, spec.box)
     b = plant_set(spec.params, spec.kt, np.geomspace(spec.jl_min, spec.jl_max, n), None)
-    return PlantSet(a.params + b.params, np.concatenate([a.kt, b.kt]), a.labels + b.labels)
+    return _join(a, b)
 
 
 def _saturated(spec: AutodesignSpec, d: NestedDesign, wc: WorstCase) -> dict[str, Any]:
@@ -154,6 +174,21 @@ def _statement(spec: AutodesignSpec, viol: float, binding: str, worst: dict) -> 
     return f"INFEASIBLE: {binding} (no stable design found)"
 
 
+def _nested(spec: AutodesignSpec, res: SearchResult) -> NestedDesign:
+    cfg = res.config
+    p = spec.params
+    nl = nested_loop(
+        motorlink_ss(p),
+        res.velocity.controller.to_ss(),
+        res.position.controller.to_ss(),
+        cfg.blocks,
+        Gpl=motor_to_link_ss(p),
+        link_scale=p.Kr,
+    )
+    link_m = step_metrics(nl.link) if nl.stable and nl.link is not None else None
+    return NestedDesign(cfg, res.velocity, res.position, nl, link_m)
+
+
 def autodesign(
     spec: AutodesignSpec,
     *,
@@ -181,26 +216,44 @@ def autodesign(
     >>> r = autodesign(default_autodesign())  # doctest: +SKIP
     """
     say = progress or (lambda _m: None)
-    res = run_search(spec, search_set(spec), seed=seed, progress=say)
-    if res.velocity is None or res.position is None or res.config is None:
-        return AutodesignResult(res, None, None, math.inf, "synthesis", {}, {},
+    plants = search_set(spec)
+    full = check_set(spec)
+    path: list[Any] = []
+    start, res, wc, d = None, None, None, None
+    t_total = 0.0
+    for rnd in range(MAX_ROUNDS):
+        left = spec.max_runs - len(path)
+        if left <= 0:
+            break
+        budget = spec.time_budget - t_total
+        if budget <= 0:
+            break
+        res = run_search(spec, plants, seed=seed + rnd, progress=say, start=start,
+                         max_runs=left, budget=budget)  # fmt: skip
+        base = len(path)
+        path.extend(dc_replace(c, index=base + i) for i, c in enumerate(res.path))
+        t_total += res.seconds
+        if res.velocity is None or res.position is None or res.config is None:
+            break
+        d = _nested(spec, res)
+        say(f"round {rnd}: checking the best design on {len(full)} plants")
+        wc = evaluate_controllers(
+            full, d.velocity.controller.to_ss(), d.position.controller.to_ss(), d.config.blocks
+        )
+        viol, binding, worst = objective(spec, wc)
+        if viol <= 0.0 or res.best is None or res.best.violation > 0.0:
+            break
+        extra = _worst_plants(spec, full, wc)
+        say(f"round {rnd}: {binding} missed on the check set; adding {len(extra)} worst plants")
+        plants = _join(plants, extra)
+        start = res.best.theta
+    if res is None or d is None or wc is None:
+        empty = SearchResult(tuple(path), None, None, None, None, len(path), t_total, seed,
+                             "no candidate could be synthesised")  # fmt: skip
+        return AutodesignResult(empty, None, None, math.inf, "synthesis", {}, {},
                                 "INFEASIBLE: no candidate could be synthesised")  # fmt: skip
-    cfg = res.config
-    p = spec.params
-    nl = nested_loop(
-        motorlink_ss(p),
-        res.velocity.controller.to_ss(),
-        res.position.controller.to_ss(),
-        cfg.blocks,
-        Gpl=motor_to_link_ss(p),
-        link_scale=p.Kr,
-    )
-    link_m = step_metrics(nl.link) if nl.stable and nl.link is not None else None
-    d = NestedDesign(cfg, res.velocity, res.position, nl, link_m)
-    say(f"checking the best design on {len(check_set(spec))} plants")
-    wc = evaluate_controllers(
-        check_set(spec), d.velocity.controller.to_ss(), d.position.controller.to_ss(), cfg.blocks
-    )
+    res = SearchResult(tuple(path), res.best, res.velocity, res.position, res.config,
+                       len(path), t_total, seed, res.stopped)  # fmt: skip
     viol, binding, worst = objective(spec, wc)
     try:
         sat = _saturated(spec, d, wc) if wc.stable.all() else {}

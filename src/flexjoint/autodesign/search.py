@@ -85,7 +85,7 @@ METRIC_OF = {
 RULES: dict[str, dict[str, float]] = {
     "overshoot": {"z_lag": 0.6},
     "link_overshoot": {"omega_p": 0.85, "z_lag": 0.8},
-    "rise_time": {"omega_p": 1.2},
+    "rise_time": {"omega_p": 1.06, "kc_p": 1.03},
     "peak_torque": {"omega_p": 0.8, "kmax": 0.7},
     "load_recovery": {"sigma_v": 1.3, "z_lag": 1.2},
     "load_peak_motor": {"omega_v": 1.2},
@@ -289,6 +289,15 @@ def objective(
     return float(best_v), binding, worst
 
 
+def _violated(spec: AutodesignSpec, c: Candidate) -> list[str]:
+    """The specs ``c`` misses (with a rule), worst first; ``stability``/``synthesis`` alone."""
+    if c.binding in ("stability", "synthesis"):
+        return [c.binding]
+    lim = spec.limits()
+    v = {n: (x - lim[n]) / lim[n] for n, (x, _w) in c.worst.items() if n in lim}
+    return [n for n in sorted(v, key=lambda n: -v[n]) if v[n] > 0 and n in RULES]
+
+
 def _clip(theta: dict[str, float]) -> dict[str, float]:
     return {k: float(min(max(v, PARAMS[k][0]), PARAMS[k][1])) for k, v in theta.items()}
 
@@ -314,6 +323,7 @@ def run_search(
     solver: str = "central",
     start: dict[str, float] | None = None,
     max_runs: int | None = None,
+    budget: float | None = None,
 ) -> SearchResult:
     """Rule steps on the binding spec, seeded random steps otherwise (module docstring).
 
@@ -333,6 +343,8 @@ def run_search(
         Starting point (default :func:`start_point`).
     max_runs : int, optional
         Overrides ``spec.max_runs``.
+    budget : float, optional
+        Overrides ``spec.time_budget`` (s).
 
     Returns
     -------
@@ -347,23 +359,27 @@ def run_search(
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
     runs = spec.max_runs if max_runs is None else max_runs
+    budget = spec.time_budget if budget is None else budget
     theta = _clip(dict(start) if start is not None else start_point(spec))
     best: Candidate | None = None
     best_loops: tuple[Any, Any, Any] = (None, None, None)
     path: list[Candidate] = []
-    step, rule_ok, move = 0.3, True, "start"
+    step, move = 0.3, "start"
+    tried: set[str] = set()
     stopped = f"{runs} synthesis runs used"
     blocks = LoopBlocks(Kt=spec.kt)
     for k in range(runs):
-        if k and time.perf_counter() - t0 > spec.time_budget:
-            stopped = f"time budget {spec.time_budget:g} s used after {k} runs"
+        if k and time.perf_counter() - t0 > budget:
+            stopped = f"time budget {budget:.3g} s used after {k} runs"
             break
+        todo = [] if best is None else [n for n in _violated(spec, best) if n not in tried]
         if k == 0:
             trial = theta
-        elif rule_ok and best is not None and best.binding in RULES:
-            rule = RULES[best.binding]
+        elif todo:
+            rule = RULES[todo[0]]
+            tried.add(todo[0])
             trial = _clip({n: v * rule.get(n, 1.0) for n, v in best.theta.items()})
-            move = f"rule on {best.binding}: " + ", ".join(f"{n} x{f:g}" for n, f in rule.items())
+            move = f"rule on {todo[0]}: " + ", ".join(f"{n} x{f:g}" for n, f in rule.items())
         else:
             trial = _random_step(best.theta if best is not None else theta, rng, step)
             move = f"random step (scale {step:.3g})"
@@ -390,11 +406,9 @@ def run_search(
         )
         if best is None or c.violation < best.violation:
             best, best_loops = c, (v, pos, cfg)
-            rule_ok = True
-        else:
-            if not rule_ok:
-                step = max(0.05, step * 0.7)
-            rule_ok = False
+            tried = set()
+        elif move.startswith("random"):
+            step = max(0.05, step * 0.7)
         if best.violation <= 0.0:
             stopped = f"every spec met on the search set after {k + 1} runs"
             break

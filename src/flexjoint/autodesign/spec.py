@@ -72,8 +72,8 @@ recovery_time_max = 1.0          # motor-angle error stays within 2 % of its pea
 peak_motor_error_max = 1e-3      # rad
 
 [search]
-max_runs = 12                    # synthesis runs (each designs both loops)
-time_budget = 45.0               # s of search before the closest result is kept
+max_runs = 16                    # synthesis runs (each designs both loops)
+time_budget = 40.0               # s of search before the closest result is kept
 """
 
 _TOP = {"name", "description", "plant", "range", "uncertainty", "drive", "position", "load"}
