@@ -16,8 +16,9 @@ from flexjoint.autodesign.spec import default_autodesign
 from flexjoint.controller_file import read_controller_file
 
 
-def _independent_overshoot(p, kt, Kv, Kp):
-    """Motor-angle step overshoot of the nested loop, built from (4.1)-(4.2) here."""
+def _independent_step(p, kt, Kv, Kp):
+    """Motor-angle step overshoot and 10-90 % rise time of the nested loop, built
+    from (4.1)-(4.2) here."""
     Jm, Jl, fm, f, K, Kr, d = p.Jm, p.Jl, p.fm, p.f, p.K, p.Kr, p.d
     A = [
         [0, 1, 0, 0],
@@ -34,15 +35,20 @@ def _independent_overshoot(p, kt, Kv, Kp):
     s2 = control.summing_junction(["rv", "-w"], "ev", name="s2")
     T = control.interconnect([G, cv, cp, act, s1, s2], inplist="r", outlist="qm")
     if np.linalg.eigvals(T.A).real.max() >= 0:
-        return math.inf
-    t = np.linspace(0.0, 40.0, 40001)
-    y = control.forced_response(T, t, np.ones_like(t)).outputs
-    return max(float(y.max()) - 1.0, 0.0)
+        return math.inf, math.inf
+    # python-control's own simulation: 1 ms to 3 s, then 0.2 s steps to 300 s (slow tails)
+    t1 = np.linspace(0.0, 3.0, 3001)
+    r1 = control.forced_response(T, t1, np.ones_like(t1), return_x=True)
+    t2 = np.linspace(3.0, 300.0, 1486)
+    r2 = control.forced_response(T, t2, np.ones_like(t2), X0=r1.states[:, -1])
+    y = np.concatenate([r1.outputs, r2.outputs])
+    tr = np.interp(0.9, y[:3001], t1) - np.interp(0.1, y[:3001], t1)  # monotone start
+    return max(float(y.max()) - 1.0, 0.0), float(tr)
 
 
 @pytest.mark.slow
 def test_written_controller_checked_independently(tmp_path):
-    spec = replace(default_autodesign(), max_runs=2)
+    spec = default_autodesign()  # the built-in problem
     r = autodesign(spec, seed=0)
     write_autodesign(spec, r, tmp_path)
     rec = json.loads((tmp_path / "autodesign.json").read_text())
@@ -50,11 +56,13 @@ def test_written_controller_checked_independently(tmp_path):
     Kv, Kp = cf.velocity.zpk.to_ss(), cf.position.zpk.to_ss()
     ps = check_set(spec)  # every box corner at 3 inertias + 200 log-spaced inertias
     assert len(ps) >= 200 + 3 * 64
-    ov = [_independent_overshoot(p, kt, Kv, Kp) for p, kt in zip(ps.params, ps.kt, strict=True)]
-    worst = max(ov)
-    # the job's claim must agree with the independent simulation (1 % rel., grid effects)
-    np.testing.assert_allclose(rec["worst"]["overshoot"]["value"], worst, rtol=1e-2, atol=1e-5)
-    independent_met = worst <= spec.overshoot_max
+    res = [_independent_step(p, kt, Kv, Kp) for p, kt in zip(ps.params, ps.kt, strict=True)]
+    worst = max(r[0] for r in res)
+    worst_tr = max(r[1] for r in res)
+    # the job's claim must agree with the independent simulation (2 % rel.: both grids)
+    np.testing.assert_allclose(rec["worst"]["overshoot"]["value"], worst, rtol=2e-2, atol=2e-5)
+    np.testing.assert_allclose(rec["worst"]["rise_time"]["value"], worst_tr, rtol=1e-2)
+    independent_met = worst <= spec.overshoot_max and worst_tr <= spec.rise_time_max
     assert not (rec["met"] and not independent_met)
     if not rec["met"]:
         assert rec["statement"].startswith("INFEASIBLE") and rec["binding"]
