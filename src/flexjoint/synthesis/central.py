@@ -70,7 +70,7 @@ import control
 import numpy as np
 import scipy.linalg as la
 
-from ..errors import SynthesisError, check_range
+from ..errors import FlexjointError, SynthesisError, check_range
 from ..lti import ssbal
 from .plant import GeneralizedPlant
 from .result import SolverSolution
@@ -492,6 +492,37 @@ def _bisect(nm: _Normalized) -> float:
     return hi
 
 
+#: A γ_opt = 0 controller is refused when the loop gain ``‖P22 K‖∞`` exceeds this
+#: (the optimum is then approached only with unbounded gain, not attained).
+ZERO_GAIN_MAX = 1e8
+
+
+def _check_zero_optimum(P: GeneralizedPlant, K: control.StateSpace, g_opt: float) -> None:
+    """Refuse a "γ_opt = 0" controller whose gain is unbounded (infimum not attained).
+
+    ``γ_opt = 0`` is genuine when a finite controller rejects ``w`` exactly
+    (python-control's one-state plant).  When the bisection ran down to its floor
+    because smaller γ is always feasible with ever larger gain (a biproper,
+    minimum-phase plant with ``w1`` on ``S`` alone), the controller at the floor
+    has a gain of ~1e15 and its verification is meaningless in double
+    precision."""
+    from ..lti import hinf_norm
+
+    b = P.partition()
+    P22 = control.ss(b["A"], b["B2"], b["C2"], b["D22"])
+    try:
+        gain = float(hinf_norm(control.series(K, P22)).value)
+    except (FlexjointError, ValueError, np.linalg.LinAlgError):
+        gain = float("inf")
+    if not gain <= ZERO_GAIN_MAX:
+        raise SynthesisError(
+            f"central: γ_opt → 0 (bisection floor {g_opt:.3g}) is approached only with unbounded "
+            f"controller gain (loop gain {gain:.3g}): the problem has no attained optimum, e.g. a "
+            "biproper minimum-phase plant with w1 on S alone; add a w2 control weight or a w3 "
+            "weight on T, or pass gamma="
+        )
+
+
 def solve_central(
     P: GeneralizedPlant,
     *,
@@ -552,6 +583,8 @@ def solve_central(
     if ric is None:
         raise SynthesisError(f"central Riccati: γ = {g_des:.6g} infeasible ({why})")
     K = _build(nm, ric, g_des, Ps.partition()["D22"])
+    if gamma is None and g_opt <= 2.0 * GAMMA_ZERO_RTOL * max(1.0, _gamma_floor(nm)):
+        _check_zero_optimum(P, K, g_opt)
     solver_time = time.perf_counter() - t0
     if gamma is None:
         what = (

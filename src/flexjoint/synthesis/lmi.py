@@ -520,8 +520,8 @@ def solve_lmi(
     except SynthesisError as exc:
         raise SynthesisError(
             f"{first}; no second attempt from a central controller ({exc}): the problem may be "
-            "ill-posed (e.g. an optimum approached only with unbounded gain); try "
-            "solver='central'"
+            "ill-posed (e.g. an optimum approached only with unbounded gain: add a w2 control "
+            "weight or a w3 weight on T)"
         ) from first
     try:
         sol = _solve_lmi(P, relax, gamma, warm=ws)

@@ -76,9 +76,8 @@ def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
     Parameters
     ----------
     P : GeneralizedPlant
-        The plant as given (``D22 = 0`` assumed by the LMIs: the central
-        controller is designed for it and closed around ``D22`` afterwards,
-        so it is used here without that loop).
+        The plant as given (the LMIs design for ``y − D22 u``, so the central
+        controller is mapped to those signals first).
     sc : lmi._Scaled
         The scaled plant of :func:`.lmi._scale`.
 
@@ -103,12 +102,17 @@ def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
     """
     from .central import _ric, solve_central
 
-    if np.any(P.partition()["D22"]):
-        raise SynthesisError("warm start: D22 ≠ 0 is not handled")
     try:
         K = solve_central(P).controller
     except FlexjointError as exc:
         raise SynthesisError(f"warm start: no central controller ({exc})") from exc
+    D22 = P.partition()["D22"]
+    if np.any(D22):
+        # the LMIs design K0 for y0 = y − D22 u: K0 = K (I − D22 K)⁻¹
+        try:
+            K = control.feedback(K, control.ss([], [], [], D22), sign=1)
+        except ValueError as exc:
+            raise SynthesisError("warm start: I − D22·K singular") from exc
     Acl, Bcl, Ccl, Dcl = _scaled_closed_loop(sc, K)
     T = control.ss(Acl, Bcl, Ccl, Dcl)
     if not is_stable(T):
