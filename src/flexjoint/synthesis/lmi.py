@@ -313,7 +313,29 @@ def _feasible(prob, g, gamma: float) -> bool:
         if isinstance(exc, (KeyboardInterrupt, SystemExit)):
             raise
         return False
-    return prob.status == "optimal"
+    return prob.status == "optimal" and _primal_ok(prob)
+
+
+#: A "feasible" verdict is accepted only if every LMI holds at the returned
+#: point in NumPy to this relative tolerance (the solver's own tolerance is 1e-8).
+PRIMAL_RTOL = 1e-7
+
+
+def _primal_ok(prob) -> bool:
+    """Re-check a solver's feasible point in NumPy: each semidefinite constraint's
+    matrix must have ``λmin ≥ −PRIMAL_RTOL·max(1, ‖M‖)`` (the strict LMIs carry
+    their own :data:`LMI_MARGIN`, so this is the other side of the feasibility
+    test: a claimed-feasible γ is confirmed, not trusted)."""
+    for c in prob.constraints:
+        if not c.args or c.args[0].value is None:
+            return False
+        M = np.asarray(c.args[0].value, dtype=float)
+        if M.ndim != 2 or M.shape[0] != M.shape[1]:
+            continue
+        w = la.eigvalsh(_sym(M))
+        if w[0] < -PRIMAL_RTOL * max(1.0, float(np.max(np.abs(w)))):
+            return False
+    return True
 
 
 def _bisect_down(sc: _Scaled, g_hi: float) -> float:
