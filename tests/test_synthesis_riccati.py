@@ -139,3 +139,19 @@ def test_riccati_ch2_integrator_is_rejected_clearly():
     W1 = 0.73472 * control.tf([1.0, 0.165, 0.01361], np.polymul([1.0, 0.0179], [1.0, 1e-6]))
     with pytest.raises(SynthesisError, match="SB10AD.*full row rank"):
         mixsyn(G, W1, None, 1 / 1.0487, solver="riccati")
+
+
+def test_sb10ad_failure_message_points_to_central_and_lmi(monkeypatch) -> None:
+    # no Slycot needed: SB10AD is replaced by a stand-in raising its rank failure
+    from flexjoint.errors import SynthesisError
+    from flexjoint.lti import zpk
+    from flexjoint.synthesis import mixsyn_plant
+    from flexjoint.synthesis import riccati as ric
+
+    def fake_sb10ad(*args, **kwargs):
+        raise ValueError("The matrix D12 had not full column rank in respect to the tolerance")
+
+    monkeypatch.setattr(ric, "_sb10ad", lambda: fake_sb10ad)
+    P = mixsyn_plant(zpk(1.0, [], [0.0, -1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
+    with pytest.raises(SynthesisError, match=r"SB10AD.*solver='central'.*solver='lmi'"):
+        ric.solve_riccati(P)
