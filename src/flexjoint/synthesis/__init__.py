@@ -344,10 +344,29 @@ def _solve_central(
             sol = _shrink_epsilon(P, sol, relax=relax, delta=delta)
     except SynthesisError as exc:
         if g_lmi is not None:
-            raise SynthesisError(
-                f"central controller infeasible at relax·γ_opt(LMI) = {g_user:.6g} ({exc}); "
-                "the ε regularisation may raise the optimum: use a larger relax or solver='central'"
-            ) from exc
+            # the ε regularisation raises the optimum above relax·γ_opt(LMI): the
+            # central bisection (with ε scaled to the problem) builds the controller
+            try:
+                sol = solve_central(P, relax=relax, epsilon=epsilon, delta=delta)
+                if epsilon is None:
+                    sol = _shrink_epsilon(P, sol, relax=relax, delta=delta)
+            except SynthesisError as exc2:
+                raise SynthesisError(
+                    f"central controller infeasible at relax·γ_opt(LMI) = {g_user:.6g} ({exc}), "
+                    f"and the central bisection failed too ({exc2}); use solver='lmi'"
+                ) from exc
+            lmi_note = (
+                *lmi_note,
+                f"lmi-central: the central controller is infeasible at relax·γ_opt(LMI) = "
+                f"{g_user:.6g} (the ε regularisation raises the optimum); built at the central "
+                "bisection's γ instead",
+            )
+            return replace(
+                sol,
+                gamma_opt=g_lmi,
+                solver_time=sol.solver_time + t_lmi,
+                notes=(*lmi_note, *sol.notes),
+            )
         if gamma is None:
             raise
         raise SynthesisError(
