@@ -87,3 +87,18 @@ def test_verify_bad_inputs_raise():
         verify(P, control.ss([], [], [], [[0.0]]), -1.0)
     with pytest.raises(InputError, match=r"K: must have 1 input\(s\) and 1 output\(s\)"):
         verify(P, control.ss([], [], [], np.zeros((2, 1))), 1.0)
+
+
+def test_stability_verdict_defective_pole_near_axis_uses_extended_precision():
+    # a defective double pole at d = -1e-5 with a strong coupling, in rotated
+    # coordinates (balancing cannot undo it), as the central solver's shifted
+    # double integrator: double precision cannot sign its real part.  Reference:
+    # the rounding splits the pair into a complex pair whose real part is
+    # trace/2 = d exactly (the trace of Q J Q' is 2d up to round-off)
+    from flexjoint.synthesis.verify import stability_verdict
+
+    Q = np.array([[3.0, 4.0], [-4.0, 3.0]]) / 5.0
+    for d, expected in ((-1e-5, True), (1e-5, False)):
+        A = Q @ np.array([[d, 1e4], [0.0, d]]) @ Q.T
+        ok, how = stability_verdict(A)
+        assert ok is expected and "50-digit" in how

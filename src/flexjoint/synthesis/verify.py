@@ -79,24 +79,26 @@ class Verification:
 MP_DPS = 50
 
 
-def _extended_verdict(A: np.ndarray, ev: np.ndarray, k: int, err: float) -> tuple[bool, str]:
-    """Decide a pole whose sign double precision cannot, in ``MP_DPS`` digits."""
+def _extended_verdict(
+    A: np.ndarray, ev: np.ndarray, undecided: list[int], err: float
+) -> tuple[bool, str]:
+    """Decide poles whose sign double precision cannot, in ``MP_DPS`` digits."""
     import mpmath
 
+    k = undecided[0]
     head = (
         f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: Re λ = {ev[k].real:.3g} has a "
         f"double-precision error bound {err:.2g}, so"
     )
     others = np.delete(ev, k)
-    real_doubt = abs(ev[k].imag) <= err
     with mpmath.workdps(MP_DPS):
         M = mpmath.matrix(A.tolist())
-        if real_doubt and np.all(others.real < -STABILITY_MARGIN * (1.0 + np.abs(others))):
-            det = mpmath.det(M)
-            # the other poles are stable: conjugate pairs contribute > 0, real ones < 0
-            neg = int(np.sum(np.abs(others.imag) <= 0.0))
-            sign = mpmath.sign(det) * (-1) ** neg
-            ok = bool(sign < 0)
+        single_real = len(undecided) == 1 and ev[k].imag == 0.0
+        if single_real and np.all(others.real < -STABILITY_MARGIN * (1.0 + np.abs(others))):
+            # the other poles are certainly stable: conjugate pairs contribute > 0
+            # to det A, real ones < 0, so the sign of det A gives that of λ
+            neg = int(np.sum(others.imag == 0.0))
+            ok = bool(mpmath.sign(mpmath.det(M)) * (-1) ** neg < 0)
             return ok, f"{head} its sign was taken from det A in {MP_DPS}-digit arithmetic"
         E = mpmath.eig(M, left=False, right=False)
         ok = bool(all(mpmath.re(e) < 0 for e in E))
@@ -150,6 +152,7 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
         return by_eig, "eigenvalues (every pole clear of the axis)"
     n = A.shape[0]
     worst, worst_err = None, 0.0
+    undecided: list[int] = []
     for k in doubt:
         x, y = V[:, k], W[:, k]
         c = abs(np.vdot(y, x)) / max(float(la.norm(x) * la.norm(y)), 1e-300)
@@ -158,7 +161,9 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
         if worst is None or abs(ev[k].real) - err < abs(ev[worst].real) - worst_err:
             worst, worst_err = k, err
         if abs(ev[k].real) <= err:
-            return _extended_verdict(A, ev, k, err)
+            undecided.append(int(k))
+    if undecided:
+        return _extended_verdict(A, ev, undecided, worst_err)
     return by_eig, (
         f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: eigenvalues with condition-number "
         f"error bounds (Re λ = {ev[worst].real:.3g} ± {worst_err:.2g})"
