@@ -32,8 +32,11 @@ from .plant import GeneralizedPlant
 __all__ = ["WARM_RELAX", "WarmStart", "warm_start"]
 
 #: The Lyapunov matrix is taken from the bounded-real Riccati equation at
-#: ``WARM_RELAX`` times the central controller's achieved norm.
+#: ``WARM_RELAX`` times the central controller's achieved norm ...
 WARM_RELAX = 1.05
+#: ... or, if that Hamiltonian's stable subspace cannot be separated (closed-loop
+#: poles at −1e-5 rad/s give Hamiltonian eigenvalues ±1e-5), at these multiples.
+WARM_RELAX_LADDER = (WARM_RELAX, 1.5, 4.0)
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,34 @@ def _scaled_closed_loop(sc, K: control.StateSpace):
     return Acl, Bcl, Ccl, Dcl
 
 
+def _brl_solution(Acl, Bcl, Ccl, Dcl, g: float) -> tuple[np.ndarray | None, str]:
+    """Stabilising solution of the bounded-real Riccati equation at ``g``
+    (ordered Schur form; no imaginary-axis tolerance test: slow closed-loop
+    poles are legitimate here), nudged into the interior, or ``(None, why)``."""
+    B, C, D = Bcl / np.sqrt(g), Ccl / np.sqrt(g), Dcl / g
+    n = Acl.shape[0]
+    try:
+        Ri = la.inv(np.eye(D.shape[1]) - D.T @ D)
+    except la.LinAlgError:
+        return None, "I − DᵀD singular"
+    Ah = Acl + B @ Ri @ D.T @ C
+    Q = C.T @ (np.eye(D.shape[0]) + D @ Ri @ D.T) @ C
+    H = np.block([[Ah, B @ Ri @ B.T], [-Q, -Ah.T]])
+    _, Z, sdim = la.schur(H, output="real", sort="lhp")
+    if sdim != n:
+        return None, f"Hamiltonian has {sdim} stable eigenvalues, not {n}"
+    X1, X2 = Z[:n, :n], Z[n:, :n]
+    if np.linalg.cond(X1) > 1e14:
+        return None, "stable subspace not a graph"
+    X = la.solve(X1.T, X2.T).T
+    X = 0.5 * (X + X.T)
+    # the stabilising solution is the smallest: nudge it into the interior
+    X = X + 1e-9 * max(1.0, float(la.norm(X, 2))) * np.eye(n)
+    if not np.all(np.isfinite(X)) or np.min(la.eigvalsh(X)) <= 0:
+        return None, "closed-loop Lyapunov matrix not positive definite"
+    return X, ""
+
+
 def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
     """A feasible ``(R, S)`` and an upper bracket from the central controller.
 
@@ -100,7 +131,7 @@ def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
     >>> ws.R.shape, bool(0.4 < ws.gamma < 1.0)
     ((2, 2), True)
     """
-    from .central import _ric, solve_central
+    from .central import solve_central
 
     try:
         K = solve_central(P).controller
@@ -118,20 +149,12 @@ def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
     if not is_stable(T):
         raise SynthesisError("warm start: the central closed loop is not stable")
     gc = float(hinf_norm(T).value)
-    g = WARM_RELAX * gc
-    B, C, D = Bcl / np.sqrt(g), Ccl / np.sqrt(g), Dcl / g
-    n = Acl.shape[0]
-    Ri = la.inv(np.eye(D.shape[1]) - D.T @ D)
-    Ah = Acl + B @ Ri @ D.T @ C
-    Q = C.T @ (np.eye(D.shape[0]) + D @ Ri @ D.T) @ C
-    H = np.block([[Ah, B @ Ri @ B.T], [-Q, -Ah.T]])
-    X, why = _ric(H, n)
-    if X is None:
+    why = ""
+    for f in WARM_RELAX_LADDER:
+        X, why = _brl_solution(Acl, Bcl, Ccl, Dcl, f * gc)
+        if X is not None:
+            break
+    else:
         raise SynthesisError(f"warm start: bounded-real Riccati failed ({why})")
-    X = 0.5 * (X + X.T)
-    # the stabilising solution is the smallest: nudge it into the interior
-    X = X + 1e-9 * max(1.0, float(la.norm(X, 2))) * np.eye(n)
-    if np.min(la.eigvalsh(X)) <= 0:
-        raise SynthesisError("warm start: closed-loop Lyapunov matrix not positive definite")
     m = sc.A.shape[0]
     return WarmStart(R=la.inv(X)[:m, :m], S=X[:m, :m], gamma=gc)
