@@ -51,3 +51,13 @@ def test_inverted_range_rejected():
     d["range"]["Jl_max"] = 100.0
     with pytest.raises(InputError, match=r"range\.Jl_max"):
         parse_autodesign(d)
+
+
+def test_set_override_validated_like_the_file():
+    from flexjoint.autodesign.spec import load_autodesign
+
+    assert load_autodesign(None, ["drive.step_amplitude=0.5"]).step_amplitude == 0.5
+    with pytest.raises(InputError, match=r"drive\.torque_limit"):
+        load_autodesign(None, ["drive.torque_limit=-3"])
+    with pytest.raises(InputError, match="--set"):
+        load_autodesign(None, ["drive.torque_limit"])

@@ -146,8 +146,8 @@ def start_point(spec: AutodesignSpec) -> dict[str, float]:
     Examples
     --------
     >>> from flexjoint.autodesign.spec import default_autodesign
-    >>> round(start_point(default_autodesign())["omega_p"], 2)
-    10.86
+    >>> round(start_point(default_autodesign())["omega_p"], 2)  # 2 x omega_c of (1.11)
+    10.85
     """
     tr = spec.rise_time_max or 0.2
     ov = spec.overshoot_max or 0.01

@@ -25,6 +25,7 @@ from ..models import MotorLinkParams, load_parameter_set
 __all__ = [
     "DEFAULT_AUTODESIGN_TOML",
     "AutodesignSpec",
+    "apply_overrides",
     "default_autodesign",
     "load_autodesign",
     "parse_autodesign",
@@ -284,6 +285,54 @@ def parse_autodesign(data: dict[str, Any]) -> AutodesignSpec:
     )
 
 
+def apply_overrides(data: dict[str, Any], sets: list[str]) -> dict[str, Any]:
+    """A copy of ``data`` with ``TABLE.KEY=VALUE`` overrides (``VALUE`` in TOML syntax;
+    a bare word is a string); validate the result with :func:`parse_autodesign`.
+
+    Parameters
+    ----------
+    data : dict
+        A parsed config.
+    sets : list of str
+        Overrides, e.g. ``["position.requirements.rise_time_max=0.3"]``.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    InputError
+        ``--set`` when an override has no ``=`` or no key.
+
+    Examples
+    --------
+    >>> d = apply_overrides(tomllib.loads(DEFAULT_AUTODESIGN_TOML), ["drive.torque_limit=30"])
+    >>> parse_autodesign(d).torque_limit
+    30.0
+    """
+    import copy
+
+    out = copy.deepcopy(data)
+    for item in sets:
+        key, sep, text = item.partition("=")
+        parts = [k.strip() for k in key.split(".")]
+        if not sep or not all(parts):
+            raise InputError("--set", f"must be TABLE.KEY=VALUE, got {item!r}")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        node = out
+        for k in parts[:-1]:
+            nxt = node.setdefault(k, {})
+            if not isinstance(nxt, dict):
+                raise InputError(f"--set {key}", f"{k} is not a table")
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
 def default_autodesign() -> AutodesignSpec:
     """The built-in problem (:data:`DEFAULT_AUTODESIGN_TOML`).
 
@@ -300,13 +349,15 @@ def default_autodesign() -> AutodesignSpec:
     return parse_autodesign(tomllib.loads(DEFAULT_AUTODESIGN_TOML))
 
 
-def load_autodesign(path: str | Path) -> AutodesignSpec:
+def load_autodesign(path: str | Path | None, sets: list[str] | None = None) -> AutodesignSpec:
     """Read and validate an autodesign TOML file.
 
     Parameters
     ----------
-    path : str or Path
-        The file.
+    path : str or Path or None
+        The file (``None``: the built-in default).
+    sets : list of str, optional
+        ``TABLE.KEY=VALUE`` overrides (:func:`apply_overrides`).
 
     Returns
     -------
@@ -314,6 +365,8 @@ def load_autodesign(path: str | Path) -> AutodesignSpec:
 
     Examples
     --------
+    >>> load_autodesign(None, ["position.requirements.rise_time_max=0.3"]).rise_time_max
+    0.3
     >>> import tempfile, os
     >>> with tempfile.TemporaryDirectory() as d:
     ...     f = os.path.join(d, "a.toml")
@@ -321,6 +374,8 @@ def load_autodesign(path: str | Path) -> AutodesignSpec:
     ...     load_autodesign(f).name
     'comau_axis1_auto'
     """
+    if path is None:
+        return parse_autodesign(apply_overrides(tomllib.loads(DEFAULT_AUTODESIGN_TOML), sets or []))
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
@@ -329,4 +384,4 @@ def load_autodesign(path: str | Path) -> AutodesignSpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError("CONFIG", f"{path} is not valid TOML: {exc}") from exc
-    return parse_autodesign(data)
+    return parse_autodesign(apply_overrides(data, sets or []))

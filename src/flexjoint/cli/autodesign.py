@@ -24,6 +24,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     d.add_argument("config", nargs="?", type=Path, help="TOML autodesign config")
     d.add_argument("--out", type=Path, default=Path("flexjoint-auto"), help="output directory")
     d.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    d.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="TABLE.KEY=VALUE",
+        help="override a config field (repeatable), e.g. position.requirements.rise_time_max=0.3",
+    )
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=run)
     return d
@@ -43,12 +50,12 @@ def run(args: argparse.Namespace) -> int:
         0 every spec met, 1 not met.
     """
     from ..autodesign.job import autodesign, write_autodesign
-    from ..autodesign.spec import default_autodesign, load_autodesign
+    from ..autodesign.spec import load_autodesign
     from ..fileio import prepare_output_dir
 
     say = Progress(args.quiet)
     prepare_output_dir(args.out)
-    spec = default_autodesign() if args.config is None else load_autodesign(args.config)
+    spec = load_autodesign(args.config, args.set)
     r = autodesign(spec, seed=args.seed, progress=say)
     paths = write_autodesign(spec, r, args.out)
     for k, (v, where) in r.worst.items():
