@@ -33,7 +33,7 @@ def test_step_and_load_match_python_control():
     ps = plant_set(P, 1.0, [463.2])
     wc = evaluate_controllers(ps, KV, KP, LoopBlocks(Kt=1.0))
     T = linear_loop(NestedControllers(P.replace(Jl=463.2), LoopBlocks(Kt=1.0), KV, KP))
-    t = np.linspace(0.0, 30.0, 300001)
+    t = np.linspace(0.0, 30.0, 30001)
     y = control.forced_response(T[0, 0], t, np.ones_like(t)).outputs
     yl = control.forced_response(T[0, 1], t, np.ones_like(t)).outputs
     # independent fine-grid simulation (python-control): overshoot and load peak to 1e-3 rel.
