@@ -31,6 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         metavar="TABLE.KEY=VALUE",
         help="override a config field (repeatable), e.g. position.requirements.rise_time_max=0.3",
     )
+    d.add_argument("--figures", action="store_true", help="also render the design figures (slower)")
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=run)
     return d
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     prepare_output_dir(args.out)
     spec = load_autodesign(args.config, args.set)
     r = autodesign(spec, seed=args.seed, progress=say)
-    paths = write_autodesign(spec, r, args.out)
+    paths = write_autodesign(spec, r, args.out, figures=args.figures)
     for k, (v, where) in r.worst.items():
         print(f"{k:16s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
     print(f"{r.statement}; {r.search.runs} synthesis runs, {r.search.seconds:.1f} s search")
