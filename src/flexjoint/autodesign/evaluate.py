@@ -294,23 +294,3 @@ def evaluate_controllers(
     return WorstCase(
         ps.labels, stable, slow, extra={"horizon": float(t[-1]), "points": int(t.size)}, **full
     )
-
-
-def kv_of(K: Any) -> float:
-    """Low-frequency gain helper: ``|K(j 1e-9)|`` (finite for a lag, large for an integrator).
-
-    Parameters
-    ----------
-    K : control.LTI
-        A SISO transfer function.
-
-    Returns
-    -------
-    float
-
-    Examples
-    --------
-    >>> round(kv_of(control.tf([2.0], [1.0, 1.0])), 6)
-    2.0
-    """
-    return float(abs(control.evalfr(control.ss(K), 1e-9j)))
