@@ -164,12 +164,19 @@ def _saturated(spec: AutodesignSpec, d: NestedDesign, wc: WorstCase) -> dict[str
 def _statement(spec: AutodesignSpec, viol: float, binding: str, worst: dict) -> str:
     if viol <= 0.0:
         return "every spec met at every check plant"
-    lim = spec.limits().get(binding)
-    if binding in worst and lim is not None:
+    lim = spec.limits()
+    if binding in worst and binding in lim:
         val, where = worst[binding]
+        missed = [
+            f"{k} {v:.4g} > {lim[k]:.4g}"
+            for k, (v, _w) in worst.items()
+            if k in lim and v > lim[k] and k != binding
+        ]
+        also = f"; also missed: {', '.join(missed)}" if missed else ""
         return (
-            f"INFEASIBLE with the searched shapes: {binding} = {val:.4g} > {lim:.4g} at {where} "
-            f"(binding spec; relaxing it to {val:.4g} would remove this violation)"
+            f"INFEASIBLE with the searched shapes: {binding} = {val:.4g} > {lim[binding]:.4g} "
+            f"at {where} (binding spec of the closest result; relaxing it to {val:.4g} would "
+            f"remove this violation){also}"
         )
     return f"INFEASIBLE: {binding} (no stable design found)"
 
