@@ -7,7 +7,8 @@
     flexjoint analyze CONFIG.toml [--samples N] [--out DIR]
     flexjoint simulate [CONFIG.toml] [--controller controller.json] [--out DIR] [--mode ...]
     flexjoint studio [CONFIG.toml] [--port N]   (interactive designer, flexjoint[studio])
-    flexjoint config            (print the built-in default config)
+    flexjoint autodesign [CONFIG.toml] [--out DIR] [--seed N]
+    flexjoint config [--autodesign]  (print the built-in default config)
 
 Exit status: 0 success; 1 the design ran but missed a requirement (outputs are
 written and say which); 2 bad input or an infeasible design, printed as one
@@ -46,7 +47,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"flexjoint {_version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    from . import analyze, benchmark, config, design, export, reproduce, schedule, simulate, studio
+    from . import (
+        analyze,
+        autodesign,
+        benchmark,
+        config,
+        design,
+        export,
+        reproduce,
+        schedule,
+        simulate,
+        studio,
+    )
 
     design.add_parser(sub)
     reproduce.add_parser(sub)
@@ -57,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_parser(sub)
     schedule.add_parser(sub)
     studio.add_parser(sub)
+    autodesign.add_parser(sub)
     return p
 
 

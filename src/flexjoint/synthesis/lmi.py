@@ -73,6 +73,15 @@ LMI_MARGIN = 1e-7
 #: ``[[R, I], [I, S]] ≥ COUPLING_MARGIN·I`` in the conditioning step (3), which
 #: keeps ``I − R S`` (and so the controller state basis) invertible.
 COUPLING_MARGIN = 1e-6
+#: Relative coupling margin of the second conditioning attempt (see :func:`_conditioned_rs`).
+COUPLING_REL = 1e-6
+#: Back-off ladder of steps 3–5 when they fail near the optimum: BACKOFF_STEPS
+#: γ values from BACKOFF_FIRST·γ_opt up to BACKOFF_TOP·γ_opt (or WARM_TOP times
+#: the warm start's achieved norm, if larger).
+BACKOFF_FIRST = 1.03
+BACKOFF_TOP = 1.5
+BACKOFF_STEPS = 4
+WARM_TOP = 1.1
 #: Rank threshold (relative to the largest singular value) for null-space bases.
 NULL_RTOL = 1e-10
 #: Relative eigenvalue floor when factoring ``R``, ``S`` for balancing.
@@ -228,6 +237,10 @@ def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
             prob.solve(solver=cp.CLARABEL, **settings)
     except cp.error.SolverError as exc:
         return "crash", str(exc)
+    except BaseException as exc:  # noqa: BLE001 - a Clarabel panic is a BaseException
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
+        return "crash", f"Clarabel aborted ({type(exc).__name__}: {exc})"
     if prob.status not in _OK:
         return "status", str(prob.status)
     return "", ""
@@ -296,7 +309,33 @@ def _feasible(prob, g, gamma: float) -> bool:
             prob.solve(solver=cp.CLARABEL)
     except cp.error.SolverError:
         return False
-    return prob.status == "optimal"
+    except BaseException as exc:  # noqa: BLE001 - a Clarabel panic is a BaseException
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
+        return False
+    return prob.status == "optimal" and _primal_ok(prob)
+
+
+#: A "feasible" verdict is accepted only if every LMI holds at the returned
+#: point in NumPy to this relative tolerance (the solver's own tolerance is 1e-8).
+PRIMAL_RTOL = 1e-7
+
+
+def _primal_ok(prob) -> bool:
+    """Re-check a solver's feasible point in NumPy: each semidefinite constraint's
+    matrix must have ``λmin ≥ −PRIMAL_RTOL·max(1, ‖M‖)`` (the strict LMIs carry
+    their own :data:`LMI_MARGIN`, so this is the other side of the feasibility
+    test: a claimed-feasible γ is confirmed, not trusted)."""
+    for c in prob.constraints:
+        if not c.args or c.args[0].value is None:
+            return False
+        M = np.asarray(c.args[0].value, dtype=float)
+        if M.ndim != 2 or M.shape[0] != M.shape[1]:
+            continue
+        w = la.eigvalsh(_sym(M))
+        if w[0] < -PRIMAL_RTOL * max(1.0, float(np.max(np.abs(w)))):
+            return False
+    return True
 
 
 def _bisect_down(sc: _Scaled, g_hi: float) -> float:
@@ -319,8 +358,12 @@ def _bisect_down(sc: _Scaled, g_hi: float) -> float:
     return hi
 
 
-def _conditioned_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Step 3: R, S at a relaxed γ with bounded size and ``[[R, I],[I, S]]`` definite."""
+def _conditioned_rs(sc: _Scaled, gamma: float, rel: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Step 3: R, S at a relaxed γ with bounded size and ``[[R, I],[I, S]]`` definite.
+
+    ``rel > 0`` makes the coupling margin relative to the size bound ``t``
+    (``[[R, I], [I, S]] ⪰ (COUPLING_MARGIN + rel·t)·I``), so that it survives
+    the solver's relative tolerance when ``R, S`` are large."""
     import cvxpy as cp
 
     n = sc.A.shape[0]
@@ -330,7 +373,7 @@ def _conditioned_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
     I = np.eye(n)
     cons = _rs_constraints(sc, R, S, gamma, LMI_MARGIN)
     cons += [
-        cp.bmat([[R, I], [I, S]]) >> COUPLING_MARGIN * np.eye(2 * n),
+        cp.bmat([[R, I], [I, S]]) >> (COUPLING_MARGIN + rel * t) * np.eye(2 * n),
         R << t * I,
         S << t * I,
     ]
@@ -427,6 +470,35 @@ def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
     return np.asarray(Th.value)
 
 
+def _reconstruct(sc: _Scaled, g1: float, g2: float) -> tuple[np.ndarray, _Scaled, list[str]]:
+    """Steps 3–5 at ``g1`` (conditioning) and ``g2`` (controller): ``Θ``, the
+    coordinates it is in, and notes.  The reconstruction is repeated once with a
+    relative coupling margin when the absolute one is lost in the solver's
+    tolerance (large ``R, S``)."""
+    Rc, Sc = _conditioned_rs(sc, g1)
+    scb = _balance(sc, Rc, Sc)
+    try:
+        R, S = _conditioned_rs(scb, g1)
+        X = _closed_loop_lyapunov(R, S)
+        return _controller_lmi(scb, X, g2), scb, []
+    except SynthesisError as exc:
+        first = str(exc)
+    try:
+        R, S = _conditioned_rs(scb, g1, rel=COUPLING_REL)
+        X = _closed_loop_lyapunov(R, S)
+        Th = _controller_lmi(scb, X, g2)
+    except SynthesisError as exc2:
+        raise SynthesisError(f"{first}; with a relative coupling margin: {exc2}") from exc2
+    return (
+        Th,
+        scb,
+        [
+            "LMI: reconstruction repeated with the coupling margin relative to ‖R‖, ‖S‖ "
+            f"(first attempt: {first})"
+        ],
+    )
+
+
 def solve_lmi(
     P: GeneralizedPlant, *, relax: float = 1.02, gamma: float | None = None
 ) -> SolverSolution:
@@ -459,19 +531,70 @@ def solve_lmi(
     >>> sol.controller.nstates, bool(0.4 < sol.gamma_opt < 1.0)
     (2, True)
     """
+    try:
+        return _solve_lmi(P, relax, gamma, warm=False)
+    except SynthesisError as exc:
+        first = exc
+    from .warmstart import warm_start
+
+    try:
+        ws = warm_start(P, _scale(P))
+    except SynthesisError as exc:
+        raise SynthesisError(
+            f"{first}; no second attempt from a central controller ({exc}): the problem may be "
+            "ill-posed (e.g. an optimum approached only with unbounded gain: add a w2 control "
+            "weight or a w3 weight on T)"
+        ) from first
+    try:
+        sol = _solve_lmi(P, relax, gamma, warm=ws)
+    except SynthesisError as exc:
+        raise SynthesisError(
+            f"{first}; retried in coordinates from the central controller: {exc}; "
+            f"solver='central' reaches {ws.gamma:.6g}"
+        ) from exc
+    note = (
+        f"LMI: the first attempt failed ({first}); solved in state coordinates balanced on the "
+        f"central controller's closed-loop Lyapunov matrix, with its achieved norm "
+        f"{ws.gamma:.6g} as the upper bracket of the γ search"
+    )
+    return replace(sol, notes=(note, *sol.notes))
+
+
+def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> SolverSolution:
+    """Steps 1–5 of the module docstring; ``warm`` (a :class:`.warmstart.WarmStart`
+    or ``False``) balances the states on a feasible point first and brackets γ."""
     notes: list[str] = []
     blk = P.partition()
     D22 = blk["D22"]
     sc = _scale(P)
     t0 = time.perf_counter()
+    if warm:
+        sc = _balance(sc, warm.R, warm.S)
     if gamma is None:
-        g_opt, _, _ = _gamma_lmi(sc, None)
+        try:
+            g_opt, _, _ = _gamma_lmi(sc, None)
+        except SynthesisError:
+            if not warm:
+                raise
+            g_opt = warm.gamma
+        if warm:
+            g_opt = min(g_opt, warm.gamma)
         # re-balance on a well-conditioned interior solution and minimise again
         # until γ stops improving (weight poles at 1e-6 rad/s need this)
         for _ in range(REFINE_ITERS):
-            Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
+            try:
+                Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
+            except SynthesisError:
+                if not warm:
+                    raise
+                break
             sc = _balance(sc, Rc, Sc)
-            g_new, _, _ = _gamma_lmi(sc, None)
+            try:
+                g_new, _, _ = _gamma_lmi(sc, None)
+            except SynthesisError:
+                if not warm:
+                    raise
+                break
             improved = g_new < g_opt * (1.0 - REFINE_RTOL)
             g_opt = min(g_opt, g_new)
             if not improved:
@@ -484,11 +607,36 @@ def solve_lmi(
         _gamma_lmi(sc, g_opt)
         g1 = g2 = g_opt
         notes.append(f"LMI: feasibility at the user bound γ = {g_opt:.6g} (no minimisation)")
-    Rc, Sc = _conditioned_rs(sc, g1)
-    scb = _balance(sc, Rc, Sc)
-    R, S = _conditioned_rs(scb, g1)
-    X = _closed_loop_lyapunov(R, S)
-    Th = _controller_lmi(scb, X, g2)
+    # steps 3-5 at g1 (conditioning) and g2 (controller); if they fail near the
+    # optimum, back off along γ (towards the warm start's achieved norm, which
+    # is known to be feasible with room)
+    ladder = [(g1, g2)]
+    if gamma is None:
+        top = max(BACKOFF_TOP * g_opt, WARM_TOP * warm.gamma if warm else 0.0)
+        for f in np.geomspace(BACKOFF_FIRST, top / g_opt, BACKOFF_STEPS):
+            ladder.append((g_opt * f, g_opt * f * float(np.sqrt(relax))))
+    errors: list[str] = []
+    for k, (c1, c2) in enumerate(ladder):
+        try:
+            Th, scb, extra = _reconstruct(sc, c1, c2)
+        except SynthesisError as exc:
+            errors.append(str(exc))
+            continue
+        notes.extend(extra)
+        if k:
+            notes.append(
+                f"LMI: steps 3-5 failed at γ = {g1:.6g} ({errors[0]}); the controller was built "
+                f"at γ = {c2:.6g} instead ({k} step(s) up the back-off ladder)"
+            )
+        g1, g2 = c1, c2
+        break
+    else:
+        raise SynthesisError(
+            f"{errors[0]} (and at {len(ladder) - 1} larger γ up to {ladder[-1][1]:.6g}: "
+            f"{errors[-1]})"
+            if len(errors) > 1
+            else errors[0]
+        )
     solver_time = time.perf_counter() - t0
     n = sc.A.shape[0]
     AK, BK = Th[:n, :n], Th[:n, n:]
@@ -501,7 +649,14 @@ def solve_lmi(
     K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
     if np.any(D22):
         # designed for y0 = y - D22 u: u = K0 (y - D22 u)
-        K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
+        try:
+            K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
+        except ValueError as exc:  # I - D22 DK singular
+            raise SynthesisError(
+                f"LMI: the controller's feed-through cancels the plant's at γ = {g2:.6g} "
+                "(I − D22·DK singular: ill-posed loop); add a w2 control weight or a w3 "
+                "weight on T, or pass a larger gamma"
+            ) from exc
         notes.append("LMI: D22 ≠ 0 absorbed exactly by a loop around the controller")
     kp = np.linalg.eigvals(K0.A) if K0.nstates else np.array([])
     if kp.size and np.max(kp.real) >= 0:

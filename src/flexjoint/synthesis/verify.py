@@ -16,14 +16,21 @@ import numpy as np
 import scipy.linalg as la
 
 from ..errors import InputError, SynthesisError
-from ..lti import hinf_norm, is_stable
+from ..lti import STABILITY_MARGIN, hinf_norm
 from .plant import GeneralizedPlant
 
-__all__ = ["NORM_RTOL", "Verification", "closed_loop", "verify"]
+__all__ = ["DOUBT_RTOL", "NORM_RTOL", "Verification", "closed_loop", "stability_verdict", "verify"]
 
 #: Relative tolerance of the norm check: passed iff ``‖Tzw‖∞ ≤ (1 + NORM_RTOL)·γ``.
 #: It covers the norm computation's own accuracy (1e-8) and solver round-off.
 NORM_RTOL = 1e-5
+#: A closed-loop pole within ``DOUBT_RTOL·max(1, ‖Acl‖₁)`` of the imaginary axis
+#: (balanced ``Acl``) puts the eigenvalue verdict in doubt: it is then confirmed
+#: by a Lyapunov test (:func:`stability_verdict`).
+DOUBT_RTOL = 1e-7
+#: Factor ``c`` of the eigenvalue error bound ``κ·c·n·u·‖A‖`` (backward error of
+#: the QR algorithm, with room).
+EIG_ERR_FACTOR = 10.0
 #: ``Tzw`` counts as identically zero when ``D`` and every Markov parameter
 #: ``C Aᵏ B`` (k < n) are below this fraction of ``‖C‖ max(1, ‖A‖)ᵏ ‖B‖``.
 ZERO_RTOL = 1e-12
@@ -49,6 +56,12 @@ class Verification:
         ``stable and hinf_norm <= (1 + NORM_RTOL) * gamma_bound``.
     message : str
         One-line human-readable verdict.
+    stability_method : str
+        How ``stable`` was decided: the eigenvalues alone (every pole clear of
+        the axis) or, for a pole within the doubt band, the eigenvalues and a
+        Lyapunov test that must agree (see :func:`stability_verdict`).
+    axis_distance : float
+        ``−max Re λ`` of the closed loop (rad/s): the margin to the axis.
     """
 
     hinf_norm: float
@@ -58,6 +71,103 @@ class Verification:
     gamma_bound: float
     passed: bool
     message: str
+    stability_method: str = "eigenvalues"
+    axis_distance: float = float("nan")
+
+
+#: Digits of the extended-precision stability decision.
+MP_DPS = 50
+
+
+def _extended_verdict(
+    A: np.ndarray, ev: np.ndarray, undecided: list[int], err: float
+) -> tuple[bool, str]:
+    """Decide poles whose sign double precision cannot, in ``MP_DPS`` digits."""
+    import mpmath
+
+    k = undecided[0]
+    head = (
+        f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: Re λ = {ev[k].real:.3g} has a "
+        f"double-precision error bound {err:.2g}, so"
+    )
+    others = np.delete(ev, k)
+    with mpmath.workdps(MP_DPS):
+        M = mpmath.matrix(A.tolist())
+        single_real = len(undecided) == 1 and ev[k].imag == 0.0
+        if single_real and np.all(others.real < -STABILITY_MARGIN * (1.0 + np.abs(others))):
+            # the other poles are certainly stable: conjugate pairs contribute > 0
+            # to det A, real ones < 0, so the sign of det A gives that of λ
+            neg = int(np.sum(others.imag == 0.0))
+            ok = bool(mpmath.sign(mpmath.det(M)) * (-1) ** neg < 0)
+            return ok, f"{head} its sign was taken from det A in {MP_DPS}-digit arithmetic"
+        E = mpmath.eig(M, left=False, right=False)
+        ok = bool(all(mpmath.re(e) < 0 for e in E))
+        return ok, f"{head} the eigenvalues were recomputed in {MP_DPS}-digit arithmetic"
+
+
+def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
+    """Internal stability of ``ẋ = A x`` decided robustly near the imaginary axis.
+
+    The eigenvalues of the balanced ``A`` decide when every pole is clear of
+    the axis by more than :data:`DOUBT_RTOL` (scaled by ``‖A‖₁``).  A pole
+    inside that band gets a second test: a first-order error bound on its
+    computed real part, ``κ(λ)·c·n·u·‖A‖₁`` (``κ = 1/|yᴴx|`` the eigenvalue
+    condition number from the left and right eigenvectors, ``u`` the unit
+    round-off, ``c`` = :data:`EIG_ERR_FACTOR`; the QR algorithm is backward
+    stable).  If the pole's distance to the axis exceeds that bound its sign is
+    certain.  If not, the sign is decided in :data:`MP_DPS`-digit arithmetic
+    (mpmath) on the same matrix: for a single doubtful *real* pole from the
+    sign of ``det A`` (LU in extended precision; the other poles' signs are
+    certain), otherwise from the eigenvalues computed in extended precision.
+    The method string says which was used.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        Closed-loop state matrix.
+
+    Returns
+    -------
+    (bool, str)
+        The verdict and the method used (one phrase).
+
+    Examples
+    --------
+    >>> ok, how = stability_verdict(np.array([[-1e-9, 1.0], [0.0, -2.0]]))
+    >>> ok, how.split(":")[0]
+    (True, 'pole within 1e-07·‖A‖ of the axis')
+    >>> stability_verdict(np.array([[1e-12, 0.0], [0.0, -1.0]]))[0]
+    False
+    """
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return True, "eigenvalues (no states)"
+    Ab, _ = la.matrix_balance(A, permute=False)
+    ev, W, V = la.eig(Ab, left=True, right=True)
+    na = max(float(la.norm(Ab, 1)), 1e-300)
+    band = DOUBT_RTOL * max(1.0, na)
+    by_eig = bool(np.all(ev.real < -STABILITY_MARGIN * (1.0 + np.abs(ev))))
+    doubt = np.flatnonzero(np.abs(ev.real) <= band)
+    if doubt.size == 0:
+        return by_eig, "eigenvalues (every pole clear of the axis)"
+    n = A.shape[0]
+    worst, worst_err = None, 0.0
+    undecided: list[int] = []
+    for k in doubt:
+        x, y = V[:, k], W[:, k]
+        c = abs(np.vdot(y, x)) / max(float(la.norm(x) * la.norm(y)), 1e-300)
+        kappa = 1.0 / max(c, 1e-300)
+        err = kappa * EIG_ERR_FACTOR * n * np.finfo(float).eps * na
+        if worst is None or abs(ev[k].real) - err < abs(ev[worst].real) - worst_err:
+            worst, worst_err = k, err
+        if abs(ev[k].real) <= err:
+            undecided.append(int(k))
+    if undecided:
+        return _extended_verdict(A, ev, undecided, worst_err)
+    return by_eig, (
+        f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: eigenvalues with condition-number "
+        f"error bounds (Re λ = {ev[worst].real:.3g} ± {worst_err:.2g})"
+    )
 
 
 def closed_loop(P: GeneralizedPlant, K: control.StateSpace) -> control.StateSpace:
@@ -190,7 +300,7 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
         raise InputError("gamma_bound", f"must be a finite number > 0, got {gamma_bound!r}")
     T = closed_loop(P, K)
     poles = la.eigvals(T.A) if T.nstates else np.array([], dtype=complex)
-    stable = is_stable(T)
+    stable, how = stability_verdict(np.asarray(T.A, dtype=float))
     if stable and _is_zero(T):
         nrm, wpk = 0.0, 0.0
     elif stable:
@@ -201,7 +311,7 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
     passed = bool(stable and nrm <= (1.0 + NORM_RTOL) * g)
     if not stable:
         worst = poles[np.argmax(poles.real)]
-        msg = f"closed loop NOT internally stable (pole at {worst:.4g})"
+        msg = f"closed loop NOT internally stable (pole at {worst:.4g}; {how})"
     elif passed:
         msg = f"stable; ‖Tzw‖∞ = {nrm:.6g} ≤ bound {g:.6g} (peak at {wpk:.4g} rad/s)"
     else:
@@ -214,4 +324,6 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
         gamma_bound=g,
         passed=passed,
         message=msg,
+        stability_method=how,
+        axis_distance=float(-np.max(poles.real)) if poles.size else float("inf"),
     )
