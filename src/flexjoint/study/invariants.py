@@ -107,7 +107,7 @@ def loop_responses(G: control.LTI, K: Factored | control.LTI) -> dict[str, Any]:
     --------
     >>> from flexjoint.zpk import zpk
     >>> r = loop_responses(zpk(1.0, [], [-1.0]), zpk(4.0, [], []))
-    >>> bool(r["stable"]), round(abs(r["T_jw"][0]), 3)
+    >>> bool(r["stable"]), round(float(abs(r["T_jw"][0])), 3)
     (True, 0.8)
     """
     Gs, Ks = control.ss(G), _ss(K)

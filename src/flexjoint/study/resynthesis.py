@@ -82,7 +82,7 @@ def cancellation_mismatch(
     >>> G = parse_factored("1 (s+2) / ((s+1)(s+3))")
     >>> cancellation_mismatch(parse_factored("5 (s+1) / (s (s+2))"),
     ...                       parse_factored("5 (s+3) / (s (s+2))"), G)
-    (2, 'cancelled by the printed controller only: [-3]; by flexjoint's only: [-1]')
+    (2, "cancelled by the printed controller only: [-3]; by flexjoint's only: [-1]")
     """
     gz, gp = plant.zpk.zeros, plant.zpk.poles
     only_p: list[complex] = []
