@@ -253,6 +253,44 @@ def _square(T: control.StateSpace) -> control.StateSpace:
     return control.ss(A, B, C, D)
 
 
+#: Poles with damping ``|Re λ|/|λ|`` below this get a local frequency scan ...
+LIGHT_DAMPING = 1e-2
+#: ... of this many points over ``|λ|·[1/10, 10]`` plus ``Im λ ± k·|Re λ|``.
+LOCAL_POINTS = 41
+
+
+def _near_pole_peak(T: control.StateSpace, poles: np.ndarray) -> tuple[float, float]:
+    """Largest ``σ̄(T(jω))`` on a local scan around lightly damped and slow poles.
+
+    A global grid can step over the narrow peak of a pole at ``−7e-6 ± 263j``
+    (an undamped plant mode) or the low-frequency bump next to a pole at
+    ``−1e-5``; scanning around each such pole closes that gap."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (T.A, T.B, T.C, T.D))
+    n = A.shape[0]
+    ws: list[float] = []
+    for lam in poles:
+        r = abs(lam)
+        if r == 0 or abs(lam.real) > LIGHT_DAMPING * r:
+            continue
+        ws.extend(r * np.geomspace(0.1, 10.0, LOCAL_POINTS))
+        if lam.imag > 0:
+            ws.extend(lam.imag + abs(lam.real) * np.linspace(-4.0, 4.0, 17))
+    ws = [w for w in ws if w > 0]
+    if not ws:
+        return 0.0, float("nan")
+    w = np.asarray(ws)
+    M = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
+    try:
+        X = np.linalg.solve(M, np.broadcast_to(B, (w.size, *B.shape)))
+    except np.linalg.LinAlgError:
+        return 0.0, float("nan")
+    G = C @ X + D
+    sv = np.linalg.norm(G, ord=2, axis=(1, 2))
+    sv = np.where(np.isfinite(sv), sv, 0.0)
+    k = int(np.argmax(sv))
+    return float(sv[k]), float(w[k])
+
+
 def _is_zero(T: control.StateSpace) -> bool:
     """``Tzw ≡ 0`` (perfect rejection, ``γ_opt = 0``), from its Markov parameters.
 
@@ -306,6 +344,9 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
     elif stable:
         h = hinf_norm(_square(T))
         nrm, wpk = h.value, h.peak_frequency
+        loc, wloc = _near_pole_peak(T, poles)
+        if loc > nrm:
+            nrm, wpk = loc, wloc
     else:
         nrm, wpk = float("inf"), float("nan")
     passed = bool(stable and nrm <= (1.0 + NORM_RTOL) * g)
