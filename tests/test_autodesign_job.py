@@ -89,3 +89,16 @@ def test_objective_names_binding_spec():
     # overshoot 2 % against 0.5 %: (0.02 - 0.005) / 0.005 = 3
     assert binding == "overshoot"
     np.testing.assert_allclose(v, 3.0, rtol=1e-12)
+
+
+def test_statement_of_a_torque_infeasible_rise_time_names_spec_and_torque():
+    from flexjoint.autodesign.job import _statement
+    from flexjoint.autodesign.spec import load_autodesign
+
+    spec = load_autodesign(None, ["position.requirements.rise_time_max=0.005"])
+    text = _statement(spec, 15.0, "rise_time", {"rise_time": (0.08, "Jl=939")})
+    assert text.startswith("INFEASIBLE: binding spec rise_time")
+    assert "needs about 341 N m" in text and "the limit is 25 N m" in text
+    # a feasible bound is still quoted, as the fastest rise time the limit allows
+    ok = _statement(default_autodesign(), 0.5, "overshoot", {"overshoot": (0.0075, "Jl=1")})
+    assert "binding spec of the closest result" in ok and "about 0.0185 s" in ok

@@ -23,17 +23,22 @@ def test_autodesign_bad_config_exits_2(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_impossible_rise_time_exits_1_naming_the_spec(tmp_path, capsys):
-    from flexjoint.autodesign.spec import DEFAULT_AUTODESIGN_TOML
+def test_impossible_rise_time_exits_1_naming_the_spec_and_the_torque(tmp_path, capsys):
+    import time
 
-    text = DEFAULT_AUTODESIGN_TOML.replace("rise_time_max = 0.2", "rise_time_max = 0.005")
-    text = text.replace("max_runs = 16", "max_runs = 3")
-    f = tmp_path / "a.toml"
-    f.write_text(text)
     out = tmp_path / "o"
-    assert main(["autodesign", str(f), "--out", str(out), "-q"]) == 1
+    t0 = time.perf_counter()
+    argv = ["autodesign", "--set", "position.requirements.rise_time_max=0.005", "-q"]
+    assert main([*argv, "--out", str(out)]) == 1
+    seconds = time.perf_counter() - t0
     printed = capsys.readouterr().out
-    assert "INFEASIBLE" in printed
+    assert "INFEASIBLE: binding spec rise_time" in printed
+    # bang-bang estimate (flexjoint.autodesign.bounds): 1.2229 x 0.1 x 0.06984 / (1.00092 x
+    # 0.005^2) = 341 N m; the fastest rise time under 25 N m is 0.0185 s
+    assert "needs about 341 N m at Jl,max" in printed and "the limit is 25 N m" in printed
+    assert "relax rise_time_max to at least 0.0185 s" in printed
     rec = json.loads((out / "autodesign.json").read_text())
-    assert rec["met"] is False and rec["binding"] in rec["limits"]
+    assert rec["met"] is False and rec["binding"] == "rise_time"
+    assert rec["search"]["runs"] <= 3  # the bound rules the spec out: a short search
     assert (out / "controller.json").exists()  # the closest result is written
+    assert seconds < 120.0  # never a hang (generous: the machine is shared)

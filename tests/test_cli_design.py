@@ -40,3 +40,18 @@ def test_design_with_structure_writes_structured_json(tmp_path, capsys):
     d = json.loads((out / "structured.json").read_text())
     assert d["parameters"]["lowpass.wc"] == 800.0 and d["stable"] == [True]
     assert d["ratio"] < 1.25
+
+
+@pytest.mark.parametrize(
+    ("sets", "field"),
+    [
+        (["--set", "solver.bogus=1"], "solver.bogus"),
+        (["--set", "solver.relax=1.05", "--set", "position.post.kc=-2"], "position.post.kc"),
+        (["--set", "nokey"], "--set"),
+    ],
+)
+def test_design_bad_set_exits_2_naming_the_field(tmp_path, capsys, sets, field):
+    out = tmp_path / "out"
+    assert main(["design", "--quiet", "--no-figures", "--out", str(out), *sets]) == 2
+    assert f"error: {field}" in capsys.readouterr().err
+    assert not out.exists()  # refused before anything is designed or written

@@ -94,3 +94,32 @@ def test_schedule_file_round_trip(tmp_path):
     back = read_schedule_file(path)
     assert back.form == sf.form and back.range == sf.range and back.version == 1
     assert back.position.zpk == sf.position.zpk and back.blocks.Kt == sf.blocks.Kt
+
+
+@pytest.mark.parametrize(
+    ("sets", "field"),
+    [
+        (["--set", "schedule.box_jl_points=0"], "schedule.box_jl_points"),
+        (["--set", "schedule.bogus=1"], "schedule.bogus"),
+        (["--set", "solver.relax=x"], "solver.relax"),
+    ],
+)
+def test_schedule_bad_set_exits_2_naming_the_field(tmp_path, capsys, sets, field):
+    out = tmp_path / "o"
+    assert main(["schedule", "-q", "--no-figures", "--out", str(out), *sets]) == 2
+    assert f"error: {field}" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_schedule_set_reaches_the_config():
+    from flexjoint.schedule.config import load_schedule_config
+
+    c = load_schedule_config(None, ["schedule.box_jl_points=4", "position.post.kc=0.9"])
+    assert (c.box_jl_points, c.design.position.post.kc) == (4, 0.9)
+
+
+def test_evaluate_refuses_set(tmp_path, capsys):
+    path, _, _ = _schedule(tmp_path)
+    argv = ["schedule", "evaluate", str(path), "--jl", "500", "--set", "solver.relax=1.1"]
+    assert main(argv) == 2
+    assert "error: --set" in capsys.readouterr().err

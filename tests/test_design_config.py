@@ -284,3 +284,35 @@ def test_lambda_and_overrides_at_their_bounds_are_accepted():
 def test_post_processing_frequencies_and_tolerance_are_bounded(path, value, match):
     with pytest.raises(InputError, match=match):
         parse_config(_with(path, value))
+
+
+def test_apply_overrides_sets_nested_fields_without_touching_the_input():
+    from flexjoint.design.config import apply_overrides
+
+    data = apply_overrides(BASE, ["solver.relax=1.05", 'name="x y"', "position.post.kc=1.5"])
+    cfg = parse_config(data)
+    assert (cfg.relax, cfg.name, cfg.position.post.kc) == (1.05, "x y", 1.5)
+    assert BASE["solver"].get("relax") != 1.05  # a copy: the input is unchanged
+
+
+@pytest.mark.parametrize(
+    ("sets", "pattern"),
+    [
+        (["solver.relax"], r"--set: must be TABLE\.KEY=VALUE"),
+        (["=3"], r"--set: must be TABLE\.KEY=VALUE"),
+        (["solver.bogus=1"], r"solver\.bogus"),
+        (["solver.relax=-1"], r"solver\.relax"),
+        (["position.post.kc=abc"], r"position\.post\.kc"),
+        (["name.x=1"], r"--set name\.x: name is not a table"),
+    ],
+)
+def test_load_config_overrides_are_validated_like_the_file(sets, pattern):
+    with pytest.raises(InputError, match=pattern):
+        load_config(None, sets)
+
+
+def test_load_config_file_with_overrides(tmp_path):
+    p = tmp_path / "c.toml"
+    p.write_text(default_config_text())
+    assert load_config(p, ["position.post.kc=0.75"]).position.post.kc == 0.75
+    assert load_config(p).position.post.kc == default_config().position.post.kc

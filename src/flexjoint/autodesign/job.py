@@ -11,6 +11,7 @@ spec.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Callable
@@ -28,6 +29,7 @@ from ..design.output import write_design
 from ..errors import FlexjointError
 from ..fileio import atomic_write_files, json_ready
 from ..models import motor_to_link_ss, motorlink_ss
+from .bounds import torque_bound
 from .evaluate import PlantSet, WorstCase, evaluate_controllers, plant_set
 from .search import METRIC_OF, SearchResult, objective, run_search
 from .spec import AutodesignSpec
@@ -36,6 +38,8 @@ __all__ = ["AutodesignResult", "autodesign", "check_set", "search_set", "write_a
 
 #: Search rounds: after each, the worst plants of the check set join the search set.
 MAX_ROUNDS = 3
+#: Synthesis runs when the torque bound already rules the rise-time spec out.
+INFEASIBLE_RUNS = 3
 #: Inertias of the final check with the nominal box (log-spaced over the range).
 CHECK_INERTIAS = 200
 
@@ -164,6 +168,8 @@ def _saturated(spec: AutodesignSpec, d: NestedDesign, wc: WorstCase) -> dict[str
 def _statement(spec: AutodesignSpec, viol: float, binding: str, worst: dict) -> str:
     if viol <= 0.0:
         return "every spec met at every check plant"
+    bound = torque_bound(spec)
+    physics = f"; physical bound: {bound.sentence()}"
     lim = spec.limits()
     if binding in worst and binding in lim:
         val, where = worst[binding]
@@ -173,12 +179,28 @@ def _statement(spec: AutodesignSpec, viol: float, binding: str, worst: dict) -> 
             if k in lim and v > lim[k] and k != binding
         ]
         also = f"; also missed: {', '.join(missed)}" if missed else ""
+        if not bound.feasible:
+            return (
+                f"INFEASIBLE: binding spec rise_time (position.requirements.rise_time_max = "
+                f"{bound.rise_time:.4g} s) against the torque limit (drive.torque_limit = "
+                f"{bound.torque_limit:.4g} N m): {bound.sentence()}; relax rise_time_max to "
+                f"at least {bound.fastest_rise_time:.3g} s or torque_limit to at least "
+                f"{bound.torque_needed:.3g} N m. Closest result: {binding} = {val:.4g} > "
+                f"{lim[binding]:.4g} at {where}{also}"
+            )
         return (
             f"INFEASIBLE with the searched shapes: {binding} = {val:.4g} > {lim[binding]:.4g} "
             f"at {where} (binding spec of the closest result; relaxing it to {val:.4g} would "
-            f"remove this violation){also}"
+            f"remove this violation){also}{physics}"
         )
-    return f"INFEASIBLE: {binding} (no stable design found)"
+    return f"INFEASIBLE: {binding} (no stable design found){physics}"
+
+
+def _binding(spec: AutodesignSpec, viol: float, binding: str) -> str:
+    """``rise_time`` when the torque bound rules it out, else the search's binding spec."""
+    if viol > 0.0 and not torque_bound(spec).feasible:
+        return "rise_time"
+    return binding
 
 
 def _nested(spec: AutodesignSpec, res: SearchResult) -> NestedDesign:
@@ -204,6 +226,10 @@ def autodesign(
 ) -> AutodesignResult:
     """Search, then check the best design on :func:`check_set`.
 
+    When the torque bound (:func:`flexjoint.autodesign.bounds.torque_bound`)
+    shows the rise-time spec impossible under the torque limit, only
+    :data:`INFEASIBLE_RUNS` runs look for the closest result.
+
     Parameters
     ----------
     spec : AutodesignSpec
@@ -223,13 +249,20 @@ def autodesign(
     >>> r = autodesign(default_autodesign())  # doctest: +SKIP
     """
     say = progress or (lambda _m: None)
+    bound = torque_bound(spec)
+    max_runs = spec.max_runs
+    if not bound.feasible:
+        # no controller can meet the rise time under the torque limit: a short search for
+        # the closest result only
+        max_runs = min(max_runs, INFEASIBLE_RUNS)
+        say(f"infeasible by the torque bound: {bound.sentence()}; {max_runs} runs only")
     plants = search_set(spec)
     full = check_set(spec)
     path: list[Any] = []
     start, res, wc, d = None, None, None, None
     t_total = 0.0
     for rnd in range(MAX_ROUNDS):
-        left = spec.max_runs - len(path)
+        left = max_runs - len(path)
         if left <= 0:
             break
         budget = spec.time_budget - t_total
@@ -257,8 +290,8 @@ def autodesign(
     if res is None or d is None or wc is None:
         empty = SearchResult(tuple(path), None, None, None, None, len(path), t_total, seed,
                              "no candidate could be synthesised")  # fmt: skip
-        return AutodesignResult(empty, None, None, math.inf, "synthesis", {}, {},
-                                "INFEASIBLE: no candidate could be synthesised")  # fmt: skip
+        text = "INFEASIBLE: no candidate could be synthesised; " + torque_bound(spec).sentence()
+        return AutodesignResult(empty, None, None, math.inf, "synthesis", {}, {}, text)
     res = SearchResult(tuple(path), res.best, res.velocity, res.position, res.config,
                        len(path), t_total, seed, res.stopped)  # fmt: skip
     viol, binding, worst = objective(spec, wc)
@@ -266,8 +299,8 @@ def autodesign(
         sat = _saturated(spec, d, wc) if wc.stable.all() else {}
     except FlexjointError as exc:
         sat = {"error": str(exc)}
-    return AutodesignResult(res, d, wc, viol, binding, worst, sat,
-                            _statement(spec, viol, binding, worst))  # fmt: skip
+    text = _statement(spec, viol, binding, worst)
+    return AutodesignResult(res, d, wc, viol, _binding(spec, viol, binding), worst, sat, text)
 
 
 def _record(spec: AutodesignSpec, r: AutodesignResult) -> dict[str, Any]:
@@ -283,6 +316,7 @@ def _record(spec: AutodesignSpec, r: AutodesignResult) -> dict[str, Any]:
         "limits": spec.limits(),
         "worst": {k: {"value": v, "plant": w} for k, (v, w) in r.worst.items()},
         "check_plants": None if r.check is None else len(r.check.labels),
+        "torque_bound": dataclasses.asdict(torque_bound(spec)),
         "saturated_rated_step": r.saturated,
         "search": {
             "seed": s.seed,

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..design.config import apply_overrides
 from ..errors import InputError, check_positive, check_range
 from ..models import MotorLinkParams, load_parameter_set
 
@@ -283,54 +284,6 @@ def parse_autodesign(data: dict[str, Any]) -> AutodesignSpec:
         time_budget=budget,
         source=data,
     )
-
-
-def apply_overrides(data: dict[str, Any], sets: list[str]) -> dict[str, Any]:
-    """A copy of ``data`` with ``TABLE.KEY=VALUE`` overrides (``VALUE`` in TOML syntax;
-    a bare word is a string); validate the result with :func:`parse_autodesign`.
-
-    Parameters
-    ----------
-    data : dict
-        A parsed config.
-    sets : list of str
-        Overrides, e.g. ``["position.requirements.rise_time_max=0.3"]``.
-
-    Returns
-    -------
-    dict
-
-    Raises
-    ------
-    InputError
-        ``--set`` when an override has no ``=`` or no key.
-
-    Examples
-    --------
-    >>> d = apply_overrides(tomllib.loads(DEFAULT_AUTODESIGN_TOML), ["drive.torque_limit=30"])
-    >>> parse_autodesign(d).torque_limit
-    30.0
-    """
-    import copy
-
-    out = copy.deepcopy(data)
-    for item in sets:
-        key, sep, text = item.partition("=")
-        parts = [k.strip() for k in key.split(".")]
-        if not sep or not all(parts):
-            raise InputError("--set", f"must be TABLE.KEY=VALUE, got {item!r}")
-        try:
-            value = tomllib.loads(f"v = {text.strip()}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = text.strip()
-        node = out
-        for k in parts[:-1]:
-            nxt = node.setdefault(k, {})
-            if not isinstance(nxt, dict):
-                raise InputError(f"--set {key}", f"{k} is not a table")
-            node = nxt
-        node[parts[-1]] = value
-    return out
 
 
 def default_autodesign() -> AutodesignSpec:

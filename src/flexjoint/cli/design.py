@@ -29,6 +29,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         default=Path("flexjoint-out"),
         help="output directory (default: %(default)s)",
     )
+    d.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="TABLE.KEY=VALUE",
+        help="override a config field (repeatable; VALUE in TOML syntax), validated like the "
+        "file, e.g. position.post.kc=1.2",
+    )
     d.add_argument("--no-figures", action="store_true", help="skip figures (faster)")
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=run)
@@ -58,10 +66,10 @@ def run(args: argparse.Namespace) -> int:
     structure = None
     if args.config is None:
         say("no config given: the built-in default (COMAU axis 1, chapter-4 nested design)")
-        cfg = default_config()
+        cfg = load_config(None, args.set) if args.set else default_config()
     else:
-        cfg = load_config(args.config)
-        structure = _structure_table(args.config)
+        cfg = load_config(args.config, args.set)
+        structure = _structure_table(args.config, args.set)
     say(f"Kt = {cfg.blocks.Kt:g}: {cfg.blocks.Kt_note}")
     d = design_nested(cfg, progress=say)
     say(f"writing results to {args.out}")
@@ -88,12 +96,12 @@ def run(args: argparse.Namespace) -> int:
     return 0 if d.passed else 1
 
 
-def _structure_table(path: Path):
-    """The validated ``[structure]`` table of a config file, or ``None``."""
-    from ..design.config import read_toml
+def _structure_table(path: Path, sets: list[str]):
+    """The validated ``[structure]`` table of a config file (after ``--set``), or ``None``."""
+    from ..design.config import apply_overrides, read_toml
     from ..design.structure import parse_structure
 
-    data = read_toml(path)
+    data = apply_overrides(read_toml(path), sets)
     return parse_structure(data["structure"]) if "structure" in data else None
 
 

@@ -43,6 +43,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     s.add_argument("--jl", type=float, default=None, help="link inertia [kg m^2] (evaluate)")
     s.add_argument("--out", type=Path, default=None, help="output directory")
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="TABLE.KEY=VALUE",
+        help="override a config field (repeatable; VALUE in TOML syntax), validated like the "
+        "file, e.g. schedule.box_jl_points=3",
+    )
     s.add_argument("--no-figures", action="store_true", help="skip figures and the report")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     s.set_defaults(func=run)
@@ -58,6 +66,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         raise InputError(
             "SCHEDULE.json", "usage: flexjoint schedule evaluate SCHEDULE.json --jl VALUE"
         )
+    if args.set:
+        raise InputError("--set", "not with `flexjoint schedule evaluate`")
     if args.jl is None:
         raise InputError("--jl", "missing: the link inertia [kg m^2] to evaluate at")
     out = args.out if args.out is not None else Path("flexjoint-schedule-evaluate")
@@ -96,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     say = Progress(args.quiet)
     out = args.out if args.out is not None else Path("flexjoint-schedule")
     check_output_dir(out, field="--out")  # nothing is created until the results are written
-    cfg = load_schedule_config(args.items[0] if args.items else None)
+    cfg = load_schedule_config(args.items[0] if args.items else None, args.set)
     if not args.items:
         say("no config given: the built-in default (COMAU axis 1 over its inertia range)")
     r = run_schedule(cfg, progress=say)

@@ -25,6 +25,7 @@ Schema (see ``flexjoint/configs/comau_axis1_ch4.toml`` for a full example)::
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import tomllib
@@ -45,6 +46,7 @@ from .schema import MAX_ROOT, DesignConfig, KcSearch, LoopSpec, PostProcessing, 
 
 __all__ = [
     "DEFAULT_CONFIG",
+    "apply_overrides",
     "default_config",
     "load_config",
     "parse_config",
@@ -556,14 +558,68 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise InputError("config", f"{path} is not valid TOML: {exc}") from None
 
 
-def load_config(path: str | Path) -> DesignConfig:
+def apply_overrides(data: dict[str, Any], sets: list[str]) -> dict[str, Any]:
+    """A copy of ``data`` with ``TABLE.KEY=VALUE`` overrides (``VALUE`` in TOML syntax;
+    a bare word is a string). The command lines' ``--set`` (``design``,
+    ``schedule``, ``autodesign``); the caller validates the result exactly like a
+    file (:func:`parse_config`, ``parse_schedule``, ``parse_autodesign``).
+
+    Parameters
+    ----------
+    data : dict
+        A parsed config.
+    sets : list of str
+        Overrides, e.g. ``["position.requirements.rise_time_max=0.3"]``.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    InputError
+        ``--set`` when an override has no ``=`` or no key.
+
+    Examples
+    --------
+    >>> d = apply_overrides(tomllib.loads(default_config_text()), ["solver.relax=1.05"])
+    >>> parse_config(d).relax
+    1.05
+    >>> apply_overrides({}, ["solver"])
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: --set: must be TABLE.KEY=VALUE, got 'solver'
+    """
+    out = copy.deepcopy(data)
+    for item in sets:
+        key, sep, text = item.partition("=")
+        parts = [k.strip() for k in key.split(".")]
+        if not sep or not all(parts):
+            raise InputError("--set", f"must be TABLE.KEY=VALUE, got {item!r}")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        node = out
+        for k in parts[:-1]:
+            nxt = node.setdefault(k, {})
+            if not isinstance(nxt, dict):
+                raise InputError(f"--set {key}", f"{k} is not a table")
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def load_config(path: str | Path | None, sets: list[str] | None = None) -> DesignConfig:
     """Read and validate a TOML design config.
 
     Parameters
     ----------
-    path : str or Path
+    path : str or Path or None
         The TOML design config; a relative ``plant.parameter_set`` path in it is
-        resolved against the file's directory.
+        resolved against the file's directory (``None``: the built-in default).
+    sets : list of str, optional
+        ``TABLE.KEY=VALUE`` overrides (:func:`apply_overrides`), validated like the file.
 
     Returns
     -------
@@ -576,9 +632,13 @@ def load_config(path: str | Path) -> DesignConfig:
     Traceback (most recent call last):
     ...
     flexjoint.errors.InputError: config: file not found: missing.toml
+    >>> load_config(None, ["position.post.kc=1.5"]).position.post.kc
+    1.5
     """
+    if path is None:
+        return parse_config(apply_overrides(tomllib.loads(default_config_text()), sets or []))
     p = Path(path)
-    return parse_config(read_toml(p), base_dir=p.parent)
+    return parse_config(apply_overrides(read_toml(p), sets or []), base_dir=p.parent)
 
 
 def default_config_text() -> str:

@@ -183,13 +183,18 @@ def parse_schedule(table: Any, design: DesignConfig | None = None) -> ScheduleCo
     return ScheduleConfig(design, settings, box, bjp, rate)
 
 
-def load_schedule_config(path: str | Path | None = None) -> ScheduleConfig:
+def load_schedule_config(
+    path: str | Path | None = None, sets: list[str] | None = None
+) -> ScheduleConfig:
     """A design config with its ``[schedule]`` table (``None``: the built-in default).
 
     Parameters
     ----------
     path : str or pathlib.Path, optional
         A TOML design config; without ``[schedule]`` the defaults apply.
+    sets : list of str, optional
+        ``TABLE.KEY=VALUE`` overrides (``flexjoint.design.config.apply_overrides``),
+        validated like the file, e.g. ``["schedule.box_jl_points=3"]``.
 
     Returns
     -------
@@ -200,13 +205,15 @@ def load_schedule_config(path: str | Path | None = None) -> ScheduleConfig:
     >>> c = load_schedule_config()
     >>> c.design.params.Jl, c.settings.range
     (463.214956910686, (122.082355609927, 1647.77302847327))
+    >>> load_schedule_config(None, ["schedule.box_jl_points=3"]).box_jl_points
+    3
     """
-    from ..design.config import default_config, default_config_text, parse_config, read_toml
+    from ..design.config import apply_overrides, default_config_text, parse_config, read_toml
 
     if path is None:
-        data = tomllib.loads(default_config_text())
-        return parse_schedule(data.get("schedule", {}), default_config())
+        data = apply_overrides(tomllib.loads(default_config_text()), sets or [])
+        return parse_schedule(data.get("schedule", {}), parse_config(data))
     p = Path(path)
-    data = read_toml(p)
+    data = apply_overrides(read_toml(p), sets or [])
     cfg = parse_config(data, base_dir=p.parent)
     return parse_schedule(data.get("schedule", {}), cfg)
