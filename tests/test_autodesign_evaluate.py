@@ -47,3 +47,27 @@ def test_unstable_loop_flagged():
     ps = plant_set(P, 1.0, [463.2])
     wc = evaluate_controllers(ps, zpk(-0.5, [-1.0], [0.0]), KP, LoopBlocks(Kt=1.0))
     assert not wc.stable[0] and np.isinf(wc.overshoot[0])
+
+
+def test_expm_batch_matches_scipy_on_stiff_stacks():
+    import scipy.linalg as la
+
+    from flexjoint.autodesign.evaluate import expm_batch
+
+    rng = np.random.default_rng(1)
+    # stable stacks with time scales from 1e-3 to 1e4 rad/s x h (norms far above theta13)
+    M = rng.standard_normal((6, 9, 9)) * np.array([1e-3, 0.1, 1.0, 10.0, 300.0, 3e3])[:, None, None]
+    M -= 2.0 * np.abs(M).sum(axis=-1).max(axis=-1)[:, None, None] * np.eye(9)
+    ref = np.array([la.expm(m) for m in M])  # scipy, one matrix at a time
+    # both are scaling-and-squaring Pade [13/13]: agreement to round-off x squarings
+    np.testing.assert_allclose(expm_batch(M), ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+
+
+def test_coarse_steps_are_powers_of_the_fine_step():
+    from flexjoint.autodesign.evaluate import _power, expm_batch
+
+    M = np.array([[[0.0, 1.0, 0.0], [-50.0, -3.0, 1.0], [0.0, 0.0, 0.0]]]) * 2e-3
+    # E(k h) = E(h)^k for the zero-order-hold augmented matrix (exact semigroup property)
+    for k in (1, 5, 25, 137):
+        np.testing.assert_allclose(_power(expm_batch(M), k), expm_batch(k * M), rtol=1e-11,
+                                   atol=1e-13)  # fmt: skip

@@ -20,20 +20,20 @@ motor-angle error is above 2 % of its peak).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
 
 import control
 import numpy as np
-import scipy.linalg as la
 
 from ..analysis.loops import LoopBlocks
 from ..models import MotorLinkParams
 from ..models.motorlink import motorlink_matrices
 from ..simulate.loop import interconnect, quad
 
-__all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "plant_set"]
+__all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "expm_batch", "plant_set"]
 
 #: Fixed-step grids ``(step, end)`` [s]; the last grid is stretched to the horizon.
 GRIDS = ((2e-3, 1.0), (1e-2, 4.0), (0.05, 30.0))
@@ -162,26 +162,99 @@ def _closed_loops(
     return np.array(As), np.array(Bs), np.array(Cs), np.array(Ds)
 
 
+#: Numerator coefficients of the [13/13] Pade approximant of ``exp`` (Higham 2005).
+_PADE13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+           129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+           40840800.0, 960960.0, 16380.0, 182.0, 1.0)  # fmt: skip
+#: Largest 1-norm for which the [13/13] approximant is accurate to double precision.
+_THETA13 = 5.371920351148152
+
+
+def expm_batch(M: np.ndarray) -> np.ndarray:
+    """Matrix exponentials of stacked matrices ``(N, n, n)`` in one vectorised pass.
+
+    Scaling and squaring with the [13/13] Pade approximant (Higham 2005, the
+    method of :func:`scipy.linalg.expm`), one scaling for the whole stack
+    (the largest 1-norm's); scipy's own ``expm`` loops over the stack.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        ``(N, n, n)`` real matrices.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Examples
+    --------
+    >>> M = np.array([[[0.0, 1.0], [-4.0, -0.4]], [[-30.0, 2.0], [0.0, -1.0]]])
+    >>> import scipy.linalg
+    >>> bool(np.allclose(expm_batch(M), scipy.linalg.expm(M), rtol=1e-12, atol=1e-14))
+    True
+    """
+    b = _PADE13
+    norm = float(np.abs(M).sum(axis=-2).max()) if M.size else 0.0
+    sq = max(0, math.ceil(math.log2(norm / _THETA13))) if norm > _THETA13 else 0
+    A = M / 2.0**sq
+    eye = np.broadcast_to(np.eye(M.shape[-1]), M.shape)
+    A2 = A @ A
+    A4 = A2 @ A2
+    A6 = A4 @ A2
+    U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2) + b[7] * A6 + b[5] * A4 + b[3] * A2
+             + b[1] * eye)  # fmt: skip
+    V = A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * eye
+    R = np.linalg.solve(V - U, V + U)
+    for _ in range(sq):
+        R = R @ R
+    return R
+
+
+def _power(E: np.ndarray, k: int) -> np.ndarray:
+    """``E^k`` of stacked matrices by binary powering (``k >= 1``)."""
+    out = None
+    while True:
+        if k & 1:
+            out = E if out is None else out @ E
+        k >>= 1
+        if not k:
+            return out
+        E = E @ E
+
+
 def _simulate(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, horizon: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Step responses of both inputs: times ``(T,)`` and outputs ``(N, T, 3, 2)``."""
+    """Step responses of both inputs: times ``(T,)`` and outputs ``(N, T, 3, 2)``.
+
+    One exact discretisation ``E = expm([[A, B], [0, 0]] h0)`` (:func:`expm_batch`) at
+    the finest step
+    ``h0``; the coarser steps are integer multiples ``k h0`` whose transition
+    matrices are the powers ``E^k`` (the same zero-order-hold solution, by
+    matrix products instead of further matrix exponentials).
+    """
     N, n, m = B.shape
     x = np.zeros((N, n, m))
     ts, ys = [0.0], [np.broadcast_to(D, (N, 3, m)).copy()]
     t = 0.0
-    grids = list(GRIDS)
+    h0 = GRIDS[0][0]
+    grids = [(round(h / h0), end) for h, end in GRIDS]
     grids[-1] = (grids[-1][0], max(grids[-1][1], horizon))
     if horizon > 60.0:
         grids[-1] = (grids[-1][0], 60.0)
-        grids.append((horizon / 200.0, horizon))
-    for h, end in grids:
+        k = grids[-1][0] * math.ceil(horizon / 200.0 / (grids[-1][0] * h0))
+        grids.append((k, 60.0 + k * h0 * math.ceil((horizon - 60.0) / (k * h0))))
+    M = np.zeros((N, n + m, n + m))
+    M[:, :n, :n] = A * h0
+    M[:, :n, n:] = B * h0
+    E0, E, k_prev = expm_batch(M), None, 1
+    for k, end in grids:
         if end <= t + 1e-12:
             continue
-        M = np.zeros((N, n + m, n + m))
-        M[:, :n, :n] = A * h
-        M[:, :n, n:] = B * h
-        E = la.expm(M)
+        h = k * h0
+        # each grid's step is a multiple of the previous one: power the previous E
+        E = _power(E0, k) if E is None or k % k_prev else _power(E, k // k_prev)
+        k_prev = k
         Phi, Gam = E[:, :n, :n], E[:, :n, n:]
         steps = int(round((end - t) / h))
         for _ in range(steps):
