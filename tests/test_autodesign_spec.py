@@ -61,3 +61,18 @@ def test_set_override_validated_like_the_file():
         load_autodesign(None, ["drive.torque_limit=-3"])
     with pytest.raises(InputError, match="--set"):
         load_autodesign(None, ["drive.torque_limit"])
+
+
+def test_margin_and_noise_specs_are_read_and_validated():
+    from flexjoint.autodesign.spec import MIN_SPECS, load_autodesign
+
+    lim = default_autodesign().limits()
+    assert lim["velocity_phase_margin"] == 20.0 and lim["position_phase_margin"] == 45.0
+    assert lim["position_gain_margin"] == 6.0 and lim["position_noise_gain"] == 250.0
+    assert "position_phase_margin" in MIN_SPECS and "position_noise_gain" not in MIN_SPECS
+    s = load_autodesign(None, ["velocity.requirements.phase_margin_min=35"])
+    assert s.limits()["velocity_phase_margin"] == 35.0
+    with pytest.raises(InputError, match=r"velocity\.requirements\.phase_margin_min"):
+        load_autodesign(None, ["velocity.requirements.phase_margin_min=120"])
+    with pytest.raises(InputError, match=r"velocity\.requirements\.overshoot_max"):
+        load_autodesign(None, ["velocity.requirements.overshoot_max=0.1"])

@@ -15,7 +15,8 @@ overshoot (final value 1: the loop is type >= 1), 10-90 % rise time, link-angle
 (``Kr q``) overshoot, peak linear torque of the rated step, steady-state ramp
 error ``C A^-2 B R0`` (exact), and for a 1 N m load-torque step the peak
 motor-angle and link-angle errors and the recovery time (the last time the
-motor-angle error is above 2 % of its peak).
+motor-angle error is above 2 % of its peak); the loop margins and noise peaks
+of :mod:`flexjoint.autodesign.margins`.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from ..analysis.loops import LoopBlocks
 from ..models import MotorLinkParams
 from ..models.motorlink import motorlink_matrices
 from ..simulate.loop import interconnect, quad
+from .margins import loop_margin_set
 
 __all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "expm_batch", "plant_set"]
 
@@ -118,7 +120,9 @@ class WorstCase:
     """Per-plant metrics (arrays over the plant set) and their worst cases.
 
     ``stable`` is False where the closed loop has a pole with ``Re >= -1e-6``;
-    the metrics of such plants are ``inf``.
+    the metrics of such plants are ``inf`` (margins ``-inf``). The margins [deg,
+    dB] and noise peaks are those of :mod:`flexjoint.autodesign.margins`
+    (``None`` when not computed).
     """
 
     labels: tuple[str, ...]
@@ -133,11 +137,28 @@ class WorstCase:
     load_peak_link: np.ndarray
     load_recovery: np.ndarray
     extra: dict[str, Any] = field(default_factory=dict)
+    velocity_pm: np.ndarray | None = None
+    velocity_gm_db: np.ndarray | None = None
+    position_pm: np.ndarray | None = None
+    position_gm_db: np.ndarray | None = None
+    noise_position: np.ndarray | None = None
+    noise_velocity: np.ndarray | None = None
 
-    def worst(self, name: str) -> tuple[float, str]:
-        """The largest value of metric ``name`` and the plant it occurs at."""
+    def worst(self, name: str, lowest: bool = False) -> tuple[float, str]:
+        """The largest (``lowest``: the smallest) value of metric ``name`` and its plant.
+
+        Examples
+        --------
+        >>> a = np.array([0.1, 0.3])
+        >>> wc = WorstCase(("a", "b"), a > 0, -a, a, a, a, a, a, a, a, a, velocity_pm=30 - a)
+        >>> wc.worst("overshoot"), wc.worst("velocity_pm", lowest=True)
+        ((0.3, 'b'), (29.7, 'b'))
+        """
         v = np.asarray(getattr(self, name), float)
-        i = int(np.argmax(np.where(np.isnan(v), np.inf, v)))
+        if lowest:
+            i = int(np.argmin(np.where(np.isnan(v), -np.inf, v)))
+        else:
+            i = int(np.argmax(np.where(np.isnan(v), np.inf, v)))
         return float(v[i]), self.labels[i]
 
 
@@ -359,9 +380,13 @@ def evaluate_controllers(
     out["load_peak_motor"] = peak_m
     out["load_peak_link"] = np.abs(lkl).max(axis=1)
     out["load_recovery"] = _last_above(t, lq, RECOVERY_BAND * peak_m)
+    mg = loop_margin_set(tuple(ps.params[i] for i in idx), ps.kt[idx], Kv, Kp, blocks)
+    for k in ("velocity_pm", "velocity_gm_db", "position_pm", "position_gm_db"):
+        out[k] = getattr(mg, k)
+    out["noise_position"], out["noise_velocity"] = mg.noise_position, mg.noise_velocity
     full = {}
     for k, v in out.items():
-        a = inf.copy()
+        a = inf.copy() if "_pm" not in k and "_gm" not in k else -inf
         a[idx] = v
         full[k] = a
     return WorstCase(

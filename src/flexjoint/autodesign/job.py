@@ -31,8 +31,8 @@ from ..fileio import atomic_write_files, json_ready
 from ..models import motor_to_link_ss, motorlink_ss
 from .bounds import torque_bound
 from .evaluate import PlantSet, WorstCase, evaluate_controllers, plant_set
-from .search import METRIC_OF, SearchResult, objective, run_search
-from .spec import AutodesignSpec
+from .search import METRIC_OF, SearchResult, objective, relative_violation, run_search
+from .spec import MIN_SPECS, AutodesignSpec
 
 __all__ = ["AutodesignResult", "autodesign", "check_set", "search_set", "write_autodesign"]
 
@@ -101,8 +101,11 @@ def _worst_plants(spec: AutodesignSpec, ps: PlantSet, wc: WorstCase) -> PlantSet
         v = np.asarray(getattr(wc, METRIC_OF[name]), float)
         if name == "peak_torque":
             v = v * spec.step_amplitude
-        i = int(np.argmax(np.where(np.isfinite(v), v, np.inf)))
-        if v[i] > lim and i not in idx:
+        if name in MIN_SPECS:
+            i = int(np.argmin(np.where(np.isnan(v), -np.inf, v)))
+        else:
+            i = int(np.argmax(np.where(np.isfinite(v), v, np.inf)))
+        if relative_violation(name, float(v[i]), lim) > 0 and i not in idx:
             idx.append(i)
     return PlantSet(tuple(ps.params[i] for i in idx), ps.kt[idx], tuple(ps.labels[i] for i in idx))
 
@@ -174,10 +177,11 @@ def _statement(spec: AutodesignSpec, viol: float, binding: str, worst: dict) -> 
     if binding in worst and binding in lim:
         val, where = worst[binding]
         missed = [
-            f"{k} {v:.4g} > {lim[k]:.4g}"
+            f"{k} {v:.4g} {'<' if k in MIN_SPECS else '>'} {lim[k]:.4g}"
             for k, (v, _w) in worst.items()
-            if k in lim and v > lim[k] and k != binding
+            if k in lim and relative_violation(k, v, lim[k]) > 0 and k != binding
         ]
+        op = "<" if binding in MIN_SPECS else ">"
         also = f"; also missed: {', '.join(missed)}" if missed else ""
         if not bound.feasible:
             return (
@@ -185,11 +189,11 @@ def _statement(spec: AutodesignSpec, viol: float, binding: str, worst: dict) -> 
                 f"{bound.rise_time:.4g} s) against the torque limit (drive.torque_limit = "
                 f"{bound.torque_limit:.4g} N m): {bound.sentence()}; relax rise_time_max to "
                 f"at least {bound.fastest_rise_time:.3g} s or torque_limit to at least "
-                f"{bound.torque_needed:.3g} N m. Closest result: {binding} = {val:.4g} > "
+                f"{bound.torque_needed:.3g} N m. Closest result: {binding} = {val:.4g} {op} "
                 f"{lim[binding]:.4g} at {where}{also}"
             )
         return (
-            f"INFEASIBLE with the searched shapes: {binding} = {val:.4g} > {lim[binding]:.4g} "
+            f"INFEASIBLE with the searched shapes: {binding} = {val:.4g} {op} {lim[binding]:.4g} "
             f"at {where} (binding spec of the closest result; relaxing it to {val:.4g} would "
             f"remove this violation){also}{physics}"
         )
@@ -260,7 +264,7 @@ def autodesign(
     full = check_set(spec)
     path: list[Any] = []
     start, res, wc, d = None, None, None, None
-    t_total = 0.0
+    t_total = t_wall = 0.0  # CPU seconds (the budget's clock) and wall seconds
     for rnd in range(MAX_ROUNDS):
         left = max_runs - len(path)
         if left <= 0:
@@ -272,7 +276,8 @@ def autodesign(
                          max_runs=left, budget=budget)  # fmt: skip
         base = len(path)
         path.extend(dc_replace(c, index=base + i) for i, c in enumerate(res.path))
-        t_total += res.seconds
+        t_total += res.extra["cpu_seconds"]
+        t_wall += res.seconds
         if res.velocity is None or res.position is None or res.config is None:
             break
         d = _nested(spec, res)
@@ -288,12 +293,14 @@ def autodesign(
         plants = _join(plants, extra)
         start = res.best.theta
     if res is None or d is None or wc is None:
-        empty = SearchResult(tuple(path), None, None, None, None, len(path), t_total, seed,
-                             "no candidate could be synthesised")  # fmt: skip
+        empty = SearchResult(tuple(path), None, None, None, None, len(path), t_wall, seed,
+                             "no candidate could be synthesised",
+                             extra={"cpu_seconds": t_total})  # fmt: skip
         text = "INFEASIBLE: no candidate could be synthesised; " + torque_bound(spec).sentence()
         return AutodesignResult(empty, None, None, math.inf, "synthesis", {}, {}, text)
     res = SearchResult(tuple(path), res.best, res.velocity, res.position, res.config,
-                       len(path), t_total, seed, res.stopped)  # fmt: skip
+                       len(path), t_wall, seed, res.stopped,
+                       extra={"cpu_seconds": t_total})  # fmt: skip
     viol, binding, worst = objective(spec, wc)
     try:
         sat = _saturated(spec, d, wc) if wc.stable.all() else {}
@@ -351,7 +358,7 @@ def _markdown(spec: AutodesignSpec, r: AutodesignResult) -> str:
     lines += ["| spec | limit | worst value | at |", "|---|---|---|---|"]
     for k, lim in spec.limits().items():
         v, w = r.worst.get(k, (math.nan, ""))
-        lines.append(f"| {k} | {lim:.4g} | {v:.4g} | {w} |")
+        lines.append(f"| {k} | {'>=' if k in MIN_SPECS else '<='} {lim:.4g} | {v:.4g} | {w} |")
     lines += ["", "## Search path", "", "| run | gamma_v | gamma_p | violation | binding | theta |"]
     lines.append("|---|---|---|---|---|---|")
     for c in r.search.path:
@@ -360,7 +367,9 @@ def _markdown(spec: AutodesignSpec, r: AutodesignResult) -> str:
             f"| {c.index} | {c.gamma_v:.4g} | {c.gamma_p:.4g} | {c.violation:.4g} | "
             f"{c.binding} | {th} |"
         )
-    lines += ["", f"Search stopped: {r.search.stopped} ({r.search.seconds:.1f} s)."]
+    cpu = r.search.extra.get("cpu_seconds", math.nan)
+    lines += ["", f"Search stopped: {r.search.stopped} ({r.search.seconds:.1f} s wall, "
+              f"{cpu:.1f} s CPU)."]  # fmt: skip
     if r.saturated:
         lines.append(f"Saturated rated step: {json.dumps(json_ready(r.saturated))}")
     return "\n".join(lines) + "\n"

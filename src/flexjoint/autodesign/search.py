@@ -54,9 +54,17 @@ from ..models import motorlink_ss
 from ..shaping.specs import Specs, constraints
 from ..shaping.weights import ws_weight
 from .evaluate import PlantSet, WorstCase, evaluate_controllers
-from .spec import AutodesignSpec
+from .spec import MIN_SPECS, AutodesignSpec
 
-__all__ = ["PARAMS", "Candidate", "SearchResult", "objective", "run_search", "synthesize"]
+__all__ = [
+    "PARAMS",
+    "Candidate",
+    "SearchResult",
+    "objective",
+    "relative_violation",
+    "run_search",
+    "synthesize",
+]
 
 #: Free parameters and their bounds (rad/s, or -- for gains and fractions).
 PARAMS: dict[str, tuple[float, float]] = {
@@ -80,6 +88,12 @@ METRIC_OF = {
     "load_recovery": "load_recovery",
     "load_peak_motor": "load_peak_motor",
     "peak_torque": "peak_torque_unit",
+    "velocity_phase_margin": "velocity_pm",
+    "velocity_gain_margin": "velocity_gm_db",
+    "velocity_noise_gain": "noise_velocity",
+    "position_phase_margin": "position_pm",
+    "position_gain_margin": "position_gm_db",
+    "position_noise_gain": "noise_position",
 }
 #: The rule step on the binding spec: parameter -> factor.
 RULES: dict[str, dict[str, float]] = {
@@ -90,6 +104,12 @@ RULES: dict[str, dict[str, float]] = {
     "load_recovery": {"sigma_v": 1.3, "z_lag": 1.2},
     "load_peak_motor": {"omega_v": 1.2},
     "ramp_error": {"a_scale": 0.6},
+    "velocity_phase_margin": {"omega_v": 0.85, "kc_v": 0.9},
+    "velocity_gain_margin": {"omega_v": 0.85, "kc_v": 0.9},
+    "velocity_noise_gain": {"omega_v": 0.85},
+    "position_phase_margin": {"omega_p": 0.9, "z_lag": 0.8},
+    "position_gain_margin": {"omega_p": 0.9},
+    "position_noise_gain": {"kmax": 0.7},
     "stability": {"kc_v": 0.8, "omega_p": 0.8},
     "synthesis": {"omega_p": 0.9, "kmax": 1.2},
 }
@@ -275,13 +295,16 @@ def objective(
     worst: dict[str, tuple[float, str]] = {}
     best_v, binding = -math.inf, ""
     for name, lim in spec.limits().items():
-        val, where = wc.worst(METRIC_OF[name])
+        if getattr(wc, METRIC_OF[name]) is None:
+            worst[name] = (math.nan, "")  # not computed (no stable plant)
+            continue
+        val, where = wc.worst(METRIC_OF[name], lowest=name in MIN_SPECS)
         if name == "peak_torque":
             val *= spec.step_amplitude
         if name == "ramp_error":
             val *= spec.ramp_speed
         worst[name] = (val, where)
-        v = (val - lim) / lim if math.isfinite(val) else 1e3
+        v = relative_violation(name, val, lim)
         if v > best_v:
             best_v, binding = v, name
     if not wc.stable.all():
@@ -289,12 +312,41 @@ def objective(
     return float(best_v), binding, worst
 
 
+def relative_violation(name: str, value: float, limit: float) -> float:
+    """``(value - limit) / limit`` for a ceiling, ``(limit - value) / limit`` for a floor
+    (:data:`flexjoint.autodesign.spec.MIN_SPECS`); ``> 0``: missed; ``1e3`` if not finite.
+
+    Parameters
+    ----------
+    name : str
+        The spec (a key of ``AutodesignSpec.limits``).
+    value, limit : float
+        Worst value and limit.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> relative_violation("overshoot", 0.75, 0.5), relative_violation(
+    ...     "position_phase_margin", 30.0, 40.0)
+    (0.5, 0.25)
+    """
+    floor = name in MIN_SPECS
+    if floor and value == math.inf:
+        return -1.0  # no crossover: no margin to lose
+    if not math.isfinite(value):
+        return 1e3
+    return (limit - value) / limit if floor else (value - limit) / limit
+
+
 def _violated(spec: AutodesignSpec, c: Candidate) -> list[str]:
     """The specs ``c`` misses (with a rule), worst first; ``stability``/``synthesis`` alone."""
     if c.binding in ("stability", "synthesis"):
         return [c.binding]
     lim = spec.limits()
-    v = {n: (x - lim[n]) / lim[n] for n, (x, _w) in c.worst.items() if n in lim}
+    v = {n: relative_violation(n, x, lim[n]) for n, (x, _w) in c.worst.items() if n in lim}
     return [n for n in sorted(v, key=lambda n: -v[n]) if v[n] > 0 and n in RULES]
 
 
@@ -344,7 +396,7 @@ def run_search(
     max_runs : int, optional
         Overrides ``spec.max_runs``.
     budget : float, optional
-        Overrides ``spec.time_budget`` (s).
+        Overrides ``spec.time_budget`` (CPU seconds of this process).
 
     Returns
     -------
@@ -357,7 +409,7 @@ def run_search(
     """
     say = progress or (lambda _m: None)
     rng = np.random.default_rng(seed)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     runs = spec.max_runs if max_runs is None else max_runs
     budget = spec.time_budget if budget is None else budget
     theta = _clip(dict(start) if start is not None else start_point(spec))
@@ -369,8 +421,10 @@ def run_search(
     stopped = f"{runs} synthesis runs used"
     blocks = LoopBlocks(Kt=spec.kt)
     for k in range(runs):
-        if k and time.perf_counter() - t0 > budget:
-            stopped = f"time budget {budget:.3g} s used after {k} runs"
+        # CPU time of this process, not wall time: on a loaded machine a wall-clock budget
+        # would cut the search at a load-dependent run (and change the result)
+        if k and time.process_time() - c0 > budget:
+            stopped = f"time budget {budget:.3g} CPU s used after {k} runs"
             break
         todo = [] if best is None else [n for n in _violated(spec, best) if n not in tried]
         if k == 0:
@@ -422,4 +476,5 @@ def run_search(
         seconds=time.perf_counter() - t0,
         seed=seed,
         stopped=stopped,
+        extra={"cpu_seconds": time.process_time() - c0},
     )

@@ -61,10 +61,18 @@ torque_limit = 25.0              # |um| <= torque_limit (N m)
 step_amplitude = 0.1             # rated step of the motor-angle reference (rad)
 ramp_speed = 1.0                 # rated ramp speed (rad/s)
 
+[velocity.requirements]          # velocity loop, position loop open (worst plant)
+phase_margin_min = 20.0          # deg (the default design: 20.6 deg at Jl,max)
+gain_margin_min_db = 6.0         # dB, nearest phase crossover in either direction
+noise_gain_max = 100.0           # max |um / speed noise| over frequency (N m s/rad)
+
 [position.requirements]          # chapters 4-6
 overshoot_max = 0.005
 rise_time_max = 0.2
 ramp_error_max = 1e-4            # steady-state error at the rated ramp speed (rad)
+phase_margin_min = 45.0          # deg, velocity loop closed, broken at the motor angle
+gain_margin_min_db = 6.0         # dB
+noise_gain_max = 250.0           # max |um / motor-angle noise| over frequency (N m/rad)
 
 [position.link_requirements]     # the link angle (x Kr)
 overshoot_max = 0.01
@@ -75,10 +83,18 @@ peak_motor_error_max = 1e-3      # rad
 
 [search]
 max_runs = 16                    # synthesis runs (each designs both loops)
-time_budget = 40.0               # s of search before the closest result is kept
+time_budget = 40.0               # CPU s of search before the closest result is kept
 """
 
-_TOP = {"name", "description", "plant", "range", "uncertainty", "drive", "position", "load"}
+_TOP = {
+    "name", "description", "plant", "range", "uncertainty", "drive", "velocity", "position", "load",
+}  # fmt: skip
+#: Specs that are floors (a larger value is better); every other spec is a ceiling.
+MIN_SPECS = frozenset(
+    {"velocity_phase_margin", "velocity_gain_margin", "position_phase_margin",
+     "position_gain_margin"}
+)  # fmt: skip
+_MARGIN_KEYS = {"phase_margin_min", "gain_margin_min_db", "noise_gain_max"}
 _BOX = ("Jm", "Kt", "Kr", "d", "fm", "f")
 
 
@@ -108,10 +124,16 @@ class AutodesignSpec:
         Link-angle overshoot (fraction).
     recovery_time_max, peak_motor_error_max : float or None
         Load-step specs (s, rad per N m).
+    margins : dict
+        ``velocity_phase_margin``, ``velocity_gain_margin``, ``position_phase_margin``,
+        ``position_gain_margin`` (floors, deg and dB), ``velocity_noise_gain``,
+        ``position_noise_gain`` (ceilings, N m s/rad and N m/rad); only those given
+        (see :mod:`flexjoint.autodesign.margins`).
     max_runs : int
         Synthesis runs of the search.
     time_budget : float
-        Search time [s].
+        Search time [CPU s of the process: a wall-clock budget would make the result
+        depend on the machine's load].
     """
 
     name: str
@@ -133,6 +155,7 @@ class AutodesignSpec:
     peak_motor_error_max: float | None
     max_runs: int = 12
     time_budget: float = 45.0
+    margins: dict[str, float] = field(default_factory=dict)
     source: dict[str, Any] = field(default_factory=dict, compare=False)
 
     def limits(self) -> dict[str, float]:
@@ -152,7 +175,9 @@ class AutodesignSpec:
             "load_peak_motor": self.peak_motor_error_max,
             "peak_torque": self.torque_limit,
         }
-        return {k: float(v) for k, v in pairs.items() if v is not None}
+        out = {k: float(v) for k, v in pairs.items() if v is not None}
+        out.update(self.margins)
+        return out
 
 
 def _table(where: str, v: Any, allowed: set[str]) -> dict[str, Any]:
@@ -195,6 +220,21 @@ def _box(t: dict[str, Any], p: MotorLinkParams, kt: float) -> dict[str, tuple[fl
             if not 0 <= lo < hi:
                 raise InputError(where, f"needs 0 <= low < high, got low={lo:g}, high={hi:g}")
             out[name] = (lo, hi)
+    return out
+
+
+def _margins(loop: str, t: dict[str, Any]) -> dict[str, float]:
+    """The margin and noise specs of one loop's requirements table."""
+    w = f"{loop}.requirements"
+    out = {}
+    for key, name, hi in (
+        ("phase_margin_min", "phase_margin", 90.0),
+        ("gain_margin_min_db", "gain_margin", 60.0),
+        ("noise_gain_max", "noise_gain", 1e9),
+    ):
+        v = _opt(t, w, key, 0.0, hi)
+        if v is not None:
+            out[f"{loop}_{name}"] = v
     return out
 
 
@@ -251,8 +291,11 @@ def parse_autodesign(data: dict[str, Any]) -> AutodesignSpec:
     rq = _table(
         "position.requirements",
         pos.get("requirements", {}),
-        {"overshoot_max", "rise_time_max", "ramp_error_max"},
+        {"overshoot_max", "rise_time_max", "ramp_error_max"} | _MARGIN_KEYS,
     )
+    ve = _table("velocity", data.get("velocity", {}), {"requirements"})
+    vr = _table("velocity.requirements", ve.get("requirements", {}), _MARGIN_KEYS)
+    margins = _margins("velocity", vr) | _margins("position", rq)
     lr = _table("position.link_requirements", pos.get("link_requirements", {}), {"overshoot_max"})
     ld = _table("load", data.get("load", {}), {"recovery_time_max", "peak_motor_error_max"})
     se = _table("search", data.get("search", {}), {"max_runs", "time_budget"})
@@ -282,6 +325,7 @@ def parse_autodesign(data: dict[str, Any]) -> AutodesignSpec:
         peak_motor_error_max=_opt(ld, "load", "peak_motor_error_max", 0.0, 1e3),
         max_runs=runs,
         time_budget=budget,
+        margins=margins,
         source=data,
     )
 

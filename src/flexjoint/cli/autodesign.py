@@ -60,7 +60,11 @@ def run(args: argparse.Namespace) -> int:
     r = autodesign(spec, seed=args.seed, progress=say)
     paths = write_autodesign(spec, r, args.out, figures=args.figures)
     for k, (v, where) in r.worst.items():
-        print(f"{k:16s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
-    print(f"{r.statement}; {r.search.runs} synthesis runs, {r.search.seconds:.1f} s search")
+        print(f"{k:22s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
+    cpu = r.search.extra.get("cpu_seconds", float("nan"))
+    print(
+        f"{r.statement}; {r.search.runs} synthesis runs, search {r.search.seconds:.1f} s wall, "
+        f"{cpu:.1f} s CPU"
+    )
     print(f"wrote {', '.join(sorted(paths))}")
     return 0 if r.met else 1
