@@ -3,8 +3,9 @@
 (a) the chapter-4 specs at the nominal inertia only (no box), (b) the same over
 the uncertainty box and the whole inertia range (the built-in problem).  The
 four-mass benchmark (c) is not wired yet.  Times are measured under whatever
-load the machine has; the ratio to the hand-tuned design job (run in the same
-process) is printed as well.
+load the machine has, as wall and CPU time (the CPU time of this process is
+the less load-dependent figure); the ratio to the hand-tuned design job (run in
+the same process) is printed as well.
 
     PYTHONPATH=src python benchmarks/autodesign.py [--runs N]
 """
@@ -24,9 +25,9 @@ from flexjoint.design.config import default_config
 from flexjoint.design.job import design_nested
 
 
-def _line(name: str, worst: dict, seconds: float, runs: int | str) -> str:
+def _line(name: str, worst: dict, seconds: float, cpu: float, runs: int | str) -> str:
     parts = ", ".join(f"{k} {v[0]:.3g}" for k, v in worst.items())
-    return f"{name:28s} {seconds:7.1f} s  runs {runs!s:>3}  worst: {parts}"
+    return f"{name:28s} {seconds:7.1f} s wall {cpu:6.1f} s CPU  runs {runs!s:>3}  worst: {parts}"
 
 
 def main() -> None:
@@ -37,22 +38,24 @@ def main() -> None:
     full = default_autodesign()
     if a.runs:
         full = replace(full, max_runs=a.runs)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     d = design_nested(default_config())
-    t_hand = time.perf_counter() - t
+    t_hand, c_hand = time.perf_counter() - t, time.process_time() - c
     wc = evaluate_controllers(
         check_set(full), d.velocity.controller.to_ss(), d.position.controller.to_ss(),
         LoopBlocks(Kt=full.kt),
     )  # fmt: skip
     viol, binding, worst = objective(full, wc)
-    print(_line("hand-tuned default (design)", worst, t_hand, 1) + f"  binding {binding}")
+    print(_line("hand-tuned default (design)", worst, t_hand, c_hand, 1) + f"  binding {binding}")
     nominal = replace(full, jl_min=full.params.Jl, jl_max=full.params.Jl, points=1, box={})
     for name, spec in (("(a) nominal inertia", nominal), ("(b) box + inertia range", full)):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         r = autodesign(spec)
-        dt = time.perf_counter() - t
-        print(_line(f"autodesign {name}", r.worst, dt, r.search.runs) + f"  {r.statement[:60]}")
-        print(f"{'':28s} ratio to the hand-tuned design job: {dt / t_hand:.2f}")
+        dt, dc = time.perf_counter() - t, time.process_time() - c
+        line = _line(f"autodesign {name}", r.worst, dt, dc, r.search.runs)
+        print(line + f"  {r.statement[:60]}")
+        print(f"{'':28s} ratio to the hand-tuned design job: {dt / t_hand:.2f} wall, "
+              f"{dc / c_hand:.2f} CPU")  # fmt: skip
     print("(c) four-mass benchmark: not implemented")
 
 
