@@ -71,3 +71,15 @@ def test_coarse_steps_are_powers_of_the_fine_step():
     for k in (1, 5, 25, 137):
         np.testing.assert_allclose(_power(expm_batch(M), k), expm_batch(k * M), rtol=1e-11,
                                    atol=1e-13)  # fmt: skip
+
+
+def test_evaluation_carries_the_margins_of_every_stable_plant():
+    from flexjoint.autodesign.margins import loop_margin_set
+
+    ps = plant_set(P, 1.0, [200.0, 1600.0])
+    wc = evaluate_controllers(ps, KV, KP, LoopBlocks(Kt=1.0))
+    m = loop_margin_set(ps.params, ps.kt, KV, KP, LoopBlocks(Kt=1.0))
+    assert wc.stable.all()
+    # the same computation, so equal to round-off
+    assert_allclose(wc.velocity_pm, m.velocity_pm, rtol=1e-12)
+    assert_allclose(wc.noise_position, m.noise_position, rtol=1e-12)

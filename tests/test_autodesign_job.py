@@ -102,3 +102,21 @@ def test_statement_of_a_torque_infeasible_rise_time_names_spec_and_torque():
     # a feasible bound is still quoted, as the fastest rise time the limit allows
     ok = _statement(default_autodesign(), 0.5, "overshoot", {"overshoot": (0.0075, "Jl=1")})
     assert "binding spec of the closest result" in ok and "about 0.0185 s" in ok
+
+
+def test_objective_judges_margins_as_floors():
+    from flexjoint.autodesign.evaluate import WorstCase
+
+    a = np.array([0.1, 0.1])
+    z = 0 * a
+    wc = WorstCase(
+        ("p", "q"), np.array([True, True]), -a, z, a, z, a, z, 1e-4 + z, 1e-4 + z, a,
+        velocity_pm=np.array([30.0, 25.0]), velocity_gm_db=np.array([20.0, np.inf]),
+        position_pm=np.array([60.0, 30.0]), position_gm_db=20 + z,
+        noise_position=100 + z, noise_velocity=50 + z,
+    )  # fmt: skip
+    v, binding, worst = objective(default_autodesign(), wc)
+    # position phase margin 30 deg against a 45 deg floor: (45 - 30) / 45 = 1/3, at plant q
+    assert binding == "position_phase_margin" and worst[binding] == (30.0, "q")
+    np.testing.assert_allclose(v, 1.0 / 3.0, rtol=1e-12)
+    assert worst["velocity_gain_margin"] == (20.0, "p")  # inf: no phase crossover at q
