@@ -15,25 +15,27 @@ overshoot (final value 1: the loop is type >= 1), 10-90 % rise time, link-angle
 (``Kr q``) overshoot, peak linear torque of the rated step, steady-state ramp
 error ``C A^-2 B R0`` (exact), and for a 1 N m load-torque step the peak
 motor-angle and link-angle errors and the recovery time (the last time the
-motor-angle error is above 2 % of its peak).
+motor-angle error is above 2 % of its peak); the loop margins and noise peaks
+of :mod:`flexjoint.autodesign.margins`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
 
 import control
 import numpy as np
-import scipy.linalg as la
 
 from ..analysis.loops import LoopBlocks
 from ..models import MotorLinkParams
 from ..models.motorlink import motorlink_matrices
 from ..simulate.loop import interconnect, quad
+from .margins import loop_margin_set
 
-__all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "plant_set"]
+__all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "expm_batch", "plant_set"]
 
 #: Fixed-step grids ``(step, end)`` [s]; the last grid is stretched to the horizon.
 GRIDS = ((2e-3, 1.0), (1e-2, 4.0), (0.05, 30.0))
@@ -118,7 +120,9 @@ class WorstCase:
     """Per-plant metrics (arrays over the plant set) and their worst cases.
 
     ``stable`` is False where the closed loop has a pole with ``Re >= -1e-6``;
-    the metrics of such plants are ``inf``.
+    the metrics of such plants are ``inf`` (margins ``-inf``). The margins [deg,
+    dB] and noise peaks are those of :mod:`flexjoint.autodesign.margins`
+    (``None`` when not computed).
     """
 
     labels: tuple[str, ...]
@@ -133,11 +137,28 @@ class WorstCase:
     load_peak_link: np.ndarray
     load_recovery: np.ndarray
     extra: dict[str, Any] = field(default_factory=dict)
+    velocity_pm: np.ndarray | None = None
+    velocity_gm_db: np.ndarray | None = None
+    position_pm: np.ndarray | None = None
+    position_gm_db: np.ndarray | None = None
+    noise_position: np.ndarray | None = None
+    noise_velocity: np.ndarray | None = None
 
-    def worst(self, name: str) -> tuple[float, str]:
-        """The largest value of metric ``name`` and the plant it occurs at."""
+    def worst(self, name: str, lowest: bool = False) -> tuple[float, str]:
+        """The largest (``lowest``: the smallest) value of metric ``name`` and its plant.
+
+        Examples
+        --------
+        >>> a = np.array([0.1, 0.3])
+        >>> wc = WorstCase(("a", "b"), a > 0, -a, a, a, a, a, a, a, a, a, velocity_pm=30 - a)
+        >>> wc.worst("overshoot"), wc.worst("velocity_pm", lowest=True)
+        ((0.3, 'b'), (29.7, 'b'))
+        """
         v = np.asarray(getattr(self, name), float)
-        i = int(np.argmax(np.where(np.isnan(v), np.inf, v)))
+        if lowest:
+            i = int(np.argmin(np.where(np.isnan(v), -np.inf, v)))
+        else:
+            i = int(np.argmax(np.where(np.isnan(v), np.inf, v)))
         return float(v[i]), self.labels[i]
 
 
@@ -162,26 +183,99 @@ def _closed_loops(
     return np.array(As), np.array(Bs), np.array(Cs), np.array(Ds)
 
 
+#: Numerator coefficients of the [13/13] Pade approximant of ``exp`` (Higham 2005).
+_PADE13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+           129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+           40840800.0, 960960.0, 16380.0, 182.0, 1.0)  # fmt: skip
+#: Largest 1-norm for which the [13/13] approximant is accurate to double precision.
+_THETA13 = 5.371920351148152
+
+
+def expm_batch(M: np.ndarray) -> np.ndarray:
+    """Matrix exponentials of stacked matrices ``(N, n, n)`` in one vectorised pass.
+
+    Scaling and squaring with the [13/13] Pade approximant (Higham 2005, the
+    method of :func:`scipy.linalg.expm`), one scaling for the whole stack
+    (the largest 1-norm's); scipy's own ``expm`` loops over the stack.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        ``(N, n, n)`` real matrices.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Examples
+    --------
+    >>> M = np.array([[[0.0, 1.0], [-4.0, -0.4]], [[-30.0, 2.0], [0.0, -1.0]]])
+    >>> import scipy.linalg
+    >>> bool(np.allclose(expm_batch(M), scipy.linalg.expm(M), rtol=1e-12, atol=1e-14))
+    True
+    """
+    b = _PADE13
+    norm = float(np.abs(M).sum(axis=-2).max()) if M.size else 0.0
+    sq = max(0, math.ceil(math.log2(norm / _THETA13))) if norm > _THETA13 else 0
+    A = M / 2.0**sq
+    eye = np.broadcast_to(np.eye(M.shape[-1]), M.shape)
+    A2 = A @ A
+    A4 = A2 @ A2
+    A6 = A4 @ A2
+    U = A @ (A6 @ (b[13] * A6 + b[11] * A4 + b[9] * A2) + b[7] * A6 + b[5] * A4 + b[3] * A2
+             + b[1] * eye)  # fmt: skip
+    V = A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2) + b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * eye
+    R = np.linalg.solve(V - U, V + U)
+    for _ in range(sq):
+        R = R @ R
+    return R
+
+
+def _power(E: np.ndarray, k: int) -> np.ndarray:
+    """``E^k`` of stacked matrices by binary powering (``k >= 1``)."""
+    out = None
+    while True:
+        if k & 1:
+            out = E if out is None else out @ E
+        k >>= 1
+        if not k:
+            return out
+        E = E @ E
+
+
 def _simulate(
     A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, horizon: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Step responses of both inputs: times ``(T,)`` and outputs ``(N, T, 3, 2)``."""
+    """Step responses of both inputs: times ``(T,)`` and outputs ``(N, T, 3, 2)``.
+
+    One exact discretisation ``E = expm([[A, B], [0, 0]] h0)`` (:func:`expm_batch`) at
+    the finest step
+    ``h0``; the coarser steps are integer multiples ``k h0`` whose transition
+    matrices are the powers ``E^k`` (the same zero-order-hold solution, by
+    matrix products instead of further matrix exponentials).
+    """
     N, n, m = B.shape
     x = np.zeros((N, n, m))
     ts, ys = [0.0], [np.broadcast_to(D, (N, 3, m)).copy()]
     t = 0.0
-    grids = list(GRIDS)
+    h0 = GRIDS[0][0]
+    grids = [(round(h / h0), end) for h, end in GRIDS]
     grids[-1] = (grids[-1][0], max(grids[-1][1], horizon))
     if horizon > 60.0:
         grids[-1] = (grids[-1][0], 60.0)
-        grids.append((horizon / 200.0, horizon))
-    for h, end in grids:
+        k = grids[-1][0] * math.ceil(horizon / 200.0 / (grids[-1][0] * h0))
+        grids.append((k, 60.0 + k * h0 * math.ceil((horizon - 60.0) / (k * h0))))
+    M = np.zeros((N, n + m, n + m))
+    M[:, :n, :n] = A * h0
+    M[:, :n, n:] = B * h0
+    E0, E, k_prev = expm_batch(M), None, 1
+    for k, end in grids:
         if end <= t + 1e-12:
             continue
-        M = np.zeros((N, n + m, n + m))
-        M[:, :n, :n] = A * h
-        M[:, :n, n:] = B * h
-        E = la.expm(M)
+        h = k * h0
+        # each grid's step is a multiple of the previous one: power the previous E
+        E = _power(E0, k) if E is None or k % k_prev else _power(E, k // k_prev)
+        k_prev = k
         Phi, Gam = E[:, :n, :n], E[:, :n, n:]
         steps = int(round((end - t) / h))
         for _ in range(steps):
@@ -286,9 +380,13 @@ def evaluate_controllers(
     out["load_peak_motor"] = peak_m
     out["load_peak_link"] = np.abs(lkl).max(axis=1)
     out["load_recovery"] = _last_above(t, lq, RECOVERY_BAND * peak_m)
+    mg = loop_margin_set(tuple(ps.params[i] for i in idx), ps.kt[idx], Kv, Kp, blocks)
+    for k in ("velocity_pm", "velocity_gm_db", "position_pm", "position_gm_db"):
+        out[k] = getattr(mg, k)
+    out["noise_position"], out["noise_velocity"] = mg.noise_position, mg.noise_velocity
     full = {}
     for k, v in out.items():
-        a = inf.copy()
+        a = inf.copy() if "_pm" not in k and "_gm" not in k else -inf
         a[idx] = v
         full[k] = a
     return WorstCase(
