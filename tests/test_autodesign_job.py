@@ -111,7 +111,7 @@ def test_objective_judges_margins_as_floors():
     z = 0 * a
     wc = WorstCase(
         ("p", "q"), np.array([True, True]), -a, z, a, z, a, z, 1e-4 + z, 1e-4 + z, a,
-        velocity_pm=np.array([30.0, 25.0]), velocity_gm_db=np.array([20.0, np.inf]),
+        velocity_pm=np.array([60.0, 50.0]), velocity_gm_db=np.array([20.0, np.inf]),
         position_pm=np.array([60.0, 30.0]), position_gm_db=20 + z,
         noise_position=100 + z, noise_velocity=50 + z,
     )  # fmt: skip

@@ -67,7 +67,7 @@ def test_margin_and_noise_specs_are_read_and_validated():
     from flexjoint.autodesign.spec import MIN_SPECS, load_autodesign
 
     lim = default_autodesign().limits()
-    assert lim["velocity_phase_margin"] == 20.0 and lim["position_phase_margin"] == 45.0
+    assert lim["velocity_phase_margin"] == 45.0 and lim["position_phase_margin"] == 45.0
     assert lim["position_gain_margin"] == 6.0 and lim["position_noise_gain"] == 250.0
     assert "position_phase_margin" in MIN_SPECS and "position_noise_gain" not in MIN_SPECS
     s = load_autodesign(None, ["velocity.requirements.phase_margin_min=35"])
