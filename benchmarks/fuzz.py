@@ -1,0 +1,794 @@
+"""Fuzz the H-infinity solvers with random but plausible mixed-sensitivity problems.
+
+Each problem is a low-order SISO plant (stable, unstable, integrator, double
+integrator, lightly damped or undamped resonance, non-minimum-phase zero,
+biproper, two-mass flexible joint) with a near-integrator ``W1`` and, at
+random, a constant or proper high-pass ``W2`` (on ``K S``) and ``W3`` (on
+``T``); about 15 % are deliberately invalid (improper or unstable weights, an
+improper, MIMO, discrete-time or non-finite plant, a hidden unstable mode,
+...) and must be refused with a ``FlexjointError``.  Every solver is called
+through ``flexjoint.synthesis.mixsyn`` in a worker process under a per-call
+deadline (a hang is counted, then the worker is replaced), and every returned
+controller is judged by ``benchmarks/fuzzcheck.py``, which shares no code with
+flexjoint.  Problem ``i`` of seed ``S`` depends only on ``(S, i)``, so a
+smaller ``--n`` is a prefix of a larger one.
+
+Run: ``python benchmarks/fuzz.py --n 1000 --seed 0 --solvers central,lmi,lmi-central,riccati
+--timeout 60 [--workers 1] [--json out.json]``.  ``riccati`` is skipped (and said
+so) without Slycot.  The table printed per solver:
+
+verified
+    returned controller judged correct by the independent check;
+refused invalid / accepted invalid
+    invalid problems refused with a FlexjointError / answered with a controller;
+clear error
+    a FlexjointError on a valid problem;
+wrong
+    measured norm above ``(1 + 1e-3)`` times the reported γ, or an unstable loop;
+crash
+    any other exception; ``timeout``: no answer within ``--timeout`` s;
+lb > achieved
+    the solver's lower bound (``gamma_lower`` when the result has it, else
+    ``gamma_opt``) above ``(1 + 1e-3)`` times a verified achieved norm of any
+    solver (its own included) on the same problem.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+import traceback
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fuzzcheck  # noqa: E402
+
+__all__ = [
+    "ALL_SOLVERS",
+    "FuzzRun",
+    "Problem",
+    "Worker",
+    "format_table",
+    "generate",
+    "make_problem",
+    "run_fuzz",
+]
+
+ALL_SOLVERS = ("central", "lmi", "lmi-central", "riccati")
+PLANT_KINDS = (
+    "stable",
+    "unstable",
+    "integrator",
+    "double-integrator",
+    "lightly-damped",
+    "undamped",
+    "nmp",
+    "biproper",
+    "flexible",
+)
+INVALID_KINDS = (
+    "improper-w2",
+    "improper-w3",
+    "improper-plant",
+    "w1-integrator",
+    "w1-unstable",
+    "w3-unstable",
+    "zero-w2",
+    "zero-w1-tf",
+    "nan-plant",
+    "inf-weight",
+    "mimo-plant",
+    "discrete-plant",
+    "string-weight",
+    "hidden-unstable-mode",
+)
+INVALID_FRACTION = 0.15
+#: Relative tolerance of "lower bound above an achieved norm".
+LB_RTOL = 1e-3
+STARTUP_TIMEOUT = 300.0
+
+
+# --------------------------------------------------------------------------- problems
+
+
+@dataclass
+class Problem:
+    """One fuzz problem; the LTI data are plain JSON-able specs (see :func:`build`).
+
+    Attributes
+    ----------
+    index, seed : int
+        The problem is ``make_problem(seed, index)``.
+    kind : str
+        Plant class (one of :data:`PLANT_KINDS`).
+    invalid : str
+        ``""`` for a valid problem, else the invalid kind (:data:`INVALID_KINDS`).
+    G, w1, w2, w3 : dict or None
+        Specs: ``{"zpk": [zeros, poles, k]}`` (complex numbers as ``[re, im]``),
+        ``{"const": x}``, ``{"tf": [num, den]}``, ``{"tf_dt": [num, den, dt]}``,
+        ``{"mimo": true}``, ``{"ss": [A, B, C, D]}``, ``{"str": s}``.
+    """
+
+    index: int
+    seed: int
+    kind: str
+    invalid: str
+    G: dict
+    w1: dict
+    w2: dict | None
+    w3: dict | None
+
+
+def _c(x: complex) -> list[float]:
+    return [float(np.real(x)), float(np.imag(x))]
+
+
+def _zpk(z: list, p: list, k: float) -> dict:
+    return {"zpk": [[_c(x) for x in z], [_c(x) for x in p], float(k)]}
+
+
+def _pair(w: float, zeta: float) -> list[complex]:
+    re = -zeta * w
+    im = w * math.sqrt(max(1.0 - zeta**2, 0.0))
+    return [complex(re, im), complex(re, -im)]
+
+
+def _plant(rng: np.random.Generator, kind: str, w0: float) -> tuple[list, list]:
+    """Zeros and poles of a plant of the given class around ``w0`` rad/s."""
+
+    def lhp(lo: float = -1.0, hi: float = 1.0) -> float:
+        return -w0 * 10.0 ** rng.uniform(lo, hi)
+
+    z: list = []
+    p: list = []
+    if kind == "stable":
+        p = [lhp() for _ in range(rng.integers(1, 4))]
+        if rng.random() < 0.4:
+            p += _pair(w0 * 10 ** rng.uniform(-0.5, 0.5), rng.uniform(0.2, 0.9))
+        if rng.random() < 0.4:
+            z = [lhp(-0.5, 1.5)]
+    elif kind == "unstable":
+        p = [w0 * 10.0 ** rng.uniform(-1.0, 0.3)] + [lhp() for _ in range(rng.integers(1, 3))]
+        if rng.random() < 0.3:
+            z = [lhp(0.0, 1.5)]
+    elif kind == "integrator":
+        p = [0.0] + [lhp() for _ in range(rng.integers(1, 3))]
+    elif kind == "double-integrator":
+        p = [0.0, 0.0] + ([lhp(0.5, 1.5)] if rng.random() < 0.5 else [])
+        if rng.random() < 0.4:
+            z = [lhp(-1.0, 0.0)]
+    elif kind == "lightly-damped":
+        p = _pair(w0 * 10 ** rng.uniform(-0.5, 0.5), 10 ** rng.uniform(-3.0, -1.3))
+        if rng.random() < 0.5:
+            p += [lhp()]
+        if rng.random() < 0.3:
+            p += [0.0]
+    elif kind == "undamped":
+        p = _pair(w0 * 10 ** rng.uniform(-0.5, 0.5), 0.0)
+        if rng.random() < 0.6:
+            p += [lhp()]
+    elif kind == "nmp":
+        z = [w0 * 10.0 ** rng.uniform(-0.3, 1.0)]
+        p = [lhp() for _ in range(rng.integers(2, 4))]
+        if rng.random() < 0.3:
+            p[0] = 0.0
+    elif kind == "biproper":
+        m = int(rng.integers(1, 3))
+        p = [lhp() for _ in range(m)]
+        z = [lhp(-1.0, 1.0) for _ in range(m)]
+        if rng.random() < 0.3:
+            p[0] = 0.0
+    elif kind == "flexible":
+        wa = w0 * 10 ** rng.uniform(-0.5, 0.3)
+        wr = wa * 10 ** rng.uniform(0.1, 0.6)
+        za, zr = 10 ** rng.uniform(-3, -1), 10 ** rng.uniform(-3, -1)
+        z = _pair(wa, za)
+        p = [0.0] + _pair(wr, zr)
+        if rng.random() < 0.4:
+            p += [lhp(1.0, 2.0)]
+    else:
+        raise ValueError(kind)
+    return z, p
+
+
+def _w1(rng: np.random.Generator, w0: float) -> dict:
+    """Near-integrator weight on S: ``((s/M + wb)/(s + wb·A))^m``."""
+    wb = w0 * 10 ** rng.uniform(-1.5, 0.3)
+    M = rng.uniform(1.2, 3.0)
+    A = 10 ** rng.uniform(-6.0, -2.0)
+    if rng.random() < 0.7:
+        return _zpk([-wb * M], [-wb * A], 1.0 / M)
+    Ms, As = math.sqrt(M), math.sqrt(A)
+    return _zpk([-wb * Ms, -wb * Ms], [-wb * As, -wb * As], 1.0 / M)
+
+
+def _highpass(rng: np.random.Generator, w0: float, c: float) -> dict:
+    """Proper PD-type weight ``c·(s/z + 1)/(s/fp + 1)`` (order 1 or 2)."""
+    zc = w0 * 10 ** rng.uniform(-0.5, 1.0)
+    fp = zc * 10 ** rng.uniform(1.2, 3.0)
+    m = 1 if rng.random() < 0.7 else 2
+    return _zpk([-zc] * m, [-fp] * m, c * (fp / zc) ** m)
+
+
+def _w2(rng: np.random.Generator, w0: float) -> dict | None:
+    r = rng.random()
+    if r < 0.35:
+        return None
+    c = 10 ** rng.uniform(-3.0, -0.5)
+    return {"const": c} if r < 0.7 else _highpass(rng, w0, c)
+
+
+def _w3(rng: np.random.Generator, w0: float) -> dict | None:
+    r = rng.random()
+    if r < 0.45:
+        return None
+    c = 10 ** rng.uniform(-1.0, 0.0)
+    return {"const": c} if r < 0.7 else _highpass(rng, w0, c)
+
+
+def _invalidate(rng: np.random.Generator, pb: Problem) -> None:
+    kind = INVALID_KINDS[int(rng.integers(len(INVALID_KINDS)))]
+    pb.invalid = kind
+    if kind == "improper-w2":
+        pb.w2 = {"tf": [[0.01, 1.0], [1.0]]}
+    elif kind == "improper-w3":
+        pb.w3 = {"tf": [[1.0 / 50.0, 1.0], [1.0]]}
+    elif kind == "improper-plant":
+        pb.G = {"tf": [[1.0, 2.0, 1.0], [1.0, 3.0]]}
+    elif kind == "w1-integrator":
+        pb.w1 = _zpk([-1.0], [0.0], 0.5)
+    elif kind == "w1-unstable":
+        pb.w1 = _zpk([-1.0], [0.01], 0.5)
+    elif kind == "w3-unstable":
+        pb.w3 = _zpk([], [1.0], 1.0)
+    elif kind == "zero-w2":
+        pb.w2 = {"const": 0.0}
+    elif kind == "zero-w1-tf":
+        pb.w1 = {"tf": [[0.0], [1.0, 1.0]]}
+    elif kind == "nan-plant":
+        pb.G = {"tf": [[float("nan")], [1.0, 1.0]]}
+    elif kind == "inf-weight":
+        pb.w3 = {"tf": [[float("inf"), 1.0], [1.0, 10.0]]}
+    elif kind == "mimo-plant":
+        pb.G = {"mimo": True}
+    elif kind == "discrete-plant":
+        pb.G = {"tf_dt": [[1.0], [1.0, -0.5], 0.01]}
+    elif kind == "string-weight":
+        pb.w2 = {"str": "1/s"}
+    elif kind == "hidden-unstable-mode":
+        # an uncontrollable mode at +1 next to a controllable stable one
+        pb.G = {"ss": [[[1.0, 0.0], [0.0, -2.0]], [[0.0], [1.0]], [[1.0, 1.0]], [[0.0]]]}
+
+
+def make_problem(seed: int, index: int) -> Problem:
+    """Problem ``index`` of the fuzz set ``seed`` (depends on nothing else).
+
+    Parameters
+    ----------
+    seed, index : int
+        Seed of the set and position in it.
+
+    Returns
+    -------
+    Problem
+    """
+    rng = np.random.default_rng([int(seed), int(index)])
+    kind = PLANT_KINDS[int(rng.integers(len(PLANT_KINDS)))]
+    w0 = 10 ** rng.uniform(-1.0, 2.5)
+    z, p = _plant(rng, kind, w0)
+    k = 10 ** rng.uniform(-1.5, 1.5) * (w0 ** (len(p) - len(z)))
+    if rng.random() < 0.2:
+        k = -k
+    pb = Problem(index, seed, kind, "", _zpk(z, p, k), _w1(rng, w0), _w2(rng, w0), _w3(rng, w0))
+    if rng.random() < INVALID_FRACTION:
+        _invalidate(rng, pb)
+    return pb
+
+
+def generate(n: int, seed: int = 0) -> list[Problem]:
+    """The first ``n`` problems of the set ``seed``."""
+    return [make_problem(seed, i) for i in range(n)]
+
+
+def _roots(lst: list) -> tuple:
+    return tuple(complex(a, b) for a, b in lst)
+
+
+def check_zpk(spec: dict | None) -> fuzzcheck.Zpk | None:
+    """The checker's own :class:`fuzzcheck.Zpk` of a valid spec."""
+    if spec is None:
+        return None
+    if "const" in spec:
+        return fuzzcheck.Zpk((), (), float(spec["const"]))
+    z, p, k = spec["zpk"]
+    return fuzzcheck.Zpk(_roots(z), _roots(p), float(k))
+
+
+def build(spec: dict | None) -> Any:
+    """The python-control object (or number, or junk) a spec stands for."""
+    import control
+
+    if spec is None:
+        return None
+    if "const" in spec:
+        return float(spec["const"])
+    if "zpk" in spec:
+        z, p, k = spec["zpk"]
+        zz, pp = np.array(_roots(z), dtype=complex), np.array(_roots(p), dtype=complex)
+        num = np.real(np.poly(zz)) * k if zz.size else np.array([float(k)])
+        den = np.real(np.poly(pp)) if pp.size else np.array([1.0])
+        return control.tf(num, den)
+    if "tf" in spec:
+        return control.tf(*spec["tf"])
+    if "tf_dt" in spec:
+        return control.tf(*spec["tf_dt"])
+    if "mimo" in spec:
+        return control.tf([[[1.0], [1.0]], [[1.0], [2.0]]], [[[1, 1], [1, 2]], [[1, 3], [1, 4]]])
+    if "ss" in spec:
+        return control.ss(*(np.array(m, dtype=float) for m in spec["ss"]))
+    if "str" in spec:
+        return spec["str"]
+    raise ValueError(f"unknown spec {spec}")
+
+
+# --------------------------------------------------------------------------- worker
+
+
+def _finite(x: Any) -> float | None:
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def solve_one(pb: dict, solver: str) -> dict:
+    """Call ``mixsyn`` on one problem (in the worker); a plain-data outcome."""
+    import warnings
+
+    from flexjoint.errors import FlexjointError
+    from flexjoint.synthesis import mixsyn
+
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"solver": solver}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            args = [build(pb[k]) for k in ("G", "w1", "w2", "w3")]
+            r = mixsyn(*args, solver=solver)
+    except FlexjointError as exc:
+        out.update(status="error", error=type(exc).__name__, message=str(exc).splitlines()[0])
+    except Exception as exc:  # noqa: BLE001 - a crash is what we are counting
+        tb = traceback.extract_tb(exc.__traceback__)
+        where = f"{os.path.basename(tb[-1].filename)}:{tb[-1].lineno}" if tb else "?"
+        out.update(
+            status="crash",
+            error=type(exc).__name__,
+            message=f"{str(exc).splitlines()[0] if str(exc) else ''} [{where}]",
+        )
+    else:
+        K = r.controller
+        out.update(
+            status="ok",
+            K=[np.asarray(M, dtype=float).tolist() for M in (K.A, K.B, K.C, K.D)],
+            gamma=float(r.gamma),
+            gamma_opt=float(r.gamma_opt),
+            gamma_lower=_finite(getattr(r, "gamma_lower", r.gamma_opt)),
+            has_gamma_lower=hasattr(r, "gamma_lower"),
+            gamma_lower_method=str(getattr(r, "gamma_lower_method", "")),
+            notes=list(r.notes),
+        )
+    out["time"] = time.perf_counter() - t0
+    return out
+
+
+def _worker_main(conn: Any) -> None:
+    import warnings
+
+    warnings.simplefilter("ignore")
+    import flexjoint.synthesis  # noqa: F401  (import cost paid before the first deadline)
+
+    conn.send("ready")
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
+        if msg is None:
+            return
+        pb, solver = msg
+        conn.send(solve_one(pb, solver))
+
+
+class Worker:
+    """A persistent solver process; :meth:`call` enforces a per-call deadline
+    and replaces the process after a timeout or a death."""
+
+    def __init__(self) -> None:
+        self._ctx = mp.get_context("spawn")
+        self.proc: Any = None
+        self.conn: Any = None
+        self._start()
+
+    def _start(self) -> None:
+        parent, child = self._ctx.Pipe()
+        self.proc = self._ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+        self.conn = parent
+        if not parent.poll(STARTUP_TIMEOUT) or parent.recv() != "ready":
+            raise RuntimeError("fuzz worker did not start")
+
+    def _kill(self) -> None:
+        if self.proc is not None and self.proc.is_alive():
+            self.proc.kill()
+        if self.proc is not None:
+            self.proc.join(5)
+        self.conn.close()
+
+    def call(self, pb: dict, solver: str, timeout: float) -> dict:
+        """``solve_one(pb, solver)`` in the worker, or a timeout/died record."""
+        t0 = time.perf_counter()
+        try:
+            self.conn.send((pb, solver))
+            ready = self.conn.poll(timeout)
+            if ready:
+                return self.conn.recv()
+            status, msg = "timeout", f"no answer within {timeout:g} s"
+        except (EOFError, OSError, BrokenPipeError) as exc:
+            status, msg = "crash", f"worker process died ({type(exc).__name__})"
+        self._kill()
+        self._start()
+        return {
+            "solver": solver,
+            "status": status,
+            "error": status,
+            "message": msg,
+            "time": time.perf_counter() - t0,
+        }
+
+    def close(self) -> None:
+        """Stop the process."""
+        try:
+            self.conn.send(None)
+        except (OSError, BrokenPipeError):
+            pass
+        if self.proc is not None:
+            self.proc.join(5)
+        self._kill()
+
+
+# --------------------------------------------------------------------------- runner
+
+
+def _judge(pb: Problem, out: dict) -> dict:
+    """Outcome category and the independent check of one call."""
+    st = out["status"]
+    if st in ("timeout", "crash"):
+        return {**out, "outcome": st}
+    if pb.invalid:
+        if st == "error":
+            return {**out, "outcome": "refused"}
+        out = {k: v for k, v in out.items() if k != "K"}
+        return {**out, "outcome": "accepted-invalid", "message": f"returned γ = {out['gamma']:.6g}"}
+    if st == "error":
+        return {**out, "outcome": "clear-error"}
+    try:
+        c = fuzzcheck.check_controller(
+            check_zpk(pb.G),
+            check_zpk(pb.w1),
+            check_zpk(pb.w2),
+            check_zpk(pb.w3),
+            tuple(np.array(M, dtype=float) for M in out["K"]),
+            out["gamma"],
+        )
+    except Exception as exc:  # noqa: BLE001 - a checker failure is reported, not hidden
+        return {**out, "outcome": "check-failed", "check": f"{type(exc).__name__}: {exc}"}
+    rec = {**out, "outcome": c.verdict, "check": asdict(c)}
+    rec.pop("K")
+    return rec
+
+
+def run_problem(pb: Problem, solvers: tuple[str, ...], timeout: float, worker: Worker) -> dict:
+    """All solvers on one problem, judged; lower bounds compared across solvers."""
+    pd = asdict(pb)
+    res: dict[str, dict] = {}
+    for s in solvers:
+        res[s] = _judge(pb, worker.call(pd, s, timeout))
+    achieved = [r["check"]["norm"] for r in res.values() if r["outcome"] == "verified"]
+    best = min(achieved) if achieved else math.inf
+    for r in res.values():
+        lb = r.get("gamma_lower")
+        r["lb_violation"] = bool(
+            r["outcome"] in ("verified", "wrong") and lb is not None and lb > (1.0 + LB_RTOL) * best
+        )
+        if r["lb_violation"]:
+            r["lb_ratio"] = lb / best
+    return {"problem": pd, "results": res}
+
+
+@dataclass
+class FuzzRun:
+    """Records of a fuzz run and the per-solver counts.
+
+    Attributes
+    ----------
+    records : list of dict
+        One per problem: ``{"problem": ..., "results": {solver: ...}}``.
+    solvers : tuple of str
+        Solvers run.
+    skipped : dict
+        Solver -> why it was not run.
+    elapsed : float
+        Wall time (s), measured under whatever load the machine had.
+    """
+
+    records: list
+    solvers: tuple
+    skipped: dict = field(default_factory=dict)
+    elapsed: float = 0.0
+
+    def counts(self, solver: str) -> Counter:
+        """Outcome counts of one solver (plus ``lb``: lower-bound violations)."""
+        c: Counter = Counter()
+        for rec in self.records:
+            r = rec["results"].get(solver)
+            if r is None:
+                continue
+            c[r["outcome"]] += 1
+            c["lb"] += int(r.get("lb_violation", False))
+        return c
+
+    @property
+    def n_invalid(self) -> int:
+        """Number of invalid problems."""
+        return sum(1 for r in self.records if r["problem"]["invalid"])
+
+    def solved_by(self, solver: str) -> set:
+        """Indices of the problems whose controller from ``solver`` was verified."""
+        return {
+            rec["problem"]["index"]
+            for rec in self.records
+            if rec["results"].get(solver, {}).get("outcome") == "verified"
+        }
+
+    def lmi_rate(self) -> tuple[int, int]:
+        """(problems central and lmi both verified, problems central verified)."""
+        c = self.solved_by("central")
+        return len(c & self.solved_by("lmi")), len(c)
+
+    def failures(self, solver: str, outcomes: tuple[str, ...]) -> list[dict]:
+        """Records of ``solver`` with an outcome in ``outcomes``."""
+        out = []
+        for rec in self.records:
+            r = rec["results"].get(solver)
+            if r is not None and r["outcome"] in outcomes:
+                out.append({"problem": rec["problem"], **r})
+        return out
+
+
+def run_fuzz(
+    n: int,
+    seed: int = 0,
+    solvers: tuple[str, ...] = ALL_SOLVERS,
+    timeout: float = 60.0,
+    workers: int = 1,
+    problems: list[Problem] | None = None,
+    progress: Any = None,
+) -> FuzzRun:
+    """Run the fuzz set: ``n`` problems of ``seed`` (or the given ``problems``).
+
+    Parameters
+    ----------
+    n, seed : int
+        Size and seed of the set.
+    solvers : tuple of str
+        Solver names passed to ``mixsyn``; ``riccati`` is skipped without Slycot.
+    timeout : float
+        Per-call deadline (s).
+    workers : int
+        Worker processes (each runs whole problems).
+    problems : list of Problem, optional
+        Run these instead of ``generate(n, seed)``.
+    progress : callable, optional
+        Called with ``(done, total)``.
+
+    Returns
+    -------
+    FuzzRun
+    """
+    skipped = {}
+    run = tuple(solvers)
+    if "riccati" in run and importlib.util.find_spec("slycot") is None:
+        skipped["riccati"] = "Slycot not installed"
+        run = tuple(s for s in run if s != "riccati")
+    pbs = problems if problems is not None else generate(n, seed)
+    t0 = time.perf_counter()
+    pool = [Worker() for _ in range(max(1, workers))]
+    records: list = [None] * len(pbs)
+    try:
+        if len(pool) == 1:
+            for i, pb in enumerate(pbs):
+                records[i] = run_problem(pb, run, timeout, pool[0])
+                if progress:
+                    progress(i + 1, len(pbs))
+        else:
+            free = list(pool)
+            import threading
+
+            lock = threading.Lock()
+            done = [0]
+
+            def task(i: int) -> None:
+                with lock:
+                    w = free.pop()
+                try:
+                    records[i] = run_problem(pbs[i], run, timeout, w)
+                finally:
+                    with lock:
+                        free.append(w)
+                        done[0] += 1
+                        if progress:
+                            progress(done[0], len(pbs))
+
+            with ThreadPoolExecutor(len(pool)) as ex:
+                list(ex.map(task, range(len(pbs))))
+    finally:
+        for w in pool:
+            w.close()
+    return FuzzRun(records, run, skipped, time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------- report
+
+COLUMNS = (
+    ("verified", "verified"),
+    ("refused", "refused invalid"),
+    ("accepted-invalid", "accepted invalid"),
+    ("clear-error", "clear error on valid"),
+    ("wrong", "wrong"),
+    ("crash", "crash"),
+    ("timeout", "timeout"),
+    ("lb", "lb > achieved"),
+    ("check-failed", "check failed"),
+)
+
+
+def format_table(run: FuzzRun) -> str:
+    """The per-solver table (markdown) and the notable failures."""
+    n = len(run.records)
+    ni = run.n_invalid
+    lines = [
+        f"{n} problems ({n - ni} valid, {ni} invalid), seed "
+        f"{run.records[0]['problem']['seed'] if run.records else '-'}; "
+        f"{run.elapsed:.0f} s wall (measured under load)",
+        "",
+        "| solver | " + " | ".join(h for _, h in COLUMNS) + " |",
+        "|---|" + "---|" * len(COLUMNS),
+    ]
+    for s in run.solvers:
+        c = run.counts(s)
+        cells = []
+        for key, _ in COLUMNS:
+            v = c.get(key, 0)
+            if key == "verified":
+                cells.append(f"{v} of {n - ni}")
+            elif key == "refused":
+                cells.append(f"{v} of {ni}")
+            else:
+                cells.append(str(v))
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    for s, why in run.skipped.items():
+        lines.append(f"| {s} | skipped: {why} |" + " |" * (len(COLUMNS) - 1))
+    if "central" in run.solvers and "lmi" in run.solvers:
+        both, nc = run.lmi_rate()
+        pct = 100.0 * both / nc if nc else float("nan")
+        lines += ["", f"lmi verified on {both} of the {nc} problems central verified ({pct:.1f} %)"]
+    for s in run.solvers:
+        errs = Counter()
+        for r in run.failures(s, ("clear-error",)):
+            errs[f"{r['error']}: {r['message'][:90]}"] += 1
+        if errs:
+            lines += ["", f"{s}: most frequent errors on valid problems"]
+            lines += [f"  {k:4d} x {m}" for m, k in errs.most_common(5)]
+        bad = run.failures(s, ("wrong", "crash", "timeout", "accepted-invalid", "check-failed"))
+        for r in bad[:10]:
+            pbd = r["problem"]
+            what = r.get("message") or (r.get("check") or {}).get("reason", r.get("check"))
+            lines.append(
+                f"  {s} {r['outcome']}: problem {pbd['index']} ({pbd['kind']}"
+                f"{', invalid ' + pbd['invalid'] if pbd['invalid'] else ''}): {what}"
+            )
+        lbs = [r for r in run.failures(s, ("verified", "wrong")) if r.get("lb_violation")]
+        for r in lbs[:5]:
+            lines.append(
+                f"  {s} lower bound {r['gamma_lower']:.6g} = {r['lb_ratio']:.4g} x the best "
+                f"verified achieved norm: problem {r['problem']['index']} ({r['problem']['kind']})"
+            )
+    by_kind: dict = {}
+    for rec in run.records:
+        if rec["problem"]["invalid"]:
+            continue
+        row = by_kind.setdefault(rec["problem"]["kind"], Counter())
+        row["n"] += 1
+        for s, r in rec["results"].items():
+            row[s] += int(r["outcome"] == "verified")
+    lines += [
+        "",
+        "verified per plant class: | class | valid | " + " | ".join(run.solvers) + " |",
+    ]
+    for kind in PLANT_KINDS:
+        if kind in by_kind:
+            row = by_kind[kind]
+            lines.append(
+                f"| {kind} | {row['n']} | " + " | ".join(str(row[s]) for s in run.solvers) + " |"
+            )
+    return "\n".join(lines)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    return x
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line (see the module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=1000, help="number of problems (default 1000)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the problem set (default 0)")
+    ap.add_argument("--solvers", default=",".join(ALL_SOLVERS), help="comma-separated solvers")
+    ap.add_argument("--timeout", type=float, default=60.0, help="per-call deadline in s")
+    ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--json", default=None, help="write the per-problem records here")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    a = ap.parse_args(argv)
+    solvers = tuple(s.strip() for s in a.solvers.split(",") if s.strip())
+    bad = [s for s in solvers if s not in ALL_SOLVERS]
+    if bad or not solvers:
+        ap.error(f"--solvers: unknown {bad}; choose from {','.join(ALL_SOLVERS)}")
+    if a.n < 1 or a.timeout <= 0 or a.workers < 1:
+        ap.error("--n and --workers must be >= 1 and --timeout > 0")
+
+    def progress(done: int, total: int) -> None:
+        if not a.quiet and (done % 25 == 0 or done == total):
+            print(f"  {done}/{total} problems", file=sys.stderr, flush=True)
+
+    run = run_fuzz(a.n, a.seed, solvers, a.timeout, a.workers, progress=progress)
+    print(format_table(run))
+    if a.json:
+        tmp = a.json + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(
+                _jsonable(
+                    {
+                        "solvers": run.solvers,
+                        "skipped": run.skipped,
+                        "elapsed": run.elapsed,
+                        "records": run.records,
+                    }
+                ),
+                f,
+                indent=1,
+            )
+        os.replace(tmp, a.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
