@@ -239,7 +239,8 @@ def test_nichols_plot_loop_curve_is_the_open_loop_response():
     line = [ln for ln in fig.axes[0].get_lines() if ln.get_label() == "L"][0]
     x, y = line.get_data()
     ph, g = nichols_curve(L1, frequency_grid([L1]))
-    assert_allclose(x, ph, rtol=0) and assert_allclose(y, g, rtol=0)
+    assert_allclose(x, ph, rtol=0)
+    assert_allclose(y, g, rtol=0)
     # independent: 1 + L = 0 never; phase of 4/(jw(jw+2)) = -90 - atan(w/2)
     w = frequency_grid([L1])
     assert_allclose(x, -90.0 - np.rad2deg(np.arctan(w / 2.0)), atol=1e-9)
@@ -335,7 +336,9 @@ def test_step_plot_common_final_value_and_overshoot_line():
     over = [ln for ln in ax.get_lines() if ln.get_label().startswith("overshoot")][0]
     assert_allclose(over.get_ydata()[0], 1.1, rtol=1e-12)  # (1 + 0.1) x DC gain 1
     x, y = ax.get_lines()[0].get_data()
-    assert_allclose(x[-1], 6.0) and assert_allclose(y[-1], 1.0, atol=0.05)
+    assert_allclose(x[-1], 6.0, rtol=1e-12)  # the requested t_final
+    # T = 4/(s^2 + 2 s + 4): zeta = 0.5, wn = 2, so |y(6) - 1| <= exp(-6)/sqrt(0.75) < 3e-3
+    assert_allclose(y[-1], 1.0, atol=3e-3)
 
 
 def test_step_plot_bad_input():

@@ -23,8 +23,9 @@ from flexjoint.robot_benchmark.simulate import (
 from flexjoint.synthesis import closed_loop
 
 TS = 0.5e-3
-#: the example PID's total (BENCHMARK task brief; `flexjoint benchmark --pid`)
-PID_TOTAL = 184.76
+#: the example PID's total from the independent reference implementation
+#: (docs/robot-benchmark.md, "Example PID and independent reference figures")
+PID_TOTAL = 182.70
 RTOL_W = 1e-9  # same rational function evaluated two ways
 
 

@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import psutil
 import pytest
 
 from flexjoint.cli import analyze as cli_analyze
@@ -30,13 +29,12 @@ from flexjoint.robustness import distributed as fd
 from flexjoint.study.printed import printed_tf
 
 distributed = pytest.importorskip("distributed")
+psutil = pytest.importorskip("psutil")  # a dependency of distributed; after it, not before
 
 #: Start-up allowance of a worker on a loaded 2-core machine (seconds).
 START_TIMEOUT = 120.0
 #: Chunked vs one-chunk margins: bisection on other array lengths (last digits only).
 CHUNK_RTOL = 1e-12
-#: An unreachable scheduler must be reported within its timeout plus this (seconds).
-ERROR_SLACK = 8.0
 
 UNC = """
 [uncertainty]
@@ -331,28 +329,24 @@ def test_cli_workers_and_scheduler_exclusive(tmp_path, capsys):
         fd.check_executor_options(workers=2, processes=2)
 
 
-def test_unreachable_scheduler_fails_fast(tmp_path, monkeypatch):
+# how fast these errors come is measured by benchmarks/failfast.py (no wall-clock
+# assertion in the tests)
+def test_unreachable_scheduler_is_an_input_error(tmp_path, monkeypatch):
     addr = f"tcp://127.0.0.1:{_closed_port()}"
-    t0 = time.perf_counter()
     with pytest.raises(InputError, match=r"^scheduler: cannot reach the Dask scheduler at tcp://"):
         with fd.open_executor(scheduler=addr, timeout=1.0):
             pass
-    assert time.perf_counter() - t0 < 1.0 + ERROR_SLACK
     monkeypatch.setattr(fd, "CONNECT_TIMEOUT", 1.0)
-    t0 = time.perf_counter()
     with pytest.raises(InputError, match=r"--scheduler: cannot reach .* within 1 s"):
         _analyze(tmp_path, "bad", "--scheduler", addr)
-    assert time.perf_counter() - t0 < 1.0 + ERROR_SLACK
 
 
-def test_scheduler_without_workers_fails_fast():
+def test_scheduler_without_workers_is_an_input_error():
     cluster = distributed.LocalCluster(n_workers=0, dashboard_address=":0")
     try:
-        t0 = time.perf_counter()
         with pytest.raises(InputError, match=r"no worker joined the Dask scheduler"):
             with fd.open_executor(scheduler=cluster.scheduler_address, timeout=1.0):
                 pass
-        assert time.perf_counter() - t0 < 1.0 + ERROR_SLACK
     finally:
         cluster.close()
 
