@@ -480,7 +480,6 @@ def _judge(pb: Problem, out: dict) -> dict:
     if pb.invalid:
         if st == "error":
             return {**out, "outcome": "refused"}
-        out = {k: v for k, v in out.items() if k != "K"}
         return {**out, "outcome": "accepted-invalid", "message": f"returned γ = {out['gamma']:.6g}"}
     if st == "error":
         return {**out, "outcome": "clear-error"}
@@ -496,7 +495,6 @@ def _judge(pb: Problem, out: dict) -> dict:
     except Exception as exc:  # noqa: BLE001 - a checker failure is reported, not hidden
         return {**out, "outcome": "check-failed", "check": f"{type(exc).__name__}: {exc}"}
     rec = {**out, "outcome": c.verdict, "check": asdict(c)}
-    rec.pop("K")
     return rec
 
 

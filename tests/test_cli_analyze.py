@@ -62,7 +62,20 @@ def test_analyze_lhs_writes_outputs_and_exit_status(tmp_path, capsys):
 
 def test_analyze_grid_one_file_per_parameter_with_nichols(tmp_path):
     rc, out = _run(tmp_path, UNC.format(method="grid"))
-    assert rc in (0, 1)
+    # the grid's low-Kr point (0.9 Kr) overshoots the default 1 % limit; recomputed
+    # independently (nested_loop + step_metrics), so the exit status must be 1
+    row = (out / "samples_Kr.csv").read_text().splitlines()
+    rec = dict(zip(row[0].split(","), row[1].split(","), strict=True))
+    q = load_parameter_set("comau_axis1")
+    assert_allclose(float(rec["Kr"]), 0.9 * q.Kr, rtol=1e-12)
+    nl = nested_loop(
+        motorlink_ss(q.replace(Kr=0.9 * q.Kr)),
+        printed_tf("4.13"),
+        printed_tf("4.23"),
+        LoopBlocks(Kt=1.0536),
+    )
+    assert step_metrics(nl.position.T).overshoot > 0.01
+    assert rc == 1
     assert (out / "samples_Kr.csv").exists() and (out / "samples_Jl.csv").exists()
     assert (out / "nichols.svg").read_text().lstrip().startswith("<?xml")
     rows = json.loads((out / "summary.json").read_text())["rows"]
@@ -130,7 +143,17 @@ def test_analyze_controllers_from_design_json_with_nichols(tmp_path):
 
 def test_analyze_writes_histograms_scatter_and_report(tmp_path):
     rc, out = _run(tmp_path, UNC.format(method="lhs"), "--samples", "24")
-    assert rc in (0, 1)
+    # exit 1 exactly when a sample misses the default position requirements
+    # (overshoot <= 1 %, rise time <= 0.2 s) or is unstable, read from samples.csv
+    lines = (out / "samples.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    rows = [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
+    assert len(rows) == 24
+    miss = any(
+        r["stable"] != "1" or float(r["overshoot"]) > 0.01 or float(r["rise_time"]) > 0.2
+        for r in rows
+    )
+    assert rc == (1 if miss else 0)
     for name in ("nichols.svg", "histograms.svg", "scatter.svg"):
         assert (out / name).read_text().lstrip().startswith("<?xml"), name
     html = (out / "report.html").read_text()

@@ -149,14 +149,28 @@ def as_ss(sys: control.LTI | float, *, minimal: bool = True) -> control.StateSpa
     -------
     control.StateSpace
 
+    Raises
+    ------
+    InputError
+        A NaN or infinite coefficient (field ``"system"``; callers that know
+        the field's name may re-raise under it).
+
     Examples
     --------
     >>> as_ss(zpk(2.0, [], [-1.0])).nstates
     1
     """
     if isinstance(sys, (int, float, np.floating)):
+        if not np.isfinite(sys):
+            raise InputError("system", f"must be finite, got {float(sys)}")
         return control.ss([], [], [], [[float(sys)]])
     ss = control.ss(sys)
+    for name in ("A", "B", "C", "D"):
+        M = np.asarray(getattr(ss, name))
+        if M.size and not np.all(np.isfinite(M)):
+            raise InputError(
+                "system", f"has a non-finite (NaN or inf) coefficient in its realisation ({name})"
+            )
     return minreal_ss(ss) if minimal else ssbal(ss)
 
 
