@@ -41,6 +41,7 @@ import json
 import math
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 import traceback
@@ -427,8 +428,15 @@ class Worker:
         self.proc.start()
         child.close()
         self.conn = parent
-        if not parent.poll(STARTUP_TIMEOUT) or parent.recv() != "ready":
-            raise RuntimeError("fuzz worker did not start")
+        try:
+            ok = parent.poll(STARTUP_TIMEOUT) and parent.recv() == "ready"
+        except EOFError:
+            ok = False
+        if not ok:
+            raise RuntimeError(
+                "fuzz worker did not start (a script calling run_fuzz needs an "
+                "`if __name__ == '__main__':` guard: workers are spawned)"
+            )
 
     def _kill(self) -> None:
         if self.proc is not None and self.proc.is_alive():
@@ -498,11 +506,22 @@ def _judge(pb: Problem, out: dict) -> dict:
     return rec
 
 
-def run_problem(pb: Problem, solvers: tuple[str, ...], timeout: float, worker: Worker) -> dict:
-    """All solvers on one problem, judged; lower bounds compared across solvers."""
+def run_problem(
+    pb: Problem,
+    solvers: tuple[str, ...],
+    timeout: float,
+    worker: Worker,
+    limits: dict[str, int] | None = None,
+) -> dict:
+    """All solvers on one problem, judged; lower bounds compared across solvers.
+
+    ``limits[solver] = m`` runs that solver only on problems with index < m.
+    """
     pd = asdict(pb)
     res: dict[str, dict] = {}
     for s in solvers:
+        if limits and s in limits and pb.index >= limits[s]:
+            continue
         res[s] = _judge(pb, worker.call(pd, s, timeout))
     achieved = [r["check"]["norm"] for r in res.values() if r["outcome"] == "verified"]
     best = min(achieved) if achieved else math.inf
@@ -538,12 +557,14 @@ class FuzzRun:
     elapsed: float = 0.0
 
     def counts(self, solver: str) -> Counter:
-        """Outcome counts of one solver (plus ``lb``: lower-bound violations)."""
+        """Outcome counts of one solver (plus ``lb``: lower-bound violations,
+        ``n_valid`` and ``n_invalid``: the problems it was run on)."""
         c: Counter = Counter()
         for rec in self.records:
             r = rec["results"].get(solver)
             if r is None:
                 continue
+            c["n_invalid" if rec["problem"]["invalid"] else "n_valid"] += 1
             c[r["outcome"]] += 1
             c["lb"] += int(r.get("lb_violation", False))
         return c
@@ -563,7 +584,8 @@ class FuzzRun:
 
     def lmi_rate(self) -> tuple[int, int]:
         """(problems central and lmi both verified, problems central verified)."""
-        c = self.solved_by("central")
+        ran = {rec["problem"]["index"] for rec in self.records if "lmi" in rec["results"]}
+        c = self.solved_by("central") & ran
         return len(c & self.solved_by("lmi")), len(c)
 
     def failures(self, solver: str, outcomes: tuple[str, ...]) -> list[dict]:
@@ -584,6 +606,7 @@ def run_fuzz(
     workers: int = 1,
     problems: list[Problem] | None = None,
     progress: Any = None,
+    limits: dict[str, int] | None = None,
 ) -> FuzzRun:
     """Run the fuzz set: ``n`` problems of ``seed`` (or the given ``problems``).
 
@@ -600,7 +623,10 @@ def run_fuzz(
     problems : list of Problem, optional
         Run these instead of ``generate(n, seed)``.
     progress : callable, optional
-        Called with ``(done, total)``.
+        Called with ``(done, total, partial)`` after each problem; ``partial``
+        is a :class:`FuzzRun` whose unfinished records are ``None``.
+    limits : dict, optional
+        ``{solver: m}``: run that solver on the problems of index < m only.
 
     Returns
     -------
@@ -615,12 +641,14 @@ def run_fuzz(
     t0 = time.perf_counter()
     pool = [Worker() for _ in range(max(1, workers))]
     records: list = [None] * len(pbs)
+    partial = FuzzRun(records, run, skipped)
     try:
         if len(pool) == 1:
             for i, pb in enumerate(pbs):
-                records[i] = run_problem(pb, run, timeout, pool[0])
+                records[i] = run_problem(pb, run, timeout, pool[0], limits)
                 if progress:
-                    progress(i + 1, len(pbs))
+                    partial.elapsed = time.perf_counter() - t0
+                    progress(i + 1, len(pbs), partial)
         else:
             free = list(pool)
             import threading
@@ -632,13 +660,14 @@ def run_fuzz(
                 with lock:
                     w = free.pop()
                 try:
-                    records[i] = run_problem(pbs[i], run, timeout, w)
+                    records[i] = run_problem(pbs[i], run, timeout, w, limits)
                 finally:
                     with lock:
                         free.append(w)
                         done[0] += 1
                         if progress:
-                            progress(done[0], len(pbs))
+                            partial.elapsed = time.perf_counter() - t0
+                            progress(done[0], len(pbs), partial)
 
             with ThreadPoolExecutor(len(pool)) as ex:
                 list(ex.map(task, range(len(pbs))))
@@ -681,9 +710,9 @@ def format_table(run: FuzzRun) -> str:
         for key, _ in COLUMNS:
             v = c.get(key, 0)
             if key == "verified":
-                cells.append(f"{v} of {n - ni}")
+                cells.append(f"{v} of {c['n_valid']}")
             elif key == "refused":
-                cells.append(f"{v} of {ni}")
+                cells.append(f"{v} of {c['n_invalid']}")
             else:
                 cells.append(str(v))
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
@@ -763,29 +792,55 @@ def main(argv: list[str] | None = None) -> int:
     if a.n < 1 or a.timeout <= 0 or a.workers < 1:
         ap.error("--n and --workers must be >= 1 and --timeout > 0")
 
-    def progress(done: int, total: int) -> None:
-        if not a.quiet and (done % 25 == 0 or done == total):
-            print(f"  {done}/{total} problems", file=sys.stderr, flush=True)
+    last: list = [None]
 
-    run = run_fuzz(a.n, a.seed, solvers, a.timeout, a.workers, progress=progress)
+    def progress(done: int, total: int, partial: FuzzRun) -> None:
+        last[0] = partial
+        if done % 25 == 0 or done == total:
+            if not a.quiet:
+                print(f"  {done}/{total} problems", file=sys.stderr, flush=True)
+            if a.json:  # checkpoint: an interrupted run keeps what it did
+                _write_json(a.json, _done(partial))
+
+    def stop(_sig: int, _frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        run = run_fuzz(a.n, a.seed, solvers, a.timeout, a.workers, progress=progress)
+    except KeyboardInterrupt:
+        if last[0] is None:
+            raise
+        run = _done(last[0])
+        print(f"interrupted: the first {len(run.records)} problems", file=sys.stderr)
     print(format_table(run))
     if a.json:
-        tmp = a.json + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(
-                _jsonable(
-                    {
-                        "solvers": run.solvers,
-                        "skipped": run.skipped,
-                        "elapsed": run.elapsed,
-                        "records": run.records,
-                    }
-                ),
-                f,
-                indent=1,
-            )
-        os.replace(tmp, a.json)
+        _write_json(a.json, run)
     return 0
+
+
+def _done(run: FuzzRun) -> FuzzRun:
+    """The finished part of a run (records up to the first unfinished one)."""
+    recs = []
+    for r in run.records:
+        if r is None:
+            break
+        recs.append(r)
+    return FuzzRun(recs, run.solvers, run.skipped, run.elapsed)
+
+
+def _write_json(path: str, run: FuzzRun) -> None:
+    """The records as JSON, written atomically."""
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        data = {
+            "solvers": run.solvers,
+            "skipped": run.skipped,
+            "elapsed": run.elapsed,
+            "records": run.records,
+        }
+        json.dump(_jsonable(data), f, indent=1)
+    os.replace(tmp, path)
 
 
 if __name__ == "__main__":

@@ -520,6 +520,11 @@ def check_controller(
     vals = sig(grid)
     d_inf = float(la.norm(cl[3]))
     best, wbest = d_inf, np.inf
+    # at w = 0 from the closed loop's state space (A is stable, hence invertible)
+    Acl, Bcl, Ccl, Dcl = cl
+    h0 = Dcl - Ccl @ np.linalg.solve(Acl, Bcl) if Acl.size else Dcl
+    if float(la.norm(h0)) > best:
+        best, wbest = float(la.norm(h0)), 0.0
     # grid maxima, closed-loop pole frequencies, then Hamiltonian crossings
     cand = []
     interior = np.nonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:]))[0] + 1
@@ -545,7 +550,7 @@ def check_controller(
         if v > best:
             best, wbest = v, wv
     nmeth = "grid"
-    if np.isfinite(wbest) and abs(best / thr - 1.0) < 1e-6:
+    if np.isfinite(wbest) and wbest > 0 and abs(best / thr - 1.0) < 1e-6:
         best = sig.mp(wbest)
         nmeth = "grid+mpmath"
     if crossings.size and best <= thr:

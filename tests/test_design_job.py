@@ -19,7 +19,7 @@ import scipy.signal as sig
 from numpy.testing import assert_allclose
 
 from flexjoint.cli import main
-from flexjoint.errors import InputError
+from flexjoint.errors import FlexjointError, InputError
 
 pytestmark = pytest.mark.slow
 
@@ -259,3 +259,102 @@ def test_design_whose_synthesis_fails_raises_synthesis_error(tmp_path, capsys):
     assert rc == 2
     assert err.count("\n") == 1
     assert err.startswith("error: velocity loop synthesis (central): central: no feasible γ")
+
+
+def _config(**changes):
+    """The default config mapping with dotted keys set (``None`` deletes)."""
+    import copy
+    import tomllib
+
+    from flexjoint.design.config import default_config_text
+
+    data = copy.deepcopy(tomllib.loads(default_config_text()))
+    for path, value in changes.items():
+        *parents, last = path.split(".")
+        node = data
+        for key in parents:
+            node = node.setdefault(key, {})
+        if value is None:
+            node.pop(last, None)
+        else:
+            node[last] = value
+    return data
+
+
+def test_design_nested_with_weights_from_specs_is_the_printed_weights_design():
+    # the velocity loop's weights derived from its specs (overshoot 10 %, tr 0.5 s,
+    # ts 1.5 s, ramp error 1e-4; omega1 = 3e-4, omega3 = 15) are the study's
+    # printed (4.6)/(4.9) weights, so the design equals the explicit-weights one
+    from flexjoint.design.config import parse_config
+    from flexjoint.design.job import design_nested
+
+    cfg = parse_config(
+        _config(
+            **{
+                "velocity.weights": "from_specs",
+                "velocity.W1": None,
+                "velocity.W2": None,
+                "velocity.lambda": None,
+                "velocity.specs": {
+                    "overshoot": 0.1,
+                    "rise_time": 0.5,
+                    "settling_time": 1.5,
+                    "ramp_error": 1e-4,
+                },
+                "velocity.omega1": 3e-4,
+                "velocity.omega3": 15.0,
+            }
+        )
+    )
+    # (4.6) as printed: WS = 0.73472 (s^2 + 2.857 s + 4.083) / (s (s + 0.0003)),
+    # lambda = 0.2439, W2mod = 1/1.0487; printed to 4-5 digits
+    s = 1j * np.logspace(-3, 3, 13)
+    ws = 0.73472 * (s**2 + 2.857 * s + 4.083) / (s * (s + 0.0003))
+    got = np.array([complex(np.squeeze(cfg.velocity.W1(si))) for si in s])
+    assert_allclose(got, ws, rtol=2e-4)
+    assert_allclose(cfg.velocity.lam, 0.2439, rtol=2e-4)
+    d = design_nested(cfg)
+    ref = design_nested(parse_config(_config()))
+    assert d.passed and ref.passed
+    # same problem up to the printed digits: gamma and the step metrics agree closely
+    assert_allclose(d.velocity.synthesis.gamma, ref.velocity.synthesis.gamma, rtol=1e-3)
+    assert_allclose(d.velocity.kc, ref.velocity.kc, rtol=1e-9)  # kc = 1.2 fixed by the post step
+    assert_allclose(d.position.metrics.rise_time, ref.position.metrics.rise_time, rtol=1e-2)
+    assert d.position.metrics.overshoot <= 0.01  # the position requirement
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=FlexjointError,
+    reason="the LMI controller of the default velocity problem has an unstable pole near "
+    "+3.1e-4 rad/s, so the post-processing step 'integrator' refuses it (issue 13 item 3)",
+)
+def test_design_nested_with_the_lmi_solver():
+    from flexjoint.design.config import parse_config
+    from flexjoint.design.job import design_nested
+
+    d = design_nested(parse_config(_config(**{"solver.name": "lmi"})))
+    assert d.passed
+    assert d.velocity.synthesis.solver == d.position.synthesis.solver == "lmi"
+    assert d.position.metrics.overshoot <= 0.01 and d.position.metrics.rise_time <= 0.2
+
+
+@pytest.mark.slycot
+def test_design_with_the_riccati_solver_velocity_equals_central_position_refused():
+    # SLICOT SB10AD and flexjoint's SciPy central solver compute the same
+    # Glover-Doyle central controller of the same eps-regularised velocity problem
+    from flexjoint.design.config import parse_config
+    from flexjoint.design.job import design_nested, design_velocity
+    from flexjoint.errors import SynthesisError
+
+    vr = design_velocity(parse_config(_config(**{"solver.name": "riccati"})))
+    vc = design_velocity(parse_config(_config()))
+    assert vr.passed and vr.synthesis.solver == "riccati"
+    assert_allclose(vr.synthesis.gamma, vc.synthesis.gamma, rtol=1e-6)
+    assert_allclose(
+        np.sort_complex(vr.controller.poles), np.sort_complex(vc.controller.poles), atol=1e-4
+    )
+    # the position loop's synthesis plant T_v/s has an integrator: SB10AD's rank
+    # condition on [A - jwI, B1; C2, D21] fails; a clear error names loop and solver
+    with pytest.raises(SynthesisError, match=r"^position loop synthesis \(riccati\): "):
+        design_nested(parse_config(_config(**{"solver.name": "riccati"})))

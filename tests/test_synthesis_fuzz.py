@@ -1,0 +1,212 @@
+"""Fuzz of the H-infinity solvers (benchmarks/fuzz.py) on a seeded subset, and its checker.
+
+The checker (benchmarks/fuzzcheck.py) shares no code with flexjoint; its own
+tests here use closed-form references.  The subset is the first
+:data:`N_SUBSET` problems of seed 0 (a prefix of ``python benchmarks/fuzz.py
+--n 1000``), the central solver on all of them and the LMI solver on the first
+:data:`N_LMI`; every call runs in a worker process under :data:`TIMEOUT`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections import Counter
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import fuzz  # noqa: E402
+import fuzzcheck as fc  # noqa: E402
+
+N_SUBSET = 100
+N_LMI = 30
+TIMEOUT = 60.0
+SEED = 0
+
+_K0 = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)))
+
+
+def _static(k: float) -> tuple:
+    return (*_K0, np.array([[k]]))
+
+
+# --------------------------------------------------------------------------- the checker
+
+
+def test_checker_static_loop_norm_is_the_closed_form():
+    # G = 1/(s+1), K = 2, W1 = 0.5/(s+1): W1 S = 0.5/(s+3), norm 1/6 at w = 0
+    c = fc.check_controller(
+        fc.Zpk((), (-1.0,), 1.0), fc.Zpk((), (-1.0,), 0.5), None, None, _static(2.0), 1 / 6
+    )
+    assert c.verdict == "verified" and c.stable
+    assert_allclose(c.norm, 1 / 6, rtol=1e-9)  # closed form
+    # the same controller with a reported gamma 1 % too low is wrong
+    c = fc.check_controller(
+        fc.Zpk((), (-1.0,), 1.0), fc.Zpk((), (-1.0,), 0.5), None, None, _static(2.0), 0.99 / 6
+    )
+    assert c.verdict == "wrong" and "exceeds" in c.reason
+
+
+def test_checker_finds_a_sharp_resonance_peak():
+    # G = wn^2/(s (s + 2 zeta wn)), K = 1: T = wn^2/(s^2 + 2 zeta wn s + wn^2),
+    # peak |T| = 1/(2 zeta sqrt(1 - zeta^2)) at wn sqrt(1 - 2 zeta^2) (closed form);
+    # zeta = 1e-3 makes it 0.2 % wide, narrower than the grid spacing at 1e3 rad/s
+    wn, zeta = 1e3, 1e-3
+    peak = 1.0 / (2 * zeta * math.sqrt(1 - zeta**2))
+    G = fc.Zpk((), (0.0, -2 * zeta * wn), wn**2)
+    w1 = fc.Zpk((), (), 1e-9)  # negligible against the peak (1e-9 x |S| <= 2e-9)
+    c = fc.check_controller(G, w1, None, fc.Zpk((), (), 1.0), _static(1.0), peak)
+    assert c.verdict == "verified"
+    assert_allclose(c.norm, peak, rtol=1e-9)
+    assert_allclose(c.peak_frequency, wn * math.sqrt(1 - 2 * zeta**2), rtol=1e-6)
+
+
+def test_checker_marginal_loop_is_unstable_in_extended_precision():
+    # G = 1/s, K = 0: the loop's pole is exactly 0, decided in 60 digits
+    c = fc.check_controller(
+        fc.Zpk((), (0.0,), 1.0), fc.Zpk((), (-1e-3,), 1.0), None, None, _static(0.0), 1e3
+    )
+    assert c.verdict == "wrong" and not c.stable
+    assert c.stability_method == f"mpmath-{fc.MP_DPS}"
+    # undamped plant 1/(s^2 + 1), K = 0: poles +-j
+    c = fc.check_controller(
+        fc.Zpk((), (1j, -1j), 1.0), fc.Zpk((), (-1e-3,), 1.0), None, None, _static(0.0), 1e3
+    )
+    assert c.verdict == "wrong" and "unstable" in c.reason
+
+
+def test_checker_unstable_loop_is_wrong():
+    # G = 1/(s - 1), K = 0.5: pole at 1 - 0.5 = +0.5
+    c = fc.check_controller(
+        fc.Zpk((), (1.0,), 1.0), fc.Zpk((), (-1.0,), 1.0), None, None, _static(0.5), 1e6
+    )
+    assert c.verdict == "wrong" and not c.stable
+    assert_allclose(c.max_real, 0.5, rtol=1e-12)
+
+
+def test_checker_realisation_matches_the_product_form():
+    f = fc.Zpk((-3 + 4j, -3 - 4j, 5.0), (0.0, -1.0, -2 + 1j, -2 - 1j), 3.0)
+    A, B, C, D = fc.realize(f)
+    assert A.shape == (4, 4)
+    for s in (0.3j, 1.7j, 40j):
+        h = (C @ np.linalg.solve(s * np.eye(4) - A, B) + D)[0, 0]
+        assert_allclose(h, f(s), rtol=1e-12)  # same rational function, two ways
+
+
+# --------------------------------------------------------------------------- the generator
+
+
+def test_generator_is_seeded_and_prefix_stable():
+    a = fuzz.generate(30, seed=3)
+    b = fuzz.generate(60, seed=3)[:30]
+    assert [asdict(p) for p in a] == [asdict(p) for p in b]
+    assert asdict(fuzz.make_problem(4, 7)) != asdict(fuzz.make_problem(3, 7))
+
+
+def test_generator_covers_every_class_and_about_15_percent_invalid():
+    pbs = fuzz.generate(1000, seed=SEED)
+    kinds = Counter(p.kind for p in pbs)
+    invalid = Counter(p.invalid for p in pbs if p.invalid)
+    assert set(kinds) == set(fuzz.PLANT_KINDS)
+    assert set(invalid) == set(fuzz.INVALID_KINDS)
+    # binomial(1000, 0.15): mean 150, sigma 11.3
+    assert 110 <= sum(invalid.values()) <= 190
+    # every valid weight is stable and proper, every plant proper (the checker's premise)
+    for p in pbs:
+        if p.invalid:
+            continue
+        for spec in (p.G, p.w1, p.w2, p.w3):
+            f = fuzz.check_zpk(spec)
+            if f is not None:
+                assert len(f.z) <= len(f.p)
+        for spec in (p.w1, p.w2, p.w3):
+            f = fuzz.check_zpk(spec)
+            if f is not None:
+                assert all(complex(x).real < 0 for x in f.p)
+
+
+# --------------------------------------------------------------------------- the subset
+
+
+@pytest.fixture(scope="module")
+def subset():
+    run = fuzz.run_fuzz(N_SUBSET, SEED, ("central", "lmi"), TIMEOUT, limits={"lmi": N_LMI})
+    print("\n" + fuzz.format_table(run))
+    return run
+
+
+def _where(run, solver, outcomes):
+    return [
+        (r["problem"]["index"], r["problem"]["kind"], r["problem"]["invalid"], r.get("message"))
+        for r in run.failures(solver, outcomes)
+    ]
+
+
+@pytest.mark.slow
+def test_fuzz_subset_no_wrong_controller_and_no_timeout(subset):
+    for s in subset.solvers:
+        c = subset.counts(s)
+        assert c["n_valid"] + c["n_invalid"] == (N_LMI if s == "lmi" else N_SUBSET)
+        assert c["wrong"] == 0, _where(subset, s, ("wrong",))
+        assert c["timeout"] == 0, _where(subset, s, ("timeout",))
+        assert c["check-failed"] == 0, _where(subset, s, ("check-failed",))
+    # the central solver solves most valid problems (measured 78 of 86 on the 100)
+    c = subset.counts("central")
+    assert c["verified"] >= 0.8 * c["n_valid"]
+    both, nc = subset.lmi_rate()
+    print(f"lmi verified on {both} of the {nc} problems central verified (first {N_LMI})")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="central crashes (ValueError 'I - sign * D2 * D1 is singular', python-control "
+    "feedback) on biproper plants with W1 only: problems 7, 67, 89 of seed 0 (issue 13)",
+)
+def test_fuzz_subset_no_crash(subset):
+    for s in subset.solvers:
+        assert subset.counts(s)["crash"] == 0, _where(subset, s, ("crash",))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="a StateSpace plant with an uncontrollable unstable mode is made minimal and "
+    "accepted: problems 15, 17 of seed 0 (issue 13)",
+)
+def test_fuzz_subset_every_invalid_problem_refused(subset):
+    for s in subset.solvers:
+        c = subset.counts(s)
+        assert c["refused"] == c["n_invalid"], _where(subset, s, ("accepted-invalid", "crash"))
+
+
+@pytest.mark.slow
+def test_fuzz_subset_invalid_refused_except_hidden_modes(subset):
+    # every other kind of invalid problem gets a FlexjointError from every solver
+    for s in subset.solvers:
+        bad = [
+            r
+            for r in subset.failures(s, ("accepted-invalid", "crash", "timeout"))
+            if r["problem"]["invalid"] and r["problem"]["invalid"] != "hidden-unstable-mode"
+        ]
+        assert bad == [], bad
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="gamma_opt is above a verified achieved norm on 7 of the 100 (issue 13 item 2)",
+)
+def test_fuzz_subset_lower_bound_below_every_achieved_norm(subset):
+    for s in subset.solvers:
+        lbs = [
+            (r["problem"]["index"], r.get("lb_ratio"))
+            for r in subset.failures(s, ("verified", "wrong"))
+            if r.get("lb_violation")
+        ]
+        assert lbs == [], (s, lbs)
