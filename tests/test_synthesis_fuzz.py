@@ -200,7 +200,8 @@ def test_fuzz_subset_invalid_refused_except_hidden_modes(subset):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="gamma_opt is above a verified achieved norm on 7 of the 100 (issue 13 item 2)",
+    reason="central gamma_opt above a verified achieved norm: problems 4, 24, 46, 56 of seed 0 "
+    "(issue 13 item 2)",
 )
 def test_fuzz_subset_lower_bound_below_every_achieved_norm(subset):
     for s in subset.solvers:
