@@ -63,6 +63,7 @@ __all__ = [
     "format_table",
     "generate",
     "make_problem",
+    "merge_runs",
     "run_fuzz",
 ]
 
@@ -779,18 +780,32 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000, help="number of problems (default 1000)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the problem set (default 0)")
+    ap.add_argument("--start", type=int, default=0, help="index of the first problem (default 0)")
+    ap.add_argument(
+        "--merge",
+        nargs="+",
+        metavar="JSON",
+        help="print the table of the records in these --json files (no solving)",
+    )
     ap.add_argument("--solvers", default=",".join(ALL_SOLVERS), help="comma-separated solvers")
     ap.add_argument("--timeout", type=float, default=60.0, help="per-call deadline in s")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument("--json", default=None, help="write the per-problem records here")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     a = ap.parse_args(argv)
+    if a.merge:
+        run = merge_runs(a.merge)
+        print(format_table(run))
+        if a.json:
+            _write_json(a.json, run)
+        return 0
     solvers = tuple(s.strip() for s in a.solvers.split(",") if s.strip())
     bad = [s for s in solvers if s not in ALL_SOLVERS]
     if bad or not solvers:
         ap.error(f"--solvers: unknown {bad}; choose from {','.join(ALL_SOLVERS)}")
-    if a.n < 1 or a.timeout <= 0 or a.workers < 1:
-        ap.error("--n and --workers must be >= 1 and --timeout > 0")
+    if a.n < 1 or a.timeout <= 0 or a.workers < 1 or a.start < 0:
+        ap.error("--n and --workers must be >= 1, --start >= 0 and --timeout > 0")
+    pbs = [make_problem(a.seed, i) for i in range(a.start, a.start + a.n)]
 
     last: list = [None]
 
@@ -807,7 +822,7 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, stop)
     try:
-        run = run_fuzz(a.n, a.seed, solvers, a.timeout, a.workers, progress=progress)
+        run = run_fuzz(a.n, a.seed, solvers, a.timeout, a.workers, problems=pbs, progress=progress)
     except KeyboardInterrupt:
         if last[0] is None:
             raise
@@ -817,6 +832,33 @@ def main(argv: list[str] | None = None) -> int:
     if a.json:
         _write_json(a.json, run)
     return 0
+
+
+def merge_runs(paths: list[str]) -> FuzzRun:
+    """One :class:`FuzzRun` from the records of several ``--json`` files
+    (sorted by problem index; the elapsed times added).
+
+    Parameters
+    ----------
+    paths : list of str
+        Files written by ``--json``.
+
+    Returns
+    -------
+    FuzzRun
+    """
+    recs, solvers, skipped, elapsed = {}, None, {}, 0.0
+    for p in paths:
+        with open(p) as f:
+            d = json.load(f)
+        solvers = solvers or tuple(d["solvers"])
+        if tuple(d["solvers"]) != solvers:
+            raise SystemExit(f"{p}: solvers {d['solvers']} differ from {list(solvers)}")
+        skipped.update(d["skipped"])
+        elapsed += float(d["elapsed"])
+        for r in d["records"]:
+            recs[(r["problem"]["seed"], r["problem"]["index"])] = r
+    return FuzzRun([recs[k] for k in sorted(recs)], solvers or (), skipped, elapsed)
 
 
 def _done(run: FuzzRun) -> FuzzRun:

@@ -54,6 +54,9 @@ MP_DPS = 60
 #: An eigenvalue is "near the axis" when |Re λ| is below this many times its
 #: first-order perturbation bound (condition number x eps x ‖A‖).
 DOUBT_FACTOR = 1e3
+#: The peak of a lightly damped closed-loop pole is searched this many
+#: half-widths (|Re λ|) on each side of Im λ.
+PEAK_HALF_WIDTHS = 50.0
 #: Relative distance (|Re λ| / |λ|) of a Hamiltonian eigenvalue from the
 #: imaginary axis that makes it a crossing candidate (plus 1e3·eps·‖H‖).
 HAM_AXIS_RTOL = 1e-6
@@ -421,12 +424,25 @@ class _Sigma:
 
 
 def _refine(sig: _Sigma, lo: float, hi: float) -> tuple[float, float]:
-    """Largest value of ``sig`` on ``[lo, hi]`` (bounded search in log ω)."""
-    f = lambda x: -float(sig(np.array([10.0**x]))[0])  # noqa: E731
-    r = opt.minimize_scalar(
-        f, bounds=(np.log10(lo), np.log10(hi)), method="bounded", options={"xatol": 1e-12}
-    )
-    return -float(r.fun), 10.0 ** float(r.x)
+    """Largest value of ``sig`` on ``[lo, hi]``: the best of 201 log-spaced
+    samples, then a bounded search between its neighbours.  The search runs on
+    ``t ∈ [0, 1]`` with ``ω = lo·(hi/lo)^t``, so its tolerance is relative to
+    the bracket, not to ``log ω`` (a peak 1e-8 wide stays resolved)."""
+    ws = np.geomspace(lo, hi, 201)
+    vs = sig(ws)
+    k = int(np.argmax(vs))
+    a, b = ws[max(k - 1, 0)], ws[min(k + 1, ws.size - 1)]
+    best, wbest = float(vs[k]), float(ws[k])
+    if b > a:
+        r = opt.minimize_scalar(
+            lambda t: -float(sig(np.array([a * (b / a) ** t]))[0]),
+            bounds=(0.0, 1.0),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        if -r.fun > best:
+            best, wbest = -float(r.fun), float(a * (b / a) ** float(r.x))
+    return best, wbest
 
 
 def _hamiltonian_crossings(cl: tuple, gamma: float) -> np.ndarray:
@@ -537,14 +553,20 @@ def check_controller(
         for wc in {abs(x.imag), abs(x)}:
             if wc > 0:
                 cand.append((wc * (1 - 1e-3), wc * (1 + 1e-3)))
+        # a lightly damped pole's peak lies within a few |Re λ| of Im λ
+        half = max(PEAK_HALF_WIDTHS * abs(x.real), 1e-10 * abs(x))
+        if x.imag > 0 and half < 0.5 * x.imag:
+            cand.append((x.imag - half, x.imag + half))
     crossings = np.zeros(0)
     if d_inf < thr:
         crossings = _hamiltonian_crossings(cl, thr)
-        for wc in crossings:
-            if wc > 0:
-                cand.append((wc * (1 - 1e-2), wc * (1 + 1e-2)))
-            else:
-                cand.append((lo * 1e-3, lo))
+        pos = np.sort(crossings[crossings > 0])
+        for wc in pos:
+            cand.append((wc * (1 - 1e-2), wc * (1 + 1e-2)))
+        for a, b in zip(pos[:-1], pos[1:], strict=True):  # sigma > gamma between crossings?
+            cand.append((a, b))
+        if crossings.size > pos.size:
+            cand.append((lo * 1e-3, lo))
     for a, b in cand:
         v, wv = _refine(sig, a, b)
         if v > best:

@@ -11,6 +11,7 @@ from flexjoint.errors import InputError
 from flexjoint.lti import (
     HinfNorm,
     Zpk,
+    as_ss,
     dcgain,
     frequency_response,
     hinf_norm,
@@ -236,3 +237,57 @@ def test_to_zpk_drops_the_spurious_ring_of_a_high_relative_degree():
     #: the minimal realisation reproduces the response to round-off of a 14-state solve
     RESPONSE_RTOL = 1e-8
     assert_allclose(frequency_response(minreal_ss(L), w), ref, rtol=RESPONSE_RTOL)
+
+
+def test_hinf_norm_finds_a_peak_beside_a_nearly_cancelled_axis_pole():
+    # regression (benchmarks/fuzz.py, seed 0 problem 143): a closed-loop pole pair
+    # -6.4e-6 +- 263.49818j next to a zero pair on the axis at 263.49817; the peak
+    # (one half-width beside Im p) is 1e-8 wide, and the grid, the pole-frequency
+    # sample and python-control's Hamiltonian bisection all gave the level 0.6 seen
+    # elsewhere. Reference: the closed form, maximised on a fine local grid.
+    wz, wd, sg = 263.49817319, 263.49817924, 6.378e-6
+    s = control.tf("s")
+    H = control.ss(0.6 * (s**2 + wz**2) / (s**2 + 2 * sg * s + sg**2 + wd**2) * s / (s + 1))
+
+    def mag(w):
+        jw = 1j * w
+        return np.abs(0.6 * (jw**2 + wz**2) / (jw**2 + 2 * sg * jw + sg**2 + wd**2) * jw / (jw + 1))
+
+    w = wd + np.linspace(-60 * sg, 60 * sg, 200_001)
+    ref = float(mag(w).max())
+    assert ref > 0.8  # the peak (0.6 x 1.37), far above the level 0.6 elsewhere
+    assert mag(np.array([wd]))[0] < 0.6  # the sample at Im p is below that level
+    h = hinf_norm(H)
+    assert_allclose(h.value, ref, rtol=1e-7)  # fine grid spacing 4e-11 rad/s
+    assert_allclose(h.peak_frequency, w[int(np.argmax(mag(w)))], rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "sys",
+    [
+        control.tf([np.nan], [1.0, 1.0]),
+        control.tf([1.0], [1.0, np.inf]),
+        control.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]]),
+        float("inf"),
+    ],
+)
+def test_as_ss_non_finite_coefficient_is_an_input_error(sys):
+    # found by benchmarks/fuzz.py: mixsyn on such a plant or weight crashed with a
+    # ValueError in the balancing (or in Slycot's conversion)
+    with pytest.raises(InputError, match=r"^system: .*(non-finite|must be finite)"):
+        as_ss(sys)
+
+
+def test_hinf_norm_stable_pole_within_round_off_of_the_origin():
+    # regression (benchmarks/fuzz.py with Slycot, seed 0 problems 92 and 109): a
+    # stable loop whose A is singular to working precision at s = 0 (eigenvalues
+    # -1.29e-9 and -1.31e-9, |entries| 1e3) made the DC evaluation raise LinAlgError
+    A = np.array([[1e3 - 1.3e-9, 1e3], [-1e3, -1e3 - 1.3e-9]])
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(A, np.ones(2))  # the premise: exactly singular LU
+    sys = control.ss(A, [[1.0], [0.0]], [[1.0, 0.0]], [[0.0]])
+    assert is_stable(sys)
+    h = hinf_norm(sys)
+    # H(s) = (s + 1e3 + 1.3e-9) / ((s + 1.29e-9)(s + 1.31e-9)) on a grid from 1 % of the
+    # slowest pole: a finite, huge value (1e3 / (1.3e-9)^2 ~ 6e20 at DC)
+    assert np.isfinite(h.value) and h.value > 1e20

@@ -98,6 +98,40 @@ def test_checker_realisation_matches_the_product_form():
         assert_allclose(h, f(s), rtol=1e-12)  # same rational function, two ways
 
 
+#: The lmi-central controller of seed 0 problem 143 (undamped plant, W1 only): its
+#: closed loop has poles -6.4e-6 +- 263.49818j beside the plant's axis poles, and a
+#: peak 1e-8 wide that flexjoint's verification missed (it reported 0.5829).
+K143 = (
+    [
+        [-4271.554348214776, -2191.981528316746, -1259.4060546218543, 2141.7186248358757],
+        [4095.9999999999995, -1e-05, 0.0, 0.0],
+        [0.0, 2047.9999999999998, -63.80494284726786, 0.0],
+        [0.0, 0.0, 5.576985032485951e-14, -0.05844952017862906],
+    ],
+    [[0.0], [0.0], [0.0], [1624.2535995332955]],
+    [[447.927707317222, 228.08007617556652, 132.06501005532354, -224.58689211999237]],
+    [[0.0]],
+)
+
+
+def test_verify_and_checker_agree_on_the_narrow_peak_of_problem_143():
+    import control
+
+    from flexjoint.synthesis import mixsyn_plant, verify
+
+    pb = fuzz.make_problem(0, 143)
+    assert pb.kind == "undamped" and pb.w2 is None and pb.w3 is None
+    K = tuple(np.array(M) for M in K143)
+    c = fc.check_controller(fuzz.check_zpk(pb.G), fuzz.check_zpk(pb.w1), None, None, K, 0.5829)
+    assert c.verdict == "wrong" and c.stable
+    assert c.norm > 0.8 and abs(c.peak_frequency - 263.498186) < 1e-5
+    v = verify(mixsyn_plant(fuzz.build(pb.G), fuzz.build(pb.w1)), control.ss(*K), 0.5829)
+    assert v.stable and not v.passed
+    # two independent measurements (product-form response here, flexjoint's
+    # state-space grid there) of a peak 1e-8 wide
+    assert_allclose(v.hinf_norm, c.norm, rtol=1e-6)
+
+
 # --------------------------------------------------------------------------- the generator
 
 

@@ -60,6 +60,9 @@ BATCH_MAX_STATES = 80
 BATCH_MAX_ELEMENTS = 2_000_000
 #: Relative agreement expected between the grid and the Hamiltonian H-inf norms.
 HINF_AGREE_RTOL = 1e-6
+#: :func:`hinf_norm` searches the peak of each lightly damped pole this many
+#: half-widths (``|Re λ|``) on each side of ``Im λ``.
+PEAK_HALF_WIDTHS = 50.0
 #: A pole counts as stable when its real part is below ``-STABILITY_MARGIN``
 #: times (1 + its modulus); this keeps near-imaginary-axis poles from passing.
 STABILITY_MARGIN = 1e-10
@@ -164,6 +167,10 @@ def as_ss(sys: control.LTI | float, *, minimal: bool = True) -> control.StateSpa
         if not np.isfinite(sys):
             raise InputError("system", f"must be finite, got {float(sys)}")
         return control.ss([], [], [], [[float(sys)]])
+    if isinstance(sys, control.TransferFunction):  # before the conversion (Slycot's fails)
+        for name, polys in (("numerator", sys.num), ("denominator", sys.den)):
+            if not all(np.all(np.isfinite(np.asarray(c, dtype=float))) for r in polys for c in r):
+                raise InputError("system", f"has a non-finite (NaN or inf) {name} coefficient")
     ss = control.ss(sys)
     for name in ("A", "B", "C", "D"):
         M = np.asarray(getattr(ss, name))
@@ -248,19 +255,38 @@ def _grid_peak(ss: control.StateSpace) -> tuple[float, float]:
         )
     )
     sv = _sigma_max(ss, w)
-    best_v, best_w = float(_sigma_max(ss, np.array([0.0]))[0]), 0.0
+    try:
+        best_v, best_w = float(_sigma_max(ss, np.array([0.0]))[0]), 0.0
+    except np.linalg.LinAlgError:  # a stable pole within round-off of s = 0: the grid
+        best_v, best_w = 0.0, float(w[0])  # starts at 1 % of the smallest pole
     if sv.max() > best_v:
         best_v, best_w = float(sv.max()), float(w[int(np.argmax(sv))])
     peaks = [k for k in range(1, w.size - 1) if sv[k] >= sv[k - 1] and sv[k] >= sv[k + 1]]
-    for k in sorted(peaks, key=lambda k: -sv[k])[:5]:
+    brackets = [(w[k - 1], w[k + 1]) for k in sorted(peaks, key=lambda k: -sv[k])[:5]]
+    # a lightly damped pole's peak is narrower than the grid spacing and may sit a
+    # few |Re λ| away from |Im λ| (a zero close by, e.g. a near-cancelled axis
+    # pole): sample PEAK_HALF_WIDTHS half-widths on each side, refine at the best
+    for lam in ev[ev.imag > 0]:
+        half = max(PEAK_HALF_WIDTHS * abs(lam.real), 1e-9 * abs(lam))
+        if half >= 0.05 * lam.imag:
+            continue  # well damped: the grid resolves it
+        wl = lam.imag + half * np.linspace(-1.0, 1.0, 201)
+        sl = _sigma_max(ss, wl)
+        k = int(np.argmax(sl))
+        if sl[k] > best_v:
+            best_v, best_w = float(sl[k]), float(wl[k])
+        brackets.append((wl[max(k - 1, 0)], wl[min(k + 1, wl.size - 1)]))
+    for a, b in brackets:
+        # t in [0, 1], w = a (b/a)^t: the search tolerance is relative to the
+        # bracket, not to log w (Brent's sqrt(eps)|x| term), so narrow peaks resolve
         res = opt.minimize_scalar(
-            lambda lw: -float(_sigma_max(ss, np.array([np.exp(lw)]))[0]),
-            bounds=(np.log(w[k - 1]), np.log(w[k + 1])),
+            lambda t, a=a, b=b: -float(_sigma_max(ss, np.array([a * (b / a) ** t]))[0]),
+            bounds=(0.0, 1.0),
             method="bounded",
             options={"xatol": 1e-10},
         )
         if -res.fun > best_v:
-            best_v, best_w = float(-res.fun), float(np.exp(res.x))
+            best_v, best_w = float(-res.fun), float(a * (b / a) ** float(res.x))
     return best_v, best_w
 
 
