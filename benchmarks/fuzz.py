@@ -64,6 +64,7 @@ __all__ = [
     "generate",
     "make_problem",
     "merge_runs",
+    "recheck",
     "run_fuzz",
 ]
 
@@ -524,6 +525,12 @@ def run_problem(
         if limits and s in limits and pb.index >= limits[s]:
             continue
         res[s] = _judge(pb, worker.call(pd, s, timeout))
+    _lower_bounds(res)
+    return {"problem": pd, "results": res}
+
+
+def _lower_bounds(res: dict) -> None:
+    """Mark each result whose lower bound exceeds a verified achieved norm."""
     achieved = [r["check"]["norm"] for r in res.values() if r["outcome"] == "verified"]
     best = min(achieved) if achieved else math.inf
     for r in res.values():
@@ -531,9 +538,50 @@ def run_problem(
         r["lb_violation"] = bool(
             r["outcome"] in ("verified", "wrong") and lb is not None and lb > (1.0 + LB_RTOL) * best
         )
+        r.pop("lb_ratio", None)
         if r["lb_violation"]:
             r["lb_ratio"] = lb / best
-    return {"problem": pd, "results": res}
+
+
+def recheck(run: FuzzRun, rerun: tuple[str, ...] = (), timeout: float = 60.0) -> FuzzRun:
+    """Judge every stored controller again with the current checker, and solve
+    again (current flexjoint, fresh worker) the problems where a solver had an
+    outcome in ``rerun`` (e.g. ``("crash", "wrong")``).
+
+    Parameters
+    ----------
+    run : FuzzRun
+        Records with their controllers (``--json`` output).
+    rerun : tuple of str
+        Outcomes whose problems are solved again.
+    timeout : float
+        Per-call deadline of the re-solved calls (s).
+
+    Returns
+    -------
+    FuzzRun
+        The updated records; each re-solved one has ``"resolved": true``.
+    """
+    worker = None
+    out = []
+    try:
+        for rec in run.records:
+            pb = Problem(**rec["problem"])
+            if any(r["outcome"] in rerun for r in rec["results"].values()):
+                worker = worker or Worker()
+                new = run_problem(pb, tuple(rec["results"]), timeout, worker)
+                new["resolved"] = True
+                out.append(new)
+                continue
+            res = {}
+            for s, r in rec["results"].items():
+                res[s] = _judge(pb, r) if "K" in r else r
+            _lower_bounds(res)
+            out.append({**rec, "results": res})
+    finally:
+        if worker is not None:
+            worker.close()
+    return FuzzRun(out, run.solvers, run.skipped, run.elapsed)
 
 
 @dataclass
@@ -787,6 +835,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="JSON",
         help="print the table of the records in these --json files (no solving)",
     )
+    ap.add_argument(
+        "--recheck",
+        metavar="OUTCOMES",
+        default=None,
+        help="with --merge: judge the stored controllers again with the current checker and "
+        "solve again the problems with these outcomes (e.g. crash,wrong; '' for none)",
+    )
     ap.add_argument("--solvers", default=",".join(ALL_SOLVERS), help="comma-separated solvers")
     ap.add_argument("--timeout", type=float, default=60.0, help="per-call deadline in s")
     ap.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
@@ -795,6 +850,9 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.merge:
         run = merge_runs(a.merge)
+        if a.recheck is not None:
+            rerun = tuple(x for x in a.recheck.split(",") if x)
+            run = recheck(run, rerun, a.timeout)
         print(format_table(run))
         if a.json:
             _write_json(a.json, run)
