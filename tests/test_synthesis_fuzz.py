@@ -1,10 +1,11 @@
 """Fuzz of the H-infinity solvers (benchmarks/fuzz.py) on a seeded subset, and its checker.
 
-The checker (benchmarks/fuzzcheck.py) shares no code with flexjoint; its own
-tests here use closed-form references.  The subset is the first
-:data:`N_SUBSET` problems of seed 0 (a prefix of ``python benchmarks/fuzz.py
---n 1000``), the central solver on all of them and the LMI solver on the first
-:data:`N_LMI`; every call runs in a worker process under :data:`TIMEOUT`.
+The generator is benchmarks/fuzzgen.py; the checker (benchmarks/fuzzcheck.py)
+shares no code with flexjoint, and its own tests here use closed-form
+references.  The subset is the first :data:`N_SUBSET` problems of seed 0 (a
+prefix of ``python benchmarks/fuzz.py --n 1000``), the central solver on all of
+them and the LMI solver on the first :data:`N_LMI`; every call runs in a worker
+process under :data:`TIMEOUT`.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from numpy.testing import assert_allclose
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import fuzz  # noqa: E402
 import fuzzcheck as fc  # noqa: E402
+import fuzzgen  # noqa: E402
 
 N_SUBSET = 100
 N_LMI = 30
@@ -119,13 +121,15 @@ def test_verify_and_checker_agree_on_the_narrow_peak_of_problem_143():
 
     from flexjoint.synthesis import mixsyn_plant, verify
 
-    pb = fuzz.make_problem(0, 143)
+    pb = fuzzgen.make_problem(0, 143)
     assert pb.kind == "undamped" and pb.w2 is None and pb.w3 is None
     K = tuple(np.array(M) for M in K143)
-    c = fc.check_controller(fuzz.check_zpk(pb.G), fuzz.check_zpk(pb.w1), None, None, K, 0.5829)
+    c = fc.check_controller(
+        fuzzgen.check_zpk(pb.G), fuzzgen.check_zpk(pb.w1), None, None, K, 0.5829
+    )
     assert c.verdict == "wrong" and c.stable
     assert c.norm > 0.8 and abs(c.peak_frequency - 263.498186) < 1e-5
-    v = verify(mixsyn_plant(fuzz.build(pb.G), fuzz.build(pb.w1)), control.ss(*K), 0.5829)
+    v = verify(mixsyn_plant(fuzzgen.build(pb.G), fuzzgen.build(pb.w1)), control.ss(*K), 0.5829)
     assert v.stable and not v.passed
     # two independent measurements (product-form response here, flexjoint's
     # state-space grid there) of a peak 1e-8 wide
@@ -136,18 +140,18 @@ def test_verify_and_checker_agree_on_the_narrow_peak_of_problem_143():
 
 
 def test_generator_is_seeded_and_prefix_stable():
-    a = fuzz.generate(30, seed=3)
-    b = fuzz.generate(60, seed=3)[:30]
+    a = fuzzgen.generate(30, seed=3)
+    b = fuzzgen.generate(60, seed=3)[:30]
     assert [asdict(p) for p in a] == [asdict(p) for p in b]
-    assert asdict(fuzz.make_problem(4, 7)) != asdict(fuzz.make_problem(3, 7))
+    assert asdict(fuzzgen.make_problem(4, 7)) != asdict(fuzzgen.make_problem(3, 7))
 
 
 def test_generator_covers_every_class_and_about_15_percent_invalid():
-    pbs = fuzz.generate(1000, seed=SEED)
+    pbs = fuzzgen.generate(1000, seed=SEED)
     kinds = Counter(p.kind for p in pbs)
     invalid = Counter(p.invalid for p in pbs if p.invalid)
-    assert set(kinds) == set(fuzz.PLANT_KINDS)
-    assert set(invalid) == set(fuzz.INVALID_KINDS)
+    assert set(kinds) == set(fuzzgen.PLANT_KINDS)
+    assert set(invalid) == set(fuzzgen.INVALID_KINDS)
     # binomial(1000, 0.15): mean 150, sigma 11.3
     assert 110 <= sum(invalid.values()) <= 190
     # every valid weight is stable and proper, every plant proper (the checker's premise)
@@ -155,11 +159,11 @@ def test_generator_covers_every_class_and_about_15_percent_invalid():
         if p.invalid:
             continue
         for spec in (p.G, p.w1, p.w2, p.w3):
-            f = fuzz.check_zpk(spec)
+            f = fuzzgen.check_zpk(spec)
             if f is not None:
                 assert len(f.z) <= len(f.p)
         for spec in (p.w1, p.w2, p.w3):
-            f = fuzz.check_zpk(spec)
+            f = fuzzgen.check_zpk(spec)
             if f is not None:
                 assert all(complex(x).real < 0 for x in f.p)
 
