@@ -54,6 +54,10 @@ MP_DPS = 60
 #: An eigenvalue is "near the axis" when |Re λ| is below this many times its
 #: first-order perturbation bound (condition number x eps x ‖A‖).
 DOUBT_FACTOR = 1e3
+#: Leading peak candidates searched again in mpmath when in doubt, and the
+#: points of the coarse mpmath scan that adds its own local maxima.
+MP_CANDIDATES = 12
+MP_SCAN = 400
 #: The peak of a lightly damped closed-loop pole is searched this many
 #: half-widths (|Re λ|) on each side of Im λ.
 PEAK_HALF_WIDTHS = 50.0
@@ -215,7 +219,9 @@ class Check:
     peak_frequency : float
         Where it is reached (rad/s; ``inf`` for the feed-through).
     norm_method : str
-        ``"grid"`` or ``"grid+mpmath"``.
+        ``"grid"`` (double precision) or ``"mpmath-60"`` (the leading peaks
+        searched again with 60-digit evaluations: near-axis loops, peaks at or
+        above the threshold).
     hamiltonian_crossings : int
         Imaginary-axis eigenvalues of the bounded-real Hamiltonian at
         ``(1 + rtol)·γ_reported`` (0 means the norm is below it).
@@ -445,6 +451,24 @@ def _refine(sig: _Sigma, lo: float, hi: float) -> tuple[float, float]:
     return best, wbest
 
 
+def _mp_refine(sig: _Sigma, lo: float, hi: float) -> tuple[float, float]:
+    """Largest value of ``sig`` on ``[lo, hi]`` with every evaluation in mpmath:
+    33 log-spaced samples, then four rounds of 17 between the best one's
+    neighbours."""
+    ws = np.geomspace(lo, hi, 33) if hi > lo else np.array([lo])
+    best, wbest = -1.0, lo
+    for _ in range(5):
+        vs = [sig.mp(float(w)) for w in ws]
+        k = int(np.argmax(vs))
+        if vs[k] > best:
+            best, wbest = float(vs[k]), float(ws[k])
+        a, b = ws[max(k - 1, 0)], ws[min(k + 1, ws.size - 1)]
+        if not b > a:
+            break
+        ws = np.geomspace(a, b, 17)
+    return best, wbest
+
+
 def _hamiltonian_crossings(cl: tuple, gamma: float) -> np.ndarray:
     """Frequencies where the bounded-real Hamiltonian at ``gamma`` has
     imaginary-axis eigenvalues (``‖D‖ < gamma`` assumed)."""
@@ -567,14 +591,40 @@ def check_controller(
             cand.append((a, b))
         if crossings.size > pos.size:
             cand.append((lo * 1e-3, lo))
+    found = []
     for a, b in cand:
         v, wv = _refine(sig, a, b)
+        found.append((v, wv, a, b))
         if v > best:
             best, wbest = v, wv
     nmeth = "grid"
-    if np.isfinite(wbest) and wbest > 0 and abs(best / thr - 1.0) < 1e-6:
-        best = sig.mp(wbest)
-        nmeth = "grid+mpmath"
+    # a loop with a pole near the axis (its stability needed mpmath) or a peak
+    # above or within 1e-6 of the threshold: the double evaluation of G K near
+    # -1 can be off (cancellation), so the leading peaks are searched again with
+    # every evaluation in mpmath and that value is the verdict
+    if smeth != "double" or best > thr * (1.0 - 1e-6):
+        dbl = best
+        best, wbest = d_inf, np.inf
+        found.append((0.0, lo * 1e-3, lo * 1e-6, lo))  # towards w = 0 (G may have s = 0 poles)
+        found.sort(key=lambda f: -f[0])
+        found = found[:MP_CANDIDATES]
+        # and the local maxima of a coarse scan in mpmath (the double values that
+        # ranked the candidates may be the wrong ones)
+        ws = np.geomspace(lo, hi, MP_SCAN)
+        vs = np.array([sig.mp(float(w)) for w in ws])
+        inner = np.nonzero((vs[1:-1] >= vs[:-2]) & (vs[1:-1] >= vs[2:]))[0] + 1
+        for i in inner[np.argsort(vs[inner])[::-1][:5]]:
+            found.append((float(vs[i]), float(ws[i]), float(ws[i - 1]), float(ws[i + 1])))
+        for i in (0, MP_SCAN - 1):
+            if vs[i] > best:
+                best, wbest = float(vs[i]), float(ws[i])
+        for _v, wv, a, b in found:
+            vm, wm = _mp_refine(sig, min(a, wv), max(b, wv))
+            if vm > best:
+                best, wbest = vm, wm
+        nmeth = f"mpmath-{MP_DPS}"
+        if abs(dbl / best - 1.0) > 1e-6:
+            notes.append(f"double-precision peak {dbl:.6g}, mpmath {best:.6g}")
     if crossings.size and best <= thr:
         notes.append(
             f"Hamiltonian at {thr:.6g} has {crossings.size} axis eigenvalue(s) not confirmed "
