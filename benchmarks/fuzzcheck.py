@@ -56,8 +56,8 @@ MP_DPS = 60
 DOUBT_FACTOR = 1e3
 #: Leading peak candidates searched again in mpmath when in doubt, and the
 #: points of the coarse mpmath scan that adds its own local maxima.
-MP_CANDIDATES = 12
-MP_SCAN = 400
+MP_CANDIDATES = 6
+MP_SCAN = 120
 #: The peak of a lightly damped closed-loop pole is searched this many
 #: half-widths (|Re λ|) on each side of Im λ.
 PEAK_HALF_WIDTHS = 50.0
@@ -381,20 +381,35 @@ def _freq_resp(hs: tuple, w: np.ndarray) -> np.ndarray:
 
 
 def _mp_kresp(K: tuple, s: mpmath.mpc) -> mpmath.mpc:
+    """``C (sI − A)⁻¹ B + D`` in mpmath (Gaussian elimination with partial
+    pivoting on plain lists: the matrix class is slow for many points)."""
     A, B, C, D = K
     n = A.shape[0]
     val = mpmath.mpc(float(D[0, 0]))
     if n == 0:
         return val
-    M = mpmath.matrix(n, n)
-    b = mpmath.matrix(n, 1)
+    mpf = mpmath.mpf
+    M = [[(s if i == j else 0) - mpf(float(A[i, j])) for j in range(n)] for i in range(n)]
+    x = [mpmath.mpc(mpf(float(B[i, 0]))) for i in range(n)]
+    for c in range(n):
+        p = max(range(c, n), key=lambda r: abs(M[r][c]))
+        if M[p][c] == 0:
+            raise ZeroDivisionError("sI - A_K is singular")
+        M[c], M[p] = M[p], M[c]
+        x[c], x[p] = x[p], x[c]
+        for r in range(c + 1, n):
+            f = M[r][c] / M[c][c]
+            if f:
+                for j in range(c, n):
+                    M[r][j] -= f * M[c][j]
+                x[r] -= f * x[c]
+    for c in range(n - 1, -1, -1):
+        acc = x[c]
+        for j in range(c + 1, n):
+            acc -= M[c][j] * x[j]
+        x[c] = acc / M[c][c]
     for i in range(n):
-        b[i] = mpmath.mpf(float(B[i, 0]))
-        for j in range(n):
-            M[i, j] = (s if i == j else 0) - mpmath.mpf(float(A[i, j]))
-    x = mpmath.lu_solve(M, b)
-    for i in range(n):
-        val += mpmath.mpf(float(C[0, i])) * x[i]
+        val += mpf(float(C[0, i])) * x[i]
     return val
 
 
@@ -453,11 +468,11 @@ def _refine(sig: _Sigma, lo: float, hi: float) -> tuple[float, float]:
 
 def _mp_refine(sig: _Sigma, lo: float, hi: float) -> tuple[float, float]:
     """Largest value of ``sig`` on ``[lo, hi]`` with every evaluation in mpmath:
-    33 log-spaced samples, then four rounds of 17 between the best one's
-    neighbours."""
-    ws = np.geomspace(lo, hi, 33) if hi > lo else np.array([lo])
+    17 log-spaced samples, then six rounds of 9 between the best one's
+    neighbours (the bracket shrinks 2e6-fold)."""
+    ws = np.geomspace(lo, hi, 17) if hi > lo else np.array([lo])
     best, wbest = -1.0, lo
-    for _ in range(5):
+    for _ in range(7):
         vs = [sig.mp(float(w)) for w in ws]
         k = int(np.argmax(vs))
         if vs[k] > best:
@@ -465,7 +480,7 @@ def _mp_refine(sig: _Sigma, lo: float, hi: float) -> tuple[float, float]:
         a, b = ws[max(k - 1, 0)], ws[min(k + 1, ws.size - 1)]
         if not b > a:
             break
-        ws = np.geomspace(a, b, 17)
+        ws = np.geomspace(a, b, 9)
     return best, wbest
 
 
