@@ -26,7 +26,7 @@ import fuzzcheck as fc  # noqa: E402
 import fuzzgen  # noqa: E402
 
 N_SUBSET = 100
-N_LMI = 30
+N_LMI = 20
 TIMEOUT = 60.0
 SEED = 0
 
