@@ -653,8 +653,20 @@ def merge_runs(paths: list[str]) -> FuzzRun:
         skipped.update(d["skipped"])
         elapsed += float(d["elapsed"])
         for r in d["records"]:
+            r["problem"] = _unjson(r["problem"])
             recs[(r["problem"]["seed"], r["problem"]["index"])] = r
     return FuzzRun([recs[k] for k in sorted(recs)], solvers or (), skipped, elapsed)
+
+
+def _unjson(x: Any) -> Any:
+    """Undo :func:`_jsonable` on a problem spec ("nan", "inf" back to floats)."""
+    if isinstance(x, str) and x in ("nan", "inf", "-inf"):
+        return float(x)
+    if isinstance(x, dict):
+        return {k: _unjson(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_unjson(v) for v in x]
+    return x
 
 
 def _done(run: FuzzRun) -> FuzzRun:
