@@ -7,7 +7,7 @@ import math
 import control
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_equal
 
 from flexjoint.analysis.loops import LoopBlocks, velocity_loop
 from flexjoint.errors import InputError
@@ -61,3 +61,18 @@ def test_a_limit_never_reached_gives_the_linear_run():
 def test_bad_limit_is_an_input_error():
     with pytest.raises(InputError, match="torque_limit: must be > 0"):
         velocity_run(P, B, K, torque_limit=0.0)
+
+
+def test_step_pair_is_the_two_single_runs_bit_for_bit():
+    # reference: two velocity_run calls (the pair shares the loop and the linear pass)
+    from flexjoint.studio.timeresp import velocity_step_runs
+
+    for limit in (1.0, 1e6):  # saturating, and a limit never reached
+        lin, sat = velocity_step_runs(P, B, K, amplitude=50.0, torque_limit=limit, duration=1.0)
+        lin1 = velocity_run(P, B, K, amplitude=50.0, duration=1.0)
+        sat1 = velocity_run(P, B, K, amplitude=50.0, torque_limit=limit, duration=1.0)
+        for a, b in ((lin, lin1), (sat, sat1)):
+            assert_allclose(a.speed, b.speed, rtol=0, atol=0)
+            assert_allclose(a.torque, b.torque, rtol=0, atol=0)
+            assert_equal(vars(a.metrics), vars(b.metrics))  # NaN fields compare equal here
+            assert a.time_in_saturation == b.time_in_saturation

@@ -35,7 +35,7 @@ from ..lti import frequency_response, minreal_ss
 from ..shaping.specs import Specs, constraints, loci_peaks
 from .envelope import Envelope, robustness_envelope
 from .state import StudioState, design_config
-from .timeresp import VelocityRun, velocity_run
+from .timeresp import VelocityRun, velocity_run, velocity_step_runs
 
 __all__ = [
     "Cancelled",
@@ -343,8 +343,8 @@ def compute_velocity(
     amp = float(state.get("view.velocity_step"))
     lim = float(state.get("simulation.torque_limit", 25.0))
     common = {"duration": VELOCITY_DURATION}
-    lin = velocity_run(p, b, K, amplitude=amp, **common)
-    sat = velocity_run(p, b, K, amplitude=amp, torque_limit=lim, **common)
+    # one loop and one linear pass for both steps (the same runs as two velocity_run calls)
+    lin, sat = velocity_step_runs(p, b, K, amplitude=amp, torque_limit=lim, **common)
     load = velocity_run(
         p,
         b,

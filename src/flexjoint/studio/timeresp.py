@@ -38,7 +38,7 @@ from ..simulate.switched import (
     trajectory_step_metrics,
 )
 
-__all__ = ["VelocityRun", "velocity_run"]
+__all__ = ["VelocityRun", "velocity_run", "velocity_step_runs"]
 
 #: Output grid step as a fraction of the fastest mode's time constant.
 STEP_FRACTION = 0.2
@@ -112,6 +112,68 @@ def velocity_run(
     >>> round(lin.metrics.final_value, 9), sat.time_in_saturation > 0, float(abs(sat.torque).max())
     (1.0, True, 0.5)
     """
+    lin, sat = _runs(params, blocks, Gc_v, amplitude, load, torque_limit, duration)
+    return lin if sat is None else sat
+
+
+def velocity_step_runs(
+    params: MotorLinkParams,
+    blocks: LoopBlocks,
+    Gc_v: control.StateSpace,
+    *,
+    amplitude: float = 1.0,
+    torque_limit: float = math.inf,
+    duration: float = 2.0,
+) -> tuple[VelocityRun, VelocityRun]:
+    """The linear and the torque-limited speed step together: the same as
+    ``velocity_run(..., torque_limit=inf)`` and ``velocity_run(..., torque_limit=...)``
+    (bit for bit), with the loop built and its linear trajectory computed once.
+
+    Parameters
+    ----------
+    params : MotorLinkParams
+        The joint (4.1)-(4.2).
+    blocks : LoopBlocks
+        ``Kt``, ``Gs``, ``Gf``, ``Gr``.
+    Gc_v : control.StateSpace
+        The velocity controller (Kc included).
+    amplitude : float
+        Motor-speed reference step (rad/s).
+    torque_limit : float
+        ``|um| <= torque_limit`` (N m) of the second run.
+    duration : float
+        Simulated time (s).
+
+    Returns
+    -------
+    (VelocityRun, VelocityRun)
+        The linear run and the run under the limit.
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.lti import zpk
+    >>> p, b = load_parameter_set("comau_axis1"), LoopBlocks(Kt=1.0)
+    >>> K = control.ss(zpk(2.0, [-1.0], [0.0]))
+    >>> lin, sat = velocity_step_runs(p, b, K, amplitude=1.0, duration=3.0, torque_limit=0.5)
+    >>> bool(np.array_equal(lin.speed, velocity_run(p, b, K, amplitude=1.0, duration=3.0).speed))
+    True
+    """
+    lin, sat = _runs(params, blocks, Gc_v, amplitude, 0.0, torque_limit, duration)
+    return lin, lin if sat is None else sat
+
+
+def _runs(
+    params: MotorLinkParams,
+    blocks: LoopBlocks,
+    Gc_v: control.StateSpace,
+    amplitude: float,
+    load: float,
+    torque_limit: float,
+    duration: float,
+) -> tuple[VelocityRun, VelocityRun | None]:
+    """The linear run, and the run under ``torque_limit`` (``None`` for an infinite
+    limit; the linear trajectory itself when the torque peak stays clearly inside it)."""
     duration = check_positive("duration", duration)
     if not (torque_limit > 0):
         raise InputError("torque_limit", f"must be > 0 (N m) or inf, got {torque_limit!r}")
@@ -160,33 +222,45 @@ def velocity_run(
     for k in range(1, grid.size):
         Z[k] = Phi @ Z[k - 1]
     traj = Trajectory(grid, Z, np.zeros(grid.size, dtype=int), Mb[:1], C * s[None, :])
-    run = SaturatedRun(traj, [], 0.0)
-    peak = float(np.max(np.abs(traj.outputs()[:, 1])))
-    if math.isfinite(torque_limit) and peak > LINEAR_FRACTION * torque_limit:
-        run = integrate_saturated(
-            SaturatedSystem(Mb, g * s, float(torque_limit)), z0 / s, grid, C * s[None, :]
-        )
-    Y = run.trajectory.outputs()
-    metrics = None
+    final = None
     if amplitude != 0.0 and load == 0.0:
         # final value of the linear loop (the saturation is inactive at rest)
         x_ss = -la.solve(M0[:n, :n], M0[:n, n:] @ np.array([amplitude, 0.0, 0.0]))
         final = float(cqd @ x_ss[:n_p])
-        try:
-            metrics = trajectory_step_metrics(run.trajectory, 0, final, duration)
-        except FlexjointError:
-            metrics = None
-    return VelocityRun(
-        t=run.trajectory.t,
-        speed=Y[:, 0],
-        torque_command=Y[:, 1],
-        torque=np.clip(Y[:, 1], -torque_limit, torque_limit),
-        amplitude=float(amplitude),
-        load=float(load),
-        torque_limit=float(torque_limit),
-        time_in_saturation=float(run.time_saturated),
-        metrics=metrics,
-    )
+
+    def result(run: SaturatedRun, limit: float) -> VelocityRun:
+        Y = run.trajectory.outputs()
+        metrics = None
+        if final is not None:
+            try:
+                metrics = trajectory_step_metrics(run.trajectory, 0, final, duration)
+            except FlexjointError:
+                metrics = None
+        return VelocityRun(
+            t=run.trajectory.t,
+            speed=Y[:, 0],
+            torque_command=Y[:, 1],
+            torque=np.clip(Y[:, 1], -limit, limit),
+            amplitude=float(amplitude),
+            load=float(load),
+            torque_limit=float(limit),
+            time_in_saturation=float(run.time_saturated),
+            metrics=metrics,
+        )
+
+    linear = SaturatedRun(traj, [], 0.0)
+    peak = float(np.max(np.abs(traj.outputs()[:, 1])))
+    limited = None
+    if math.isfinite(torque_limit):
+        run = linear
+        if peak > LINEAR_FRACTION * torque_limit:
+            run = integrate_saturated(
+                SaturatedSystem(Mb, g * s, float(torque_limit)), z0 / s, grid, C * s[None, :]
+            )
+        limited = result(run, torque_limit)
+    return result(linear, math.inf), limited
+
+
 
 
 def _speed_plant(p: MotorLinkParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
