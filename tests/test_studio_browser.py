@@ -97,6 +97,7 @@ def server(tmp_path_factory):
                 proc.kill()
                 pytest.fail(f"the studio server did not start:\n{log.read_text()[-3000:]}")
             time.sleep(0.5)
+    _SERVER_PID[url] = proc.pid
     yield url
     proc.terminate()
     try:
@@ -118,6 +119,19 @@ def browser():
         )
         yield ctx
         ctx.close()
+
+
+def _server_cpu(url: str) -> float | None:
+    """CPU seconds (user + system) of the studio server so far (Linux ``/proc``)."""
+    pid = _SERVER_PID.get(url)
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError, TypeError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+_SERVER_PID: dict[str, int] = {}
 
 
 def _status(page) -> dict:
@@ -271,39 +285,50 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     assert_allclose(_source(page, "S", "y"), S, rtol=SAME_RTOL)
     assert_allclose(_source(page, "handles_S", "x"), [dragged], rtol=1e-12)
 
-    # update time over ten changes of omega1 (each run to completion before the next)
-    velocity_ms, done_ms, envelope_ms, server_ms = [], [], [], []
+    # update time over ten changes of omega1 (each run to completion before the next):
+    # the velocity loop shown (stage "velocity"), the robustness envelope shown (stage
+    # "position": position loop + envelope, before the nested runs), everything ("done")
+    velocity_ms, envelope_shown_ms, done_ms, envelope_ms, server_ms = [], [], [], [], []
+    cpu0 = _server_cpu(server)
     gen = 3
     for w1 in np.geomspace(2e-4, 2e-3, 10):
         gen += 1
         t0 = time.perf_counter()
         _type(page, "fj-velocity-omega1", float(w1))
-        st = _wait(page, gen, ("velocity", "done"))
+        st = _wait(page, gen, ("velocity", "position", "done"))
         velocity_ms.append(1e3 * (time.perf_counter() - t0))
         server_ms.append(st.get("velocity_ms", st["server_total_ms"]))
+        st = _wait(page, gen, ("position", "done"))
+        envelope_shown_ms.append(1e3 * (time.perf_counter() - t0))
         st = _wait(page, gen, ("done",))
         done_ms.append(1e3 * (time.perf_counter() - t0))
         envelope_ms.append(st["envelope_ms"])
         assert st["envelope_samples"] >= 200
+    cpu1 = _server_cpu(server)
+    cpu = None if cpu0 is None or cpu1 is None else (cpu1 - cpu0) / 10
     # a baseline in this process, now: the velocity design alone (the machine's load varies)
-    base = []
+    base, base_cpu = [], []
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         _python_api(state)
         base.append(1e3 * (time.perf_counter() - t0))
+        base_cpu.append(1e3 * (time.process_time() - c0))
     print(
         f"\nbaseline: design_velocity + |S| in the test process median "
-        f"{statistics.median(base):.0f} ms (load average {os.getloadavg()[0]:.1f}); update / "
-        f"baseline = {statistics.median(velocity_ms) / statistics.median(base):.2f}"
+        f"{statistics.median(base):.0f} ms wall, {statistics.median(base_cpu):.0f} ms CPU "
+        f"(load average {os.getloadavg()[0]:.1f}); velocity update / baseline = "
+        f"{statistics.median(velocity_ms) / statistics.median(base):.2f}"
     )
     print(
         f"studio update (browser, measured under load): velocity loop synthesis + verification"
         f" + plots median {statistics.median(velocity_ms):.0f} ms "
         f"(min {min(velocity_ms):.0f}, max {max(velocity_ms):.0f}; on the server, input to "
-        f"result: median {statistics.median(server_ms):.0f} ms); "
-        f"everything incl. position loop, nested runs and envelope median "
-        f"{statistics.median(done_ms):.0f} ms; envelope ({st['envelope_samples']} samples, "
-        f"batch engine) median {statistics.median(envelope_ms):.0f} ms"
+        f"result: median {statistics.median(server_ms):.0f} ms); robustness envelope shown "
+        f"median {statistics.median(envelope_shown_ms):.0f} ms after the change (its "
+        f"computation, {st['envelope_samples']} samples, batch engine: median "
+        f"{statistics.median(envelope_ms):.0f} ms); everything incl. the nested runs median "
+        f"{statistics.median(done_ms):.0f} ms; server CPU per change (all stages) "
+        + ("n/a" if cpu is None else f"{1e3 * cpu:.0f} ms")
     )
 
     # a burst of inputs faster than the computation: the stale ones are dropped

@@ -4,11 +4,14 @@
 Every edit (a control, a dragged corner on the Bode plot, an uploaded config)
 makes a new state, writes it to the page's URL (``?s=...``) and submits the
 computation to a single-worker executor with a generation number; the worker
-runs :func:`~flexjoint.studio.compute.compute_velocity` then
-:func:`~flexjoint.studio.compute.compute_nested`, polling the generation so a
+runs :func:`~flexjoint.studio.compute.compute_velocity`, then
+:func:`~flexjoint.studio.compute.compute_position` (the position loop and the
+robustness envelope), then :func:`~flexjoint.studio.compute.compute_nested`
+(the nested runs), polling the generation so a
 newer input cancels a stale run, and hands each stage's result back to the
 Bokeh document on its own thread (``add_next_tick_callback``). The UI thread
-only copies arrays into the figures' data sources.
+only copies arrays into the figures' data sources, and sends only the columns
+that changed (the frequency grid, the loci, an unchanged corner stay on the page).
 
 The page carries a status element (``#fj-status``) with the generation, the
 stage, the timings and the key numbers as data attributes, for scripts and the
@@ -67,6 +70,41 @@ def _src(src_name: str, /, **cols: Any) -> ColumnDataSource:
     return ColumnDataSource({k: list(v) for k, v in cols.items()}, name=src_name)
 
 
+def _same(a: Any, b: Any) -> bool:
+    """Equal column values (NaN equal to NaN), for lists of arrays too."""
+    if isinstance(a, list) or isinstance(b, list):
+        return (
+            isinstance(a, list)
+            and isinstance(b, list)
+            and len(a) == len(b)
+            and all(_same(x, y) for x, y in zip(a, b, strict=True))
+        )
+    try:
+        x, y = np.asarray(a), np.asarray(b)
+        if x.dtype.kind in "fc" and y.dtype.kind in "fc":
+            return x.shape == y.shape and bool(np.array_equal(x, y, equal_nan=True))
+        return x.shape == y.shape and bool(np.all(x == y))
+    except (TypeError, ValueError):  # pragma: no cover - ragged values
+        return False
+
+
+def _put(src: ColumnDataSource, cols: dict[str, Any]) -> None:
+    """Send only the columns that changed: one partial update when the column
+    lengths stay those of the source, the whole data otherwise."""
+    old = src.data
+    if set(cols) != set(old):
+        src.data = cols
+        return
+    changed = {k: v for k, v in cols.items() if not _same(old[k], v)}
+    if not changed:
+        return
+    lengths = {len(v) for v in cols.values()} | {len(old[k]) for k in old}
+    if len(lengths) == 1:
+        src.data.update(changed)  # a ColumnDataChanged event with these columns only
+    else:
+        src.data = cols
+
+
 class StudioApp:
     """One studio session: its state, widgets, figures and worker.
 
@@ -93,9 +131,11 @@ class StudioApp:
         self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fj-studio")
         self.files = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fj-files")
         self.velocity: compute.VelocityResult | None = None
+        self.position: compute.PositionResult | None = None
         self.nested: compute.NestedResult | None = None
         self._syncing = False
         self._vms = math.nan
+        self._pms = math.nan
         self._validated: tuple[StudioState, Any] | None = None
         self._lock = threading.Lock()
         self.sources: dict[str, ColumnDataSource] = {}
@@ -475,7 +515,10 @@ class StudioApp:
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
             shown.wait(timeout=5.0)
             time.sleep(STAGE_PAUSE)
-            nr = compute.compute_nested(state, cancelled, velocity=vr.view.design, cfg=cfg)
+            # the position loop and the envelope next (shown before the nested runs)
+            pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
+            self._later(self._got_position, g, pr, t0)
+            nr = compute.compute_nested(state, cancelled, cfg=cfg, position=pr)
             self._later(self._got_nested, g, nr, t0)
         except compute.Cancelled:
             return
@@ -499,6 +542,7 @@ class StudioApp:
                 return
             with hold(self.doc):  # one message for every change of the stage
                 self.velocity = vr
+                self.position = None
                 self.nested = None
                 self._draw()
                 self._vms = 1e3 * (time.perf_counter() - t0)
@@ -506,6 +550,15 @@ class StudioApp:
         finally:
             if shown is not None:
                 shown.set()
+
+    def _got_position(self, g: int, pr: compute.PositionResult, t0: float) -> None:
+        if self._stale(g):
+            return
+        with hold(self.doc):
+            self.position = pr
+            self._draw()
+            self._pms = 1e3 * (time.perf_counter() - t0)
+            self._status(g, "position", velocity_ms=self._vms, position_ms=self._pms)
 
     def _got_nested(self, g: int, nr: compute.NestedResult, t0: float) -> None:
         if self._stale(g):
@@ -515,12 +568,17 @@ class StudioApp:
             self._draw()
             self.progress.active = False
             self._status(
-                g, "done", velocity_ms=self._vms, total_ms=1e3 * (time.perf_counter() - t0)
+                g,
+                "done",
+                velocity_ms=self._vms,
+                position_ms=self._pms,
+                total_ms=1e3 * (time.perf_counter() - t0),
             )
 
     def _design(self) -> Any:
-        if self.nested is not None and self.nested.state == self.state:
-            return self.nested.design
+        for r in (self.nested, self.position):  # the position stage holds the design too
+            if r is not None and r.state == self.state:
+                return r.design
         return compute.compute_nested(self.state.set("view.samples", 8)).design
 
     def _make_report(self, _ev: Any) -> None:
@@ -556,11 +614,12 @@ class StudioApp:
             )
             info["S_peak"] = float(np.max(v.S))
             info.update({f"server_{k}_ms": 1e3 * x for k, x in self.velocity.seconds.items()})
-        if self.nested is not None and stage == "done":
-            info["position_kc"] = self.nested.design.position.kc
-            info["envelope_ms"] = 1e3 * self.nested.seconds["envelope"]
-            info["envelope_samples"] = self.nested.envelope.n
-            info["nested_passed"] = bool(all(c.passed for c in self.nested.checks if c.required))
+        pos = self.nested if stage == "done" else self.position
+        if pos is not None and stage in ("position", "done"):
+            info["position_kc"] = pos.design.position.kc
+            info["envelope_ms"] = 1e3 * pos.seconds["envelope"]
+            info["envelope_samples"] = pos.envelope.n
+            info["nested_passed"] = bool(all(c.passed for c in pos.checks if c.required))
         info.update(ms)
         attrs = " ".join(
             f'data-{k.replace("_", "-")}="{html.escape(str(v))}"' for k, v in info.items()
@@ -574,11 +633,10 @@ class StudioApp:
         if self.velocity is None:
             return
         focus = self.state.get("view.focus", "velocity")
-        view = (
-            self.velocity.view if focus == "velocity" or self.nested is None else self.nested.view
-        )
-        if focus == "position" and self.nested is None:
-            view = None
+        pos = self.nested if self.nested is not None else self.position
+        view = self.velocity.view if focus == "velocity" else None
+        if focus == "position" and pos is not None:
+            view = pos.view
         S = self.sources
         self._syncing = True
         try:
@@ -586,27 +644,28 @@ class StudioApp:
                 self._draw_loop(view)
             if focus == "velocity":
                 vr = self.velocity
-                S["step_lin"].data = _thin(vr.step_linear.t, vr.step_linear.speed)
-                S["step_sat"].data = _thin(vr.step_saturated.t, vr.step_saturated.speed)
-                S["load"].data = _thin(vr.load.t, vr.load.speed)
+                _put(S["step_lin"], _thin(vr.step_linear.t, vr.step_linear.speed))
+                _put(S["step_sat"], _thin(vr.step_saturated.t, vr.step_saturated.speed))
+                _put(S["load"], _thin(vr.load.t, vr.load.speed))
             elif self.nested is not None:
                 nr = self.nested
-                S["step_lin"].data = _thin(nr.step_linear.t, nr.step_linear.qm)
-                S["step_sat"].data = _thin(nr.step_saturated.t, nr.step_saturated.qm)
+                _put(S["step_lin"], _thin(nr.step_linear.t, nr.step_linear.qm))
+                _put(S["step_sat"], _thin(nr.step_saturated.t, nr.step_saturated.qm))
                 # the link-angle deviation after the load step (the step before it settled)
                 after = nr.load.t >= nr.load.settings.load_time
                 t, q = nr.load.t[after], nr.load.q[after]
-                S["load"].data = _thin(t, q - q[0])
-            if self.nested is not None:
-                env = self.nested.envelope
-                S["envelope"].data = {  # contiguous copies: the sample columns are strided views
+                _put(S["load"], _thin(t, q - q[0]))
+            if pos is not None:
+                env = pos.envelope
+                cols = {  # contiguous copies: the sample columns are strided views
                     "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
                     "overshoot": _finite(100 * env.overshoot),
                     "rise_time": _finite(env.rise_time),
                     "color": ["#2ca02c" if ok else "#d62728" for ok in env.passed],
                 }
+                _put(S["envelope"], cols)
             else:
-                S["envelope"].data = {"Jl": [], "overshoot": [], "rise_time": [], "color": []}
+                _put(S["envelope"], {"Jl": [], "overshoot": [], "rise_time": [], "color": []})
         finally:
             self._syncing = False
         self._draw_tables()
@@ -614,31 +673,45 @@ class StudioApp:
     def _draw_loop(self, v: compute.LoopView) -> None:
         S = self.sources
         w = v.omega
-        S["S"].data = {"x": w, "y": _finite(v.S, True)}
-        S["T"].data = {"x": w, "y": _finite(v.T, True)}
-        S["bounds_S"].data = {
-            "x": w,
-            "a": _finite(v.bounds["1/|W1|"], True),
-            "b": _finite(v.bounds["gamma/|W1mod|"], True),
-        }
-        S["bounds_T"].data = {
-            "x": w,
-            "a": _finite(v.bounds.get("1/|WT|", w * np.nan), True),
-            "b": _finite(v.bounds["gamma/|W2|"], True),
-        }
-        S["nyq"].data = {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)}
-        S["loci"].data = {
-            "xs": [_finite(c[0]) for c in v.loci.values()],
-            "ys": [_finite(c[1]) for c in v.loci.values()],
-            "label": list(v.loci),
-        }
+        # only the columns that changed go to the page (the grid, the loci and
+        # the corner of the other weight mostly stay)
+        _put(S["S"], {"x": w, "y": _finite(v.S, True)})
+        _put(S["T"], {"x": w, "y": _finite(v.T, True)})
+        _put(
+            S["bounds_S"],
+            {
+                "x": w,
+                "a": _finite(v.bounds["1/|W1|"], True),
+                "b": _finite(v.bounds["gamma/|W1mod|"], True),
+            },
+        )
+        _put(
+            S["bounds_T"],
+            {
+                "x": w,
+                "a": _finite(v.bounds.get("1/|WT|", w * np.nan), True),
+                "b": _finite(v.bounds["gamma/|W2|"], True),
+            },
+        )
+        _put(S["nyq"], {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)})
+        _put(
+            S["loci"],
+            {
+                "xs": [_finite(c[0]) for c in v.loci.values()],
+                "ys": [_finite(c[1]) for c in v.loci.values()],
+                "label": list(v.loci),
+            },
+        )
         for key, names in (("handles_S", ("omega1",)), ("handles_T", ("omega3",))):
             hs = {k: h for k, h in v.handles.items() if k in names}
-            S[key].data = {
-                "x": [h[0] for h in hs.values()],
-                "y": [h[1] for h in hs.values()],
-                "param": list(hs),
-            }
+            _put(
+                S[key],
+                {
+                    "x": [h[0] for h in hs.values()],
+                    "y": [h[1] for h in hs.values()],
+                    "param": list(hs),
+                },
+            )
         d = v.derived
         rows = "".join(
             f"<tr><td>{html.escape(k)}</td><td>{_fmt(x)}</td></tr>" for k, x in d.items()
@@ -646,13 +719,20 @@ class StudioApp:
         self.derived[v.name].object = f"<b>derived</b><table class='fj-derived'>{rows}</table>"
 
     def _draw_tables(self) -> None:
-        vr, nr = self.velocity, self.nested
+        vr = self.velocity
+        nr = self.nested if self.nested is not None else self.position
         assert vr is not None
         v = vr.view
         checks = list(v.checks) + (list(nr.checks) if nr is not None else [])
         ok = all(c.passed for c in checks if c.required)
         robust = all(c.passed for c in checks if not c.required)
-        pending = "" if nr is not None else " (position loop, nested runs and envelope: computing)"
+        pending = (
+            ""
+            if self.nested is not None
+            else " (nested runs: computing)"
+            if nr is not None
+            else " (position loop, nested runs and envelope: computing)"
+        )
         mg = v.design.margins
         gm = _fmt(20 * math.log10(mg.gain_margin)) if 0 < mg.gain_margin < math.inf else "inf"
         head = (

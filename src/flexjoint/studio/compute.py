@@ -9,10 +9,11 @@ Two stages, so that the velocity loop is interactive on its own:
   and constant-|T| loci of the overshoot requirement, the speed step linear and
   under the torque limit and the load-disturbance response (:mod:`.timeresp`),
   margins and requirement checks;
-* :func:`compute_nested` — the position loop and the nested loop
-  (:func:`flexjoint.design.job.design_nested`), the nested step linear and under
-  the torque limit and with a load step (:func:`flexjoint.simulate.nested.simulate_nested`),
-  and the robustness envelope (:mod:`.envelope`, batch engine).
+* :func:`compute_position` — the position loop and the nested loop
+  (:func:`flexjoint.design.job.design_nested`) and the robustness envelope
+  (:mod:`.envelope`, batch engine), shown as soon as they are there;
+* :func:`compute_nested` — then the nested step linear and under the torque
+  limit and with a load step (:func:`flexjoint.simulate.nested.simulate_nested`).
 
 ``cancelled`` (a callable returning ``True`` when a newer input arrived) is
 polled between stages; a stale computation then raises :class:`Cancelled`.
@@ -43,8 +44,10 @@ __all__ = [
     "LoopView",
     "NestedResult",
     "OMEGA",
+    "PositionResult",
     "VelocityResult",
     "compute_nested",
+    "compute_position",
     "compute_velocity",
     "loop_view",
     "nested_design",
@@ -129,6 +132,18 @@ class VelocityResult:
     step_linear: VelocityRun
     step_saturated: VelocityRun
     load: VelocityRun
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PositionResult:
+    """Stage 2a: the position loop (nested design) and the robustness envelope."""
+
+    state: StudioState
+    design: Any
+    view: LoopView
+    envelope: Envelope
+    checks: tuple[Check, ...]
     seconds: dict[str, float] = field(default_factory=dict)
 
 
@@ -362,8 +377,9 @@ def compute_velocity(
 def nested_design(cfg: Any, velocity: Any, progress: Callable[[str], None] | None = None) -> Any:
     """The position loop around a designed velocity loop, wired as
     :func:`flexjoint.design.job.design_nested` wires it (position plant ``T_v/s``,
-    candidates judged on the full nested loop on the physics plant), so that
-    stage 2 does not design the velocity loop a second time.
+    candidates judged on the full nested loop on the physics plant, the ``Kc``
+    search on the batch engine), so that stage 2 does not design the velocity
+    loop a second time.
 
     Parameters
     ----------
@@ -389,6 +405,7 @@ def nested_design(cfg: Any, velocity: Any, progress: Callable[[str], None] | Non
     from ..analysis.loops import integrator, nested_loop
     from ..analysis.metrics import step_metrics
     from ..design.job import NestedDesign, design_loop
+    from ..design.kc_batch import GainBatch
 
     say = progress or (lambda _msg: None)
     Gp, b = cfg.velocity_plant(), cfg.blocks
@@ -400,24 +417,33 @@ def nested_design(cfg: Any, velocity: Any, progress: Callable[[str], None] | Non
         nl = nested_loop(Gp, Kv, K.to_ss(), b, Gpl=Gpl, link_scale=scale)
         return nl.position, nl.link if nl.stable else None
 
-    pos = design_loop("position", Gpos, full_loop, cfg.position, cfg, say)
+    link_block = (
+        None if Gpl is None else control.series(control.ss(Gpl), control.ss([], [], [], [[scale]]))
+    )
+
+    def gain_batch(K: Any) -> Any:
+        # the Kc search's grid in one batched call, wired as design_nested wires it
+        return GainBatch(control.series(velocity.loop.T, integrator()), K, link=link_block)
+
+    pos = design_loop("position", Gpos, full_loop, cfg.position, cfg, say, gain_batch)
     say("nested loop: full state-space closed loop and link output")
     nl = nested_loop(Gp, Kv, pos.controller.to_ss(), b, Gpl=Gpl, link_scale=scale)
     link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None
     return NestedDesign(config=cfg, velocity=velocity, position=pos, nested=nl, link_metrics=link_m)
 
 
-def compute_nested(
+def compute_position(
     state: StudioState, cancelled: Cancel | None = None, velocity: Any = None, cfg: Any = None
-) -> NestedResult:
-    """Stage 2: the nested design, its runs and the robustness envelope.
+) -> PositionResult:
+    """Stage 2a: the position loop around the velocity loop and the robustness
+    envelope of the nested design (shown before the nested runs of stage 2b).
 
     Parameters
     ----------
     state : StudioState
     cancelled : callable, optional
         Returns ``True`` when the result is no longer wanted (polled before each
-        design stage and between the runs).
+        design stage).
     velocity : flexjoint.design.job.LoopDesign, optional
         The velocity loop of stage 1 for the same state (designed here if omitted).
     cfg : DesignConfig, optional
@@ -425,7 +451,7 @@ def compute_nested(
 
     Returns
     -------
-    NestedResult
+    PositionResult
 
     Raises
     ------
@@ -435,14 +461,11 @@ def compute_nested(
     Examples
     --------
     >>> from flexjoint.studio.state import default_state
-    >>> r = compute_nested(default_state().set("view.samples", 16))  # doctest: +SKIP
+    >>> r = compute_position(default_state().set("view.samples", 16))  # doctest: +SKIP
     >>> r.design.position.kc, r.envelope.n  # doctest: +SKIP
     (3.3, 16)
     """
-    from ..design.config import parse_simulation
     from ..design.job import design_velocity
-    from ..simulate.loop import controllers_from_design
-    from ..simulate.nested import simulate_nested
 
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -456,21 +479,7 @@ def compute_nested(
     d = nested_design(cfg, velocity, progress)
     secs["design"] = time.perf_counter() - t0
     _poll(cancelled)
-    t1 = time.perf_counter()
     view = loop_view(state, "position", d.position, cfg)
-    c = controllers_from_design(d)
-    sim = dict(state.get("simulation", {}))
-    sat_st = parse_simulation(sim)
-    lin_st = parse_simulation(sim, torque_limit=math.inf)
-    lin = simulate_nested(c, lin_st)
-    _poll(cancelled)
-    sat = simulate_nested(c, sat_st)
-    _poll(cancelled)
-    load_st = parse_simulation(
-        sim, duration=LOAD_DURATION, load_step=float(state.get("view.load_step")), load_time=0.5
-    )
-    load = simulate_nested(c, load_st)
-    secs["runs"] = time.perf_counter() - t1
     _poll(cancelled)
     t1 = time.perf_counter()
     env = robustness_envelope(
@@ -490,18 +499,6 @@ def compute_nested(
     checks.append(
         Check("nested", "internally stable", float(d.nested.stable), None, d.nested.stable)
     )
-    for name, r in sat.check_requirements(cfg.position.requirements).items():
-        checks.append(
-            Check(
-                "torque limit",
-                name,
-                float(r["value"]),
-                float(r["limit"]),
-                bool(r["passed"]),
-                f"nested step under +-{sat_st.torque_limit:g} N m",
-                required=False,
-            )
-        )
     summ = env.summary()
     checks.append(
         Check(
@@ -515,4 +512,87 @@ def compute_nested(
         )
     )
     secs["total"] = time.perf_counter() - t0
-    return NestedResult(state, d, view, lin, sat, load, env, tuple(checks), secs)
+    return PositionResult(state, d, view, env, tuple(checks), secs)
+
+
+def compute_nested(
+    state: StudioState,
+    cancelled: Cancel | None = None,
+    velocity: Any = None,
+    cfg: Any = None,
+    position: PositionResult | None = None,
+) -> NestedResult:
+    """Stage 2: the nested design, its runs and the robustness envelope.
+
+    Parameters
+    ----------
+    state : StudioState
+    cancelled : callable, optional
+        Returns ``True`` when the result is no longer wanted (polled before each
+        design stage and between the runs).
+    velocity : flexjoint.design.job.LoopDesign, optional
+        The velocity loop of stage 1 for the same state (designed here if omitted).
+    cfg : DesignConfig, optional
+        ``design_config(state)`` when already at hand.
+    position : PositionResult, optional
+        Stage 2a (:func:`compute_position`) for the same state (computed here if omitted).
+
+    Returns
+    -------
+    NestedResult
+
+    Raises
+    ------
+    Cancelled
+        When ``cancelled()`` turned true.
+
+    Examples
+    --------
+    >>> from flexjoint.studio.state import default_state
+    >>> r = compute_nested(default_state().set("view.samples", 16))  # doctest: +SKIP
+    >>> r.design.position.kc, r.envelope.n  # doctest: +SKIP
+    (3.3, 16)
+    """
+    from ..design.config import parse_simulation
+    from ..simulate.loop import controllers_from_design
+    from ..simulate.nested import simulate_nested
+
+    t0 = time.perf_counter()
+    cfg = design_config(state) if cfg is None else cfg
+    if position is None:
+        position = compute_position(state, cancelled, velocity, cfg)
+    _poll(cancelled)
+    d = position.design
+    secs = dict(position.seconds)
+    t1 = time.perf_counter()
+    c = controllers_from_design(d)
+    sim = dict(state.get("simulation", {}))
+    sat_st = parse_simulation(sim)
+    lin_st = parse_simulation(sim, torque_limit=math.inf)
+    lin = simulate_nested(c, lin_st)
+    _poll(cancelled)
+    sat = simulate_nested(c, sat_st)
+    _poll(cancelled)
+    load_st = parse_simulation(
+        sim, duration=LOAD_DURATION, load_step=float(state.get("view.load_step")), load_time=0.5
+    )
+    load = simulate_nested(c, load_st)
+    secs["runs"] = time.perf_counter() - t1
+    checks = list(position.checks[:-1])  # the envelope row last, as before
+    for name, r in sat.check_requirements(cfg.position.requirements).items():
+        checks.append(
+            Check(
+                "torque limit",
+                name,
+                float(r["value"]),
+                float(r["limit"]),
+                bool(r["passed"]),
+                f"nested step under +-{sat_st.torque_limit:g} N m",
+                required=False,
+            )
+        )
+    checks.append(position.checks[-1])
+    secs["total"] = secs.get("total", 0.0) + time.perf_counter() - t0
+    return NestedResult(
+        state, d, position.view, lin, sat, load, position.envelope, tuple(checks), secs
+    )

@@ -261,8 +261,6 @@ def _runs(
     return result(linear, math.inf), limited
 
 
-
-
 def _speed_plant(p: MotorLinkParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(A, [b_um, b_load], c_speed)`` in ``[qm/Kr - q, qm', q']``, balanced.
 
