@@ -287,17 +287,28 @@ def test_studio_in_the_browser(server, browser, tmp_path):
 
     # update time over ten changes of omega1 (each run to completion before the next):
     # the velocity loop shown (stage "velocity"), the robustness envelope shown (stage
-    # "position": position loop + envelope, before the nested runs), everything ("done")
+    # "position": position loop + envelope, before the nested runs; stage "envelope" before
+    # it: the envelope with the previous position controller), everything ("done")
     velocity_ms, envelope_shown_ms, done_ms, envelope_ms, server_ms = [], [], [], [], []
-    cpu0 = _server_cpu(server)
+    cpu0, split, provisional_ms = _server_cpu(server), [], []
     gen = 3
     for w1 in np.geomspace(2e-4, 2e-3, 10):
         gen += 1
-        t0 = time.perf_counter()
+        t0, e0 = time.perf_counter(), time.time()
         _type(page, "fj-velocity-omega1", float(w1))
-        st = _wait(page, gen, ("velocity", "position", "done"))
+        st = _wait(page, gen, ("velocity", "envelope", "position", "done"))
         velocity_ms.append(1e3 * (time.perf_counter() - t0))
+        if st["stage"] == "velocity":  # the split: input -> server, server, server -> page
+            split.append(
+                (
+                    1e3 * (st["t_edit"] - e0),
+                    1e3 * (st["t_status"] - st["t_edit"]),
+                    1e3 * (time.time() - st["t_status"]),
+                )
+            )
         server_ms.append(st.get("velocity_ms", st["server_total_ms"]))
+        st = _wait(page, gen, ("envelope", "position", "done"))
+        provisional_ms.append(1e3 * (time.perf_counter() - t0))
         st = _wait(page, gen, ("position", "done"))
         envelope_shown_ms.append(1e3 * (time.perf_counter() - t0))
         st = _wait(page, gen, ("done",))
@@ -323,13 +334,22 @@ def test_studio_in_the_browser(server, browser, tmp_path):
         f"studio update (browser, measured under load): velocity loop synthesis + verification"
         f" + plots median {statistics.median(velocity_ms):.0f} ms "
         f"(min {min(velocity_ms):.0f}, max {max(velocity_ms):.0f}; on the server, input to "
-        f"result: median {statistics.median(server_ms):.0f} ms); robustness envelope shown "
+        f"result: median {statistics.median(server_ms):.0f} ms); provisional envelope (new "
+        f"velocity loop, previous position controller) shown median "
+        f"{statistics.median(provisional_ms):.0f} ms after the change; exact envelope shown "
         f"median {statistics.median(envelope_shown_ms):.0f} ms after the change (its "
         f"computation, {st['envelope_samples']} samples, batch engine: median "
         f"{statistics.median(envelope_ms):.0f} ms); everything incl. the nested runs median "
         f"{statistics.median(done_ms):.0f} ms; server CPU per change (all stages) "
         + ("n/a" if cpu is None else f"{1e3 * cpu:.0f} ms")
     )
+    if split:
+        med = [statistics.median(x[i] for x in split) for i in range(3)]
+        print(
+            "velocity update split (medians): input to server {:.0f} ms, server (parse, "
+            "design, plot data, until the status is written) {:.0f} ms, to the page and "
+            "seen by the test {:.0f} ms".format(*med)
+        )
 
     # a burst of inputs faster than the computation: the stale ones are dropped
     # (their generations never reach "done"), the last one is shown

@@ -107,3 +107,33 @@ def test_nested_stage_equals_design_nested_and_has_the_envelope(velocity):
         assert_allclose(np.sort_complex(a.poles), np.sort_complex(b.poles), rtol=SAME)
     assert n.envelope.n == 200 and n.envelope.stable.all()
     assert n.seconds["envelope"] < 5.0 and math.isfinite(n.envelope.summary()["rise_time_max"])
+
+
+@pytest.mark.slow
+def test_provisional_envelope_only_when_only_the_velocity_loop_changed(velocity):
+    from flexjoint.studio.compute import compute_position, provisional_envelope
+    from flexjoint.studio.envelope import robustness_envelope
+
+    s = default_state().set("view.samples", 16)
+    pos = compute_position(s, velocity=velocity.view.design)
+    # the same state: the provisional envelope is the exact one (same controllers, samples)
+    same = provisional_envelope(s, design_config(s), velocity.view.design, pos)
+    assert_allclose(same.overshoot, pos.envelope.overshoot, rtol=0, atol=0)
+    # a velocity-loop change: the new velocity controller with the previous position one
+    s2 = s.set("velocity.omega1", 5e-4)
+    cfg2 = design_config(s2)
+    v2 = compute_velocity(s2, cfg=cfg2).view.design
+    env = provisional_envelope(s2, cfg2, v2, pos)
+    ref = robustness_envelope(  # reference: the envelope function on those two controllers
+        cfg2.params,
+        cfg2.blocks,
+        v2.controller,
+        pos.design.position.controller,
+        cfg2.position.requirements,
+        samples=16,
+    )
+    assert_allclose(env.overshoot, ref.overshoot, rtol=0, atol=0)
+    assert_allclose(env.values["Jl"], pos.envelope.values["Jl"], rtol=0, atol=0)
+    # anything else changed (the position loop, the samples): no provisional envelope
+    for other in (s2.set("position.post.kc", 3.0), s2.set("view.samples", 32)):
+        assert provisional_envelope(other, design_config(other), v2, pos) is None

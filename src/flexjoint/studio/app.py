@@ -132,10 +132,13 @@ class StudioApp:
         self.files = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fj-files")
         self.velocity: compute.VelocityResult | None = None
         self.position: compute.PositionResult | None = None
+        self._last_position: compute.PositionResult | None = None
+        self.provisional: compute.Envelope | None = None
         self.nested: compute.NestedResult | None = None
         self._syncing = False
         self._vms = math.nan
         self._pms = math.nan
+        self._edit_t = math.nan
         self._validated: tuple[StudioState, Any] | None = None
         self._lock = threading.Lock()
         self.sources: dict[str, ColumnDataSource] = {}
@@ -407,6 +410,7 @@ class StudioApp:
         """Apply one edit: validate, store, write the URL, recompute."""
         if self._syncing:
             return
+        self._edit_t = time.time()  # when the input reached the server (epoch, for the test)
         try:
             new = self.state.set(path, value)
             self._validated = (new, design_config(new))  # reused by the computation
@@ -515,6 +519,12 @@ class StudioApp:
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
             shown.wait(timeout=5.0)
             time.sleep(STAGE_PAUSE)
+            # the envelope with the previous position controller first, where only the
+            # velocity loop changed (the exact envelope of the redesigned loop follows)
+            t1 = time.perf_counter()
+            env = compute.provisional_envelope(state, cfg, vr.view.design, self._last_position)
+            if env is not None and not cancelled():
+                self._later(self._got_envelope, g, env, t0, time.perf_counter() - t1)
             # the position loop and the envelope next (shown before the nested runs)
             pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
             self._later(self._got_position, g, pr, t0)
@@ -542,6 +552,7 @@ class StudioApp:
                 return
             with hold(self.doc):  # one message for every change of the stage
                 self.velocity = vr
+                self.provisional = None
                 self.position = None
                 self.nested = None
                 self._draw()
@@ -551,7 +562,22 @@ class StudioApp:
             if shown is not None:
                 shown.set()
 
+    def _got_envelope(self, g: int, env: compute.Envelope, t0: float, secs: float) -> None:
+        if self._stale(g) or self.position is not None:
+            return
+        with hold(self.doc):
+            self.provisional = env
+            self._draw()
+            self._status(
+                g,
+                "envelope",
+                velocity_ms=self._vms,
+                provisional_ms=1e3 * (time.perf_counter() - t0),
+                provisional_envelope_ms=1e3 * secs,
+            )
+
     def _got_position(self, g: int, pr: compute.PositionResult, t0: float) -> None:
+        self._last_position = pr  # the next change's provisional envelope starts from it
         if self._stale(g):
             return
         with hold(self.doc):
@@ -621,6 +647,9 @@ class StudioApp:
             info["envelope_samples"] = pos.envelope.n
             info["nested_passed"] = bool(all(c.passed for c in pos.checks if c.required))
         info.update(ms)
+        # epoch times of the input's arrival and of this status, so that a client on the
+        # same machine splits its latency into input, server and page
+        info.update(t_edit=self._edit_t, t_status=time.time())
         attrs = " ".join(
             f'data-{k.replace("_", "-")}="{html.escape(str(v))}"' for k, v in info.items()
         )
@@ -658,6 +687,15 @@ class StudioApp:
             if pos is not None:
                 env = pos.envelope
                 cols = {  # contiguous copies: the sample columns are strided views
+                    "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
+                    "overshoot": _finite(100 * env.overshoot),
+                    "rise_time": _finite(env.rise_time),
+                    "color": ["#2ca02c" if ok else "#d62728" for ok in env.passed],
+                }
+                _put(S["envelope"], cols)
+            elif self.provisional is not None:
+                env = self.provisional
+                cols = {
                     "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
                     "overshoot": _finite(100 * env.overshoot),
                     "rise_time": _finite(env.rise_time),
@@ -733,6 +771,12 @@ class StudioApp:
             if nr is not None
             else " (position loop, nested runs and envelope: computing)"
         )
+        if nr is None and self.provisional is not None:
+            e = self.provisional
+            pending += (
+                f"; provisional envelope (previous position controller): "
+                f"{int(e.passed.sum())} of {e.n} samples meet the position requirements"
+            )
         mg = v.design.margins
         gm = _fmt(20 * math.log10(mg.gain_margin)) if 0 < mg.gain_margin < math.inf else "inf"
         head = (

@@ -9,6 +9,9 @@ Two stages, so that the velocity loop is interactive on its own:
   and constant-|T| loci of the overshoot requirement, the speed step linear and
   under the torque limit and the load-disturbance response (:mod:`.timeresp`),
   margins and requirement checks;
+* :func:`provisional_envelope` — right after stage 1, the envelope of the new
+  velocity loop with the previous position controller (when only the velocity
+  loop changed), replaced by the exact one of the next stage;
 * :func:`compute_position` — the position loop and the nested loop
   (:func:`flexjoint.design.job.design_nested`) and the robustness envelope
   (:mod:`.envelope`, batch engine), shown as soon as they are there;
@@ -50,6 +53,7 @@ __all__ = [
     "compute_position",
     "compute_velocity",
     "loop_view",
+    "provisional_envelope",
     "nested_design",
 ]
 
@@ -430,6 +434,58 @@ def nested_design(cfg: Any, velocity: Any, progress: Callable[[str], None] | Non
     nl = nested_loop(Gp, Kv, pos.controller.to_ss(), b, Gpl=Gpl, link_scale=scale)
     link_m = step_metrics(nl.link) if nl.link is not None and nl.stable else None
     return NestedDesign(config=cfg, velocity=velocity, position=pos, nested=nl, link_metrics=link_m)
+
+
+def provisional_envelope(
+    state: StudioState, cfg: Any, velocity: Any, previous: PositionResult | None
+) -> Envelope | None:
+    """The robustness envelope of the new velocity loop with the previous position
+    controller, where the design allows it: shown right after stage 1, until the
+    position loop is redesigned around the new velocity loop (its exact envelope
+    then replaces this one).
+
+    Parameters
+    ----------
+    state : StudioState
+        The new state.
+    cfg : DesignConfig
+        ``design_config(state)``.
+    velocity : flexjoint.design.job.LoopDesign
+        The new velocity loop (stage 1).
+    previous : PositionResult, optional
+        Stage 2a of an earlier state.
+
+    Returns
+    -------
+    Envelope or None
+        ``None`` unless only the velocity loop changed (the plant, the position
+        loop, the simulation and the envelope's samples are those of ``previous``).
+
+    Examples
+    --------
+    >>> from flexjoint.studio.state import default_state
+    >>> s = default_state()
+    >>> provisional_envelope(s, design_config(s), None, None) is None
+    True
+    """
+    if previous is None:
+        return None
+
+    def rest(st: StudioState) -> tuple[dict[str, Any], tuple[Any, Any]]:
+        other = {k: v for k, v in st.config.items() if k != "velocity"}
+        return other, (st.get("view.samples"), st.get("view.seed"))
+
+    if rest(previous.state) != rest(state):
+        return None
+    return robustness_envelope(
+        cfg.params,
+        cfg.blocks,
+        velocity.controller,
+        previous.design.position.controller,
+        cfg.position.requirements,
+        samples=int(state.get("view.samples")),
+        seed=int(state.get("view.seed")),
+    )
 
 
 def compute_position(
