@@ -79,3 +79,17 @@ def test_put_sends_only_the_changed_columns():
     assert len(events) == 1 and np.isnan(src.data["y"]).all()
     _put(src, {"x": x[:3], "y": np.zeros(3)})  # new lengths: the whole data
     assert src.data["x"].size == 3
+
+
+@pytest.mark.slow
+def test_second_change_shows_the_provisional_envelope_first(app):
+    # an unvalidated state (as from the URL or a file): the worker parses it itself
+    app.gen = 1
+    app._work(app.state, 1, time.perf_counter())
+    stages: list = []
+    app._status = lambda g, stage, error="", **ms: stages.append((stage, error))
+    app.state = app.state.set("velocity.omega1", 5e-4)
+    app._validated = None
+    app.gen = 2
+    app._work(app.state, 2, time.perf_counter())
+    assert stages == [("velocity", ""), ("envelope", ""), ("position", ""), ("done", "")]

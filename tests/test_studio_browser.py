@@ -149,7 +149,7 @@ def _wait(page, gen: int, stages: tuple[str, ...], timeout: float = 120.0) -> di
         if st.get("gen") == gen and st.get("stage") in stages:
             return st
         if st.get("gen") == gen and st.get("stage") == "error":
-            pytest.fail(f"the studio reported an error: {page.locator('body').inner_text()[:2000]}")
+            pytest.fail(f"the studio reported an error: {st.get('error', '')}")
         time.sleep(0.01)
     pytest.fail(f"timeout waiting for generation {gen} {stages}; last status {st}")
 

@@ -513,6 +513,7 @@ class StudioApp:
         try:
             if cancelled():
                 return
+            cfg = design_config(state) if cfg is None else cfg  # parsed once for every stage
             vr = compute.compute_velocity(state, cancelled, cfg)
             shown = threading.Event()
             self._later(self._got_velocity, g, vr, t0, shown)
@@ -542,7 +543,7 @@ class StudioApp:
             return
         self.progress.active = False
         self._say(text, "danger")
-        self._status(g, "error")
+        self._status(g, "error", error=text)
 
     def _got_velocity(
         self, g: int, vr: compute.VelocityResult, t0: float, shown: threading.Event | None = None
@@ -560,7 +561,9 @@ class StudioApp:
                 self._status(g, "velocity", velocity_ms=self._vms)
         finally:
             if shown is not None:
-                shown.set()
+                # released one event-loop turn later, after the server queued this
+                # stage's patch to the page (the next stage then competes for the GIL)
+                self._later(shown.set)
 
     def _got_envelope(self, g: int, env: compute.Envelope, t0: float, secs: float) -> None:
         if self._stale(g) or self.position is not None:
@@ -628,8 +631,10 @@ class StudioApp:
         self._say("report ready", "success")
 
     # ------------------------------------------------------------------ drawing
-    def _status(self, g: int, stage: str, **ms: float) -> None:
+    def _status(self, g: int, stage: str, error: str = "", **ms: float) -> None:
         info: dict[str, Any] = {"gen": g, "stage": stage}
+        if error:
+            info["error"] = error
         if self.velocity is not None and stage != "computing":
             v = self.velocity.view
             info.update(
@@ -654,9 +659,8 @@ class StudioApp:
             f'data-{k.replace("_", "-")}="{html.escape(str(v))}"' for k, v in info.items()
         )
         text = f"gen {g}: {stage}" + "".join(f", {k} {v:.0f} ms" for k, v in ms.items())
-        self.status.object = (
-            f"<span id=\"fj-status\" {attrs} data-json='{json.dumps(info)}'>{text}</span>"
-        )
+        blob = json.dumps(info).replace("'", "&#39;")  # inside a single-quoted attribute
+        self.status.object = f"<span id=\"fj-status\" {attrs} data-json='{blob}'>{text}</span>"
 
     def _draw(self) -> None:
         if self.velocity is None:
