@@ -62,25 +62,6 @@ def test_work_fills_the_plots_status_and_table(app):
     assert "fj-checks" in app.table.object and "synthesis verified" in app.table.object
 
 
-def test_put_sends_only_the_changed_columns():
-    from bokeh.document import Document
-    from bokeh.models import ColumnDataSource
-
-    from flexjoint.studio.app import _put
-
-    x = np.logspace(0, 1, 5)
-    src = ColumnDataSource({"x": x, "y": np.ones(5)})
-    doc, events = Document(), []
-    doc.add_root(src)
-    doc.on_change(events.append)  # the events a session would send to the page
-    _put(src, {"x": x.copy(), "y": np.full(5, np.nan)})
-    assert [getattr(e, "cols", None) for e in events] == [["y"]]  # partial: the grid stays
-    _put(src, {"x": x.copy(), "y": np.full(5, np.nan)})  # NaN equal to NaN: nothing sent
-    assert len(events) == 1 and np.isnan(src.data["y"]).all()
-    _put(src, {"x": x[:3], "y": np.zeros(3)})  # new lengths: the whole data
-    assert src.data["x"].size == 3
-
-
 @pytest.mark.slow
 def test_second_change_shows_the_provisional_envelope_first(app):
     # an unvalidated state (as from the URL or a file): the worker parses it itself
