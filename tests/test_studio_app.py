@@ -60,3 +60,17 @@ def test_work_fills_the_plots_status_and_table(app):
     assert len(app.sources["handles_S"].data["x"]) == 1
     assert np.size(app.sources["envelope"].data["Jl"]) == 8
     assert "fj-checks" in app.table.object and "synthesis verified" in app.table.object
+
+
+@pytest.mark.slow
+def test_second_change_shows_the_provisional_envelope_first(app):
+    # an unvalidated state (as from the URL or a file): the worker parses it itself
+    app.gen = 1
+    app._work(app.state, 1, time.perf_counter())
+    stages: list = []
+    app._status = lambda g, stage, error="", **ms: stages.append((stage, error))
+    app.state = app.state.set("velocity.omega1", 5e-4)
+    app._validated = None
+    app.gen = 2
+    app._work(app.state, 2, time.perf_counter())
+    assert stages == [("velocity", ""), ("envelope", ""), ("position", ""), ("done", "")]

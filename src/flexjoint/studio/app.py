@@ -4,11 +4,14 @@
 Every edit (a control, a dragged corner on the Bode plot, an uploaded config)
 makes a new state, writes it to the page's URL (``?s=...``) and submits the
 computation to a single-worker executor with a generation number; the worker
-runs :func:`~flexjoint.studio.compute.compute_velocity` then
-:func:`~flexjoint.studio.compute.compute_nested`, polling the generation so a
+runs :func:`~flexjoint.studio.compute.compute_velocity`, then
+:func:`~flexjoint.studio.compute.compute_position` (the position loop and the
+robustness envelope), then :func:`~flexjoint.studio.compute.compute_nested`
+(the nested runs), polling the generation so a
 newer input cancels a stale run, and hands each stage's result back to the
 Bokeh document on its own thread (``add_next_tick_callback``). The UI thread
-only copies arrays into the figures' data sources.
+only copies arrays into the figures' data sources, and sends only the columns
+that changed (the frequency grid, the loci, an unchanged corner stay on the page).
 
 The page carries a status element (``#fj-status``) with the generation, the
 stage, the timings and the key numbers as data attributes, for scripts and the
@@ -28,43 +31,21 @@ from typing import Any
 
 import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, HoverTool, PointDrawTool
-from bokeh.plotting import figure
+from bokeh.models import ColumnDataSource
 from panel.io import hold
 
 from ..errors import FlexjointError
 from . import compute, exports
+from .figures import _finite, _put, _thin, build_figures
 from .state import CONTROLS, StudioState, decode_state, design_config, encode_state, to_explicit
 
 __all__ = ["StudioApp", "serve"]
 
-_FIG = {"height": 260, "sizing_mode": "stretch_width", "toolbar_location": "above"}
-_COLORS = {"S": "#1f77b4", "T": "#d62728", "bound": "#555555", "lin": "#1f77b4", "sat": "#ff7f0e"}
 _AUTO_TIP = "The automatic designer (specs -> weights, no hand tuning) is not available yet."
-
-
-def _finite(y: np.ndarray, positive: bool = False) -> np.ndarray:
-    y = np.array(y, dtype=float)  # a contiguous copy
-    bad = ~np.isfinite(y) | ((y <= 0) if positive else False)
-    y[bad] = np.nan
-    return y
-
 
 #: Pause (s) between handing stage 1 to the page and starting stage 2, so the
 #: server's event loop sends the update without competing with stage 2 for the GIL.
 STAGE_PAUSE = 0.05
-#: Most points sent for one time response (the runs are computed on finer grids).
-MAX_TIME_POINTS = 600
-
-
-def _thin(t: np.ndarray, *ys: np.ndarray) -> dict[str, np.ndarray]:
-    """``{"x": t, "y": y}`` on at most :data:`MAX_TIME_POINTS` points (first and last kept)."""
-    idx = np.unique(np.linspace(0, t.size - 1, min(t.size, MAX_TIME_POINTS)).astype(int))
-    return {"x": np.asarray(t)[idx], "y": np.asarray(ys[0])[idx]}
-
-
-def _src(src_name: str, /, **cols: Any) -> ColumnDataSource:
-    return ColumnDataSource({k: list(v) for k, v in cols.items()}, name=src_name)
 
 
 class StudioApp:
@@ -93,9 +74,14 @@ class StudioApp:
         self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fj-studio")
         self.files = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fj-files")
         self.velocity: compute.VelocityResult | None = None
+        self.position: compute.PositionResult | None = None
+        self._last_position: compute.PositionResult | None = None
+        self.provisional: compute.Envelope | None = None
         self.nested: compute.NestedResult | None = None
         self._syncing = False
         self._vms = math.nan
+        self._pms = math.nan
+        self._edit_t = math.nan
         self._validated: tuple[StudioState, Any] | None = None
         self._lock = threading.Lock()
         self.sources: dict[str, ColumnDataSource] = {}
@@ -274,92 +260,7 @@ class StudioApp:
 
     # ------------------------------------------------------------------ figures
     def _figures(self) -> dict[str, Any]:
-        S = self.sources
-        w = compute.OMEGA
-        empty = {"x": [], "y": []}
-        for name in ("S", "T", "nyq", "step_lin", "step_sat", "load", "torque_sat"):
-            S[name] = _src(name, **empty)
-        for name in ("bounds_S", "bounds_T"):
-            S[name] = _src(name, x=w, a=np.full(w.size, np.nan), b=np.full(w.size, np.nan))
-        S["loci"] = _src("loci", xs=[], ys=[], label=[])
-        for name in ("handles_S", "handles_T"):
-            S[name] = _src(name, x=[], y=[], param=[])
-        S["envelope"] = _src("envelope", Jl=[], overshoot=[], rise_time=[], color=[])
-        figs: dict[str, Any] = {}
-        opts = dict(x_axis_type="log", y_axis_type="log", x_axis_label="rad/s", **_FIG)
-        fS = figure(title="|S| and its bounds", **opts)
-        fS.line("x", "y", source=S["S"], color=_COLORS["S"], line_width=2, legend_label="|S|")
-        fS.line(
-            "x", "a", source=S["bounds_S"], color="black", line_dash="dashed", legend_label="1/|W1|"
-        )
-        fS.line(
-            "x",
-            "b",
-            source=S["bounds_S"],
-            color="gray",
-            line_dash="dotted",
-            legend_label="gamma/|W1mod|",
-        )
-        fT = figure(title="|T| and its bounds", **opts)
-        fT.line("x", "y", source=S["T"], color=_COLORS["T"], line_width=2, legend_label="|T|")
-        fT.line(
-            "x", "a", source=S["bounds_T"], color="black", line_dash="dashed", legend_label="1/|WT|"
-        )
-        fT.line(
-            "x",
-            "b",
-            source=S["bounds_T"],
-            color="gray",
-            line_dash="dotted",
-            legend_label="gamma/|W2|",
-        )
-        for f, key in ((fS, "handles_S"), (fT, "handles_T")):
-            r = f.scatter("x", "y", source=S[key], size=13, color="#2ca02c", alpha=0.8)
-            tool = PointDrawTool(renderers=[r], add=False, drag=True)
-            f.add_tools(tool)
-            f.toolbar.active_drag = tool
-            f.toolbar.active_tap = tool
-            f.legend.location = "bottom_right" if key == "handles_S" else "bottom_left"
-            f.legend.label_text_font_size = "8pt"
-            f.legend.background_fill_alpha = 0.6
-            S[key].on_change("data", self._dragged)
-        fN = figure(
-            title="Nichols: L with constant |S| and |T| loci",
-            x_axis_label="phase (deg)",
-            y_axis_label="dB",
-            **_FIG,
-        )
-        fN.multi_line("xs", "ys", source=S["loci"], color="gray", line_dash="dashed")
-        fN.line("x", "y", source=S["nyq"], color="#9467bd", line_width=2)
-        fN.x_range.start, fN.x_range.end = -360, 0
-        fN.y_range.start, fN.y_range.end = -40, 40
-        fStep = figure(title="step: linear and under the torque limit", x_axis_label="s", **_FIG)
-        fStep.line("x", "y", source=S["step_lin"], color=_COLORS["lin"], legend_label="linear")
-        fStep.line(
-            "x", "y", source=S["step_sat"], color=_COLORS["sat"], legend_label="torque limit"
-        )
-        fLoad = figure(
-            title="load-disturbance response (velocity: speed; position: link-angle change)",
-            x_axis_label="s",
-            **_FIG,
-        )
-        fLoad.line("x", "y", source=S["load"], color="#8c564b")
-        hover = HoverTool(
-            tooltips=[("Jl", "@Jl"), ("overshoot %", "@overshoot"), ("rise time", "@rise_time")]
-        )
-        fOs = figure(
-            title="envelope: overshoot (%) over the box and Jl",
-            x_axis_label="Jl",
-            x_axis_type="log",
-            **_FIG,
-        )
-        fOs.scatter("Jl", "overshoot", source=S["envelope"], color="color", size=5)
-        fOs.add_tools(hover)
-        fTr = figure(title="envelope: rise time (s)", x_axis_label="Jl", x_axis_type="log", **_FIG)
-        fTr.scatter("Jl", "rise_time", source=S["envelope"], color="color", size=5)
-        for f in (fStep,):
-            f.legend.location = "bottom_right"
-        figs.update(S=fS, T=fT, nichols=fN, step=fStep, load=fLoad, env_os=fOs, env_tr=fTr)
+        figs = build_figures(self.sources, self._dragged)
         return {k: pn.pane.Bokeh(v, sizing_mode="stretch_width") for k, v in figs.items()}
 
     # ------------------------------------------------------------------ edits
@@ -367,6 +268,7 @@ class StudioApp:
         """Apply one edit: validate, store, write the URL, recompute."""
         if self._syncing:
             return
+        self._edit_t = time.time()  # when the input reached the server (epoch, for the test)
         try:
             new = self.state.set(path, value)
             self._validated = (new, design_config(new))  # reused by the computation
@@ -469,13 +371,23 @@ class StudioApp:
         try:
             if cancelled():
                 return
+            cfg = design_config(state) if cfg is None else cfg  # parsed once for every stage
             vr = compute.compute_velocity(state, cancelled, cfg)
             shown = threading.Event()
             self._later(self._got_velocity, g, vr, t0, shown)
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
             shown.wait(timeout=5.0)
             time.sleep(STAGE_PAUSE)
-            nr = compute.compute_nested(state, cancelled, velocity=vr.view.design, cfg=cfg)
+            # the envelope with the previous position controller first, where only the
+            # velocity loop changed (the exact envelope of the redesigned loop follows)
+            t1 = time.perf_counter()
+            env = compute.provisional_envelope(state, cfg, vr.view.design, self._last_position)
+            if env is not None and not cancelled():
+                self._later(self._got_envelope, g, env, t0, time.perf_counter() - t1)
+            # the position loop and the envelope next (shown before the nested runs)
+            pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
+            self._later(self._got_position, g, pr, t0)
+            nr = compute.compute_nested(state, cancelled, cfg=cfg, position=pr)
             self._later(self._got_nested, g, nr, t0)
         except compute.Cancelled:
             return
@@ -489,7 +401,7 @@ class StudioApp:
             return
         self.progress.active = False
         self._say(text, "danger")
-        self._status(g, "error")
+        self._status(g, "error", error=text)
 
     def _got_velocity(
         self, g: int, vr: compute.VelocityResult, t0: float, shown: threading.Event | None = None
@@ -499,13 +411,41 @@ class StudioApp:
                 return
             with hold(self.doc):  # one message for every change of the stage
                 self.velocity = vr
+                self.provisional = None
+                self.position = None
                 self.nested = None
                 self._draw()
                 self._vms = 1e3 * (time.perf_counter() - t0)
                 self._status(g, "velocity", velocity_ms=self._vms)
         finally:
             if shown is not None:
-                shown.set()
+                # released one event-loop turn later, after the server queued this
+                # stage's patch to the page (the next stage then competes for the GIL)
+                self._later(shown.set)
+
+    def _got_envelope(self, g: int, env: compute.Envelope, t0: float, secs: float) -> None:
+        if self._stale(g) or self.position is not None:
+            return
+        with hold(self.doc):
+            self.provisional = env
+            self._draw()
+            self._status(
+                g,
+                "envelope",
+                velocity_ms=self._vms,
+                provisional_ms=1e3 * (time.perf_counter() - t0),
+                provisional_envelope_ms=1e3 * secs,
+            )
+
+    def _got_position(self, g: int, pr: compute.PositionResult, t0: float) -> None:
+        self._last_position = pr  # the next change's provisional envelope starts from it
+        if self._stale(g):
+            return
+        with hold(self.doc):
+            self.position = pr
+            self._draw()
+            self._pms = 1e3 * (time.perf_counter() - t0)
+            self._status(g, "position", velocity_ms=self._vms, position_ms=self._pms)
 
     def _got_nested(self, g: int, nr: compute.NestedResult, t0: float) -> None:
         if self._stale(g):
@@ -515,12 +455,17 @@ class StudioApp:
             self._draw()
             self.progress.active = False
             self._status(
-                g, "done", velocity_ms=self._vms, total_ms=1e3 * (time.perf_counter() - t0)
+                g,
+                "done",
+                velocity_ms=self._vms,
+                position_ms=self._pms,
+                total_ms=1e3 * (time.perf_counter() - t0),
             )
 
     def _design(self) -> Any:
-        if self.nested is not None and self.nested.state == self.state:
-            return self.nested.design
+        for r in (self.nested, self.position):  # the position stage holds the design too
+            if r is not None and r.state == self.state:
+                return r.design
         return compute.compute_nested(self.state.set("view.samples", 8)).design
 
     def _make_report(self, _ev: Any) -> None:
@@ -544,8 +489,10 @@ class StudioApp:
         self._say("report ready", "success")
 
     # ------------------------------------------------------------------ drawing
-    def _status(self, g: int, stage: str, **ms: float) -> None:
+    def _status(self, g: int, stage: str, error: str = "", **ms: float) -> None:
         info: dict[str, Any] = {"gen": g, "stage": stage}
+        if error:
+            info["error"] = error
         if self.velocity is not None and stage != "computing":
             v = self.velocity.view
             info.update(
@@ -556,29 +503,31 @@ class StudioApp:
             )
             info["S_peak"] = float(np.max(v.S))
             info.update({f"server_{k}_ms": 1e3 * x for k, x in self.velocity.seconds.items()})
-        if self.nested is not None and stage == "done":
-            info["position_kc"] = self.nested.design.position.kc
-            info["envelope_ms"] = 1e3 * self.nested.seconds["envelope"]
-            info["envelope_samples"] = self.nested.envelope.n
-            info["nested_passed"] = bool(all(c.passed for c in self.nested.checks if c.required))
+        pos = self.nested if stage == "done" else self.position
+        if pos is not None and stage in ("position", "done"):
+            info["position_kc"] = pos.design.position.kc
+            info["envelope_ms"] = 1e3 * pos.seconds["envelope"]
+            info["envelope_samples"] = pos.envelope.n
+            info["nested_passed"] = bool(all(c.passed for c in pos.checks if c.required))
         info.update(ms)
+        # epoch times of the input's arrival and of this status, so that a client on the
+        # same machine splits its latency into input, server and page
+        info.update(t_edit=self._edit_t, t_status=time.time())
         attrs = " ".join(
             f'data-{k.replace("_", "-")}="{html.escape(str(v))}"' for k, v in info.items()
         )
         text = f"gen {g}: {stage}" + "".join(f", {k} {v:.0f} ms" for k, v in ms.items())
-        self.status.object = (
-            f"<span id=\"fj-status\" {attrs} data-json='{json.dumps(info)}'>{text}</span>"
-        )
+        blob = json.dumps(info).replace("'", "&#39;")  # inside a single-quoted attribute
+        self.status.object = f"<span id=\"fj-status\" {attrs} data-json='{blob}'>{text}</span>"
 
     def _draw(self) -> None:
         if self.velocity is None:
             return
         focus = self.state.get("view.focus", "velocity")
-        view = (
-            self.velocity.view if focus == "velocity" or self.nested is None else self.nested.view
-        )
-        if focus == "position" and self.nested is None:
-            view = None
+        pos = self.nested if self.nested is not None else self.position
+        view = self.velocity.view if focus == "velocity" else None
+        if focus == "position" and pos is not None:
+            view = pos.view
         S = self.sources
         self._syncing = True
         try:
@@ -586,27 +535,37 @@ class StudioApp:
                 self._draw_loop(view)
             if focus == "velocity":
                 vr = self.velocity
-                S["step_lin"].data = _thin(vr.step_linear.t, vr.step_linear.speed)
-                S["step_sat"].data = _thin(vr.step_saturated.t, vr.step_saturated.speed)
-                S["load"].data = _thin(vr.load.t, vr.load.speed)
+                _put(S["step_lin"], _thin(vr.step_linear.t, vr.step_linear.speed))
+                _put(S["step_sat"], _thin(vr.step_saturated.t, vr.step_saturated.speed))
+                _put(S["load"], _thin(vr.load.t, vr.load.speed))
             elif self.nested is not None:
                 nr = self.nested
-                S["step_lin"].data = _thin(nr.step_linear.t, nr.step_linear.qm)
-                S["step_sat"].data = _thin(nr.step_saturated.t, nr.step_saturated.qm)
+                _put(S["step_lin"], _thin(nr.step_linear.t, nr.step_linear.qm))
+                _put(S["step_sat"], _thin(nr.step_saturated.t, nr.step_saturated.qm))
                 # the link-angle deviation after the load step (the step before it settled)
                 after = nr.load.t >= nr.load.settings.load_time
                 t, q = nr.load.t[after], nr.load.q[after]
-                S["load"].data = _thin(t, q - q[0])
-            if self.nested is not None:
-                env = self.nested.envelope
-                S["envelope"].data = {  # contiguous copies: the sample columns are strided views
+                _put(S["load"], _thin(t, q - q[0]))
+            if pos is not None:
+                env = pos.envelope
+                cols = {  # contiguous copies: the sample columns are strided views
                     "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
                     "overshoot": _finite(100 * env.overshoot),
                     "rise_time": _finite(env.rise_time),
                     "color": ["#2ca02c" if ok else "#d62728" for ok in env.passed],
                 }
+                _put(S["envelope"], cols)
+            elif self.provisional is not None:
+                env = self.provisional
+                cols = {
+                    "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
+                    "overshoot": _finite(100 * env.overshoot),
+                    "rise_time": _finite(env.rise_time),
+                    "color": ["#2ca02c" if ok else "#d62728" for ok in env.passed],
+                }
+                _put(S["envelope"], cols)
             else:
-                S["envelope"].data = {"Jl": [], "overshoot": [], "rise_time": [], "color": []}
+                _put(S["envelope"], {"Jl": [], "overshoot": [], "rise_time": [], "color": []})
         finally:
             self._syncing = False
         self._draw_tables()
@@ -614,31 +573,45 @@ class StudioApp:
     def _draw_loop(self, v: compute.LoopView) -> None:
         S = self.sources
         w = v.omega
-        S["S"].data = {"x": w, "y": _finite(v.S, True)}
-        S["T"].data = {"x": w, "y": _finite(v.T, True)}
-        S["bounds_S"].data = {
-            "x": w,
-            "a": _finite(v.bounds["1/|W1|"], True),
-            "b": _finite(v.bounds["gamma/|W1mod|"], True),
-        }
-        S["bounds_T"].data = {
-            "x": w,
-            "a": _finite(v.bounds.get("1/|WT|", w * np.nan), True),
-            "b": _finite(v.bounds["gamma/|W2|"], True),
-        }
-        S["nyq"].data = {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)}
-        S["loci"].data = {
-            "xs": [_finite(c[0]) for c in v.loci.values()],
-            "ys": [_finite(c[1]) for c in v.loci.values()],
-            "label": list(v.loci),
-        }
+        # only the columns that changed go to the page (the grid, the loci and
+        # the corner of the other weight mostly stay)
+        _put(S["S"], {"x": w, "y": _finite(v.S, True)})
+        _put(S["T"], {"x": w, "y": _finite(v.T, True)})
+        _put(
+            S["bounds_S"],
+            {
+                "x": w,
+                "a": _finite(v.bounds["1/|W1|"], True),
+                "b": _finite(v.bounds["gamma/|W1mod|"], True),
+            },
+        )
+        _put(
+            S["bounds_T"],
+            {
+                "x": w,
+                "a": _finite(v.bounds.get("1/|WT|", w * np.nan), True),
+                "b": _finite(v.bounds["gamma/|W2|"], True),
+            },
+        )
+        _put(S["nyq"], {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)})
+        _put(
+            S["loci"],
+            {
+                "xs": [_finite(c[0]) for c in v.loci.values()],
+                "ys": [_finite(c[1]) for c in v.loci.values()],
+                "label": list(v.loci),
+            },
+        )
         for key, names in (("handles_S", ("omega1",)), ("handles_T", ("omega3",))):
             hs = {k: h for k, h in v.handles.items() if k in names}
-            S[key].data = {
-                "x": [h[0] for h in hs.values()],
-                "y": [h[1] for h in hs.values()],
-                "param": list(hs),
-            }
+            _put(
+                S[key],
+                {
+                    "x": [h[0] for h in hs.values()],
+                    "y": [h[1] for h in hs.values()],
+                    "param": list(hs),
+                },
+            )
         d = v.derived
         rows = "".join(
             f"<tr><td>{html.escape(k)}</td><td>{_fmt(x)}</td></tr>" for k, x in d.items()
@@ -646,13 +619,26 @@ class StudioApp:
         self.derived[v.name].object = f"<b>derived</b><table class='fj-derived'>{rows}</table>"
 
     def _draw_tables(self) -> None:
-        vr, nr = self.velocity, self.nested
+        vr = self.velocity
+        nr = self.nested if self.nested is not None else self.position
         assert vr is not None
         v = vr.view
         checks = list(v.checks) + (list(nr.checks) if nr is not None else [])
         ok = all(c.passed for c in checks if c.required)
         robust = all(c.passed for c in checks if not c.required)
-        pending = "" if nr is not None else " (position loop, nested runs and envelope: computing)"
+        pending = (
+            ""
+            if self.nested is not None
+            else " (nested runs: computing)"
+            if nr is not None
+            else " (position loop, nested runs and envelope: computing)"
+        )
+        if nr is None and self.provisional is not None:
+            e = self.provisional
+            pending += (
+                f"; provisional envelope (previous position controller): "
+                f"{int(e.passed.sum())} of {e.n} samples meet the position requirements"
+            )
         mg = v.design.margins
         gm = _fmt(20 * math.log10(mg.gain_margin)) if 0 < mg.gain_margin < math.inf else "inf"
         head = (
