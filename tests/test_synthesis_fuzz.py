@@ -201,22 +201,12 @@ def test_fuzz_subset_no_wrong_controller_and_no_timeout(subset):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="central crashes (ValueError 'I - sign * D2 * D1 is singular', python-control "
-    "feedback) on biproper plants with W1 only: problems 7, 67, 89 of seed 0 (issue 13)",
-)
 def test_fuzz_subset_no_crash(subset):
     for s in subset.solvers:
         assert subset.counts(s)["crash"] == 0, _where(subset, s, ("crash",))
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="a StateSpace plant with an uncontrollable unstable mode is made minimal and "
-    "accepted: problems 15, 17 of seed 0 (issue 13)",
-)
 def test_fuzz_subset_every_invalid_problem_refused(subset):
     for s in subset.solvers:
         c = subset.counts(s)
@@ -224,23 +214,6 @@ def test_fuzz_subset_every_invalid_problem_refused(subset):
 
 
 @pytest.mark.slow
-def test_fuzz_subset_invalid_refused_except_hidden_modes(subset):
-    # every other kind of invalid problem gets a FlexjointError from every solver
-    for s in subset.solvers:
-        bad = [
-            r
-            for r in subset.failures(s, ("accepted-invalid", "crash", "timeout"))
-            if r["problem"]["invalid"] and r["problem"]["invalid"] != "hidden-unstable-mode"
-        ]
-        assert bad == [], bad
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="central gamma_opt above a verified achieved norm: problems 4, 24, 46, 56 of seed 0 "
-    "(issue 13 item 2)",
-)
 def test_fuzz_subset_lower_bound_below_every_achieved_norm(subset):
     for s in subset.solvers:
         lbs = [

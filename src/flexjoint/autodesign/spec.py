@@ -62,7 +62,7 @@ step_amplitude = 0.1             # rated step of the motor-angle reference (rad)
 ramp_speed = 1.0                 # rated ramp speed (rad/s)
 
 [velocity.requirements]          # velocity loop, position loop open (worst plant)
-phase_margin_min = 45.0          # deg, velocity loop, position loop open (a drive engineer's usual floor)
+phase_margin_min = 45.0          # deg (a drive engineer's usual floor)
 gain_margin_min_db = 6.0         # dB, nearest phase crossover in either direction
 noise_gain_max = 100.0           # max |um / speed noise| over frequency (N m s/rad)
 

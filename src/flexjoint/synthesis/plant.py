@@ -160,6 +160,8 @@ def _weight_ss(name: str, W: Any) -> control.StateSpace:
                 "make it proper, e.g. with pd_weight(..., fast_pole=...) (docs/method.md#w1mod)",
             )
     ss = as_ss(W)
+    if not np.any(ss.D) and (ss.nstates == 0 or not np.any(ss.C) or not np.any(ss.B)):
+        raise InputError(name, "is identically zero; drop the weight (None) instead")
     if ss.nstates and not is_stable(ss):
         p = np.linalg.eigvals(ss.A)
         worst = p[np.argmax(p.real)]
@@ -169,6 +171,36 @@ def _weight_ss(name: str, W: Any) -> control.StateSpace:
             "stabilise a weight mode (use W1mod = W1·s/(s+λ) of (1.27))",
         )
     return ss
+
+
+def _check_hidden_unstable_modes(G: control.StateSpace) -> None:
+    """Refuse a realisation with a right-half-plane mode that ``u`` cannot reach
+    or ``y`` cannot see (PBH test): no controller stabilises it, and the minimal
+    realisation made next would silently drop it.  Hidden modes on the axis (the
+    rigid-body position of a velocity model) are dropped as before."""
+    A = np.asarray(G.A, dtype=float)
+    n = A.shape[0]
+    if n == 0 or not np.all(np.isfinite(A)):
+        return  # as_ss reports non-finite data
+    B = np.asarray(G.B, dtype=float)
+    C = np.asarray(G.C, dtype=float)
+    scale = max(1.0, float(np.linalg.norm(A, 1)))
+    tol = 1e-9 * scale
+    for lam in np.linalg.eigvals(A):
+        if lam.real <= 1e-9 * (1.0 + abs(lam)):
+            continue
+        M = A - lam * np.eye(n)
+        for what, X in (
+            ("uncontrollable from u", np.hstack([M, B])),
+            ("unobservable from y", np.vstack([M, C])),
+        ):
+            sv = np.linalg.svd(X, compute_uv=False)
+            if sv[-1] <= tol * max(1.0, float(np.linalg.norm(X, 2))):
+                raise InputError(
+                    "G",
+                    f"the realisation has a mode at {lam:.4g} (in the right half-plane) "
+                    f"that is {what}: no controller can stabilise it",
+                )
 
 
 def _static(D: np.ndarray) -> control.StateSpace:
@@ -229,6 +261,8 @@ def mixsyn_plant(G: Any, w1: Any, w2: Any = None, w3: Any = None) -> Generalized
         nd, dd = _degrees(G)
         if nd > dd:
             raise InputError("G", f"improper plant (numerator degree {nd} > denominator {dd})")
+    if isinstance(G, control.StateSpace):
+        _check_hidden_unstable_modes(G)
     Gs = as_ss(G)
     weights: dict[str, Any] = {}
     ws = []
