@@ -103,3 +103,15 @@ def test_fingerprint_follows_wrapped_functions_containers_and_data():
         assert keys(src1.replace(old, new))[name] != base[name], name
     assert "flexjoint:data" in code_fingerprint()  # the package's TOML data files
     assert types is not None
+
+
+def test_fingerprint_does_not_depend_on_which_lazy_names_were_used():
+    # flexjoint.robustness loads its names on first use (PEP 562); a process that
+    # used robustness.PARAMETERS (a tuple, hashed as a constant) must still
+    # fingerprint like a Dask worker that never touched it
+    import flexjoint.robustness as rb
+    from flexjoint.robustness.fingerprint import code_fingerprint
+
+    before = code_fingerprint(["flexjoint.robustness"])["flexjoint.robustness"]
+    assert rb.PARAMETERS and rb.UncertainBox
+    assert code_fingerprint()["flexjoint.robustness"] == before

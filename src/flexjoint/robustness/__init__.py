@@ -50,9 +50,10 @@ def __getattr__(name: str) -> Any:
     import importlib
 
     if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
+        # not cached in globals(): the package's namespace then does not depend on
+        # which names a process happened to use, so code fingerprints of a Dask
+        # client and its workers agree (robustness.fingerprint)
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
