@@ -302,6 +302,14 @@ CHANGED_SINCE_BASELINE = {
     "metrics.json.definitions.gain_margin",
 }
 ADDED_SINCE_BASELINE = {"phase_crossover", "omega_pc_limit"}
+#: Issue 13 (closed loops with margin): each loop's log gains two lines, the
+#: synthesis loop's slowest pole with how its stability was decided, and the
+#: output loop's slowest pole against the stated margin.
+ADDED_LOG_LINES = (
+    "synthesis closed loop: slowest pole",
+    "velocity loop: slowest closed-loop pole",
+    "position loop: slowest closed-loop pole",
+)
 
 
 def _without_changes(new, path=""):
@@ -316,6 +324,8 @@ def _without_changes(new, path=""):
 
 
 def _drop(d, paths, path):
+    if isinstance(d, list) and path.endswith(".log"):
+        return [x for x in d if not (isinstance(x, str) and x.startswith(ADDED_LOG_LINES))]
     if isinstance(d, dict):
         return {
             k: _drop(v, paths, f"{path}.{k}") for k, v in d.items() if f"{path}.{k}" not in paths
@@ -336,6 +346,9 @@ def test_default_design_outputs_equal_the_baseline_code(default_run):
     # the deliberate changes themselves
     m = json.loads((out / "metrics.json").read_text())
     base = json.loads((BASELINE_DIR / "metrics.json").read_text())
+    for loop in ("velocity", "position"):
+        added = [x for x in m[loop]["log"] if x.startswith(ADDED_LOG_LINES)]
+        assert len(added) == 2 and "stated margin 0.001 rad/s" in added[1], added
     assert m["velocity"]["margins"]["gain_margin"] is None  # infinite: no crossover below the limit
     assert m["velocity"]["margins"]["phase_crossover"].startswith("none below")
     assert (
