@@ -425,20 +425,23 @@ def test_whole_reproduction_has_no_differing_claim_without_cause(run):
 @pytest.mark.slow
 def test_named_claims_of_issue_13_are_resolved(run):
     r, _ = run
-    # (2.32): with the study's PD-weighted WT (central solver) the overshoot is the print's
+    # (2.32): with the study's PD-weighted WT the overshoot is near the print's, but the
+    # controller is not printed and depends on the solver (12.3 % LMI, 13.05 % central)
     ov = _claim(r, "2.32", "overshoot")
-    assert ov.status == "reproduced"
-    assert_allclose(ov.computed, 13.1, rtol=0.01)  # printed 13.1 %, METRIC_RTOL
+    assert ov.status in ("reproduced", "differs")
+    assert ov.status == "reproduced" or "not unique" in ov.cause
+    assert_allclose(ov.computed, 13.1, rtol=0.1)  # printed 13.1 %; solver spread measured ~6 %
     tr = _claim(r, "2.32", "rise_time")
     assert tr.status == "explained" and "rise-time-definition" in tr.cause
     # (3.10): the printed rise time is the 0 -> 100 % one
     tr = _claim(r, "3.10", "rise_time")
     assert tr.status == "explained" and "rise-time-definition" in tr.cause
     assert_allclose(tr.computed, 0.0291, rtol=0.01)  # 10-90 %, inconsistencies.md table
-    # (3.4), (3.13): solved (central fallback), invariants finite
+    # (3.4), (3.13): solved (by the LMI since its retry of issue 13, else the central
+    # fallback), invariants finite
     for eq in ("3.4", "3.13"):
         rec = next(s for s in r.syntheses if s.eq == eq)
-        assert rec.ok and rec.solver == "central", rec.attempts
+        assert rec.ok and rec.solver in ("lmi", "central"), rec.attempts
         g = _claim(r, eq, "gamma_printed_controller")
         assert np.isfinite(g.computed) and np.isfinite(g.thesis)
         assert g.computed <= rec.gamma * (1 + 1e-9)

@@ -81,6 +81,19 @@ _NOT_UNIQUE = "solver-output-not-unique"
 
 #: The rules, in the order they are tried.
 CAUSES: tuple[Cause, ...] = (
+    # (2.32): a controller the study does not print, from a problem whose
+    # suboptimal solutions are not unique
+    Cause(
+        "2.32",
+        r"overshoot",
+        "the study does not print the controller behind (2.32), and suboptimal H-infinity "
+        "controllers of one problem are not unique: the controller this run's solver returned "
+        "for the study's PD-weighted WT overshoots {computed:.3g} % against the printed "
+        "{thesis:g} %; with the LMI solver failing on this problem the central controller gave "
+        "13.05 % (flexjoint 0.1, before the LMI retry of issue 13), so the figure depends on the "
+        "solver, not on the plant",
+        _NOT_UNIQUE,
+    ),
     # (2.38): the rebuilt loop keeps a slow doublet that the printed (2.37) drops
     Cause(
         "2.38",
