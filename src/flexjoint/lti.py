@@ -231,15 +231,55 @@ def _sigma_max(ss: control.StateSpace, w: np.ndarray) -> np.ndarray:
             G = C[None] @ np.linalg.solve(M, np.broadcast_to(B, (x.size, *B.shape))) + D[None]
         else:
             G = np.broadcast_to(D, (x.size, *D.shape))
-        out[i : i + step] = np.linalg.svd(G, compute_uv=False)[:, 0]
+        if min(G.shape[1:]) == 1:  # one input or one output: the vector 2-norm
+            out[i : i + step] = np.sqrt(np.sum(G.real**2 + G.imag**2, axis=(1, 2)))
+        else:
+            out[i : i + step] = np.linalg.svd(G, compute_uv=False)[:, 0]
     return out
+
+
+#: Points per bracket and zoom step of :func:`_refine_peaks`, and the final
+#: bracket width in the log-frequency parameter ``t`` (as Brent's ``xatol``).
+REFINE_POINTS = 33
+REFINE_XATOL = 1e-10
+
+
+def _refine_peaks(
+    ss: control.StateSpace, brackets: list[tuple[float, float]]
+) -> tuple[float, float]:
+    """Largest singular value in each bracket ``(a, b)``, all brackets at once.
+
+    Each bracket is parametrised as ``w = a (b/a)^t``, ``t in [0, 1]`` (the
+    tolerance is relative to the bracket, so narrow peaks resolve), sampled
+    at :data:`REFINE_POINTS` points per bracket in one batched evaluation, and
+    narrowed to the two samples beside its best one until it is
+    :data:`REFINE_XATOL` wide: about ten batched calls instead of one call
+    per point of a scalar search.  Returns ``(value, frequency)`` of the
+    best sample seen (``(-inf, nan)`` without brackets)."""
+    if not brackets:
+        return float("-inf"), float("nan")
+    a = np.array([x[0] for x in brackets], dtype=float)
+    r = np.log(np.array([x[1] for x in brackets], dtype=float) / a)
+    lo, hi = np.zeros(a.size), np.ones(a.size)
+    u = np.linspace(0.0, 1.0, REFINE_POINTS)
+    best_v, best_w = float("-inf"), float("nan")
+    rows = np.arange(a.size)
+    while True:
+        t = lo[:, None] + (hi - lo)[:, None] * u[None, :]
+        w = a[:, None] * np.exp(r[:, None] * t)
+        sv = _sigma_max(ss, w.ravel()).reshape(w.shape)
+        k = np.argmax(sv, axis=1)
+        j = int(np.argmax(sv[rows, k]))
+        if sv[j, k[j]] > best_v:
+            best_v, best_w = float(sv[j, k[j]]), float(w[j, k[j]])
+        if np.all(hi - lo <= REFINE_XATOL):
+            return best_v, best_w
+        lo, hi = t[rows, np.maximum(k - 1, 0)], t[rows, np.minimum(k + 1, u.size - 1)]
 
 
 def _grid_peak(ss: control.StateSpace) -> tuple[float, float]:
     """Peak of the largest singular value: dense log grid (with every pole's
-    frequency), then a bounded 1-D refinement around the five highest maxima."""
-    import scipy.optimize as opt
-
+    frequency), then a batched refinement around the five highest maxima."""
     ev = la.eigvals(ss.A) if ss.nstates else np.array([])
     mags = np.abs(ev[np.abs(ev) > 0])
     lo = 0.01 * float(mags.min()) if mags.size else 1e-3
@@ -276,17 +316,9 @@ def _grid_peak(ss: control.StateSpace) -> tuple[float, float]:
         if sl[k] > best_v:
             best_v, best_w = float(sl[k]), float(wl[k])
         brackets.append((wl[max(k - 1, 0)], wl[min(k + 1, wl.size - 1)]))
-    for a, b in brackets:
-        # t in [0, 1], w = a (b/a)^t: the search tolerance is relative to the
-        # bracket, not to log w (Brent's sqrt(eps)|x| term), so narrow peaks resolve
-        res = opt.minimize_scalar(
-            lambda t, a=a, b=b: -float(_sigma_max(ss, np.array([a * (b / a) ** t]))[0]),
-            bounds=(0.0, 1.0),
-            method="bounded",
-            options={"xatol": 1e-10},
-        )
-        if -res.fun > best_v:
-            best_v, best_w = float(-res.fun), float(a * (b / a) ** float(res.x))
+    v, wv = _refine_peaks(ss, brackets)
+    if v > best_v:
+        best_v, best_w = v, wv
     return best_v, best_w
 
 
