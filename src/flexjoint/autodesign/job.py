@@ -30,9 +30,11 @@ from ..errors import FlexjointError
 from ..fileio import atomic_write_files, json_ready
 from ..models import motor_to_link_ss, motorlink_ss
 from .bounds import torque_bound
+from .report import render_report
 from .evaluate import PlantSet, WorstCase, evaluate_controllers, plant_set
 from .search import METRIC_OF, SearchResult, objective, relative_violation, run_search
 from .spec import MIN_SPECS, AutodesignSpec
+from .worstcase import search_worst_case, with_search
 
 __all__ = ["AutodesignResult", "autodesign", "check_set", "search_set", "write_autodesign"]
 
@@ -56,6 +58,8 @@ class AutodesignResult:
     worst: dict[str, tuple[float, str]]
     saturated: dict[str, Any]
     statement: str
+    worst_case_search: Any = None
+    checked: Any = None
 
     @property
     def met(self) -> bool:
@@ -137,13 +141,16 @@ def check_set(spec: AutodesignSpec, n: int = CHECK_INERTIAS) -> Any:
     return _join(a, b)
 
 
-def _saturated(spec: AutodesignSpec, d: NestedDesign, wc: WorstCase) -> dict[str, Any]:
-    """The rated step under the torque limit at the plant of the largest linear torque."""
+def _saturated(
+    spec: AutodesignSpec, d: NestedDesign, wc: WorstCase, ps: PlantSet | None = None
+) -> dict[str, Any]:
+    """The rated step under the torque limit at the plant of the largest linear torque
+    (``ps``: the plants of ``wc``, default :func:`check_set`)."""
     from ..simulate.loop import NestedControllers
     from ..simulate.nested import SimulationSettings, simulate_nested
 
     i = int(np.argmax(np.where(np.isfinite(wc.peak_torque_unit), wc.peak_torque_unit, -1)))
-    ps = check_set(spec)
+    ps = check_set(spec) if ps is None else ps
     c = NestedControllers(
         params=ps.params[i],
         blocks=LoopBlocks(Kt=float(ps.kt[i])),
@@ -263,7 +270,7 @@ def autodesign(
     plants = search_set(spec)
     full = check_set(spec)
     path: list[Any] = []
-    start, res, wc, d = None, None, None, None
+    start, res, wc, d, found, checked = None, None, None, None, None, full
     t_total = t_wall = 0.0  # CPU seconds (the budget's clock) and wall seconds
     for rnd in range(MAX_ROUNDS):
         left = max_runs - len(path)
@@ -282,13 +289,15 @@ def autodesign(
             break
         d = _nested(spec, res)
         say(f"round {rnd}: checking the best design on {len(full)} plants")
-        wc = evaluate_controllers(
-            full, d.velocity.controller.to_ss(), d.position.controller.to_ss(), d.config.blocks
-        )
+        Kv, Kp = d.velocity.controller.to_ss(), d.position.controller.to_ss()
+        wc = evaluate_controllers(full, Kv, Kp, d.config.blocks)
+        # the robustness engine's search between the corners and the grid joins the check
+        found = search_worst_case(spec, Kv, Kp, d.config.blocks, progress=say)
+        checked, wc = with_search(full, wc, found)
         viol, binding, worst = objective(spec, wc)
         if viol <= 0.0 or res.best is None or res.best.violation > 0.0:
             break
-        extra = _worst_plants(spec, full, wc)
+        extra = _worst_plants(spec, checked, wc)
         say(f"round {rnd}: {binding} missed on the check set; adding {len(extra)} worst plants")
         plants = _join(plants, extra)
         start = res.best.theta
@@ -303,11 +312,13 @@ def autodesign(
                        extra={"cpu_seconds": t_total})  # fmt: skip
     viol, binding, worst = objective(spec, wc)
     try:
-        sat = _saturated(spec, d, wc) if wc.stable.all() else {}
+        sat = _saturated(spec, d, wc, checked) if wc.stable.all() else {}
     except FlexjointError as exc:
         sat = {"error": str(exc)}
     text = _statement(spec, viol, binding, worst)
-    return AutodesignResult(res, d, wc, viol, _binding(spec, viol, binding), worst, sat, text)
+    return AutodesignResult(
+        res, d, wc, viol, _binding(spec, viol, binding), worst, sat, text, found, checked
+    )
 
 
 def _record(spec: AutodesignSpec, r: AutodesignResult) -> dict[str, Any]:
@@ -325,6 +336,9 @@ def _record(spec: AutodesignSpec, r: AutodesignResult) -> dict[str, Any]:
         "check_plants": None if r.check is None else len(r.check.labels),
         "torque_bound": dataclasses.asdict(torque_bound(spec)),
         "saturated_rated_step": r.saturated,
+        "worst_case_search": None
+        if r.worst_case_search is None
+        else r.worst_case_search.summary(spec),
         "search": {
             "seed": s.seed,
             "runs": s.runs,
@@ -376,9 +390,15 @@ def _markdown(spec: AutodesignSpec, r: AutodesignResult) -> str:
 
 
 def write_autodesign(
-    spec: AutodesignSpec, r: AutodesignResult, out_dir: str | Path, *, figures: bool = False
+    spec: AutodesignSpec,
+    r: AutodesignResult,
+    out_dir: str | Path,
+    *,
+    figures: bool = False,
+    plots: bool = True,
 ) -> dict[str, Path]:
-    """Write the design files (if any design) and ``autodesign.json`` / ``autodesign.md``.
+    """Write the design files (if any design) and ``autodesign.json`` / ``autodesign.md``
+    with the report's figures (:mod:`flexjoint.autodesign.report`).
 
     Parameters
     ----------
@@ -390,6 +410,8 @@ def write_autodesign(
         Output directory.
     figures : bool
         Render the design job's figures.
+    plots : bool
+        Draw the report's figures (``autodesign_*.svg``, linked from ``autodesign.md``).
 
     Returns
     -------
@@ -403,10 +425,9 @@ def write_autodesign(
     if r.design is not None:
         paths.update(write_design(r.design, out_dir, figures=figures))
     rec = json.dumps(json_ready(_record(spec, r)), indent=2, allow_nan=False) + "\n"
-    paths.update(
-        atomic_write_files(
-            out_dir,
-            {"autodesign.json": rec.encode(), "autodesign.md": _markdown(spec, r).encode()},
-        )
-    )
+    more, svgs = render_report(spec, r, figures=plots)
+    md = (_markdown(spec, r) + more).encode()
+    # the report and the figures it links: one atomic set
+    paths.update(atomic_write_files(out_dir, {"autodesign.json": rec.encode(), "autodesign.md": md,
+                                              **svgs}))  # fmt: skip
     return paths

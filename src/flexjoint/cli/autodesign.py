@@ -32,6 +32,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="override a config field (repeatable), e.g. position.requirements.rise_time_max=0.3",
     )
     d.add_argument("--figures", action="store_true", help="also render the design figures (slower)")
+    d.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="skip the autodesign report's figures (autodesign_*.svg; about 3 s)",
+    )
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=run)
     return d
@@ -58,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     prepare_output_dir(args.out)
     spec = load_autodesign(args.config, args.set)
     r = autodesign(spec, seed=args.seed, progress=say)
-    paths = write_autodesign(spec, r, args.out, figures=args.figures)
+    paths = write_autodesign(spec, r, args.out, figures=args.figures, plots=not args.no_plots)
     for k, (v, where) in r.worst.items():
         print(f"{k:22s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
     cpu = r.search.extra.get("cpu_seconds", float("nan"))
