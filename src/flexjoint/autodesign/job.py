@@ -30,8 +30,8 @@ from ..errors import FlexjointError
 from ..fileio import atomic_write_files, json_ready
 from ..models import motor_to_link_ss, motorlink_ss
 from .bounds import torque_bound
-from .report import render_report
 from .evaluate import PlantSet, WorstCase, evaluate_controllers, plant_set
+from .report import render_report
 from .search import METRIC_OF, SearchResult, objective, relative_violation, run_search
 from .spec import MIN_SPECS, AutodesignSpec
 from .worstcase import search_worst_case, with_search

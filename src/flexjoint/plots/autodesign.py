@@ -231,8 +231,8 @@ def nichols_family_plot(
             ax.add_collection(LineCollection(segs, colors="0.6", linewidths=0.6, alpha=0.6,
                                              label=data.get("family_label", "plants")))  # fmt: skip
             phases.append(fph[(fg >= gain_lim[0]) & (fg <= gain_lim[1])])
-        for k, (label, (ph, g)) in enumerate(data.get("curves", {}).items()):
-            ph, g = _arr("curves.phase", ph), _arr("curves.gain", g)
+        for k, (label, (ph0, g0)) in enumerate(data.get("curves", {}).items()):
+            ph, g = _arr("curves.phase", ph0), _arr("curves.gain", g0)
             ax.plot(ph, g, color=f"C{k}", lw=1.6, label=_short(label))
             phases.append(ph[(g >= gain_lim[0]) & (g <= gain_lim[1])])
         allph = np.concatenate([np.ravel(p) for p in phases]) if phases else np.zeros(0)
@@ -351,9 +351,10 @@ def load_step_plot(
         if np.isfinite(s["recovery"]):
             ax.axvline(s["recovery"], color=f"C{k}", ls=":", lw=0.9)
         if k == 0:
+            text = f"±{100 * band:g} % of the peak"
             for sgn in (1.0, -1.0):
                 ax.axhline(sgn * band * s["peak"], color="k", ls="--", lw=0.8,
-                           label=f"±{100 * band:g} % of the peak" if sgn > 0 else "_nolegend_")  # fmt: skip
+                           label=text if sgn > 0 else "_nolegend_")  # fmt: skip
     ax.legend(fontsize=6, loc="upper right")
     style_axes(ax, xlabel="t [s]", ylabel="motor-angle error [rad]")
     ax.set_title(title or "1 N m load-torque step on the link (reference at rest)", y=TITLE_Y)
