@@ -115,8 +115,8 @@ def unwrapped_phase(L: np.ndarray) -> np.ndarray:
     Examples
     --------
     >>> s = 1j * np.array([0.01, 1.0, 100.0])
-    >>> unwrapped_phase(1.0 / (s * (s + 1.0) ** 2)).round(1).tolist()
-    [-91.1, -180.0, -358.9]
+    >>> unwrapped_phase(1.0 / (s * (s + 1.0) ** 2)).round(1).tolist()  # -90 - 2 atan(w)
+    [-91.1, -180.0, -268.9]
     """
     ph = np.degrees(np.unwrap(np.angle(L), axis=-1))
     k = np.ceil((ph[..., :1] - 90.0) / 360.0)

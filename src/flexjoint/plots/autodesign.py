@@ -169,7 +169,8 @@ def loop_shapes_plot(
             # decades only on the magnitude axes: minor log ticks are most of the drawing time
             ax.yaxis.set_major_locator(LogLocator(numticks=6))
             ax.yaxis.set_minor_locator(NullLocator())
-            ax.legend(fontsize=6, loc="lower left" if key == "S" else "lower center")
+            if ax.lines:
+                ax.legend(fontsize=6, loc="lower left" if key == "S" else "lower center")
             style_axes(ax, xlabel="ω [rad/s]" if r == len(loops) - 1 else None,
                        ylabel=f"{names[key]} ({loop})")  # fmt: skip
     axes[0, 0].set_title(title or "Loop shapes against the synthesis weights", y=TITLE_Y,
