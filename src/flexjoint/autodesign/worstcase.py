@@ -364,7 +364,7 @@ def search_worst_case(
     >>> from flexjoint.autodesign.spec import load_autodesign
     >>> s = load_autodesign(None, ["range.Jl_max=122.082355609927"])
     >>> from dataclasses import replace
-    >>> search_worst_case(replace(s, box={}), 1.0, 1.0, LoopBlocks()) is None
+    >>> search_worst_case(replace(s, box={}), 1.0, 1.0, LoopBlocks(Kt=1.0)) is None
     True
     """
     from ..robustness.sweep import worst_case
