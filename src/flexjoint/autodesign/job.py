@@ -4,7 +4,9 @@ Outputs (atomic, :mod:`flexjoint.fileio`): the design job's ``controller.json``,
 ``metrics.json`` and ``report.html`` (read by ``flexjoint simulate``,
 ``export``, ``analyze``), plus ``autodesign.json`` (the search path, the
 verification set's worst cases, the saturated rated step, the verdict) and
-``autodesign.md`` (the path table and a short report).  The closest result is
+``autodesign.md`` (the path table and the report of :mod:`.report`, with its
+``autodesign_*.svg`` figures).  The final check adds the plants of the worst-case
+search (:mod:`.worstcase`) to :func:`check_set`.  The closest result is
 written also when the specs are not met; the verdict then names the binding
 spec.
 """

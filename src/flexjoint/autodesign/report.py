@@ -9,7 +9,7 @@ each with the numbers it shows.  The curves come from
 :mod:`flexjoint.autodesign.report_data`, the drawing from
 :mod:`flexjoint.plots.autodesign`; every figure is drawn once and written as
 SVG next to ``autodesign.md``, which links it.  When the specs are not met the
-same sections show the closest result.
+same sections show the closest result (docs/autodesign.md#report).
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ search's linear ``Jl`` column ``Jl_min + u (Jl_max - Jl_min)`` is read as
 Every plant the search evaluated is kept: its metrics join the check set's, so
 the final objective is the worst over the check set *and* the search, and the
 report can set the search's worst values against the corners' (see
-docs/method.md#robustness).
+docs/autodesign.md#worst-case-search and docs/method.md#robustness).
 """
 
 from __future__ import annotations

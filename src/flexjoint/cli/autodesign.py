@@ -17,9 +17,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="design a nested controller from specs and the operating range (no weights)",
         description="Search weight shapes and gains until the specs hold over the inertia "
         "range and the uncertainty box (default: the built-in problem, see `flexjoint config "
-        "--autodesign`); write controller.json, metrics.json, report.html, autodesign.json "
-        "and autodesign.md. Exit status: 0 every spec met, 1 infeasible (the closest result "
-        "is written and the binding spec named), 2 bad input.",
+        "--autodesign`); write controller.json, metrics.json, report.html, autodesign.json, "
+        "autodesign.md and the report's figures autodesign_*.svg. Exit status: 0 every spec "
+        "met, 1 infeasible (the closest result is written and the binding spec named), 2 bad "
+        "input.",
     )
     d.add_argument("config", nargs="?", type=Path, help="TOML autodesign config")
     d.add_argument("--out", type=Path, default=Path("flexjoint-auto"), help="output directory")
