@@ -121,3 +121,52 @@ def test_search_inertia_coordinate_is_logarithmic(design):
 def test_with_search_none_is_the_check_set():
     wc = _wc(1, np.random.default_rng(0))
     assert with_search(None, wc, None) == (None, wc)
+
+
+def _independent_rise_time(p, kt, Kv, Kp):
+    """10-90 % rise time of the motor-angle step, (4.1)-(4.2) written out here and
+    closed with python-control's interconnect (no flexjoint code)."""
+    import control
+
+    Jm, Jl, fm, f, K, Kr, d = p.Jm, p.Jl, p.fm, p.f, p.K, p.Kr, p.d
+    A = [
+        [0, 1, 0, 0],
+        [-K / (Kr**2 * Jm), -(fm + d / Kr**2) / Jm, K / (Kr * Jm), d / (Kr * Jm)],
+        [0, 0, 0, 1],
+        [K / (Kr * Jl), d / (Kr * Jl), -K / Jl, -(f + d) / Jl],
+    ]
+    G = control.ss(A, [[0], [1 / Jm], [0], [0]], [[1, 0, 0, 0], [0, 1, 0, 0]], 0,
+                   inputs="u", outputs=["qm", "w"], name="G")  # fmt: skip
+    parts = [
+        G,
+        control.ss(Kv, inputs="ev", outputs="uc", name="Kv"),
+        control.ss(Kp, inputs="ep", outputs="rv", name="Kp"),
+        control.ss([], [], [], [[kt]], inputs="uc", outputs="u", name="Kt"),
+        control.summing_junction(["r", "-qm"], "ep", name="s1"),
+        control.summing_junction(["rv", "-w"], "ev", name="s2"),
+    ]
+    T = control.interconnect(parts, inplist="r", outlist="qm")
+    t = np.linspace(0.0, 1.0, 20001)
+    y = control.forced_response(T, t, np.ones_like(t)).outputs
+    return float(np.interp(0.9, y, t) - np.interp(0.1, y, t))  # monotone start
+
+
+@pytest.mark.slow
+def test_job_checks_the_search_plants_and_an_independent_simulation_agrees():
+    from flexjoint.autodesign.job import autodesign, check_set
+
+    spec = replace(default_autodesign(), max_runs=1)
+    r = autodesign(spec, seed=0)
+    n = len(check_set(spec))
+    ws = r.worst_case_search
+    assert ws is not None and len(r.check.labels) == len(r.checked) == n + ws.evaluations
+    assert r.check.labels[n:] == ws.plants.labels
+    # the verdict is the objective over check set and search together
+    np.testing.assert_allclose(r.violation, np.nanmax(plant_violations(spec, r.check)),
+                               rtol=1e-12)  # fmt: skip
+    v, where = r.worst["rise_time"]
+    i = r.check.labels.index(where)
+    Kv, Kp = r.design.velocity.controller.to_ss(), r.design.position.controller.to_ss()
+    tr = _independent_rise_time(r.checked.params[i], float(r.checked.kt[i]), Kv, Kp)
+    # 2 ms grid of the engine against python-control's 50 us grid: 1 % (interpolated crossings)
+    np.testing.assert_allclose(v, tr, rtol=1e-2)
