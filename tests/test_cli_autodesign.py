@@ -41,4 +41,7 @@ def test_impossible_rise_time_exits_1_naming_the_spec_and_the_torque(tmp_path, c
     assert rec["met"] is False and rec["binding"] == "rise_time"
     assert rec["search"]["runs"] <= 3  # the bound rules the spec out: a short search
     assert (out / "controller.json").exists()  # the closest result is written
+    md = (out / "autodesign.md").read_text()  # and the report shows it, with its figures
+    assert "closest result** (binding spec: rise_time)" in md
+    assert "](autodesign_step.svg)" in md and (out / "autodesign_step.svg").exists()
     assert seconds < 120.0  # never a hang (generous: the machine is shared)
