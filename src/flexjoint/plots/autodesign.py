@@ -170,7 +170,9 @@ def loop_shapes_plot(
             ax.yaxis.set_major_locator(LogLocator(numticks=6))
             ax.yaxis.set_minor_locator(NullLocator())
             if ax.lines:
-                ax.legend(fontsize=6, loc="lower left" if key == "S" else "lower center")
+                # where the curves are not: low |S| at low, low |T| at high frequencies
+                where = {"S": "upper left", "T": "lower left", "KS": "lower center"}[key]
+                ax.legend(fontsize=6, loc=where)
             style_axes(ax, xlabel="ω [rad/s]" if r == len(loops) - 1 else None,
                        ylabel=f"{names[key]} ({loop})")  # fmt: skip
     axes[0, 0].set_title(title or "Loop shapes against the synthesis weights", y=TITLE_Y,
