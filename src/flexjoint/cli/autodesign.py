@@ -17,9 +17,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="design a nested controller from specs and the operating range (no weights)",
         description="Search weight shapes and gains until the specs hold over the inertia "
         "range and the uncertainty box (default: the built-in problem, see `flexjoint config "
-        "--autodesign`); write controller.json, metrics.json, report.html, autodesign.json "
-        "and autodesign.md. Exit status: 0 every spec met, 1 infeasible (the closest result "
-        "is written and the binding spec named), 2 bad input.",
+        "--autodesign`); write controller.json, metrics.json, report.html, autodesign.json, "
+        "autodesign.md and the report's figures autodesign_*.svg. Exit status: 0 every spec "
+        "met, 1 infeasible (the closest result is written and the binding spec named), 2 bad "
+        "input.",
     )
     d.add_argument("config", nargs="?", type=Path, help="TOML autodesign config")
     d.add_argument("--out", type=Path, default=Path("flexjoint-auto"), help="output directory")
@@ -32,6 +33,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="override a config field (repeatable), e.g. position.requirements.rise_time_max=0.3",
     )
     d.add_argument("--figures", action="store_true", help="also render the design figures (slower)")
+    d.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="skip the autodesign report's figures (autodesign_*.svg; about 3 s)",
+    )
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=run)
     return d
@@ -58,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     prepare_output_dir(args.out)
     spec = load_autodesign(args.config, args.set)
     r = autodesign(spec, seed=args.seed, progress=say)
-    paths = write_autodesign(spec, r, args.out, figures=args.figures)
+    paths = write_autodesign(spec, r, args.out, figures=args.figures, plots=not args.no_plots)
     for k, (v, where) in r.worst.items():
         print(f"{k:22s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
     cpu = r.search.extra.get("cpu_seconds", float("nan"))
