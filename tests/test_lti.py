@@ -291,3 +291,14 @@ def test_hinf_norm_stable_pole_within_round_off_of_the_origin():
     # H(s) = (s + 1e3 + 1.3e-9) / ((s + 1.29e-9)(s + 1.31e-9)) on a grid from 1 % of the
     # slowest pole: a finite, huge value (1e3 / (1.3e-9)^2 ~ 6e20 at DC)
     assert np.isfinite(h.value) and h.value > 1e20
+
+
+def test_hinf_norm_of_a_very_slow_system_is_scale_free():
+    # G = 2a/(s + a): norm 2 at DC for any a > 0 (analytic).  With a = 5e-9 every
+    # Hamiltonian eigenvalue is below python-control's absolute axis tolerance
+    # (1e-8), so its bisection doubles γ to overflow; the relative test decides.
+    # Fuzz problem 297 of seed 0 crashed there (LinAlgError in eigvals).
+    for a in (5e-9, 1.0, 5e6):
+        h = hinf_norm(control.ss([[-a]], [[1.0]], [[2.0 * a]], [[0.0]]))
+        assert_allclose(h.value, 2.0, rtol=1e-7)  # analytic; the bisections stop at 1e-8
+        assert h.method in ("agree", "grid")

@@ -99,6 +99,24 @@ def test_stability_verdict_defective_pole_near_axis_uses_extended_precision():
 
     Q = np.array([[3.0, 4.0], [-4.0, 3.0]]) / 5.0
     for d, expected in ((-1e-5, True), (1e-5, False)):
-        A = Q @ np.array([[d, 1e4], [0.0, d]]) @ Q.T
+        A = Q @ np.array([[d, 100.0], [0.0, d]]) @ Q.T
         ok, how = stability_verdict(A)
         assert ok is expected and "50-digit" in how
+
+
+def test_stability_verdict_refuses_a_pole_whose_sign_round_off_sets():
+    # the same defective pair with a coupling of 1e4: rounding the entries once
+    # (relative 1.1e-16 of ‖A‖ = 1e4) splits it by sqrt(1e4 · 1.1e-12) ≈ 1e-4,
+    # ten times its distance to the axis, so no precision of the eigensolver can
+    # sign it: the verdict is "not robustly stable" for either sign of d (fuzz
+    # problem 352 of seed 0: the central controller's loop, stable in one 50-digit
+    # computation and unstable in the independent checker's)
+    from flexjoint.synthesis.verify import stability_verdict
+
+    Q = np.array([[3.0, 4.0], [-4.0, 3.0]]) / 5.0
+    for d in (-1e-5, 1e-5):
+        ok, how = stability_verdict(Q @ np.array([[d, 1e4], [0.0, d]]) @ Q.T)
+        assert ok is False and "set by round-off: not robustly stable" in how
+    # a pole far from the axis is unaffected by the same coupling
+    ok, how = stability_verdict(Q @ np.array([[-1.0, 1e4], [0.0, -2.0]]) @ Q.T)
+    assert ok is True and how.startswith("eigenvalues")

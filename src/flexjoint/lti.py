@@ -23,6 +23,7 @@ module constants so tests can refer to them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -337,7 +338,37 @@ def _hamiltonian_crosses(ss: control.StateSpace, gamma: float, tol: float = 1e-8
         ]
     )
     ev = la.eigvals(H)
-    return bool(np.any(np.abs(ev.real) <= tol * (1.0 + np.abs(ev))))
+    # relative to |λ|, plus the round-off floor of the eigensolver (scale-free:
+    # a system with poles at 1e-9 rad/s is judged like its time-scaled copy)
+    floor = 100.0 * np.finfo(float).eps * float(la.norm(H, 1))
+    return bool(np.any(np.abs(ev.real) <= tol * np.abs(ev) + floor))
+
+
+def _hamiltonian_norm(
+    ss: control.StateSpace, grid_v: float, w_peak: float, rtol: float
+) -> HinfNorm:
+    """The norm from the bounded-real Hamiltonian test with a *relative* axis
+    tolerance (:func:`_hamiltonian_crosses`), where python-control's bisection
+    failed: the grid peak if no axis eigenvalue appears just above it, else a
+    bisection upward from it; ``inf`` with method ``"failed"`` when the test
+    itself cannot be formed (the verification then refuses)."""
+    try:
+        lo = grid_v
+        hi = grid_v * (1.0 + HINF_AGREE_RTOL)
+        if not _hamiltonian_crosses(ss, hi):
+            return HinfNorm(grid_v, w_peak, "grid")
+        for _ in range(200):
+            lo, hi = hi, 2.0 * hi
+            if not _hamiltonian_crosses(ss, hi):
+                break
+        else:
+            return HinfNorm(float("inf"), w_peak, "failed")
+        while hi - lo > rtol * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _hamiltonian_crosses(ss, mid) else (lo, mid)
+        return HinfNorm(hi, w_peak, "hamiltonian")
+    except (np.linalg.LinAlgError, ValueError, OverflowError):
+        return HinfNorm(float("inf"), w_peak, "failed")
 
 
 @dataclass(frozen=True)
@@ -356,8 +387,9 @@ class HinfNorm:
         bisection agree to :data:`HINF_AGREE_RTOL`; the larger is returned),
         ``"grid"`` (the bisection was higher but the bounded-real Hamiltonian
         confirms the grid peak as an upper bound), ``"hamiltonian"`` (the
-        bisection value is kept), ``"static"`` (no states: the gain) or
-        ``"unstable"``.
+        bisection value is kept), ``"static"`` (no states: the gain),
+        ``"unstable"``, or ``"failed"`` (``inf``: neither Hamiltonian test could
+        be formed in floating point).
 
     Examples
     --------
@@ -418,7 +450,15 @@ def hinf_norm(sys: control.LTI, rtol: float = 1e-8) -> HinfNorm:
         np.vstack([ss.C, np.zeros((pad_out, ss.nstates))]),
         np.pad(ss.D, ((0, pad_out), (0, pad_in))),
     )
-    ham = float(control.system_norm(sq, p="inf", tol=rtol, method="scipy", print_warning=False))
+    try:
+        with np.errstate(all="ignore"):
+            ham = float(
+                control.system_norm(sq, p="inf", tol=rtol, method="scipy", print_warning=False)
+            )
+    except (np.linalg.LinAlgError, ValueError, OverflowError):
+        ham = float("nan")  # its absolute axis test can double γ to overflow
+    if not math.isfinite(ham):
+        return _hamiltonian_norm(ss, grid_v, w_peak, rtol)
     if ham <= grid_v * (1.0 + HINF_AGREE_RTOL):
         return HinfNorm(max(ham, grid_v), w_peak, "agree")
     if not _hamiltonian_crosses(ss, grid_v * (1.0 + HINF_AGREE_RTOL)):

@@ -119,7 +119,10 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
     (mpmath) on the same matrix: for a single doubtful *real* pole from the
     sign of ``det A`` (LU in extended precision; the other poles' signs are
     certain), otherwise from the eigenvalues computed in extended precision.
-    The method string says which was used.
+    The method string says which was used.  A pole closer to the axis than
+    ``κ(λ)·u·‖A‖₁`` (how far it moves when the entries of ``A`` are rounded
+    once, as in forming the loop) has its sign set by round-off: the verdict
+    is then *not stable* (not robustly stable), whatever either precision says.
 
     Parameters
     ----------
@@ -162,6 +165,16 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
             worst, worst_err = k, err
         if abs(ev[k].real) <= err:
             undecided.append(int(k))
+        # the pole moves by about κ·u·‖A‖ when A's own entries are rounded once:
+        # closer to the axis than that, its sign is set by round-off in forming
+        # the loop (no precision of the eigenvalue solver can make it robust)
+        sens = kappa * np.finfo(float).eps * na
+        if abs(ev[k].real) <= sens:
+            return False, (
+                f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: Re λ = {ev[k].real:.3g} moves by "
+                f"up to {sens:.2g} when the matrix entries are rounded once (condition number "
+                f"{kappa:.2g}), so its sign is set by round-off: not robustly stable"
+            )
     if undecided:
         return _extended_verdict(A, ev, undecided, worst_err)
     return by_eig, (
