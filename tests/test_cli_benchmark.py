@@ -63,6 +63,13 @@ def test_destabilising_controller_reports_missed_requirement(tmp_path, capsys):
     assert "requirement missed: stability" in capsys.readouterr().out
 
 
+def test_budget_needs_best_and_must_be_positive():
+    with pytest.raises(InputError, match="^--budget: only with --best"):
+        run(_parser().parse_args(["benchmark", "--pid", "--budget", "3", "-q"]))
+    with pytest.raises(InputError, match="^--budget: must be an integer >= 1"):
+        run(_parser().parse_args(["benchmark", "--best", "--budget", "0", "-q"]))
+
+
 def test_hinf_option_designs_and_scores_nominal(tmp_path, capsys):
     from flexjoint.cli import main
 
@@ -78,10 +85,13 @@ def test_best_writes_a_controller_that_rescores_identically(tmp_path, capsys):
     from flexjoint.cli import main
 
     out = tmp_path / "best"
-    rc = main(["benchmark", "--best", "--nominal-only", "-q", "--out", str(out)])
+    # the recipe on a reduced budget (one design scored after the start's full benchmark);
+    # the default budget takes minutes (docs/robot-benchmark.md#record)
+    rc = main(["benchmark", "--best", "--budget", "1", "--nominal-only", "-q", "--out", str(out)])
     assert rc == 0
     text = capsys.readouterr().out
     assert "example PID total" in text or "example PID: no total" in text
+    assert "search: start total" in text and "after 1 designs" in text
     assert {p.name for p in out.iterdir()} == {
         "benchmark.json", "benchmark_controller.json", "benchmark_controller.h"
     }  # fmt: skip

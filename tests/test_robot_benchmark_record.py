@@ -1,5 +1,5 @@
-"""Tests of flexjoint.robot_benchmark.record: the benchmark record's design, its
-controller file, and an independent re-simulation of the written file."""
+"""Tests of flexjoint.robot_benchmark.record: the record's design, its start rules,
+its controller file, and an independent re-simulation of the written file."""
 
 from __future__ import annotations
 
@@ -12,8 +12,15 @@ import pytest
 from numpy.testing import assert_allclose
 
 from flexjoint.errors import InputError
+from flexjoint.models import fourmass_linear, load_parameter_set
 from flexjoint.robot_benchmark.controllers import antiwindup_from_dict, controller_from_dict
-from flexjoint.robot_benchmark.record import RECORD, design_record, record_controller_dict
+from flexjoint.robot_benchmark.record import (
+    BOUNDS,
+    design_record,
+    overdamping_factor,
+    record_controller_dict,
+    start_point,
+)
 from flexjoint.robot_benchmark.scenario import make_scenario
 from flexjoint.robot_benchmark.simulate import nominal_model, simulate
 from flexjoint.simulate.antiwindup import stable_matrix
@@ -35,7 +42,7 @@ def record():
 
 def test_record_design_is_stable_with_its_antiwindup(record):
     K = record.controller
-    assert K.dt == 0.0005 and record.torque_limit == RECORD["torque_limit"]
+    assert K.dt == 0.0005 and record.torque_limit == start_point()["torque_limit"]
     # saturated, the controller runs as A - L C: it must be stable (conditioning's condition)
     A = np.asarray(K.A) - np.outer(record.antiwindup.gain, np.asarray(K.C)[0])
     assert stable_matrix(A, dt=float(K.dt))
@@ -52,6 +59,37 @@ def test_record_file_round_trips(record, tmp_path):
     assert_allclose(spec.gain, record.antiwindup.gain, rtol=0, atol=0)
     assert spec.torque_limit == record.torque_limit
     assert back["provenance"]["score"] == {"total": 1.0}
+
+
+def test_start_point_follows_its_rules():
+    p = start_point()
+    assert set(p) == set(BOUNDS)
+    assert all(BOUNDS[k][0] <= v <= BOUNDS[k][1] for k, v in p.items())
+    # rules: the example PID's shape; sqrt(k1_low k1) with k1_low = k1/6; 7 N m step + 1.5 N m chirp
+    assert (p["gain"], p["kp_scale"], p["ki_scale"], p["kd_scale"]) == (1.0, 1.0, 1.0, 1.0)
+    assert_allclose(p["k1_factor"], 6.0**-0.5, rtol=1e-15, atol=0)
+    assert p["torque_limit"] == 8.5
+    assert p["damping_factor"] == overdamping_factor(p["k1_factor"])
+
+
+def _oscillation(factor, k1_factor):
+    """Largest |Im p| / |p| over the moving poles (0: every mode overdamped)."""
+    import control
+
+    m = load_parameter_set("benchmark_nominal")
+    md = m.replace(d1=m.d1 * factor, d2=m.d2 * factor, d3=m.d3 * factor)
+    poles = control.ss(fourmass_linear(md, k1=m.k1 * k1_factor)[0, 0]).poles()
+    poles = poles[np.abs(poles) > 1e-6]
+    return float(np.max(np.abs(poles.imag) / np.abs(poles)))
+
+
+def test_overdamping_factor_is_the_threshold():
+    # reference: the damping ratios of the design model's poles, computed here directly
+    f = overdamping_factor(0.5, tol=1e-4)
+    assert _oscillation(f, 0.5) <= 1e-6  # overdamped at the factor (the stated tolerance)
+    assert _oscillation(f / (1 + 2e-4), 0.5) > 1e-6  # an oscillating mode just below it
+    with pytest.raises(InputError, match="^k1_factor"):
+        overdamping_factor(2.0)
 
 
 def test_record_rejects_unknown_or_bad_settings():

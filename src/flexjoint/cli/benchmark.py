@@ -4,7 +4,8 @@ robot-axis benchmark (a thin layer over :mod:`flexjoint.robot_benchmark`).
     flexjoint benchmark CONTROLLER.json [--out DIR] [--plots] [--seed N] [--nominal-only]
     flexjoint benchmark --pid [--out DIR]
     flexjoint benchmark --hinf [--out DIR]
-    flexjoint benchmark --best [--out DIR]     (the record: designs, scores, writes the controller)
+    flexjoint benchmark --best [--budget N] [--out DIR]
+                                   (the record: searches, designs, scores, writes the controller)
 
 Exit status: 0 when every requirement is met, 1 when one is missed (the
 summary names it), 2 on bad input (printed by the main CLI as ``error: ...``).
@@ -52,9 +53,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--best",
         action="store_true",
         help="design flexjoint's benchmark record (H-infinity loop shaping, own torque limit "
-        "with anti-windup), score it and the example PID in the same run, and write "
-        "benchmark.json, the scored benchmark_controller.json and its C header "
-        "benchmark_controller.h (default --out flexjoint-benchmark)",
+        "with anti-windup; its constants found by a deterministic search against the "
+        "benchmark score from rule-based start values, about ten minutes), score it and "
+        "the example PID in the same run, and write benchmark.json, the scored "
+        "benchmark_controller.json and its C header benchmark_controller.h (default "
+        "--out flexjoint-benchmark)",
+    )
+    b.add_argument(
+        "--budget",
+        type=int,
+        default=None,
+        help="with --best: designs the search scores at most (default 60; fewer is faster "
+        "and may score worse)",
     )
     b.add_argument("--out", type=Path, default=None, help="directory for benchmark.json")
     b.add_argument("--plots", action="store_true", help="also write SVG figures (needs --out)")
@@ -95,15 +105,31 @@ def run(args: argparse.Namespace) -> int:
             print(msg, file=sys.stderr, flush=True)
 
     aw = None
+    if args.budget is not None and not args.best:
+        raise InputError("--budget", "only with --best")
     if args.best:
-        from ..robot_benchmark.record import design_record
+        from ..robot_benchmark.record import BUDGET, best_record
 
-        say("designing the benchmark record (H-infinity loop shaping + torque limit + anti-windup)")
-        rec = design_record()
+        budget = BUDGET if args.budget is None else args.budget
+        if budget < 1:
+            raise InputError("--budget", f"must be an integer >= 1, got {budget}")
+        say(
+            "searching the benchmark record's constants (H-infinity loop shaping + torque "
+            f"limit + anti-windup; at most {budget} designs scored)"
+        )
+        rec, search = best_record(budget=budget, seed=args.seed, progress=say)
         K, aw = rec.controller, (rec.antiwindup.gain, rec.torque_limit)
         label = (
             f"flexjoint benchmark record (gamma {rec.design.gamma:.4g}, {rec.antiwindup.scheme} "
-            f"anti-windup, own limit {rec.torque_limit:g} N m)"
+            f"anti-windup, own limit {rec.torque_limit:.4g} N m)"
+        )
+        print(
+            f"search: start total {search.start_total:.2f}, best {search.result.total:.2f} after "
+            f"{search.evals} designs on the active set and {search.full_runs} full benchmarks "
+            f"in {search.seconds:.0f} s"
+        )
+        print(
+            "record constants: " + ", ".join(f"{k} {v:.6g}" for k, v in search.parameters.items())
         )
         if args.out is None:
             args.out = Path("flexjoint-benchmark")
@@ -159,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
         if args.best:
             from ..robot_benchmark.record import record_controller_dict
 
-            score = {"total": r.total, "seed": args.seed, **extra}
+            score = {"total": r.total, "seed": args.seed, **extra, "search": search.log}
             from ..discrete.cheader_aw import export_antiwindup_header
 
             atomic_write_json(

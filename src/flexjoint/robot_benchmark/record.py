@@ -1,28 +1,44 @@
 """The benchmark record: flexjoint's best design for the four-mass benchmark,
-designed with flexjoint's own tools, and its controller file.
+designed with flexjoint's own tools from the benchmark alone, and its
+controller file.
 
-Recipe (:func:`design_record`; every step is code, but its eight constants are
-the recorded result of a search, see step 3):
+The design (:func:`design_record`, seven constants):
 
 1. *H-infinity loop shaping* (:func:`.hinf_design.design_benchmark_controller`):
-   the example PID's shape with its ``KP, KI, KD`` scaled (:data:`RECORD`
-   ``kp_scale``, ``ki_scale``, ``kd_scale``; mainly a faster integral action:
-   the settling after a disturbance is the integrator unwinding), the
+   the example PID's shape with its ``KP, KI, KD`` scaled (``kp_scale``,
+   ``ki_scale``, ``kd_scale``) and the whole shape by ``gain``; the
    four-block robust stabilisation on the design model (stiffness
-   ``k1_factor k1``, dampings x ``damping_factor``), Tustin at 0.5 ms.
+   ``k1_factor k1``, dampings x ``damping_factor``); Tustin at 0.5 ms.
 2. *Torque limit with anti-windup*: the controller clips its own command at
-   :data:`RECORD` ``torque_limit`` (below the plant's +-20 N m, so the limit
-   is active during the large disturbances; the benchmark scores the peak
-   torque with weight 2) and keeps its states consistent with the clipped
-   torque by the conditioning technique
-   (:func:`flexjoint.simulate.antiwindup.conditioning_gain` on the discrete
-   controller, regularised ``D``).
-3. The constants of :data:`RECORD` were chosen by scoring candidates with
-   :func:`.scoring.run_benchmark` (a seeded random search, then a coordinate
-   search from its best point) and are recorded here: ``flexjoint benchmark
-   --best`` designs and scores with them but does not repeat that search
-   (``benchmarks/benchmark_record.py`` repeats the random search part);
-   docs/robot-benchmark.md#record gives the figures.
+   ``torque_limit`` (below the plant's +-20 N m, so the limit is active
+   during the large disturbances; the benchmark scores the peak torque with
+   weight 2) and keeps its states consistent with the clipped torque by the
+   conditioning technique (:func:`flexjoint.simulate.antiwindup.conditioning_gain`
+   on the discrete controller, regularised ``D``).
+
+The recipe (:func:`best_record`, what ``flexjoint benchmark --best`` runs):
+
+1. *Start* (:func:`start_point`; rules stated from the model and the
+   scenario, no searched number): the example PID's own shape (``gain = 1``,
+   the three factors 1); the design stiffness the geometric mean of the
+   gear's two slopes, ``sqrt(k1_low k1) = k1/sqrt(6)``; the dampings
+   multiplied by the smallest factor that leaves no mode of that design model
+   underdamped (:func:`overdamping_factor`: the central controller then puts
+   no pole on a lightly damped anti-resonance, which the model sets would
+   move); the own torque limit the largest step disturbance of the scenario
+   plus the chirp amplitude, ``7 + 1.5 = 8.5 N m`` (enough to hold the 7 N m
+   step while the chirp acts).
+2. *Search* (:func:`.record_search.search_design`): a deterministic
+   coordinate search of the seven constants (logarithms, first step x 1.25,
+   bounds :data:`BOUNDS`) against the benchmark total itself (noise seed 0,
+   the nominal model and the model sets' active models, refreshed from full
+   benchmarks), ``budget`` designs at most (default :data:`BUDGET`).
+3. The best point by full benchmark total is designed once more and scored.
+
+No random numbers are drawn (the benchmark's noise has its fixed seed): the
+same code gives the same record. Run time: about 8 s per design scored and
+20 s per full benchmark on two cores, so about ten minutes at the default
+budget (measured under load; docs/robot-benchmark.md#record).
 
 :func:`record_controller_dict` writes the result in the controller JSON
 format of :mod:`.controllers` (``ss`` plus the ``antiwindup`` object), which
@@ -31,7 +47,9 @@ format of :mod:`.controllers` (``ss`` plus the ``antiwindup`` object), which
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,25 +57,112 @@ import control
 import numpy as np
 
 from ..errors import InputError, check_range
+from ..models import fourmass_linear, load_parameter_set
 from ..simulate.antiwindup import AntiWindup, conditioning_gain, observer_gain
 from .hinf_design import BenchmarkDesign, design_benchmark_controller
 from .model import TORQUE_LIMIT
+from .record_search import DesignSearch, search_design
+from .scenario import CHIRP_AMPLITUDE, max_step_disturbance
 
-__all__ = ["RECORD", "RecordDesign", "design_record", "record_controller_dict"]
+__all__ = [
+    "BOUNDS",
+    "BUDGET",
+    "RecordDesign",
+    "best_record",
+    "design_record",
+    "overdamping_factor",
+    "record_controller_dict",
+    "start_point",
+]
 
-#: The record's design constants (module docstring).
-RECORD: dict[str, Any] = {
-    "gain": 1.5465,  # the shaping weight's scale c (1.35 in the plain H-infinity design)
-    "kp_scale": 0.8603,  # KP of the PID shape x this
-    "ki_scale": 5.747,  # KI of the PID shape x this
-    "kd_scale": 0.719,  # KD of the PID shape x this
-    "k1_factor": 0.8868,  # design stiffness k1_factor * k1
-    "damping_factor": 35.84,  # d1..d3 multiplier of the design model
-    "torque_limit": 8.25,  # N m, the controller's own clip (<= 20)
-    "antiwindup": "conditioning",
+#: Search bounds of the seven constants (the ranges :func:`design_record`
+#: accepts; the PID factors and the shape's scale within a decade either way).
+BOUNDS: dict[str, tuple[float, float]] = {
+    "gain": (0.1, 10.0),
+    "ki_scale": (0.1, 30.0),
+    "kp_scale": (0.1, 10.0),
+    "kd_scale": (0.1, 10.0),
+    "k1_factor": (1.0 / 6.0, 1.0),
+    "damping_factor": (1.0, 100.0),
+    "torque_limit": (1.0, TORQUE_LIMIT),
 }
+#: Default number of designs :func:`best_record` scores on the active set.
+BUDGET = 60
 #: Anti-windup schemes :func:`design_record` accepts (the discrete controller's own).
 RECORD_SCHEMES = ("conditioning", "observer", "none")
+
+
+def overdamping_factor(k1_factor: float, *, tol: float = 1e-3) -> float:
+    """Smallest multiplier of the dampings ``d1..d3`` leaving no mode underdamped.
+
+    Bisection on the factor in ``[1, 100]`` for the nominal linear model at
+    gear stiffness ``k1_factor k1``: every pole of ``u -> qm`` then has a
+    damping ratio of at least 1 (up to ``1e-6``).
+
+    Parameters
+    ----------
+    k1_factor : float
+        Design gear stiffness as a fraction of ``k1``, in ``[1/6, 1]``.
+    tol : float
+        Relative accuracy of the factor (> 0).
+
+    Returns
+    -------
+    float
+        The factor (a hair above the threshold).
+
+    Examples
+    --------
+    >>> f = overdamping_factor(1.0 / 6.0 ** 0.5)
+    >>> bool(20.0 < f < 36.0)
+    True
+    """
+    k1_factor = check_range("k1_factor", k1_factor, 1.0 / 6.0 - 1e-12, 1.0)
+    p = load_parameter_set("benchmark_nominal")
+
+    def overdamped(f: float) -> bool:
+        pd = p.replace(d1=p.d1 * f, d2=p.d2 * f, d3=p.d3 * f)
+        poles = control.ss(fourmass_linear(pd, k1=p.k1 * k1_factor)[0, 0]).poles()
+        moving = poles[np.abs(poles) > 1e-6]
+        return bool(np.all(np.abs(moving.imag) <= 1e-6 * np.abs(moving)))
+
+    lo, hi = 1.0, 100.0
+    if overdamped(lo):
+        return lo
+    if not overdamped(hi):
+        raise InputError(
+            "k1_factor", f"no damping factor <= 100 overdamps the model at {k1_factor}"
+        )
+    while hi / lo > 1.0 + tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if overdamped(mid) else (mid, hi)
+    return hi
+
+
+def start_point() -> dict[str, float]:
+    """The search's start (rules: module docstring, recipe step 1).
+
+    Returns
+    -------
+    dict
+        The seven constants of :func:`design_record` (keys of :data:`BOUNDS`).
+
+    Examples
+    --------
+    >>> p = start_point()
+    >>> p["gain"], p["ki_scale"], round(p["k1_factor"], 4), p["torque_limit"]
+    (1.0, 1.0, 0.4082, 8.5)
+    """
+    k1f = 1.0 / math.sqrt(6.0)  # sqrt(k1_low k1) / k1 with k1_low = k1 / 6
+    return {
+        "gain": 1.0,
+        "ki_scale": 1.0,
+        "kp_scale": 1.0,
+        "kd_scale": 1.0,
+        "k1_factor": k1f,
+        "damping_factor": overdamping_factor(k1f),
+        "torque_limit": max_step_disturbance() + CHIRP_AMPLITUDE,
+    }
 
 
 @dataclass(frozen=True)
@@ -82,15 +187,17 @@ class RecordDesign:
         return self.design.controller
 
 
-def design_record(**overrides: Any) -> RecordDesign:
-    """Design the benchmark record (recipe: module docstring).
+def design_record(*, antiwindup: str = "conditioning", **params: float) -> RecordDesign:
+    """Design the record's controller from its seven constants (module docstring).
 
     Parameters
     ----------
-    **overrides
-        Replace entries of :data:`RECORD` (``gain``, ``kp_scale``, ``ki_scale``,
-        ``kd_scale``, ``k1_factor``, ``damping_factor``, ``torque_limit`` in ``(0, 20]``,
-        ``antiwindup`` one of ``conditioning``, ``observer``, ``none``).
+    antiwindup : {"conditioning", "observer", "none"}
+        Anti-windup scheme of the discrete controller.
+    **params
+        ``gain``, ``kp_scale``, ``ki_scale``, ``kd_scale``, ``k1_factor``,
+        ``damping_factor``, ``torque_limit`` (in ``(0, 20]`` N m); a
+        constant not given is taken from :func:`start_point`.
 
     Returns
     -------
@@ -103,24 +210,24 @@ def design_record(**overrides: Any) -> RecordDesign:
 
     Examples
     --------
-    >>> rec = design_record()
+    >>> rec = design_record()  # the start point
     >>> rec.controller.nstates, rec.antiwindup.scheme, rec.torque_limit
-    (14, 'conditioning', 8.25)
+    (14, 'conditioning', 8.5)
     >>> design_record(torque_limit=25.0)
     Traceback (most recent call last):
     ...
     flexjoint.errors.InputError: record.torque_limit: must lie in (0, 20], got 25
     """
     t0 = time.perf_counter()
-    unknown = sorted(set(overrides) - set(RECORD))
+    unknown = sorted(set(params) - set(BOUNDS))
     if unknown:
-        raise InputError(f"record.{unknown[0]}", f"unknown; allowed: {sorted(RECORD)}")
-    p = {**RECORD, **overrides}
+        raise InputError(f"record.{unknown[0]}", f"unknown; allowed: {sorted(BOUNDS)}")
+    p: dict[str, Any] = {**start_point(), **params}
     limit = check_range("record.torque_limit", p["torque_limit"], 0.0, TORQUE_LIMIT, lo_open=True)
-    if p["antiwindup"] not in RECORD_SCHEMES:
+    if antiwindup not in RECORD_SCHEMES:
         raise InputError(
             "record.antiwindup",
-            f"must be one of {', '.join(RECORD_SCHEMES)}, got {p['antiwindup']!r}",
+            f"must be one of {', '.join(RECORD_SCHEMES)}, got {antiwindup!r}",
         )
     d = design_benchmark_controller(
         gain=p["gain"],
@@ -131,7 +238,7 @@ def design_record(**overrides: Any) -> RecordDesign:
     K = d.controller
     A, B, C, D = K.A, K.B, K.C, K.D
     dt = float(K.dt)
-    if p["antiwindup"] == "conditioning":
+    if antiwindup == "conditioning":
         gain, delta = conditioning_gain(A, B, C, D, dt=dt)
         aw = AntiWindup(
             "conditioning",
@@ -140,7 +247,7 @@ def design_record(**overrides: Any) -> RecordDesign:
             f"conditioning (Hanus) on the error input, D_r = {delta:.4g} N m/rad",
             {"delta": delta},
         )
-    elif p["antiwindup"] == "observer":
+    elif antiwindup == "observer":
         gain, poles = observer_gain(A, B, C, dt=dt, rho=1.0)
         aw = AntiWindup(
             "observer",
@@ -151,7 +258,51 @@ def design_record(**overrides: Any) -> RecordDesign:
         )
     else:
         aw = AntiWindup("none", np.zeros(K.nstates), dt, "no anti-windup")
-    return RecordDesign(d, aw, limit, {**p, "torque_limit": limit}, time.perf_counter() - t0)
+    p = {k: float(v) for k, v in p.items()} | {"torque_limit": limit, "antiwindup": antiwindup}
+    return RecordDesign(d, aw, limit, p, time.perf_counter() - t0)
+
+
+def best_record(
+    *,
+    budget: int = BUDGET,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[RecordDesign, DesignSearch]:
+    """Run the record's recipe (module docstring): start, search, final design.
+
+    Parameters
+    ----------
+    budget : int
+        Designs scored on the active set, at most (>= 1; default :data:`BUDGET`).
+    seed : int
+        Measurement-noise seed of every benchmark run of the search.
+    progress : callable, optional
+        Called with one line per design scored and per sweep.
+
+    Returns
+    -------
+    tuple
+        ``(record, search)``: the :class:`RecordDesign` at the best point and
+        the :class:`~.record_search.DesignSearch` (its full benchmark result,
+        the start's total, the log).
+
+    Examples
+    --------
+    The search scores dozens of designs on the 55 s scenario (minutes):
+
+    >>> rec, search = best_record(budget=2)  # doctest: +SKIP
+    >>> search.result.passed, search.evals  # doctest: +SKIP
+    (True, 2)
+    """
+
+    def design(p: dict[str, float]) -> tuple[control.StateSpace, np.ndarray, float]:
+        rec = design_record(**p)
+        return rec.controller, rec.antiwindup.gain, rec.torque_limit
+
+    search = search_design(
+        design, start_point(), bounds=BOUNDS, budget=budget, seed=seed, progress=progress
+    )
+    return design_record(**search.parameters), search
 
 
 def record_controller_dict(rec: RecordDesign, *, score: dict[str, Any] | None = None) -> dict:
@@ -178,7 +329,7 @@ def record_controller_dict(rec: RecordDesign, *, score: dict[str, Any] | None = 
     >>> K = controller_from_dict(data)
     >>> spec = antiwindup_from_dict(data, K.nstates)
     >>> K.nstates, spec.torque_limit, bool(np.allclose(spec.gain, rec.antiwindup.gain))
-    (14, 8.25, True)
+    (14, 8.5, True)
     """
     if not isinstance(rec, RecordDesign):
         raise InputError("record", f"must be a RecordDesign, got {type(rec).__name__}")

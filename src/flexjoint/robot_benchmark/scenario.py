@@ -33,6 +33,7 @@ __all__ = [
     "Scenario",
     "chirp",
     "make_scenario",
+    "max_step_disturbance",
     "motor_disturbance",
     "rms_adjust",
     "tool_disturbance",
@@ -55,6 +56,23 @@ _MOTOR_PULSES = ((3.5, 5.0, 5.5), (3.5, 6.0, 25.0), (7.0, 25.0, np.inf), (4.5, 3
 _MOTOR_CHIRPS = ((16.5, 21.5), (43.0, 48.0))
 #: the motor step whose torque is added back in the adjusted RMS torque
 _RMS_ADJUST = (3.5, 6.0, 25.0)
+
+
+def max_step_disturbance() -> float:
+    """The largest torque [N m] of a disturbance step that stays on (motor or tool).
+
+    Returns
+    -------
+    float
+        ``max |amplitude|`` over the steps of the scenario (the 7 N m steps
+        from 25 s on; the pulses switch off again).
+
+    Examples
+    --------
+    >>> max_step_disturbance()
+    7.0
+    """
+    return max(abs(a) for a, _, off in _TOOL_PULSES + _MOTOR_PULSES if np.isinf(off))
 
 
 def chirp(

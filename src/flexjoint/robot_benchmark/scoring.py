@@ -385,6 +385,8 @@ def run_benchmark(
     workers: int | None = None,
     antiwindup: np.ndarray | None = None,
     torque_limit: float = TORQUE_LIMIT,
+    subset: dict[str, Sequence[int]] | None = None,
+    checks: bool = True,
 ) -> BenchmarkResult:
     """Score ``controller`` on the benchmark: nominal model, stability checks
     (nominal with loop gain x 2.5 and with delay x 4), model sets 1 and 2.
@@ -418,6 +420,15 @@ def run_benchmark(
         controller that clips its command below the benchmark's +-20 N m
         saturation (the two in series are one saturation at the smaller
         limit); default the benchmark's 20.
+    subset : dict, optional
+        ``{"set1": [...], "set2": [...]}``: 0-based indices of the models of
+        a set to run (a set not named runs all ten). The groups' worst
+        measures, criteria and the total are then over those models only (a
+        lower bound of the benchmark's; a design search uses it,
+        :mod:`.record_search`).
+    checks : bool
+        Run the two stability checks with the nominal group (default; with
+        ``False`` the total is computed without them, for a search).
 
     Returns
     -------
@@ -464,6 +475,13 @@ def run_benchmark(
     unknown = [g for g in groups if g not in REQUIREMENTS]
     if unknown:
         raise InputError("groups", f"unknown {unknown[0]!r}; allowed: {sorted(REQUIREMENTS)}")
+    subset = dict(subset or {})
+    for name, idx in subset.items():
+        if name not in sets:
+            raise InputError("subset", f"unknown set {name!r}; allowed: {sorted(sets)}")
+        bad = [i for i in idx if not isinstance(i, (int, np.integer)) or not 0 <= i < 10]
+        if bad or not idx:
+            raise InputError(f"subset.{name}", f"must be model indices in [0, 9], got {idx!r}")
     _scenario(seed)  # built here, before the workers fork
     mats = tuple(np.asarray(v, dtype=float) for v in (controller.A, controller.B,
                                                         controller.C, controller.D))  # fmt: skip
@@ -472,13 +490,14 @@ def run_benchmark(
     ctrl = (*mats, controller.dt, aw, limit)
     # the runs in the serial order: stability checks, then the groups' models
     jobs: list[tuple[str, str | None, BenchmarkModel]] = []
-    if "nominal" in groups:
+    if "nominal" in groups and checks:
         for label, mult in (("gain_x2.5", {"Gain": 2.5}), ("delay_x4", {"Delay": 4.0})):
             jobs.append((label, None, model_from_multipliers(mult, name=f"nominal {label}")))
     for group in groups:
         models = [nominal_model()] if group == "nominal" else [
             model_from_multipliers(mult, name=f"{group} model {i + 1}")
             for i, mult in enumerate(sets[group])
+            if group not in subset or i in subset[group]
         ]  # fmt: skip
         jobs += [(model.name, group, model) for model in models]
     args = [
