@@ -100,9 +100,13 @@ def test_record_rejects_unknown_or_bad_settings():
 
 
 @pytest.mark.slow
-def test_written_record_resimulated_independently_matches_the_scorer(record, tmp_path):
+def test_written_record_resimulated_independently_matches_the_scorer(tmp_path):
     # independent reference: benchmarks/benchmark_record_check.py reads the written file
-    # with json and integrates the published four-mass equations with solve_ivp
+    # with json and integrates the published four-mass equations with solve_ivp; the
+    # design is the recipe's start with its own limit lowered to 4.5 N m, so that the
+    # limit surely acts during the 5 N m tool pulse (the search's result is checked the
+    # same way on the file `flexjoint benchmark --best` writes: docs/robot-benchmark.md#record)
+    record = design_record(torque_limit=4.5)
     path = tmp_path / "benchmark_controller.json"
     path.write_text(json.dumps(record_controller_dict(record)))
     until = 10.5  # the first two windows: the 5 N m tool pulse, the motor pulse and step
@@ -123,4 +127,4 @@ def test_written_record_resimulated_independently_matches_the_scorer(record, tmp
     assert_allclose(mine.u, ref["u"], rtol=0, atol=U_ATOL)
     m = indep.measures(ref)
     print(f"independent: {m}")
-    assert m["e1"] > 0 and m["Ts1"] < 3.0 and m["Ts2"] < 3.0  # requirement: Ts < 3 s nominal
+    assert m["e1"] > 0 and m["max_torque"] == pytest.approx(4.5, rel=0, abs=1e-12)

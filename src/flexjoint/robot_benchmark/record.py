@@ -29,8 +29,8 @@ The recipe (:func:`best_record`, what ``flexjoint benchmark --best`` runs):
    plus the chirp amplitude, ``7 + 1.5 = 8.5 N m`` (enough to hold the 7 N m
    step while the chirp acts).
 2. *Search* (:func:`.record_search.search_design`): a deterministic
-   coordinate search of the seven constants (logarithms, first step x 1.25,
-   bounds :data:`BOUNDS`) against the benchmark total itself (noise seed 0,
+   coordinate search of the seven constants (logarithms, first steps
+   :data:`STEPS`, bounds :data:`BOUNDS`) against the benchmark total itself (noise seed 0,
    the nominal model and the model sets' active models, refreshed from full
    benchmarks), ``budget`` designs at most (default :data:`BUDGET`).
 3. The best point by full benchmark total is designed once more and scored.
@@ -67,6 +67,7 @@ from .scenario import CHIRP_AMPLITUDE, max_step_disturbance
 __all__ = [
     "BOUNDS",
     "BUDGET",
+    "STEPS",
     "RecordDesign",
     "best_record",
     "design_record",
@@ -86,6 +87,11 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "damping_factor": (1.0, 100.0),
     "torque_limit": (1.0, TORQUE_LIMIT),
 }
+#: First step factors of the search: 25 % on the design constants; 5 % (0.4 N m)
+#: on the own torque limit, whose effect on the score is steep (the peak torque
+#: counts with weight 2 in every group, and below the largest disturbance step
+#: the settling times grow fast).
+STEPS: dict[str, float] = {k: (1.05 if k == "torque_limit" else 1.25) for k in BOUNDS}
 #: Default number of designs :func:`best_record` scores on the active set.
 BUDGET = 60
 #: Anti-windup schemes :func:`design_record` accepts (the discrete controller's own).
@@ -300,7 +306,13 @@ def best_record(
         return rec.controller, rec.antiwindup.gain, rec.torque_limit
 
     search = search_design(
-        design, start_point(), bounds=BOUNDS, budget=budget, seed=seed, progress=progress
+        design,
+        start_point(),
+        bounds=BOUNDS,
+        steps=STEPS,
+        budget=budget,
+        seed=seed,
+        progress=progress,
     )
     return design_record(**search.parameters), search
 

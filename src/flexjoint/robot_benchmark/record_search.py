@@ -298,6 +298,7 @@ def search_design(
     start: Mapping[str, float],
     *,
     bounds: Mapping[str, tuple[float, float]],
+    steps: Mapping[str, float] | None = None,
     budget: int = 60,
     seed: int = 0,
     min_step: float = 1.02,
@@ -316,6 +317,8 @@ def search_design(
         requirement.
     bounds : mapping
         ``(low, high)`` per parameter of ``start``.
+    steps : mapping, optional
+        First step factor per parameter (> 1; default :data:`STEP`).
     budget : int
         Designs scored on the active set, at most (>= 1; a full benchmark
         after every sweep that moved comes on top).
@@ -368,7 +371,7 @@ def search_design(
     active = active_models(full)
     note(f"active models (0-based): set1 {active['set1']}, set2 {active['set2']}")
     evals, full_runs = 0, 1
-    steps = {k: STEP for k in x}
+    steps = {k: float((steps or {}).get(k, STEP)) for k in x}
     fx = subset_total(full, active)
     while evals < budget:
 
