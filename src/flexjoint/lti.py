@@ -338,10 +338,11 @@ def _hamiltonian_crosses(ss: control.StateSpace, gamma: float, tol: float = 1e-8
         ]
     )
     ev = la.eigvals(H)
-    # relative to |λ|, plus the round-off floor of the eigensolver (scale-free:
-    # a system with poles at 1e-9 rad/s is judged like its time-scaled copy)
-    floor = 100.0 * np.finfo(float).eps * float(la.norm(H, 1))
-    return bool(np.any(np.abs(ev.real) <= tol * np.abs(ev) + floor))
+    # tol (1 + |λ|) for systems with a mode faster than 1 rad/s; for slower ones
+    # the 1 becomes the fastest |λ|, so a system with poles at 1e-9 rad/s is judged
+    # like its time-scaled copy (an absolute 1e-8 would see every λ on the axis)
+    scale = min(1.0, float(np.max(np.abs(ev), initial=0.0))) or 1.0
+    return bool(np.any(np.abs(ev.real) <= tol * (scale + np.abs(ev))))
 
 
 def _hamiltonian_norm(
