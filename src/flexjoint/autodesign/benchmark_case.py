@@ -35,7 +35,9 @@ stiffnesses, fast), then the benchmark scorer on the nominal model, then the
 scorer on the nominal model and both sets.  A rule step acts on the binding
 requirement, a seeded random step otherwise (deterministic for a seed).  The
 search stops at the first design meeting every requirement (or after
-``max_runs`` synthesis runs); the result is the benchmark scorer's verdict.
+``max_runs`` synthesis runs); optional polish runs then take coordinate steps
+that are kept only if every requirement stays met and the benchmark total
+drops.  The result is the benchmark scorer's verdict.
 """
 
 from __future__ import annotations
@@ -90,6 +92,11 @@ BENCHMARK_RULES: dict[str, dict[str, float]] = {
     "stability": {"damping_factor": 1.5, "wc": 0.9},
     "synthesis": {"damping_factor": 1.3},
 }
+#: Coordinate steps after the first design meeting every requirement (kept if the total drops).
+POLISH_MOVES: tuple[tuple[str, float], ...] = (
+    ("wc", 1.15), ("zi", 1.3), ("damping_factor", 1.5), ("zd_ratio", 0.8),
+    ("wc", 1 / 1.15), ("zi", 1 / 1.3), ("damping_factor", 1 / 1.5), ("zd_ratio", 1.25),
+)  # fmt: skip
 #: Design delay: the loop delay plus half a sample of the zero-order hold [s].
 DESIGN_DELAY = 0.5e-3 + 0.5 * SAMPLE_TIME
 #: Damping ratio the design model's lightest mode is raised to (module docstring).
@@ -500,8 +507,9 @@ def autodesign_benchmark(
     workers : int, optional
         Worker processes of the scorer (:func:`run_benchmark`).
     polish_runs : int
-        Random steps after the first design meeting every requirement that
-        keep a design only if it meets them all with a lower benchmark total
+        Coordinate steps (:data:`POLISH_MOVES`) after the first design meeting
+        every requirement, each kept only if it meets them all with a lower
+        benchmark total
         (0: stop at the first one; within ``specs.max_runs`` in all).
 
     Returns
@@ -530,7 +538,11 @@ def autodesign_benchmark(
     for k in range(specs.max_runs):
         if k:
             rule = _rule_of(best.binding) if best is not None else "synthesis"
-            if rule in BENCHMARK_RULES and rule not in tried and not _met(best):
+            if _met(best):
+                name, f = POLISH_MOVES[(k - first_met) % len(POLISH_MOVES)]
+                theta = _clip({**best.theta, name: best.theta[name] * f})
+                move = f"polish: {name} x{f:.3g}"
+            elif rule in BENCHMARK_RULES and rule not in tried:
                 tried.add(rule)
                 f = BENCHMARK_RULES[rule]
                 theta = _clip({n: v * f.get(n, 1.0) for n, v in best.theta.items()})
@@ -550,7 +562,6 @@ def autodesign_benchmark(
             step = max(0.05, 0.7 * step)
         if _met(best) and polish < 0:
             polish, first_met = polish_runs, k + 1
-            step = 0.1
         elif polish > 0:
             polish -= 1
         if polish == 0:
