@@ -149,8 +149,13 @@ def piece_spec(spec: AutodesignSpec, lo: float, hi: float, index: int = 0) -> Au
     >>> round(s.jl_min, 3), round(s.jl_max, 1), s.name
     (122.082, 408.0, 'comau_axis1_auto_piece1')
     """
-    a = max(spec.jl_min, lo / HYSTERESIS) if lo > spec.jl_min else lo
-    b = min(spec.jl_max, hi * HYSTERESIS) if hi < spec.jl_max else hi
+    if not 0 < lo <= hi:
+        raise InputError("piece", f"needs 0 < lo <= hi, got [{lo:g}, {hi:g}]")
+    if lo == hi:  # one inertia: no overlap to cover
+        a = b = lo
+    else:
+        a = max(spec.jl_min, lo / HYSTERESIS) if lo > spec.jl_min else lo
+        b = min(spec.jl_max, hi * HYSTERESIS) if hi < spec.jl_max else hi
     return dc_replace(
         spec,
         jl_min=a,

@@ -1,0 +1,102 @@
+"""The scheduled fallback: splitting logic (fast, with a stand-in search) and, slow, a
+spec one controller cannot meet over the range, designed as pieces, written and
+checked from the files."""
+
+import json
+import math
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from flexjoint.autodesign import scheduled
+from flexjoint.autodesign.scheduled import (
+    HYSTERESIS,
+    autodesign_scheduled,
+    piece_spec,
+    split_range,
+)
+from flexjoint.autodesign.spec import default_autodesign, load_autodesign
+from flexjoint.errors import InputError
+
+
+def test_split_range_geometric_middle_of_failed_pieces_only():
+    parts = split_range(100.0, 1600.0)
+    assert parts == [(100.0, 400.0), (400.0, 1600.0)]
+    parts = split_range(100.0, 1600.0, [(100.0, 400.0)], parts)
+    np.testing.assert_allclose([a for a, _ in parts], [100.0, 200.0, 400.0], rtol=1e-12)
+    # contiguous and covering the range
+    assert parts[0][0] == 100.0 and parts[-1][1] == 1600.0
+    assert all(parts[i][1] == parts[i + 1][0] for i in range(len(parts) - 1))
+
+
+def test_split_range_bad_input():
+    with pytest.raises(InputError, match="range"):
+        split_range(200.0, 100.0)
+    with pytest.raises(InputError, match="failed"):
+        split_range(100.0, 400.0, [(1.0, 2.0)])
+
+
+def test_piece_spec_widened_by_hysteresis_inside_the_range():
+    s = default_autodesign()
+    m = math.sqrt(s.jl_min * s.jl_max)
+    lo, hi = piece_spec(s, s.jl_min, m), piece_spec(s, m, s.jl_max)
+    np.testing.assert_allclose(lo.jl_max, m * HYSTERESIS, rtol=1e-12)
+    np.testing.assert_allclose(hi.jl_min, m / HYSTERESIS, rtol=1e-12)
+    assert lo.jl_min == s.jl_min and hi.jl_max == s.jl_max  # never outside the range
+    one = piece_spec(s, s.jl_max, s.jl_max)
+    assert one.jl_min == one.jl_max == s.jl_max and one.params.Jl == s.jl_max
+    assert lo.limits() == s.limits() and lo.box == s.box  # same specs, same box
+
+
+@dataclass
+class _Fake:
+    met: bool
+    statement: str
+    search: SimpleNamespace
+
+
+def _fake_search(max_ratio):
+    """A stand-in search: the specs are met on a piece no wider than ``max_ratio``."""
+    calls = []
+
+    def run(spec, seed=0, progress=None):
+        calls.append((spec.jl_min, spec.jl_max))
+        ok = spec.jl_max / spec.jl_min <= max_ratio
+        return _Fake(ok, "met" if ok else "INFEASIBLE: rise_time", SimpleNamespace(runs=2))
+
+    return run, calls
+
+
+def test_scheduled_splits_until_pieces_meet(monkeypatch):
+    run, calls = _fake_search(4.0)  # the range 122..1648 is 13.5x: two halves of 3.67x
+    monkeypatch.setattr(scheduled, "autodesign", run)
+    r = autodesign_scheduled(default_autodesign())
+    assert r.met and len(r.pieces) == 2
+    # whole range, the two ends alone, then the two halves: 5 searches of 2 runs
+    assert len(calls) == 5 and r.runs == 10
+    assert set(r.pointwise) == {"Jl_min", "Jl_max"}
+
+
+def test_scheduled_refuses_when_an_end_alone_fails(monkeypatch):
+    run, _ = _fake_search(0.5)  # nothing is ever met, not even one inertia
+    monkeypatch.setattr(scheduled, "autodesign", run)
+    r = autodesign_scheduled(default_autodesign())
+    assert not r.met and not r.pieces and "not met even at Jl_min" in r.statement
+
+
+def test_scheduled_stops_at_max_pieces(monkeypatch):
+    run, _ = _fake_search(1.5)  # needs 8 pieces of 1.38x
+    monkeypatch.setattr(scheduled, "autodesign", run)
+    r = autodesign_scheduled(default_autodesign(), max_pieces=4)
+    assert not r.met and r.statement.startswith("INFEASIBLE") and len(r.pieces) == 4
+    with pytest.raises(InputError, match="max_pieces"):
+        autodesign_scheduled(default_autodesign(), max_pieces=1)
+
+
+def test_scheduled_single_controller_kept_when_met(monkeypatch):
+    run, calls = _fake_search(100.0)
+    monkeypatch.setattr(scheduled, "autodesign", run)
+    r = autodesign_scheduled(default_autodesign())
+    assert r.met and not r.pieces and len(calls) == 1
