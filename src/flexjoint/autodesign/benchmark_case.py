@@ -42,11 +42,13 @@ drops.  The result is the benchmark scorer's verdict.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import control
@@ -54,6 +56,7 @@ import numpy as np
 
 from ..discrete.discretise import DiscretisationWarning, discretize
 from ..errors import FlexjointError, InputError, check_range
+from ..fileio import atomic_write_files, json_ready
 from ..lti import hinf_norm
 from ..models import fourmass_linear, load_parameter_set
 from ..robot_benchmark.hinf_design import PID_GAINS, loop_shaping_plant, shaping_weight
@@ -75,6 +78,7 @@ __all__ = [
     "linear_screen",
     "requirement_violation",
     "synthesize_benchmark",
+    "write_benchmark_autodesign",
 ]
 
 #: Free parameters of the search and their bounds (rad/s, or -- for ratios and factors).
@@ -579,3 +583,67 @@ def autodesign_benchmark(
         tuple(path), best, met, text, len(path),
         time.perf_counter() - t0, time.process_time() - c0, seed, first_met,
     )  # fmt: skip
+
+
+def write_benchmark_autodesign(r: BenchmarkAutoResult, out_dir: str | Path) -> dict[str, Path]:
+    """Write ``benchmark_controller.json`` (read by ``flexjoint benchmark``) and
+    ``benchmark_autodesign.json`` (the path, the verdict, the scorer's result).
+
+    Parameters
+    ----------
+    r : BenchmarkAutoResult
+        Of :func:`autodesign_benchmark`.
+    out_dir : str or Path
+        Output directory.
+
+    Returns
+    -------
+    dict of str to Path
+
+    Examples
+    --------
+    >>> r = None  # a search takes tens of seconds; see tests/test_autodesign_benchmark_case.py
+    """
+    b = r.best
+    files: dict[str, bytes] = {}
+    if b is not None and b.controller is not None:
+        K = b.controller
+        ctrl = {
+            "dt": float(K.dt),
+            "ss": {k: np.asarray(getattr(K, k), float).tolist() for k in ("A", "B", "C", "D")},
+            "provenance": {
+                "method": "flexjoint autodesign for the four-mass benchmark: H-infinity loop "
+                "shaping with a PID-shaped weight, shape searched from the requirements",
+                "recipe": "flexjoint.autodesign.benchmark_case.autodesign_benchmark",
+                "parameters": b.theta,
+                "gamma": b.gamma,
+                "gamma_remeasured": b.gamma_check,
+                "met": r.met,
+                "total": b.total,
+                "convention": "e = r - qm_measured (r = 0) -> u",
+            },
+        }
+        files["benchmark_controller.json"] = _json_bytes(ctrl)
+    rec = {
+        "format": "flexjoint.benchmark-autodesign",
+        "version": 1,
+        "met": r.met,
+        "statement": r.statement,
+        "runs": r.runs,
+        "runs_to_met": r.runs_to_met,
+        "seed": r.seed,
+        "path": [
+            {"run": c.index, "theta": c.theta, "gamma": c.gamma, "gamma_remeasured": c.gamma_check,
+             "violation": c.violation if math.isfinite(c.violation) else None,
+             "binding": c.binding, "stage": c.stage, "total": c.total, "move": c.move,
+             "error": c.error}
+            for c in r.path
+        ],  # fmt: skip
+        "score": None if b is None or b.result is None else b.result.to_dict(),
+    }
+    files["benchmark_autodesign.json"] = _json_bytes(rec)
+    return atomic_write_files(out_dir, files)
+
+
+def _json_bytes(obj: Any) -> bytes:
+    return (json.dumps(json_ready(obj), indent=2, allow_nan=False) + "\n").encode()

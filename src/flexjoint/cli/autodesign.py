@@ -32,6 +32,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="override a config field (repeatable), e.g. position.requirements.rise_time_max=0.3",
     )
     d.add_argument("--figures", action="store_true", help="also render the design figures (slower)")
+    d.add_argument(
+        "--schedule",
+        action="store_true",
+        help="if one controller cannot meet the specs over the range but they hold at each end "
+        "alone, split the range and design one controller per piece (autoschedule.json, "
+        "piece<i>/controller.json)",
+    )
+    d.add_argument(
+        "--robot-benchmark",
+        action="store_true",
+        help="design for the four-mass robot-axis benchmark from its requirements instead "
+        "(no config; writes benchmark_controller.json, read by `flexjoint benchmark`)",
+    )
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=run)
     return d
@@ -56,8 +69,12 @@ def run(args: argparse.Namespace) -> int:
 
     say = Progress(args.quiet)
     prepare_output_dir(args.out)
+    if getattr(args, "robot_benchmark", False):
+        return _run_benchmark(args, say)
     spec = load_autodesign(args.config, args.set)
     r = autodesign(spec, seed=args.seed, progress=say)
+    if getattr(args, "schedule", False) and not r.met:
+        return _run_scheduled(args, spec, r, say)
     paths = write_autodesign(spec, r, args.out, figures=args.figures)
     for k, (v, where) in r.worst.items():
         print(f"{k:22s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
@@ -66,5 +83,41 @@ def run(args: argparse.Namespace) -> int:
         f"{r.statement}; {r.search.runs} synthesis runs, search {r.search.seconds:.1f} s wall, "
         f"{cpu:.1f} s CPU"
     )
+    print(f"wrote {', '.join(sorted(paths))}")
+    return 0 if r.met else 1
+
+
+def _run_scheduled(args: argparse.Namespace, spec, single, say) -> int:
+    """``--schedule`` after a single design that misses a spec."""
+    from ..autodesign.scheduled import autodesign_scheduled, write_scheduled
+
+    sr = autodesign_scheduled(spec, seed=args.seed, progress=say, single=single)
+    paths = write_scheduled(spec, sr, args.out)
+    for (a, b), pr in sr.pieces:
+        print(f"piece [{a:.6g}, {b:.6g}] kg m^2: {pr.statement}")
+    print(f"{sr.statement}; {sr.runs} synthesis runs")
+    print(f"wrote {', '.join(sorted(paths))}")
+    met = sr.met
+    if sr.pieces:
+        import json
+
+        met = json.loads((args.out / "autoschedule.json").read_text(encoding="utf-8"))["met"]
+    return 0 if met else 1
+
+
+def _run_benchmark(args: argparse.Namespace, say) -> int:
+    """``--robot-benchmark``: the four-mass benchmark's requirements as the specs."""
+    from ..autodesign.benchmark_case import (
+        autodesign_benchmark,
+        benchmark_specs,
+        write_benchmark_autodesign,
+    )
+    from ..errors import InputError
+
+    if args.config is not None or args.set or args.schedule:
+        raise InputError("--robot-benchmark", "takes no CONFIG, --set or --schedule")
+    r = autodesign_benchmark(benchmark_specs(), seed=args.seed, progress=say)
+    paths = write_benchmark_autodesign(r, args.out)
+    print(f"{r.statement}; {r.runs} synthesis runs, {r.seconds:.1f} s wall")
     print(f"wrote {', '.join(sorted(paths))}")
     return 0 if r.met else 1
