@@ -41,8 +41,10 @@ def _scored(name: str, r, seconds: float, cpu: float, runs: int | str) -> str:
     verdict = "all requirements met" if r.passed else "MISSED: " + "; ".join(r.misses[:3])
     return (
         f"{name:34s} {seconds:6.1f} s wall {cpu:6.1f} s CPU  runs {runs!s:>3}  total {total}  "
-        + "K " + ", ".join(f"{k} {v:.2f}" if v is not None else f"{k} -" for k, v in g.items())
-        + "  worst Ts " + ", ".join(f"{k} {v:.3g} s" for k, v in ts.items())
+        + "K "
+        + ", ".join(f"{k} {v:.2f}" if v is not None else f"{k} -" for k, v in g.items())
+        + "  worst Ts "
+        + ", ".join(f"{k} {v:.3g} s" for k, v in ts.items())
         + f"  torque noise {noise:.3g} N m  {verdict}"
     )
 

@@ -27,7 +27,9 @@ from flexjoint.robot_benchmark.scoring import (
 
 
 def _result(groups, misses=()):
-    gs = {g: GroupResult(g, {k: 0.0 for k in MEASURES} | m, None, [], []) for g, m in groups.items()}
+    gs = {
+        g: GroupResult(g, {k: 0.0 for k in MEASURES} | m, None, [], []) for g, m in groups.items()
+    }
     return BenchmarkResult(gs, {}, None, list(misses), 0.0)
 
 
@@ -112,3 +114,22 @@ def test_autodesign_benchmark_meets_requirements_and_scorer_agrees():
     assert again.passed
     np.testing.assert_allclose(again.total, b.total, rtol=1e-12)
     assert 1 <= r.runs_to_met <= r.runs <= 4
+
+
+def test_written_controller_reads_back_for_the_scorer(tmp_path):
+    import json
+
+    from flexjoint.autodesign.benchmark_case import BenchmarkAutoResult, write_benchmark_autodesign
+    from flexjoint.robot_benchmark.controllers import example_pid, load_controller
+
+    K = example_pid()
+    c = BenchmarkCandidate(0, {"wc": 27.0}, 1.4, 1.4, -0.3, "settling (set1 Ts1)", "full", 170.0,
+                           controller=K)  # fmt: skip
+    r = BenchmarkAutoResult((c,), c, False, "NOT MET", 1, 1.0, 1.0, 0)
+    paths = write_benchmark_autodesign(r, tmp_path)
+    K2 = load_controller(paths["benchmark_controller.json"])
+    # the same matrices (JSON floats round-trip exactly)
+    np.testing.assert_allclose(K2.A, K.A, rtol=0, atol=0)
+    np.testing.assert_allclose(K2.D, K.D, rtol=0, atol=0)
+    rec = json.loads(paths["benchmark_autodesign.json"].read_text())
+    assert rec["met"] is False and rec["path"][0]["stage"] == "full"

@@ -2,7 +2,6 @@
 spec one controller cannot meet over the range, designed as pieces, written and
 checked from the files."""
 
-import json
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -17,7 +16,7 @@ from flexjoint.autodesign.scheduled import (
     piece_spec,
     split_range,
 )
-from flexjoint.autodesign.spec import default_autodesign, load_autodesign
+from flexjoint.autodesign.spec import default_autodesign
 from flexjoint.errors import InputError
 
 

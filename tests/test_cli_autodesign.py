@@ -42,3 +42,16 @@ def test_impossible_rise_time_exits_1_naming_the_spec_and_the_torque(tmp_path, c
     assert rec["search"]["runs"] <= 3  # the bound rules the spec out: a short search
     assert (out / "controller.json").exists()  # the closest result is written
     assert seconds < 120.0  # never a hang (generous: the machine is shared)
+
+
+def test_robot_benchmark_takes_no_config_exits_2(tmp_path, capsys):
+    argv = ["autodesign", "--robot-benchmark", "--set", "range.points=3", "-q"]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    assert "--robot-benchmark" in capsys.readouterr().err
+
+
+def test_autodesign_help_lists_schedule_and_robot_benchmark(capsys):
+    with pytest.raises(SystemExit):
+        main(["autodesign", "--help"])
+    out = capsys.readouterr().out
+    assert "--schedule" in out and "--robot-benchmark" in out

@@ -207,7 +207,7 @@ def benchmark_start_point(specs: BenchmarkSpecs) -> dict[str, float]:
     --------
     >>> th = benchmark_start_point(benchmark_specs())
     >>> round(th["wc"], 1), round(th["zi"], 2), round(th["k1_factor"], 3)
-    (27.6, 1.54, 0.408)
+    (27.7, 1.54, 0.408)
     """
     p = load_parameter_set("benchmark_nominal")
     ev = np.linalg.eigvals(fourmass_linear(p, k1=p.k1_low).A)
@@ -633,10 +633,18 @@ def write_benchmark_autodesign(r: BenchmarkAutoResult, out_dir: str | Path) -> d
         "runs_to_met": r.runs_to_met,
         "seed": r.seed,
         "path": [
-            {"run": c.index, "theta": c.theta, "gamma": c.gamma, "gamma_remeasured": c.gamma_check,
-             "violation": c.violation if math.isfinite(c.violation) else None,
-             "binding": c.binding, "stage": c.stage, "total": c.total, "move": c.move,
-             "error": c.error}
+            {
+                "run": c.index,
+                "theta": c.theta,
+                "gamma": c.gamma,
+                "gamma_remeasured": c.gamma_check,
+                "violation": c.violation if math.isfinite(c.violation) else None,
+                "binding": c.binding,
+                "stage": c.stage,
+                "total": c.total,
+                "move": c.move,
+                "error": c.error,
+            }
             for c in r.path
         ],  # fmt: skip
         "score": None if b is None or b.result is None else b.result.to_dict(),

@@ -224,8 +224,10 @@ def autodesign_scheduled(
     >>> from flexjoint.autodesign.spec import default_autodesign
     >>> r = autodesign_scheduled(default_autodesign())  # doctest: +SKIP
     """
-    if isinstance(max_pieces, bool) or not isinstance(max_pieces, int) or not (
-        2 <= max_pieces <= 16
+    if (
+        isinstance(max_pieces, bool)
+        or not isinstance(max_pieces, int)
+        or not (2 <= max_pieces <= 16)
     ):
         raise InputError("max_pieces", f"must be an integer in [2, 16], got {max_pieces!r}")
     say = progress or (lambda _m: None)
@@ -265,11 +267,13 @@ def autodesign_scheduled(
     ok = all(r.met for _, r in pieces) and len(pieces) > 1
     if ok:
         text = (f"one controller cannot cover the range ({one.statement}); scheduled: "
-                f"{len(pieces)} pieces, every spec met at every check plant of each piece")  # fmt: skip
+                f"{len(pieces)} pieces, every spec met at every check plant of each "
+                "piece")  # fmt: skip
     else:
         miss = [f"[{a:.6g}, {b:.6g}]: {r.statement}" for (a, b), r in pieces if not r.met]
         text = (f"INFEASIBLE: one controller cannot cover the range ({one.statement}), nor "
-                f"{len(pieces)} pieces (at most {max_pieces}); missed on {'; '.join(miss)}")  # fmt: skip
+                f"{len(pieces)} pieces (at most {max_pieces}); missed on "
+                f"{'; '.join(miss)}")  # fmt: skip
     return ScheduledResult(one, pieces if ok or len(pieces) > 1 else (), pointwise, ok, text, runs)
 
 
