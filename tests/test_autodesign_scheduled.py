@@ -137,3 +137,27 @@ def test_tight_rise_time_scheduled_pieces_written_and_checked(tmp_path):
         assert cf.velocity is not None and cf.position is not None
         sub = json.loads((tmp_path / p["directory"] / "autodesign.json").read_text())
         assert sub["met"] and sub["worst"]["rise_time"]["value"] <= 0.15
+
+
+@pytest.mark.slow
+def test_two_piece_schedule_written_and_frozen_checked_from_files(tmp_path):
+    """Two real pieces (the built-in problem without its box, halved), written and read back."""
+    import json
+    from dataclasses import replace
+
+    from flexjoint.autodesign.job import autodesign
+    from flexjoint.autodesign.scheduled import ScheduledResult, write_scheduled
+
+    spec = replace(default_autodesign(), box={})
+    parts = split_range(spec.jl_min, spec.jl_max)
+    pieces = tuple((p, autodesign(piece_spec(spec, *p, i))) for i, p in enumerate(parts))
+    assert all(r.met for _, r in pieces), [r.statement for _, r in pieces]
+    sr = ScheduledResult(pieces[0][1], pieces, {}, True, "two pieces", 0)
+    write_scheduled(spec, sr, tmp_path)
+    rec = json.loads((tmp_path / "autoschedule.json").read_text())
+    frozen = rec["frozen_check"]
+    # 200 inertias, those in the 2 % overlap checked with both pieces
+    assert frozen["stable"] and frozen["covered"] and frozen["loops"] > 200
+    assert rec["met"] and [p["directory"] for p in rec["pieces"]] == ["piece0", "piece1"]
+    lo, hi = rec["pieces"][0]["designed_on"], rec["pieces"][1]["designed_on"]
+    np.testing.assert_allclose(lo[1] / hi[0], HYSTERESIS**2, rtol=1e-12)  # the overlap
