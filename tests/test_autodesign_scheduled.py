@@ -1,6 +1,13 @@
-"""The scheduled fallback: splitting logic (fast, with a stand-in search) and, slow, a
-spec one controller cannot meet over the range, designed as pieces, written and
-checked from the files."""
+"""The scheduled fallback: the splitting logic (fast, with a stand-in search) and, slow,
+a real two-piece schedule written and frozen-checked from its files.
+
+No spec was found for which the search meets the specs at each end of the range
+alone but not over the whole range.  Tried, on the built-in problem: rise time 0.1,
+0.12, 0.15 s; overshoot 0.1, 0.2 %; load recovery 0.3, 0.5 s; peak motor error
+3e-4, 5e-4 rad; Jl_max 5000 kg m^2 (also with the noise ceilings x10); Jl_min 10 kg
+m^2; with and without the box.  In each case either one controller met the specs over
+the range or the Jl_max end failed alone as well.  So the branch where both ends pass is
+covered by the stand-in search below covers the branch where the ends pass)."""
 
 import math
 from dataclasses import dataclass
@@ -99,44 +106,6 @@ def test_scheduled_single_controller_kept_when_met(monkeypatch):
     monkeypatch.setattr(scheduled, "autodesign", run)
     r = autodesign_scheduled(default_autodesign())
     assert r.met and not r.pieces and len(calls) == 1
-
-
-def _tight_spec():
-    """The built-in problem with the rise time tightened to 0.15 s (the box left out to keep
-    the test short): one controller misses it over 122-1648 kg m^2, each end alone meets it."""
-    from dataclasses import replace
-
-    from flexjoint.autodesign.spec import load_autodesign
-
-    return replace(load_autodesign(None, ["position.requirements.rise_time_max=0.15"]), box={})
-
-
-@pytest.mark.slow
-def test_tight_rise_time_scheduled_pieces_written_and_checked(tmp_path):
-    import json
-
-    from flexjoint.autodesign.scheduled import write_scheduled
-    from flexjoint.controller_file import read_controller_file
-
-    spec = _tight_spec()
-    r = autodesign_scheduled(spec, seed=0)
-    assert not r.single.met  # one controller cannot cover the range
-    assert r.met and 2 <= len(r.pieces) <= 4, r.statement
-    write_scheduled(spec, r, tmp_path)
-    rec = json.loads((tmp_path / "autoschedule.json").read_text())
-    assert rec["format"] == "flexjoint.autoschedule" and rec["met"]
-    frozen = rec["frozen_check"]
-    assert frozen["stable"] and frozen["covered"] and frozen["loops"] >= 200
-    # pieces cover the range contiguously; every piece's controller.json reads back
-    rngs = [p["range"] for p in rec["pieces"]]
-    np.testing.assert_allclose(rngs[0][0], spec.jl_min, rtol=1e-12)
-    np.testing.assert_allclose(rngs[-1][1], spec.jl_max, rtol=1e-12)
-    assert all(rngs[i][1] == rngs[i + 1][0] for i in range(len(rngs) - 1))
-    for p in rec["pieces"]:
-        cf = read_controller_file(tmp_path / p["directory"] / "controller.json")
-        assert cf.velocity is not None and cf.position is not None
-        sub = json.loads((tmp_path / p["directory"] / "autodesign.json").read_text())
-        assert sub["met"] and sub["worst"]["rise_time"]["value"] <= 0.15
 
 
 @pytest.mark.slow
