@@ -6,8 +6,8 @@ alone but not over the whole range.  Tried, on the built-in problem: rise time 0
 0.12, 0.15 s; overshoot 0.1, 0.2 %; load recovery 0.3, 0.5 s; peak motor error
 3e-4, 5e-4 rad; Jl_max 5000 kg m^2 (also with the noise ceilings x10); Jl_min 10 kg
 m^2; with and without the box.  In each case either one controller met the specs over
-the range or the Jl_max end failed alone as well.  So the branch where both ends pass is
-covered by the stand-in search below covers the branch where the ends pass)."""
+the range or the Jl_max end failed alone as well (the load specs only with 8 search
+runs).  The branch where both ends pass is covered by the stand-in search below."""
 
 import math
 from dataclasses import dataclass
@@ -122,7 +122,7 @@ def test_two_piece_schedule_written_and_frozen_checked_from_files(tmp_path):
     pieces = tuple((p, autodesign(piece_spec(spec, *p, i))) for i, p in enumerate(parts))
     assert all(r.met for _, r in pieces), [r.statement for _, r in pieces]
     sr = ScheduledResult(pieces[0][1], pieces, {}, True, "two pieces", 0)
-    write_scheduled(spec, sr, tmp_path)
+    write_scheduled(spec, sr, tmp_path, plots=False)
     rec = json.loads((tmp_path / "autoschedule.json").read_text())
     frozen = rec["frozen_check"]
     # 200 inertias, those in the 2 % overlap checked with both pieces

@@ -329,7 +329,7 @@ def frozen_schedule_check(
 
 
 def write_scheduled(
-    spec: AutodesignSpec, r: ScheduledResult, out_dir: str | Path
+    spec: AutodesignSpec, r: ScheduledResult, out_dir: str | Path, *, plots: bool = True
 ) -> dict[str, Path]:
     """Write the result: the single design, or one directory per piece plus ``autoschedule.json``.
 
@@ -347,6 +347,8 @@ def write_scheduled(
         Of :func:`autodesign_scheduled`.
     out_dir : str or Path
         Output directory.
+    plots : bool
+        Draw each design's report figures (:func:`~flexjoint.autodesign.job.write_autodesign`).
 
     Returns
     -------
@@ -358,13 +360,13 @@ def write_scheduled(
     """
     out = Path(out_dir)
     if not r.pieces:
-        return write_autodesign(spec, r.single, out)
+        return write_autodesign(spec, r.single, out, plots=plots)
     paths: dict[str, Path] = {}
     entries = []
     for i, ((a, b), pr) in enumerate(r.pieces):
         ps = piece_spec(spec, a, b, i)
         sub = f"piece{i}"
-        for k, v in write_autodesign(ps, pr, out / sub).items():
+        for k, v in write_autodesign(ps, pr, out / sub, plots=plots).items():
             paths[f"{sub}/{k}"] = v
         entries.append({"range": [a, b], "designed_on": [ps.jl_min, ps.jl_max],
                         "directory": sub, "met": pr.met, "statement": pr.statement,

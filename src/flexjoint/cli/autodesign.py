@@ -17,9 +17,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="design a nested controller from specs and the operating range (no weights)",
         description="Search weight shapes and gains until the specs hold over the inertia "
         "range and the uncertainty box (default: the built-in problem, see `flexjoint config "
-        "--autodesign`); write controller.json, metrics.json, report.html, autodesign.json "
-        "and autodesign.md. Exit status: 0 every spec met, 1 infeasible (the closest result "
-        "is written and the binding spec named), 2 bad input.",
+        "--autodesign`); write controller.json, metrics.json, report.html, autodesign.json, "
+        "autodesign.md and the report's figures autodesign_*.svg. Exit status: 0 every spec "
+        "met, 1 infeasible (the closest result is written and the binding spec named), 2 bad "
+        "input.",
     )
     d.add_argument("config", nargs="?", type=Path, help="TOML autodesign config")
     d.add_argument("--out", type=Path, default=Path("flexjoint-auto"), help="output directory")
@@ -44,6 +45,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         action="store_true",
         help="design for the four-mass robot-axis benchmark from its requirements instead "
         "(no config; writes benchmark_controller.json, read by `flexjoint benchmark`)",
+    )
+    d.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="skip the autodesign report's figures (autodesign_*.svg; about 3 s)",
     )
     d.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     d.set_defaults(func=run)
@@ -75,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     r = autodesign(spec, seed=args.seed, progress=say)
     if getattr(args, "schedule", False) and not r.met:
         return _run_scheduled(args, spec, r, say)
-    paths = write_autodesign(spec, r, args.out, figures=args.figures)
+    paths = write_autodesign(spec, r, args.out, figures=args.figures, plots=not args.no_plots)
     for k, (v, where) in r.worst.items():
         print(f"{k:22s} worst {v:.4g} (limit {spec.limits()[k]:.4g}) at {where}")
     cpu = r.search.extra.get("cpu_seconds", float("nan"))
@@ -92,7 +98,7 @@ def _run_scheduled(args: argparse.Namespace, spec, single, say) -> int:
     from ..autodesign.scheduled import autodesign_scheduled, write_scheduled
 
     sr = autodesign_scheduled(spec, seed=args.seed, progress=say, single=single)
-    paths = write_scheduled(spec, sr, args.out)
+    paths = write_scheduled(spec, sr, args.out, plots=not args.no_plots)
     for (a, b), pr in sr.pieces:
         print(f"piece [{a:.6g}, {b:.6g}] kg m^2: {pr.statement}")
     print(f"{sr.statement}; {sr.runs} synthesis runs")
