@@ -58,3 +58,10 @@ def test_autodesign_help_lists_schedule_and_robot_benchmark(capsys):
         main(["autodesign", "--help"])
     out = capsys.readouterr().out
     assert "--schedule" in out and "--robot-benchmark" in out
+
+
+def test_polish_only_with_robot_benchmark_exits_2(tmp_path, capsys):
+    assert main(["autodesign", "--polish", "3", "--out", str(tmp_path / "o"), "-q"]) == 2
+    assert "--polish" in capsys.readouterr().err
+    argv = ["autodesign", "--robot-benchmark", "--polish", "-1", "-q"]
+    assert main([*argv, "--out", str(tmp_path / "p")]) == 2

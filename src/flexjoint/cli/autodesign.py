@@ -47,6 +47,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "(no config; writes benchmark_controller.json, read by `flexjoint benchmark`)",
     )
     d.add_argument(
+        "--polish",
+        type=int,
+        default=0,
+        metavar="N",
+        help="--robot-benchmark: N more runs after the first design meeting every requirement, "
+        "each kept only if the benchmark total drops (default 0)",
+    )
+    d.add_argument(
         "--no-plots",
         action="store_true",
         help="skip the autodesign report's figures (autodesign_*.svg; about 3 s)",
@@ -77,6 +85,10 @@ def run(args: argparse.Namespace) -> int:
     prepare_output_dir(args.out)
     if getattr(args, "robot_benchmark", False):
         return _run_benchmark(args, say)
+    if args.polish:
+        from ..errors import InputError
+
+        raise InputError("--polish", "only applies to --robot-benchmark")
     spec = load_autodesign(args.config, args.set)
     r = autodesign(spec, seed=args.seed, progress=say)
     if getattr(args, "schedule", False) and not r.met:
@@ -122,7 +134,11 @@ def _run_benchmark(args: argparse.Namespace, say) -> int:
 
     if args.config is not None or args.set or args.schedule:
         raise InputError("--robot-benchmark", "takes no CONFIG, --set or --schedule")
-    r = autodesign_benchmark(benchmark_specs(), seed=args.seed, progress=say)
+    if not 0 <= args.polish <= 100:
+        raise InputError("--polish", f"must be an integer in [0, 100], got {args.polish}")
+    runs = max(12, 1 + args.polish)
+    r = autodesign_benchmark(benchmark_specs(max_runs=runs), seed=args.seed, progress=say,
+                             polish_runs=args.polish)  # fmt: skip
     paths = write_benchmark_autodesign(r, args.out)
     print(f"{r.statement}; {r.runs} synthesis runs, {r.seconds:.1f} s wall")
     print(f"wrote {', '.join(sorted(paths))}")
