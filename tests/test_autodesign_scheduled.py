@@ -4,10 +4,11 @@ a real two-piece schedule written and frozen-checked from its files.
 No spec was found for which the search meets the specs at each end of the range
 alone but not over the whole range.  Tried, on the built-in problem: rise time 0.1,
 0.12, 0.15 s; overshoot 0.1, 0.2 %; load recovery 0.3, 0.5 s; peak motor error
-3e-5 to 5e-4 rad; phase margins 60 deg (either loop); Jl_max 5000 kg m^2 (also with
-the noise ceilings x10); Jl_min 10 kg m^2; with and without the box.  In each case
-either one controller met the specs over the range or the Jl_max end failed alone as
-well.  The branch where both ends pass is covered by the stand-in search below."""
+3e-5 to 5e-4 rad; phase margins 60 deg (either loop, and velocity with rise 0.15 s);
+Jl_max 5000 kg m^2 (also with the noise ceilings x10); Jl_min 10 kg m^2; with and
+without the box.  In each case either one controller met the specs over the range
+or the Jl_max end failed alone as well.  The branch where both ends pass is covered
+by the stand-in search below."""
 
 import math
 from dataclasses import dataclass
