@@ -140,6 +140,7 @@ def hinfsyn(
     epsilon: float | None = None,
     gamma: float | None = None,
     delta: float | None = None,
+    lmi_dual_bound: bool = False,
 ) -> HinfResult:
     """Full-order H-infinity controller for a generalised plant, verified.
 
@@ -179,6 +180,13 @@ def hinfsyn(
     gamma : float, optional
         A user γ bound: no minimisation, a controller with ``‖Tzw‖∞ < gamma``
         is sought; below the optimum this raises :class:`SynthesisError`.
+    lmi_dual_bound : bool
+        Also try the checked LMI dual (Farkas) certificate of
+        :func:`.bounds.lmi_lower_bound` for ``gamma_lower`` (one more SDP,
+        0.1-0.3 s on small plants; any solver).  Off by default: the
+        frequency-wise Parrott bound is always computed, and the dual
+        certificate is refused on most problems (its multipliers vanish to
+        round-off at the optimum).
 
     Returns
     -------
@@ -223,6 +231,8 @@ def hinfsyn(
         from .central import DELTA_RANGE
 
         delta = check_range("delta", delta, *DELTA_RANGE)
+    if not isinstance(lmi_dual_bound, (bool, np.bool_)):
+        raise InputError("lmi_dual_bound", f"must be True or False, got {lmi_dual_bound!r}")
     check_stabilizable(P)
     t0 = time.perf_counter()
     if solver in ("central", "lmi-central"):
@@ -277,7 +287,7 @@ def hinfsyn(
             f"{v.hinf_norm:.6g}: γ_opt reported as the achieved norm (the estimate was wrong)",
         )
         g_opt = v.hinf_norm
-    g_lo, how = _lower_bound(P, solver, v.hinf_norm)
+    g_lo, how = _lower_bound(P, bool(lmi_dual_bound), v.hinf_norm)
     return HinfResult(
         controller=K,
         gamma=v.hinf_norm,
@@ -293,15 +303,16 @@ def hinfsyn(
     )
 
 
-def _lower_bound(P: GeneralizedPlant, solver: str, achieved: float) -> tuple[float, str]:
+def _lower_bound(P: GeneralizedPlant, lmi_dual: bool, achieved: float) -> tuple[float, str]:
     """The certified lower end of ``[gamma_lower, gamma]`` (see :mod:`.bounds`).
 
-    The LMI solvers also try the checked LMI dual certificate; every solver
-    gets the frequency-wise Parrott bound.  A bound above the verified achieved
+    Every solver gets the frequency-wise Parrott bound; with ``lmi_dual`` (the
+    ``lmi_dual_bound`` keyword of :func:`hinfsyn`) the checked LMI dual
+    certificate is tried as well.  A bound above the verified achieved
     norm would be a contradiction: it is then withheld (``nan``) with the reason."""
     from .bounds import gamma_lower_bound
 
-    g, how = gamma_lower_bound(P, lmi_dual=solver in ("lmi", "lmi-central"))
+    g, how = gamma_lower_bound(P, lmi_dual=lmi_dual)
     if np.isfinite(g) and g > achieved * (1.0 + 1e-9):
         return float("nan"), (
             f"withheld: the certificate gave {g:.6g}, above the verified achieved norm "
@@ -471,7 +482,8 @@ def mixsyn(
     solver : str
         See :func:`hinfsyn`.
     **kw
-        ``relax``, ``epsilon``, ``gamma``, ``delta`` of :func:`hinfsyn`.
+        ``relax``, ``epsilon``, ``gamma``, ``delta``, ``lmi_dual_bound`` of
+        :func:`hinfsyn`.
 
     Returns
     -------

@@ -82,6 +82,9 @@ BACKOFF_FIRST = 1.03
 BACKOFF_TOP = 1.5
 BACKOFF_STEPS = 4
 WARM_TOP = 1.1
+#: A rung whose controller fails its verification is rebuilt aiming at
+#: ``g1·(g2/g1)**AIM_FRACTION`` (between the conditioning and the design γ).
+AIM_FRACTION = 0.25
 #: Rank threshold (relative to the largest singular value) for null-space bases.
 NULL_RTOL = 1e-10
 #: Relative eigenvalue floor when factoring ``R``, ``S`` for balancing.
@@ -108,6 +111,16 @@ _OK = ("optimal", "optimal_inaccurate")
 #: realisations, so the retry is a second, different attempt, and a step that
 #: succeeds first time is solved exactly as before.
 CLARABEL_RETRY: dict[str, object] = {"chordal_decomposition_enable": False}
+#: Settings of the third attempt: a larger static regularisation and a shorter
+#: maximal step.  On the integrator and double-integrator fuzz plants (issue 13)
+#: the conditioning step stops with NumericalError under both settings above
+#: (the cost oscillates over decades, the step length falls to zero); with these
+#: it converges.  Every point it returns is re-checked (:func:`_primal_ok` or the
+#: final verification).
+CLARABEL_ROBUST: dict[str, object] = {
+    "static_regularization_constant": 1e-7,
+    "max_step_fraction": 0.9,
+}
 
 
 @dataclass(frozen=True)
@@ -247,12 +260,16 @@ def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
 
 
 def _solve(prob, what: str) -> None:
-    """Solve one LMI step: Clarabel defaults, then once with :data:`CLARABEL_RETRY`."""
+    """Solve one LMI step: Clarabel defaults, then with :data:`CLARABEL_RETRY`, then
+    with :data:`CLARABEL_ROBUST`."""
     kind, why = _attempt(prob, {})
     if not kind:
         return
     kind2, why2 = _attempt(prob, CLARABEL_RETRY)
     if not kind2:
+        return
+    kind3, _ = _attempt(prob, CLARABEL_ROBUST)
+    if not kind3:
         return
     if kind == kind2 == "status":
         raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {why})")
@@ -470,17 +487,53 @@ def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
     return np.asarray(Th.value)
 
 
+def _feasible_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fallback of step 3: any strictly feasible ``R, S`` at ``gamma`` with the
+    coupling margin (no objective: the interior-point method stops at a point
+    well inside the feasible set, where the bound-minimising step 3 can stall
+    on the boundary)."""
+    import cvxpy as cp
+
+    n = sc.A.shape[0]
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    I = np.eye(n)
+    cons = _rs_constraints(sc, R, S, gamma, LMI_MARGIN)
+    cons.append(cp.bmat([[R, I], [I, S]]) >> COUPLING_MARGIN * np.eye(2 * n))
+    prob = cp.Problem(cp.Minimize(0), cons)
+    _solve(prob, f"the feasibility fallback of the conditioning step at γ={gamma:g}")
+    return np.asarray(R.value), np.asarray(S.value)
+
+
+def _rs_point(sc: _Scaled, gamma: float, notes: list[str], rel: float = 0.0):
+    """Step 3 (:func:`_conditioned_rs`), or :func:`_feasible_rs` when it fails."""
+    try:
+        return _conditioned_rs(sc, gamma, rel)
+    except SynthesisError as exc:
+        first = str(exc)
+    try:
+        R, S = _feasible_rs(sc, gamma)
+    except SynthesisError as exc:
+        raise SynthesisError(f"{first}; feasibility fallback: {exc}") from exc
+    notes.append(
+        f"LMI: the conditioning step failed at γ = {gamma:.6g} ({first}); a strictly feasible "
+        "point of the same LMIs was used instead"
+    )
+    return R, S
+
+
 def _reconstruct(sc: _Scaled, g1: float, g2: float) -> tuple[np.ndarray, _Scaled, list[str]]:
     """Steps 3–5 at ``g1`` (conditioning) and ``g2`` (controller): ``Θ``, the
     coordinates it is in, and notes.  The reconstruction is repeated once with a
     relative coupling margin when the absolute one is lost in the solver's
     tolerance (large ``R, S``)."""
-    Rc, Sc = _conditioned_rs(sc, g1)
+    notes: list[str] = []
+    Rc, Sc = _rs_point(sc, g1, notes)
     scb = _balance(sc, Rc, Sc)
     try:
-        R, S = _conditioned_rs(scb, g1)
+        R, S = _rs_point(scb, g1, notes)
         X = _closed_loop_lyapunov(R, S)
-        return _controller_lmi(scb, X, g2), scb, []
+        return _controller_lmi(scb, X, g2), scb, notes
     except SynthesisError as exc:
         first = str(exc)
     try:
@@ -493,10 +546,65 @@ def _reconstruct(sc: _Scaled, g1: float, g2: float) -> tuple[np.ndarray, _Scaled
         Th,
         scb,
         [
+            *notes,
             "LMI: reconstruction repeated with the coupling margin relative to ‖R‖, ‖S‖ "
-            f"(first attempt: {first})"
+            f"(first attempt: {first})",
         ],
     )
+
+
+def _controller(sc: _Scaled, Th: np.ndarray, D22: np.ndarray, g2: float):
+    """The controller ``u = K y`` of ``Θ`` in the plant's signals (scalings undone,
+    ``D22`` absorbed) and its notes."""
+    n = sc.A.shape[0]
+    AK, BK = Th[:n, :n], Th[:n, n:]
+    CK, DK = Th[n:, :n], Th[n:, n:]
+    # undo u/y scaling, then frequency scaling (s = w0 s'): AK, BK carry w0
+    BK = BK / sc.sy
+    CK = CK * sc.su
+    DK = DK * sc.su / sc.sy
+    w0 = sc.w0
+    K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
+    if not np.any(D22):
+        return ssbal(K0), []
+    # designed for y0 = y - D22 u: u = K0 (y - D22 u)
+    try:
+        K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
+    except ValueError as exc:  # I - D22 DK singular
+        raise SynthesisError(
+            f"LMI: the controller's feed-through cancels the plant's at γ = {g2:.6g} "
+            "(I − D22·DK singular: ill-posed loop); add a w2 control weight or a w3 "
+            "weight on T, or pass a larger gamma"
+        ) from exc
+    return ssbal(K0), ["LMI: D22 ≠ 0 absorbed exactly by a loop around the controller"]
+
+
+def _verified_rung(P: GeneralizedPlant, sc: _Scaled, D22: np.ndarray, g1: float, g2: float):
+    """Steps 3–5 at ``(g1, g2)`` and the controller, checked with :func:`.verify.verify`
+    against the bound ``g2`` (stable closed loop, re-measured norm).
+
+    The controller LMI holds only to the solver's tolerance, so its controller can
+    miss ``g2`` by a little (0.003 % to 4 % on three fuzz problems of issue 13) or
+    leave a closed-loop pole at +2e-7 rad/s; it is then built once more aiming at
+    :data:`AIM_FRACTION` of the way from ``g1`` to ``g2``, still checked against
+    ``g2``.  A rung whose controller fails both checks raises (the caller backs
+    off to a larger γ)."""
+    from .verify import verify
+
+    why = ""
+    for aim in (g2, g1 * (g2 / g1) ** AIM_FRACTION):
+        Th, scb, extra = _reconstruct(sc, g1, aim)
+        K0, extra2 = _controller(scb, Th, D22, g2)
+        v = verify(P, K0, g2)
+        if v.passed:
+            if aim != g2:
+                extra2.append(
+                    f"LMI: the controller built at γ = {g2:.6g} failed its verification "
+                    f"({why}); rebuilt aiming at γ = {aim:.6g}"
+                )
+            return K0, [*extra, *extra2]
+        why = v.message
+    raise SynthesisError(f"LMI controller built at γ = {g2:.6g} failed verification: {why}")
 
 
 def solve_lmi(
@@ -583,18 +691,15 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
         # until γ stops improving (weight poles at 1e-6 rad/s need this)
         for _ in range(REFINE_ITERS):
             try:
-                Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
+                Rc, Sc = _rs_point(sc, g_opt * REFINE_RELAX, [])
             except SynthesisError:
-                if not warm:
-                    raise
                 break
-            sc = _balance(sc, Rc, Sc)
+            sc_try = _balance(sc, Rc, Sc)
             try:
-                g_new, _, _ = _gamma_lmi(sc, None)
+                g_new, _, _ = _gamma_lmi(sc_try, None)
             except SynthesisError:
-                if not warm:
-                    raise
                 break
+            sc = sc_try
             improved = g_new < g_opt * (1.0 - REFINE_RTOL)
             g_opt = min(g_opt, g_new)
             if not improved:
@@ -618,7 +723,7 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
     errors: list[str] = []
     for k, (c1, c2) in enumerate(ladder):
         try:
-            Th, scb, extra = _reconstruct(sc, c1, c2)
+            K0, extra = _verified_rung(P, sc, D22, c1, c2)
         except SynthesisError as exc:
             errors.append(str(exc))
             continue
@@ -638,26 +743,7 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
             else errors[0]
         )
     solver_time = time.perf_counter() - t0
-    n = sc.A.shape[0]
-    AK, BK = Th[:n, :n], Th[:n, n:]
-    CK, DK = Th[n:, :n], Th[n:, n:]
-    # undo u/y scaling, then frequency scaling (s = w0 s'): AK, BK carry w0
-    BK = BK / sc.sy
-    CK = CK * sc.su
-    DK = DK * sc.su / sc.sy
     w0 = sc.w0
-    K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
-    if np.any(D22):
-        # designed for y0 = y - D22 u: u = K0 (y - D22 u)
-        try:
-            K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
-        except ValueError as exc:  # I - D22 DK singular
-            raise SynthesisError(
-                f"LMI: the controller's feed-through cancels the plant's at γ = {g2:.6g} "
-                "(I − D22·DK singular: ill-posed loop); add a w2 control weight or a w3 "
-                "weight on T, or pass a larger gamma"
-            ) from exc
-        notes.append("LMI: D22 ≠ 0 absorbed exactly by a loop around the controller")
     kp = np.linalg.eigvals(K0.A) if K0.nstates else np.array([])
     if kp.size and np.max(kp.real) >= 0:
         notes.append(
