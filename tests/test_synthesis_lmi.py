@@ -218,3 +218,67 @@ def test_lmi_lightly_damped_plant_with_pd_weight_is_solved() -> None:
     w3 = zpk(100.0, [-199.26852623994134], [-19926.852623994135])
     r = mixsyn(G, w1, None, w3, solver="lmi")
     assert r.verification.passed and r.gamma_lower <= r.gamma
+
+
+def _fuzz_tf(k: float, zeros: list[complex], poles: list[complex]) -> control.TransferFunction:
+    """``k·Π(s − z)/Π(s − p)`` built from the polynomial coefficients, as the fuzz
+    generator (benchmarks/fuzzgen.py) builds its plants and weights."""
+    num = k * np.real(np.poly(zeros)) if zeros else np.array([k])
+    return control.tf(num, np.real(np.poly(poles)) if poles else np.array([1.0]))
+
+
+def test_lmi_integrator_plant_conditioning_failure_falls_back() -> None:
+    # fuzz problem 8 of seed 0 (issue 13): 122359/(s (s+10.4)(s+7.42)) with a
+    # near-integrator W1 and a high-pass w2; the conditioning step stopped with
+    # "Solver 'CLARABEL' failed" at every γ (now: a strictly feasible point is used)
+    G = _fuzz_tf(122359.00423308472, [], [0.0, -10.397995769492217, -7.42366704423872])
+    w1 = _fuzz_tf(0.43860445664963604, [-56.59735383396904], [-0.01781317921048733])
+    w2 = _fuzz_tf(5.218746982317377, [-305.4431677441781], [-149325.14688031984])
+    r = mixsyn(G, w1, w2, solver="lmi")
+    assert r.verification.passed and r.verification.stable
+    # reference: the central solver's verified norm on this problem, 0.61995 (fuzz
+    # record, judged by benchmarks/fuzzcheck.py); the LMI must come within 1 %
+    assert r.gamma <= 0.61995 * 1.01
+    assert r.gamma_lower <= r.gamma
+
+
+def test_lmi_controller_missing_its_bound_is_rebuilt() -> None:
+    # fuzz problem 87 of seed 0: a flexible plant with a W1 pole at 1.6e-6 rad/s;
+    # the controller built at relax·γ_opt measured 0.626693 > 0.625726 and was
+    # refused by the verification (now: rebuilt at a larger γ and verified there)
+    zr = complex(-0.018340588632976967, 0.30988542316551965)
+    pr = complex(-0.041622736708560946, 0.9985116797312017)
+    G = _fuzz_tf(0.08973164107933697, [zr, zr.conjugate()], [0.0, pr, pr.conjugate()])
+    w1 = _fuzz_tf(0.6134570942056924, [-0.4653762053440958], [-1.620170162258592e-06])
+    r = mixsyn(G, w1, None, 0.5438283508201688, solver="lmi")
+    assert r.verification.passed
+    # the verified norm is within the bound the controller was built for
+    assert r.gamma <= r.verification.gamma_bound * (1 + NORM_RTOL)
+    # reference: the central solver's verified norm, 0.62525 (fuzz record)
+    assert r.gamma <= 0.62525 * 1.01
+
+
+def test_lmi_nmp_integrator_plant_closed_loop_is_stable() -> None:
+    # fuzz problem 51 of seed 0: 8.11 (s − 173.6)/(s (s+287.8)); the LMI closed loop
+    # had a pole at +2.0e-7 rad/s and was refused (now stable, with its notes)
+    G = _fuzz_tf(8.110456164290992, [173.63318302457546], [0.0, -287.8481107528708])
+    w1 = _fuzz_tf(0.6841114282900921, [-212.509029322317] * 2, [-0.957295364452234] * 2)
+    w3 = _fuzz_tf(25.775640769492437, [-88.97247476052534], [-5671.288433711097])
+    r = mixsyn(G, w1, 0.0018404130658362689, w3, solver="lmi")
+    assert r.verification.passed and r.verification.stable
+    assert r.verification.axis_distance > 0
+    # reference: the central solver's verified norm, 5.0539 (fuzz record)
+    assert r.gamma <= 5.0539 * 1.01
+
+
+def test_lmi_dual_bound_is_opt_in() -> None:
+    # the LMI dual certificate costs one SDP: by default gamma_lower is the
+    # frequency-wise Parrott bound, with lmi_dual_bound=True the dual is tried too
+    G, w1 = zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3])
+    r = mixsyn(G, w1, None, 0.5, solver="lmi")
+    assert r.gamma_lower_method.startswith("frequency-wise Parrott bound")
+    r2 = mixsyn(G, w1, None, 0.5, solver="lmi", lmi_dual_bound=True)
+    assert r2.gamma_lower <= r2.gamma
+    assert r2.gamma_lower >= r.gamma_lower or "LMI dual" in r2.gamma_lower_method
+    with pytest.raises(InputError, match="lmi_dual_bound"):
+        mixsyn(G, w1, None, 0.5, solver="lmi", lmi_dual_bound="yes")
