@@ -121,6 +121,16 @@ CLARABEL_ROBUST: dict[str, object] = {
     "static_regularization_constant": 1e-7,
     "max_step_fraction": 0.9,
 }
+#: Settings of the fourth attempt: as :data:`CLARABEL_ROBUST` with a wider and
+#: longer Ruiz equilibration (Clarabel's default clips the row/column scalings at
+#: 1e-4..1e4, too narrow when a weight pole at 1e-2 rad/s and a control-weight
+#: pole at 1e5 rad/s sit in one plant; fuzz problems 0 and 255 of issue 13).
+CLARABEL_EQUILIBRATE: dict[str, object] = {
+    **CLARABEL_ROBUST,
+    "equilibrate_min_scaling": 1e-6,
+    "equilibrate_max_scaling": 1e6,
+    "equilibrate_max_iter": 50,
+}
 
 
 @dataclass(frozen=True)
@@ -261,16 +271,17 @@ def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
 
 def _solve(prob, what: str) -> None:
     """Solve one LMI step: Clarabel defaults, then with :data:`CLARABEL_RETRY`, then
-    with :data:`CLARABEL_ROBUST`."""
+    with :data:`CLARABEL_ROBUST` and :data:`CLARABEL_EQUILIBRATE` (the error names
+    the first two failures)."""
     kind, why = _attempt(prob, {})
     if not kind:
         return
     kind2, why2 = _attempt(prob, CLARABEL_RETRY)
     if not kind2:
         return
-    kind3, _ = _attempt(prob, CLARABEL_ROBUST)
-    if not kind3:
-        return
+    for settings in (CLARABEL_EQUILIBRATE, CLARABEL_ROBUST):
+        if not _attempt(prob, settings)[0]:
+            return
     if kind == kind2 == "status":
         raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {why})")
     raise SynthesisError(
