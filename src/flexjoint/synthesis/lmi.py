@@ -41,9 +41,17 @@ controller need not be); the *closed loop* is verified internally stable.
 
 Strict inequalities are imposed as ``≤ -margin·I`` with the named constants below.
 
-Every step is solved with Clarabel's defaults first; a step that fails (solver
-error or no solution) is solved once more with :data:`CLARABEL_RETRY`, see
-:func:`_solve`.
+Every step is solved by :func:`.clarabel.solve_step`: Clarabel's defaults
+first, then up to three other settings when a step fails.  A numerical failure
+near the optimum does not end the synthesis (issue 13's fuzz problems):
+
+* a failed conditioning step (3) is replaced by :func:`_feasible_rs`, a strictly
+  feasible point of the same LMIs with the coupling margin (:func:`_rs_point`);
+* a failed step of the γ refinement ends the refinement, keeping the best γ;
+* every controller is checked by :func:`.verify.verify` against the bound it was
+  built for (:func:`_verified_rung`); one that misses it (the controller LMI
+  holds only to the solver's tolerance) is rebuilt once aiming lower, then steps
+  3–5 back off to a larger γ (:data:`BACKOFF_FIRST` .. :data:`BACKOFF_TOP`).
 """
 
 from __future__ import annotations
@@ -58,6 +66,7 @@ import scipy.linalg as la
 
 from ..errors import SynthesisError
 from ..lti import ssbal
+from .clarabel import solve_step as _solve
 from .plant import GeneralizedPlant
 from .result import SolverSolution
 
@@ -99,38 +108,6 @@ REFINE_RTOL = 1e-5
 #: the final resolution is BISECT_SPAN / 2**BISECT_STEPS (≈ 8e-5).
 BISECT_SPAN = 5e-3
 BISECT_STEPS = 6
-#: Solver status strings accepted as a solution.
-_OK = ("optimal", "optimal_inaccurate")
-#: Clarabel settings of the one retry of a failed step: chordal decomposition
-#: (on by default) off.  The first conditioning step runs in the plant's own
-#: state coordinates, where ``R, S`` span ~11 decades (``t ≈ 1e6`` with a weight
-#: pole at 3e-4 rad/s); there Clarabel 0.11 stops with a zero step length
-#: (status NumericalError) on the decomposed problem for some realisations and
-#: on the undecomposed one for others (the chapter-4 plant without Slycot, the
-#: chapter-2 plant with it).  The two formulations fail on different
-#: realisations, so the retry is a second, different attempt, and a step that
-#: succeeds first time is solved exactly as before.
-CLARABEL_RETRY: dict[str, object] = {"chordal_decomposition_enable": False}
-#: Settings of the third attempt: a larger static regularisation and a shorter
-#: maximal step.  On the integrator and double-integrator fuzz plants (issue 13)
-#: the conditioning step stops with NumericalError under both settings above
-#: (the cost oscillates over decades, the step length falls to zero); with these
-#: it converges.  Every point it returns is re-checked (:func:`_primal_ok` or the
-#: final verification).
-CLARABEL_ROBUST: dict[str, object] = {
-    "static_regularization_constant": 1e-7,
-    "max_step_fraction": 0.9,
-}
-#: Settings of the fourth attempt: as :data:`CLARABEL_ROBUST` with a wider and
-#: longer Ruiz equilibration (Clarabel's default clips the row/column scalings at
-#: 1e-4..1e4, too narrow when a weight pole at 1e-2 rad/s and a control-weight
-#: pole at 1e5 rad/s sit in one plant; fuzz problems 0 and 255 of issue 13).
-CLARABEL_EQUILIBRATE: dict[str, object] = {
-    **CLARABEL_ROBUST,
-    "equilibrate_min_scaling": 1e-6,
-    "equilibrate_max_scaling": 1e6,
-    "equilibrate_max_iter": 50,
-}
 
 
 @dataclass(frozen=True)
@@ -245,49 +222,6 @@ def _rs_constraints(sc: _Scaled, R, S, g, margin: float):
         L = WS.T @ M_S @ WS
         cons.append(_sym(L) << -margin * np.eye(L.shape[0]))
     return cons
-
-
-def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
-    """Solve ``prob`` with Clarabel: ``("", "")`` on success, else
-    ``("crash", message)`` or ``("status", status)``."""
-    import cvxpy as cp
-
-    try:
-        with warnings.catch_warnings():
-            # "optimal_inaccurate" is accepted here: every controller is verified
-            # independently afterwards, which is the real guard
-            warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=cp.CLARABEL, **settings)
-    except cp.error.SolverError as exc:
-        return "crash", str(exc)
-    except BaseException as exc:  # noqa: BLE001 - a Clarabel panic is a BaseException
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-            raise
-        return "crash", f"Clarabel aborted ({type(exc).__name__}: {exc})"
-    if prob.status not in _OK:
-        return "status", str(prob.status)
-    return "", ""
-
-
-def _solve(prob, what: str) -> None:
-    """Solve one LMI step: Clarabel defaults, then with :data:`CLARABEL_RETRY`, then
-    with :data:`CLARABEL_ROBUST` and :data:`CLARABEL_EQUILIBRATE` (the error names
-    the first two failures)."""
-    kind, why = _attempt(prob, {})
-    if not kind:
-        return
-    kind2, why2 = _attempt(prob, CLARABEL_RETRY)
-    if not kind2:
-        return
-    for settings in (CLARABEL_EQUILIBRATE, CLARABEL_ROBUST):
-        if not _attempt(prob, settings)[0]:
-            return
-    if kind == kind2 == "status":
-        raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {why})")
-    raise SynthesisError(
-        f"LMI solver failed in {what}: {why if kind == 'crash' else 'status ' + why}; "
-        f"retried without chordal decomposition: {why2 if kind2 == 'crash' else 'status ' + why2}"
-    )
 
 
 def _gamma_lmi(sc: _Scaled, gamma: float | None) -> tuple[float, np.ndarray, np.ndarray]:
