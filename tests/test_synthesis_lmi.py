@@ -237,8 +237,9 @@ def test_lmi_integrator_plant_conditioning_failure_falls_back() -> None:
     r = mixsyn(G, w1, w2, solver="lmi")
     assert r.verification.passed and r.verification.stable
     # reference: the central solver's verified norm on this problem, 0.61995 (fuzz
-    # record, judged by benchmarks/fuzzcheck.py); the LMI must come within 1 %
-    assert r.gamma <= 0.61995 * 1.01
+    # record, judged by benchmarks/fuzzcheck.py); the LMI must come within 5 % (the
+    # controller may be built one rung up the back-off ladder, 1.03·sqrt(1.02)·γ_opt)
+    assert r.gamma <= 0.61995 * 1.05
     assert r.gamma_lower <= r.gamma
 
 
