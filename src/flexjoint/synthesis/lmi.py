@@ -320,6 +320,53 @@ def _bisect_down(sc: _Scaled, g_hi: float) -> float:
     return hi
 
 
+#: Fallback γ search (:func:`_gamma_by_feasibility`): from γ = 1, steps by this
+#: factor up or down to a bracket (at most FEAS_SEARCH_STEPS), then
+#: FEAS_BISECT_STEPS geometric bisections (resolution ≈ 4^(1/2^9) − 1 ≈ 0.3 %).
+FEAS_FACTOR = 4.0
+FEAS_SEARCH_STEPS = 16
+FEAS_BISECT_STEPS = 9
+
+
+def _gamma_by_feasibility(sc: _Scaled, why: Exception) -> float:
+    """γ from fixed-γ feasibility problems when the γ minimisation fails in Clarabel
+    (fuzz problems 411 and 515 of issue 13): a bracket ``[lo, hi]`` with ``hi``
+    found feasible, then geometric bisection.  The result is always a γ at which
+    the LMIs were found feasible (and re-checked, :func:`_primal_ok`)."""
+    prob, g = _feasibility_problem(sc)
+    lo, hi = None, None
+    x = 1.0
+    if _feasible(prob, g, x):
+        hi = x
+        for _ in range(FEAS_SEARCH_STEPS):
+            x /= FEAS_FACTOR
+            if not _feasible(prob, g, x):
+                lo = x
+                break
+            hi = x
+        else:
+            return hi
+    else:
+        lo = x
+        for _ in range(FEAS_SEARCH_STEPS):
+            x *= FEAS_FACTOR
+            if _feasible(prob, g, x):
+                hi = x
+                break
+            lo = x
+        else:
+            raise SynthesisError(
+                f"{why}; no γ up to {x:.3g} found feasible by the fallback search either"
+            ) from why
+    for _ in range(FEAS_BISECT_STEPS):
+        mid = float(np.sqrt(lo * hi))
+        if _feasible(prob, g, mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
 def _conditioned_rs(sc: _Scaled, gamma: float, rel: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Step 3: R, S at a relaxed γ with bounded size and ``[[R, I],[I, S]]`` definite.
 
@@ -626,10 +673,15 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
     if gamma is None:
         try:
             g_opt, _, _ = _gamma_lmi(sc, None)
-        except SynthesisError:
-            if not warm:
-                raise
-            g_opt = warm.gamma
+        except SynthesisError as exc:
+            if warm:
+                g_opt = warm.gamma
+            else:
+                g_opt = _gamma_by_feasibility(sc, exc)
+                notes.append(
+                    f"LMI: the γ minimisation failed ({exc}); γ bracketed and bisected on "
+                    f"feasibility problems instead ({g_opt:.6g})"
+                )
         if warm:
             g_opt = min(g_opt, warm.gamma)
         # re-balance on a well-conditioned interior solution and minimise again
@@ -700,7 +752,7 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
         f"(frequency scale {w0:.4g} rad/s)"
     )
     return SolverSolution(
-        controller=ssbal(K0),
+        controller=K0,  # the realisation that was verified
         gamma_opt=g_opt,
         gamma_design=g2,
         solver_time=solver_time,

@@ -149,6 +149,8 @@ def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
     if not is_stable(T):
         raise SynthesisError("warm start: the central closed loop is not stable")
     gc = float(hinf_norm(T).value)
+    if not np.isfinite(gc) or gc <= 0:
+        raise SynthesisError(f"warm start: the central closed loop's norm is {gc:g}")
     why = ""
     for f in WARM_RELAX_LADDER:
         X, why = _brl_solution(Acl, Bcl, Ccl, Dcl, f * gc)
