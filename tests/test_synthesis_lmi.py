@@ -283,3 +283,31 @@ def test_lmi_dual_bound_is_opt_in() -> None:
     assert r2.gamma_lower >= r.gamma_lower or "LMI dual" in r2.gamma_lower_method
     with pytest.raises(InputError, match="lmi_dual_bound"):
         mixsyn(G, w1, None, 0.5, solver="lmi", lmi_dual_bound="yes")
+
+
+def test_lmi_gamma_by_feasibility_brackets_the_minimised_gamma() -> None:
+    # the fallback γ search (bracket by factors of 4 from γ = 1, 9 geometric
+    # bisections) lands within its resolution (0.3 %) above the minimised γ
+    P = mixsyn_plant(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5)
+    sc = lmi_mod._scale(P)
+    g_min, _, _ = lmi_mod._gamma_lmi(sc, None)
+    g_feas = lmi_mod._gamma_by_feasibility(sc, SynthesisError("simulated"))
+    assert g_min * (1 - 1e-4) <= g_feas <= g_min * 1.004
+
+
+def test_lmi_failed_gamma_minimisation_falls_back_to_bisection(monkeypatch) -> None:
+    # fuzz problems 411/515 of seed 0: Clarabel failed in the γ minimisation in the
+    # plant's coordinates; the solve goes on with a γ from feasibility problems
+    real = lmi_mod._gamma_lmi
+    calls = []
+
+    def first_fails(sc, gamma):
+        calls.append(gamma)
+        if gamma is None and len(calls) == 1:
+            raise SynthesisError("LMI solver failed in the gamma minimisation (simulated)")
+        return real(sc, gamma)
+
+    monkeypatch.setattr(lmi_mod, "_gamma_lmi", first_fails)
+    r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5, solver="lmi")
+    assert r.verification.passed
+    assert any("bisected on feasibility problems" in n for n in r.notes)
