@@ -94,6 +94,8 @@ WARM_TOP = 1.1
 #: A rung whose controller fails its verification is rebuilt aiming at
 #: ``g1·(g2/g1)**AIM_FRACTION`` (between the conditioning and the design γ).
 AIM_FRACTION = 0.25
+#: A verified norm below ``(1 − ROUGH_RTOL)·γ_opt`` marks the γ search as unreliable.
+ROUGH_RTOL = 1e-3
 #: Rank threshold (relative to the largest singular value) for null-space bases.
 NULL_RTOL = 1e-10
 #: Relative eigenvalue floor when factoring ``R``, ``S`` for balancing.
@@ -594,7 +596,7 @@ def _verified_rung(P: GeneralizedPlant, sc: _Scaled, D22: np.ndarray, g1: float,
                     f"LMI: the controller built at γ = {g2:.6g} failed its verification "
                     f"({why}); rebuilt aiming at γ = {aim:.6g}"
                 )
-            return K0, [*extra, *extra2]
+            return K0, [*extra, *extra2], v.hinf_norm
         why = v.message
     raise SynthesisError(f"LMI controller built at γ = {g2:.6g} failed verification: {why}")
 
@@ -631,27 +633,47 @@ def solve_lmi(
     >>> sol.controller.nstates, bool(0.4 < sol.gamma_opt < 1.0)
     (2, True)
     """
+    sol0 = None
     try:
-        return _solve_lmi(P, relax, gamma, warm=False)
+        sol0, rough = _solve_lmi(P, relax, gamma, warm=False)
     except SynthesisError as exc:
         first = exc
+    else:
+        if not rough:
+            return sol0
     from .warmstart import warm_start
 
     try:
         ws = warm_start(P, _scale(P))
     except SynthesisError as exc:
+        if sol0 is not None:
+            return sol0
         raise SynthesisError(
             f"{first}; no second attempt from a central controller ({exc}): the problem may be "
             "ill-posed (e.g. an optimum approached only with unbounded gain: add a w2 control "
             "weight or a w3 weight on T)"
         ) from first
     try:
-        sol = _solve_lmi(P, relax, gamma, warm=ws)
+        sol, _ = _solve_lmi(P, relax, gamma, warm=ws)
     except SynthesisError as exc:
+        if sol0 is not None:
+            return sol0
         raise SynthesisError(
             f"{first}; retried in coordinates from the central controller: {exc}; "
             f"solver='central' reaches {ws.gamma:.6g}"
         ) from exc
+    if sol0 is not None:
+        # the first attempt's γ search was cut short by a solver failure: keep the
+        # better of the two verified controllers
+        if sol0.gamma_design <= sol.gamma_design:
+            return sol0
+        note = (
+            f"LMI: the first attempt's γ search was cut short by a solver failure (controller "
+            f"at γ = {sol0.gamma_design:.6g}); solved again in state coordinates balanced on the "
+            f"central controller's closed-loop Lyapunov matrix (its achieved norm {ws.gamma:.6g} "
+            "bracketing the γ search) and the better controller kept"
+        )
+        return replace(sol, notes=(note, *sol.notes))
     note = (
         f"LMI: the first attempt failed ({first}); solved in state coordinates balanced on the "
         f"central controller's closed-loop Lyapunov matrix, with its achieved norm "
@@ -660,10 +682,16 @@ def solve_lmi(
     return replace(sol, notes=(note, *sol.notes))
 
 
-def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> SolverSolution:
+def _solve_lmi(
+    P: GeneralizedPlant, relax: float, gamma: float | None, warm
+) -> tuple[SolverSolution, bool]:
     """Steps 1–5 of the module docstring; ``warm`` (a :class:`.warmstart.WarmStart`
-    or ``False``) balances the states on a feasible point first and brackets γ."""
+    or ``False``) balances the states on a feasible point first and brackets γ.
+    Also returns whether a solver failure cut the γ search short (the γ
+    minimisation replaced by bisection, or the refinement stopped by a failure):
+    its γ may then be far above the optimum."""
     notes: list[str] = []
+    rough = False
     blk = P.partition()
     D22 = blk["D22"]
     sc = _scale(P)
@@ -678,6 +706,7 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
                 g_opt = warm.gamma
             else:
                 g_opt = _gamma_by_feasibility(sc, exc)
+                rough = True
                 notes.append(
                     f"LMI: the γ minimisation failed ({exc}); γ bracketed and bisected on "
                     f"feasibility problems instead ({g_opt:.6g})"
@@ -690,11 +719,13 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
             try:
                 Rc, Sc = _rs_point(sc, g_opt * REFINE_RELAX, [])
             except SynthesisError:
+                rough = True
                 break
             sc_try = _balance(sc, Rc, Sc)
             try:
                 g_new, _, _ = _gamma_lmi(sc_try, None)
             except SynthesisError:
+                rough = True
                 break
             sc = sc_try
             improved = g_new < g_opt * (1.0 - REFINE_RTOL)
@@ -720,7 +751,7 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
     errors: list[str] = []
     for k, (c1, c2) in enumerate(ladder):
         try:
-            K0, extra = _verified_rung(P, sc, D22, c1, c2)
+            K0, extra, achieved = _verified_rung(P, sc, D22, c1, c2)
         except SynthesisError as exc:
             errors.append(str(exc))
             continue
@@ -731,6 +762,9 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
                 f"at γ = {c2:.6g} instead ({k} step(s) up the back-off ladder)"
             )
         g1, g2 = c1, c2
+        # a verified norm below γ_opt contradicts the γ search (the LMIs are
+        # feasible above every achieved norm): its γ is not to be trusted
+        rough = rough or (gamma is None and achieved < g_opt * (1.0 - ROUGH_RTOL))
         break
     else:
         raise SynthesisError(
@@ -751,10 +785,11 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
         f"LMI: γ_opt = {g_opt:.6g}, R/S conditioned at {g1:.6g}, controller built at {g2:.6g} "
         f"(frequency scale {w0:.4g} rad/s)"
     )
-    return SolverSolution(
+    sol = SolverSolution(
         controller=K0,  # the realisation that was verified
         gamma_opt=g_opt,
         gamma_design=g2,
         solver_time=solver_time,
         notes=tuple(notes),
     )
+    return sol, rough
