@@ -311,3 +311,29 @@ def test_lmi_failed_gamma_minimisation_falls_back_to_bisection(monkeypatch) -> N
     r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5, solver="lmi")
     assert r.verification.passed
     assert any("bisected on feasibility problems" in n for n in r.notes)
+
+
+def test_lmi_cut_short_gamma_search_is_repeated_from_the_central_controller(monkeypatch):
+    # fuzz problems 118/134/72/88 of seed 0: a Clarabel failure ended the γ
+    # refinement at 10-20x the optimum; the solve is then repeated in the central
+    # controller's coordinates and the better verified controller is kept
+    from flexjoint.synthesis import warmstart
+
+    real, calls, warm_calls = lmi_mod._gamma_lmi, [], []
+
+    def refine_fails(sc, gamma):
+        calls.append(gamma)
+        if gamma is None and len(calls) == 2:  # the first refinement round
+            raise SynthesisError("LMI solver failed in the gamma minimisation (simulated)")
+        return real(sc, gamma)
+
+    real_ws = warmstart.warm_start
+
+    def counting_ws(P, sc):
+        warm_calls.append(1)
+        return real_ws(P, sc)
+
+    monkeypatch.setattr(lmi_mod, "_gamma_lmi", refine_fails)
+    monkeypatch.setattr(warmstart, "warm_start", counting_ws)
+    r = mixsyn(zpk(1.0, [], [-1.0]), zpk(0.5, [-1.0], [-1e-3]), None, 0.5, solver="lmi")
+    assert r.verification.passed and warm_calls == [1]
