@@ -135,7 +135,9 @@ def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
 
     try:
         K = solve_central(P).controller
-    except FlexjointError as exc:
+    except (FlexjointError, la.LinAlgError, ValueError, ArithmeticError) as exc:
+        # a numerical failure of the central formulas (e.g. non-finite data) is
+        # no central controller here, not a crash of the LMI solver
         raise SynthesisError(f"warm start: no central controller ({exc})") from exc
     D22 = P.partition()["D22"]
     if np.any(D22):
@@ -148,7 +150,10 @@ def warm_start(P: GeneralizedPlant, sc) -> WarmStart:
     T = control.ss(Acl, Bcl, Ccl, Dcl)
     if not is_stable(T):
         raise SynthesisError("warm start: the central closed loop is not stable")
-    gc = float(hinf_norm(T).value)
+    try:
+        gc = float(hinf_norm(T).value)
+    except (la.LinAlgError, ValueError, ArithmeticError) as exc:
+        raise SynthesisError(f"warm start: the central closed loop's norm failed ({exc})") from exc
     if not np.isfinite(gc) or gc <= 0:
         raise SynthesisError(f"warm start: the central closed loop's norm is {gc:g}")
     why = ""
