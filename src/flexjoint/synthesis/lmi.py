@@ -41,9 +41,17 @@ controller need not be); the *closed loop* is verified internally stable.
 
 Strict inequalities are imposed as ``≤ -margin·I`` with the named constants below.
 
-Every step is solved with Clarabel's defaults first; a step that fails (solver
-error or no solution) is solved once more with :data:`CLARABEL_RETRY`, see
-:func:`_solve`.
+Every step is solved by :func:`.clarabel.solve_step`: Clarabel's defaults
+first, then up to three other settings when a step fails.  A numerical failure
+near the optimum does not end the synthesis (issue 13's fuzz problems):
+
+* a failed conditioning step (3) is replaced by :func:`_feasible_rs`, a strictly
+  feasible point of the same LMIs with the coupling margin (:func:`_rs_point`);
+* a failed step of the γ refinement ends the refinement, keeping the best γ;
+* every controller is checked by :func:`.verify.verify` against the bound it was
+  built for (:func:`_verified_rung`); one that misses it (the controller LMI
+  holds only to the solver's tolerance) is rebuilt once aiming lower, then steps
+  3–5 back off to a larger γ (:data:`BACKOFF_FIRST` .. :data:`BACKOFF_TOP`).
 """
 
 from __future__ import annotations
@@ -58,6 +66,7 @@ import scipy.linalg as la
 
 from ..errors import SynthesisError
 from ..lti import ssbal
+from .clarabel import solve_step as _solve
 from .plant import GeneralizedPlant
 from .result import SolverSolution
 
@@ -82,6 +91,11 @@ BACKOFF_FIRST = 1.03
 BACKOFF_TOP = 1.5
 BACKOFF_STEPS = 4
 WARM_TOP = 1.1
+#: A rung whose controller fails its verification is rebuilt aiming at
+#: ``g1·(g2/g1)**AIM_FRACTION`` (between the conditioning and the design γ).
+AIM_FRACTION = 0.25
+#: A verified norm below ``(1 − ROUGH_RTOL)·γ_opt`` marks the γ search as unreliable.
+ROUGH_RTOL = 1e-3
 #: Rank threshold (relative to the largest singular value) for null-space bases.
 NULL_RTOL = 1e-10
 #: Relative eigenvalue floor when factoring ``R``, ``S`` for balancing.
@@ -96,18 +110,6 @@ REFINE_RTOL = 1e-5
 #: the final resolution is BISECT_SPAN / 2**BISECT_STEPS (≈ 8e-5).
 BISECT_SPAN = 5e-3
 BISECT_STEPS = 6
-#: Solver status strings accepted as a solution.
-_OK = ("optimal", "optimal_inaccurate")
-#: Clarabel settings of the one retry of a failed step: chordal decomposition
-#: (on by default) off.  The first conditioning step runs in the plant's own
-#: state coordinates, where ``R, S`` span ~11 decades (``t ≈ 1e6`` with a weight
-#: pole at 3e-4 rad/s); there Clarabel 0.11 stops with a zero step length
-#: (status NumericalError) on the decomposed problem for some realisations and
-#: on the undecomposed one for others (the chapter-4 plant without Slycot, the
-#: chapter-2 plant with it).  The two formulations fail on different
-#: realisations, so the retry is a second, different attempt, and a step that
-#: succeeds first time is solved exactly as before.
-CLARABEL_RETRY: dict[str, object] = {"chordal_decomposition_enable": False}
 
 
 @dataclass(frozen=True)
@@ -224,44 +226,6 @@ def _rs_constraints(sc: _Scaled, R, S, g, margin: float):
     return cons
 
 
-def _attempt(prob, settings: dict[str, object]) -> tuple[str, str]:
-    """Solve ``prob`` with Clarabel: ``("", "")`` on success, else
-    ``("crash", message)`` or ``("status", status)``."""
-    import cvxpy as cp
-
-    try:
-        with warnings.catch_warnings():
-            # "optimal_inaccurate" is accepted here: every controller is verified
-            # independently afterwards, which is the real guard
-            warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=cp.CLARABEL, **settings)
-    except cp.error.SolverError as exc:
-        return "crash", str(exc)
-    except BaseException as exc:  # noqa: BLE001 - a Clarabel panic is a BaseException
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-            raise
-        return "crash", f"Clarabel aborted ({type(exc).__name__}: {exc})"
-    if prob.status not in _OK:
-        return "status", str(prob.status)
-    return "", ""
-
-
-def _solve(prob, what: str) -> None:
-    """Solve one LMI step: Clarabel defaults, then once with :data:`CLARABEL_RETRY`."""
-    kind, why = _attempt(prob, {})
-    if not kind:
-        return
-    kind2, why2 = _attempt(prob, CLARABEL_RETRY)
-    if not kind2:
-        return
-    if kind == kind2 == "status":
-        raise SynthesisError(f"LMI problem infeasible or unsolved in {what} (status {why})")
-    raise SynthesisError(
-        f"LMI solver failed in {what}: {why if kind == 'crash' else 'status ' + why}; "
-        f"retried without chordal decomposition: {why2 if kind2 == 'crash' else 'status ' + why2}"
-    )
-
-
 def _gamma_lmi(sc: _Scaled, gamma: float | None) -> tuple[float, np.ndarray, np.ndarray]:
     """Step 2: minimise γ (or test feasibility at a given γ)."""
     import cvxpy as cp
@@ -351,6 +315,53 @@ def _bisect_down(sc: _Scaled, g_hi: float) -> float:
         return lo
     for _ in range(BISECT_STEPS):
         mid = 0.5 * (lo + hi)
+        if _feasible(prob, g, mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+#: Fallback γ search (:func:`_gamma_by_feasibility`): from γ = 1, steps by this
+#: factor up or down to a bracket (at most FEAS_SEARCH_STEPS), then
+#: FEAS_BISECT_STEPS geometric bisections (resolution ≈ 4^(1/2^9) − 1 ≈ 0.3 %).
+FEAS_FACTOR = 4.0
+FEAS_SEARCH_STEPS = 16
+FEAS_BISECT_STEPS = 9
+
+
+def _gamma_by_feasibility(sc: _Scaled, why: Exception) -> float:
+    """γ from fixed-γ feasibility problems when the γ minimisation fails in Clarabel
+    (fuzz problems 411 and 515 of issue 13): a bracket ``[lo, hi]`` with ``hi``
+    found feasible, then geometric bisection.  The result is always a γ at which
+    the LMIs were found feasible (and re-checked, :func:`_primal_ok`)."""
+    prob, g = _feasibility_problem(sc)
+    lo, hi = None, None
+    x = 1.0
+    if _feasible(prob, g, x):
+        hi = x
+        for _ in range(FEAS_SEARCH_STEPS):
+            x /= FEAS_FACTOR
+            if not _feasible(prob, g, x):
+                lo = x
+                break
+            hi = x
+        else:
+            return hi
+    else:
+        lo = x
+        for _ in range(FEAS_SEARCH_STEPS):
+            x *= FEAS_FACTOR
+            if _feasible(prob, g, x):
+                hi = x
+                break
+            lo = x
+        else:
+            raise SynthesisError(
+                f"{why}; no γ up to {x:.3g} found feasible by the fallback search either"
+            ) from why
+    for _ in range(FEAS_BISECT_STEPS):
+        mid = float(np.sqrt(lo * hi))
         if _feasible(prob, g, mid):
             hi = mid
         else:
@@ -470,17 +481,53 @@ def _controller_lmi(sc: _Scaled, X: np.ndarray, gamma: float) -> np.ndarray:
     return np.asarray(Th.value)
 
 
+def _feasible_rs(sc: _Scaled, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fallback of step 3: any strictly feasible ``R, S`` at ``gamma`` with the
+    coupling margin (no objective: the interior-point method stops at a point
+    well inside the feasible set, where the bound-minimising step 3 can stall
+    on the boundary)."""
+    import cvxpy as cp
+
+    n = sc.A.shape[0]
+    R = cp.Variable((n, n), symmetric=True)
+    S = cp.Variable((n, n), symmetric=True)
+    I = np.eye(n)
+    cons = _rs_constraints(sc, R, S, gamma, LMI_MARGIN)
+    cons.append(cp.bmat([[R, I], [I, S]]) >> COUPLING_MARGIN * np.eye(2 * n))
+    prob = cp.Problem(cp.Minimize(0), cons)
+    _solve(prob, f"the feasibility fallback of the conditioning step at γ={gamma:g}")
+    return np.asarray(R.value), np.asarray(S.value)
+
+
+def _rs_point(sc: _Scaled, gamma: float, notes: list[str], rel: float = 0.0):
+    """Step 3 (:func:`_conditioned_rs`), or :func:`_feasible_rs` when it fails."""
+    try:
+        return _conditioned_rs(sc, gamma, rel)
+    except SynthesisError as exc:
+        first = str(exc)
+    try:
+        R, S = _feasible_rs(sc, gamma)
+    except SynthesisError as exc:
+        raise SynthesisError(f"{first}; feasibility fallback: {exc}") from exc
+    notes.append(
+        f"LMI: the conditioning step failed at γ = {gamma:.6g} ({first}); a strictly feasible "
+        "point of the same LMIs was used instead"
+    )
+    return R, S
+
+
 def _reconstruct(sc: _Scaled, g1: float, g2: float) -> tuple[np.ndarray, _Scaled, list[str]]:
     """Steps 3–5 at ``g1`` (conditioning) and ``g2`` (controller): ``Θ``, the
     coordinates it is in, and notes.  The reconstruction is repeated once with a
     relative coupling margin when the absolute one is lost in the solver's
     tolerance (large ``R, S``)."""
-    Rc, Sc = _conditioned_rs(sc, g1)
+    notes: list[str] = []
+    Rc, Sc = _rs_point(sc, g1, notes)
     scb = _balance(sc, Rc, Sc)
     try:
-        R, S = _conditioned_rs(scb, g1)
+        R, S = _rs_point(scb, g1, notes)
         X = _closed_loop_lyapunov(R, S)
-        return _controller_lmi(scb, X, g2), scb, []
+        return _controller_lmi(scb, X, g2), scb, notes
     except SynthesisError as exc:
         first = str(exc)
     try:
@@ -493,10 +540,65 @@ def _reconstruct(sc: _Scaled, g1: float, g2: float) -> tuple[np.ndarray, _Scaled
         Th,
         scb,
         [
+            *notes,
             "LMI: reconstruction repeated with the coupling margin relative to ‖R‖, ‖S‖ "
-            f"(first attempt: {first})"
+            f"(first attempt: {first})",
         ],
     )
+
+
+def _controller(sc: _Scaled, Th: np.ndarray, D22: np.ndarray, g2: float):
+    """The controller ``u = K y`` of ``Θ`` in the plant's signals (scalings undone,
+    ``D22`` absorbed) and its notes."""
+    n = sc.A.shape[0]
+    AK, BK = Th[:n, :n], Th[:n, n:]
+    CK, DK = Th[n:, :n], Th[n:, n:]
+    # undo u/y scaling, then frequency scaling (s = w0 s'): AK, BK carry w0
+    BK = BK / sc.sy
+    CK = CK * sc.su
+    DK = DK * sc.su / sc.sy
+    w0 = sc.w0
+    K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
+    if not np.any(D22):
+        return ssbal(K0), []
+    # designed for y0 = y - D22 u: u = K0 (y - D22 u)
+    try:
+        K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
+    except ValueError as exc:  # I - D22 DK singular
+        raise SynthesisError(
+            f"LMI: the controller's feed-through cancels the plant's at γ = {g2:.6g} "
+            "(I − D22·DK singular: ill-posed loop); add a w2 control weight or a w3 "
+            "weight on T, or pass a larger gamma"
+        ) from exc
+    return ssbal(K0), ["LMI: D22 ≠ 0 absorbed exactly by a loop around the controller"]
+
+
+def _verified_rung(P: GeneralizedPlant, sc: _Scaled, D22: np.ndarray, g1: float, g2: float):
+    """Steps 3–5 at ``(g1, g2)`` and the controller, checked with :func:`.verify.verify`
+    against the bound ``g2`` (stable closed loop, re-measured norm).
+
+    The controller LMI holds only to the solver's tolerance, so its controller can
+    miss ``g2`` by a little (0.003 % to 4 % on three fuzz problems of issue 13) or
+    leave a closed-loop pole at +2e-7 rad/s; it is then built once more aiming at
+    :data:`AIM_FRACTION` of the way from ``g1`` to ``g2``, still checked against
+    ``g2``.  A rung whose controller fails both checks raises (the caller backs
+    off to a larger γ)."""
+    from .verify import verify
+
+    why = ""
+    for aim in (g2, g1 * (g2 / g1) ** AIM_FRACTION):
+        Th, scb, extra = _reconstruct(sc, g1, aim)
+        K0, extra2 = _controller(scb, Th, D22, g2)
+        v = verify(P, K0, g2)
+        if v.passed:
+            if aim != g2:
+                extra2.append(
+                    f"LMI: the controller built at γ = {g2:.6g} failed its verification "
+                    f"({why}); rebuilt aiming at γ = {aim:.6g}"
+                )
+            return K0, [*extra, *extra2], v.hinf_norm
+        why = v.message
+    raise SynthesisError(f"LMI controller built at γ = {g2:.6g} failed verification: {why}")
 
 
 def solve_lmi(
@@ -531,27 +633,47 @@ def solve_lmi(
     >>> sol.controller.nstates, bool(0.4 < sol.gamma_opt < 1.0)
     (2, True)
     """
+    sol0 = None
     try:
-        return _solve_lmi(P, relax, gamma, warm=False)
+        sol0, rough = _solve_lmi(P, relax, gamma, warm=False)
     except SynthesisError as exc:
         first = exc
+    else:
+        if not rough:
+            return sol0
     from .warmstart import warm_start
 
     try:
         ws = warm_start(P, _scale(P))
     except SynthesisError as exc:
+        if sol0 is not None:
+            return sol0
         raise SynthesisError(
             f"{first}; no second attempt from a central controller ({exc}): the problem may be "
             "ill-posed (e.g. an optimum approached only with unbounded gain: add a w2 control "
             "weight or a w3 weight on T)"
         ) from first
     try:
-        sol = _solve_lmi(P, relax, gamma, warm=ws)
+        sol, _ = _solve_lmi(P, relax, gamma, warm=ws)
     except SynthesisError as exc:
+        if sol0 is not None:
+            return sol0
         raise SynthesisError(
             f"{first}; retried in coordinates from the central controller: {exc}; "
             f"solver='central' reaches {ws.gamma:.6g}"
         ) from exc
+    if sol0 is not None:
+        # the first attempt's γ search was cut short by a solver failure: keep the
+        # better of the two verified controllers
+        if sol0.gamma_design <= sol.gamma_design:
+            return sol0
+        note = (
+            f"LMI: the first attempt's γ search was cut short by a solver failure (controller "
+            f"at γ = {sol0.gamma_design:.6g}); solved again in state coordinates balanced on the "
+            f"central controller's closed-loop Lyapunov matrix (its achieved norm {ws.gamma:.6g} "
+            "bracketing the γ search) and the better controller kept"
+        )
+        return replace(sol, notes=(note, *sol.notes))
     note = (
         f"LMI: the first attempt failed ({first}); solved in state coordinates balanced on the "
         f"central controller's closed-loop Lyapunov matrix, with its achieved norm "
@@ -560,10 +682,16 @@ def solve_lmi(
     return replace(sol, notes=(note, *sol.notes))
 
 
-def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> SolverSolution:
+def _solve_lmi(
+    P: GeneralizedPlant, relax: float, gamma: float | None, warm
+) -> tuple[SolverSolution, bool]:
     """Steps 1–5 of the module docstring; ``warm`` (a :class:`.warmstart.WarmStart`
-    or ``False``) balances the states on a feasible point first and brackets γ."""
+    or ``False``) balances the states on a feasible point first and brackets γ.
+    Also returns whether a solver failure cut the γ search short (the γ
+    minimisation replaced by bisection, or the refinement stopped by a failure):
+    its γ may then be far above the optimum."""
     notes: list[str] = []
+    rough = False
     blk = P.partition()
     D22 = blk["D22"]
     sc = _scale(P)
@@ -573,28 +701,33 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
     if gamma is None:
         try:
             g_opt, _, _ = _gamma_lmi(sc, None)
-        except SynthesisError:
-            if not warm:
-                raise
-            g_opt = warm.gamma
+        except SynthesisError as exc:
+            if warm:
+                g_opt = warm.gamma
+            else:
+                g_opt = _gamma_by_feasibility(sc, exc)
+                rough = True
+                notes.append(
+                    f"LMI: the γ minimisation failed ({exc}); γ bracketed and bisected on "
+                    f"feasibility problems instead ({g_opt:.6g})"
+                )
         if warm:
             g_opt = min(g_opt, warm.gamma)
         # re-balance on a well-conditioned interior solution and minimise again
         # until γ stops improving (weight poles at 1e-6 rad/s need this)
         for _ in range(REFINE_ITERS):
             try:
-                Rc, Sc = _conditioned_rs(sc, g_opt * REFINE_RELAX)
+                Rc, Sc = _rs_point(sc, g_opt * REFINE_RELAX, [])
             except SynthesisError:
-                if not warm:
-                    raise
+                rough = True
                 break
-            sc = _balance(sc, Rc, Sc)
+            sc_try = _balance(sc, Rc, Sc)
             try:
-                g_new, _, _ = _gamma_lmi(sc, None)
+                g_new, _, _ = _gamma_lmi(sc_try, None)
             except SynthesisError:
-                if not warm:
-                    raise
+                rough = True
                 break
+            sc = sc_try
             improved = g_new < g_opt * (1.0 - REFINE_RTOL)
             g_opt = min(g_opt, g_new)
             if not improved:
@@ -618,7 +751,7 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
     errors: list[str] = []
     for k, (c1, c2) in enumerate(ladder):
         try:
-            Th, scb, extra = _reconstruct(sc, c1, c2)
+            K0, extra, achieved = _verified_rung(P, sc, D22, c1, c2)
         except SynthesisError as exc:
             errors.append(str(exc))
             continue
@@ -629,6 +762,9 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
                 f"at γ = {c2:.6g} instead ({k} step(s) up the back-off ladder)"
             )
         g1, g2 = c1, c2
+        # a verified norm below γ_opt contradicts the γ search (the LMIs are
+        # feasible above every achieved norm): its γ is not to be trusted
+        rough = rough or (gamma is None and achieved < g_opt * (1.0 - ROUGH_RTOL))
         break
     else:
         raise SynthesisError(
@@ -638,26 +774,7 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
             else errors[0]
         )
     solver_time = time.perf_counter() - t0
-    n = sc.A.shape[0]
-    AK, BK = Th[:n, :n], Th[:n, n:]
-    CK, DK = Th[n:, :n], Th[n:, n:]
-    # undo u/y scaling, then frequency scaling (s = w0 s'): AK, BK carry w0
-    BK = BK / sc.sy
-    CK = CK * sc.su
-    DK = DK * sc.su / sc.sy
     w0 = sc.w0
-    K0 = control.ss(AK * w0, BK * np.sqrt(w0), CK * np.sqrt(w0), DK)
-    if np.any(D22):
-        # designed for y0 = y - D22 u: u = K0 (y - D22 u)
-        try:
-            K0 = control.feedback(K0, control.ss([], [], [], D22), sign=-1)
-        except ValueError as exc:  # I - D22 DK singular
-            raise SynthesisError(
-                f"LMI: the controller's feed-through cancels the plant's at γ = {g2:.6g} "
-                "(I − D22·DK singular: ill-posed loop); add a w2 control weight or a w3 "
-                "weight on T, or pass a larger gamma"
-            ) from exc
-        notes.append("LMI: D22 ≠ 0 absorbed exactly by a loop around the controller")
     kp = np.linalg.eigvals(K0.A) if K0.nstates else np.array([])
     if kp.size and np.max(kp.real) >= 0:
         notes.append(
@@ -668,10 +785,11 @@ def _solve_lmi(P: GeneralizedPlant, relax: float, gamma: float | None, warm) -> 
         f"LMI: γ_opt = {g_opt:.6g}, R/S conditioned at {g1:.6g}, controller built at {g2:.6g} "
         f"(frequency scale {w0:.4g} rad/s)"
     )
-    return SolverSolution(
-        controller=ssbal(K0),
+    sol = SolverSolution(
+        controller=K0,  # the realisation that was verified
         gamma_opt=g_opt,
         gamma_design=g2,
         solver_time=solver_time,
         notes=tuple(notes),
     )
+    return sol, rough
