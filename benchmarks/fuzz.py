@@ -632,7 +632,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def merge_runs(paths: list[str]) -> FuzzRun:
     """One :class:`FuzzRun` from the records of several ``--json`` files
-    (sorted by problem index; the elapsed times added).
+    (sorted by problem index; the elapsed times added).  Files may hold
+    different problem ranges or different solvers (e.g. one run per solver):
+    the results of one problem are joined, and the lower bounds are judged
+    again across every solver of the joined record.
 
     Parameters
     ----------
@@ -643,19 +646,26 @@ def merge_runs(paths: list[str]) -> FuzzRun:
     -------
     FuzzRun
     """
-    recs, solvers, skipped, elapsed = {}, None, {}, 0.0
+    recs: dict = {}
+    solvers: list[str] = []
+    skipped: dict = {}
+    elapsed = 0.0
     for p in paths:
         with open(p) as f:
             d = json.load(f)
-        solvers = solvers or tuple(d["solvers"])
-        if tuple(d["solvers"]) != solvers:
-            raise SystemExit(f"{p}: solvers {d['solvers']} differ from {list(solvers)}")
+        solvers += [s for s in d["solvers"] if s not in solvers]
         skipped.update(d["skipped"])
         elapsed += float(d["elapsed"])
         for r in d["records"]:
             r["problem"] = _unjson(r["problem"])
-            recs[(r["problem"]["seed"], r["problem"]["index"])] = r
-    return FuzzRun([recs[k] for k in sorted(recs)], solvers or (), skipped, elapsed)
+            key = (r["problem"]["seed"], r["problem"]["index"])
+            if key in recs:
+                recs[key]["results"].update(r["results"])
+            else:
+                recs[key] = r
+    for r in recs.values():
+        _lower_bounds(r["results"])
+    return FuzzRun([recs[k] for k in sorted(recs)], tuple(solvers), skipped, elapsed)
 
 
 def _unjson(x: Any) -> Any:

@@ -222,3 +222,31 @@ def test_fuzz_subset_lower_bound_below_every_achieved_norm(subset):
             if r.get("lb_violation")
         ]
         assert lbs == [], (s, lbs)
+
+
+def test_merge_joins_runs_of_different_solvers_and_judges_bounds_across_them(tmp_path):
+    # two hand-made one-problem runs, one per solver: the merged record holds both
+    # results, and a lower bound of one solver above the other's verified norm
+    # (by more than LB_RTOL) is flagged only once they are joined
+    pb = asdict(fuzzgen.make_problem(SEED, 0))
+
+    def run(solver, outcome, norm, lower):
+        res = {"solver": solver, "outcome": outcome, "gamma_lower": lower}
+        if outcome == "verified":
+            res["check"] = {"norm": norm}
+        return {
+            "solvers": [solver],
+            "skipped": {},
+            "elapsed": 1.0,
+            "records": [{"problem": pb, "results": {solver: res}}],
+        }
+
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(fuzz.json.dumps(run("central", "verified", 1.0, 0.5)))
+    b.write_text(fuzz.json.dumps(run("lmi", "verified", 2.0, 1.5)))
+    m = fuzz.merge_runs([str(a), str(b)])
+    assert m.solvers == ("central", "lmi") and len(m.records) == 1
+    res = m.records[0]["results"]
+    assert set(res) == {"central", "lmi"}
+    assert res["lmi"]["lb_violation"] is True  # 1.5 > (1 + LB_RTOL) x central's 1.0
+    assert res["central"]["lb_violation"] is False
