@@ -128,7 +128,10 @@ def test_chapter6_position_designs_verified_on_the_original_plants(out6):
         assert cl[("§6", f"nested_loop_stable_{tag}_physics")].status == "reproduced"
     recs = [r for r in out6.syntheses if r.eq == "6.10"]
     assert len(recs) == 3 and all(r.ok for r in recs)
-    assert any("LMI" in a and "failed" in a for a in recs[0].attempts)
+    # the LMI designs pose 1 first; it fails, or its controller admits no Kc under
+    # the rule, and the central solver designs that pose (the study's own order)
+    assert any("LMI" in a and ("failed" in a or "no Kc" in a) for a in recs[0].attempts)
+    assert recs[0].solver == "central"
     blocks = out6.systems["chapter6_section"]
     assert blocks[0][0] == "heading" and "Chapter 6" in blocks[0][1]
     assert len(out6.systems["chapter6_position_steps"]) == 3

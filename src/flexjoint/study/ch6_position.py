@@ -207,6 +207,31 @@ def _position_design(
             continue
         K1 = remove_low_frequency_pairs(reduced_factored(res.controller).zpk, REMOVE_PAIRS_BELOW)
         kc = _kc_search(K1, printed_tf(eq), rr[tag].reduced)
+        if not math.isfinite(kc) and solver == "lmi":
+            # the rule for Kc fails already at the bracket's smallest gain: the
+            # next solver of the list designs this pose
+            attempts.append(
+                f"LMI controller: no Kc in {KC_BRACKET} keeps the nested loop stable with "
+                f"overshoot <= {OVERSHOOT_ATOL_PCT:g} %; the central solver next"
+            )
+            res, solver, ratio, more = _synthesise(red.reduced, lmi=False)
+            attempts += more
+            info["attempts"][-1] = f"{tag}: " + " | ".join(attempts)
+            if res is not None:
+                K1 = remove_low_frequency_pairs(
+                    reduced_factored(res.controller).zpk, REMOVE_PAIRS_BELOW
+                )
+                kc = _kc_search(K1, printed_tf(eq), rr[tag].reduced)
+        if res is None or not math.isfinite(kc):
+            why = "no synthesis succeeded" if res is None else "no Kc meets the rule"
+            recs.append(
+                SynthesisRecord(
+                    "6.10", plant_label, _w2_label(), "none", False, attempts=tuple(attempts)
+                )
+            )
+            cl = compare("6.10", f"position_synthesis_ok_{tag}", 1.0, 0.0, "", 0.0)
+            out += with_note([cl], f"{why}: " + " | ".join(attempts))
+            continue
         info["K"][tag], info["kc"][tag] = K1, kc
         recs.append(
             SynthesisRecord(

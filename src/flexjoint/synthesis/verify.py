@@ -77,6 +77,10 @@ class Verification:
 
 #: Digits of the extended-precision stability decision.
 MP_DPS = 50
+#: A pole whose normwise round-off sensitivity ``κ·u·‖A‖`` exceeds this multiple
+#: of its distance to the axis is refused as not robustly stable (see
+#: :func:`stability_verdict`).
+FRAGILE_RATIO = 100.0
 
 
 def _extended_verdict(
@@ -120,9 +124,13 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
     sign of ``det A`` (LU in extended precision; the other poles' signs are
     certain), otherwise from the eigenvalues computed in extended precision.
     The method string says which was used.  A pole closer to the axis than
-    ``κ(λ)·u·‖A‖₁`` (how far it moves when the entries of ``A`` are rounded
-    once, as in forming the loop) has its sign set by round-off: the verdict
-    is then *not stable* (not robustly stable), whatever either precision says.
+    ``u·|y|ᴴ|A||x|/|yᴴx|`` (how far it can move when every entry of ``A`` is
+    rounded once, as in forming the loop: the componentwise condition number)
+    has its sign set by round-off, and so has one closer than
+    ``κ(λ)·u·‖A‖₁ / FRAGILE_RATIO`` (a normwise perturbation of one rounding,
+    as a different realisation or formula of the same loop makes, moves it
+    :data:`FRAGILE_RATIO` times further than the axis is): the verdict is then
+    *not stable* (not robustly stable), whatever either precision says.
 
     Parameters
     ----------
@@ -165,15 +173,24 @@ def stability_verdict(A: np.ndarray) -> tuple[bool, str]:
             worst, worst_err = k, err
         if abs(ev[k].real) <= err:
             undecided.append(int(k))
-        # the pole moves by about κ·u·‖A‖ when A's own entries are rounded once:
-        # closer to the axis than that, its sign is set by round-off in forming
-        # the loop (no precision of the eigenvalue solver can make it robust)
-        sens = kappa * np.finfo(float).eps * na
+        # the pole moves by up to u·|y|ᴴ|A||x|/|yᴴx| when each entry of A is
+        # rounded once (relative round-off of every entry, as in forming the loop;
+        # the componentwise condition number): closer to the axis than that, its
+        # sign is set by round-off, and no precision of the eigensolver helps
+        sens = (
+            np.finfo(float).eps
+            * float(np.abs(y) @ np.abs(Ab) @ np.abs(x))
+            / max(abs(np.vdot(y, x)), 1e-300)
+        )
+        # ... and by up to κ·u·‖A‖ under a perturbation of one rounding of ‖A‖ in
+        # norm (round-off of a different realisation or formula): far beyond the
+        # distance, the sign depends on how the loop was formed
+        sens = max(sens, kappa * np.finfo(float).eps * na / FRAGILE_RATIO)
         if abs(ev[k].real) <= sens:
             return False, (
                 f"pole within {DOUBT_RTOL:g}·‖A‖ of the axis: Re λ = {ev[k].real:.3g} moves by "
-                f"up to {sens:.2g} when the matrix entries are rounded once (condition number "
-                f"{kappa:.2g}), so its sign is set by round-off: not robustly stable"
+                f"up to {sens:.2g} when each matrix entry is rounded once, so its sign is set "
+                "by round-off: not robustly stable"
             )
     if undecided:
         return _extended_verdict(A, ev, undecided, worst_err)
