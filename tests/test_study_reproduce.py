@@ -447,7 +447,12 @@ def test_named_claims_of_issue_13_are_resolved(run):
         assert g.computed <= rec.gamma * (1 + 1e-9)
         assert not any(c.eq == eq and c.quantity == "gain" and c.status != "info" for c in r.claims)
     # (3.13) has the printed cancellation structure
-    assert _claim(r, "3.13", "cancellation_mismatch").status == "reproduced"
+    # (the central controller at the LMI's γ reproduces it; the LMI controller, which
+    # solves (3.13) since the LMI fixes of issue 13, need not: the problem is
+    # degenerate, its optimum fixes no loop shape away from DC, and the claim says so)
+    assert _claim(r, "3.13", "cancellation_mismatch_lmi_central").status == "reproduced"
+    main = _claim(r, "3.13", "cancellation_mismatch")
+    assert main.status == "reproduced" or "solver-output-not-unique" in main.cause
 
 
 def _fake_reproduction(claims):
