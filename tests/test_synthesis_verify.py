@@ -120,3 +120,30 @@ def test_stability_verdict_refuses_a_pole_whose_sign_round_off_sets():
     # a pole far from the axis is unaffected by the same coupling
     ok, how = stability_verdict(Q @ np.array([[-1.0, 1e4], [0.0, -2.0]]) @ Q.T)
     assert ok is True and how.startswith("eigenvalues")
+
+
+def test_verify_tiny_loop_below_zero_rtol_reports_its_norm_not_zero():
+    # Tzw = 1/(s+1) - 1/(s+1+d) with d = 1e-13: its Markov parameters are below
+    # ZERO_RTOL relative to |C||B|, yet the norm is d/(1+d) (at w = 0), not 0.
+    # Reporting 0 would be a bound below the true norm (fuzz problem 815: a
+    # 1e17 controller gain on a biproper plant, norm 3.7e-13).  Reference:
+    # the analytic DC gain of the stored matrices.
+    A = np.diag([-1.0, -1.0 - 1e-13])
+    d = -A[1, 1] - 1.0
+    P = GeneralizedPlant.from_ss(
+        control.ss(A, [[1.0, 0.0], [-1.0, 0.0]], [[1.0, 1.0], [0.0, 0.0]], np.zeros((2, 2))), 1, 1
+    )
+    v = verify(P, control.ss([], [], [], [[0.0]]), 1.0)
+    # the difference of two unit-size numbers carries u = 1e-16 absolute error
+    assert_allclose(v.hinf_norm, d / (1.0 + d), rtol=1e-2)
+    assert v.hinf_norm > 0
+    assert not verify(P, control.ss([], [], [], [[0.0]]), 0.5 * d).passed
+
+
+def test_verify_exactly_zero_loop_reports_zero():
+    # perfect rejection: z = x, x' = -x + w + u, y = w, K = -1 gives Tzw = 0
+    P = GeneralizedPlant.from_ss(
+        control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]], [[0.0, 0.0], [1.0, 0.0]]), 1, 1
+    )
+    v = verify(P, control.ss([], [], [], [[-1.0]]), 1e-3)
+    assert v.hinf_norm == 0.0 and v.passed

@@ -340,6 +340,37 @@ def _is_zero(T: control.StateSpace) -> bool:
     return True
 
 
+def _zero_loop_norm(T: control.StateSpace) -> tuple[float, float]:
+    """The norm of a loop that :func:`_is_zero` calls zero: measured, not assumed.
+
+    A loop can be zero to :data:`ZERO_RTOL` relative to ``‖C‖ ‖B‖`` and still
+    have a norm of 1e-13 (a controller gain of 1e17 on a biproper plant makes
+    ``S`` that small), and reporting 0 would be a bound below the true norm.
+    The Hamiltonian norm is used where it returns a finite value; where it
+    cannot (it divides by the norm it tests), the largest singular value on a
+    grid over the poles' decades and at every pole's frequency stands in
+    (exactly 0 for an exactly zero loop)."""
+    try:
+        h = hinf_norm(_square(T))
+        if np.isfinite(h.value) and h.value >= 0:
+            return float(h.value), float(h.peak_frequency)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        pass
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (T.A, T.B, T.C, T.D))
+    mags = np.abs(la.eigvals(A)) if A.shape[0] else np.array([])
+    mags = mags[mags > 0]
+    lo, hi = (mags.min(), mags.max()) if mags.size else (1.0, 1.0)
+    w = np.unique(np.concatenate([np.geomspace(lo / 100, hi * 100, 400), mags]))
+    if A.shape[0] == 0:
+        return float(la.norm(D, 2)), 0.0
+    M = 1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None]
+    G = C @ np.linalg.solve(M, np.broadcast_to(B, (w.size, *B.shape))) + D
+    sv = np.linalg.norm(G, ord=2, axis=(1, 2))
+    sv = np.where(np.isfinite(sv), sv, 0.0)
+    k = int(np.argmax(sv))
+    return float(sv[k]), float(w[k])
+
+
 def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Verification:
     """Check internal stability and ``‖Fl(P, K)‖∞ ≤ gamma_bound`` independently.
 
@@ -370,7 +401,7 @@ def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Ve
     poles = la.eigvals(T.A) if T.nstates else np.array([], dtype=complex)
     stable, how = stability_verdict(np.asarray(T.A, dtype=float))
     if stable and _is_zero(T):
-        nrm, wpk = 0.0, 0.0
+        nrm, wpk = _zero_loop_norm(T)
     elif stable:
         h = hinf_norm(_square(T))
         nrm, wpk = h.value, h.peak_frequency
