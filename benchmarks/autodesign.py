@@ -117,6 +117,27 @@ def main() -> None:
         print(line + f"  {r.statement[:60]}")
         print(f"{'':28s} ratio to the hand-tuned design job: {dt / t_hand:.2f} wall, "
               f"{dc / c_hand:.2f} CPU")  # fmt: skip
+        if name[1] == "b" and r.design is not None:
+            _wide_kt(spec, r.design)
+
+
+def _wide_kt(spec, d) -> None:
+    """The (b) controller on Table 5.1's wide Kt row (+-30 %), reported as measured.
+
+    The built-in problem leaves that row out (Kt +-5 % instead); this checks the
+    same written controllers on every corner of the box with Kt +-30 % at the
+    range's ends and middle, plus the log-spaced inertias, and prints the
+    worst value of every spec with its limit."""
+    box = dict(spec.box)
+    box["Kt"] = (0.7 * spec.kt, 1.3 * spec.kt)
+    wide = replace(spec, box=box)
+    ps = check_set(wide)
+    wc = evaluate_controllers(ps, d.velocity.controller.to_ss(), d.position.controller.to_ss(),
+                              LoopBlocks(Kt=spec.kt))  # fmt: skip
+    viol, binding, worst = objective(wide, wc)
+    verdict = "every spec met" if viol <= 0 else f"missed (binding {binding}, violation {viol:.3g})"
+    print(f"{'':28s} Kt +-30 % row (as measured, {len(ps)} plants, linear checks): {verdict}")
+    print(f"{'':28s}   " + ", ".join(f"{k} {v[0]:.4g}" for k, v in worst.items()))
 
 
 if __name__ == "__main__":
