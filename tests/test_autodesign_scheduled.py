@@ -131,3 +131,72 @@ def test_two_piece_schedule_written_and_frozen_checked_from_files(tmp_path):
     assert rec["met"] and [p["directory"] for p in rec["pieces"]] == ["piece0", "piece1"]
     lo, hi = rec["pieces"][0]["designed_on"], rec["pieces"][1]["designed_on"]
     np.testing.assert_allclose(lo[1] / hi[0], HYSTERESIS**2, rtol=1e-12)  # the overlap
+    # the piece that holds Jl is what `flexjoint schedule evaluate` writes
+    from flexjoint.autodesign.scheduled import autoschedule_controller_file
+    from flexjoint.controller_file import read_controller_file
+
+    jl = 0.5 * (hi[0] + hi[1])
+    cf = autoschedule_controller_file(tmp_path / "autoschedule.json", jl)
+    own = read_controller_file(tmp_path / "piece1" / "controller.json")
+    assert cf.velocity.zpk == own.velocity.zpk and cf.position.zpk == own.position.zpk
+    assert cf.plant.parameters["Jl"] == jl
+
+
+def _fake_autoschedule(tmp_path, pieces=((100.0, 300.0), (290.0, 900.0))):
+    import json
+
+    from flexjoint.controller_file import ControllerFile, LoopController, write_controller_file
+    from flexjoint.zpk import Zpk
+
+    entries = []
+    for i, (a, b) in enumerate(pieces):
+        loops = {loop: LoopController(loop, Zpk(float(i + 1), [], [-1.0 - i]))
+                 for loop in ("velocity", "position")}  # fmt: skip
+        write_controller_file(ControllerFile(name=f"p{i}", loops=loops),
+                              tmp_path / f"piece{i}" / "controller.json")  # fmt: skip
+        entries.append({"range": [a, b], "directory": f"piece{i}"})
+    rec = {"format": "flexjoint.autoschedule", "version": 1, "name": "x", "pieces": entries}
+    (tmp_path / "autoschedule.json").write_text(json.dumps(rec))
+    return tmp_path / "autoschedule.json"
+
+
+def test_autoschedule_controller_file_selects_the_piece_holding_jl(tmp_path):
+    from flexjoint.autodesign.scheduled import autoschedule_controller_file
+
+    path = _fake_autoschedule(tmp_path)
+    assert autoschedule_controller_file(path, 150.0).velocity.zpk.gain == 1.0
+    assert autoschedule_controller_file(path, 295.0).velocity.zpk.gain == 1.0  # overlap: lower
+    cf = autoschedule_controller_file(path, 500.0)
+    assert cf.velocity.zpk.gain == 2.0 and "piece 1 (piece1)" in cf.conventions["schedule"]
+    with pytest.raises(InputError, match=r"--jl: must lie in the schedule's range \[100, 900\]"):
+        autoschedule_controller_file(path, 1000.0)
+
+
+def test_autoschedule_controller_file_bad_files(tmp_path):
+    import json
+
+    from flexjoint.autodesign.scheduled import autoschedule_controller_file
+
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "flexjoint.schedule", "version": 1}))
+    with pytest.raises(InputError, match="path.format: must be 'flexjoint.autoschedule'"):
+        autoschedule_controller_file(bad, 200.0)
+    bad.write_text(json.dumps({"format": "flexjoint.autoschedule", "version": 1, "pieces": [{}]}))
+    with pytest.raises(InputError, match=r"path.pieces\[0\]: needs range"):
+        autoschedule_controller_file(bad, 200.0)
+    bad.write_text("{")
+    with pytest.raises(InputError, match="path: not a JSON file"):
+        autoschedule_controller_file(bad, 200.0)
+
+
+def test_cli_schedule_evaluate_reads_an_autoschedule(tmp_path, capsys):
+    from flexjoint.cli.main import main
+    from flexjoint.controller_file import read_controller_file
+
+    path = _fake_autoschedule(tmp_path)
+    out = tmp_path / "ev"
+    assert main(["schedule", "evaluate", str(path), "--jl", "500", "--out", str(out)]) == 0
+    assert read_controller_file(out / "controller.json").position.zpk.gain == 2.0
+    assert main(["schedule", "evaluate", str(path), "--jl", "5000", "--out", str(out / "x")]) == 2
+    assert "--jl: must lie in the schedule's range" in capsys.readouterr().err
+    assert not (out / "x").exists()

@@ -34,6 +34,9 @@ directory per piece with the design job's files (``controller.json``, read by
 ``flexjoint simulate``, ``export`` and ``analyze``) and ``autoschedule.json``
 (``"format": "flexjoint.autoschedule"``): the pieces' inertia intervals, their
 directories, the hysteresis, the verdicts and the frozen check.
+:func:`autoschedule_controller_file` returns the piece in use at an inertia as a
+``controller.json`` (``flexjoint schedule evaluate autoschedule.json --jl``), as
+:func:`flexjoint.schedule.file.frozen_controller_file` does for a ``schedule.json``.
 """
 
 from __future__ import annotations
@@ -60,7 +63,9 @@ __all__ = [
     "HYSTERESIS",
     "SCHEDULE_CHECK_INERTIAS",
     "ScheduledResult",
+    "AUTOSCHEDULE_FORMAT",
     "autodesign_scheduled",
+    "autoschedule_controller_file",
     "frozen_schedule_check",
     "piece_spec",
     "split_range",
@@ -71,6 +76,8 @@ __all__ = [
 HYSTERESIS = 1.02
 #: Log-spaced inertias of the scheduled loop's frozen check.
 SCHEDULE_CHECK_INERTIAS = 200
+#: ``format`` of an ``autoschedule.json``.
+AUTOSCHEDULE_FORMAT = "flexjoint.autoschedule"
 #: Most pieces of a schedule.
 MAX_PIECES = 4
 
@@ -372,7 +379,7 @@ def write_scheduled(
                         "directory": sub, "met": pr.met, "statement": pr.statement,
                         "synthesis_runs": pr.search.runs})  # fmt: skip
     rec: dict[str, Any] = {
-        "format": "flexjoint.autoschedule",
+        "format": AUTOSCHEDULE_FORMAT,
         "version": 1,
         "name": spec.name,
         "range": [spec.jl_min, spec.jl_max],
@@ -393,6 +400,85 @@ def write_scheduled(
         rec["statement"] = f"{r.statement}; but the frozen check FAILED: {frozen['unstable'][:3]}"
     paths.update(atomic_write_files(out, {name: _json(rec)}))
     return paths
+
+
+def autoschedule_controller_file(path: str | Path, Jl: float, *, field: str = "path") -> Any:
+    """The controllers an ``autoschedule.json`` runs at ``Jl``, as a ``controller.json``.
+
+    The piece whose range holds ``Jl`` is selected (in an overlap, the lower
+    piece: a scheduler coming from below keeps it); its ``controller.json`` is
+    read and its plant record set to ``Jl``, so that ``simulate``, ``export``
+    and ``analyze`` read it like a design (``flexjoint schedule evaluate``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``autoschedule.json``.
+    Jl : float
+        Link inertia [kg m^2] inside the schedule's range.
+    field : str
+        Name of the file in error messages.
+
+    Returns
+    -------
+    ControllerFile
+
+    Raises
+    ------
+    InputError
+        Not an autoschedule file, a malformed piece list, or ``Jl`` outside the range.
+
+    Examples
+    --------
+    >>> autoschedule_controller_file("missing.json", 500.0)
+    Traceback (most recent call last):
+    ...
+    flexjoint.errors.InputError: path: cannot read 'missing.json' (No such file or directory)
+    """
+    src = Path(path)
+    try:
+        rec = json.loads(src.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(field, f"cannot read {str(src)!r} ({exc.strerror})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(field, f"not a JSON file ({exc})") from None
+    if not isinstance(rec, dict) or rec.get("format") != AUTOSCHEDULE_FORMAT:
+        raise InputError(f"{field}.format", f"must be {AUTOSCHEDULE_FORMAT!r}")
+    if rec.get("version") != 1:
+        raise InputError(f"{field}.version", f"must be 1, got {rec.get('version')!r}")
+    pieces = rec.get("pieces")
+    if not isinstance(pieces, list) or not pieces:
+        raise InputError(f"{field}.pieces", "must be a non-empty list")
+    jl = float(Jl)
+    spans = []
+    for i, pc in enumerate(pieces):
+        try:
+            lo, hi = (float(x) for x in pc["range"])
+            directory = str(pc["directory"])
+        except (KeyError, TypeError, ValueError):
+            raise InputError(f"{field}.pieces[{i}]", "needs range [lo, hi] and directory") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+            raise InputError(
+                f"{field}.pieces[{i}].range", f"must be 0 < lo <= hi, got {pc['range']}"
+            )
+        spans.append((lo, hi, directory))
+    lo_all, hi_all = min(sp[0] for sp in spans), max(sp[1] for sp in spans)
+    if not math.isfinite(jl) or not lo_all <= jl <= hi_all:
+        raise InputError(
+            "--jl", f"must lie in the schedule's range [{lo_all:.6g}, {hi_all:.6g}], got {Jl!r}"
+        )
+    i, (_, _, directory) = next((i, sp) for i, sp in enumerate(spans) if sp[0] <= jl <= sp[1])
+    cf = read_controller_file(src.parent / directory / "controller.json",
+                              field=f"{field}.pieces[{i}]")  # fmt: skip
+    values = dict(cf.plant.parameters) if cf.plant is not None else {}
+    values["Jl"] = jl
+    plant = dc_replace(cf.plant, parameters=values) if cf.plant is not None else None
+    conv = dict(cf.conventions)
+    conv["schedule"] = (
+        f"piece {i} ({directory}) of {rec.get('name') or 'an autoschedule'} "
+        f"at Jl = {jl:.12g} kg m^2"
+    )
+    return dc_replace(cf, name=f"{cf.name}@Jl={jl:.6g}", conventions=conv, plant=plant, path=None)
 
 
 def _json(rec: dict[str, Any]) -> bytes:

@@ -32,7 +32,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "between the grid points and over the uncertainty box, certify them for a moving "
         "inertia, and write schedule.json, frozen_check.csv, figures and report.html. "
         "`flexjoint schedule evaluate SCHEDULE.json --jl VALUE` writes the controllers frozen at "
-        "one inertia as a controller.json. Exit status: 0 every check met, 1 a check missed, "
+        "one inertia as a controller.json (also the piece in use of an autoschedule.json of "
+        "`flexjoint autodesign --schedule`). Exit status: 0 every check met, 1 a check missed, "
         "2 bad input, 3 internal error.",
     )
     s.add_argument(
@@ -57,6 +58,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return s
 
 
+def _is_autoschedule(path: str) -> bool:
+    """An ``autoschedule.json`` (``autodesign --schedule``), not a ``schedule.json``."""
+    import json
+
+    try:
+        head = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False  # the schedule reader reports it
+    return isinstance(head, dict) and head.get("format") == "flexjoint.autoschedule"
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from ..controller_file import write_controller_file
     from ..fileio import check_output_dir
@@ -72,8 +84,13 @@ def _evaluate(args: argparse.Namespace) -> int:
         raise InputError("--jl", "missing: the link inertia [kg m^2] to evaluate at")
     out = args.out if args.out is not None else Path("flexjoint-schedule-evaluate")
     check_output_dir(out, field="--out")
-    sf = read_schedule_file(args.items[1], field="SCHEDULE.json")
-    cf = frozen_controller_file(sf, args.jl)
+    if _is_autoschedule(args.items[1]):
+        from ..autodesign.scheduled import autoschedule_controller_file
+
+        cf = autoschedule_controller_file(args.items[1], args.jl, field="SCHEDULE.json")
+    else:
+        sf = read_schedule_file(args.items[1], field="SCHEDULE.json")
+        cf = frozen_controller_file(sf, args.jl)
     path = write_controller_file(cf, out / "controller.json")
     print(f"controllers frozen at Jl = {args.jl:g} kg m^2; wrote {path}")
     return 0
