@@ -35,7 +35,14 @@ from ..models.motorlink import motorlink_matrices
 from ..simulate.loop import interconnect, quad
 from .margins import loop_margin_set
 
-__all__ = ["PlantSet", "WorstCase", "evaluate_controllers", "expm_batch", "plant_set"]
+__all__ = [
+    "PlantSet",
+    "WorstCase",
+    "evaluate_controllers",
+    "expm_batch",
+    "load_step_errors",
+    "plant_set",
+]
 
 #: Fixed-step grids ``(step, end)`` [s]; the last grid is stretched to the horizon.
 GRIDS = ((2e-3, 1.0), (1e-2, 4.0), (0.05, 30.0))
@@ -297,6 +304,55 @@ def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> np.ndarray:
     frac = np.where(y1 != y0, (level - y0) / np.where(y1 != y0, y1 - y0, 1.0), 0.0)
     out = t[k0] + np.clip(frac, 0.0, 1.0) * (t[k] - t[k0])
     return np.where(ok, out, np.inf)
+
+
+def load_step_errors(
+    ps: PlantSet,
+    Kv: control.StateSpace,
+    Kp: control.StateSpace,
+    blocks: LoopBlocks,
+    horizon: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Motor-angle error after a 1 N m load-torque step on the link, per plant.
+
+    The same closed loops and exact zero-order-hold simulation as
+    :func:`evaluate_controllers` (the reference at rest, so the error is ``-qm``).
+
+    Parameters
+    ----------
+    ps : PlantSet
+        The plants.
+    Kv, Kp : control.StateSpace
+        Velocity and position controllers.
+    blocks : LoopBlocks
+        ``Gs``, ``Kd``, ``Gr`` of the nested loop (``Kt`` per plant from ``ps``).
+    horizon : float
+        Simulated time [s].
+
+    Returns
+    -------
+    (t, error, peak, recovery) or None
+        Times ``(T,)``, errors ``(N, T)`` [rad], their peaks ``(N,)`` and the
+        recovery time into :data:`RECOVERY_BAND` of the peak ``(N,)`` [s];
+        ``None`` when a loop is not stable.
+
+    Examples
+    --------
+    >>> from flexjoint.models import load_parameter_set
+    >>> from flexjoint.lti import zpk
+    >>> ps = plant_set(load_parameter_set("comau_axis1"), 1.0, [463.2])
+    >>> Kp = control.ss([], [], [], [[20.0]])
+    >>> t, e, peak, rec = load_step_errors(ps, zpk(0.5, [-1.0], [0.0]), Kp, LoopBlocks(Kt=1.0), 5.0)
+    >>> e.shape[0], bool(peak[0] > 0), bool(0 < rec[0] < 5.0)
+    (1, True, True)
+    """
+    A, B, C, D = _closed_loops(ps, control.ss(Kv), control.ss(Kp), blocks)
+    if np.linalg.eigvals(A).real.max() >= 0:
+        return None
+    t, y = _simulate(A, B, C, D, horizon)
+    e = -y[:, :, 0, 1]
+    peak = np.abs(e).max(axis=1)
+    return t, e, peak, _last_above(t, e, RECOVERY_BAND * peak)
 
 
 def _last_above(t: np.ndarray, e: np.ndarray, level: np.ndarray) -> np.ndarray:

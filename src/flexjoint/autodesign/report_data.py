@@ -39,7 +39,7 @@ from ..analysis.loops import LoopBlocks
 from ..analysis.nichols_loci import s_locus_curve, t_locus_curve
 from ..errors import FlexjointError
 from ..shaping.specs import loci_peaks
-from .evaluate import PlantSet, WorstCase, _closed_loops, _simulate
+from .evaluate import PlantSet, WorstCase, load_step_errors
 from .search import METRIC_OF, relative_violation
 from .spec import MIN_SPECS, AutodesignSpec
 
@@ -346,8 +346,6 @@ def _steps(spec: AutodesignSpec, d: Any, checked: PlantSet, wc: WorstCase) -> di
 
 def _load(spec: AutodesignSpec, d: Any, checked: PlantSet, wc: WorstCase) -> dict[str, Any]:
     """Motor-angle error after a 1 N m load step at the worst recovery / peak plants."""
-    from .evaluate import RECOVERY_BAND, _last_above
-
     idx: dict[int, list[str]] = {}
     for name in ("load_recovery", "load_peak_motor"):
         i = _worst_index(name, wc)
@@ -358,13 +356,10 @@ def _load(spec: AutodesignSpec, d: Any, checked: PlantSet, wc: WorstCase) -> dic
     rows = sorted(idx)
     ps = _join(_subset(checked, rows), _nominal_set(spec))
     Kv, Kp = d.velocity.controller.to_ss(), d.position.controller.to_ss()
-    A, B, C, D = _closed_loops(ps, Kv, Kp, d.config.blocks)
-    if np.linalg.eigvals(A).real.max() >= 0:
+    sim = load_step_errors(ps, Kv, Kp, d.config.blocks, LOAD_WINDOW)
+    if sim is None:
         return {}
-    t, y = _simulate(A, B, C, D, LOAD_WINDOW)
-    e = -y[:, :, 0, 1]  # the reference is at rest: error = -qm
-    peak = np.abs(e).max(axis=1)
-    rec = _last_above(t, e, RECOVERY_BAND * peak)
+    t, e, peak, rec = sim
     end = max(LOAD_WINDOW, 1.5 * float(np.nanmax(np.where(np.isfinite(rec), rec, 0.0))))
     keep = t <= end
     labels = [f"worst {', '.join(idx[i])}: {checked.labels[i]}" for i in rows] + [ps.labels[-1]]
