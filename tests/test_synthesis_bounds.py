@@ -69,3 +69,16 @@ def test_central_shrinks_dominating_epsilon() -> None:
     rc = mixsyn(G, w1, None, 0.5, solver="central")
     rl = mixsyn(G, w1, None, 0.5, solver="lmi")
     assert rc.gamma <= 1.05 * rl.gamma, (rc.gamma, rl.gamma)
+
+
+def test_frequency_bound_round_off_is_not_a_bound() -> None:
+    # fuzz problem 815: biproper plant with an integrator, w1 only.  min_K |w1 S(jw)| = 0
+    # at every frequency (S can be made as small as wanted), so the exact bound is 0;
+    # before the round-off allowance the projector's rounding gave 9.7e-13 at w = 1e-5,
+    # above the 3.7e-13 a verified controller reaches.  Reference: S + T = 1 analysis.
+    G = zpk(0.0865155, [-0.646451, -0.710423], [0.0, -17.4473])
+    w1 = zpk(0.602423, [-0.56082, -0.56082], [-0.00929096, -0.00929096])
+    g, _ = frequency_lower_bound(mixsyn_plant(G, w1, None, None))
+    assert g == 0.0
+    _, how = gamma_lower_bound(mixsyn_plant(G, w1, None, None), lmi_dual=False)
+    assert how.startswith("no positive frequency-wise bound")

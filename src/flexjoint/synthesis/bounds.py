@@ -38,7 +38,14 @@ mixed-sensitivity problem this is the bound from ``S + T = 1``
 (``|w1 w3| / sqrt(|w1|² + |w3|²)``).  It ignores the interpolation constraints
 of right-half-plane poles and zeros, so it can be loose, but every grid point
 evaluated is itself a valid bound (rank decisions err on the side of the
-larger range, which lowers the bound).
+larger range, which lowers the bound).  Each grid point's value is reduced by
+:data:`ROUNDOFF_FACTOR` times its estimated rounding error (the projector's,
+``u ‖P11‖``; that of forming ``P11 = C1 X1 + D11``, ``u (‖C1‖ ‖X1‖ + ‖D11‖)``; and
+the projector's response to the error of ``P12``, ``P21``), so that a value that
+is round-off (a pointwise optimum of 0 computed as 1e-12) is not reported as a
+bound.  The solve ``X = (jωI − A)⁻¹ [B1 B2]`` is backward stable: its error is
+that of a plant perturbed at round-off, shared by all blocks, and not covered
+(as for any computation on the rounded data).
 """
 
 from __future__ import annotations
@@ -216,9 +223,11 @@ FREQ_PER_DECADE = 30
 FREQ_SPAN = 1e3
 
 
-def _complement_norm(M11: np.ndarray, M: np.ndarray, side: str) -> np.ndarray:
+def _complement_norm(M11: np.ndarray, M: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
     """``σ̄(Π⊥ M11)`` (``side="col"``: complement of range(M)) or ``σ̄(M11 Π⊥)``
-    (``"row"``: complement of M's row space), batched over the first axis.
+    (``"row"``: complement of M's row space), batched over the first axis, and
+    the smallest singular value of ``M`` that counts towards its range (``inf``
+    when ``M`` is empty: the projector is then exactly the identity).
 
     Every singular value above ``1e-14·σ̄(M)`` counts towards the range, which
     can only shrink the complement and so the bound."""
@@ -228,12 +237,19 @@ def _complement_norm(M11: np.ndarray, M: np.ndarray, side: str) -> np.ndarray:
     m = M.shape[1]
     if M.shape[2] == 0:
         proj = np.broadcast_to(np.eye(m), (M.shape[0], m, m))
+        smin = np.full(M.shape[0], np.inf)
     else:
         U, sv, _ = np.linalg.svd(M)
         keep = sv > 1e-14 * np.maximum(sv[:, :1], 1e-300)
         U1 = U[:, :, : sv.shape[1]] * keep[:, None, :]
         proj = np.eye(m)[None] - U1 @ np.conj(np.swapaxes(U1, 1, 2))
-    return np.linalg.norm(proj @ M11, ord=2, axis=(1, 2))
+        smin = np.where(keep, sv, np.inf).min(axis=1)
+    return np.linalg.norm(proj @ M11, ord=2, axis=(1, 2)), smin
+
+
+#: Round-off allowance of the frequency-wise bound, in units of the estimated
+#: rounding error of each grid point (below).
+ROUNDOFF_FACTOR = 64.0
 
 
 def frequency_lower_bound(P: GeneralizedPlant) -> tuple[float, float]:
@@ -268,6 +284,11 @@ def frequency_lower_bound(P: GeneralizedPlant) -> tuple[float, float]:
     C1, C2, D11, D12, D21 = (b[k] for k in ("C1", "C2", "D11", "D12", "D21"))
     ws = [np.inf]
     M11, M12, M21 = [D11[None]], [D12[None]], [D21[None]]
+    # rounding error of forming M11, M12, M21 from X per point: u (|C| |X| + |D|).  The
+    # solve for X = (jw I - A)^-1 B is backward stable and one solve for [B1 B2]: its
+    # error is that of a plant perturbed at round-off (as any computation on the
+    # rounded data), not a forward error kappa u |X| of each block on its own
+    e11, e12, e21 = [_norm(D11)], [_norm(D12)], [_norm(D21)]
     if n:
         ev = np.abs(la.eigvals(A))
         ev = ev[ev > 0]
@@ -282,11 +303,30 @@ def frequency_lower_bound(P: GeneralizedPlant) -> tuple[float, float]:
         M11.append(C1 @ X1 + D11)
         M12.append(C1 @ X2 + D12)
         M21.append(C2 @ X1 + D21)
+        x1 = np.linalg.norm(X1, ord=2, axis=(1, 2))
+        x2 = np.linalg.norm(X2, ord=2, axis=(1, 2)) if X2.shape[2] else np.zeros(x1.shape)
+        e11.append(_norm(C1) * x1 + _norm(D11))
+        e12.append(_norm(C1) * x2 + _norm(D12))
+        e21.append(_norm(C2) * x1 + _norm(D21))
     m11, m12, m21 = (np.concatenate(M, axis=0) for M in (M11, M12, M21))
-    v = np.maximum(_complement_norm(m11, m12, "col"), _complement_norm(m11, m21, "row"))
-    v = np.where(np.isfinite(v), v, 0.0)
+    u = np.finfo(float).eps
+    d11, d12, d21 = (u * np.hstack([np.ravel(a) for a in e]) for e in (e11, e12, e21))
+    n11 = np.linalg.norm(m11, ord=2, axis=(1, 2))
+    vc, sc = _complement_norm(m11, m12, "col")
+    vr, sr = _complement_norm(m11, m21, "row")
+    # round-off: the projector (u |M11|), M11's own error, and the projector's
+    # sensitivity to the error of M12 (M21): |M11| |dM12| / smallest kept sigma
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ac = u * n11 + d11 + n11 * np.where(np.isfinite(sc), d12 / sc, 0.0)
+        ar = u * n11 + d11 + n11 * np.where(np.isfinite(sr), d21 / sr, 0.0)
+    v = np.maximum(vc - ROUNDOFF_FACTOR * ac, vr - ROUNDOFF_FACTOR * ar)
+    v = np.where(np.isfinite(v), np.maximum(v, 0.0), 0.0)
     k = int(np.argmax(v))
     return float(v[k]) * (1.0 - BOUND_SAFETY), float(ws[k])
+
+
+def _norm(M: np.ndarray) -> float:
+    return float(la.norm(M, 2)) if M.size else 0.0
 
 
 def gamma_lower_bound(P: GeneralizedPlant, *, lmi_dual: bool = True) -> tuple[float, str]:
