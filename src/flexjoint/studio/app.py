@@ -35,7 +35,7 @@ from bokeh.models import ColumnDataSource
 from panel.io import hold
 
 from ..errors import FlexjointError
-from . import compute, exports
+from . import blas, compute, exports
 from .figures import _finite, _put, _thin, build_figures
 from .state import CONTROLS, StudioState, decode_state, design_config, encode_state, to_explicit
 
@@ -131,7 +131,9 @@ class StudioApp:
             ),
             upload,
             pn.widgets.FileDownload(
-                callback=lambda: io.BytesIO(exports.controller_bytes(self._design())),
+                callback=lambda: io.BytesIO(
+                    blas.with_default_threads(lambda: exports.controller_bytes(self._design()))
+                ),
                 filename="controller.json",
                 label="export controller.json",
             ),
@@ -139,7 +141,9 @@ class StudioApp:
             *(
                 pn.widgets.FileDownload(
                     callback=lambda lp=lp: io.BytesIO(
-                        exports.c_header_bytes(self._design(), lp, float(fs.value))
+                        blas.with_default_threads(
+                            lambda: exports.c_header_bytes(self._design(), lp, float(fs.value))
+                        )
                     ),
                     filename=f"flexjoint_{lp}.h",
                     label=f"export C header ({lp})",
@@ -372,7 +376,8 @@ class StudioApp:
             if cancelled():
                 return
             cfg = design_config(state) if cfg is None else cfg  # parsed once for every stage
-            vr = compute.compute_velocity(state, cancelled, cfg)
+            with blas.one_thread():  # the same bits, without waking a second BLAS thread
+                vr = compute.compute_velocity(state, cancelled, cfg)
             shown = threading.Event()
             self._later(self._got_velocity, g, vr, t0, shown)
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
@@ -474,7 +479,7 @@ class StudioApp:
 
         def job() -> None:
             try:
-                data = exports.report_bytes(self._design())
+                data = blas.with_default_threads(lambda: exports.report_bytes(self._design()))
             except FlexjointError as exc:
                 self._later(self._say, f"report failed: {exc}", "danger")
                 return
@@ -726,9 +731,10 @@ def serve(
     >>> serve  # doctest: +ELLIPSIS
     <function serve at ...>
     """
-    # BLAS threads are left as they are: the design job's controllers depend on the
-    # thread count at round-off (about 1e-7 relative on the position gain), and the
-    # studio must compute what `flexjoint design` computes on the same machine
+    # BLAS threads are left as they are, except in the velocity stage (studio/blas.py,
+    # the same bits there): the design job's position controller depends on the
+    # thread count at round-off (about 1e-7 relative on its gain), and the studio
+    # must compute what `flexjoint design` computes on the same machine
     pn.serve(
         lambda: _session(state),
         port=port,
