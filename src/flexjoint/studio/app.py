@@ -4,11 +4,12 @@
 Every edit (a control, a dragged corner on the Bode plot, an uploaded config)
 makes a new state, writes it to the page's URL (``?s=...``) and submits the
 computation to a single-worker executor with a generation number; the worker
-runs :func:`~flexjoint.studio.compute.compute_velocity`, then
-:func:`~flexjoint.studio.compute.compute_position` (the position loop and the
-robustness envelope), then :func:`~flexjoint.studio.compute.compute_nested`
-(the nested runs), polling the generation so a
-newer input cancels a stale run, and hands each stage's result back to the
+runs :func:`~flexjoint.studio.compute.compute_velocity` (on one BLAS thread,
+:mod:`.blas`), then :func:`~flexjoint.studio.compute.compute_position` (the
+position loop and the robustness envelope; with ``FLEXJOINT_STUDIO_OFFLOAD=1``
+computed meanwhile by the server's helper process, :mod:`.offload`), then
+:func:`~flexjoint.studio.compute.compute_nested` (the nested runs), polling the
+generation so a newer input cancels a stale run, and hands each stage's result back to the
 Bokeh document on its own thread (``add_next_tick_callback``). The UI thread
 only copies arrays into the figures' data sources, and sends only the columns
 that changed (the frequency grid, the loci, an unchanged corner stay on the page).
@@ -24,9 +25,12 @@ import html
 import io
 import json
 import math
+import os
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import numpy as np
@@ -37,6 +41,7 @@ from panel.io import hold
 from ..errors import FlexjointError
 from . import blas, compute, exports
 from .figures import _finite, _put, _thin, build_figures
+from .offload import PositionProcess, shared_process
 from .state import CONTROLS, StudioState, decode_state, design_config, encode_state, to_explicit
 
 __all__ = ["StudioApp", "serve"]
@@ -57,6 +62,11 @@ class StudioApp:
         The state to start from.
     sync_url : bool
         Write the state into the page's URL after every edit (server sessions).
+    start : bool
+        Compute the state now.
+    offload : bool
+        Compute the position stage in the server's helper process
+        (:mod:`.offload`), in parallel with the velocity stage (server sessions).
 
     Examples
     --------
@@ -66,8 +76,17 @@ class StudioApp:
     ['S', 'T', 'bounds_S']
     """
 
-    def __init__(self, state: StudioState, *, sync_url: bool = True, start: bool = True) -> None:
+    def __init__(
+        self,
+        state: StudioState,
+        *,
+        sync_url: bool = True,
+        start: bool = True,
+        offload: bool = False,
+    ) -> None:
         self.state = state
+        self.positions = shared_process() if offload else None
+        self._slot = self.positions.slot() if self.positions is not None else 0
         self.gen = 0
         self.sync_url = sync_url
         self.doc = pn.state.curdoc
@@ -352,6 +371,8 @@ class StudioApp:
         with self._lock:
             self.gen += 1
             g = self.gen
+        if self.positions is not None:
+            self.positions.cancel(self._slot, g)  # a stale job in the helper stops
         self.progress.active = True
         self._status(g, "computing")
         state, cfg = self.state, None
@@ -376,8 +397,16 @@ class StudioApp:
             if cancelled():
                 return
             cfg = design_config(state) if cfg is None else cfg  # parsed once for every stage
+            # the position stage starts in the helper process (default BLAS threads) as
+            # soon as the velocity loop is designed, while this worker draws it
+            pos, futs = self.positions, []
+            if pos is not None and pos.ready():
+                handoff = lambda ld: futs.append(pos.submit(state, self._slot, g, ld))  # noqa: E731
+            else:
+                handoff = None
             with blas.one_thread():  # the same bits, without waking a second BLAS thread
-                vr = compute.compute_velocity(state, cancelled, cfg)
+                vr = compute.compute_velocity(state, cancelled, cfg, handoff)
+            fut = futs[0] if futs else None
             shown = threading.Event()
             self._later(self._got_velocity, g, vr, t0, shown)
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
@@ -386,11 +415,15 @@ class StudioApp:
             # the envelope with the previous position controller first, where only the
             # velocity loop changed (the exact envelope of the redesigned loop follows)
             t1 = time.perf_counter()
-            env = compute.provisional_envelope(state, cfg, vr.view.design, self._last_position)
+            env = None  # (not needed when the helper has the exact one already)
+            if fut is None or not fut.done():
+                env = compute.provisional_envelope(state, cfg, vr.view.design, self._last_position)
             if env is not None and not cancelled():
                 self._later(self._got_envelope, g, env, t0, time.perf_counter() - t1)
             # the position loop and the envelope next (shown before the nested runs)
-            pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
+            pr = self._position(fut, cancelled)
+            if pr is None:
+                pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
             self._later(self._got_position, g, pr, t0)
             nr = compute.compute_nested(state, cancelled, cfg=cfg, position=pr)
             self._later(self._got_nested, g, nr, t0)
@@ -400,6 +433,26 @@ class StudioApp:
             self._later(self._failed, g, str(exc))
         except Exception as exc:  # noqa: BLE001 - shown to the user, the session lives on
             self._later(self._failed, g, f"internal: {type(exc).__name__}: {exc}")
+
+    def _position(self, fut: Any, cancelled: Any) -> compute.PositionResult | None:
+        """The helper's position stage (``None``: compute it here); raises
+        :class:`~flexjoint.studio.compute.Cancelled` when a newer input came."""
+        if fut is None:
+            return None
+        while True:
+            try:
+                fut.result(0.02)  # its errors (FlexjointError) are this stage's errors
+                break
+            except FutureTimeout:
+                if cancelled():
+                    raise compute.Cancelled from None
+            except BrokenProcessPool:  # the helper died: this session computes it
+                self.positions = None
+                return None
+        pr = PositionProcess.result(fut)
+        if pr is None or cancelled():  # stopped by a newer input
+            raise compute.Cancelled
+        return pr
 
     def _failed(self, g: int, text: str) -> None:
         if self._stale(g):
@@ -705,7 +758,7 @@ def _session(initial: StudioState) -> pn.viewable.Viewable:
             state = initial
     # the first computation once the page is connected: changes made while the
     # browser is still pulling the document could be missed on the first load
-    app = StudioApp(state, start=False)
+    app = StudioApp(state, start=False, offload=os.environ.get("FLEXJOINT_STUDIO_OFFLOAD") == "1")
     pn.state.onload(app.submit)
     return app.layout
 
