@@ -291,6 +291,7 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     # it: the envelope with the previous position controller), everything ("done")
     velocity_ms, envelope_shown_ms, done_ms, envelope_ms, server_ms = [], [], [], [], []
     cpu0, split, provisional_ms = _server_cpu(server), [], []
+    stage_cpu: list[tuple[float, float]] = []  # server CPU during the velocity, position stages
     gen = 3
     for w1 in np.geomspace(2e-4, 2e-3, 10):
         gen += 1
@@ -314,6 +315,7 @@ def test_studio_in_the_browser(server, browser, tmp_path):
         st = _wait(page, gen, ("done",))
         done_ms.append(1e3 * (time.perf_counter() - t0))
         envelope_ms.append(st["envelope_ms"])
+        stage_cpu.append((st["server_cpu_ms"], st["position_cpu_ms"]))
         assert st["envelope_samples"] >= 200
     cpu1 = _server_cpu(server)
     cpu = None if cpu0 is None or cpu1 is None else (cpu1 - cpu0) / 10
@@ -342,6 +344,14 @@ def test_studio_in_the_browser(server, browser, tmp_path):
         f"{statistics.median(envelope_ms):.0f} ms); everything incl. the nested runs median "
         f"{statistics.median(done_ms):.0f} ms; server CPU per change (all stages) "
         + ("n/a" if cpu is None else f"{1e3 * cpu:.0f} ms")
+    )
+    vcpu = statistics.median(c[0] for c in stage_cpu)
+    pcpu = statistics.median(c[1] for c in stage_cpu)
+    print(
+        f"server CPU per stage (medians, the server process during the stage): velocity "
+        f"stage {vcpu:.0f} ms (design, plots, runs; / baseline CPU = "
+        f"{vcpu / statistics.median(base_cpu):.2f}), position stage {pcpu:.0f} ms "
+        f"(position loop, nested loop, envelope)"
     )
     if split:
         med = [statistics.median(x[i] for x in split) for i in range(3)]

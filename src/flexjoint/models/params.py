@@ -8,7 +8,9 @@ frictions non-negative. Unknown or missing names are errors naming the field.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
@@ -226,14 +228,21 @@ def available_parameter_sets() -> list[str]:
     >>> "comau_axis1" in available_parameter_sets()
     True
     """
+    return sorted(_shipped())
+
+
+@functools.cache
+def _shipped() -> dict[str, dict[str, Any]]:
+    """The shipped parameter sets, parsed once (package data does not change in a run)."""
     root = resources.files("flexjoint.models") / "data"
-    names = []
+    sets = {}
     for p in root.iterdir():
         if p.name.endswith(".toml"):
             # a parameter set names its model; other data files (model sets) do not
-            if tomllib.loads(p.read_text("utf-8")).get("model") in _MODELS:
-                names.append(p.name[:-5])
-    return sorted(names)
+            data = tomllib.loads(p.read_text("utf-8"))
+            if data.get("model") in _MODELS:
+                sets[p.name[:-5]] = data
+    return sets
 
 
 def _read_toml(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
@@ -252,8 +261,7 @@ def _read_toml(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
                 f"unknown parameter set {name!r}; built-in: {available_parameter_sets()}, "
                 "or give the path of a .toml file",
             )
-        text = (resources.files("flexjoint.models") / "data" / f"{name}.toml").read_text("utf-8")
-        label = name
+        return copy.deepcopy(_shipped()[name]), name
     try:
         return tomllib.loads(text), label
     except tomllib.TOMLDecodeError as exc:

@@ -218,14 +218,14 @@ class StudioApp:
         cls = pn.widgets.IntInput if ctl.integer else pn.widgets.FloatInput
         w = cls(label=ctl.label, value=value, start=ctl.lo, end=ctl.hi, css_classes=[_css(path)])
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
-        return w
+        return _now(w)
 
     def _choice(self, path: str, options: list[str]) -> pn.widgets.Widget:
         w = pn.widgets.Select(
             label=path.split(".")[-1], options=options, value=self.state.get(path)
         )
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
-        return w
+        return _now(w)
 
     def _text(self, path: str) -> pn.widgets.Widget:
         w = pn.widgets.TextInput(
@@ -234,12 +234,12 @@ class StudioApp:
             css_classes=[_css(path)],
         )
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new or None), "value")
-        return w
+        return _now(w)
 
     def _check(self, path: str, label: str) -> pn.widgets.Widget:
         w = pn.widgets.Checkbox(label=label, value=bool(self.state.get(path, False)))
         w.param.watch(lambda ev, p=path: self.edit(p, ev.new), "value")
-        return w
+        return _now(w)
 
     def _rebuild_loop(self, loop: str) -> None:
         """The controls of one loop for its mode (parameters or explicit weights)."""
@@ -305,21 +305,22 @@ class StudioApp:
             "focus"
         ) != self.state.view.get("focus")
         self.state = new
-        self._say("", "light")
-        if self.sync_url and pn.state.location is not None:
-            pn.state.location.update_query(s=encode_state(new))
-        if rebuild:
-            self._syncing = True
-            try:
-                for lp in _LOOPS:
-                    self._rebuild_loop(lp)
-                self.focus.value = new.get("view.focus", "velocity")
-            finally:
-                self._syncing = False
-        if focus_only:
-            self._draw()
-            return
-        self.submit()
+        with hold(self.doc):  # the worker first, then the page's updates in one message
+            if not focus_only:
+                self.submit()
+            self._say("", "light")
+            if self.sync_url and pn.state.location is not None:
+                pn.state.location.update_query(s=encode_state(new))
+            if rebuild:
+                self._syncing = True
+                try:
+                    for lp in _LOOPS:
+                        self._rebuild_loop(lp)
+                    self.focus.value = new.get("view.focus", "velocity")
+                finally:
+                    self._syncing = False
+            if focus_only:
+                self._draw()
 
     def _explicit(self, loop: str) -> None:
         self._set_state(to_explicit(self.state, loop), rebuild=True)
@@ -373,12 +374,13 @@ class StudioApp:
             g = self.gen
         if self.positions is not None:
             self.positions.cancel(self._slot, g)  # a stale job in the helper stops
-        self.progress.active = True
-        self._status(g, "computing")
         state, cfg = self.state, None
         if self._validated is not None and self._validated[0] is state:
             cfg = self._validated[1]
+        # the worker first (its results come as later callbacks: "computing" shows first)
         self.worker.submit(self._work, state, g, time.perf_counter(), cfg)
+        self.progress.active = True
+        self._status(g, "computing")
 
     def _stale(self, g: int) -> bool:
         return g != self.gen
@@ -397,33 +399,35 @@ class StudioApp:
             if cancelled():
                 return
             cfg = design_config(state) if cfg is None else cfg  # parsed once for every stage
-            # the position stage starts in the helper process (default BLAS threads) as
-            # soon as the velocity loop is designed, while this worker draws it
-            pos, futs = self.positions, []
+            # the position stage starts in the helper (default BLAS threads) once the
+            pos, futs = self.positions, []  # velocity loop is designed, while this draws it
             if pos is not None and pos.ready():
                 handoff = lambda ld: futs.append(pos.submit(state, self._slot, g, ld))  # noqa: E731
             else:
                 handoff = None
+            c0 = time.process_time()  # the server's CPU during each stage (benchmarks)
             with blas.one_thread():  # the same bits, without waking a second BLAS thread
                 vr = compute.compute_velocity(state, cancelled, cfg, handoff)
+            vr.seconds["cpu"] = time.process_time() - c0
             fut = futs[0] if futs else None
             shown = threading.Event()
             self._later(self._got_velocity, g, vr, t0, shown)
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
             shown.wait(timeout=5.0)
             time.sleep(STAGE_PAUSE)
-            # the envelope with the previous position controller first, where only the
-            # velocity loop changed (the exact envelope of the redesigned loop follows)
-            t1 = time.perf_counter()
+            # the envelope with the previous position controller first where only the
+            t1 = time.perf_counter()  # velocity loop changed (the exact one follows)
             env = None  # (not needed when the helper has the exact one already)
             if fut is None or not fut.done():
                 env = compute.provisional_envelope(state, cfg, vr.view.design, self._last_position)
             if env is not None and not cancelled():
                 self._later(self._got_envelope, g, env, t0, time.perf_counter() - t1)
             # the position loop and the envelope next (shown before the nested runs)
+            c0 = time.process_time()
             pr = self._position(fut, cancelled)
             if pr is None:
                 pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
+            pr.seconds["cpu"] = time.process_time() - c0
             self._later(self._got_position, g, pr, t0)
             nr = compute.compute_nested(state, cancelled, cfg=cfg, position=pr)
             self._later(self._got_nested, g, nr, t0)
@@ -565,6 +569,7 @@ class StudioApp:
         if pos is not None and stage in ("position", "done"):
             info["position_kc"] = pos.design.position.kc
             info["envelope_ms"] = 1e3 * pos.seconds["envelope"]
+            info["position_cpu_ms"] = 1e3 * pos.seconds.get("cpu", math.nan)
             info["envelope_samples"] = pos.envelope.n
             info["nested_passed"] = bool(all(c.passed for c in pos.checks if c.required))
         info.update(ms)
@@ -604,18 +609,9 @@ class StudioApp:
                 after = nr.load.t >= nr.load.settings.load_time
                 t, q = nr.load.t[after], nr.load.q[after]
                 _put(S["load"], _thin(t, q - q[0]))
-            if pos is not None:
-                env = pos.envelope
+            env = pos.envelope if pos is not None else self.provisional
+            if env is not None:
                 cols = {  # contiguous copies: the sample columns are strided views
-                    "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
-                    "overshoot": _finite(100 * env.overshoot),
-                    "rise_time": _finite(env.rise_time),
-                    "color": ["#2ca02c" if ok else "#d62728" for ok in env.passed],
-                }
-                _put(S["envelope"], cols)
-            elif self.provisional is not None:
-                env = self.provisional
-                cols = {
                     "Jl": np.ascontiguousarray(env.values["Jl"], dtype=float),
                     "overshoot": _finite(100 * env.overshoot),
                     "rise_time": _finite(env.rise_time),
@@ -733,6 +729,12 @@ class StudioApp:
 _LOOPS = ("velocity", "position")
 
 
+def _now(w: Any) -> Any:
+    """Apply a widget's input at once (Panel waits 50 ms for more by default)."""
+    w._debounce = 0
+    return w
+
+
 def _css(path: str) -> str:
     return "fj-" + path.replace(".", "-").replace("_", "-")
 
@@ -784,10 +786,8 @@ def serve(
     >>> serve  # doctest: +ELLIPSIS
     <function serve at ...>
     """
-    # BLAS threads are left as they are, except in the velocity stage (studio/blas.py,
-    # the same bits there): the design job's position controller depends on the
-    # thread count at round-off (about 1e-7 relative on its gain), and the studio
-    # must compute what `flexjoint design` computes on the same machine
+    # BLAS threads as they are but in the velocity stage (studio/blas.py: the same bits
+    # there); the position controller moves at 1e-7 with the thread count
     pn.serve(
         lambda: _session(state),
         port=port,
