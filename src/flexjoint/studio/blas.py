@@ -39,6 +39,7 @@ T = TypeVar("T")
 def _controller() -> Any:
     if not _CONTROLLER:
         try:
+            import scipy.linalg  # noqa: F401 - its OpenBLAS loaded before the controller looks
             from threadpoolctl import ThreadpoolController
 
             _CONTROLLER.append(ThreadpoolController())
