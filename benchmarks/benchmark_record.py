@@ -1,14 +1,14 @@
 """The benchmark record's recipe, run with its search log and timings.
 
 Runs ``flexjoint.robot_benchmark.record.best_record`` (rule-based start, a
-deterministic coordinate search of the seven design constants against the
+deterministic coordinate search of the eight design constants against the
 benchmark total, the final design; the recipe is the module docstring of
 ``flexjoint.robot_benchmark.record``), prints every design it scores, the
 start's and the record's totals, the example PID's total of the same run and
 the ratio. ``flexjoint benchmark --best`` runs the same recipe and writes the
 controller file. Slow (about ten minutes at the default budget under load):
 
-    python benchmarks/benchmark_record.py [--budget 60] [--seed 0]
+    python benchmarks/benchmark_record.py [--budget 80] [--seed 0]
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@ from flexjoint.robot_benchmark.hinf_design import (
     design_benchmark_controller,
     loop_shaping_plant,
     shaping_weight,
+    tool_loop_shaping_plant,
 )
 from flexjoint.robot_benchmark.scoring import load_model_sets, run_benchmark
 from flexjoint.robot_benchmark.simulate import (
@@ -53,6 +54,35 @@ def test_loop_shaping_plant_channels_are_the_four_blocks():
     g = 1.0 / (s + 1.0)
     ref = np.array([[k * g, k], [g, 1.0]]) / (1.0 - g * k)
     assert_allclose(np.squeeze(cl(s)), ref, rtol=RTOL_W)
+
+
+def test_tool_loop_shaping_plant_channels_follow_the_model():
+    # independent: the open-loop channels from python-control's series/feedback of the
+    # four-mass model's own transfer functions (u, v -> qm, z), the weight and the delay
+    from flexjoint.models import fourmass_linear, load_parameter_set
+
+    G = fourmass_linear(load_parameter_set("benchmark_nominal"))
+    W1 = shaping_weight(1.3)
+    num, den = control.pade(0.75e-3, 2)
+    Pd = control.ss(control.tf(num, den))
+    rho = 0.2
+    P = tool_loop_shaping_plant(W1, G, Pd, rho).P
+    s = 30.0j
+    Gs = complex(np.squeeze((Pd * G[0, 0] * W1)(s)))
+    ref = {  # (output, input): [u, y, rho z, y] x [w1, w2, w3, u]
+        (1, 0): Gs,
+        (1, 1): 1.0,
+        (1, 2): complex(np.squeeze((Pd * G[0, 2])(s))),
+        (2, 0): rho * complex(np.squeeze((G[1, 0] * W1)(s))),
+        (2, 2): rho * complex(np.squeeze(G[1, 2](s))),
+        (0, 3): 1.0,
+        (3, 3): Gs,
+    }
+    H = np.asarray(P(s)).reshape(4, 4)
+    for (i, j), v in ref.items():
+        assert_allclose(H[i, j], v, rtol=RTOL_W * 1e3)  # 1e-6: two realisations of 12 states
+    with pytest.raises(InputError, match="^tool_weight"):
+        tool_loop_shaping_plant(W1, G, Pd, 0.0)
 
 
 def test_design_is_verified_discrete_and_of_stated_order(design):

@@ -70,6 +70,8 @@ def test_start_point_follows_its_rules():
     assert_allclose(p["k1_factor"], 6.0**-0.5, rtol=1e-15, atol=0)
     assert p["torque_limit"] == 8.5
     assert p["damping_factor"] == overdamping_factor(p["k1_factor"])
+    # the tool position in motor radians: a rigid rotation q moves the tool (20+600+1530)/220 q mm
+    assert_allclose(p["tool_weight"], 220.0 / 2150.0, rtol=1e-15, atol=0)
 
 
 def _oscillation(factor, k1_factor):

@@ -12,6 +12,7 @@ from flexjoint.errors import InputError
 from flexjoint.robot_benchmark.controllers import example_pid
 from flexjoint.robot_benchmark.record_search import (
     active_models,
+    checks_linearly_stable,
     coordinate_search,
     search_design,
     subset_total,
@@ -93,6 +94,16 @@ def test_run_benchmark_rejects_a_bad_subset():
         run_benchmark(example_pid(), subset={"set1": [10]})
     with pytest.raises(InputError, match="^subset: unknown set"):
         run_benchmark(example_pid(), subset={"set3": [0]})
+
+
+def test_checks_linearly_stable_agrees_with_the_scorers_checks():
+    # reference: the spectral radii the scorer reports for its two stability checks
+    # (run_benchmark, nominal group: loop gain x 2.5 and delay x 4, at k1 and k1_low)
+    for K in (example_pid(), 2.5 * example_pid()):  # the second: stable, its x 2.5 check not
+        r = run_benchmark(K, groups=("nominal",), workers=1)
+        radii = [v for c in r.stability_checks.values() for v in c["spectral_radius"].values()]
+        assert checks_linearly_stable(K) == all(v < 1.0 for v in radii)
+    assert not checks_linearly_stable(2.5 * example_pid())  # the case must be a failing one
 
 
 def test_search_design_rejects_an_unbounded_start():

@@ -20,6 +20,10 @@ PID as the loop shape.
    ``y = Gs (u + w1) + w2``) and solved with :func:`hinfsyn` (``"central"``,
    every result verified).  The controller is ``W1 K_inf``: it keeps the
    PID's shape where that is good and corrects it near crossover.
+   Optionally (``tool_weight > 0``, :func:`tool_loop_shaping_plant`) the
+   problem also sees the benchmark's regulator task: the tool disturbance
+   as a third input and the tool position, weighted, as a third output
+   (the benchmark record uses it, :mod:`.record`).
 4. *Discretisation.*  Tustin at 2 kHz (``Ts = 0.5 ms``), no order reduction
    (14 states at the defaults).
 
@@ -72,6 +76,7 @@ __all__ = [
     "design_benchmark_controller",
     "loop_shaping_plant",
     "shaping_weight",
+    "tool_loop_shaping_plant",
 ]
 
 #: Tuning constants of :func:`design_benchmark_controller` (module docstring).
@@ -171,6 +176,82 @@ def loop_shaping_plant(Gs: control.StateSpace) -> GeneralizedPlant:
     return GeneralizedPlant.from_ss(control.ss(A, Bp, Cp, Dp), nmeas=1, ncon=1, z_names=("u", "y"))
 
 
+def tool_loop_shaping_plant(
+    W1: control.StateSpace,
+    G: control.StateSpace,
+    delay: control.StateSpace,
+    tool_weight: float,
+) -> GeneralizedPlant:
+    """The four-block plant of :func:`loop_shaping_plant` with the tool's channels added.
+
+    The benchmark is a regulator problem against a tool-side load: besides the
+    shaped plant's input disturbance ``w1`` and output noise ``w2`` the plant
+    has the tool disturbance ``w3`` [N m] (the model's input ``v``) as an
+    exogenous input and the tool position ``rho z`` as a third performance
+    output (``z`` in mm, ``rho = tool_weight``). With ``tool_weight -> 0`` the
+    problem tends to the four-block one (the added input only reaches ``y``).
+
+    Parameters
+    ----------
+    W1 : control.StateSpace
+        Continuous SISO shaping weight (:func:`shaping_weight`).
+    G : control.StateSpace
+        Continuous four-mass model with inputs ``[u, w, v]`` and outputs
+        ``[qm, z]`` (:func:`flexjoint.models.fourmass_linear`).
+    delay : control.StateSpace
+        Continuous SISO delay approximation on the measurement (a Padé term).
+    tool_weight : float
+        ``rho`` [1/mm], > 0.
+
+    Returns
+    -------
+    GeneralizedPlant
+        Inputs ``[w1, w2, w3, u]``, outputs ``[u, y, rho z, y]``, one
+        measurement and one control.
+
+    Raises
+    ------
+    InputError
+        ``G`` without the three inputs and two outputs, or a bad ``tool_weight``.
+
+    Examples
+    --------
+    >>> from flexjoint.models import fourmass_linear, load_parameter_set
+    >>> G = fourmass_linear(load_parameter_set("benchmark_nominal"))
+    >>> num, den = control.pade(0.75e-3, 2)
+    >>> P = tool_loop_shaping_plant(shaping_weight(), G, control.ss(control.tf(num, den)), 0.1)
+    >>> P.nw, P.nz, P.nstates
+    (3, 3, 12)
+    """
+    rho = check_positive("tool_weight", tool_weight)
+    if not isinstance(G, control.StateSpace) or G.ninputs != 3 or G.noutputs != 2:
+        raise InputError("G", "must be a control.StateSpace with inputs [u, w, v], outputs [qm, z]")
+    Aw, Bw, Cw, Dw = (np.asarray(M, float) for M in (W1.A, W1.B, W1.C, W1.D))
+    Ag, Bg, Cg = (np.asarray(M, float) for M in (G.A, G.B, G.C))
+    Ap, Bp, Cp, Dp = (np.asarray(M, float) for M in (delay.A, delay.B, delay.C, delay.D))
+    nw, ng = Aw.shape[0], Ag.shape[0]
+    n = nw + ng + Ap.shape[0]
+    iw, ig, ip = slice(0, nw), slice(nw, nw + ng), slice(nw + ng, n)
+    bu, bv, cq, cz = Bg[:, [0]], Bg[:, [2]], Cg[[0]], Cg[[1]]
+    A = np.zeros((n, n))
+    A[iw, iw] = Aw
+    A[ig, iw], A[ig, ig] = bu @ Cw, Ag
+    A[ip, ig], A[ip, ip] = Bp @ cq, Ap
+    B = np.zeros((n, 4))  # [w1, w2, w3, u]; w1 and u both enter W1
+    B[iw, 0:1] = B[iw, 3:4] = Bw
+    B[ig, 0:1] = B[ig, 3:4] = bu * Dw[0, 0]
+    B[ig, 2:3] = bv
+    cy = np.zeros((1, n))
+    cy[:, ig], cy[:, ip] = Dp @ cq, Cp
+    cz_full = np.zeros((1, n))
+    cz_full[:, ig] = rho * cz
+    C = np.vstack([np.zeros((1, n)), cy, cz_full, cy])
+    D = np.array([[0.0, 0, 0, 1], [0, 1, 0, 0], [0, 0, 0, 0], [0, 1, 0, 0]])
+    return GeneralizedPlant.from_ss(
+        control.ss(A, B, C, D), nmeas=1, ncon=1, z_names=("u", "y", "z")
+    )
+
+
 @dataclass(frozen=True)
 class BenchmarkDesign:
     """Result of :func:`design_benchmark_controller`.
@@ -205,6 +286,7 @@ def design_benchmark_controller(
     relax: float = DEFAULTS["relax"],
     method: str = "tustin",
     pid_scale: tuple[float, float, float] = (1.0, 1.0, 1.0),
+    tool_weight: float = 0.0,
 ) -> BenchmarkDesign:
     """Design the benchmark controller (method: module docstring).
 
@@ -228,6 +310,10 @@ def design_benchmark_controller(
         Discretisation at ``Ts = 0.5 ms``.
     pid_scale : tuple of float
         Factors on the shaping weight's ``KP``, ``KI``, ``KD`` (:func:`shaping_weight`).
+    tool_weight : float
+        ``>= 0``; when positive, the tool disturbance and the tool position
+        weighted by it [1/mm] join the four-block problem
+        (:func:`tool_loop_shaping_plant`); 0 (default): the four-block problem.
 
     Returns
     -------
@@ -258,12 +344,19 @@ def design_benchmark_controller(
     W1 = shaping_weight(gain, integrator_pole, tuple(pid_scale))
     p = load_parameter_set("benchmark_nominal")
     pd = p.replace(d1=p.d1 * damping_factor, d2=p.d2 * damping_factor, d3=p.d3 * damping_factor)
-    G = fourmass_linear(pd, k1=p.k1 * k1_factor)[0, 0]
+    tool_weight = check_range("tool_weight", tool_weight, 0.0, 10.0)
+    G3 = fourmass_linear(pd, k1=p.k1 * k1_factor)
+    G = G3[0, 0]
+    Pd = control.ss([], [], [], [[1.0]])
     if delay > 0.0:
         num, den = control.pade(delay, pade_order)
-        G = control.series(G, control.ss(control.tf(num, den)))
-    Gs = control.ss(control.series(W1, G))
-    res = hinfsyn(loop_shaping_plant(Gs), solver="central", relax=relax)
+        Pd = control.ss(control.tf(num, den))
+        G = control.series(G, Pd)
+    if tool_weight > 0.0:
+        P = tool_loop_shaping_plant(W1, G3, Pd, tool_weight)
+    else:
+        P = loop_shaping_plant(control.ss(control.series(W1, G)))
+    res = hinfsyn(P, solver="central", relax=relax)
     K_ct = -control.ss(control.series(res.controller, W1))
     notes = list(res.notes)
     with warnings.catch_warnings(record=True) as caught:
@@ -272,7 +365,9 @@ def design_benchmark_controller(
     notes += [str(w.message) for w in caught if issubclass(w.category, DiscretisationWarning)]
     return BenchmarkDesign(
         controller=Kd,
-        method="H-infinity loop shaping (four-block), PID shaping weight",
+        method="H-infinity loop shaping (four-block"
+        + (", tool channels" if tool_weight > 0.0 else "")
+        + "), PID shaping weight",
         gamma=float(res.gamma),
         gamma_opt=float(res.gamma_opt),
         order=int(Kd.nstates),
@@ -287,6 +382,7 @@ def design_benchmark_controller(
             "relax": float(relax),
             "discretisation": method,
             "pid_scale": [float(v) for v in pid_scale],
+            "tool_weight": tool_weight,
         },
         design_time_s=time.perf_counter() - t0,
         nyquist_ratio=float(nyquist_ratio(K_ct, 1.0 / SAMPLE_TIME)),

@@ -2,13 +2,16 @@
 designed with flexjoint's own tools from the benchmark alone, and its
 controller file.
 
-The design (:func:`design_record`, seven constants):
+The design (:func:`design_record`, eight constants):
 
 1. *H-infinity loop shaping* (:func:`.hinf_design.design_benchmark_controller`):
    the example PID's shape with its ``KP, KI, KD`` scaled (``kp_scale``,
    ``ki_scale``, ``kd_scale``) and the whole shape by ``gain``; the
    four-block robust stabilisation on the design model (stiffness
-   ``k1_factor k1``, dampings x ``damping_factor``); Tustin at 0.5 ms.
+   ``k1_factor k1``, dampings x ``damping_factor``) with the tool's channels
+   added (:func:`.hinf_design.tool_loop_shaping_plant`: the tool disturbance
+   as an input, the tool position times ``tool_weight`` as an output: the
+   benchmark is a regulator problem against tool-side loads); Tustin at 0.5 ms.
 2. *Torque limit with anti-windup*: the controller clips its own command at
    ``torque_limit`` (below the plant's +-20 N m, so the limit is active
    during the large disturbances; the benchmark scores the peak torque with
@@ -27,9 +30,10 @@ The recipe (:func:`best_record`, what ``flexjoint benchmark --best`` runs):
    no pole on a lightly damped anti-resonance, which the model sets would
    move); the own torque limit the largest step disturbance of the scenario
    plus the chirp amplitude, ``7 + 1.5 = 8.5 N m`` (enough to hold the 7 N m
-   step while the chirp acts).
+   step while the chirp acts); the tool weight that expresses the tool
+   position in motor radians (:func:`tool_weight_rule`, ``220/2150``).
 2. *Search* (:func:`.record_search.search_design`): a deterministic
-   coordinate search of the seven constants (logarithms, first steps
+   coordinate search of the eight constants (logarithms, first steps
    :data:`STEPS`, bounds :data:`BOUNDS`) against the benchmark total itself (noise seed 0,
    the nominal model and the model sets' active models, refreshed from full
    benchmarks), ``budget`` designs at most (default :data:`BUDGET`).
@@ -58,6 +62,7 @@ import numpy as np
 
 from ..errors import InputError, check_range
 from ..models import fourmass_linear, load_parameter_set
+from ..models.fourmass import TOOL_WEIGHTS_MM
 from ..simulate.antiwindup import AntiWindup, conditioning_gain, observer_gain
 from .hinf_design import BenchmarkDesign, design_benchmark_controller
 from .model import TORQUE_LIMIT
@@ -74,9 +79,10 @@ __all__ = [
     "overdamping_factor",
     "record_controller_dict",
     "start_point",
+    "tool_weight_rule",
 ]
 
-#: Search bounds of the seven constants (the ranges :func:`design_record`
+#: Search bounds of the eight constants (the ranges :func:`design_record`
 #: accepts; the PID factors and the shape's scale within a decade either way).
 BOUNDS: dict[str, tuple[float, float]] = {
     "gain": (0.1, 10.0),
@@ -86,14 +92,19 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "k1_factor": (1.0 / 6.0, 1.0),
     "damping_factor": (1.0, 100.0),
     "torque_limit": (1.0, TORQUE_LIMIT),
+    "tool_weight": (0.01, 1.0),
 }
 #: First step factors of the search: 25 % on the design constants; 5 % (0.4 N m)
 #: on the own torque limit, whose effect on the score is steep (the peak torque
 #: counts with weight 2 in every group, and below the largest disturbance step
-#: the settling times grow fast).
-STEPS: dict[str, float] = {k: (1.05 if k == "torque_limit" else 1.25) for k in BOUNDS}
+#: the settling times grow fast); 10 % on the tool weight, whose effect is steep
+#: too (the norm grows with it, and 25 % above the start the loop with the
+#: 2 ms delay check loses stability).
+STEPS: dict[str, float] = {
+    k: {"torque_limit": 1.05, "tool_weight": 1.1}.get(k, 1.25) for k in BOUNDS
+}
 #: Default number of designs :func:`best_record` scores on the active set.
-BUDGET = 60
+BUDGET = 80
 #: Anti-windup schemes :func:`design_record` accepts (the discrete controller's own).
 RECORD_SCHEMES = ("conditioning", "observer", "none")
 
@@ -145,13 +156,35 @@ def overdamping_factor(k1_factor: float, *, tol: float = 1e-3) -> float:
     return hi
 
 
+def tool_weight_rule() -> float:
+    """The tool weight of the start point: the tool position in the motor angle's units.
+
+    A rigid rotation ``q`` of the four masses moves the tool by
+    ``sum(TOOL_WEIGHTS_MM) q = (20 + 600 + 1530)/220 q`` mm; the weight
+    ``1/sum(TOOL_WEIGHTS_MM)`` [rad/mm] turns the tool output of
+    :func:`.hinf_design.tool_loop_shaping_plant` into that angle, so that it
+    counts like the measured motor angle of the four-block problem.
+
+    Returns
+    -------
+    float
+        ``220 / 2150`` [rad/mm].
+
+    Examples
+    --------
+    >>> round(tool_weight_rule(), 5)
+    0.10233
+    """
+    return float(1.0 / np.sum(TOOL_WEIGHTS_MM))
+
+
 def start_point() -> dict[str, float]:
     """The search's start (rules: module docstring, recipe step 1).
 
     Returns
     -------
     dict
-        The seven constants of :func:`design_record` (keys of :data:`BOUNDS`).
+        The eight constants of :func:`design_record` (keys of :data:`BOUNDS`).
 
     Examples
     --------
@@ -168,6 +201,7 @@ def start_point() -> dict[str, float]:
         "k1_factor": k1f,
         "damping_factor": overdamping_factor(k1f),
         "torque_limit": max_step_disturbance() + CHIRP_AMPLITUDE,
+        "tool_weight": tool_weight_rule(),
     }
 
 
@@ -194,7 +228,7 @@ class RecordDesign:
 
 
 def design_record(*, antiwindup: str = "conditioning", **params: float) -> RecordDesign:
-    """Design the record's controller from its seven constants (module docstring).
+    """Design the record's controller from its eight constants (module docstring).
 
     Parameters
     ----------
@@ -202,7 +236,8 @@ def design_record(*, antiwindup: str = "conditioning", **params: float) -> Recor
         Anti-windup scheme of the discrete controller.
     **params
         ``gain``, ``kp_scale``, ``ki_scale``, ``kd_scale``, ``k1_factor``,
-        ``damping_factor``, ``torque_limit`` (in ``(0, 20]`` N m); a
+        ``damping_factor``, ``torque_limit`` (in ``(0, 20]`` N m),
+        ``tool_weight`` (``[0, 10]`` 1/mm; 0: the four-block problem); a
         constant not given is taken from :func:`start_point`.
 
     Returns
@@ -240,6 +275,7 @@ def design_record(*, antiwindup: str = "conditioning", **params: float) -> Recor
         k1_factor=p["k1_factor"],
         damping_factor=p["damping_factor"],
         pid_scale=(float(p["kp_scale"]), float(p["ki_scale"]), float(p["kd_scale"])),
+        tool_weight=p["tool_weight"],
     )
     K = d.controller
     A, B, C, D = K.A, K.B, K.C, K.D

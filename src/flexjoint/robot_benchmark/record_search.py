@@ -11,7 +11,11 @@ benchmark score itself (the recipe of :mod:`.record`).
   an *active set* of the two model sets' models (:func:`active_models`: the
   fewest models whose worst measures give each set's criterion within 1 %),
   refreshed from a full benchmark after every sweep that moved (the set only
-  grows). A design error or a missed requirement counts as ``inf``.
+  grows). A design error or a missed requirement counts as ``inf``, and so
+  does a design whose linearised loop with one of the benchmark's two
+  stability checks (loop gain x 2.5, delay x 4) has a pole on or outside the
+  unit circle (:func:`checks_linearly_stable`, a few eigenvalues: the
+  simulated checks come with the full benchmarks).
 * The result is the point with the best *full* benchmark total seen (every
   requirement met on the nominal model, both sets and the stability checks).
 """
@@ -28,6 +32,7 @@ import control
 import numpy as np
 
 from ..errors import FlexjointError, InputError, check_range
+from .model import model_from_multipliers
 from .scoring import (
     GROUP_WEIGHTS,
     MEASURES,
@@ -36,12 +41,14 @@ from .scoring import (
     requirement_misses,
     run_benchmark,
 )
+from .simulate import closed_loop_discrete
 
 __all__ = [
     "STEP",
     "DesignSearch",
     "SearchTrace",
     "active_models",
+    "checks_linearly_stable",
     "coordinate_search",
     "search_design",
     "subset_total",
@@ -219,6 +226,41 @@ def active_models(result: BenchmarkResult, *, rel: float = 0.01) -> dict[str, li
     return out
 
 
+#: The benchmark's two stability checks on the nominal model (:func:`.scoring.run_benchmark`).
+CHECKS = ({"Gain": 2.5}, {"Delay": 4.0})
+
+
+def checks_linearly_stable(controller: control.StateSpace) -> bool:
+    """Whether the linearised sampled loops of the two stability checks are stable.
+
+    The nominal model with the loop gain x 2.5 and with the delay x 4, each
+    at ``k1`` and at ``k1_low`` (:func:`.simulate.closed_loop_discrete`):
+    every pole strictly inside the unit circle. Part of the scorer's
+    criterion (which also simulates the checks), cheap enough for a search.
+
+    Parameters
+    ----------
+    controller : control.StateSpace
+        Discrete controller ``e -> u`` (``dt = 0.5 ms``).
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> from flexjoint.robot_benchmark.controllers import example_pid
+    >>> checks_linearly_stable(example_pid()), checks_linearly_stable(20 * example_pid())
+    (True, False)
+    """
+    for mult in CHECKS:
+        m = model_from_multipliers(mult)
+        for k in (m.params.k1, m.params.k1_low):
+            if not np.max(np.abs(closed_loop_discrete(controller, m, k).poles())) < 1.0:
+                return False
+    return True
+
+
 #: What a design callable of :func:`search_design` returns: the discrete
 #: controller, its anti-windup gain (or None) and its own torque limit [N m].
 Design = tuple[control.StateSpace, "np.ndarray | None", float]
@@ -244,10 +286,17 @@ class DesignSearch:
 
 
 def _score(
-    design: Callable[[dict[str, float]], Design], p: Mapping[str, float], seed: int, **kw: Any
+    design: Callable[[dict[str, float]], Design],
+    p: Mapping[str, float],
+    seed: int,
+    *,
+    precheck: bool = False,
+    **kw: Any,
 ) -> BenchmarkResult | None:
     try:
         K, aw, limit = design(dict(p))
+        if precheck and not checks_linearly_stable(K):
+            return None
         return run_benchmark(K, seed=seed, antiwindup=aw, torque_limit=limit, **kw)
     except FlexjointError:  # e.g. a controller pole beyond the Nyquist frequency
         return None
@@ -376,7 +425,7 @@ def search_design(
     while evals < budget:
 
         def objective(p: dict[str, float], active: dict = active) -> float:
-            r = _score(design, p, seed, subset=active, checks=False)
+            r = _score(design, p, seed, precheck=True, subset=active, checks=False)
             v = math.inf if r is None or r.total is None else float(r.total)
             say(f"  {_fmt(p)}: active-set total {v:.2f}")
             return v
@@ -400,7 +449,7 @@ def search_design(
             total = None if full is None else full.total
             note(
                 f"sweep: {_fmt(x)}: active-set total {fx:.2f}, full "
-                + (f"{total:.2f}" if total is not None else "misses a requirement")
+                + (f"{total:.2f}" if total is not None else _missed(full))
             )
             if total is not None and total < best.total:  # type: ignore[operator]
                 best_x, best = dict(x), full  # type: ignore[assignment]
@@ -415,6 +464,12 @@ def search_design(
         best_x, best, dict(start), start_total, evals, full_runs, active,
         time.perf_counter() - t0, log,
     )  # fmt: skip
+
+
+def _missed(full: BenchmarkResult | None) -> str:
+    if full is None:
+        return "misses a requirement (design error)"
+    return "misses " + "; ".join(full.misses[:2])
 
 
 def _fmt(p: Mapping[str, float]) -> str:
