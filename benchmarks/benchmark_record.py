@@ -8,7 +8,7 @@ start's and the record's totals, the example PID's total of the same run and
 the ratio. ``flexjoint benchmark --best`` runs the same recipe and writes the
 controller file. Slow (about ten minutes at the default budget under load):
 
-    python benchmarks/benchmark_record.py [--budget 80] [--seed 0]
+    python benchmarks/benchmark_record.py [--budget 120] [--seed 0]
 """
 
 from __future__ import annotations

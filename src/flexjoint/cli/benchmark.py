@@ -63,7 +63,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--budget",
         type=int,
         default=None,
-        help="with --best: designs the search scores at most (default 80; fewer is faster "
+        help="with --best: designs the search scores at most (default 120; fewer is faster "
         "and may score worse)",
     )
     b.add_argument("--out", type=Path, default=None, help="directory for benchmark.json")

@@ -104,7 +104,7 @@ STEPS: dict[str, float] = {
     k: {"torque_limit": 1.05, "tool_weight": 1.1}.get(k, 1.25) for k in BOUNDS
 }
 #: Default number of designs :func:`best_record` scores on the active set.
-BUDGET = 80
+BUDGET = 120
 #: Anti-windup schemes :func:`design_record` accepts (the discrete controller's own).
 RECORD_SCHEMES = ("conditioning", "observer", "none")
 
