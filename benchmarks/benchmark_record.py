@@ -6,7 +6,7 @@ benchmark total, the final design; the recipe is the module docstring of
 ``flexjoint.robot_benchmark.record``), prints every design it scores, the
 start's and the record's totals, the example PID's total of the same run and
 the ratio. ``flexjoint benchmark --best`` runs the same recipe and writes the
-controller file. Slow (about ten minutes at the default budget under load):
+controller file. Slow (about eleven minutes at the default budget under load):
 
     python benchmarks/benchmark_record.py [--budget 120] [--seed 0]
 """

@@ -54,7 +54,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="design flexjoint's benchmark record (H-infinity loop shaping, own torque limit "
         "with anti-windup; its constants found by a deterministic search against the "
-        "benchmark score from rule-based start values, about ten minutes), score it and "
+        "benchmark score from rule-based start values, about eleven minutes), score it and "
         "the example PID in the same run, and write benchmark.json, the scored "
         "benchmark_controller.json and its C header benchmark_controller.h (default "
         "--out flexjoint-benchmark)",

@@ -40,8 +40,8 @@ The recipe (:func:`best_record`, what ``flexjoint benchmark --best`` runs):
 3. The best point by full benchmark total is designed once more and scored.
 
 No random numbers are drawn (the benchmark's noise has its fixed seed): the
-same code gives the same record. Run time: about 8 s per design scored and
-20 s per full benchmark on two cores, so about ten minutes at the default
+same code gives the same record. Run time: about 5 s per design scored and
+20 s per full benchmark on two cores, about eleven minutes at the default
 budget (measured under load; docs/robot-benchmark.md#record).
 
 :func:`record_controller_dict` writes the result in the controller JSON
