@@ -97,11 +97,19 @@ def test_run_benchmark_rejects_a_bad_subset():
 
 
 def test_checks_linearly_stable_agrees_with_the_scorers_checks():
-    # reference: the spectral radii the scorer reports for its two stability checks
-    # (run_benchmark, nominal group: loop gain x 2.5 and delay x 4, at k1 and k1_low)
+    # reference: the spectral radii of the scorer's stability criterion (scoring.stability)
+    # on its two checks, the nominal model with loop gain x 2.5 and with delay x 4
+    from flexjoint.robot_benchmark.model import model_from_multipliers
+    from flexjoint.robot_benchmark.scenario import make_scenario
+    from flexjoint.robot_benchmark.scoring import stability
+    from flexjoint.robot_benchmark.simulate import simulate
+
+    sc = make_scenario(0, duration=0.05)  # the radii do not depend on the run's length
     for K in (example_pid(), 2.5 * example_pid()):  # the second: stable, its x 2.5 check not
-        r = run_benchmark(K, groups=("nominal",), workers=1)
-        radii = [v for c in r.stability_checks.values() for v in c["spectral_radius"].values()]
+        radii = []
+        for mult in ({"Gain": 2.5}, {"Delay": 4.0}):
+            m = model_from_multipliers(mult)
+            radii += stability(K, m, simulate(K, m, sc))["spectral_radius"].values()
         assert checks_linearly_stable(K) == all(v < 1.0 for v in radii)
     assert not checks_linearly_stable(2.5 * example_pid())  # the case must be a failing one
 
