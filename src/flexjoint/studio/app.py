@@ -6,8 +6,7 @@ makes a new state, writes it to the page's URL (``?s=...``) and submits the
 computation to a single-worker executor with a generation number; the worker
 runs :func:`~flexjoint.studio.compute.compute_velocity` (on one BLAS thread,
 :mod:`.blas`), then :func:`~flexjoint.studio.compute.compute_position` (the
-position loop and the robustness envelope; with ``FLEXJOINT_STUDIO_OFFLOAD=1``
-computed meanwhile by the server's helper process, :mod:`.offload`), then
+position loop and the robustness envelope), then
 :func:`~flexjoint.studio.compute.compute_nested` (the nested runs), polling the
 generation so a newer input cancels a stale run, and hands each stage's result back to the
 Bokeh document on its own thread (``add_next_tick_callback``). The UI thread
@@ -25,12 +24,9 @@ import html
 import io
 import json
 import math
-import os
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from concurrent.futures import TimeoutError as FutureTimeout
-from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import numpy as np
@@ -41,7 +37,6 @@ from panel.io import hold
 from ..errors import FlexjointError
 from . import blas, compute, exports
 from .figures import _finite, _put, _thin, build_figures
-from .offload import PositionProcess, shared_process
 from .state import CONTROLS, StudioState, decode_state, design_config, encode_state, to_explicit
 
 __all__ = ["StudioApp", "serve"]
@@ -64,9 +59,6 @@ class StudioApp:
         Write the state into the page's URL after every edit (server sessions).
     start : bool
         Compute the state now.
-    offload : bool
-        Compute the position stage in the server's helper process
-        (:mod:`.offload`), in parallel with the velocity stage (server sessions).
 
     Examples
     --------
@@ -76,17 +68,8 @@ class StudioApp:
     ['S', 'T', 'bounds_S']
     """
 
-    def __init__(
-        self,
-        state: StudioState,
-        *,
-        sync_url: bool = True,
-        start: bool = True,
-        offload: bool = False,
-    ) -> None:
+    def __init__(self, state: StudioState, *, sync_url: bool = True, start: bool = True) -> None:
         self.state = state
-        self.positions = shared_process() if offload else None
-        self._slot = self.positions.slot() if self.positions is not None else 0
         self.gen = 0
         self.sync_url = sync_url
         self.doc = pn.state.curdoc
@@ -372,8 +355,6 @@ class StudioApp:
         with self._lock:
             self.gen += 1
             g = self.gen
-        if self.positions is not None:
-            self.positions.cancel(self._slot, g)  # a stale job in the helper stops
         state, cfg = self.state, None
         if self._validated is not None and self._validated[0] is state:
             cfg = self._validated[1]
@@ -399,34 +380,24 @@ class StudioApp:
             if cancelled():
                 return
             cfg = design_config(state) if cfg is None else cfg  # parsed once for every stage
-            # the position stage starts in the helper (default BLAS threads) once the
-            pos, futs = self.positions, []  # velocity loop is designed, while this draws it
-            if pos is not None and pos.ready():
-                handoff = lambda ld: futs.append(pos.submit(state, self._slot, g, ld))  # noqa: E731
-            else:
-                handoff = None
             c0 = time.process_time()  # the server's CPU during each stage (benchmarks)
             with blas.one_thread():  # the same bits, without waking a second BLAS thread
-                vr = compute.compute_velocity(state, cancelled, cfg, handoff)
+                vr = compute.compute_velocity(state, cancelled, cfg)
             vr.seconds["cpu"] = time.process_time() - c0
-            fut = futs[0] if futs else None
             shown = threading.Event()
             self._later(self._got_velocity, g, vr, t0, shown)
             # let the UI thread apply and send stage 1 before stage 2 competes for the GIL
             shown.wait(timeout=5.0)
             time.sleep(STAGE_PAUSE)
-            # the envelope with the previous position controller first where only the
-            t1 = time.perf_counter()  # velocity loop changed (the exact one follows)
-            env = None  # (not needed when the helper has the exact one already)
-            if fut is None or not fut.done():
-                env = compute.provisional_envelope(state, cfg, vr.view.design, self._last_position)
+            # the envelope with the previous position controller first, where only the
+            # velocity loop changed (the exact envelope of the redesigned loop follows)
+            t1 = time.perf_counter()
+            env = compute.provisional_envelope(state, cfg, vr.view.design, self._last_position)
             if env is not None and not cancelled():
                 self._later(self._got_envelope, g, env, t0, time.perf_counter() - t1)
             # the position loop and the envelope next (shown before the nested runs)
             c0 = time.process_time()
-            pr = self._position(fut, cancelled)
-            if pr is None:
-                pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
+            pr = compute.compute_position(state, cancelled, velocity=vr.view.design, cfg=cfg)
             pr.seconds["cpu"] = time.process_time() - c0
             self._later(self._got_position, g, pr, t0)
             nr = compute.compute_nested(state, cancelled, cfg=cfg, position=pr)
@@ -437,26 +408,6 @@ class StudioApp:
             self._later(self._failed, g, str(exc))
         except Exception as exc:  # noqa: BLE001 - shown to the user, the session lives on
             self._later(self._failed, g, f"internal: {type(exc).__name__}: {exc}")
-
-    def _position(self, fut: Any, cancelled: Any) -> compute.PositionResult | None:
-        """The helper's position stage (``None``: compute it here); raises
-        :class:`~flexjoint.studio.compute.Cancelled` when a newer input came."""
-        if fut is None:
-            return None
-        while True:
-            try:
-                fut.result(0.02)  # its errors (FlexjointError) are this stage's errors
-                break
-            except FutureTimeout:
-                if cancelled():
-                    raise compute.Cancelled from None
-            except BrokenProcessPool:  # the helper died: this session computes it
-                self.positions = None
-                return None
-        pr = PositionProcess.result(fut)
-        if pr is None or cancelled():  # stopped by a newer input
-            raise compute.Cancelled
-        return pr
 
     def _failed(self, g: int, text: str) -> None:
         if self._stale(g):
@@ -760,7 +711,7 @@ def _session(initial: StudioState) -> pn.viewable.Viewable:
             state = initial
     # the first computation once the page is connected: changes made while the
     # browser is still pulling the document could be missed on the first load
-    app = StudioApp(state, start=False, offload=os.environ.get("FLEXJOINT_STUDIO_OFFLOAD") == "1")
+    app = StudioApp(state, start=False)
     pn.state.onload(app.submit)
     return app.layout
 

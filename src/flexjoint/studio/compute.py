@@ -311,10 +311,7 @@ def loop_view(state: StudioState, loop: str, ld: Any, cfg: Any = None) -> LoopVi
 
 
 def compute_velocity(
-    state: StudioState,
-    cancelled: Cancel | None = None,
-    cfg: Any = None,
-    on_design: Callable[[Any], None] | None = None,
+    state: StudioState, cancelled: Cancel | None = None, cfg: Any = None
 ) -> VelocityResult:
     """Stage 1: design and draw the velocity loop of ``state``.
 
@@ -325,9 +322,6 @@ def compute_velocity(
         Returns ``True`` when the result is no longer wanted (polled between steps).
     cfg : DesignConfig, optional
         ``design_config(state)`` when already at hand (parsing takes tens of ms).
-    on_design : callable, optional
-        Called with the designed loop (``LoopDesign``) before the plots and runs
-        (the app starts the position stage with it).
 
     Returns
     -------
@@ -356,8 +350,6 @@ def compute_velocity(
     ld = design_velocity(cfg)
     secs["design"] = time.perf_counter() - t0
     _poll(cancelled)
-    if on_design is not None:
-        on_design(ld)
     t1 = time.perf_counter()
     view = loop_view(state, "velocity", ld, cfg)
     secs["views"] = time.perf_counter() - t1
