@@ -47,6 +47,7 @@ __all__ = [
     "hinf_norm",
     "is_stable",
     "minreal_ss",
+    "sigma_max",
     "ssbal",
     "to_zpk",
     "zpk",
@@ -218,8 +219,27 @@ def is_stable(sys: control.LTI, margin: float = STABILITY_MARGIN) -> bool:
     return bool(np.all(ev.real < -margin * (1.0 + np.abs(ev))))
 
 
-def _sigma_max(ss: control.StateSpace, w: np.ndarray) -> np.ndarray:
-    """Largest singular value of ``C (jwI - A)^-1 B + D`` on a grid (batched)."""
+def sigma_max(ss: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    """Largest singular value of ``C (jwI - A)^-1 B + D`` on a grid (batched).
+
+    Parameters
+    ----------
+    ss : control.StateSpace
+        Continuous-time system (any number of states, inputs and outputs).
+    w : numpy.ndarray
+        Frequencies [rad/s], one-dimensional.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``σ̄(G(jω))`` per frequency.
+
+    Examples
+    --------
+    >>> G = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    >>> np.round(sigma_max(G, np.array([0.0, 1.0])), 6)  # |1/(jw + 1)|
+    array([1.      , 0.707107])
+    """
     A, B, C, D = ss.A, ss.B, ss.C, ss.D
     n = A.shape[0]
     out = np.empty(w.size)
@@ -268,7 +288,7 @@ def _refine_peaks(
     while True:
         t = lo[:, None] + (hi - lo)[:, None] * u[None, :]
         w = a[:, None] * np.exp(r[:, None] * t)
-        sv = _sigma_max(ss, w.ravel()).reshape(w.shape)
+        sv = sigma_max(ss, w.ravel()).reshape(w.shape)
         k = np.argmax(sv, axis=1)
         j = int(np.argmax(sv[rows, k]))
         if sv[j, k[j]] > best_v:
@@ -295,9 +315,9 @@ def _grid_peak(ss: control.StateSpace) -> tuple[float, float]:
             ]
         )
     )
-    sv = _sigma_max(ss, w)
+    sv = sigma_max(ss, w)
     try:
-        best_v, best_w = float(_sigma_max(ss, np.array([0.0]))[0]), 0.0
+        best_v, best_w = float(sigma_max(ss, np.array([0.0]))[0]), 0.0
     except np.linalg.LinAlgError:  # a stable pole within round-off of s = 0: the grid
         best_v, best_w = 0.0, float(w[0])  # starts at 1 % of the smallest pole
     if sv.max() > best_v:
@@ -312,7 +332,7 @@ def _grid_peak(ss: control.StateSpace) -> tuple[float, float]:
         if half >= 0.05 * lam.imag:
             continue  # well damped: the grid resolves it
         wl = lam.imag + half * np.linspace(-1.0, 1.0, 201)
-        sl = _sigma_max(ss, wl)
+        sl = sigma_max(ss, wl)
         k = int(np.argmax(sl))
         if sl[k] > best_v:
             best_v, best_w = float(sl[k]), float(wl[k])

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.linalg as la
 
 from ..errors import InputError, SynthesisError
-from ..lti import STABILITY_MARGIN, hinf_norm
+from ..lti import STABILITY_MARGIN, hinf_norm, sigma_max
 from .plant import GeneralizedPlant
 
 __all__ = ["DOUBT_RTOL", "NORM_RTOL", "Verification", "closed_loop", "stability_verdict", "verify"]
@@ -295,8 +295,6 @@ def _near_pole_peak(T: control.StateSpace, poles: np.ndarray) -> tuple[float, fl
     A global grid can step over the narrow peak of a pole at ``−7e-6 ± 263j``
     (an undamped plant mode) or the low-frequency bump next to a pole at
     ``−1e-5``; scanning around each such pole closes that gap."""
-    A, B, C, D = (np.asarray(M, dtype=float) for M in (T.A, T.B, T.C, T.D))
-    n = A.shape[0]
     ws: list[float] = []
     for lam in poles:
         r = abs(lam)
@@ -308,14 +306,15 @@ def _near_pole_peak(T: control.StateSpace, poles: np.ndarray) -> tuple[float, fl
     ws = [w for w in ws if w > 0]
     if not ws:
         return 0.0, float("nan")
-    w = np.asarray(ws)
-    M = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
     try:
-        X = np.linalg.solve(M, np.broadcast_to(B, (w.size, *B.shape)))
+        return _grid_peak(T, np.asarray(ws))
     except np.linalg.LinAlgError:
         return 0.0, float("nan")
-    G = C @ X + D
-    sv = np.linalg.norm(G, ord=2, axis=(1, 2))
+
+
+def _grid_peak(T: control.StateSpace, w: np.ndarray) -> tuple[float, float]:
+    """Largest ``σ̄(T(jω))`` over the frequencies ``w`` and where (non-finite values skipped)."""
+    sv = sigma_max(T, w)
     sv = np.where(np.isfinite(sv), sv, 0.0)
     k = int(np.argmax(sv))
     return float(sv[k]), float(w[k])
@@ -356,19 +355,12 @@ def _zero_loop_norm(T: control.StateSpace) -> tuple[float, float]:
             return float(h.value), float(h.peak_frequency)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
         pass
-    A, B, C, D = (np.asarray(M, dtype=float) for M in (T.A, T.B, T.C, T.D))
-    mags = np.abs(la.eigvals(A)) if A.shape[0] else np.array([])
+    ev = la.eigvals(np.asarray(T.A, dtype=float)) if T.nstates else np.array([])
+    mags = np.abs(ev)
     mags = mags[mags > 0]
     lo, hi = (mags.min(), mags.max()) if mags.size else (1.0, 1.0)
     w = np.unique(np.concatenate([np.geomspace(lo / 100, hi * 100, 400), mags]))
-    if A.shape[0] == 0:
-        return float(la.norm(D, 2)), 0.0
-    M = 1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None]
-    G = C @ np.linalg.solve(M, np.broadcast_to(B, (w.size, *B.shape))) + D
-    sv = np.linalg.norm(G, ord=2, axis=(1, 2))
-    sv = np.where(np.isfinite(sv), sv, 0.0)
-    k = int(np.argmax(sv))
-    return float(sv[k]), float(w[k])
+    return _grid_peak(T, w)
 
 
 def verify(P: GeneralizedPlant, K: control.StateSpace, gamma_bound: float) -> Verification:
