@@ -138,20 +138,44 @@ def _status(page) -> dict:
     return json.loads(page.locator("#fj-status").get_attribute("data-json"))
 
 
+#: In the page: the status element's generation and stage, or ``null`` until they
+#: are ``gen`` and one of ``stages`` (or "error"). The element's host is looked up
+#: once through the shadow roots and kept: a query that walks every shadow root at
+#: each poll loads the page's main thread and delays the rendering it measures.
+_STATUS_IS = """([gen, stages]) => {
+  function find(root) {
+    const el = root.querySelector('#fj-status');
+    if (el) return el;
+    for (const n of root.querySelectorAll('*'))
+      if (n.shadowRoot) { const f = find(n.shadowRoot); if (f) return f; }
+    return null;
+  }
+  const host = window.__fjStatusHost;
+  let el = host && host.isConnected ? host.querySelector('#fj-status') : null;
+  if (!el) { el = find(document); if (!el) return null; window.__fjStatusHost = el.parentNode; }
+  const g = el.getAttribute('data-gen'), s = el.getAttribute('data-stage');
+  return g === String(gen) && (stages.includes(s) || s === 'error')
+    ? el.getAttribute('data-json') : null;
+}"""
+#: Resolves once the page has painted what it holds (two animation frames, then a task).
+_PAINTED = """() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(
+  () => setTimeout(r, 0))))"""
+
+
 def _wait(page, gen: int, stages: tuple[str, ...], timeout: float = 120.0) -> dict:
-    """Poll the status element until generation ``gen`` reaches one of ``stages``."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            st = _status(page)
-        except Exception:  # noqa: BLE001 - not rendered yet
-            st = {}
-        if st.get("gen") == gen and st.get("stage") in stages:
-            return st
-        if st.get("gen") == gen and st.get("stage") == "error":
-            pytest.fail(f"the studio reported an error: {st.get('error', '')}")
-        time.sleep(0.01)
-    pytest.fail(f"timeout waiting for generation {gen} {stages}; last status {st}")
+    """Wait (polled in the page at each animation frame) until generation ``gen``
+    reaches one of ``stages``, then until the page has painted it; its status."""
+    try:
+        handle = page.wait_for_function(
+            _STATUS_IS, arg=[gen, list(stages)], polling="raf", timeout=1e3 * timeout
+        )
+    except sync_api.TimeoutError:
+        pytest.fail(f"timeout waiting for generation {gen} {stages}; last status {_status(page)}")
+    st = json.loads(handle.json_value())
+    if st.get("stage") == "error":
+        pytest.fail(f"the studio reported an error: {st.get('error', '')}")
+    page.evaluate(_PAINTED)
+    return st
 
 
 def _source(page, name: str, column: str) -> np.ndarray:
@@ -358,7 +382,7 @@ def test_studio_in_the_browser(server, browser, tmp_path):
         print(
             "velocity update split (medians): input to server {:.0f} ms, server (parse, "
             "design, plot data, until the status is written) {:.0f} ms, to the page and "
-            "seen by the test {:.0f} ms".format(*med)
+            "painted there {:.0f} ms".format(*med)
         )
 
     # a burst of inputs faster than the computation: the stale ones are dropped

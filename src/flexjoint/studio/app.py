@@ -36,7 +36,7 @@ from panel.io import hold
 
 from ..errors import FlexjointError
 from . import blas, compute, exports
-from .figures import _finite, _put, _thin, build_figures
+from .figures import _finite, _put, _thin, build_figures, fit_range
 from .state import CONTROLS, StudioState, decode_state, design_config, encode_state, to_explicit
 
 __all__ = ["StudioApp", "serve"]
@@ -560,6 +560,9 @@ class StudioApp:
                 after = nr.load.t >= nr.load.settings.load_time
                 t, q = nr.load.t[after], nr.load.q[after]
                 _put(S["load"], _thin(t, q - q[0]))
+            if focus == "velocity" or self.nested is not None:
+                self._fit("step", ("step_lin", "step_sat"))
+                self._fit("load", ("load",))
             env = pos.envelope if pos is not None else self.provisional
             if env is not None:
                 cols = {  # contiguous copies: the sample columns are strided views
@@ -569,6 +572,8 @@ class StudioApp:
                     "color": ["#2ca02c" if ok else "#d62728" for ok in env.passed],
                 }
                 _put(S["envelope"], cols)
+                self._fit("env_os", ("envelope",), x="Jl", y="overshoot", log_x=True)
+                self._fit("env_tr", ("envelope",), x="Jl", y="rise_time", log_x=True)
             else:
                 _put(S["envelope"], {"Jl": [], "overshoot": [], "rise_time": [], "color": []})
         finally:
@@ -598,6 +603,11 @@ class StudioApp:
                 "b": _finite(v.bounds["gamma/|W2|"], True),
             },
         )
+        for name, cols in (("S", ("S", "bounds_S")), ("T", ("T", "bounds_T"))):
+            fig = self.figures[name].object
+            fit_range(
+                fig.y_range, [S[c].data[k] for c in cols for k in "yab" if k in S[c].data], True
+            )
         _put(S["nyq"], {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)})
         _put(
             S["loci"],
@@ -622,6 +632,20 @@ class StudioApp:
             f"<tr><td>{html.escape(k)}</td><td>{_fmt(x)}</td></tr>" for k, x in d.items()
         )
         self.derived[v.name].object = f"<b>derived</b><table class='fj-derived'>{rows}</table>"
+
+    def _fit(
+        self,
+        fig: str,
+        sources: tuple[str, ...],
+        x: str = "x",
+        y: str = "y",
+        log_x: bool = False,
+    ) -> None:
+        """Fit a figure's ranges to what its sources now hold (stable limits:
+        :func:`~flexjoint.studio.figures.fit_range`)."""
+        f = self.figures[fig].object
+        fit_range(f.x_range, [self.sources[s].data[x] for s in sources], log_x)
+        fit_range(f.y_range, [self.sources[s].data[y] for s in sources], False)
 
     def _draw_tables(self) -> None:
         vr = self.velocity

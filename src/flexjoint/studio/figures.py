@@ -4,20 +4,29 @@
 browser test reads them by name); :func:`_put` updates a source by sending only
 the columns that changed, so that an update carries the new curves and not the
 fixed frequency grid, the unchanged loci or an unchanged corner.
+
+The axis ranges are set by the server (:func:`fit_range`), not computed by the
+page: whole decades on a logarithmic axis, multiples of a 1-2-5 step on a
+linear one. A small change of the data then leaves the range, the tick labels
+and the axes' sizes as they were, and BokehJS repaints the curves without laying
+the plot out again. With ranges the page fits to the data (``DataRange1d``) every
+update changed the tick labels, and laying out the five velocity-loop plots took
+about two thirds of the page's ~300 ms per update (the studio's browser test).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from bokeh.models import ColumnDataSource, HoverTool, PointDrawTool
+from bokeh.models import ColumnDataSource, HoverTool, PointDrawTool, Range1d
 from bokeh.plotting import figure
 
 from . import compute
 
-__all__ = ["MAX_TIME_POINTS", "build_figures"]
+__all__ = ["MAX_TIME_POINTS", "build_figures", "fit_range", "nice_limits"]
 
 _FIG = {"height": 260, "sizing_mode": "stretch_width", "toolbar_location": "above"}
 _COLORS = {"S": "#1f77b4", "T": "#d62728", "bound": "#555555", "lin": "#1f77b4", "sat": "#ff7f0e"}
@@ -79,6 +88,112 @@ def _put(src: ColumnDataSource, cols: dict[str, Any]) -> None:
         src.data = cols
 
 
+#: Margin added on each side of a linear range's data before it is rounded out.
+LINEAR_PAD = 0.02
+
+
+def _nice_step(x: float) -> float:
+    """The smallest 1, 2 or 5 times a power of ten that is at least ``x > 0``."""
+    e = math.floor(math.log10(x))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if m * 10.0**e >= x * (1.0 - 1e-12):
+            return m * 10.0**e
+    return 10.0 ** (e + 1)  # pragma: no cover - the loop always returns
+
+
+def nice_limits(values: Any, log: bool) -> tuple[float, float] | None:
+    """Axis limits covering the finite values, rounded out to stable values.
+
+    On a logarithmic axis the limits are whole decades around the positive
+    values; on a linear one the data's range, widened by :data:`LINEAR_PAD` of
+    its span on each side, rounded out to a multiple of a 1-2-5 step of about
+    an eighth of the span. Data that moves a little gives the same limits.
+
+    Parameters
+    ----------
+    values : array_like or list of array_like
+        The plotted values (NaN, inf and, on a log axis, values <= 0 ignored).
+    log : bool
+        Logarithmic axis.
+
+    Returns
+    -------
+    tuple of float or None
+        ``(start, end)``, or ``None`` without a usable value.
+
+    Examples
+    --------
+    >>> nice_limits([0.003, 2.5], log=True)
+    (0.001, 10.0)
+    >>> nice_limits([0.0, 1.004, 0.97], log=False)
+    (-0.2, 1.2)
+    """
+    parts = values if isinstance(values, list) else [values]
+    v = np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts] or [np.empty(0)])
+    v = v[np.isfinite(v) & (v > 0)] if log else v[np.isfinite(v)]
+    if not v.size:
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    if log:
+        a, b = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
+        return 10.0**a, 10.0 ** max(b, a + 1)
+    span = hi - lo if hi > lo else (abs(hi) or 1.0)
+    lo, hi = lo - LINEAR_PAD * span, hi + LINEAR_PAD * span
+    step = _nice_step((hi - lo) / 8.0)
+    a, b = math.floor(lo / step) * step, math.ceil(hi / step) * step
+    b = max(b, a + step)
+    return float(f"{a:.12g}"), float(f"{b:.12g}")  # without the noise of 6 * 0.2
+
+
+#: A range is kept while the data's rounded limits fill at least this share of it
+#: (of its decades on a log axis): it grows at once and shrinks only by half or more.
+KEEP_FILL = 0.5
+
+
+def fit_range(rng: Range1d, values: Any, log: bool) -> bool:
+    """Set ``rng`` to :func:`nice_limits` of ``values`` (the reset tool returns
+    to them too), unless its current limits hold them and they fill at least
+    :data:`KEEP_FILL` of it: a range grows at once and shrinks only when the data
+    shrank to half of it, so that data moving to and fro keeps one range.
+
+    Parameters
+    ----------
+    rng : bokeh.models.Range1d
+        A figure's ``x_range`` or ``y_range``.
+    values : array_like or list of array_like
+        The plotted values.
+    log : bool
+        Logarithmic axis.
+
+    Returns
+    -------
+    bool
+        Whether the range changed (an update the page must lay out again).
+
+    Examples
+    --------
+    >>> r = Range1d(0.0, 1.0)
+    >>> fit_range(r, [0.0, 2.0], log=False), (r.start, r.end)
+    (True, (-0.5, 2.5))
+    >>> fit_range(r, [0.01, 1.99], log=False)  # the same limits
+    False
+    >>> fit_range(r, [0.3, 1.7], log=False)  # fills (0.2, 1.8) of (-0.5, 2.5): kept
+    False
+    >>> fit_range(r, [0.9, 1.1], log=False), (r.start, r.end)
+    (True, (0.85, 1.15))
+    """
+    lim = nice_limits(values, log)
+    cur = (rng.reset_start, rng.reset_end)
+    if lim is None or lim == cur:
+        return False
+    if None not in cur and cur[0] <= lim[0] and lim[1] <= cur[1]:
+        f = math.log10 if log else float
+        if f(lim[1]) - f(lim[0]) >= KEEP_FILL * (f(cur[1]) - f(cur[0])):
+            return False
+    rng.update(start=lim[0], end=lim[1], reset_start=lim[0], reset_end=lim[1])
+    return True
+
+
 def build_figures(
     S: dict[str, ColumnDataSource], dragged: Callable[[str, Any, Any], None]
 ) -> dict[str, Any]:
@@ -114,8 +229,17 @@ def build_figures(
         S[name] = _src(name, x=[], y=[], param=[])
     S["envelope"] = _src("envelope", Jl=[], overshoot=[], rise_time=[], color=[])
     figs: dict[str, Any] = {}
+
+    def ranges(x: tuple[float, float], y: tuple[float, float]) -> dict[str, Range1d]:
+        # set by the server (fit_range): the page never refits them to the data
+        return {
+            "x_range": Range1d(*x, reset_start=x[0], reset_end=x[1]),
+            "y_range": Range1d(*y, reset_start=y[0], reset_end=y[1]),
+        }
+
+    wr = (float(w[0]), float(w[-1]))
     opts = dict(x_axis_type="log", y_axis_type="log", x_axis_label="rad/s", **_FIG)
-    fS = figure(title="|S| and its bounds", **opts)
+    fS = figure(title="|S| and its bounds", **ranges(wr, (1e-6, 1e2)), **opts)
     fS.line("x", "y", source=S["S"], color=_COLORS["S"], line_width=2, legend_label="|S|")
     fS.line(
         "x", "a", source=S["bounds_S"], color="black", line_dash="dashed", legend_label="1/|W1|"
@@ -128,7 +252,7 @@ def build_figures(
         line_dash="dotted",
         legend_label="gamma/|W1mod|",
     )
-    fT = figure(title="|T| and its bounds", **opts)
+    fT = figure(title="|T| and its bounds", **ranges(wr, (1e-6, 1e2)), **opts)
     fT.line("x", "y", source=S["T"], color=_COLORS["T"], line_width=2, legend_label="|T|")
     fT.line(
         "x", "a", source=S["bounds_T"], color="black", line_dash="dashed", legend_label="1/|WT|"
@@ -155,18 +279,23 @@ def build_figures(
         title="Nichols: L with constant |S| and |T| loci",
         x_axis_label="phase (deg)",
         y_axis_label="dB",
+        **ranges((-360.0, 0.0), (-40.0, 40.0)),
         **_FIG,
     )
     fN.multi_line("xs", "ys", source=S["loci"], color="gray", line_dash="dashed")
     fN.line("x", "y", source=S["nyq"], color="#9467bd", line_width=2)
-    fN.x_range.start, fN.x_range.end = -360, 0
-    fN.y_range.start, fN.y_range.end = -40, 40
-    fStep = figure(title="step: linear and under the torque limit", x_axis_label="s", **_FIG)
+    fStep = figure(
+        title="step: linear and under the torque limit",
+        x_axis_label="s",
+        **ranges((0.0, 1.0), (0.0, 1.0)),
+        **_FIG,
+    )
     fStep.line("x", "y", source=S["step_lin"], color=_COLORS["lin"], legend_label="linear")
     fStep.line("x", "y", source=S["step_sat"], color=_COLORS["sat"], legend_label="torque limit")
     fLoad = figure(
         title="load-disturbance response (velocity: speed; position: link-angle change)",
         x_axis_label="s",
+        **ranges((0.0, 1.0), (-1.0, 1.0)),
         **_FIG,
     )
     fLoad.line("x", "y", source=S["load"], color="#8c564b")
@@ -177,11 +306,18 @@ def build_figures(
         title="envelope: overshoot (%) over the box and Jl",
         x_axis_label="Jl",
         x_axis_type="log",
+        **ranges((1.0, 1e3), (0.0, 1.0)),
         **_FIG,
     )
     fOs.scatter("Jl", "overshoot", source=S["envelope"], color="color", size=5)
     fOs.add_tools(hover)
-    fTr = figure(title="envelope: rise time (s)", x_axis_label="Jl", x_axis_type="log", **_FIG)
+    fTr = figure(
+        title="envelope: rise time (s)",
+        x_axis_label="Jl",
+        x_axis_type="log",
+        **ranges((1.0, 1e3), (0.0, 1.0)),
+        **_FIG,
+    )
     fTr.scatter("Jl", "rise_time", source=S["envelope"], color="color", size=5)
     for f in (fStep,):
         f.legend.location = "bottom_right"
