@@ -34,3 +34,44 @@ def test_figures_hold_the_named_sources():
     figs = build_figures(S, lambda _attr, _old, _new: None)
     assert set(figs) == {"S", "T", "nichols", "step", "load", "env_os", "env_tr"}
     assert all(src.name == name for name, src in S.items())
+
+
+def test_nice_limits_log_axis_whole_decades():
+    from flexjoint.studio.figures import nice_limits
+
+    assert nice_limits([3e-9, 0.5, 7.0, np.nan, 0.0, -1.0], log=True) == (1e-9, 10.0)
+    assert nice_limits([1.0], log=True) == (1.0, 10.0)  # one decade at least
+    assert nice_limits([np.nan, -2.0], log=True) is None
+
+
+def test_nice_limits_linear_axis_covers_the_data_with_a_pad():
+    from flexjoint.studio.figures import LINEAR_PAD, nice_limits
+
+    y = np.array([-0.013, 0.4, 1.0162])  # a step with 1.6 % overshoot
+    lo, hi = nice_limits(y, log=False)
+    span = y.max() - y.min()
+    assert lo <= y.min() - LINEAR_PAD * span and hi >= y.max() + LINEAR_PAD * span
+    assert (lo, hi) == (-0.2, 1.2)  # multiples of the 1-2-5 step 0.2 (span / 8 rounded up)
+    assert nice_limits([2.0, 2.0], log=False) == (1.96, 2.04)  # a constant: around it
+    assert nice_limits([0.0, 0.0], log=False) == (-0.02, 0.02)
+
+
+def test_fit_range_grows_at_once_and_shrinks_only_by_half():
+    from bokeh.document import Document
+    from bokeh.models import Range1d
+
+    from flexjoint.studio.figures import fit_range
+
+    r = Range1d(0.0, 1.0)
+    doc, events = Document(), []
+    doc.add_root(r)
+    doc.on_change(events.append)  # what a session would send to the page
+    assert fit_range(r, [0.0, 1.5], log=False) and (r.start, r.end) == (-0.2, 1.6)
+    n = len(events)
+    for peak in (1.45, 1.3, 1.1, 0.9):  # data moving inside: no event, same ticks
+        assert not fit_range(r, [0.0, peak], log=False)
+    assert len(events) == n
+    assert fit_range(r, [0.0, 0.5], log=False)  # under half of the range: refit
+    assert (r.start, r.end) == (r.reset_start, r.reset_end) == (-0.1, 0.6)
+    assert fit_range(r, [0.0, 3.0], log=False) and r.end >= 3.0  # outside: at once
+    assert not fit_range(r, [np.nan], log=False)  # nothing to fit: unchanged
