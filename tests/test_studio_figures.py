@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
 
 pytest.importorskip("bokeh", reason="the studio needs the optional extra flexjoint[studio]")
 
@@ -54,6 +55,9 @@ def test_nice_limits_linear_axis_covers_the_data_with_a_pad():
     assert (lo, hi) == (-0.2, 1.2)  # multiples of the 1-2-5 step 0.2 (span / 8 rounded up)
     assert nice_limits([2.0, 2.0], log=False) == (1.96, 2.04)  # a constant: around it
     assert nice_limits([0.0, 0.0], log=False) == (-0.02, 0.02)
+    assert nice_limits([0.0, 0.1, 0.3], log=False, exact=True) == (0.0, 0.3)  # a time grid
+    lo, hi = nice_limits([120.0, 1620.0], log=True, exact=True)
+    assert_allclose([lo, hi], [120.0 / 10**0.05, 1620.0 * 10**0.05], rtol=1e-12)  # by design
 
 
 def test_fit_range_grows_at_once_and_shrinks_only_by_half():

@@ -644,7 +644,8 @@ class StudioApp:
         """Fit a figure's ranges to what its sources now hold (stable limits:
         :func:`~flexjoint.studio.figures.fit_range`)."""
         f = self.figures[fig].object
-        fit_range(f.x_range, [self.sources[s].data[x] for s in sources], log_x)
+        # x: a time grid or the sampled inertias, the same at every update
+        fit_range(f.x_range, [self.sources[s].data[x] for s in sources], log_x, exact=True)
         fit_range(f.y_range, [self.sources[s].data[y] for s in sources], False)
 
     def _draw_tables(self) -> None:

@@ -101,13 +101,19 @@ def _nice_step(x: float) -> float:
     return 10.0 ** (e + 1)  # pragma: no cover - the loop always returns
 
 
-def nice_limits(values: Any, log: bool) -> tuple[float, float] | None:
+#: Decades added on each side of an ``exact`` logarithmic range (markers at its ends).
+EXACT_LOG_PAD = 0.05
+
+
+def nice_limits(values: Any, log: bool, exact: bool = False) -> tuple[float, float] | None:
     """Axis limits covering the finite values, rounded out to stable values.
 
     On a logarithmic axis the limits are whole decades around the positive
     values; on a linear one the data's range, widened by :data:`LINEAR_PAD` of
     its span on each side, rounded out to a multiple of a 1-2-5 step of about
     an eighth of the span. Data that moves a little gives the same limits.
+    ``exact`` (for data that does not move: a time grid, the sampled inertias)
+    gives the data's own limits, a log axis widened by :data:`EXACT_LOG_PAD`.
 
     Parameters
     ----------
@@ -115,6 +121,8 @@ def nice_limits(values: Any, log: bool) -> tuple[float, float] | None:
         The plotted values (NaN, inf and, on a log axis, values <= 0 ignored).
     log : bool
         Logarithmic axis.
+    exact : bool
+        The data's own limits, not rounded.
 
     Returns
     -------
@@ -127,6 +135,8 @@ def nice_limits(values: Any, log: bool) -> tuple[float, float] | None:
     (0.001, 10.0)
     >>> nice_limits([0.0, 1.004, 0.97], log=False)
     (-0.2, 1.2)
+    >>> nice_limits([0.0, 0.15, 0.3], log=False, exact=True)
+    (0.0, 0.3)
     """
     parts = values if isinstance(values, list) else [values]
     v = np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts] or [np.empty(0)])
@@ -134,6 +144,9 @@ def nice_limits(values: Any, log: bool) -> tuple[float, float] | None:
     if not v.size:
         return None
     lo, hi = float(v.min()), float(v.max())
+    if exact and hi > lo:
+        k = 10.0**EXACT_LOG_PAD if log else 1.0
+        return lo / k, hi * k
     if log:
         a, b = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
         return 10.0**a, 10.0 ** max(b, a + 1)
@@ -150,7 +163,7 @@ def nice_limits(values: Any, log: bool) -> tuple[float, float] | None:
 KEEP_FILL = 0.5
 
 
-def fit_range(rng: Range1d, values: Any, log: bool) -> bool:
+def fit_range(rng: Range1d, values: Any, log: bool, exact: bool = False) -> bool:
     """Set ``rng`` to :func:`nice_limits` of ``values`` (the reset tool returns
     to them too), unless its current limits hold them and they fill at least
     :data:`KEEP_FILL` of it: a range grows at once and shrinks only when the data
@@ -164,6 +177,8 @@ def fit_range(rng: Range1d, values: Any, log: bool) -> bool:
         The plotted values.
     log : bool
         Logarithmic axis.
+    exact : bool
+        The data's own limits (:func:`nice_limits`).
 
     Returns
     -------
@@ -182,11 +197,11 @@ def fit_range(rng: Range1d, values: Any, log: bool) -> bool:
     >>> fit_range(r, [0.9, 1.1], log=False), (r.start, r.end)
     (True, (0.85, 1.15))
     """
-    lim = nice_limits(values, log)
+    lim = nice_limits(values, log, exact)
     cur = (rng.reset_start, rng.reset_end)
     if lim is None or lim == cur:
         return False
-    if None not in cur and cur[0] <= lim[0] and lim[1] <= cur[1]:
+    if not exact and None not in cur and cur[0] <= lim[0] and lim[1] <= cur[1]:
         f = math.log10 if log else float
         if f(lim[1]) - f(lim[0]) >= KEEP_FILL * (f(cur[1]) - f(cur[0])):
             return False
