@@ -221,10 +221,15 @@ def _open(browser, url: str):
     return page
 
 
-def _type(page, css: str, value: float) -> None:
+def _type(page, css: str, value: float) -> tuple[float, float]:
+    """Type ``value`` into a control and commit it with Enter; the ``perf_counter``
+    and epoch times of the Enter (where the change starts: the typing before it
+    is the test's)."""
     box = page.locator(f".{css} input")
     box.fill(repr(value))
+    t0, e0 = time.perf_counter(), time.time()
     box.press("Enter")
+    return t0, e0
 
 
 def _shot(page, name: str) -> None:
@@ -319,8 +324,7 @@ def test_studio_in_the_browser(server, browser, tmp_path):
     gen = 3
     for w1 in np.geomspace(2e-4, 2e-3, 10):
         gen += 1
-        t0, e0 = time.perf_counter(), time.time()
-        _type(page, "fj-velocity-omega1", float(w1))
+        t0, e0 = _type(page, "fj-velocity-omega1", float(w1))
         st = _wait(page, gen, ("velocity", "envelope", "position", "done"))
         velocity_ms.append(1e3 * (time.perf_counter() - t0))
         if st["stage"] == "velocity":  # the split: input -> server, server, server -> page
