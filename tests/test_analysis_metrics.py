@@ -256,3 +256,36 @@ def test_loop_margins_ignores_a_round_off_phase_crossover():
     m2 = loop_margins(zpk(0.5, [], [0.0, -1.0, -1.0]))
     assert_allclose(m2.omega_pc, 1.0, rtol=1e-9)  # analytic: arg = -90 - 2 atan(w) = -180
     assert_allclose(m2.gain_margin, 4.0, rtol=1e-9)  # 1/|L(j)| = 2/0.5
+
+
+def test_crossover_grid_modal_form_has_the_exact_signs():
+    # the modal grid only brackets the crossovers: its sign of log|L| must be the
+    # exact solve's at every point (reference: lti.frequency_response)
+    from flexjoint.analysis.metrics import _log_gain_on_grid
+    from flexjoint.lti import frequency_response
+
+    w = np.logspace(-3, 4, 20000)
+    loops = [
+        control.ss(control.tf([50.0], [1.0, 0.02, 100.0, 0.0])),  # a resonance at 10 rad/s
+        control.ss(control.tf([1.0, 1.0], [1.0, 2.0, 1.0, 0.0])),  # a double pole: κ(V) huge
+    ]
+    rng = np.random.default_rng(3)
+    loops += [control.rss(int(rng.integers(1, 10)), 1, 1) * 30.0 for _ in range(20)]
+    for L in loops:
+        with np.errstate(divide="ignore"):
+            exact = np.sign(np.log(np.abs(frequency_response(L, w))))
+            assert np.array_equal(np.sign(_log_gain_on_grid(L, w)), exact)
+
+
+def test_crossover_grid_defective_matrix_uses_the_exact_solve(monkeypatch):
+    from flexjoint.analysis import metrics
+
+    L = control.ss([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[2.0, 0.0]], [[0.0]])  # 2/s^2
+    calls: list[int] = []
+    exact = metrics.frequency_response
+    monkeypatch.setattr(
+        metrics, "frequency_response", lambda s, x: calls.append(np.size(x)) or exact(s, x)
+    )
+    w = np.logspace(-2, 2, 101)
+    assert_allclose(metrics._log_gain_on_grid(L, w), np.log(2.0 / w**2), rtol=1e-12, atol=1e-12)
+    assert calls == [101]  # the Jordan block's V is singular: the whole grid exactly

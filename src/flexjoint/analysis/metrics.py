@@ -593,6 +593,46 @@ _MARGIN_DEFS = {
 }
 
 
+#: Largest condition number of the eigenvector matrix for which the crossover
+#: grid is evaluated in modal form (:func:`_log_gain_on_grid`).
+MODAL_COND_MAX = 1e8
+#: Safety factor on the modal form's first-order error bound.
+MODAL_ERR_FACTOR = 1e3
+
+
+def _log_gain_on_grid(L: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    """``log|L(jw)|`` on the dense bracketing grid of :func:`_gain_crossovers`.
+
+    In modal form, ``D + sum_i (C v_i)(u_i B) / (jw - lambda_i)``: O(n) per
+    frequency instead of one n x n solve (about 20x faster on 20000 points).
+    Only the *sign* matters here (it brackets the crossovers, which root finding
+    then refines on the exact solve), so each point carries a first-order bound
+    of the modal sum's rounding error, ``c·n·u·κ(V)·sum_i |terms|``; every point
+    where that bound could flip the sign, and the whole grid when ``κ(V)``
+    exceeds :data:`MODAL_COND_MAX`, is evaluated by the exact solve."""
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
+    n = A.shape[0]
+    try:
+        lam, V = la.eig(A)
+        kappa = float(np.linalg.cond(V))
+        if not (n and np.isfinite(kappa) and kappa <= MODAL_COND_MAX):
+            raise np.linalg.LinAlgError
+        res = (C @ V)[0] * la.solve(V, B)[:, 0]
+        with np.errstate(all="ignore"):
+            terms = res[None, :] / (1j * w[:, None] - lam[None, :])
+            G = terms.sum(axis=1) + D[0, 0]
+            err = MODAL_ERR_FACTOR * n * np.finfo(float).eps * kappa
+            err = err * (np.abs(terms).sum(axis=1) + abs(D[0, 0]))
+            mag = np.abs(G)
+            doubt = ~np.isfinite(mag) | (np.abs(mag - 1.0) <= err)
+    except (np.linalg.LinAlgError, ValueError):
+        return np.log(np.abs(frequency_response(L, w)))
+    if doubt.any():
+        mag[doubt] = np.abs(frequency_response(L, w[doubt]))
+    with np.errstate(divide="ignore"):
+        return np.log(mag)
+
+
 def _gain_crossovers(L: control.StateSpace) -> tuple[float, ...]:
     Lz = to_zpk(L)
     r = np.abs(np.concatenate([Lz.zeros, Lz.poles]))
@@ -604,7 +644,7 @@ def _gain_crossovers(L: control.StateSpace) -> tuple[float, ...]:
     def g(x: float | np.ndarray) -> np.ndarray:
         return np.log(np.abs(frequency_response(L, np.atleast_1d(x))))
 
-    v = g(w)
+    v = _log_gain_on_grid(L, w)
     out = []
     for i in np.nonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0)[0]:
         out.append(
