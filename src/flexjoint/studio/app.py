@@ -36,7 +36,7 @@ from panel.io import hold
 
 from ..errors import FlexjointError
 from . import blas, compute, exports
-from .figures import _finite, _put, _thin, build_figures, fit_range
+from .figures import _finite, _put, _thin, build_figures, fit_range, legend_html
 from .state import CONTROLS, StudioState, decode_state, design_config, encode_state, to_explicit
 
 __all__ = ["StudioApp", "serve"]
@@ -178,14 +178,22 @@ class StudioApp:
             ("files", files),
             dynamic=False,
         )
-        f = self.figures
+
+        def f(name: str) -> pn.viewable.Viewable:  # a figure and its legend under it
+            html_ = legend_html(name)
+            if not html_:
+                return self.figures[name]
+            return pn.Column(
+                self.figures[name], pn.pane.HTML(html_, margin=(0, 10)), sizing_mode="stretch_width"
+            )
+
         plots = pn.Column(
             pn.Row(self.focus, self.progress, self.status, sizing_mode="stretch_width"),
             self.message,
             self.verdict,
-            pn.Row(f["S"], f["T"], f["nichols"], sizing_mode="stretch_width"),
-            pn.Row(f["step"], f["load"], sizing_mode="stretch_width"),
-            pn.Row(f["env_os"], f["env_tr"], sizing_mode="stretch_width"),
+            pn.Row(f("S"), f("T"), f("nichols"), sizing_mode="stretch_width"),
+            pn.Row(f("step"), f("load"), sizing_mode="stretch_width"),
+            pn.Row(f("env_os"), f("env_tr"), sizing_mode="stretch_width"),
             self.table,
             sizing_mode="stretch_width",
         )

@@ -26,7 +26,7 @@ from bokeh.plotting import figure
 
 from . import compute
 
-__all__ = ["MAX_TIME_POINTS", "build_figures", "fit_range", "nice_limits"]
+__all__ = ["LEGENDS", "MAX_TIME_POINTS", "build_figures", "fit_range", "legend_html", "nice_limits"]
 
 _FIG = {"height": 260, "sizing_mode": "stretch_width", "toolbar_location": "above"}
 _COLORS = {"S": "#1f77b4", "T": "#d62728", "bound": "#555555", "lin": "#1f77b4", "sat": "#ff7f0e"}
@@ -37,6 +37,59 @@ def _finite(y: np.ndarray, positive: bool = False) -> np.ndarray:
     bad = ~np.isfinite(y) | ((y <= 0) if positive else False)
     y[bad] = np.nan
     return y
+
+
+#: The curves of each figure: ``name -> [(label, colour, dash), ...]``. Drawn as
+#: HTML under the figure (:func:`legend_html`), not as Bokeh legends: the page
+#: measures a Bokeh legend's text at every paint (about 40 ms per velocity update
+#: for the three legends, in the browser test's page profile); HTML that never
+#: changes costs nothing.
+LEGENDS: dict[str, list[tuple[str, str, str]]] = {
+    "S": [
+        ("|S|", _COLORS["S"], "solid"),
+        ("1/|W1|", "black", "dashed"),
+        ("gamma/|W1mod|", "gray", "dotted"),
+        ("omega1 corner (drag)", "#2ca02c", "dot"),
+    ],
+    "T": [
+        ("|T|", _COLORS["T"], "solid"),
+        ("1/|WT|", "black", "dashed"),
+        ("gamma/|W2|", "gray", "dotted"),
+        ("omega3 corner (drag)", "#2ca02c", "dot"),
+    ],
+    "nichols": [("L", "#9467bd", "solid"), ("constant |S|, |T| loci", "gray", "dashed")],
+    "step": [("linear", _COLORS["lin"], "solid"), ("torque limit", _COLORS["sat"], "solid")],
+}
+
+
+def legend_html(name: str) -> str:
+    """The legend of figure ``name`` as one line of HTML (empty without one).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`LEGENDS` (``"S"``, ``"T"``, ``"nichols"``, ``"step"``).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> "1/|W1|" in legend_html("S"), legend_html("load")
+    (True, '')
+    """
+    items = []
+    for label, colour, dash in LEGENDS.get(name, []):
+        key = (
+            f"<span style='display:inline-block;width:9px;height:9px;border-radius:50%;"
+            f"background:{colour};margin-right:4px'></span>"
+            if dash == "dot"
+            else f"<span style='display:inline-block;width:22px;margin:0 4px 3px 0;"
+            f"border-top:2px {dash} {colour}'></span>"
+        )
+        items.append(f"<span style='margin-right:12px;white-space:nowrap'>{key}{label}</span>")
+    return f"<div class='fj-legend' style='font-size:8pt'>{''.join(items)}</div>" if items else ""
 
 
 #: Most points sent for one time response (the runs are computed on finer grids).
@@ -255,30 +308,24 @@ def build_figures(
     wr = (float(w[0]), float(w[-1]))
     opts = dict(x_axis_type="log", y_axis_type="log", x_axis_label="rad/s", **_FIG)
     fS = figure(title="|S| and its bounds", **ranges(wr, (1e-6, 1e2)), **opts)
-    fS.line("x", "y", source=S["S"], color=_COLORS["S"], line_width=2, legend_label="|S|")
-    fS.line(
-        "x", "a", source=S["bounds_S"], color="black", line_dash="dashed", legend_label="1/|W1|"
-    )
+    fS.line("x", "y", source=S["S"], color=_COLORS["S"], line_width=2)
+    fS.line("x", "a", source=S["bounds_S"], color="black", line_dash="dashed")
     fS.line(
         "x",
         "b",
         source=S["bounds_S"],
         color="gray",
         line_dash="dotted",
-        legend_label="gamma/|W1mod|",
     )
     fT = figure(title="|T| and its bounds", **ranges(wr, (1e-6, 1e2)), **opts)
-    fT.line("x", "y", source=S["T"], color=_COLORS["T"], line_width=2, legend_label="|T|")
-    fT.line(
-        "x", "a", source=S["bounds_T"], color="black", line_dash="dashed", legend_label="1/|WT|"
-    )
+    fT.line("x", "y", source=S["T"], color=_COLORS["T"], line_width=2)
+    fT.line("x", "a", source=S["bounds_T"], color="black", line_dash="dashed")
     fT.line(
         "x",
         "b",
         source=S["bounds_T"],
         color="gray",
         line_dash="dotted",
-        legend_label="gamma/|W2|",
     )
     for f, key in ((fS, "handles_S"), (fT, "handles_T")):
         r = f.scatter("x", "y", source=S[key], size=13, color="#2ca02c", alpha=0.8)
@@ -286,9 +333,6 @@ def build_figures(
         f.add_tools(tool)
         f.toolbar.active_drag = tool
         f.toolbar.active_tap = tool
-        f.legend.location = "bottom_right" if key == "handles_S" else "bottom_left"
-        f.legend.label_text_font_size = "8pt"
-        f.legend.background_fill_alpha = 0.6
         S[key].on_change("data", dragged)
     fN = figure(
         title="Nichols: L with constant |S| and |T| loci",
@@ -305,8 +349,8 @@ def build_figures(
         **ranges((0.0, 1.0), (0.0, 1.0)),
         **_FIG,
     )
-    fStep.line("x", "y", source=S["step_lin"], color=_COLORS["lin"], legend_label="linear")
-    fStep.line("x", "y", source=S["step_sat"], color=_COLORS["sat"], legend_label="torque limit")
+    fStep.line("x", "y", source=S["step_lin"], color=_COLORS["lin"])
+    fStep.line("x", "y", source=S["step_sat"], color=_COLORS["sat"])
     fLoad = figure(
         title="load-disturbance response (velocity: speed; position: link-angle change)",
         x_axis_label="s",
@@ -334,7 +378,5 @@ def build_figures(
         **_FIG,
     )
     fTr.scatter("Jl", "rise_time", source=S["envelope"], color="color", size=5)
-    for f in (fStep,):
-        f.legend.location = "bottom_right"
     figs.update(S=fS, T=fT, nichols=fN, step=fStep, load=fLoad, env_os=fOs, env_tr=fTr)
     return figs
