@@ -170,7 +170,11 @@ def _wait(page, gen: int, stages: tuple[str, ...], timeout: float = 120.0) -> di
             _STATUS_IS, arg=[gen, list(stages)], polling="raf", timeout=1e3 * timeout
         )
     except sync_api.TimeoutError:
-        pytest.fail(f"timeout waiting for generation {gen} {stages}; last status {_status(page)}")
+        try:
+            last = _status(page)
+        except Exception:  # noqa: BLE001 - the status element itself is missing
+            last = "none shown"
+        pytest.fail(f"timeout waiting for generation {gen} {stages}; last status {last}")
     st = json.loads(handle.json_value())
     if st.get("stage") == "error":
         pytest.fail(f"the studio reported an error: {st.get('error', '')}")

@@ -79,3 +79,20 @@ def test_fit_range_grows_at_once_and_shrinks_only_by_half():
     assert (r.start, r.end) == (r.reset_start, r.reset_end) == (-0.1, 0.6)
     assert fit_range(r, [0.0, 3.0], log=False) and r.end >= 3.0  # outside: at once
     assert not fit_range(r, [np.nan], log=False)  # nothing to fit: unchanged
+
+
+def test_nice_limits_never_gives_an_empty_or_infinite_range():
+    from flexjoint.studio.figures import nice_limits
+
+    for data in (
+        [0.1234, 0.12340000000000002],  # equal to the last digit (review case)
+        [1e12, 1e12 + 1e-3],
+        [-3.7e-8, -3.7e-8],
+        [0.0, 5e-290],
+    ):
+        lo, hi = nice_limits(data, log=False)
+        assert lo < min(data) <= max(data) < hi, data
+    assert nice_limits([-1e308, 1e308], log=False) is None  # the span overflows
+    assert nice_limits([0.0, 5e-324], log=False) is None  # below what a step can be
+    lo, hi = nice_limits([5e-324, 1e308], log=True)
+    assert (lo, hi) == (1e-307, 1e307)  # clipped to normal doubles

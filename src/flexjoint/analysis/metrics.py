@@ -35,7 +35,7 @@ import scipy.linalg as la
 import scipy.optimize as opt
 
 from ..errors import InputError, check_positive, check_range
-from ..lti import frequency_response, is_stable, ssbal, to_zpk
+from ..lti import BATCH_MAX_STATES, frequency_response, is_stable, ssbal, to_zpk
 
 __all__ = [
     "LoopMargins",
@@ -613,6 +613,8 @@ def _log_gain_on_grid(L: control.StateSpace, w: np.ndarray) -> np.ndarray:
     A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
     n = A.shape[0]
     try:
+        if n > BATCH_MAX_STATES:  # the grid x n terms would not fit the memory bound
+            raise np.linalg.LinAlgError
         lam, V = la.eig(A)
         kappa = float(np.linalg.cond(V))
         if not (n and np.isfinite(kappa) and kappa <= MODAL_COND_MAX):
@@ -626,7 +628,8 @@ def _log_gain_on_grid(L: control.StateSpace, w: np.ndarray) -> np.ndarray:
             mag = np.abs(G)
             doubt = ~np.isfinite(mag) | (np.abs(mag - 1.0) <= err)
     except (np.linalg.LinAlgError, ValueError):
-        return np.log(np.abs(frequency_response(L, w)))
+        with np.errstate(divide="ignore"):
+            return np.log(np.abs(frequency_response(L, w)))
     if doubt.any():
         mag[doubt] = np.abs(frequency_response(L, w[doubt]))
     with np.errstate(divide="ignore"):
@@ -647,6 +650,10 @@ def _gain_crossovers(L: control.StateSpace) -> tuple[float, ...]:
     v = _log_gain_on_grid(L, w)
     out = []
     for i in np.nonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0)[0]:
+        # the bracket on the exact solve, which the refinement uses (the modal grid's
+        # error bound makes a disagreement unlikely, not impossible)
+        if not float(g(w[i])[0]) * float(g(w[i + 1])[0]) < 0:
+            continue
         out.append(
             float(opt.brentq(lambda x: float(g(x)[0]), w[i], w[i + 1], xtol=1e-14, rtol=1e-13))
         )

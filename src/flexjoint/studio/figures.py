@@ -41,9 +41,9 @@ def _finite(y: np.ndarray, positive: bool = False) -> np.ndarray:
 
 #: The curves of each figure: ``name -> [(label, colour, dash), ...]``. Drawn as
 #: HTML under the figure (:func:`legend_html`), not as Bokeh legends: the page
-#: measures a Bokeh legend's text at every paint (about 40 ms per velocity update
-#: for the three legends, in the browser test's page profile); HTML that never
-#: changes costs nothing.
+#: measures a Bokeh legend's text at every paint (about 30 ms of the page's work per
+#: velocity update for the three legends, measured in the browser test's page);
+#: HTML that never changes costs nothing.
 LEGENDS: dict[str, list[tuple[str, str, str]]] = {
     "S": [
         ("|S|", _COLORS["S"], "solid"),
@@ -156,6 +156,8 @@ def _nice_step(x: float) -> float:
 
 #: Decades added on each side of an ``exact`` logarithmic range (markers at its ends).
 EXACT_LOG_PAD = 0.05
+#: A logarithmic range stays within 10^-307 .. 10^307 (normal doubles).
+LOG_DECADES_MAX = 307
 
 
 def nice_limits(values: Any, log: bool, exact: bool = False) -> tuple[float, float] | None:
@@ -167,6 +169,8 @@ def nice_limits(values: Any, log: bool, exact: bool = False) -> tuple[float, flo
     an eighth of the span. Data that moves a little gives the same limits.
     ``exact`` (for data that does not move: a time grid, the sampled inertias)
     gives the data's own limits, a log axis widened by :data:`EXACT_LOG_PAD`.
+    Data constant to 1e-9 of its size gets a range around it; data whose
+    linear range is not finite gives ``None`` (the axis keeps its range).
 
     Parameters
     ----------
@@ -197,18 +201,28 @@ def nice_limits(values: Any, log: bool, exact: bool = False) -> tuple[float, flo
     if not v.size:
         return None
     lo, hi = float(v.min()), float(v.max())
+    if log:  # decades within the doubles' normal range
+        if exact and hi > lo:
+            k = 10.0**EXACT_LOG_PAD
+            return max(lo / k, 10.0**-LOG_DECADES_MAX), min(hi * k, 10.0**LOG_DECADES_MAX)
+        a = min(max(math.floor(math.log10(lo)), -LOG_DECADES_MAX), LOG_DECADES_MAX - 1)
+        b = min(max(math.ceil(math.log10(hi)), a + 1), LOG_DECADES_MAX)
+        return 10.0**a, 10.0**b
     if exact and hi > lo:
-        k = 10.0**EXACT_LOG_PAD if log else 1.0
-        return lo / k, hi * k
-    if log:
-        a, b = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
-        return 10.0**a, 10.0 ** max(b, a + 1)
-    span = hi - lo if hi > lo else (abs(hi) or 1.0)
+        return lo, hi
+    scale = max(abs(lo), abs(hi))
+    span = hi - lo
+    if not span > 1e-9 * scale:  # constant, or constant to round-off: a range around it
+        span = scale or 1.0
     lo, hi = lo - LINEAR_PAD * span, hi + LINEAR_PAD * span
-    step = _nice_step((hi - lo) / 8.0)
-    a, b = math.floor(lo / step) * step, math.ceil(hi / step) * step
-    b = max(b, a + step)
-    return float(f"{a:.12g}"), float(f"{b:.12g}")  # without the noise of 6 * 0.2
+    width = hi - lo
+    if not (math.isfinite(width) and width / 8.0 > 1e-300):
+        return None  # beyond what an axis can show: the range stays as it is
+    step = _nice_step(width / 8.0)
+    ka, kb = math.floor(lo / step), math.ceil(hi / step)
+    kb = max(kb, ka + 1)
+    nd = max(0, 2 - math.floor(math.log10(step)))  # digits below the step: no 6 * 0.2 noise
+    return round(ka * step, nd), round(kb * step, nd)
 
 
 #: A range is kept while the data's rounded limits fill at least this share of it
