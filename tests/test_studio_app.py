@@ -60,6 +60,10 @@ def test_work_fills_the_plots_status_and_table(app):
     assert len(app.sources["handles_S"].data["x"]) == 1
     assert np.size(app.sources["envelope"].data["Jl"]) == 8
     assert "fj-checks" in app.table.object and "synthesis verified" in app.table.object
+    # the server fitted the |S| plot's range to whole decades around |S| and its bounds
+    yr, curve = app.figures["S"].object.y_range, app.velocity.view.S
+    assert yr.start <= curve[curve > 0].min() and curve.max() <= yr.end
+    assert np.log10(yr.start).is_integer() and np.log10(yr.end).is_integer()
 
 
 @pytest.mark.slow

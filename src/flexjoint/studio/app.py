@@ -611,11 +611,9 @@ class StudioApp:
                 "b": _finite(v.bounds["gamma/|W2|"], True),
             },
         )
-        for name, cols in (("S", ("S", "bounds_S")), ("T", ("T", "bounds_T"))):
-            fig = self.figures[name].object
-            fit_range(
-                fig.y_range, [S[c].data[k] for c in cols for k in "yab" if k in S[c].data], True
-            )
+        for name, bounds in (("S", ("1/|W1|", "gamma/|W1mod|")), ("T", ("1/|WT|", "gamma/|W2|"))):
+            curves = [getattr(v, name), *(v.bounds[k] for k in bounds if k in v.bounds)]
+            fit_range(self.figures[name].object.y_range, curves, log=True)
         _put(S["nyq"], {"x": _finite(v.nichols_phase), "y": _finite(v.nichols_gain_db)})
         _put(
             S["loci"],
