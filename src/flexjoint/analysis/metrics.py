@@ -600,6 +600,31 @@ MODAL_COND_MAX = 1e8
 MODAL_ERR_FACTOR = 1e3
 
 
+def _modal_gain(L: control.StateSpace, w: np.ndarray) -> np.ndarray | None:
+    """``|L(jw)|`` from the modal form, each point whose distance to 1 is within
+    its rounding bound set to NaN; ``None`` where the modal form is not used (no
+    states, more than ``BATCH_MAX_STATES``, or ``κ(V)`` above :data:`MODAL_COND_MAX`)."""
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
+    n = A.shape[0]
+    if not 0 < n <= BATCH_MAX_STATES:  # (the grid x n terms within the memory bound)
+        return None
+    try:
+        lam, V = la.eig(A)
+        kappa = float(np.linalg.cond(V))
+        if not (np.isfinite(kappa) and kappa <= MODAL_COND_MAX):
+            return None
+        res = (C @ V)[0] * la.solve(V, B)[:, 0]
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    with np.errstate(all="ignore"):
+        terms = res[None, :] / (1j * w[:, None] - lam[None, :])
+        mag = np.abs(terms.sum(axis=1) + D[0, 0])
+        err = MODAL_ERR_FACTOR * n * np.finfo(float).eps * kappa
+        err = err * (np.abs(terms).sum(axis=1) + abs(D[0, 0]))
+        mag[~(np.abs(mag - 1.0) > err)] = np.nan  # in doubt (or not finite)
+    return mag
+
+
 def _log_gain_on_grid(L: control.StateSpace, w: np.ndarray) -> np.ndarray:
     """``log|L(jw)|`` on the dense bracketing grid of :func:`_gain_crossovers`.
 
@@ -610,28 +635,13 @@ def _log_gain_on_grid(L: control.StateSpace, w: np.ndarray) -> np.ndarray:
     of the modal sum's rounding error, ``c·n·u·κ(V)·sum_i |terms|``; every point
     where that bound could flip the sign, and the whole grid when ``κ(V)``
     exceeds :data:`MODAL_COND_MAX`, is evaluated by the exact solve."""
-    A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
-    n = A.shape[0]
-    try:
-        if n > BATCH_MAX_STATES:  # the grid x n terms would not fit the memory bound
-            raise np.linalg.LinAlgError
-        lam, V = la.eig(A)
-        kappa = float(np.linalg.cond(V))
-        if not (n and np.isfinite(kappa) and kappa <= MODAL_COND_MAX):
-            raise np.linalg.LinAlgError
-        res = (C @ V)[0] * la.solve(V, B)[:, 0]
-        with np.errstate(all="ignore"):
-            terms = res[None, :] / (1j * w[:, None] - lam[None, :])
-            G = terms.sum(axis=1) + D[0, 0]
-            err = MODAL_ERR_FACTOR * n * np.finfo(float).eps * kappa
-            err = err * (np.abs(terms).sum(axis=1) + abs(D[0, 0]))
-            mag = np.abs(G)
-            doubt = ~np.isfinite(mag) | (np.abs(mag - 1.0) <= err)
-    except (np.linalg.LinAlgError, ValueError):
-        with np.errstate(divide="ignore"):
-            return np.log(np.abs(frequency_response(L, w)))
-    if doubt.any():
-        mag[doubt] = np.abs(frequency_response(L, w[doubt]))
+    mag = _modal_gain(L, w)
+    if mag is None:
+        mag = np.abs(frequency_response(L, w))
+    else:
+        doubt = np.isnan(mag)
+        if doubt.any():
+            mag[doubt] = np.abs(frequency_response(L, w[doubt]))
     with np.errstate(divide="ignore"):
         return np.log(mag)
 
